@@ -1,0 +1,144 @@
+//! The crate's one error type.
+
+use thiserror::Error;
+
+/// Every user-facing failure of casteljau.
+///
+/// Variants that concern one input item name it (segment index, point index, field), so a caller
+/// can point at the bad data.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum Error {
+    /// A curve needs at least two control points (degree n ≥ 1).
+    #[error("a Bézier curve needs at least 2 control points, got {got}")]
+    TooFewPoints {
+        /// How many points were given.
+        got: usize,
+    },
+    /// Degree above what the GPU kernels support.
+    #[error("degree {degree} exceeds the maximum supported degree {max}")]
+    DegreeTooHigh {
+        /// Requested degree.
+        degree: usize,
+        /// Largest supported degree.
+        max: usize,
+    },
+    /// A coordinate is NaN or infinite.
+    #[error("control point {index} has a non-finite coordinate ({value})")]
+    NonFiniteCoordinate {
+        /// Index of the control point.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// Points with different numbers of coordinates, or a dimension other than 2 or 3.
+    #[error("control point {index} has {got} coordinates, expected {expected}")]
+    DimensionMismatch {
+        /// Index of the control point.
+        index: usize,
+        /// Coordinates found.
+        got: usize,
+        /// Coordinates expected (2 or 3).
+        expected: usize,
+    },
+    /// A weight is NaN or infinite.
+    #[error("weight {index} is not finite ({value})")]
+    NonFiniteWeight {
+        /// Index of the weight.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// Number of weights differs from number of points.
+    #[error("{weights} weights given for {points} control points")]
+    WeightCount {
+        /// Number of weights.
+        weights: usize,
+        /// Number of control points.
+        points: usize,
+    },
+    /// The rational denominator vanishes (or changes sign) on the parameter interval.
+    #[error("the rational denominator w(t) vanishes at t ≈ {t} inside the interval [{t0}, {t1}]")]
+    DenominatorRoot {
+        /// Parameter where w(t) = 0.
+        t: f64,
+        /// Interval start.
+        t0: f64,
+        /// Interval end.
+        t1: f64,
+    },
+    /// The parameter interval is not finite or not increasing.
+    #[error("invalid parameter interval [{t0}, {t1}]: need finite t0 < t1")]
+    BadInterval {
+        /// Interval start.
+        t0: f64,
+        /// Interval end.
+        t1: f64,
+    },
+    /// A parameter or option outside its documented domain.
+    #[error("invalid {name}: {reason}")]
+    InvalidArgument {
+        /// Which parameter.
+        name: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// An error in one segment of a batch, wrapped with its index.
+    #[error("segment {index}: {source}")]
+    Segment {
+        /// Index of the segment in the input.
+        index: usize,
+        /// What is wrong with it.
+        #[source]
+        source: Box<Error>,
+    },
+    /// No GPU adapter (not even a software one) could be found.
+    #[error(
+        "no GPU adapter found{detail}. Install a Vulkan driver: on Debian/Ubuntu \
+         `apt-get install -y mesa-vulkan-drivers` gives the lavapipe software driver; \
+         or use `--backend cpu`"
+    )]
+    NoAdapter {
+        /// Extra context (requested backend or adapter name).
+        detail: String,
+    },
+    /// Requesting a device from the adapter failed.
+    #[error("could not create a GPU device: {0}")]
+    Device(String),
+    /// The GPU reported an error (validation, out of memory, device lost).
+    #[error("GPU error: {0}")]
+    Gpu(String),
+    /// Reading or writing a file failed.
+    #[error("{path}: {reason}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        reason: String,
+    },
+    /// An input file could not be parsed.
+    #[error("{path}:{line}:{column}: {reason}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+impl Error {
+    /// Wrap this error with the index of the segment it concerns.
+    pub fn in_segment(self, index: usize) -> Error {
+        Error::Segment {
+            index,
+            source: Box::new(self),
+        }
+    }
+}
+
+/// Result alias with [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

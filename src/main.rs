@@ -1,0 +1,2 @@
+//! The `casteljau` command-line tool.
+fn main() {}
