@@ -33,3 +33,10 @@ pub use cpu::curve::{
 pub use cpu::gamma::GammaCubic;
 pub use cpu::{arc, arclen, bernstein, continuity, distance, explicit, hull};
 pub use error::{Error, Result};
+pub mod eval;
+pub mod gpu;
+pub use cpu::segment::{Method, Segment};
+pub use eval::{evaluate_cpu, AttributeSet, Request, Sampling, SegmentSamples, Tessellation};
+pub mod demo;
+pub mod io;
+pub mod random;

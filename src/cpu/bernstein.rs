@@ -151,66 +151,104 @@ pub fn horner<V: Coord>(p: &[V], u: f64) -> V {
     }
 }
 
-/// Initial forward differences Δᵏf(u₀), k = 0..n, with step h, from n + 1 exact evaluations:
-/// Δᵏf(u₀) = Σⱼ (−1)ᵏ⁻ʲ C(k, j) f(u₀ + j h).
-pub fn initial_differences<V: Coord>(p: &[V], u0: f64, h: f64) -> Vec<V> {
-    let n = p.len().saturating_sub(1);
-    let values: Vec<V> = (0..=n)
-        .map(|j| de_casteljau(p, u0 + j as f64 * h))
-        .collect();
-    // Repeated differencing of the table gives the same sums with fewer operations.
-    let mut table = values;
-    let mut diffs = Vec::with_capacity(n + 1);
-    for k in 0..=n {
-        diffs.push(table[0]);
-        for j in 0..n - k {
-            table[j] = table[j + 1] - table[j];
+/// k!·S(m, k) for m, k ≤ 31 (S: Stirling numbers of the second kind), by
+/// T(m, k) = k·(T(m − 1, k) + T(m − 1, k − 1)): the k-th forward difference at 0, step 1, of vᵐ.
+pub fn stirling_table() -> [[f64; 32]; 32] {
+    let mut t = [[0.0; 32]; 32];
+    t[0][0] = 1.0;
+    for m in 1..32 {
+        for k in 1..=m {
+            t[m][k] = k as f64 * (t[m - 1][k] + t[m - 1][k - 1]);
         }
     }
-    diffs
+    t
 }
 
-/// Forward differencing at `steps` uniform steps over [0, 1] (classic, one anchor): returns the
-/// `steps + 1` values f(i/steps). Each step adds Δᵏ⁺¹ into Δᵏ; rounding in the initial
-/// differences grows with the step count N roughly like Σₖ C(N, k) 2ᵏ ε |P| (see `forward_error_bound`).
+/// Forward differences Δᵏf(u₀), k = 0..=kmax, with step h, without differencing nearby values:
+/// from one de Casteljau triangle at u₀ take the polygon E of f over [u₀, 1] (σ = h/(1 − u₀)) or,
+/// for u₀ ≥ ½, the reversed polygon over [0, u₀] (σ = −h/u₀); g(v) = f(u₀ + vh) has the Taylor
+/// coefficients aₘ = C(n,m)·σᵐ·ΔᵐE₀, and Δᵏg(0) = Σₘ aₘ·k!·S(m,k).
+pub fn initial_differences<V: Coord>(p: &[V], u0: f64, h: f64, kmax: usize) -> Vec<V> {
+    let n = p.len().saturating_sub(1);
+    let (mut e, sigma) = if u0 < 0.5 {
+        (split(p, u0).1, h / (1.0 - u0))
+    } else {
+        let mut l = split(p, u0).0;
+        l.reverse();
+        (l, -h / u0)
+    };
+    let mut a = Vec::with_capacity(n + 1);
+    for m in 0..=n {
+        a.push(e[0] * (binomial(n, m) * sigma.powi(m as i32)));
+        for i in 0..n - m {
+            e[i] = e[i + 1] - e[i];
+        }
+    }
+    let table = stirling_table();
+    (0..=kmax.min(n))
+        .map(|k| (k..=n).fold(V::default(), |acc, m| acc + a[m] * table[m][k]))
+        .collect()
+}
+
+/// Forward differencing at `steps` uniform steps over [0, 1] with one anchor (classic): the
+/// `steps + 1` values f(i/steps). See [`forward_differences_chunked`].
 pub fn forward_differences<V: Coord>(p: &[V], steps: usize) -> Vec<V> {
     forward_differences_chunked(p, steps, usize::MAX)
 }
 
-/// Forward differencing that re-anchors every `chunk` steps: at each anchor the differences are
-/// recomputed from exact evaluations, so the error is that of at most `chunk` steps.
+/// Forward differencing re-anchored every `chunk` steps: at each anchor the differences come
+/// from [`initial_differences`], then each step adds Δᵏ⁺¹ into Δᵏ. With fewer steps than the
+/// degree every value is evaluated directly (forward differencing gains nothing there).
 pub fn forward_differences_chunked<V: Coord>(p: &[V], steps: usize, chunk: usize) -> Vec<V> {
     let steps = steps.max(1);
     let chunk = chunk.max(1);
     let h = 1.0 / steps as f64;
     let n = p.len().saturating_sub(1);
+    if steps < n {
+        return (0..=steps).map(|i| de_casteljau(p, i as f64 * h)).collect();
+    }
     let mut out = Vec::with_capacity(steps + 1);
-    let mut diffs = Vec::new();
-    for i in 0..=steps {
-        if i % chunk == 0 {
-            diffs = initial_differences(p, i as f64 * h, h);
-        } else {
-            for k in 0..n {
-                diffs[k] = diffs[k] + diffs[k + 1];
+    let mut anchor = 0;
+    while anchor <= steps {
+        let walk = (chunk - 1).min(steps - anchor);
+        let mut d = initial_differences(p, anchor as f64 * h, h, walk);
+        for _ in 0..=walk {
+            out.push(d[0]);
+            for k in 0..d.len() - 1 {
+                d[k] = d[k] + d[k + 1];
             }
         }
-        out.push(diffs[0]);
+        anchor += chunk;
     }
     out
 }
 
-/// A documented bound on the absolute error of [`forward_differences_chunked`] relative to the
-/// largest control-point magnitude M, for unit roundoff `eps` (f64: 2⁻⁵³, f32: 2⁻²⁴):
-/// each initial difference Δᵏ carries at most 2ᵏ·(n + 2)·ε·M, and after m steps from an anchor the
-/// value carries Σₖ C(m, k)·2ᵏ·(n + 2)·ε·M plus m·(n + 1)·ε·(the running magnitudes). We bound
-/// with m = min(steps, chunk) and a factor 2 for the additions.
+/// A bound on the error of [`forward_differences_chunked`] relative to the largest homogeneous
+/// control-point magnitude M, for unit roundoff `eps` (f64: 2⁻⁵³, f32: 2⁻²⁴):
+/// the triangle and differencing leave Δᵐ E₀ within 2ᵐ(n + 1)·ε·M, |σ| ≤ 2h, so Δᵏ is within
+/// eₖ = (n + 1)·ε·M·Σₘ C(n,m)(4h)ᵐ·k!S(m,k), and after j ≤ w steps the value within Σₖ C(w,k)·eₖ;
+/// plus w·ε·M for the rounding of the walk's additions; a factor 4 covers the sums' rounding.
 pub fn forward_error_bound(degree: usize, steps: usize, chunk: usize, eps: f64) -> f64 {
-    let m = steps.min(chunk);
-    let mut sum = 0.0;
-    for k in 0..=degree.min(m) {
-        sum += binomial(m, k) * 2f64.powi(k as i32);
+    let steps = steps.max(1);
+    if steps < degree {
+        return 4.0 * (degree as f64 + 1.0) * eps;
     }
-    2.0 * (degree as f64 + 2.0) * eps * sum * (1.0 + m as f64 * eps)
+    let h = 1.0 / steps as f64;
+    let w = (chunk.max(1) - 1).min(steps);
+    let table = stirling_table();
+    let mut total = 0.0;
+    for k in 0..=degree.min(w) {
+        let ek: f64 = table
+            .iter()
+            .enumerate()
+            .take(degree + 1)
+            .skip(k)
+            .map(|(m, row)| binomial(degree, m) * (4.0 * h).powi(m as i32) * row[k])
+            .sum();
+        total += binomial(w, k) * ek;
+    }
+    // Each of the w steps rounds its additions: a term w.
+    4.0 * (degree as f64 + 1.0) * eps * (total + w as f64)
 }
 
 /// Degree elevation by one (textbook §2.4, eq. 2.8): Pᵢ* = αᵢPᵢ₋₁ + (1 − αᵢ)Pᵢ, αᵢ = i/(n + 1).

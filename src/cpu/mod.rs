@@ -9,3 +9,4 @@ pub mod distance;
 pub mod explicit;
 pub mod gamma;
 pub mod hull;
+pub mod segment;

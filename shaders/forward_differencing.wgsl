@@ -1,0 +1,109 @@
+// Forward differencing. One invocation per anchor: vertex k of a segment is an anchor when
+// k % params.chunk == 0 (params.chunk ≥ the step count gives the classic single anchor). At an
+// anchor u₀ the differences Δᵏ (step h = 1/steps) come from the Taylor coefficients of
+// g(v) = f(u₀ + v h), aₘ = C(n,m)·σᵐ·ΔᵐE₀, where E is the control polygon of f over [u₀, 1]
+// (σ = h/(1 − u₀)) or, for u₀ ≥ ½, the reversed polygon over [0, u₀] (σ = −h/u₀), both from one
+// de Casteljau triangle at u₀; then Δᵏg(0) = Σₘ aₘ·k!·S(m,k). Only Δ⁰ … Δ^w matter for a walk of
+// w steps. Each step adds Δᵏ⁺¹ into Δᵏ. With fewer steps than the degree each vertex is
+// evaluated directly. Positions (and t) only.
+// CPU twin: casteljau::gpu::twin::forward_differencing.
+
+fn direct(first: u32, n: u32, u: f32) -> vec4<f32> {
+    var w: array<vec4<f32>, MAX_POINTS>;
+    for (var i = 0u; i <= n; i++) {
+        w[i] = points[first + i];
+    }
+    for (var j = 1u; j <= n; j++) {
+        for (var i = 0u; i <= n - j; i++) {
+            w[i] = mix(w[i], w[i + 1u], u);
+        }
+    }
+    return w[0];
+}
+
+fn write_position(v: u32, seg: Segment, u: f32, h: vec4<f32>) {
+    positions[v] = vec4<f32>(h.xyz / h.w, 1.0);
+    if ((params.attributes & ATTR_T) != 0u) {
+        attributes[v] = Attributes(vec4<f32>(0.0, 0.0, 0.0, mix(seg.t0, seg.t1, u)), vec4<f32>(0.0));
+    }
+}
+
+@compute @workgroup_size(64)
+fn forward_differencing(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let v = vertex_index(gid);
+    if (v >= params.vertex_count) {
+        return;
+    }
+    let seg = segments[find_segment(v)];
+    let k = v - seg.out_offset;
+    let n = seg.degree;
+    let steps = max(seg.out_count, 2u) - 1u;
+    let h = 1.0 / f32(steps);
+    if (steps < n) {
+        let u = min(f32(k) * h, 1.0);
+        write_position(v, seg, u, direct(seg.first_point, n, u));
+        return;
+    }
+    if (k % params.chunk != 0u) {
+        return;
+    }
+    let walk = min(params.chunk - 1u, steps - k);
+    let u0 = f32(k) * h;
+    // de Casteljau triangle at u0: right polygon E (over [u0, 1]) or reversed left polygon.
+    var w: array<vec4<f32>, MAX_POINTS>;
+    var e: array<vec4<f32>, MAX_POINTS>;
+    for (var i = 0u; i <= n; i++) {
+        w[i] = points[seg.first_point + i];
+    }
+    let use_right = u0 < 0.5;
+    for (var j = 0u; j <= n; j++) {
+        // After j levels: w[0] = P₀ʲ (left polygon point j), w[n − j] = Pₙ₋ⱼʲ (right point n − j).
+        if (use_right) {
+            e[n - j] = w[n - j];
+        } else {
+            e[j] = w[0];
+        }
+        for (var i = 0u; i < n - j; i++) {
+            w[i] = mix(w[i], w[i + 1u], u0);
+        }
+    }
+    if (!use_right) {
+        // Reverse the left polygon so that e[0] is the point at u0.
+        for (var i = 0u; i < (n + 1u) / 2u; i++) {
+            let tmp = e[i];
+            e[i] = e[n - i];
+            e[n - i] = tmp;
+        }
+    }
+    var sigma = h / (1.0 - u0);
+    if (!use_right) {
+        sigma = -h / u0;
+    }
+    // Taylor coefficients aₘ = C(n,m) σᵐ ΔᵐE₀, stored back into w.
+    var binom = 1.0;
+    var sigma_m = 1.0;
+    for (var m = 0u; m <= n; m++) {
+        w[m] = binom * sigma_m * e[0];
+        for (var i = 0u; i < n - m; i++) {
+            e[i] = e[i + 1u] - e[i];
+        }
+        binom = binom * f32(n - m) / f32(m + 1u);
+        sigma_m = sigma_m * sigma;
+    }
+    // Differences Δᵏ = Σₘ aₘ k! S(m,k), k ≤ min(n, walk).
+    let kmax = min(n, walk);
+    var d: array<vec4<f32>, MAX_POINTS>;
+    for (var q = 0u; q <= kmax; q++) {
+        var acc = vec4<f32>(0.0);
+        for (var m = q; m <= n; m++) {
+            acc += w[m] * stirling[m * MAX_POINTS + q];
+        }
+        d[q] = acc;
+    }
+    for (var s = 0u; s <= walk; s++) {
+        write_position(v + s, seg, min(f32(k + s) * h, 1.0), d[0]);
+        for (var q = 0u; q < kmax; q++) {
+            d[q] += d[q + 1u];
+        }
+    }
+}

@@ -1,0 +1,118 @@
+// Shared layout of every casteljau kernel. Prepended to each kernel file by the Rust side
+// (src/gpu/shaders.rs); `tests/shaders.rs` checks these structs against their Rust twins.
+
+const MAX_POINTS: u32 = 32u;
+
+const ATTR_T: u32 = 1u;
+const ATTR_TANGENT: u32 = 2u;
+const ATTR_NORMAL: u32 = 4u;
+const ATTR_CURVATURE: u32 = 8u;
+
+const FLAG_3D: u32 = 1u;
+const FLAG_EXPLICIT_U: u32 = 1u;
+
+// Rust twin: casteljau::gpu::SegmentRecord (32 bytes).
+struct Segment {
+    first_point: u32,
+    degree: u32,
+    out_offset: u32,
+    out_count: u32,
+    t0: f32,
+    t1: f32,
+    flags: u32,
+    _pad: u32,
+}
+
+// Rust twin: casteljau::gpu::Params (32 bytes).
+struct Params {
+    segment_count: u32,
+    vertex_count: u32,
+    attributes: u32,
+    chunk: u32,
+    row_stride: u32,
+    flags: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+// Rust twin: casteljau::gpu::VertexAttributes (32 bytes): tangent dP/dt in xyz and t in w;
+// unit normal in xyz and curvature in w (signed in 2D, unsigned in 3D).
+struct Attributes {
+    tangent_t: vec4<f32>,
+    normal_curvature: vec4<f32>,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> segments: array<Segment>;
+// Homogeneous control points (x·w, y·w, z·w, w).
+@group(0) @binding(2) var<storage, read> points: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> positions: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> attributes: array<Attributes>;
+// Per-vertex unit parameters, read when params.flags has FLAG_EXPLICIT_U.
+@group(0) @binding(5) var<storage, read> explicit_u: array<f32>;
+// k!·S(m, k) (Stirling numbers of the second kind), row m, column k: forward differencing.
+@group(0) @binding(6) var<storage, read> stirling: array<f32>;
+
+fn vertex_index(gid: vec3<u32>) -> u32 {
+    return gid.x + gid.y * params.row_stride;
+}
+
+// The segment whose output range holds vertex v: binary search on out_offset.
+fn find_segment(v: u32) -> u32 {
+    var lo = 0u;
+    var hi = params.segment_count;
+    while (hi - lo > 1u) {
+        let mid = (lo + hi) / 2u;
+        if (segments[mid].out_offset <= v) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    return lo;
+}
+
+// Unit parameter of vertex k of a segment: k/(count − 1), or the explicit value.
+fn vertex_u(v: u32, k: u32, count: u32) -> f32 {
+    if ((params.flags & FLAG_EXPLICIT_U) != 0u) {
+        return explicit_u[v];
+    }
+    if (k + 1u >= count) {
+        return 1.0;
+    }
+    return f32(k) / f32(count - 1u);
+}
+
+// Write vertex v from the homogeneous value h and its u-derivatives h1, h2.
+fn write_vertex(v: u32, seg: Segment, u: f32, h: vec4<f32>, h1: vec4<f32>, h2: vec4<f32>) {
+    let x = h.xyz / h.w;
+    positions[v] = vec4<f32>(x, 1.0);
+    if (params.attributes == 0u) {
+        return;
+    }
+    // Quotient rule: x′ = (H′ − x w′)/w, x″ = (H″ − 2x′w′ − x w″)/w; then d/dt = d/du / (t1 − t0).
+    let s = 1.0 / (seg.t1 - seg.t0);
+    let d1u = (h1.xyz - x * h1.w) / h.w;
+    let d2u = (h2.xyz - 2.0 * d1u * h1.w - x * h2.w) / h.w;
+    let d1 = d1u * s;
+    let d2 = d2u * (s * s);
+    let t = mix(seg.t0, seg.t1, u);
+    let speed = length(d1);
+    var normal = vec3<f32>(0.0);
+    var curvature = 0.0;
+    if (speed > 0.0) {
+        let tangent = d1 / speed;
+        if ((seg.flags & FLAG_3D) == 0u) {
+            normal = vec3<f32>(-tangent.y, tangent.x, 0.0);
+            curvature = (d1.x * d2.y - d1.y * d2.x) / (speed * speed * speed);
+        } else {
+            let c = cross(d1, d2);
+            curvature = length(c) / (speed * speed * speed);
+            let perp = d2 - dot(d2, tangent) * tangent;
+            if (length(perp) > 0.0) {
+                normal = normalize(perp);
+            }
+        }
+    }
+    attributes[v] = Attributes(vec4<f32>(d1, t), vec4<f32>(normal, curvature));
+}

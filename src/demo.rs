@@ -1,0 +1,136 @@
+//! The embedded demo scene: an airfoil designed with γ-cubics after Isacoff & Bailey (rough
+//! outline with ordinary cubics vs the refined γ version, control polygons shown), exact circular
+//! arcs and the degree-5 circle, a high-degree curve and a 3D curve seen from above.
+
+use crate::arc::{arc, full_circle};
+use crate::cpu::curve::{BezierCurve, Dim};
+use crate::cpu::gamma::GammaCubic;
+use crate::cpu::segment::Segment;
+use crate::error::Result;
+use glam::{DVec2, DVec3};
+
+/// A named layer of segments drawn in one colour.
+pub struct Layer {
+    /// What it shows.
+    pub name: &'static str,
+    /// RGBA colour.
+    pub color: [f32; 4],
+    /// Its segments.
+    pub segments: Vec<Segment>,
+}
+
+fn polygon(points: &[DVec3]) -> Result<Vec<Segment>> {
+    points
+        .windows(2)
+        .map(|w| Ok(Segment::Polynomial(BezierCurve::new(w.to_vec(), Dim::Two)?)))
+        .collect()
+}
+
+/// The airfoil's control polygons: upper surface (trailing edge → leading edge) and lower
+/// surface (leading edge → trailing edge), two cubics each, in chord units.
+fn airfoil_polygons() -> Vec<[DVec3; 4]> {
+    let p = |x: f64, y: f64| DVec3::new(x, y, 0.0);
+    vec![
+        [p(1.0, 0.0), p(0.75, 0.06), p(0.5, 0.13), p(0.3, 0.12)],
+        [p(0.3, 0.12), p(0.1, 0.11), p(0.0, 0.07), p(0.0, 0.0)],
+        [p(0.0, 0.0), p(0.0, -0.05), p(0.1, -0.06), p(0.3, -0.05)],
+        [p(0.3, -0.05), p(0.5, -0.04), p(0.75, -0.02), p(1.0, 0.0)],
+    ]
+}
+
+/// The γ values of the refined airfoil (γ₁, γ₂ per cubic).
+const AIRFOIL_GAMMAS: [(f64, f64); 4] = [(2.2, 3.0), (3.0, 1.6), (1.6, 3.0), (3.0, 2.0)];
+
+/// The demo's layers, in drawing order.
+pub fn scene() -> Result<Vec<Layer>> {
+    let offset = DVec3::new(0.0, 0.55, 0.0);
+    let polys = airfoil_polygons();
+    let mut control = Vec::new();
+    let mut rough = Vec::new();
+    let mut refined = Vec::new();
+    for (poly, (g1, g2)) in polys.iter().zip(AIRFOIL_GAMMAS) {
+        let shifted = poly.map(|p| p + offset);
+        control.extend(polygon(&shifted)?);
+        rough.push(Segment::Polynomial(
+            GammaCubic::new(shifted, 3.0, 3.0, Dim::Two)?.to_bezier()?,
+        ));
+        refined.push(Segment::Polynomial(
+            GammaCubic::new(shifted, g1, g2, Dim::Two)?.to_bezier()?,
+        ));
+    }
+    let mut arcs: Vec<Segment> =
+        full_circle(DVec2::new(0.2, 0.0), 0.15, 0.0).map(|c| vec![c.into()])?;
+    for (i, sweep) in [0.8, 2.0, 4.5].iter().enumerate() {
+        let center = DVec2::new(0.55 + 0.22 * i as f64, 0.0);
+        arcs.extend(
+            arc(center, 0.09, 0.3, *sweep)?
+                .into_iter()
+                .map(Segment::from),
+        );
+    }
+    // A degree-12 curve through a zig-zag polygon, and a 3D helix-like cubic chain from above.
+    let zig: Vec<DVec3> = (0..=12)
+        .map(|i| {
+            DVec3::new(
+                0.05 + 0.9 * i as f64 / 12.0,
+                -0.35 + if i % 2 == 0 { 0.1 } else { -0.1 },
+                0.0,
+            )
+        })
+        .collect();
+    let high = vec![Segment::Polynomial(BezierCurve::new(zig, Dim::Two)?)];
+    let helix: Result<Vec<Segment>> = (0..4)
+        .map(|k| {
+            let a = k as f64 * std::f64::consts::FRAC_PI_2;
+            let c = crate::arc::arc_cubic(
+                DVec2::new(0.85, -0.05 - 0.02 * k as f64),
+                0.08,
+                a,
+                std::f64::consts::FRAC_PI_2,
+            )?;
+            let pts = c
+                .points()
+                .iter()
+                .enumerate()
+                .map(|(i, p)| DVec3::new(p.x, p.y, 0.1 * (k as f64 + i as f64 / 3.0)))
+                .collect();
+            Ok(Segment::Rational(crate::RationalBezier::new(
+                pts,
+                c.weights(),
+                Dim::Three,
+            )?))
+        })
+        .collect();
+    Ok(vec![
+        Layer {
+            name: "airfoil control polygons",
+            color: [0.7, 0.7, 0.7, 1.0],
+            segments: control,
+        },
+        Layer {
+            name: "rough airfoil (γ = 3, ordinary cubics)",
+            color: [0.85, 0.35, 0.2, 1.0],
+            segments: rough,
+        },
+        Layer {
+            name: "refined airfoil (γ-cubics)",
+            color: [0.1, 0.3, 0.75, 1.0],
+            segments: refined,
+        },
+        Layer {
+            name: "exact arcs and the degree-5 circle",
+            color: [0.1, 0.55, 0.3, 1.0],
+            segments: arcs,
+        },
+        Layer {
+            name: "degree-12 curve",
+            color: [0.5, 0.2, 0.6, 1.0],
+            segments: high,
+        },
+        Layer {
+            name: "3D rational helix, seen from above",
+            color: [0.2, 0.2, 0.2, 1.0],
+            segments: helix?,
+        },
+    ])
+}

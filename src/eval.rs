@@ -1,0 +1,402 @@
+//! Evaluation requests and results, shared by the CPU backend (here, f64) and the GPU engine.
+
+use crate::cpu::curve::{Curve, Dim, MAX_DEGREE};
+use crate::cpu::segment::{Method, Segment};
+use crate::error::{Error, Result};
+use glam::DVec3;
+
+/// Default number of steps between exact re-anchoring in chunked forward differencing.
+pub const DEFAULT_CHUNK: u32 = 8;
+
+/// Where to evaluate each segment.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Sampling {
+    /// N parameters evenly spaced over each segment's own interval, both ends included (N ≥ 2).
+    Uniform(u32),
+    /// A count per segment (each ≥ 2).
+    PerSegment(Vec<u32>),
+    /// The same parameter values t for every segment; each must lie in every segment's interval.
+    Params(Vec<f64>),
+}
+
+/// Which per-vertex attributes to produce besides the position.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct AttributeSet {
+    /// The parameter t.
+    pub t: bool,
+    /// The tangent dP/dt.
+    pub tangent: bool,
+    /// The unit normal (left normal in 2D, principal normal in 3D).
+    pub normal: bool,
+    /// The curvature (signed in 2D, unsigned in 3D).
+    pub curvature: bool,
+}
+
+impl AttributeSet {
+    /// No attributes.
+    pub const NONE: AttributeSet = AttributeSet {
+        t: false,
+        tangent: false,
+        normal: false,
+        curvature: false,
+    };
+    /// Every attribute.
+    pub const ALL: AttributeSet = AttributeSet {
+        t: true,
+        tangent: true,
+        normal: true,
+        curvature: true,
+    };
+
+    /// Parse a comma-separated list of `t`, `tangent`, `normal`, `curvature`.
+    pub fn parse(list: &str) -> Result<Self> {
+        let mut a = AttributeSet::NONE;
+        for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            match name {
+                "t" => a.t = true,
+                "tangent" => a.tangent = true,
+                "normal" => a.normal = true,
+                "curvature" => a.curvature = true,
+                other => {
+                    return Err(Error::InvalidArgument {
+                        name: "attributes",
+                        reason: format!(
+                            "unknown attribute {other:?}; expected t, tangent, normal, curvature"
+                        ),
+                    })
+                }
+            }
+        }
+        Ok(a)
+    }
+
+    /// Whether any attribute is requested.
+    pub fn any(self) -> bool {
+        self.t || self.tangent || self.normal || self.curvature
+    }
+
+    /// Whether anything other than t is requested.
+    pub fn needs_derivatives(self) -> bool {
+        self.tangent || self.normal || self.curvature
+    }
+}
+
+/// What to compute for a batch of segments.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub struct Request {
+    /// Where to evaluate.
+    pub sampling: Sampling,
+    /// Which algorithm.
+    pub method: Method,
+    /// Which attributes.
+    pub attributes: AttributeSet,
+    /// Forward differencing: re-anchor every `chunk` steps (chunked variant only).
+    pub chunk: u32,
+}
+
+impl Request {
+    /// `n` uniform samples per segment with de Casteljau, no attributes.
+    pub fn uniform(n: u32) -> Self {
+        Request {
+            sampling: Sampling::Uniform(n),
+            method: Method::DeCasteljau,
+            attributes: AttributeSet::NONE,
+            chunk: DEFAULT_CHUNK,
+        }
+    }
+
+    /// Explicit parameters for every segment, de Casteljau, no attributes.
+    pub fn params(t: Vec<f64>) -> Self {
+        Request {
+            sampling: Sampling::Params(t),
+            ..Request::uniform(2)
+        }
+    }
+
+    /// Set the sampling.
+    pub fn sampling(mut self, sampling: Sampling) -> Self {
+        self.sampling = sampling;
+        self
+    }
+
+    /// Set the method.
+    pub fn method(mut self, method: Method) -> Self {
+        self.method = method;
+        self
+    }
+
+    /// Set the attributes.
+    pub fn attributes(mut self, attributes: AttributeSet) -> Self {
+        self.attributes = attributes;
+        self
+    }
+
+    /// Set the forward-differencing chunk.
+    pub fn chunk(mut self, chunk: u32) -> Self {
+        self.chunk = chunk;
+        self
+    }
+
+    /// The chunk the kernels use: `u32::MAX` for classic forward differencing.
+    pub fn effective_chunk(&self) -> u32 {
+        match self.method {
+            Method::ForwardClassic => u32::MAX,
+            _ => self.chunk,
+        }
+    }
+
+    /// Number of vertices of segment `i`.
+    pub fn count(&self, i: usize) -> usize {
+        match &self.sampling {
+            Sampling::Uniform(n) => *n as usize,
+            Sampling::PerSegment(v) => v.get(i).copied().unwrap_or(0) as usize,
+            Sampling::Params(t) => t.len(),
+        }
+    }
+
+    /// Parameter values of segment `seg` (in f64).
+    pub fn params_of(&self, i: usize, seg: &Segment) -> Vec<f64> {
+        let (t0, t1) = seg.interval();
+        match &self.sampling {
+            Sampling::Params(t) => t.clone(),
+            _ => {
+                let n = self.count(i);
+                (0..n)
+                    .map(|k| {
+                        if k + 1 == n {
+                            t1
+                        } else {
+                            t0 + (t1 - t0) * k as f64 / (n - 1) as f64
+                        }
+                    })
+                    .collect()
+            }
+        }
+    }
+
+    /// Check the request against the segments; errors name the segment or option.
+    pub fn validate(&self, segments: &[Segment]) -> Result<()> {
+        if self.method == Method::ForwardChunked && self.chunk == 0 {
+            return Err(Error::InvalidArgument {
+                name: "chunk",
+                reason: "forward differencing needs a chunk of at least 1 step".into(),
+            });
+        }
+        if self.method.is_forward() {
+            if matches!(self.sampling, Sampling::Params(_)) {
+                return Err(Error::InvalidArgument {
+                    name: "method",
+                    reason: "forward differencing evaluates uniform steps only: use --samples"
+                        .into(),
+                });
+            }
+            if self.attributes.needs_derivatives() {
+                return Err(Error::InvalidArgument {
+                    name: "attributes",
+                    reason: "forward differencing produces positions and t only".into(),
+                });
+            }
+        }
+        match &self.sampling {
+            Sampling::Uniform(n) if *n < 2 => {
+                return Err(Error::InvalidArgument {
+                    name: "samples",
+                    reason: format!("need at least 2 samples per segment (both ends), got {n}"),
+                })
+            }
+            Sampling::PerSegment(v) if v.len() != segments.len() => {
+                return Err(Error::InvalidArgument {
+                    name: "samples",
+                    reason: format!("{} counts for {} segments", v.len(), segments.len()),
+                })
+            }
+            Sampling::Params(t) if t.is_empty() => {
+                return Err(Error::InvalidArgument {
+                    name: "t",
+                    reason: "no parameter values given".into(),
+                })
+            }
+            _ => {}
+        }
+        let mut total: u64 = 0;
+        for (i, seg) in segments.iter().enumerate() {
+            if seg.degree() > MAX_DEGREE {
+                return Err(Error::DegreeTooHigh {
+                    degree: seg.degree(),
+                    max: MAX_DEGREE,
+                }
+                .in_segment(i));
+            }
+            let n = self.count(i);
+            if let Sampling::PerSegment(_) = self.sampling {
+                if n < 2 {
+                    return Err(Error::InvalidArgument {
+                        name: "samples",
+                        reason: format!("need at least 2 samples, got {n}"),
+                    }
+                    .in_segment(i));
+                }
+            }
+            if let Sampling::Params(ts) = &self.sampling {
+                let (t0, t1) = seg.interval();
+                if let Some(t) = ts
+                    .iter()
+                    .find(|t| !(t.is_finite() && **t >= t0 && **t <= t1))
+                {
+                    return Err(Error::InvalidArgument {
+                        name: "t",
+                        reason: format!("t = {t} lies outside the segment's interval [{t0}, {t1}]"),
+                    }
+                    .in_segment(i));
+                }
+            }
+            total += n as u64;
+        }
+        if total > u32::MAX as u64 {
+            return Err(Error::InvalidArgument {
+                name: "samples",
+                reason: format!("{total} vertices in all exceed the 2³² − 1 the kernels index"),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The vertices of one segment.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SegmentSamples {
+    /// Parameter values (f64, as requested).
+    pub t: Vec<f64>,
+    /// Positions (z = 0 for 2D).
+    pub points: Vec<DVec3>,
+    /// Tangents dP/dt, when requested.
+    pub tangent: Option<Vec<DVec3>>,
+    /// Unit normals, when requested.
+    pub normal: Option<Vec<DVec3>>,
+    /// Curvatures, when requested.
+    pub curvature: Option<Vec<f64>>,
+}
+
+/// The result of a request: one entry per input segment, in input order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Tessellation {
+    /// Per-segment vertices.
+    pub segments: Vec<SegmentSamples>,
+}
+
+/// Unit normal and curvature from the first two derivatives: the left normal and signed
+/// curvature in 2D, the principal normal and |P′ × P″|/|P′|³ in 3D (zero vectors where P′ = 0).
+pub fn frame(d1: DVec3, d2: DVec3, dim: Dim) -> (DVec3, f64) {
+    let speed = d1.length();
+    if speed == 0.0 {
+        return (DVec3::ZERO, 0.0);
+    }
+    let tangent = d1 / speed;
+    match dim {
+        Dim::Two => (
+            DVec3::new(-tangent.y, tangent.x, 0.0),
+            (d1.x * d2.y - d1.y * d2.x) / speed.powi(3),
+        ),
+        Dim::Three => {
+            let perp = d2 - tangent * d2.dot(tangent);
+            let normal = if perp.length() > 0.0 {
+                perp.normalize()
+            } else {
+                DVec3::ZERO
+            };
+            (normal, d1.cross(d2).length() / speed.powi(3))
+        }
+    }
+}
+
+/// Evaluate a request on the CPU with the f64 reference (the `--backend cpu` path).
+pub fn evaluate_cpu(segments: &[Segment], request: &Request) -> Result<Tessellation> {
+    request.validate(segments)?;
+    let attrs = request.attributes;
+    let out = segments
+        .iter()
+        .enumerate()
+        .map(|(i, seg)| {
+            let t = request.params_of(i, seg);
+            let points = if request.method.is_forward() {
+                seg.eval_forward(t.len() - 1, request.effective_chunk() as usize)
+            } else {
+                t.iter()
+                    .map(|&t| seg.eval_with(t, request.method))
+                    .collect()
+            };
+            let mut s = SegmentSamples {
+                points,
+                ..SegmentSamples::default()
+            };
+            if attrs.needs_derivatives() {
+                let d: Vec<(DVec3, DVec3)> = t
+                    .iter()
+                    .map(|&t| (seg.deriv_at(t, 1), seg.deriv_at(t, 2)))
+                    .collect();
+                let frames: Vec<(DVec3, f64)> =
+                    d.iter().map(|(a, b)| frame(*a, *b, seg.dim())).collect();
+                s.tangent = attrs.tangent.then(|| d.iter().map(|x| x.0).collect());
+                s.normal = attrs.normal.then(|| frames.iter().map(|x| x.0).collect());
+                s.curvature = attrs
+                    .curvature
+                    .then(|| frames.iter().map(|x| x.1).collect());
+            }
+            s.t = t;
+            s
+        })
+        .collect();
+    Ok(Tessellation { segments: out })
+}
+
+/// The size that GPU errors are measured against: the larger of the control polygon's extent
+/// (bounding-box diagonal) and its largest coordinate magnitude.
+pub fn error_scale(seg: &Segment) -> f64 {
+    let pts = seg.control_points();
+    let (lo, hi) = pts.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let coord = pts
+        .iter()
+        .map(|p| p.abs().max_element())
+        .fold(0.0, f64::max);
+    (hi - lo).length().max(coord).max(f64::MIN_POSITIVE)
+}
+
+/// Unit roundoff of f32, 2⁻²⁴.
+pub const F32_EPS: f64 = 1.0 / 16_777_216.0;
+
+/// The documented bound on a GPU kernel's error for one segment, relative to [`error_scale`],
+/// at `samples` uniform samples (see README, "Measured error bounds"):
+/// - de Casteljau: 1e-5 (every level is a convex combination, so rounding stays within about
+///   2n·ε·max|Pᵢ|; for positive weights the homogeneous form keeps that after the division by w);
+/// - Horner: 16(n + 1)·ε (the nested sums have positive-weighted terms bounded by M/(1 − u)ⁿ that
+///   the final (1 − u)ⁿ cancels, plus the rounding of that power);
+/// - forward differencing: [`crate::bernstein::forward_error_bound`] in f32 for the walk length,
+///   times max|wᵢ(Pᵢ, 1)| / (min wᵢ · scale), the cost of the homogeneous division.
+pub fn documented_bound(method: Method, seg: &Segment, samples: u32, chunk: u32) -> f64 {
+    let n = seg.degree();
+    match method {
+        Method::DeCasteljau => 1e-5,
+        Method::Horner => 16.0 * (n as f64 + 1.0) * F32_EPS,
+        Method::ForwardClassic | Method::ForwardChunked => {
+            let chunk = if method == Method::ForwardClassic {
+                usize::MAX
+            } else {
+                chunk as usize
+            };
+            let fb = crate::cpu::bernstein::forward_error_bound(
+                n,
+                samples.max(2) as usize - 1,
+                chunk,
+                F32_EPS,
+            );
+            let hom = seg.homogeneous();
+            let m = hom.iter().map(|h| h.length()).fold(0.0, f64::max);
+            let wmin = hom.iter().map(|h| h.w.abs()).fold(f64::INFINITY, f64::min);
+            (fb * m / (wmin * error_scale(seg))).max(1e-5)
+        }
+    }
+}

@@ -1,0 +1,349 @@
+//! CPU twins of the WGSL kernels, in f32, written to be read line by line beside
+//! `shaders/*.wgsl`. Each public function has the name of its kernel's entry point and computes
+//! what one invocation writes; [`run`] applies a kernel to a whole batch.
+
+// The twins keep the kernels' index loops and argument lists so that they read line by line
+// against the WGSL; clippy's iterator and argument-count advice would break that.
+#![allow(
+    clippy::needless_range_loop,
+    clippy::too_many_arguments,
+    clippy::manual_div_ceil
+)]
+
+use super::batch::Batch;
+use super::engine::ChunkData;
+use super::layout::*;
+use super::Kernel;
+use crate::cpu::bernstein::stirling_table;
+use glam::{Vec3, Vec4, Vec4Swizzles};
+
+/// Buffers of one dispatch, as the kernels see them.
+pub struct Bindings<'a> {
+    /// `params`.
+    pub params: Params,
+    /// `segments`.
+    pub segments: &'a [SegmentRecord],
+    /// `points`.
+    pub points: &'a [[f32; 4]],
+    /// `explicit_u`.
+    pub explicit_u: &'a [f32],
+    /// `stirling`, row-major 32 × 32.
+    pub stirling: &'a [f32],
+}
+
+/// `positions` and `attributes`, written by the twins.
+pub struct Outputs<'a> {
+    /// `positions`.
+    pub positions: &'a mut [[f32; 4]],
+    /// `attributes` (may be empty when none are requested).
+    pub attributes: &'a mut [VertexAttributes],
+}
+
+fn mix(a: Vec4, b: Vec4, u: f32) -> Vec4 {
+    a * (1.0 - u) + b * u
+}
+
+impl Bindings<'_> {
+    fn point(&self, i: u32) -> Vec4 {
+        Vec4::from_array(self.points[i as usize])
+    }
+
+    fn find_segment(&self, v: u32) -> u32 {
+        let mut lo = 0u32;
+        let mut hi = self.params.segment_count;
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if self.segments[mid as usize].out_offset <= v {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    }
+
+    fn vertex_u(&self, v: u32, k: u32, count: u32) -> f32 {
+        if self.params.flags & FLAG_EXPLICIT_U != 0 {
+            return self.explicit_u[v as usize];
+        }
+        if k + 1 >= count {
+            return 1.0;
+        }
+        k as f32 / (count - 1) as f32
+    }
+}
+
+fn write_vertex(
+    b: &Bindings,
+    out: &mut Outputs,
+    v: u32,
+    seg: &SegmentRecord,
+    u: f32,
+    h: Vec4,
+    h1: Vec4,
+    h2: Vec4,
+) {
+    let x = h.xyz() / h.w;
+    out.positions[v as usize] = x.extend(1.0).to_array();
+    if b.params.attributes == 0 {
+        return;
+    }
+    let s = 1.0 / (seg.t1 - seg.t0);
+    let d1u = (h1.xyz() - x * h1.w) / h.w;
+    let d2u = (h2.xyz() - 2.0 * d1u * h1.w - x * h2.w) / h.w;
+    let d1 = d1u * s;
+    let d2 = d2u * (s * s);
+    let t = seg.t0 * (1.0 - u) + seg.t1 * u;
+    let speed = d1.length();
+    let mut normal = Vec3::ZERO;
+    let mut curvature = 0.0;
+    if speed > 0.0 {
+        let tangent = d1 / speed;
+        if seg.flags & FLAG_3D == 0 {
+            normal = Vec3::new(-tangent.y, tangent.x, 0.0);
+            curvature = (d1.x * d2.y - d1.y * d2.x) / (speed * speed * speed);
+        } else {
+            curvature = d1.cross(d2).length() / (speed * speed * speed);
+            let perp = d2 - d2.dot(tangent) * tangent;
+            if perp.length() > 0.0 {
+                normal = perp.normalize();
+            }
+        }
+    }
+    out.attributes[v as usize] = VertexAttributes {
+        tangent_t: d1.extend(t).to_array(),
+        normal_curvature: normal.extend(curvature).to_array(),
+    };
+}
+
+/// Twin of `de_casteljau` in `shaders/de_casteljau.wgsl`.
+pub fn de_casteljau(b: &Bindings, out: &mut Outputs, v: u32) {
+    if v >= b.params.vertex_count {
+        return;
+    }
+    let seg = b.segments[b.find_segment(v) as usize];
+    let u = b.vertex_u(v, v - seg.out_offset, seg.out_count);
+    let n = seg.degree;
+    let mut w = [Vec4::ZERO; MAX_POINTS as usize];
+    for i in 0..=n {
+        w[i as usize] = b.point(seg.first_point + i);
+    }
+    let nf = n as f32;
+    let mut h1 = Vec4::ZERO;
+    let mut h2 = Vec4::ZERO;
+    for j in 0..=n {
+        let m = n - j;
+        if m == 2 {
+            h2 = nf * (nf - 1.0) * (w[0] - 2.0 * w[1] + w[2]);
+        }
+        if m == 1 {
+            h1 = nf * (w[1] - w[0]);
+        }
+        if m == 0 {
+            break;
+        }
+        for i in 0..m as usize {
+            w[i] = mix(w[i], w[i + 1], u);
+        }
+    }
+    write_vertex(b, out, v, &seg, u, w[0], h1, h2);
+}
+
+fn difference(b: &Bindings, first: u32, i: u32, order: u32) -> Vec4 {
+    let p0 = b.point(first + i);
+    if order == 0 {
+        return p0;
+    }
+    let p1 = b.point(first + i + 1);
+    if order == 1 {
+        return p1 - p0;
+    }
+    b.point(first + i + 2) - 2.0 * p1 + p0
+}
+
+fn nested_sum(b: &Bindings, first: u32, m: u32, order: u32, u: f32) -> Vec4 {
+    let mf = m as f32;
+    if u <= 0.5 {
+        let s = u / (1.0 - u);
+        let mut acc = difference(b, first, m, order);
+        let mut binom = 1.0f32;
+        for k in 0..m {
+            let i = m - 1 - k;
+            binom = binom * (i + 1) as f32 / (m - i) as f32;
+            acc = acc * s + binom * difference(b, first, i, order);
+        }
+        return acc * (1.0 - u).powf(mf);
+    }
+    let s = (1.0 - u) / u;
+    let mut acc = difference(b, first, 0, order);
+    let mut binom = 1.0f32;
+    for i in 1..=m {
+        binom = binom * (m - i + 1) as f32 / i as f32;
+        acc = acc * s + binom * difference(b, first, i, order);
+    }
+    acc * u.powf(mf)
+}
+
+/// Twin of `horner` in `shaders/horner.wgsl`.
+pub fn horner(b: &Bindings, out: &mut Outputs, v: u32) {
+    if v >= b.params.vertex_count {
+        return;
+    }
+    let seg = b.segments[b.find_segment(v) as usize];
+    let u = b.vertex_u(v, v - seg.out_offset, seg.out_count);
+    let n = seg.degree;
+    let nf = n as f32;
+    let h = nested_sum(b, seg.first_point, n, 0, u);
+    let mut h1 = Vec4::ZERO;
+    let mut h2 = Vec4::ZERO;
+    if b.params.attributes != 0 {
+        h1 = nf * nested_sum(b, seg.first_point, n - 1, 1, u);
+        if n >= 2 {
+            h2 = nf * (nf - 1.0) * nested_sum(b, seg.first_point, n - 2, 2, u);
+        }
+    }
+    write_vertex(b, out, v, &seg, u, h, h1, h2);
+}
+
+fn direct(b: &Bindings, first: u32, n: u32, u: f32) -> Vec4 {
+    let mut w = [Vec4::ZERO; MAX_POINTS as usize];
+    for i in 0..=n {
+        w[i as usize] = b.point(first + i);
+    }
+    for j in 1..=n {
+        for i in 0..=(n - j) as usize {
+            w[i] = mix(w[i], w[i + 1], u);
+        }
+    }
+    w[0]
+}
+
+fn write_position(b: &Bindings, out: &mut Outputs, v: u32, seg: &SegmentRecord, u: f32, h: Vec4) {
+    out.positions[v as usize] = (h.xyz() / h.w).extend(1.0).to_array();
+    if b.params.attributes & ATTR_T != 0 {
+        out.attributes[v as usize] = VertexAttributes {
+            tangent_t: [0.0, 0.0, 0.0, seg.t0 * (1.0 - u) + seg.t1 * u],
+            normal_curvature: [0.0; 4],
+        };
+    }
+}
+
+/// Twin of `forward_differencing` in `shaders/forward_differencing.wgsl`.
+pub fn forward_differencing(b: &Bindings, out: &mut Outputs, v: u32) {
+    if v >= b.params.vertex_count {
+        return;
+    }
+    let seg = b.segments[b.find_segment(v) as usize];
+    let k = v - seg.out_offset;
+    let n = seg.degree;
+    let steps = seg.out_count.max(2) - 1;
+    let h = 1.0 / steps as f32;
+    if steps < n {
+        let u = (k as f32 * h).min(1.0);
+        let p = direct(b, seg.first_point, n, u);
+        write_position(b, out, v, &seg, u, p);
+        return;
+    }
+    if k % b.params.chunk != 0 {
+        return;
+    }
+    let walk = (b.params.chunk - 1).min(steps - k);
+    let u0 = k as f32 * h;
+    let nu = n as usize;
+    let mut w = [Vec4::ZERO; MAX_POINTS as usize];
+    let mut e = [Vec4::ZERO; MAX_POINTS as usize];
+    for i in 0..=nu {
+        w[i] = b.point(seg.first_point + i as u32);
+    }
+    let use_right = u0 < 0.5;
+    for j in 0..=nu {
+        if use_right {
+            e[nu - j] = w[nu - j];
+        } else {
+            e[j] = w[0];
+        }
+        for i in 0..nu - j {
+            w[i] = mix(w[i], w[i + 1], u0);
+        }
+    }
+    if !use_right {
+        for i in 0..(nu + 1) / 2 {
+            e.swap(i, nu - i);
+        }
+    }
+    let sigma = if use_right { h / (1.0 - u0) } else { -h / u0 };
+    let mut binom = 1.0f32;
+    let mut sigma_m = 1.0f32;
+    for m in 0..=nu {
+        w[m] = binom * sigma_m * e[0];
+        for i in 0..nu - m {
+            e[i] = e[i + 1] - e[i];
+        }
+        binom = binom * (nu - m) as f32 / (m + 1) as f32;
+        sigma_m *= sigma;
+    }
+    let kmax = n.min(walk) as usize;
+    let mut d = [Vec4::ZERO; MAX_POINTS as usize];
+    for q in 0..=kmax {
+        let mut acc = Vec4::ZERO;
+        for (m, wm) in w.iter().enumerate().take(nu + 1).skip(q) {
+            acc += *wm * b.stirling[m * MAX_POINTS as usize + q];
+        }
+        d[q] = acc;
+    }
+    for s in 0..=walk {
+        write_position(b, out, v + s, &seg, ((k + s) as f32 * h).min(1.0), d[0]);
+        for q in 0..kmax {
+            d[q] += d[q + 1];
+        }
+    }
+}
+
+/// Twin of `fill` in `shaders/fill.wgsl`.
+pub fn fill(b: &Bindings, out: &mut Outputs, v: u32) {
+    if v >= b.params.vertex_count {
+        return;
+    }
+    out.positions[v as usize] = [v as f32, 0.0, 0.0, 1.0];
+}
+
+/// The `stirling` binding's contents.
+pub fn stirling_f32() -> Vec<f32> {
+    let t = stirling_table();
+    (0..MAX_POINTS as usize)
+        .flat_map(|m| (0..MAX_POINTS as usize).map(move |k| t[m][k] as f32))
+        .collect()
+}
+
+/// Run a kernel's twin over every invocation of a batch.
+pub fn run(kernel: Kernel, batch: &Batch) -> ChunkData {
+    let table = stirling_f32();
+    let b = Bindings {
+        params: batch.params,
+        segments: &batch.records,
+        points: &batch.points,
+        explicit_u: &batch.explicit_u,
+        stirling: &table,
+    };
+    let n = batch.params.vertex_count as usize;
+    let mut positions = vec![[0.0f32; 4]; n];
+    let mut attributes =
+        vec![VertexAttributes::default(); if batch.params.attributes != 0 { n } else { 0 }];
+    let mut out = Outputs {
+        positions: &mut positions,
+        attributes: &mut attributes,
+    };
+    let f = match kernel {
+        Kernel::DeCasteljau => de_casteljau,
+        Kernel::Horner => horner,
+        Kernel::ForwardDifferencing => forward_differencing,
+        Kernel::Fill => fill,
+    };
+    for v in 0..n as u32 {
+        f(&b, &mut out, v);
+    }
+    ChunkData {
+        positions,
+        attributes,
+    }
+}

@@ -1,0 +1,339 @@
+//! Reading segment files and writing results: JSON, CSV, little-endian f32 binary, SVG and PNG,
+//! every file written atomically (a temporary file in the same folder, then a rename).
+
+use crate::cpu::curve::{points_from_coords, BezierCurve, Curve, Dim, RationalBezier};
+use crate::cpu::gamma::GammaCubic;
+use crate::cpu::segment::Segment;
+use crate::error::{Error, Result};
+use crate::eval::Tessellation;
+use glam::DVec3;
+use serde::Deserialize;
+use std::io::Write;
+use std::path::Path;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileIn {
+    segments: Vec<SegIn>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SegIn {
+    points: Vec<Vec<f64>>,
+    weights: Option<Vec<f64>>,
+    interval: Option<[f64; 2]>,
+    gamma: Option<[f64; 2]>,
+}
+
+/// Parse a segments document `{"segments": [{"points": [[x, y], …], "weights"?: […],
+/// "interval"?: [t0, t1], "gamma"?: [γ1, γ2]}, …]}`. `path` names the source in errors: syntax
+/// errors give line and column, bad segments their index and what is wrong.
+pub fn parse_segments(text: &str, path: &str) -> Result<Vec<Segment>> {
+    let file: FileIn = serde_json::from_str(text).map_err(|e| Error::Parse {
+        path: path.to_string(),
+        line: e.line(),
+        column: e.column(),
+        reason: e.to_string(),
+    })?;
+    file.segments
+        .into_iter()
+        .enumerate()
+        .map(|(i, s)| segment_from(s).map_err(|e| e.in_segment(i)))
+        .collect()
+}
+
+fn segment_from(s: SegIn) -> Result<Segment> {
+    let (points, dim) = points_from_coords(&s.points)?;
+    let (t0, t1) = s.interval.map_or((0.0, 1.0), |[a, b]| (a, b));
+    if let Some([g1, g2]) = s.gamma {
+        if points.len() != 4 {
+            return Err(Error::InvalidArgument {
+                name: "gamma",
+                reason: format!(
+                    "shape parameters apply to cubics (4 points), this segment has {}",
+                    points.len()
+                ),
+            });
+        }
+        if s.weights.is_some() {
+            return Err(Error::InvalidArgument {
+                name: "gamma",
+                reason: "a γ-cubic is polynomial: give gamma or weights, not both".into(),
+            });
+        }
+        let g = GammaCubic::new([points[0], points[1], points[2], points[3]], g1, g2, dim)?;
+        let c = g.to_bezier()?;
+        return Ok(Segment::Polynomial(c.with_interval(t0, t1)?));
+    }
+    Ok(match s.weights {
+        Some(w) => Segment::Rational(RationalBezier::with_interval_from(points, w, dim, t0, t1)?),
+        None => Segment::Polynomial(BezierCurve::with_interval_from(points, dim, t0, t1)?),
+    })
+}
+
+/// Read and parse a segments file.
+pub fn read_segments(path: &Path) -> Result<Vec<Segment>> {
+    let text = std::fs::read_to_string(path).map_err(|e| io_error(path, e))?;
+    parse_segments(&text, &path.display().to_string())
+}
+
+/// An I/O error naming the file.
+pub fn io_error(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Io {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    }
+}
+
+/// Write `bytes` to `path` atomically: a temporary file beside it, flushed, then renamed. On any
+/// failure the temporary file is removed and `path` is untouched.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .ok_or_else(|| io_error(path, "not a file name"))?;
+    let tmp = dir.join(format!(
+        ".{}.{}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io_error(path, e)
+    })
+}
+
+fn coords(p: DVec3, dim: Dim) -> Vec<f64> {
+    match dim {
+        Dim::Two => vec![p.x, p.y],
+        Dim::Three => vec![p.x, p.y, p.z],
+    }
+}
+
+/// `{"segments": [{"t": […], "points": […], "tangent"?, "normal"?, "curvature"?}]}`.
+pub fn to_json(segments: &[Segment], tess: &Tessellation) -> String {
+    let segs: Vec<serde_json::Value> = segments
+        .iter()
+        .zip(&tess.segments)
+        .map(|(seg, s)| {
+            let dim = seg.dim();
+            let mut m = serde_json::Map::new();
+            m.insert("t".into(), serde_json::json!(s.t));
+            let pts: Vec<Vec<f64>> = s.points.iter().map(|p| coords(*p, dim)).collect();
+            m.insert("points".into(), serde_json::json!(pts));
+            if let Some(v) = &s.tangent {
+                m.insert(
+                    "tangent".into(),
+                    serde_json::json!(v.iter().map(|p| coords(*p, dim)).collect::<Vec<_>>()),
+                );
+            }
+            if let Some(v) = &s.normal {
+                m.insert(
+                    "normal".into(),
+                    serde_json::json!(v.iter().map(|p| coords(*p, dim)).collect::<Vec<_>>()),
+                );
+            }
+            if let Some(v) = &s.curvature {
+                m.insert("curvature".into(), serde_json::json!(v));
+            }
+            serde_json::Value::Object(m)
+        })
+        .collect();
+    let mut out = serde_json::to_string(&serde_json::json!({ "segments": segs }))
+        .expect("finite numbers serialize");
+    out.push('\n');
+    out
+}
+
+/// CSV with a header: `segment,vertex,t,x,y,z[,tx,ty,tz][,nx,ny,nz][,curvature]`.
+pub fn to_csv(tess: &Tessellation) -> String {
+    let first = tess.segments.first();
+    let (tan, nor, cur) = first.map_or((false, false, false), |s| {
+        (
+            s.tangent.is_some(),
+            s.normal.is_some(),
+            s.curvature.is_some(),
+        )
+    });
+    let mut out = String::from("segment,vertex,t,x,y,z");
+    if tan {
+        out.push_str(",tx,ty,tz");
+    }
+    if nor {
+        out.push_str(",nx,ny,nz");
+    }
+    if cur {
+        out.push_str(",curvature");
+    }
+    out.push('\n');
+    for (i, s) in tess.segments.iter().enumerate() {
+        for (k, p) in s.points.iter().enumerate() {
+            out.push_str(&format!("{i},{k},{},{},{},{}", s.t[k], p.x, p.y, p.z));
+            for v in [&s.tangent, &s.normal].into_iter().flatten() {
+                out.push_str(&format!(",{},{},{}", v[k].x, v[k].y, v[k].z));
+            }
+            if let Some(c) = &s.curvature {
+                out.push_str(&format!(",{}", c[k]));
+            }
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// Magic bytes of the binary format.
+pub const BIN_MAGIC: &[u8; 4] = b"CSTL";
+
+/// Binary, little-endian: magic `CSTL`, u32 version 1, u32 segment count, u32 attribute bits
+/// (1 tangent, 2 normal, 4 curvature); then per segment u32 vertex count and u32 dimension (2/3);
+/// then per segment, per vertex, f32 values: t, the position (dimension values), the tangent and
+/// normal when present (dimension values each), the curvature when present.
+pub fn to_bin(segments: &[Segment], tess: &Tessellation) -> Vec<u8> {
+    let mut out = Vec::new();
+    let first = tess.segments.first();
+    let bits = first.map_or(0u32, |s| {
+        u32::from(s.tangent.is_some())
+            | (u32::from(s.normal.is_some()) << 1)
+            | (u32::from(s.curvature.is_some()) << 2)
+    });
+    out.extend_from_slice(BIN_MAGIC);
+    for v in [1u32, tess.segments.len() as u32, bits] {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    for (seg, s) in segments.iter().zip(&tess.segments) {
+        out.extend_from_slice(&(s.points.len() as u32).to_le_bytes());
+        out.extend_from_slice(&(seg.dim().count() as u32).to_le_bytes());
+    }
+    let mut put = |x: f64| out.extend_from_slice(&(x as f32).to_le_bytes());
+    for (seg, s) in segments.iter().zip(&tess.segments) {
+        let dim = seg.dim();
+        for k in 0..s.points.len() {
+            put(s.t[k]);
+            coords(s.points[k], dim).into_iter().for_each(&mut put);
+            for v in [&s.tangent, &s.normal].into_iter().flatten() {
+                coords(v[k], dim).into_iter().for_each(&mut put);
+            }
+            if let Some(c) = &s.curvature {
+                put(c[k]);
+            }
+        }
+    }
+    out
+}
+
+/// Bounding rectangle (min x, min y, max x, max y) of the vertices' x and y.
+pub fn bounds(tess: &Tessellation) -> [f64; 4] {
+    let mut b = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for p in tess.segments.iter().flat_map(|s| &s.points) {
+        b = [b[0].min(p.x), b[1].min(p.y), b[2].max(p.x), b[3].max(p.y)];
+    }
+    if !b[0].is_finite() {
+        return [0.0, 0.0, 1.0, 1.0];
+    }
+    b
+}
+
+/// SVG with one polyline per segment (x and y; 3D curves projected onto z = 0), y pointing up.
+pub fn to_svg(tess: &Tessellation) -> String {
+    let [x0, y0, x1, y1] = bounds(tess);
+    let (w, h) = ((x1 - x0).max(1e-9), (y1 - y0).max(1e-9));
+    let m = 0.05 * w.max(h);
+    let stroke = 0.002 * w.max(h);
+    let mut out = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"{} {} {} {}\" width=\"800\" height=\"{}\">\n<g transform=\"scale(1,-1)\" fill=\"none\" stroke=\"#1f4e9c\" stroke-width=\"{stroke}\">\n",
+        x0 - m,
+        -(y1 + m),
+        w + 2.0 * m,
+        h + 2.0 * m,
+        (800.0 * (h + 2.0 * m) / (w + 2.0 * m)).round().max(1.0)
+    );
+    for s in &tess.segments {
+        out.push_str("<polyline points=\"");
+        for p in &s.points {
+            out.push_str(&format!("{},{} ", p.x, p.y));
+        }
+        out.push_str("\"/>\n");
+    }
+    out.push_str("</g>\n</svg>\n");
+    out
+}
+
+/// Encode an image as PNG bytes.
+pub fn png_bytes(img: &image::RgbaImage) -> Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| Error::Gpu(format!("PNG encoding failed: {e}")))?;
+    Ok(bytes)
+}
+
+/// CPU fallback of the line renderer: anti-aliased 1-pixel polylines on white, same framing as
+/// [`crate::gpu::render::fit_transform`].
+pub fn draw_polylines_cpu(
+    layers: &[(&Tessellation, [f32; 4])],
+    bounds: [f64; 4],
+    width: u32,
+    height: u32,
+) -> image::RgbaImage {
+    let (scale, offset) = crate::gpu::render::fit_transform(bounds, width, height);
+    let to_px = |p: DVec3| {
+        let cx = p.x * scale[0] as f64 + offset[0] as f64;
+        let cy = p.y * scale[1] as f64 + offset[1] as f64;
+        (
+            (cx + 1.0) * 0.5 * width as f64,
+            (1.0 - cy) * 0.5 * height as f64,
+        )
+    };
+    let mut img = image::RgbaImage::from_pixel(width, height, image::Rgba([255, 255, 255, 255]));
+    for (tess, color) in layers {
+        for s in &tess.segments {
+            for w in s.points.windows(2) {
+                let (a, b) = (to_px(w[0]), to_px(w[1]));
+                let (lx, hx) = (
+                    a.0.min(b.0).floor() as i64 - 1,
+                    a.0.max(b.0).ceil() as i64 + 1,
+                );
+                let (ly, hy) = (
+                    a.1.min(b.1).floor() as i64 - 1,
+                    a.1.max(b.1).ceil() as i64 + 1,
+                );
+                for y in ly.max(0)..=hy.min(height as i64 - 1) {
+                    for x in lx.max(0)..=hx.min(width as i64 - 1) {
+                        let q = glam::DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+                        let d = crate::hull::segment_distance(
+                            glam::DVec2::new(a.0, a.1),
+                            glam::DVec2::new(b.0, b.1),
+                            q,
+                        );
+                        let cov = (1.0 - d).clamp(0.0, 1.0) * color[3] as f64;
+                        if cov > 0.0 {
+                            let px = img.get_pixel_mut(x as u32, y as u32);
+                            for c in 0..3 {
+                                let v = px[c] as f64 * (1.0 - cov) + color[c] as f64 * 255.0 * cov;
+                                px[c] = px[c].min(v.round() as u8);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    img
+}

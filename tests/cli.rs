@@ -1,0 +1,482 @@
+//! The `casteljau` command line: output formats, exit codes and every bad input.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn casteljau(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_casteljau"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("casteljau-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn write(name: &str, text: &str) -> PathBuf {
+    let p = tmp(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const SEGMENTS: &str = r#"{"segments": [
+  {"points": [[0, 0], [2, 4]]},
+  {"points": [[0, 0, 0], [1, 2, 3], [2, 0, 1]], "interval": [1, 3]},
+  {"points": [[1, 0], [1, 1], [0, 1]], "weights": [1, 0.7071067811865476, 1]},
+  {"points": [[0, 0], [1, 2], [3, 2], [4, 0]], "gamma": [1.5, 2.5]}
+]}"#;
+
+fn json(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("valid JSON on stdout")
+}
+
+#[test]
+fn eval_samples_on_the_cpu_backend() {
+    let f = write("eval.json", SEGMENTS);
+    let v = json(&casteljau(&[
+        "eval",
+        f.to_str().unwrap(),
+        "--samples",
+        "5",
+        "--backend",
+        "cpu",
+    ]));
+    let segs = v["segments"].as_array().unwrap();
+    assert_eq!(segs.len(), 4);
+    // Segment 0 is the line (0,0)–(2,4): t = 0, .25, …, 1 gives (2t, 4t).
+    let t: Vec<f64> = segs[0]["t"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(t, vec![0.0, 0.25, 0.5, 0.75, 1.0]);
+    let p = &segs[0]["points"][1];
+    assert_eq!((p[0].as_f64().unwrap(), p[1].as_f64().unwrap()), (0.5, 1.0));
+    // Segment 1 is 3D over [1, 3]: three coordinates, t spans the interval.
+    assert_eq!(segs[1]["points"][0].as_array().unwrap().len(), 3);
+    assert_eq!(segs[1]["t"][4].as_f64().unwrap(), 3.0);
+    // Segment 2 is the exact quarter circle.
+    for p in segs[2]["points"].as_array().unwrap() {
+        let (x, y) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+        assert!((x.hypot(y) - 1.0).abs() < 1e-12);
+    }
+    // Segment 3 is a γ-cubic: its end tangent is γ₁(p₁ − p₀) — the second control point is
+    // p₀ + γ₁/3 (p₁ − p₀) = (0.5, 1), so the midpoint of the Bézier form is checked.
+    let mid = &segs[3]["points"][2];
+    let want = (
+        0.125 * 0.0 + 0.375 * 0.5 + 0.375 * (4.0 - 2.5 / 3.0) + 0.125 * 4.0,
+        0.375 * 1.0 + 0.375 * (2.0 * 2.5 / 3.0),
+    );
+    assert!(
+        (mid[0].as_f64().unwrap() - want.0).abs() < 1e-12
+            && (mid[1].as_f64().unwrap() - want.1).abs() < 1e-12,
+        "{mid} vs {want:?}"
+    );
+}
+
+#[test]
+fn eval_explicit_t_and_gpu_agrees_with_cpu() {
+    let f = write(
+        "eval_t.json",
+        r#"{"segments": [{"points": [[0, 0], [1, 2], [3, 1]]}, {"points": [[1, 1], [2, 2]], "weights": [1, 3]}]}"#,
+    );
+    let cpu = json(&casteljau(&[
+        "eval",
+        f.to_str().unwrap(),
+        "--t",
+        "0,0.3,1",
+        "--backend",
+        "cpu",
+    ]));
+    assert_eq!(cpu["segments"][0]["t"].as_array().unwrap().len(), 3);
+    if common::gpu("eval_explicit_t_and_gpu_agrees_with_cpu").is_none() {
+        return;
+    }
+    for method in ["decasteljau", "horner"] {
+        let gpu = json(&casteljau(&[
+            "eval",
+            f.to_str().unwrap(),
+            "--t",
+            "0,0.3,1",
+            "--method",
+            method,
+        ]));
+        for s in 0..2 {
+            for k in 0..3 {
+                for c in 0..2 {
+                    let a = gpu["segments"][s]["points"][k][c].as_f64().unwrap();
+                    let b = cpu["segments"][s]["points"][k][c].as_f64().unwrap();
+                    assert!(
+                        (a - b).abs() < 1e-5,
+                        "{method}: segment {s} vertex {k}: {a} vs {b}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn tessellate_writes_every_format() {
+    let f = write("tess.json", SEGMENTS);
+    let f = f.to_str().unwrap();
+    let csv = tmp("out.csv");
+    let out = casteljau(&[
+        "tessellate",
+        f,
+        "--samples",
+        "4",
+        "--backend",
+        "cpu",
+        "--attributes",
+        "t,tangent,normal,curvature",
+        "-o",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "segment,vertex,t,x,y,z,tx,ty,tz,nx,ny,nz,curvature"
+    );
+    assert_eq!(lines.count(), 16);
+
+    let bin = tmp("out.bin");
+    let out = casteljau(&[
+        "tessellate",
+        f,
+        "--samples",
+        "4",
+        "--backend",
+        "cpu",
+        "--attributes",
+        "curvature",
+        "-o",
+        bin.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let b = std::fs::read(&bin).unwrap();
+    assert_eq!(&b[..4], b"CSTL");
+    let u = |i: usize| u32::from_le_bytes(b[i..i + 4].try_into().unwrap());
+    assert_eq!(
+        (u(4), u(8), u(12)),
+        (1, 4, 4),
+        "version, segments, attribute bits (curvature)"
+    );
+    let dims: Vec<u32> = (0..4).map(|s| u(20 + 8 * s)).collect();
+    assert_eq!(dims, vec![2, 3, 2, 2]);
+    // Per vertex: t, position (dim floats), curvature.
+    let floats: usize = dims.iter().map(|d| 4 * (1 + *d as usize + 1)).sum();
+    assert_eq!(b.len(), 16 + 8 * 4 + 4 * floats);
+    let f32_at = |i: usize| f32::from_le_bytes(b[i..i + 4].try_into().unwrap());
+    let first = 16 + 32;
+    assert_eq!(
+        (f32_at(first), f32_at(first + 4), f32_at(first + 8)),
+        (0.0, 0.0, 0.0)
+    );
+    assert_eq!(
+        f32_at(first + 16 + 4),
+        2.0 / 3.0,
+        "second vertex x of the line"
+    );
+
+    let svg = tmp("out.svg");
+    let out = casteljau(&[
+        "tessellate",
+        f,
+        "--samples",
+        "8",
+        "--backend",
+        "cpu",
+        "-o",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let s = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        s.starts_with("<svg") && s.matches("<polyline").count() == 4,
+        "{s}"
+    );
+
+    let v = json(&casteljau(&[
+        "tessellate",
+        f,
+        "--samples",
+        "3",
+        "--backend",
+        "cpu",
+        "--attributes",
+        "tangent",
+    ]));
+    assert!(v["segments"][0]["tangent"].is_array() && v["segments"][0].get("normal").is_none());
+}
+
+fn fails(args: &[&str], needle: &str) {
+    let out = casteljau(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?} should exit 2: {err}");
+    assert!(
+        err.contains(needle),
+        "{args:?}: stderr should mention {needle:?}: {err}"
+    );
+    assert!(out.stdout.is_empty(), "nothing on stdout on error");
+}
+
+#[test]
+fn bad_inputs_name_the_problem_and_write_nothing() {
+    let bad_json = write(
+        "bad.json",
+        "{\"segments\": [\n  {\"points\": [[0, 0], [1, 1]],}\n]}",
+    );
+    fails(
+        &[
+            "eval",
+            bad_json.to_str().unwrap(),
+            "--samples",
+            "3",
+            "--backend",
+            "cpu",
+        ],
+        "bad.json:2:",
+    );
+    let one_point = write(
+        "one.json",
+        r#"{"segments": [{"points": [[0, 0], [1, 1]]}, {"points": [[0, 0]]}]}"#,
+    );
+    fails(
+        &[
+            "eval",
+            one_point.to_str().unwrap(),
+            "--samples",
+            "3",
+            "--backend",
+            "cpu",
+        ],
+        "segment 1: a Bézier curve needs at least 2 control points",
+    );
+    let mixed = write(
+        "mixed.json",
+        r#"{"segments": [{"points": [[0, 0], [1, 1, 1]]}]}"#,
+    );
+    fails(
+        &[
+            "eval",
+            mixed.to_str().unwrap(),
+            "--samples",
+            "3",
+            "--backend",
+            "cpu",
+        ],
+        "segment 0: control point 1 has 3 coordinates",
+    );
+    let root = write(
+        "root.json",
+        r#"{"segments": [{"points": [[0, 0], [1, 1]], "weights": [1, -1]}]}"#,
+    );
+    fails(
+        &[
+            "eval",
+            root.to_str().unwrap(),
+            "--samples",
+            "3",
+            "--backend",
+            "cpu",
+        ],
+        "vanishes at t ≈ 0.5",
+    );
+    let gamma = write(
+        "gamma.json",
+        r#"{"segments": [{"points": [[0, 0], [1, 1], [2, 0]], "gamma": [1, 1]}]}"#,
+    );
+    fails(
+        &[
+            "eval",
+            gamma.to_str().unwrap(),
+            "--samples",
+            "3",
+            "--backend",
+            "cpu",
+        ],
+        "cubics",
+    );
+    let unknown = write(
+        "unknown.json",
+        r#"{"segments": [{"points": [[0, 0], [1, 1]], "weight": [1, 1]}]}"#,
+    );
+    fails(
+        &[
+            "eval",
+            unknown.to_str().unwrap(),
+            "--samples",
+            "3",
+            "--backend",
+            "cpu",
+        ],
+        "unknown field",
+    );
+    let high = format!(
+        r#"{{"segments": [{{"points": [{}]}}]}}"#,
+        vec!["[0, 0]"; 33].join(",")
+    );
+    let high = write("high.json", &high);
+    fails(
+        &[
+            "eval",
+            high.to_str().unwrap(),
+            "--samples",
+            "3",
+            "--backend",
+            "cpu",
+        ],
+        "degree 32 exceeds",
+    );
+
+    let good = write("good.json", SEGMENTS);
+    let g = good.to_str().unwrap();
+    fails(
+        &["eval", g, "--samples", "1", "--backend", "cpu"],
+        "at least 2 samples",
+    );
+    fails(
+        &["eval", g, "--t", "0.5,2", "--backend", "cpu"],
+        "segment 0: invalid t: t = 2 lies outside",
+    );
+    fails(
+        &[
+            "eval",
+            g,
+            "--t",
+            "0.5",
+            "--method",
+            "forward",
+            "--backend",
+            "cpu",
+        ],
+        "uniform steps",
+    );
+    fails(
+        &[
+            "tessellate",
+            g,
+            "--samples",
+            "3",
+            "--method",
+            "forward",
+            "--attributes",
+            "normal",
+            "--backend",
+            "cpu",
+        ],
+        "positions and t only",
+    );
+    fails(
+        &[
+            "tessellate",
+            g,
+            "--samples",
+            "3",
+            "--attributes",
+            "speed",
+            "--backend",
+            "cpu",
+        ],
+        "unknown attribute",
+    );
+    fails(
+        &["eval", "/nonexistent/segments.json", "--samples", "3"],
+        "/nonexistent/segments.json",
+    );
+
+    // An existing output survives a failed run, and no temporary file is left behind.
+    let out = tmp("kept.json");
+    std::fs::write(&out, "previous").unwrap();
+    fails(
+        &[
+            "tessellate",
+            one_point.to_str().unwrap(),
+            "--samples",
+            "3",
+            "--backend",
+            "cpu",
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        "segment 1",
+    );
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "previous");
+    fails(
+        &[
+            "tessellate",
+            g,
+            "--samples",
+            "3",
+            "--backend",
+            "cpu",
+            "-o",
+            tmp("x.png").to_str().unwrap(),
+        ],
+        "unknown extension .png",
+    );
+    assert!(!tmp("x.png").exists());
+    let leftovers: Vec<_> = std::fs::read_dir(out.parent().unwrap())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+}
+
+fn check_png(path: &Path) {
+    let img = image::open(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .to_rgba8();
+    assert_eq!(img.dimensions(), (1200, 900));
+    let dark = img
+        .pixels()
+        .filter(|p| p[0] < 128 || p[1] < 128 || p[2] < 128)
+        .count();
+    assert!(dark > 2000, "{}: only {dark} drawn pixels", path.display());
+}
+
+#[test]
+fn demo_writes_png_and_svg() {
+    let dir = tmp("demo-cpu");
+    let out = casteljau(&["demo", "-o", dir.to_str().unwrap(), "--backend", "cpu"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    check_png(&dir.join("demo.png"));
+    assert!(std::fs::read_to_string(dir.join("demo.svg"))
+        .unwrap()
+        .contains("<polyline"));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("wrote"));
+    if common::gpu("demo_writes_png_and_svg").is_none() {
+        return;
+    }
+    let dir = tmp("demo-gpu");
+    let out = casteljau(&["demo", "-o", dir.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    check_png(&dir.join("demo.png"));
+}

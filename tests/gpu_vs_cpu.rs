@@ -1,0 +1,291 @@
+//! Every GPU kernel against the f64 reference and against its f32 CPU twin, on lavapipe or
+//! whatever adapter the machine has.
+
+mod common;
+
+use casteljau::gpu::{plan, twin, Engine, EngineOptions, Kernel};
+use casteljau::random::{random_segments, RandomSpec};
+use casteljau::{eval::error_scale, evaluate_cpu, AttributeSet, Curve, Method, Request, Segment};
+
+const SAMPLES: u32 = 33;
+
+fn spec(count: usize, seed: u64) -> RandomSpec {
+    let mut s = RandomSpec::default();
+    s.count = count;
+    s.seed = seed;
+    s
+}
+
+/// Largest error of each segment relative to its error scale.
+fn relative_errors(
+    segs: &[Segment],
+    got: &casteljau::Tessellation,
+    want: &casteljau::Tessellation,
+) -> Vec<f64> {
+    segs.iter()
+        .zip(got.segments.iter().zip(&want.segments))
+        .map(|(s, (g, w))| {
+            assert_eq!(g.points.len(), w.points.len());
+            let e = g
+                .points
+                .iter()
+                .zip(&w.points)
+                .map(|(a, b)| (*a - *b).length())
+                .fold(0.0, f64::max);
+            e / error_scale(s)
+        })
+        .collect()
+}
+
+fn report(name: &str, segs: &[Segment], errs: &[f64]) {
+    for (lo, hi) in [(1, 3), (4, 7), (8, 15), (16, 31)] {
+        let worst = segs
+            .iter()
+            .zip(errs)
+            .filter(|(s, _)| (lo..=hi).contains(&s.degree()))
+            .map(|(_, e)| *e)
+            .fold(0.0, f64::max);
+        eprintln!("{name:>16} degree {lo:>2}-{hi:<2}: worst relative error {worst:.3e}");
+    }
+}
+
+#[test]
+fn kernels_match_the_f64_reference() {
+    let Some(ctx) = common::gpu("kernels_match_the_f64_reference") else {
+        return;
+    };
+    let engine = Engine::new(&ctx.device).unwrap();
+    let segs = random_segments(&spec(10_000, 7));
+    for samples in [SAMPLES, 129] {
+        check_methods(&ctx, &engine, &segs, samples);
+    }
+}
+
+fn check_methods(
+    ctx: &casteljau::gpu::GpuContext,
+    engine: &Engine,
+    segs: &[Segment],
+    samples: u32,
+) {
+    eprintln!("{} segments, {samples} samples each:", segs.len());
+    let reference = evaluate_cpu(segs, &Request::uniform(samples)).unwrap();
+    for method in Method::ALL {
+        let request = Request::uniform(samples).method(method);
+        let got = engine
+            .evaluate(&ctx.device, &ctx.queue, &segs, &request)
+            .unwrap();
+        let errs = relative_errors(&segs, &got, &reference);
+        report(method.name(), &segs, &errs);
+        let (worst, i) = errs
+            .iter()
+            .enumerate()
+            .map(|(i, e)| (*e, i))
+            .fold((0.0, 0), |a, b| if b.0 > a.0 { b } else { a });
+        let bound = casteljau::eval::documented_bound(method, &segs[i], samples, request.chunk);
+        for (i, (e, s)) in errs.iter().zip(segs).enumerate() {
+            let bound = casteljau::eval::documented_bound(method, s, samples, request.chunk);
+            assert!(
+                *e <= bound,
+                "{}: segment {i} (degree {}) has relative error {e:e} > bound {bound:e}",
+                method.name(),
+                s.degree()
+            );
+        }
+        eprintln!(
+            "{}: worst {worst:.3e} at segment {i} (its bound {bound:.3e})",
+            method.name()
+        );
+    }
+}
+
+#[test]
+fn kernels_match_their_cpu_twins() {
+    let Some(ctx) = common::gpu("kernels_match_their_cpu_twins") else {
+        return;
+    };
+    let engine = Engine::new(&ctx.device).unwrap();
+    let segs = random_segments(&spec(500, 11));
+    for method in Method::ALL {
+        let attributes = if method.is_forward() {
+            AttributeSet::NONE
+        } else {
+            AttributeSet::ALL
+        };
+        let request = Request::uniform(SAMPLES)
+            .method(method)
+            .attributes(attributes);
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        let out = engine
+            .record(&ctx.device, &mut encoder, &segs, &request)
+            .unwrap();
+        ctx.queue.submit([encoder.finish()]);
+        let data = engine.read_back(&ctx.device, &ctx.queue, &out).unwrap();
+        let batches = plan(&segs, &request, engine.max_binding_bytes()).unwrap();
+        assert_eq!(batches.len(), data.len());
+        let mut worst = 0.0f64;
+        for (b, d) in batches.iter().zip(&data) {
+            let t = twin::run(Kernel::for_method(method), b);
+            for (r, seg) in b.records.iter().zip(&segs[b.segments.clone()]) {
+                let scale = error_scale(seg) as f32;
+                for v in r.out_offset..r.out_offset + r.out_count {
+                    let (g, c) = (d.positions[v as usize], t.positions[v as usize]);
+                    let e = (0..3).map(|k| (g[k] - c[k]).abs()).fold(0.0, f32::max) / scale;
+                    worst = worst.max(e as f64);
+                }
+            }
+        }
+        eprintln!(
+            "{}: GPU vs twin worst relative difference {worst:.3e}",
+            method.name()
+        );
+        let limit = if method.is_forward() { 1e-3 } else { 1e-5 };
+        assert!(
+            worst <= limit,
+            "{}: GPU and CPU twin differ by {worst:e}",
+            method.name()
+        );
+    }
+}
+
+#[test]
+fn attributes_match_the_reference() {
+    let Some(ctx) = common::gpu("attributes_match_the_reference") else {
+        return;
+    };
+    let engine = Engine::new(&ctx.device).unwrap();
+    let mut s = spec(2000, 5);
+    s.max_degree = 7;
+    let segs = random_segments(&s);
+    let request = Request::uniform(17).attributes(AttributeSet::ALL);
+    let want = evaluate_cpu(&segs, &request).unwrap();
+    for method in [Method::DeCasteljau, Method::Horner] {
+        let got = engine
+            .evaluate(
+                &ctx.device,
+                &ctx.queue,
+                &segs,
+                &request.clone().method(method),
+            )
+            .unwrap();
+        let mut worst_tangent = 0.0f64;
+        let mut worst_normal = 0.0f64;
+        for (i, (g, w)) in got.segments.iter().zip(&want.segments).enumerate() {
+            assert_eq!(g.t, w.t);
+            let (gt, wt) = (g.tangent.as_ref().unwrap(), w.tangent.as_ref().unwrap());
+            let speed = wt.iter().map(|v| v.length()).fold(0.0, f64::max);
+            for (a, b) in gt.iter().zip(wt) {
+                worst_tangent = worst_tangent.max((*a - *b).length() / speed);
+            }
+            let (gn, wn) = (g.normal.as_ref().unwrap(), w.normal.as_ref().unwrap());
+            let (gk, wk) = (g.curvature.as_ref().unwrap(), w.curvature.as_ref().unwrap());
+            for k in 0..gn.len() {
+                // Normals and curvature are ill-conditioned where the speed nearly vanishes.
+                if wt[k].length() > 1e-2 * speed {
+                    // In 3D the principal normal is undefined where the curve is straight.
+                    let straight = wk[k].abs() * error_scale(&segs[i]) < 1e-2;
+                    if !(straight && segs[i].dim() == casteljau::Dim::Three) {
+                        worst_normal = worst_normal.max((gn[k] - wn[k]).length());
+                    }
+                    let tol = 1e-2 * wk[k].abs().max(1.0 / error_scale(&segs[i]));
+                    assert!(
+                        (gk[k] - wk[k]).abs() <= tol,
+                        "{}: segment {i} vertex {k}: curvature {} vs {}",
+                        method.name(),
+                        gk[k],
+                        wk[k]
+                    );
+                }
+            }
+        }
+        eprintln!("{}: tangent worst {worst_tangent:.3e} (relative to max speed), unit normal worst {worst_normal:.3e}", method.name());
+        assert!(
+            worst_tangent < 1e-3,
+            "{}: tangent error {worst_tangent}",
+            method.name()
+        );
+        assert!(
+            worst_normal < 1e-2,
+            "{}: normal error {worst_normal}",
+            method.name()
+        );
+    }
+}
+
+#[test]
+fn forced_chunks_give_the_same_vertices() {
+    let Some(ctx) = common::gpu("forced_chunks_give_the_same_vertices") else {
+        return;
+    };
+    let segs = random_segments(&spec(3000, 3));
+    let request = Request::uniform(20).attributes(AttributeSet::ALL);
+    let whole = Engine::new(&ctx.device).unwrap();
+    let small = Engine::with_options(
+        &ctx.device,
+        EngineOptions::default().max_binding_bytes(64 * 1024),
+    )
+    .unwrap();
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    let out = small
+        .record(&ctx.device, &mut encoder, &segs, &request)
+        .unwrap();
+    ctx.queue.submit([encoder.finish()]);
+    assert!(
+        out.chunks.len() > 5,
+        "64 KiB bindings should split 3000 × 20 vertices, got {} chunks",
+        out.chunks.len()
+    );
+    let a = whole
+        .evaluate(&ctx.device, &ctx.queue, &segs, &request)
+        .unwrap();
+    let b = small
+        .evaluate(&ctx.device, &ctx.queue, &segs, &request)
+        .unwrap();
+    assert_eq!(a, b, "chunked output differs");
+    assert_eq!(b.segments.len(), segs.len());
+}
+
+#[test]
+fn explicit_parameters_and_segment_errors() {
+    let Some(ctx) = common::gpu("explicit_parameters_and_segment_errors") else {
+        return;
+    };
+    let engine = Engine::new(&ctx.device).unwrap();
+    let mut s = spec(300, 9);
+    s.intervals = false;
+    let segs = random_segments(&s);
+    let ts = vec![0.0, 0.1, 0.25, 0.5, 0.9, 1.0];
+    for method in [Method::DeCasteljau, Method::Horner] {
+        let request = Request::params(ts.clone()).method(method);
+        let got = engine
+            .evaluate(&ctx.device, &ctx.queue, &segs, &request)
+            .unwrap();
+        for (seg, g) in segs.iter().zip(&got.segments) {
+            for (t, p) in ts.iter().zip(&g.points) {
+                let e = (*p - seg.eval(*t)).length() / error_scale(seg);
+                assert!(e < 1e-5, "{}: t={t}: error {e}", method.name());
+            }
+        }
+    }
+    // Forward differencing cannot take explicit parameters; a t outside an interval names it.
+    let e = engine
+        .evaluate(
+            &ctx.device,
+            &ctx.queue,
+            &segs,
+            &Request::params(ts).method(Method::ForwardChunked),
+        )
+        .unwrap_err();
+    assert!(e.to_string().contains("uniform steps"), "{e}");
+    let e = engine
+        .evaluate(
+            &ctx.device,
+            &ctx.queue,
+            &segs,
+            &Request::params(vec![0.5, 1.5]),
+        )
+        .unwrap_err();
+    assert!(
+        e.to_string().contains("segment 0") && e.to_string().contains("1.5"),
+        "{e}"
+    );
+}

@@ -1,0 +1,154 @@
+//! Shader checks that need no GPU: every kernel validates with naga, and the WGSL structs match
+//! their Rust twins in size and field offsets.
+
+use casteljau::gpu::{shaders, Kernel, Params, SegmentRecord, VertexAttributes};
+use std::mem::{offset_of, size_of};
+
+fn module(kernel: Kernel) -> naga::Module {
+    let src = shaders::source(kernel);
+    naga::front::wgsl::parse_str(&src)
+        .unwrap_or_else(|e| panic!("{}: {}", kernel.entry_point(), e.emit_to_string(&src)))
+}
+
+#[test]
+fn every_kernel_validates_with_naga() {
+    for kernel in Kernel::ALL {
+        let m = module(kernel);
+        naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::all(),
+        )
+        .validate(&m)
+        .unwrap_or_else(|e| panic!("{} does not validate: {e:?}", kernel.entry_point()));
+        let entries: Vec<&str> = m.entry_points.iter().map(|e| e.name.as_str()).collect();
+        assert_eq!(
+            entries,
+            vec![kernel.entry_point()],
+            "one entry point per file, named like the kernel"
+        );
+        assert_eq!(m.entry_points[0].workgroup_size, [64, 1, 1]);
+    }
+}
+
+fn wgsl_struct(m: &naga::Module, name: &str) -> (u32, Vec<(String, u32)>) {
+    for (_, ty) in m.types.iter() {
+        if ty.name.as_deref() == Some(name) {
+            if let naga::TypeInner::Struct { members, span } = &ty.inner {
+                return (
+                    *span,
+                    members
+                        .iter()
+                        .map(|mem| (mem.name.clone().unwrap_or_default(), mem.offset))
+                        .collect(),
+                );
+            }
+        }
+    }
+    panic!("struct {name} not found in the WGSL");
+}
+
+#[test]
+fn rust_twins_match_the_wgsl_layout() {
+    let m = module(Kernel::DeCasteljau);
+    let (size, fields) = wgsl_struct(&m, "Segment");
+    assert_eq!(size as usize, size_of::<SegmentRecord>(), "Segment size");
+    let rust = [
+        ("first_point", offset_of!(SegmentRecord, first_point)),
+        ("degree", offset_of!(SegmentRecord, degree)),
+        ("out_offset", offset_of!(SegmentRecord, out_offset)),
+        ("out_count", offset_of!(SegmentRecord, out_count)),
+        ("t0", offset_of!(SegmentRecord, t0)),
+        ("t1", offset_of!(SegmentRecord, t1)),
+        ("flags", offset_of!(SegmentRecord, flags)),
+        ("_pad", offset_of!(SegmentRecord, _pad)),
+    ];
+    assert_eq!(
+        fields,
+        rust.iter()
+            .map(|(n, o)| (n.to_string(), *o as u32))
+            .collect::<Vec<_>>()
+    );
+
+    let (size, fields) = wgsl_struct(&m, "Params");
+    assert_eq!(size as usize, size_of::<Params>(), "Params size");
+    let rust = [
+        ("segment_count", offset_of!(Params, segment_count)),
+        ("vertex_count", offset_of!(Params, vertex_count)),
+        ("attributes", offset_of!(Params, attributes)),
+        ("chunk", offset_of!(Params, chunk)),
+        ("row_stride", offset_of!(Params, row_stride)),
+        ("flags", offset_of!(Params, flags)),
+        ("_pad0", offset_of!(Params, _pad0)),
+        ("_pad1", offset_of!(Params, _pad1)),
+    ];
+    assert_eq!(
+        fields,
+        rust.iter()
+            .map(|(n, o)| (n.to_string(), *o as u32))
+            .collect::<Vec<_>>()
+    );
+
+    let (size, fields) = wgsl_struct(&m, "Attributes");
+    assert_eq!(
+        size as usize,
+        size_of::<VertexAttributes>(),
+        "Attributes size"
+    );
+    let rust = [
+        ("tangent_t", offset_of!(VertexAttributes, tangent_t)),
+        (
+            "normal_curvature",
+            offset_of!(VertexAttributes, normal_curvature),
+        ),
+    ];
+    assert_eq!(
+        fields,
+        rust.iter()
+            .map(|(n, o)| (n.to_string(), *o as u32))
+            .collect::<Vec<_>>()
+    );
+}
+
+#[test]
+fn wgsl_constants_match_rust() {
+    let src = shaders::SHARED;
+    for (name, value) in [
+        ("MAX_POINTS", casteljau::gpu::MAX_POINTS),
+        ("ATTR_T", casteljau::gpu::ATTR_T),
+        ("ATTR_TANGENT", casteljau::gpu::ATTR_TANGENT),
+        ("ATTR_NORMAL", casteljau::gpu::ATTR_NORMAL),
+        ("ATTR_CURVATURE", casteljau::gpu::ATTR_CURVATURE),
+        ("FLAG_3D", casteljau::gpu::FLAG_3D),
+        ("FLAG_EXPLICIT_U", casteljau::gpu::FLAG_EXPLICIT_U),
+    ] {
+        let line = format!("const {name}: u32 = {value}u;");
+        assert!(src.contains(&line), "shared.wgsl should contain `{line}`");
+    }
+}
+
+#[test]
+fn line_render_shader_validates() {
+    let src = include_str!("../shaders/render_lines.wgsl");
+    let m =
+        naga::front::wgsl::parse_str(src).unwrap_or_else(|e| panic!("{}", e.emit_to_string(src)));
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all(),
+    )
+    .validate(&m)
+    .expect("render_lines.wgsl validates");
+    let (size, fields) = wgsl_struct(&m, "LineUniforms");
+    use casteljau::gpu::render::LineUniforms;
+    assert_eq!(size as usize, size_of::<LineUniforms>());
+    let rust = [
+        ("scale", offset_of!(LineUniforms, scale)),
+        ("offset", offset_of!(LineUniforms, offset)),
+        ("color", offset_of!(LineUniforms, color)),
+    ];
+    assert_eq!(
+        fields,
+        rust.iter()
+            .map(|(n, o)| (n.to_string(), *o as u32))
+            .collect::<Vec<_>>()
+    );
+}
