@@ -72,10 +72,10 @@ fn check_methods(
     for method in Method::ALL {
         let request = Request::uniform(samples).method(method);
         let got = engine
-            .evaluate(&ctx.device, &ctx.queue, &segs, &request)
+            .evaluate(&ctx.device, &ctx.queue, segs, &request)
             .unwrap();
-        let errs = relative_errors(&segs, &got, &reference);
-        report(method.name(), &segs, &errs);
+        let errs = relative_errors(segs, &got, &reference);
+        report(method.name(), segs, &errs);
         let (worst, i) = errs
             .iter()
             .enumerate()
