@@ -83,6 +83,40 @@ fn vertex_u(v: u32, k: u32, count: u32) -> f32 {
     return f32(k) / f32(count - 1u);
 }
 
+// Homogeneous point and its first two u-derivatives at u, by de Casteljau (textbook §2.3,
+// eq. 2.4): H″ = n(n−1)Δ²P₀ⁿ⁻² and H′ = nΔP₀ⁿ⁻¹ come from the second-to-last levels.
+struct Jet {
+    h: vec4<f32>,
+    h1: vec4<f32>,
+    h2: vec4<f32>,
+}
+
+fn jet(first: u32, n: u32, u: f32) -> Jet {
+    var w: array<vec4<f32>, MAX_POINTS>;
+    for (var i = 0u; i <= n; i++) {
+        w[i] = points[first + i];
+    }
+    let nf = f32(n);
+    var h1 = vec4<f32>(0.0);
+    var h2 = vec4<f32>(0.0);
+    for (var j = 0u; j <= n; j++) {
+        let m = n - j;
+        if (m == 2u) {
+            h2 = nf * (nf - 1.0) * (w[0] - 2.0 * w[1] + w[2]);
+        }
+        if (m == 1u) {
+            h1 = nf * (w[1] - w[0]);
+        }
+        if (m == 0u) {
+            break;
+        }
+        for (var i = 0u; i < m; i++) {
+            w[i] = mix(w[i], w[i + 1u], u);
+        }
+    }
+    return Jet(w[0], h1, h2);
+}
+
 // Write vertex v from the homogeneous value h and its u-derivatives h1, h2.
 fn write_vertex(v: u32, seg: Segment, u: f32, h: vec4<f32>, h1: vec4<f32>, h2: vec4<f32>) {
     let x = h.xyz / h.w;

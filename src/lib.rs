@@ -40,3 +40,4 @@ pub use eval::{evaluate_cpu, AttributeSet, Request, Sampling, SegmentSamples, Te
 pub mod demo;
 pub mod io;
 pub mod random;
+pub mod tolerance;

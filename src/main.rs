@@ -2,6 +2,8 @@
 
 use casteljau::gpu::{render::LineRenderer, Engine, GpuContext};
 use casteljau::io;
+use casteljau::tolerance::AdaptiveEngine;
+use casteljau::tolerance::{flatten_cpu, CapPolicy, FlattenOptions};
 use casteljau::{
     evaluate_cpu, AttributeSet, Error, Method, Request, Sampling, Segment, Tessellation,
 };
@@ -87,8 +89,22 @@ enum Command {
         #[command(flatten)]
         common: Common,
         /// Vertices per segment, both ends included.
+        #[arg(
+            long,
+            conflicts_with = "tolerance",
+            required_unless_present = "tolerance"
+        )]
+        samples: Option<u32>,
+        /// Adaptive tessellation: largest distance from the curve to the polyline, in the curves'
+        /// units (guaranteed; methods decasteljau only).
+        #[arg(long, allow_hyphen_values = true)]
+        tolerance: Option<f64>,
+        /// With --tolerance: most vertices per segment piece.
+        #[arg(long, default_value_t = casteljau::tolerance::DEFAULT_CAP)]
+        max_vertices: u32,
+        /// With --tolerance: return capped segments (listed on stderr) instead of failing.
         #[arg(long)]
-        samples: u32,
+        allow_capped: bool,
         /// Per-vertex attributes: comma-separated t, tangent, normal, curvature.
         #[arg(long, default_value = "")]
         attributes: String,
@@ -132,6 +148,29 @@ fn compute(
     }
 }
 
+fn flatten(
+    segments: &[Segment],
+    options: &FlattenOptions,
+    backend: Backend,
+) -> Result<Tessellation, Error> {
+    options.validate()?;
+    let (tess, capped) = match backend {
+        Backend::Cpu => flatten_cpu(segments, options)?,
+        Backend::Gpu => {
+            let ctx = GpuContext::headless()?;
+            eprintln!("adapter: {}", ctx.describe());
+            AdaptiveEngine::new(&ctx.device)?.flatten(&ctx.device, &ctx.queue, segments, options)?
+        }
+    };
+    for i in capped {
+        eprintln!(
+            "warning: segment {i}: capped at {} vertices; it may exceed the tolerance",
+            options.cap
+        );
+    }
+    Ok(tess)
+}
+
 fn emit(output: Option<&Path>, bytes: &[u8]) -> Result<(), Error> {
     match output {
         Some(p) => io::write_atomic(p, bytes),
@@ -166,13 +205,17 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::Tessellate {
             common,
             samples,
+            tolerance,
+            max_vertices,
+            allow_capped,
             attributes,
         } => {
             let segments = io::read_segments(&common.file)?;
-            let request = Request::uniform(samples)
+            let attributes = AttributeSet::parse(&attributes)?;
+            let request = Request::uniform(samples.unwrap_or(2))
                 .method(common.method.into())
                 .chunk(common.chunk)
-                .attributes(AttributeSet::parse(&attributes)?);
+                .attributes(attributes);
             let ext = common
                 .output
                 .as_ref()
@@ -186,7 +229,27 @@ fn run(cli: Cli) -> Result<(), Error> {
                     });
                 }
             }
-            let tess = compute(&segments, &request, common.backend)?;
+            let tess = match tolerance {
+                Some(tol) => {
+                    if common.method != MethodArg::Decasteljau {
+                        return Err(Error::InvalidArgument {
+                            name: "method",
+                            reason: "adaptive tessellation (--tolerance) evaluates by de Casteljau"
+                                .into(),
+                        });
+                    }
+                    let options = FlattenOptions::tolerance(tol)
+                        .cap(max_vertices)
+                        .on_cap(if allow_capped {
+                            CapPolicy::Warn
+                        } else {
+                            CapPolicy::Error
+                        })
+                        .attributes(attributes);
+                    flatten(&segments, &options, common.backend)?
+                }
+                None => compute(&segments, &request, common.backend)?,
+            };
             let bytes = match ext.as_deref() {
                 Some("csv") => io::to_csv(&tess).into_bytes(),
                 Some("bin") => io::to_bin(&segments, &tess),

@@ -480,3 +480,99 @@ fn demo_writes_png_and_svg() {
     );
     check_png(&dir.join("demo.png"));
 }
+
+#[test]
+fn tessellate_to_a_tolerance() {
+    let f = write("tol.json", SEGMENTS);
+    let f = f.to_str().unwrap();
+    let v = json(&casteljau(&[
+        "tessellate",
+        f,
+        "--tolerance",
+        "0.001",
+        "--backend",
+        "cpu",
+    ]));
+    let segs = v["segments"].as_array().unwrap();
+    assert_eq!(segs.len(), 4);
+    // The line needs one chord; the quarter circle stays within 0.001 of radius 1.
+    assert_eq!(segs[0]["points"].as_array().unwrap().len(), 2);
+    let pts = segs[2]["points"].as_array().unwrap();
+    assert!(pts.len() > 10);
+    for w in pts.windows(2) {
+        let (a, b) = (
+            (w[0][0].as_f64().unwrap(), w[0][1].as_f64().unwrap()),
+            (w[1][0].as_f64().unwrap(), w[1][1].as_f64().unwrap()),
+        );
+        let mid = ((a.0 + b.0) / 2.0, (a.1 + b.1) / 2.0);
+        assert!(
+            1.0 - mid.0.hypot(mid.1) <= 0.001,
+            "chord midpoint {mid:?} too far inside the circle"
+        );
+    }
+    fails(
+        &["tessellate", f, "--tolerance", "0", "--backend", "cpu"],
+        "tolerance",
+    );
+    fails(
+        &["tessellate", f, "--tolerance", "-1", "--backend", "cpu"],
+        "tolerance",
+    );
+    fails(
+        &[
+            "tessellate",
+            f,
+            "--tolerance",
+            "0.25",
+            "--samples",
+            "4",
+            "--backend",
+            "cpu",
+        ],
+        "cannot be used with",
+    );
+    fails(
+        &[
+            "tessellate",
+            f,
+            "--tolerance",
+            "1e-6",
+            "--max-vertices",
+            "8",
+            "--backend",
+            "cpu",
+        ],
+        "segment 1",
+    );
+    let out = casteljau(&[
+        "tessellate",
+        f,
+        "--tolerance",
+        "1e-6",
+        "--max-vertices",
+        "8",
+        "--allow-capped",
+        "--backend",
+        "cpu",
+    ]);
+    assert!(
+        out.status.success() && String::from_utf8_lossy(&out.stderr).contains("warning: segment 1")
+    );
+    fails(
+        &[
+            "tessellate",
+            f,
+            "--tolerance",
+            "0.25",
+            "--method",
+            "horner",
+            "--backend",
+            "cpu",
+        ],
+        "de Casteljau",
+    );
+    if common::gpu("tessellate_to_a_tolerance").is_some() {
+        let gpu = json(&casteljau(&["tessellate", f, "--tolerance", "0.001"]));
+        assert_eq!(gpu["segments"].as_array().unwrap().len(), 4);
+    }
+}

@@ -1,7 +1,10 @@
 //! Shader checks that need no GPU: every kernel validates with naga, and the WGSL structs match
 //! their Rust twins in size and field offsets.
 
-use casteljau::gpu::{shaders, Kernel, Params, SegmentRecord, VertexAttributes};
+use casteljau::gpu::{
+    shaders, AdaptiveParams, DrawArgs, Kernel, Params, Piece, ScanParams, SegmentRecord,
+    VertexAttributes,
+};
 use std::mem::{offset_of, size_of};
 
 fn module(kernel: Kernel) -> naga::Module {
@@ -12,6 +15,25 @@ fn module(kernel: Kernel) -> naga::Module {
 
 #[test]
 fn every_kernel_validates_with_naga() {
+    // The adaptive kernels also build with the small array size.
+    let small = [
+        Kernel::AdaptiveCount,
+        Kernel::AdaptiveVerify,
+        Kernel::AdaptiveUpdate,
+        Kernel::AdaptiveRanges,
+        Kernel::AdaptiveEval,
+    ]
+    .map(|k| (k, shaders::adaptive_source(k, shaders::SMALL_POINTS)));
+    for (kernel, src) in &small {
+        let m = naga::front::wgsl::parse_str(src)
+            .unwrap_or_else(|e| panic!("{}: {}", kernel.entry_point(), e.emit_to_string(src)));
+        naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::all(),
+        )
+        .validate(&m)
+        .unwrap_or_else(|e| panic!("small {} does not validate: {e:?}", kernel.entry_point()));
+    }
     for kernel in Kernel::ALL {
         let m = module(kernel);
         naga::valid::Validator::new(
@@ -26,7 +48,10 @@ fn every_kernel_validates_with_naga() {
             vec![kernel.entry_point()],
             "one entry point per file, named like the kernel"
         );
-        assert_eq!(m.entry_points[0].workgroup_size, [64, 1, 1]);
+        assert_eq!(
+            m.entry_points[0].workgroup_size,
+            [kernel.workgroup_size(), 1, 1]
+        );
     }
 }
 
@@ -150,5 +175,91 @@ fn line_render_shader_validates() {
         rust.iter()
             .map(|(n, o)| (n.to_string(), *o as u32))
             .collect::<Vec<_>>()
+    );
+}
+
+macro_rules! check_layout {
+    ($m:expr, $wgsl:literal, $ty:ty, [$($field:ident),*]) => {{
+        let (size, fields) = wgsl_struct($m, $wgsl);
+        assert_eq!(size as usize, size_of::<$ty>(), "{} size", $wgsl);
+        let rust = vec![$((stringify!($field).to_string(), offset_of!($ty, $field) as u32)),*];
+        assert_eq!(fields, rust, "{} fields", $wgsl);
+    }};
+}
+
+#[test]
+fn adaptive_and_scan_layouts_match_rust() {
+    let m = module(Kernel::AdaptiveCount);
+    check_layout!(
+        &m,
+        "Piece",
+        Piece,
+        [
+            first_point,
+            degree,
+            uniform_chords,
+            flags,
+            t0,
+            t1,
+            margin,
+            _pad,
+            origin
+        ]
+    );
+    check_layout!(
+        &m,
+        "AdaptiveParams",
+        AdaptiveParams,
+        [
+            piece_count,
+            cap,
+            attributes,
+            finalize,
+            tolerance,
+            verify_total,
+            _pad0,
+            _pad1
+        ]
+    );
+    check_layout!(
+        &m,
+        "DrawArgs",
+        DrawArgs,
+        [vertex_count, instance_count, first_vertex, first_instance]
+    );
+    assert_eq!(
+        size_of::<DrawArgs>(),
+        size_of::<wgpu::util::DrawIndirectArgs>()
+    );
+    for k in [Kernel::ScanBlock, Kernel::ScanAdd] {
+        check_layout!(
+            &module(k),
+            "ScanParams",
+            ScanParams,
+            [len, row_stride, _pad0, _pad1]
+        );
+    }
+    let src = shaders::ADAPTIVE_SHARED;
+    for (name, value) in [
+        ("TABLE_K", casteljau::gpu::TABLE_K),
+        ("TABLE_STRIDE", casteljau::gpu::TABLE_STRIDE),
+        ("VERIFY_R", casteljau::gpu::VERIFY_R),
+        ("STATUS_OVER_CAP", casteljau::gpu::STATUS_OVER_CAP),
+        ("STATUS_UNIFORM", casteljau::gpu::STATUS_UNIFORM),
+        ("STATUS_SEARCHING", casteljau::gpu::STATUS_SEARCHING),
+    ] {
+        let line = format!("const {name}: u32 = {value}u;");
+        assert!(
+            src.contains(&line),
+            "adaptive_shared.wgsl should contain `{line}`"
+        );
+    }
+    assert_eq!(
+        casteljau::gpu::TABLE_K as usize,
+        casteljau::tolerance::TABLE_K
+    );
+    assert_eq!(
+        casteljau::gpu::VERIFY_R as usize,
+        casteljau::tolerance::VERIFY_R
     );
 }

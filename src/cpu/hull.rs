@@ -64,6 +64,18 @@ pub fn segment_distance(a: DVec2, b: DVec2, q: DVec2) -> f64 {
     (a + e * s - q).length()
 }
 
+/// Distance from `q` to the segment [a, b] in 3D.
+pub fn segment_distance_3d(a: glam::DVec3, b: glam::DVec3, q: glam::DVec3) -> f64 {
+    let e = b - a;
+    let l2 = e.length_squared();
+    let s = if l2 > 0.0 {
+        ((q - a).dot(e) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + e * s - q).length()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -69,7 +69,7 @@ pub struct ChunkData {
     pub attributes: Vec<VertexAttributes>,
 }
 
-fn storage(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+pub(crate) fn storage(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
@@ -82,6 +82,72 @@ fn storage(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
+/// The group-0 layout every kernel shares (`shaders/shared.wgsl`).
+pub(crate) fn kernel_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("casteljau"),
+        entries: &[
+            uniform_entry(0),
+            storage(1, true),
+            storage(2, true),
+            storage(3, false),
+            storage(4, false),
+            storage(5, true),
+            storage(6, true),
+        ],
+    })
+}
+
+pub(crate) fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+/// Block until `buf` (`MAP_READ`) is mapped and return its bytes.
+pub(crate) fn map_read(device: &wgpu::Device, buf: &wgpu::Buffer) -> Result<Vec<u8>> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    buf.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| Error::Gpu(e.to_string()))?;
+    rx.recv()
+        .map_err(|e| Error::Gpu(e.to_string()))?
+        .map_err(|e| Error::Gpu(e.to_string()))?;
+    let bytes = buf
+        .slice(..)
+        .get_mapped_range()
+        .map_err(|e| Error::Gpu(e.to_string()))?
+        .to_vec();
+    buf.unmap();
+    Ok(bytes)
+}
+
+/// Copy `src` into a new `MAP_READ` buffer in `encoder`.
+pub(crate) fn staging_copy(
+    device: &wgpu::Device,
+    encoder: &mut wgpu::CommandEncoder,
+    src: &wgpu::Buffer,
+) -> wgpu::Buffer {
+    let dst = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("casteljau read-back"),
+        size: src.size(),
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    encoder.copy_buffer_to_buffer(src, 0, &dst, 0, src.size());
+    dst
+}
+
 impl Engine {
     /// Build the pipelines on `device` with default options.
     pub fn new(device: &wgpu::Device) -> Result<Self> {
@@ -91,33 +157,13 @@ impl Engine {
     /// Build the pipelines on `device`.
     pub fn with_options(device: &wgpu::Device, options: EngineOptions) -> Result<Self> {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("casteljau"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                },
-                storage(1, true),
-                storage(2, true),
-                storage(3, false),
-                storage(4, false),
-                storage(5, true),
-                storage(6, true),
-            ],
-        });
+        let layout = kernel_layout(device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("casteljau"),
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let pipelines = Kernel::ALL
+        let pipelines = Kernel::UNIFORM
             .iter()
             .map(|&k| {
                 let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -360,52 +406,26 @@ impl Engine {
         out: &GpuTessellation,
     ) -> Result<Vec<ChunkData>> {
         let mut encoder = device.create_command_encoder(&Default::default());
-        let mut staging = Vec::new();
-        for c in &out.chunks {
-            let copy = |src: &wgpu::Buffer, encoder: &mut wgpu::CommandEncoder| {
-                let dst = device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("casteljau read-back"),
-                    size: src.size(),
-                    usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                    mapped_at_creation: false,
-                });
-                encoder.copy_buffer_to_buffer(src, 0, &dst, 0, src.size());
-                dst
-            };
-            let p = copy(&c.positions, &mut encoder);
-            let a = c.attributes.as_ref().map(|b| copy(b, &mut encoder));
-            staging.push((p, a, c.vertex_count as usize));
-        }
+        let staging: Vec<_> = out
+            .chunks
+            .iter()
+            .map(|c| {
+                let p = staging_copy(device, &mut encoder, &c.positions);
+                let a = c
+                    .attributes
+                    .as_ref()
+                    .map(|b| staging_copy(device, &mut encoder, b));
+                (p, a, c.vertex_count as usize)
+            })
+            .collect();
         queue.submit([encoder.finish()]);
-        let map = |buf: &wgpu::Buffer| -> Result<Vec<u8>> {
-            let (tx, rx) = std::sync::mpsc::channel();
-            buf.slice(..).map_async(wgpu::MapMode::Read, move |r| {
-                let _ = tx.send(r);
-            });
-            device
-                .poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| Error::Gpu(e.to_string()))?;
-            rx.recv()
-                .map_err(|e| Error::Gpu(e.to_string()))?
-                .map_err(|e| Error::Gpu(e.to_string()))?;
-            let bytes = buf
-                .slice(..)
-                .get_mapped_range()
-                .map_err(|e| Error::Gpu(e.to_string()))?
-                .to_vec();
-            buf.unmap();
-            Ok(bytes)
-        };
         staging
             .iter()
             .map(|(p, a, n)| {
-                let pb = map(p)?;
+                let pb = map_read(device, p)?;
                 let positions: Vec<[f32; 4]> = bytemuck::cast_slice(&pb[..n * 16]).to_vec();
                 let attributes = match a {
-                    Some(a) => {
-                        let ab = map(a)?;
-                        bytemuck::cast_slice(&ab[..n * 32]).to_vec()
-                    }
+                    Some(a) => bytemuck::cast_slice(&map_read(device, a)?[..n * 32]).to_vec(),
                     None => Vec::new(),
                 };
                 Ok(ChunkData {

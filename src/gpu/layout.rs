@@ -74,3 +74,90 @@ pub struct VertexAttributes {
 
 /// Workgroup size of every kernel.
 pub const WORKGROUP_SIZE: u32 = 64;
+
+/// Density-table nodes per piece minus one (adaptive tessellation). WGSL: `TABLE_K`.
+pub const TABLE_K: u32 = 32;
+/// Floats per piece in the tables buffer. WGSL: `TABLE_STRIDE`.
+pub const TABLE_STRIDE: u32 = 33;
+/// Sub-pieces per chord in the verification. WGSL: `VERIFY_R`.
+pub const VERIFY_R: u32 = 4;
+/// Piece status bit: the vertex cap clipped the count (the tolerance may not hold).
+pub const STATUS_OVER_CAP: u32 = 1;
+/// Piece status bit: uniform steps with the guaranteed count were used.
+pub const STATUS_UNIFORM: u32 = 2;
+/// Piece status bit: still searching for a verified count.
+pub const STATUS_SEARCHING: u32 = 4;
+
+/// One piece of adaptive tessellation. WGSL twin: `Piece` in `shaders/adaptive_shared.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Piece {
+    /// Index of the first homogeneous control point (translated by −origin).
+    pub first_point: u32,
+    /// Degree n.
+    pub degree: u32,
+    /// Chords of the guaranteed uniform fallback (the Wang-type bound).
+    pub uniform_chords: u32,
+    /// [`FLAG_3D`].
+    pub flags: u32,
+    /// Parameter interval start of the piece.
+    pub t0: f32,
+    /// Parameter interval end of the piece.
+    pub t1: f32,
+    /// Part of the tolerance reserved for f32 rounding.
+    pub margin: f32,
+    /// Padding.
+    pub _pad: u32,
+    /// Translation added back to every output vertex (w unused).
+    pub origin: [f32; 4],
+}
+
+/// Parameters of the adaptive kernels. WGSL twin: `AdaptiveParams`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct AdaptiveParams {
+    /// Pieces in this batch.
+    pub piece_count: u32,
+    /// Most vertices per piece.
+    pub cap: u32,
+    /// `ATTR_*` bits.
+    pub attributes: u32,
+    /// Non-zero in the last update round (fallback and cap).
+    pub finalize: u32,
+    /// Tolerance in the curves' units.
+    pub tolerance: f32,
+    /// Verification slots in all (the sum of `uniform_chords`).
+    pub verify_total: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+}
+
+/// Indirect draw arguments (the layout of `wgpu::util::DrawIndirectArgs`). WGSL twin: `DrawArgs`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct DrawArgs {
+    /// Vertices to draw.
+    pub vertex_count: u32,
+    /// Instances (1).
+    pub instance_count: u32,
+    /// First vertex.
+    pub first_vertex: u32,
+    /// First instance (0).
+    pub first_instance: u32,
+}
+
+/// Parameters of the scan kernels. WGSL twin: `ScanParams` in `shaders/scan_*.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct ScanParams {
+    /// Elements to scan.
+    pub len: u32,
+    /// Unused (kept for 16-byte size).
+    pub row_stride: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+}

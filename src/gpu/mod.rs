@@ -2,8 +2,8 @@
 
 mod batch;
 mod context;
-mod engine;
-mod layout;
+pub(crate) mod engine;
+pub(crate) mod layout;
 pub mod render;
 pub mod shaders;
 pub mod twin;
@@ -24,16 +24,52 @@ pub enum Kernel {
     ForwardDifferencing,
     /// `shaders/fill.wgsl`: the trivial write kernel.
     Fill,
+    /// `shaders/adaptive_count.wgsl`: chords per piece.
+    AdaptiveCount,
+    /// `shaders/adaptive_verify.wgsl`: chord bounds of one search round.
+    AdaptiveVerify,
+    /// `shaders/adaptive_update.wgsl`: accept or grow each piece's count.
+    AdaptiveUpdate,
+    /// `shaders/adaptive_ranges.wgsl`: draw arguments and the indirect dispatch.
+    AdaptiveRanges,
+    /// `shaders/adaptive_eval.wgsl`: vertices of adaptive tessellation.
+    AdaptiveEval,
+    /// `shaders/scan_block.wgsl`: exclusive scan within blocks.
+    ScanBlock,
+    /// `shaders/scan_add.wgsl`: adds scanned block totals.
+    ScanAdd,
 }
 
 impl Kernel {
     /// Every kernel.
-    pub const ALL: [Kernel; 4] = [
+    pub const ALL: [Kernel; 11] = [
+        Kernel::DeCasteljau,
+        Kernel::Horner,
+        Kernel::ForwardDifferencing,
+        Kernel::Fill,
+        Kernel::AdaptiveCount,
+        Kernel::AdaptiveVerify,
+        Kernel::AdaptiveUpdate,
+        Kernel::AdaptiveRanges,
+        Kernel::AdaptiveEval,
+        Kernel::ScanBlock,
+        Kernel::ScanAdd,
+    ];
+    /// The kernels of uniform sampling (built by [`Engine`]).
+    pub const UNIFORM: [Kernel; 4] = [
         Kernel::DeCasteljau,
         Kernel::Horner,
         Kernel::ForwardDifferencing,
         Kernel::Fill,
     ];
+
+    /// Invocations per workgroup.
+    pub fn workgroup_size(self) -> u32 {
+        match self {
+            Kernel::ScanBlock | Kernel::ScanAdd => 256,
+            _ => 64,
+        }
+    }
 
     /// The WGSL entry point, also the name of the shader file and of the CPU twin.
     pub fn entry_point(self) -> &'static str {
@@ -42,6 +78,13 @@ impl Kernel {
             Kernel::Horner => "horner",
             Kernel::ForwardDifferencing => "forward_differencing",
             Kernel::Fill => "fill",
+            Kernel::AdaptiveCount => "adaptive_count",
+            Kernel::AdaptiveVerify => "adaptive_verify",
+            Kernel::AdaptiveUpdate => "adaptive_update",
+            Kernel::AdaptiveRanges => "adaptive_ranges",
+            Kernel::AdaptiveEval => "adaptive_eval",
+            Kernel::ScanBlock => "scan_block",
+            Kernel::ScanAdd => "scan_add",
         }
     }
 }

@@ -233,28 +233,13 @@ impl LineRenderer {
             size,
         );
         queue.submit([encoder.finish()]);
-        let (tx, rx) = std::sync::mpsc::channel();
-        staging.slice(..).map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| Error::Gpu(e.to_string()))?;
-        rx.recv()
-            .map_err(|e| Error::Gpu(e.to_string()))?
-            .map_err(|e| Error::Gpu(e.to_string()))?;
-        let data = staging
-            .slice(..)
-            .get_mapped_range()
-            .map_err(|e| Error::Gpu(e.to_string()))?;
+        let data = super::engine::map_read(device, &staging)?;
         let mut pixels = Vec::with_capacity((width * height * 4) as usize);
         for y in 0..height as usize {
             // Clip space has y up and texture rows go down, which already matches an image.
             let start = y * row as usize;
             pixels.extend_from_slice(&data[start..start + (width * 4) as usize]);
         }
-        drop(data);
-        staging.unmap();
         image::RgbaImage::from_raw(width, height, pixels)
             .ok_or_else(|| Error::Gpu("read-back image has the wrong size".into()))
     }

@@ -5,13 +5,46 @@ use super::Kernel;
 /// The shared layout and helpers.
 pub const SHARED: &str = include_str!("../../shaders/shared.wgsl");
 
-/// The WGSL source of a kernel, shared part included.
+/// The shared layout of the adaptive kernels, prepended after [`SHARED`].
+pub const ADAPTIVE_SHARED: &str = include_str!("../../shaders/adaptive_shared.wgsl");
+
+/// Control points the small variant of the adaptive kernels holds (degree ≤ 7). Their private
+/// arrays are a quarter of the size, which matters on software rasterizers (lavapipe keeps them in
+/// scratch memory and zero-fills them on every call).
+pub const SMALL_POINTS: u32 = 8;
+
+/// The source of an adaptive kernel for pieces of degree < `points` (8 or 32).
+pub fn adaptive_source(kernel: Kernel, points: u32) -> String {
+    source(kernel).replace(
+        "const MAX_POINTS: u32 = 32u;",
+        &format!("const MAX_POINTS: u32 = {points}u;"),
+    )
+}
+
+/// The WGSL source of a kernel, shared parts included.
 pub fn source(kernel: Kernel) -> String {
     let body = match kernel {
         Kernel::DeCasteljau => include_str!("../../shaders/de_casteljau.wgsl"),
         Kernel::Horner => include_str!("../../shaders/horner.wgsl"),
         Kernel::ForwardDifferencing => include_str!("../../shaders/forward_differencing.wgsl"),
         Kernel::Fill => include_str!("../../shaders/fill.wgsl"),
+        Kernel::AdaptiveCount => include_str!("../../shaders/adaptive_count.wgsl"),
+        Kernel::AdaptiveVerify => include_str!("../../shaders/adaptive_verify.wgsl"),
+        Kernel::AdaptiveUpdate => include_str!("../../shaders/adaptive_update.wgsl"),
+        Kernel::AdaptiveRanges => include_str!("../../shaders/adaptive_ranges.wgsl"),
+        Kernel::AdaptiveEval => include_str!("../../shaders/adaptive_eval.wgsl"),
+        // The scan kernels stand alone.
+        Kernel::ScanBlock => return include_str!("../../shaders/scan_block.wgsl").to_string(),
+        Kernel::ScanAdd => return include_str!("../../shaders/scan_add.wgsl").to_string(),
     };
-    format!("{SHARED}\n{body}")
+    match kernel {
+        Kernel::AdaptiveCount
+        | Kernel::AdaptiveVerify
+        | Kernel::AdaptiveUpdate
+        | Kernel::AdaptiveRanges
+        | Kernel::AdaptiveEval => {
+            format!("{SHARED}\n{ADAPTIVE_SHARED}\n{body}")
+        }
+        _ => format!("{SHARED}\n{body}"),
+    }
 }

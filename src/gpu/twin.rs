@@ -116,17 +116,12 @@ fn write_vertex(
     };
 }
 
-/// Twin of `de_casteljau` in `shaders/de_casteljau.wgsl`.
-pub fn de_casteljau(b: &Bindings, out: &mut Outputs, v: u32) {
-    if v >= b.params.vertex_count {
-        return;
-    }
-    let seg = b.segments[b.find_segment(v) as usize];
-    let u = b.vertex_u(v, v - seg.out_offset, seg.out_count);
-    let n = seg.degree;
+/// Twin of `jet` in `shaders/shared.wgsl`: the homogeneous point and its first two
+/// u-derivatives by de Casteljau.
+pub fn jet(points: &[[f32; 4]], first: u32, n: u32, u: f32) -> (Vec4, Vec4, Vec4) {
     let mut w = [Vec4::ZERO; MAX_POINTS as usize];
     for i in 0..=n {
-        w[i as usize] = b.point(seg.first_point + i);
+        w[i as usize] = Vec4::from_array(points[(first + i) as usize]);
     }
     let nf = n as f32;
     let mut h1 = Vec4::ZERO;
@@ -146,7 +141,18 @@ pub fn de_casteljau(b: &Bindings, out: &mut Outputs, v: u32) {
             w[i] = mix(w[i], w[i + 1], u);
         }
     }
-    write_vertex(b, out, v, &seg, u, w[0], h1, h2);
+    (w[0], h1, h2)
+}
+
+/// Twin of `de_casteljau` in `shaders/de_casteljau.wgsl`.
+pub fn de_casteljau(b: &Bindings, out: &mut Outputs, v: u32) {
+    if v >= b.params.vertex_count {
+        return;
+    }
+    let seg = b.segments[b.find_segment(v) as usize];
+    let u = b.vertex_u(v, v - seg.out_offset, seg.out_count);
+    let (h, h1, h2) = jet(b.points, seg.first_point, seg.degree, u);
+    write_vertex(b, out, v, &seg, u, h, h1, h2);
 }
 
 fn difference(b: &Bindings, first: u32, i: u32, order: u32) -> Vec4 {
@@ -338,6 +344,10 @@ pub fn run(kernel: Kernel, batch: &Batch) -> ChunkData {
         Kernel::Horner => horner,
         Kernel::ForwardDifferencing => forward_differencing,
         Kernel::Fill => fill,
+        other => panic!(
+            "{} is not a uniform-sampling kernel; see twin::flatten",
+            other.entry_point()
+        ),
     };
     for v in 0..n as u32 {
         f(&b, &mut out, v);
@@ -346,4 +356,356 @@ pub fn run(kernel: Kernel, batch: &Batch) -> ChunkData {
         positions,
         attributes,
     }
+}
+
+/// Buffers of the adaptive kernels (group 1 of `shaders/adaptive_shared.wgsl`).
+pub struct AdaptiveBuffers {
+    /// `ap`.
+    pub params: AdaptiveParams,
+    /// `pieces`.
+    pub pieces: Vec<Piece>,
+    /// `points` (group 0).
+    pub points: Vec<[f32; 4]>,
+    /// `counts`.
+    pub counts: Vec<u32>,
+    /// `offsets`.
+    pub offsets: Vec<u32>,
+    /// `tables`.
+    pub tables: Vec<f32>,
+    /// `status`.
+    pub status: Vec<u32>,
+    /// `draws`.
+    pub draws: Vec<DrawArgs>,
+    /// `bounds` (f32 bits).
+    pub bounds: Vec<u32>,
+    /// `chord_offsets`.
+    pub chord_offsets: Vec<u32>,
+    /// `dispatch`.
+    pub dispatch: [u32; 4],
+    /// `positions` (group 0).
+    pub positions: Vec<[f32; 4]>,
+}
+
+impl AdaptiveBuffers {
+    fn pt(&self, i: u32) -> Vec4 {
+        Vec4::from_array(self.points[i as usize])
+    }
+
+    fn jet(&self, first: u32, n: u32, u: f32) -> (Vec4, Vec4, Vec4) {
+        jet(&self.points, first, n, u)
+    }
+
+    fn point_at(&self, first: u32, n: u32, u: f32) -> Vec3 {
+        let mut w = [Vec4::ZERO; MAX_POINTS as usize];
+        for i in 0..=n {
+            w[i as usize] = self.pt(first + i);
+        }
+        for j in 1..=n {
+            for i in 0..=(n - j) as usize {
+                w[i] = mix(w[i], w[i + 1], u);
+            }
+        }
+        w[0].xyz() / w[0].w
+    }
+
+    fn placement(&self, piece: u32, chords: u32, k: u32) -> f32 {
+        if k >= chords {
+            return 1.0;
+        }
+        let s = k as f32 / chords as f32;
+        if self.status[piece as usize] & STATUS_UNIFORM != 0 {
+            return s;
+        }
+        let base = (piece * TABLE_STRIDE) as usize;
+        let mut j = 0usize;
+        while j + 1 < TABLE_K as usize && self.tables[base + j + 1] <= s {
+            j += 1;
+        }
+        let (a, b) = (self.tables[base + j], self.tables[base + j + 1]);
+        (j as f32 + ((s - a) / (b - a)).clamp(0.0, 1.0)) / TABLE_K as f32
+    }
+
+    fn chord_bound(&self, first: u32, n: u32, ua: f32, ub: f32) -> f32 {
+        let mut worst = 0.0f32;
+        let a = self.point_at(first, n, ua);
+        let b = self.point_at(first, n, ub);
+        for r in 0..VERIFY_R {
+            // As the WGSL's unrolled parts: ua + (r/4)·d, the last one ending exactly at ub.
+            let d = ub - ua;
+            let sa = ua + (r as f32 * 0.25) * d;
+            let sb = if r + 1 == VERIFY_R {
+                ub
+            } else {
+                ua + ((r + 1) as f32 * 0.25) * d
+            };
+            let mut w = [Vec4::ZERO; MAX_POINTS as usize];
+            for i in 0..=n {
+                w[i as usize] = self.pt(first + i);
+            }
+            for j in 1..=n {
+                for i in 0..=(n - j) as usize {
+                    w[i] = mix(w[i], w[i + 1], sa);
+                }
+            }
+            let tau = if sa < 1.0 {
+                (sb - sa) / (1.0 - sa)
+            } else {
+                1.0
+            };
+            let mut e = [Vec4::ZERO; MAX_POINTS as usize];
+            e[0] = w[0];
+            for j in 1..=n as usize {
+                for i in 0..=n as usize - j {
+                    w[i] = mix(w[i], w[i + 1], tau);
+                }
+                e[j] = w[0];
+            }
+            for i in 0..=n as usize {
+                if e[i].w <= 0.0 {
+                    return 3.0e38;
+                }
+                worst = worst.max(segment_distance(a, b, e[i].xyz() / e[i].w));
+            }
+        }
+        worst
+    }
+}
+
+fn segment_distance(a: Vec3, b: Vec3, q: Vec3) -> f32 {
+    let e = b - a;
+    let l2 = e.dot(e);
+    let s = if l2 > 0.0 {
+        ((q - a).dot(e) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + e * s - q).length()
+}
+
+/// Twin of `adaptive_count` in `shaders/adaptive_count.wgsl`.
+pub fn adaptive_count(b: &mut AdaptiveBuffers, p: u32) {
+    if p >= b.params.piece_count {
+        return;
+    }
+    let piece = b.pieces[p as usize];
+    let n = piece.degree;
+    let first = piece.first_point;
+    let limit = b.params.tolerance - piece.margin;
+    let base = (p * TABLE_STRIDE) as usize;
+    let k = TABLE_K as usize;
+    let mut g_prev = 0.0f32;
+    let mut total = 0.0f32;
+    b.tables[base] = 0.0;
+    for j in 0..=k {
+        let (h, h1, h2) = b.jet(first, n, j as f32 / TABLE_K as f32);
+        let x = h.xyz() / h.w;
+        let d1 = (h1.xyz() - x * h1.w) / h.w;
+        let d2 = (h2.xyz() - 2.0 * d1 * h1.w - x * h2.w) / h.w;
+        let speed = d1.length();
+        let g = if speed > 0.0 {
+            (d1.cross(d2).length() / speed).sqrt()
+        } else {
+            0.0
+        };
+        if j > 0 {
+            total += 0.5 * (g_prev + g) / TABLE_K as f32;
+        }
+        b.tables[base + j] = total;
+        g_prev = g;
+    }
+    let uniform_part = 0.02 * total + 1e-30;
+    let norm = total + uniform_part;
+    for j in 0..=k {
+        b.tables[base + j] = (b.tables[base + j] + uniform_part * j as f32 / TABLE_K as f32) / norm;
+    }
+    b.tables[base + k] = 1.0;
+    let first_guess = 1u32.max((total / (8.0 * limit).sqrt()).ceil().clamp(0.0, 2.0e9) as u32);
+    let uniform = first_guess >= piece.uniform_chords;
+    b.status[p as usize] = if uniform {
+        STATUS_UNIFORM
+    } else {
+        STATUS_SEARCHING
+    };
+    b.counts[p as usize] = if uniform {
+        piece.uniform_chords
+    } else {
+        first_guess
+    } + 1;
+    b.bounds[p as usize] = 0;
+}
+
+/// Twin of `adaptive_verify` in `shaders/adaptive_verify.wgsl`.
+pub fn adaptive_verify(b: &mut AdaptiveBuffers, v: u32) {
+    if v >= b.params.verify_total {
+        return;
+    }
+    let (mut lo, mut hi) = (0u32, b.params.piece_count);
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if b.chord_offsets[mid as usize] <= v {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let p = lo as usize;
+    let chords = b.counts[p] - 1;
+    let k = v - b.chord_offsets[p];
+    if b.status[p] & STATUS_SEARCHING == 0 || k >= chords {
+        return;
+    }
+    let piece = b.pieces[p];
+    let bound = b.chord_bound(
+        piece.first_point,
+        piece.degree,
+        b.placement(lo, chords, k),
+        b.placement(lo, chords, k + 1),
+    );
+    b.bounds[p] = b.bounds[p].max(bound.clamp(0.0, 3.0e38).to_bits());
+}
+
+/// Twin of `adaptive_update` in `shaders/adaptive_update.wgsl`.
+pub fn adaptive_update(b: &mut AdaptiveBuffers, p: u32) {
+    if p >= b.params.piece_count {
+        return;
+    }
+    let i = p as usize;
+    let piece = b.pieces[i];
+    let chords = b.counts[i] - 1;
+    let searching = b.status[i] & STATUS_SEARCHING != 0;
+    let ratio = f32::from_bits(b.bounds[i]) / (b.params.tolerance - piece.margin);
+    b.bounds[i] = 0;
+    let found = searching && ratio <= 1.0;
+    let grown = (chords + 1).max(
+        (chords as f32 * (1.0 + 0.6 * (ratio.min(1.0e6).sqrt() - 1.0)))
+            .ceil()
+            .clamp(0.0, 2.0e9) as u32,
+    );
+    let give_up = searching && !found && (grown >= piece.uniform_chords || b.params.finalize != 0);
+    let keep = searching && !found && !give_up;
+    let mut next = if keep { grown } else { chords };
+    if give_up {
+        next = piece.uniform_chords;
+    }
+    let mut st = if found { 0 } else { b.status[i] };
+    if give_up {
+        st = STATUS_UNIFORM;
+    }
+    let over = b.params.finalize != 0 && next + 1 > b.params.cap;
+    b.status[i] = st | if over { STATUS_OVER_CAP } else { 0 };
+    b.counts[i] = if over { b.params.cap - 1 } else { next } + 1;
+}
+
+/// Twin of `scan_block` and `scan_add` together: the exclusive prefix sum of `data`.
+pub fn scan(data: &mut [u32]) {
+    let mut acc = 0u32;
+    for x in data.iter_mut() {
+        let v = *x;
+        *x = acc;
+        acc = acc.wrapping_add(v);
+    }
+}
+
+/// Twin of `adaptive_ranges` in `shaders/adaptive_ranges.wgsl`.
+pub fn adaptive_ranges(b: &mut AdaptiveBuffers, p: u32) {
+    if p >= b.params.piece_count {
+        return;
+    }
+    let i = p as usize;
+    b.draws[i] = DrawArgs {
+        vertex_count: b.counts[i],
+        instance_count: 1,
+        first_vertex: b.offsets[i],
+        first_instance: 0,
+    };
+    if p + 1 == b.params.piece_count {
+        let total = b.offsets[i] + b.counts[i];
+        b.draws[i + 1] = DrawArgs {
+            vertex_count: total,
+            instance_count: 1,
+            first_vertex: 0,
+            first_instance: 0,
+        };
+        let groups = 1u32.max(total.div_ceil(64));
+        let x = groups.min(65535);
+        b.dispatch = [total, x, groups.div_ceil(x), 1];
+    }
+}
+
+/// Twin of `adaptive_eval` in `shaders/adaptive_eval.wgsl` (positions only).
+pub fn adaptive_eval(b: &mut AdaptiveBuffers, v: u32) {
+    if v >= b.dispatch[0] {
+        return;
+    }
+    let (mut lo, mut hi) = (0u32, b.params.piece_count);
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if b.offsets[mid as usize] <= v {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let p = lo;
+    let piece = b.pieces[p as usize];
+    let k = v - b.offsets[p as usize];
+    let u = b.placement(p, b.counts[p as usize] - 1, k);
+    let (h, _, _) = b.jet(piece.first_point, piece.degree, u);
+    let x = h.xyz() / h.w;
+    b.positions[v as usize] = (x + Vec4::from_array(piece.origin).xyz())
+        .extend(1.0)
+        .to_array();
+}
+
+/// Run the adaptive twins over pieces already packed as for the GPU: count, verification rounds,
+/// scan, ranges, eval — the same sequence the engine records.
+pub fn flatten(
+    mut params: AdaptiveParams,
+    pieces: Vec<Piece>,
+    points: Vec<[f32; 4]>,
+) -> AdaptiveBuffers {
+    let n = pieces.len();
+    let mut chord_offsets = Vec::with_capacity(n);
+    let mut acc = 0u32;
+    for p in &pieces {
+        chord_offsets.push(acc);
+        acc = acc.saturating_add(p.uniform_chords);
+    }
+    params.verify_total = acc;
+    let mut b = AdaptiveBuffers {
+        params,
+        pieces,
+        points,
+        counts: vec![0; n],
+        offsets: vec![0; n],
+        tables: vec![0.0; n * TABLE_STRIDE as usize],
+        status: vec![0; n],
+        draws: vec![DrawArgs::default(); n + 1],
+        bounds: vec![0; n],
+        chord_offsets,
+        dispatch: [0; 4],
+        positions: Vec::new(),
+    };
+    for p in 0..n as u32 {
+        adaptive_count(&mut b, p);
+    }
+    for round in 0..crate::tolerance::ROUNDS {
+        b.params.finalize = u32::from(round + 1 == crate::tolerance::ROUNDS);
+        for v in 0..b.params.verify_total {
+            adaptive_verify(&mut b, v);
+        }
+        for p in 0..n as u32 {
+            adaptive_update(&mut b, p);
+        }
+    }
+    b.offsets = b.counts.clone();
+    scan(&mut b.offsets);
+    for p in 0..n as u32 {
+        adaptive_ranges(&mut b, p);
+    }
+    b.positions = vec![[0.0; 4]; b.dispatch[0] as usize];
+    for v in 0..b.dispatch[0] {
+        adaptive_eval(&mut b, v);
+    }
+    b
 }

@@ -1,0 +1,22 @@
+// Exclusive prefix sum, second phase: adds the scanned total of all earlier blocks to every
+// element of a block (see scan_block.wgsl). CPU twin: casteljau::gpu::twin::scan_add.
+
+struct ScanParams {
+    len: u32,
+    row_stride: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+@group(0) @binding(0) var<uniform> sp: ScanParams;
+@group(0) @binding(1) var<storage, read_write> data: array<u32>;
+@group(0) @binding(2) var<storage, read_write> sums: array<u32>;
+
+@compute @workgroup_size(256)
+fn scan_add(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let block = wid.x + wid.y * nwg.x;
+    let i = block * 256u + lid.x;
+    if (i < sp.len) {
+        data[i] += sums[block];
+    }
+}

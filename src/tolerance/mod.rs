@@ -1,0 +1,544 @@
+//! Adaptive tessellation to a tolerance: the policy shared by the GPU kernels
+//! (`shaders/adaptive_*.wgsl`) and its f64 CPU reference [`flatten_cpu`].
+//!
+//! # The guarantee
+//! Deviation is the largest distance from any point of the curve to the output polyline.
+//! Every segment is cut into *pieces* whose weights all have one sign (mixed-sign rational
+//! segments are subdivided until they do; all-negative weights are negated, the same curve), each
+//! translated so that its start is the origin. For a piece, chords are accepted in one of two ways:
+//!
+//! 1. **Verified placement.** N chords are placed at equal steps of the density
+//!    C(u) = ∫ √(|x′ × x″| / |x′|) du (so that their number follows ∫ √(κ / 8·tol) ds, the count of a
+//!    near-optimal flattening). Each chord's parameter range is cut into R = 4 parts; the control
+//!    points of each part (de Casteljau, textbook §2.3) span a convex hull that contains it (§2.5,
+//!    positive weights for rational parts, §2.9), and the distance to a segment is a convex function,
+//!    so the largest distance from those control points to the chord bounds the deviation of the
+//!    chord. N grows from ⌈C(1)/√(8·tol)⌉ until every chord passes.
+//! 2. **Uniform fallback (Wang-type bound).** If the search reaches `uniform_chords`, the piece
+//!    uses that many uniform steps h = 1/N. For the homogeneous polynomial H = (X, W) of degree n,
+//!    linear interpolation between step ends errs by E with |E| ≤ h²/8·max|H″| ≤ h²/8·n(n − 1)·
+//!    max|Δ²Hᵢ| per component. The interpolated homogeneous point projects onto the chord, and
+//!    x − proj(Hₗ) = (Eₓ − xₗ·Eᵥ)/W with xₗ on the chord, so the deviation is at most
+//!    h²/8·n(n − 1)·(A + R·B)/wₘᵢₙ with A = maxᵢ|Δ²(wᵢPᵢ)|, B = maxᵢ|Δ²wᵢ|, R = maxᵢ|Pᵢ| (points
+//!    relative to the origin; xₗ lies in their hull) and wₘᵢₙ = minᵢ wᵢ ≤ W. For a polynomial
+//!    (w ≡ 1) this is Wang's formula. N = ⌈√(n(n − 1)(A + R·B)/(8·wₘᵢₙ·tol′))⌉.
+//!
+//! **Rounding.** On the GPU every evaluation is f32. With positive weights each de Casteljau level
+//! is a convex combination, so a computed point (or control point) is within 2n·ε·R of the exact
+//! one, ε = 2⁻²⁴; the final f32 position adds ε·|x|. Both tests use tol′ = tol − margin with
+//! margin = ε·(8(n + 2)·R + 2(R + |origin|)), and a segment whose margin reaches the tolerance is
+//! rejected by index (its coordinates are too large for f32 at that tolerance). Translating each
+//! piece to its start keeps R at the piece's size rather than its position.
+
+use crate::cpu::bernstein as bz;
+use crate::cpu::curve::{project, Curve, Dim};
+use crate::cpu::segment::Segment;
+use crate::error::{Error, Result};
+use crate::eval::{frame, AttributeSet, SegmentSamples, Tessellation, F32_EPS};
+use glam::{DVec3, DVec4};
+use std::ops::Range;
+
+mod gpu;
+pub use gpu::{adaptive_params, pack_pieces, AdaptiveChunk, AdaptiveEngine, GpuFlattening};
+
+/// Default tolerance: a quarter of a pixel.
+pub const DEFAULT_TOLERANCE: f64 = 0.25;
+/// Default most vertices per segment piece.
+pub const DEFAULT_CAP: u32 = 1 << 16;
+/// Density-table intervals (matches `TABLE_K` in WGSL).
+pub const TABLE_K: usize = 32;
+/// Parts per chord in the verification (matches `VERIFY_R`).
+pub const VERIFY_R: usize = 4;
+/// Verification rounds before the uniform fallback.
+pub const ROUNDS: u32 = 8;
+
+/// What to do when a piece needs more vertices than the cap.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CapPolicy {
+    /// Fail, naming the segment.
+    #[default]
+    Error,
+    /// Return the capped result (which may exceed the tolerance) and list the segment.
+    Warn,
+}
+
+/// Options of adaptive tessellation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub struct FlattenOptions {
+    /// Largest allowed deviation, in the curves' units (> 0).
+    pub tolerance: f64,
+    /// Most vertices per piece (≥ 2).
+    pub cap: u32,
+    /// What to do over the cap.
+    pub on_cap: CapPolicy,
+    /// Attributes besides positions.
+    pub attributes: AttributeSet,
+}
+
+impl Default for FlattenOptions {
+    fn default() -> Self {
+        FlattenOptions {
+            tolerance: DEFAULT_TOLERANCE,
+            cap: DEFAULT_CAP,
+            on_cap: CapPolicy::Error,
+            attributes: AttributeSet::NONE,
+        }
+    }
+}
+
+impl FlattenOptions {
+    /// Options with a tolerance.
+    pub fn tolerance(tolerance: f64) -> Self {
+        FlattenOptions {
+            tolerance,
+            ..Default::default()
+        }
+    }
+    /// Set the cap.
+    pub fn cap(mut self, cap: u32) -> Self {
+        self.cap = cap;
+        self
+    }
+    /// Set the cap policy.
+    pub fn on_cap(mut self, on_cap: CapPolicy) -> Self {
+        self.on_cap = on_cap;
+        self
+    }
+    /// Set the attributes.
+    pub fn attributes(mut self, attributes: AttributeSet) -> Self {
+        self.attributes = attributes;
+        self
+    }
+    /// Check the options.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return Err(Error::InvalidArgument {
+                name: "tolerance",
+                reason: format!("need a finite tolerance > 0, got {}", self.tolerance),
+            });
+        }
+        if self.cap < 2 {
+            return Err(Error::InvalidArgument {
+                name: "cap",
+                reason: format!("need a cap of at least 2 vertices, got {}", self.cap),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A piece ready for tessellation: positive weights, translated to its start.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PieceSpec {
+    /// Index of the input segment.
+    pub input: usize,
+    /// Homogeneous control points relative to `origin` (w > 0).
+    pub hom: Vec<DVec4>,
+    /// Translation back to the segment's coordinates.
+    pub origin: DVec3,
+    /// Dimension.
+    pub dim: Dim,
+    /// The piece's parameter interval.
+    pub t0: f64,
+    /// See `t0`.
+    pub t1: f64,
+    /// Chords of the guaranteed uniform fallback.
+    pub uniform_chords: u32,
+    /// Tolerance reserved for rounding.
+    pub margin: f64,
+}
+
+/// Pieces of all segments, and which pieces belong to each segment.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PiecePlan {
+    /// The pieces, segment by segment.
+    pub pieces: Vec<PieceSpec>,
+    /// For each input segment, its pieces.
+    pub of_segment: Vec<Range<usize>>,
+}
+
+/// Split a homogeneous polygon over [t0, t1] into pieces whose weights share one sign.
+fn same_sign_pieces(
+    hom: &[DVec4],
+    t0: f64,
+    t1: f64,
+    depth: usize,
+    out: &mut Vec<(Vec<DVec4>, f64, f64)>,
+) -> bool {
+    if hom.iter().all(|h| h.w > 0.0) {
+        out.push((hom.to_vec(), t0, t1));
+        return true;
+    }
+    if hom.iter().all(|h| h.w < 0.0) {
+        out.push((hom.iter().map(|h| -*h).collect(), t0, t1));
+        return true;
+    }
+    if depth == 0 {
+        return false;
+    }
+    let (l, r) = bz::split(hom, 0.5);
+    let tm = 0.5 * (t0 + t1);
+    same_sign_pieces(&l, t0, tm, depth - 1, out) && same_sign_pieces(&r, tm, t1, depth - 1, out)
+}
+
+/// Cut segments into pieces and compute their guaranteed uniform counts and rounding margins for
+/// arithmetic with unit roundoff `eps` (f32 for the GPU, f64 for the CPU reference). When
+/// `round_f32` is set, the control points are rounded to f32 first, as the GPU will see them.
+pub fn plan_pieces(
+    segments: &[Segment],
+    options: &FlattenOptions,
+    eps: f64,
+    round_f32: bool,
+) -> Result<PiecePlan> {
+    options.validate()?;
+    let mut plan = PiecePlan::default();
+    for (i, seg) in segments.iter().enumerate() {
+        let n = seg.degree();
+        if n > crate::MAX_DEGREE {
+            return Err(Error::DegreeTooHigh {
+                degree: n,
+                max: crate::MAX_DEGREE,
+            }
+            .in_segment(i));
+        }
+        let (t0, t1) = seg.interval();
+        let mut parts = Vec::new();
+        if !same_sign_pieces(&seg.homogeneous(), t0, t1, 24, &mut parts) {
+            return Err(Error::InvalidArgument {
+                name: "weights",
+                reason: "the denominator comes too close to zero to split into pieces of one sign"
+                    .into(),
+            }
+            .in_segment(i));
+        }
+        let start = plan.pieces.len();
+        for (hom, pa, pb) in parts {
+            plan.pieces.push(make_piece(
+                i,
+                seg.dim(),
+                &hom,
+                pa,
+                pb,
+                options.tolerance,
+                eps,
+                round_f32,
+            )?);
+        }
+        plan.of_segment.push(start..plan.pieces.len());
+    }
+    Ok(plan)
+}
+
+/// One piece: translate to its start, round if asked, and compute its margin and uniform count
+/// (see the module docs for the bound).
+#[allow(clippy::too_many_arguments)]
+fn make_piece(
+    input: usize,
+    dim: Dim,
+    hom: &[DVec4],
+    t0: f64,
+    t1: f64,
+    tolerance: f64,
+    eps: f64,
+    round_f32: bool,
+) -> Result<PieceSpec> {
+    let n = hom.len() - 1;
+    let mut origin = project(hom[0]);
+    if round_f32 {
+        origin = origin.as_vec3().as_dvec3();
+    }
+    let mut local: Vec<DVec4> = hom
+        .iter()
+        .map(|h| (h.truncate() - origin * h.w).extend(h.w))
+        .collect();
+    if round_f32 {
+        local = local.iter().map(|h| h.as_vec4().as_dvec4()).collect();
+    }
+    let r = local
+        .iter()
+        .map(|h| (h.truncate() / h.w).length())
+        .fold(0.0, f64::max);
+    let margin = eps * (8.0 * (n as f64 + 2.0) * r + 2.0 * (r + origin.length()));
+    let tol = tolerance - margin;
+    if tol <= 0.0 {
+        return Err(Error::InvalidArgument {
+            name: "tolerance",
+            reason: format!(
+                "{tolerance} is below what f32 arithmetic can guarantee for this segment (its rounding margin is {margin:.3e}); scale the drawing or raise the tolerance"
+            ),
+        }
+        .in_segment(input));
+    }
+    let (mut a_bound, mut b_bound) = (0.0f64, 0.0f64);
+    for w in local.windows(3) {
+        let d = w[2] - w[1] * 2.0 + w[0];
+        a_bound = a_bound.max(d.truncate().length());
+        b_bound = b_bound.max(d.w.abs());
+    }
+    let w_min = local.iter().map(|h| h.w).fold(f64::INFINITY, f64::min);
+    let nn = (n * n.saturating_sub(1)) as f64;
+    let chords = (nn * (a_bound + r * b_bound) / (8.0 * w_min * tol))
+        .sqrt()
+        .ceil()
+        .max(1.0);
+    Ok(PieceSpec {
+        input,
+        hom: local,
+        origin,
+        dim,
+        t0,
+        t1,
+        uniform_chords: chords.min(f64::from(u32::MAX / 2)) as u32,
+        margin,
+    })
+}
+
+/// Cumulative density table at u = j/K, normalized to [0, 1], with 2 % uniform density added
+/// (see the module docs); also returns the unnormalized total ∫ √(|x′ × x″| / |x′|) du.
+pub fn density_table(hom: &[DVec4]) -> ([f64; TABLE_K + 1], f64) {
+    let mut t = [0.0; TABLE_K + 1];
+    let mut total = 0.0;
+    let mut g_prev = 0.0;
+    for (j, tj) in t.iter_mut().enumerate() {
+        let u = j as f64 / TABLE_K as f64;
+        let h = bz::de_casteljau(hom, u);
+        let h1 = bz::derivative_at(hom, u, 1);
+        let h2 = bz::derivative_at(hom, u, 2);
+        let x = h.truncate() / h.w;
+        let d1 = (h1.truncate() - x * h1.w) / h.w;
+        let d2 = (h2.truncate() - d1 * 2.0 * h1.w - x * h2.w) / h.w;
+        let speed = d1.length();
+        let g = if speed > 0.0 {
+            (d1.cross(d2).length() / speed).sqrt()
+        } else {
+            0.0
+        };
+        if j > 0 {
+            total += 0.5 * (g_prev + g) / TABLE_K as f64;
+            *tj = total;
+        }
+        g_prev = g;
+    }
+    let uniform = 0.02 * total + 1e-300;
+    let norm = total + uniform;
+    for (j, tj) in t.iter_mut().enumerate() {
+        *tj = (*tj + uniform * j as f64 / TABLE_K as f64) / norm;
+    }
+    t[TABLE_K] = 1.0;
+    (t, total)
+}
+
+/// Parameter of vertex k of `chords` chords: the inverse of the piecewise-linear table at k/chords.
+pub fn placement(table: &[f64; TABLE_K + 1], uniform: bool, chords: u32, k: u32) -> f64 {
+    if k >= chords {
+        return 1.0;
+    }
+    let s = f64::from(k) / f64::from(chords);
+    if uniform {
+        return s;
+    }
+    let mut j = 0;
+    while j + 1 < TABLE_K && table[j + 1] <= s {
+        j += 1;
+    }
+    let (a, b) = (table[j], table[j + 1]);
+    (j as f64 + ((s - a) / (b - a)).clamp(0.0, 1.0)) / TABLE_K as f64
+}
+
+/// Bound on the deviation of the piece over [ua, ub] from its chord: the largest distance from the
+/// control points of its R parts (whose hulls contain them) to the chord; infinite when a part has
+/// a weight ≤ 0 (no hull property).
+pub fn chord_bound(hom: &[DVec4], ua: f64, ub: f64) -> f64 {
+    let a = project(bz::de_casteljau(hom, ua));
+    let b = project(bz::de_casteljau(hom, ub));
+    let mut worst = 0.0f64;
+    for r in 0..VERIFY_R {
+        let sa = ua + (ub - ua) * r as f64 / VERIFY_R as f64;
+        let sb = ua + (ub - ua) * (r + 1) as f64 / VERIFY_R as f64;
+        for q in bz::subsegment(hom, sa, sb) {
+            if q.w <= 0.0 {
+                return f64::INFINITY;
+            }
+            worst = worst.max(crate::hull::segment_distance_3d(a, b, project(q)));
+        }
+    }
+    worst
+}
+
+/// The outcome for one piece: chords, whether uniform, whether capped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PieceCount {
+    /// Number of chords (vertices − 1).
+    pub chords: u32,
+    /// Uniform fallback used.
+    pub uniform: bool,
+    /// Clipped by the cap.
+    pub over_cap: bool,
+}
+
+/// The count decision for one piece (the f64 reference of `adaptive_count`, `adaptive_verify` and
+/// `adaptive_update`): start at ⌈C(1)/√(8·tol′)⌉; each round computes the largest chord bound,
+/// accepts when it is within tol′, else grows N to max(N + 1, ⌈N·(1 + 0.6(√(bound/tol′) − 1))⌉); reaching
+/// `uniform_chords`, or failing the last of [`ROUNDS`] rounds, falls back to uniform steps.
+pub fn count_piece(
+    p: &PieceSpec,
+    table: &[f64; TABLE_K + 1],
+    total: f64,
+    options: &FlattenOptions,
+) -> PieceCount {
+    let limit = options.tolerance - p.margin;
+    let first = ((total / (8.0 * limit).sqrt()).ceil().clamp(0.0, 2.0e9) as u32).max(1);
+    let mut uniform = first >= p.uniform_chords;
+    let mut chords = if uniform { p.uniform_chords } else { first };
+    let mut searching = !uniform;
+    for round in 0..ROUNDS {
+        if !searching {
+            break;
+        }
+        let ratio = (0..chords)
+            .map(|k| {
+                chord_bound(
+                    &p.hom,
+                    placement(table, false, chords, k),
+                    placement(table, false, chords, k + 1),
+                )
+            })
+            .fold(0.0, f64::max)
+            / limit;
+        let grown = (f64::from(chords) * (1.0 + 0.6 * (ratio.min(1e6).sqrt() - 1.0)))
+            .ceil()
+            .clamp(0.0, 2.0e9) as u32;
+        let grown = grown.max(chords + 1);
+        if ratio <= 1.0 {
+            searching = false;
+        } else if grown >= p.uniform_chords || round + 1 == ROUNDS {
+            chords = p.uniform_chords;
+            uniform = true;
+            searching = false;
+        } else {
+            chords = grown;
+        }
+    }
+    let over_cap = chords + 1 > options.cap;
+    if over_cap {
+        chords = options.cap - 1;
+    }
+    PieceCount {
+        chords,
+        uniform,
+        over_cap,
+    }
+}
+
+/// Adaptive tessellation with the f64 reference (the `--backend cpu` path): the same pieces,
+/// density tables, verification and fallback as the GPU kernels, in f64.
+pub fn flatten_cpu(
+    segments: &[Segment],
+    options: &FlattenOptions,
+) -> Result<(Tessellation, Vec<usize>)> {
+    let plan = plan_pieces(segments, options, f64::EPSILON, false)?;
+    let mut over = Vec::new();
+    let mut out = Vec::with_capacity(segments.len());
+    for (i, range) in plan.of_segment.iter().enumerate() {
+        let mut s = SegmentSamples::default();
+        let mut capped = false;
+        for (j, p) in plan.pieces[range.clone()].iter().enumerate() {
+            let (table, total) = density_table(&p.hom);
+            let c = count_piece(p, &table, total, options);
+            capped |= c.over_cap;
+            let first = if j == 0 { 0 } else { 1 };
+            for k in first..=c.chords {
+                let u = placement(&table, c.uniform, c.chords, k);
+                s.t.push(p.t0 + (p.t1 - p.t0) * u);
+                s.points
+                    .push(project(bz::de_casteljau(&p.hom, u)) + p.origin);
+            }
+        }
+        if capped {
+            if options.on_cap == CapPolicy::Error {
+                return Err(over_cap_error(i, options.cap));
+            }
+            over.push(i);
+        }
+        add_attributes(&segments[i], &mut s, options.attributes);
+        out.push(s);
+    }
+    Ok((Tessellation { segments: out }, over))
+}
+
+/// The error for a segment over the vertex cap.
+pub fn over_cap_error(index: usize, cap: u32) -> Error {
+    Error::InvalidArgument {
+        name: "cap",
+        reason: format!("needs more than {cap} vertices for the tolerance (raise --max-vertices, or allow capped output)"),
+    }
+    .in_segment(index)
+}
+
+/// Fill tangents, normals and curvatures at the samples' parameters from the f64 reference.
+pub fn add_attributes(seg: &Segment, s: &mut SegmentSamples, attrs: AttributeSet) {
+    if !attrs.needs_derivatives() {
+        return;
+    }
+    let d: Vec<(DVec3, DVec3)> =
+        s.t.iter()
+            .map(|&t| (seg.deriv_at(t, 1), seg.deriv_at(t, 2)))
+            .collect();
+    let f: Vec<(DVec3, f64)> = d.iter().map(|(a, b)| frame(*a, *b, seg.dim())).collect();
+    s.tangent = attrs.tangent.then(|| d.iter().map(|x| x.0).collect());
+    s.normal = attrs.normal.then(|| f.iter().map(|x| x.0).collect());
+    s.curvature = attrs.curvature.then(|| f.iter().map(|x| x.1).collect());
+}
+
+/// Largest distance from the f64 curve to a polyline, measured on `per_chord` samples between the
+/// parameters of consecutive vertices (an upper bound on the distance to the whole polyline).
+pub fn measured_deviation(seg: &Segment, s: &SegmentSamples, per_chord: usize) -> f64 {
+    let mut worst = 0.0f64;
+    for k in 0..s.points.len().saturating_sub(1) {
+        let (a, b) = (s.points[k], s.points[k + 1]);
+        let (ta, tb) = (s.t[k], s.t[k + 1]);
+        for j in 0..=per_chord {
+            let t = ta + (tb - ta) * j as f64 / per_chord as f64;
+            worst = worst.max(crate::hull::segment_distance_3d(a, b, seg.eval(t)));
+        }
+    }
+    worst
+}
+
+/// F32 unit roundoff, re-exported for the GPU planner.
+pub const GPU_EPS: f64 = F32_EPS;
+
+/// Chords of the greedy "farthest chord within tolerance" flattening: from each vertex, the
+/// farthest parameter whose chord keeps the curve (sampled at 64 points) within `tolerance`,
+/// found by bisection to 1e-7 in u. The near-optimal count adaptive results are compared with.
+pub fn greedy_chords(seg: &Segment, tolerance: f64) -> usize {
+    let (t0, t1) = seg.interval();
+    let dev = |a: f64, b: f64| {
+        let (pa, pb) = (seg.eval(a), seg.eval(b));
+        (1..64)
+            .map(|j| {
+                crate::hull::segment_distance_3d(pa, pb, seg.eval(a + (b - a) * j as f64 / 64.0))
+            })
+            .fold(0.0, f64::max)
+    };
+    let mut a = t0;
+    let mut chords = 0;
+    while a < t1 {
+        chords += 1;
+        if dev(a, t1) <= tolerance {
+            break;
+        }
+        let (mut lo, mut hi) = (a, t1);
+        while hi - lo > 1e-7 * (t1 - t0) {
+            let m = 0.5 * (lo + hi);
+            if dev(a, m) <= tolerance {
+                lo = m;
+            } else {
+                hi = m;
+            }
+        }
+        a = lo.max(a + 1e-7 * (t1 - t0));
+    }
+    chords
+}
