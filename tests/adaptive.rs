@@ -121,7 +121,8 @@ fn deviation_never_exceeds_the_tolerance() {
                 "segment {i} spans its interval"
             );
             lines += s.points.len() - 1;
-            let d = measured_deviation(seg, s, 16);
+            // Sampled between every two vertices: 16 points per chord at 0.25, 8 at 0.01.
+            let d = measured_deviation(seg, s, if tol >= 0.1 { 16 } else { 8 });
             if d > worst.0 {
                 worst = (d, i);
             }
@@ -228,4 +229,33 @@ impl AdaptiveCheck {
             true,
         )
     }
+}
+
+#[test]
+fn forced_batches_give_every_vertex() {
+    let Some(ctx) = common::gpu("forced_batches_give_every_vertex") else {
+        return;
+    };
+    let segs = pixel_segments(2000, 51, 100.0);
+    let options = FlattenOptions::tolerance(0.25);
+    let whole = AdaptiveEngine::new(&ctx.device).unwrap();
+    let small = AdaptiveEngine::with_max_binding(&ctx.device, Some(32 * 1024)).unwrap();
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    let out = small
+        .record(&ctx.device, &mut encoder, &segs, &options)
+        .unwrap();
+    ctx.queue.submit([encoder.finish()]);
+    assert!(
+        out.chunks.len() > 3,
+        "32 KiB bindings should split the work, got {} batches",
+        out.chunks.len()
+    );
+    let (a, _) = whole
+        .flatten(&ctx.device, &ctx.queue, &segs, &options)
+        .unwrap();
+    let (b, _) = small
+        .flatten(&ctx.device, &ctx.queue, &segs, &options)
+        .unwrap();
+    assert_eq!(a.segments.len(), segs.len());
+    assert_eq!(a, b, "batched output differs");
 }

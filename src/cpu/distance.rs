@@ -2,6 +2,7 @@
 //! distance (eq. 2.9) to a stated accuracy.
 
 use super::curve::{BezierCurve, Curve};
+use super::hull::segment_distance_3d as segment_distance;
 use crate::error::{Error, Result};
 use glam::DVec3;
 use std::cmp::Ordering;
@@ -55,18 +56,6 @@ fn check_accuracy(accuracy: f64) -> Result<()> {
             reason: format!("need a finite accuracy > 0, got {accuracy}"),
         })
     }
-}
-
-/// Distance from `x` to the segment [a, b].
-fn segment_distance(a: DVec3, b: DVec3, x: DVec3) -> f64 {
-    let e = b - a;
-    let l2 = e.length_squared();
-    let s = if l2 > 0.0 {
-        ((x - a).dot(e) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (a + e * s - x).length()
 }
 
 /// Most pieces either branch and bound keeps before it gives up on the accuracy.

@@ -54,14 +54,7 @@ pub fn hull_signed_distance(hull: &[DVec2], q: DVec2) -> f64 {
 
 /// Distance from `q` to the segment [a, b].
 pub fn segment_distance(a: DVec2, b: DVec2, q: DVec2) -> f64 {
-    let e = b - a;
-    let l2 = e.length_squared();
-    let s = if l2 > 0.0 {
-        ((q - a).dot(e) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (a + e * s - q).length()
+    segment_distance_3d(a.extend(0.0), b.extend(0.0), q.extend(0.0))
 }
 
 /// Distance from `q` to the segment [a, b] in 3D.

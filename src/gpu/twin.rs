@@ -322,6 +322,9 @@ pub fn stirling_f32() -> Vec<f32> {
 }
 
 /// Run a kernel's twin over every invocation of a batch.
+///
+/// # Panics
+/// For the adaptive and scan kernels, which take other buffers: see [`flatten`].
 pub fn run(kernel: Kernel, batch: &Batch) -> ChunkData {
     let table = stirling_f32();
     let b = Bindings {
