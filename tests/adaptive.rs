@@ -259,3 +259,23 @@ fn forced_batches_give_every_vertex() {
     assert_eq!(a.segments.len(), segs.len());
     assert_eq!(a, b, "batched output differs");
 }
+
+#[test]
+fn spacing_api_samples_beside_tolerance() {
+    use casteljau::tolerance::{tessellate_cpu, tessellate_gpu, Spacing};
+    let segs = pixel_segments(50, 61, 100.0);
+    let uniform = tessellate_cpu(&segs, Spacing::Samples(9), AttributeSet::NONE).unwrap();
+    assert!(uniform.segments.iter().all(|s| s.points.len() == 9));
+    let adaptive = tessellate_cpu(&segs, Spacing::Tolerance(0.25), AttributeSet::NONE).unwrap();
+    for (seg, s) in segs.iter().zip(&adaptive.segments) {
+        assert!(measured_deviation(seg, s, 16) <= 0.25);
+    }
+    assert!(tessellate_cpu(&segs, Spacing::Tolerance(0.0), AttributeSet::NONE).is_err());
+    let Some(ctx) = common::gpu("spacing_api_samples_beside_tolerance") else {
+        return;
+    };
+    let g = tessellate_gpu(&ctx, &segs, Spacing::Tolerance(0.25), AttributeSet::NONE).unwrap();
+    assert_eq!(g.segments.len(), segs.len());
+    let g = tessellate_gpu(&ctx, &segs, Spacing::Samples(9), AttributeSet::NONE).unwrap();
+    assert!(g.segments.iter().all(|s| s.points.len() == 9));
+}

@@ -542,3 +542,59 @@ pub fn greedy_chords(seg: &Segment, tolerance: f64) -> usize {
     }
     chords
 }
+
+/// How to place the vertices of a tessellation: `Samples(n)` uniform parameters per segment, or
+/// adaptively so that no point of a curve is farther than `Tolerance(tol)` from its polyline.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Spacing {
+    /// n parameters evenly spaced over each segment's interval, both ends included (n ≥ 2).
+    Samples(u32),
+    /// Adaptive, with a guaranteed largest deviation (default cap, errors over it).
+    Tolerance(f32),
+}
+
+/// Tessellate with the f64 reference, uniformly or to a tolerance (de Casteljau).
+pub fn tessellate_cpu(
+    segments: &[Segment],
+    spacing: Spacing,
+    attributes: AttributeSet,
+) -> Result<Tessellation> {
+    match spacing {
+        Spacing::Samples(n) => crate::eval::evaluate_cpu(
+            segments,
+            &crate::eval::Request::uniform(n).attributes(attributes),
+        ),
+        Spacing::Tolerance(tol) => Ok(flatten_cpu(
+            segments,
+            &FlattenOptions::tolerance(f64::from(tol)).attributes(attributes),
+        )?
+        .0),
+    }
+}
+
+/// Tessellate on the GPU of `ctx`, uniformly or to a tolerance (de Casteljau), reading back.
+/// Renderers that keep the output on the GPU use [`crate::gpu::Engine::record`] and
+/// [`AdaptiveEngine::record`] directly.
+pub fn tessellate_gpu(
+    ctx: &crate::gpu::GpuContext,
+    segments: &[Segment],
+    spacing: Spacing,
+    attributes: AttributeSet,
+) -> Result<Tessellation> {
+    match spacing {
+        Spacing::Samples(n) => crate::gpu::Engine::new(&ctx.device)?.evaluate(
+            &ctx.device,
+            &ctx.queue,
+            segments,
+            &crate::eval::Request::uniform(n).attributes(attributes),
+        ),
+        Spacing::Tolerance(tol) => Ok(AdaptiveEngine::new(&ctx.device)?
+            .flatten(
+                &ctx.device,
+                &ctx.queue,
+                segments,
+                &FlattenOptions::tolerance(f64::from(tol)).attributes(attributes),
+            )?
+            .0),
+    }
+}
