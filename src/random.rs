@@ -80,6 +80,9 @@ impl Default for RandomSpec {
 }
 
 /// Generate segments; always valid (positive weights, finite points).
+///
+/// # Panics
+/// When `scale` or `offset` are so large that coordinates overflow f64 (not finite).
 pub fn random_segments(spec: &RandomSpec) -> Vec<Segment> {
     let mut rng = Rng::new(spec.seed);
     (0..spec.count)

@@ -148,6 +148,57 @@ pub(crate) fn staging_copy(
     dst
 }
 
+/// A compute pipeline for `kernel`'s entry point from WGSL `source`, with the given layout.
+pub(crate) fn compute_pipeline(
+    device: &wgpu::Device,
+    kernel: Kernel,
+    source: String,
+    layout: &wgpu::PipelineLayout,
+) -> wgpu::ComputePipeline {
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(kernel.entry_point()),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(kernel.entry_point()),
+        layout: Some(layout),
+        module: &module,
+        entry_point: Some(kernel.entry_point()),
+        compilation_options: Default::default(),
+        cache: None,
+    })
+}
+
+/// Small storage buffers bound where a kernel declares a binding it does not use this time: one
+/// for read-only bindings, one for a read-write binding (a buffer cannot be both in one dispatch).
+pub(crate) fn unused_buffers(device: &wgpu::Device) -> (wgpu::Buffer, wgpu::Buffer) {
+    let unused = |label| {
+        device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: 64,
+            usage: wgpu::BufferUsages::STORAGE,
+            mapped_at_creation: false,
+        })
+    };
+    (
+        unused("casteljau unused input"),
+        unused("casteljau unused output"),
+    )
+}
+
+/// The largest storage binding to fill (the device's limit, or `cap` below it) and the most
+/// workgroups per dispatch dimension.
+pub(crate) fn binding_limits(device: &wgpu::Device, cap: Option<u64>) -> (u64, u32) {
+    let limits = device.limits();
+    let device_max = limits
+        .max_storage_buffer_binding_size
+        .min(limits.max_buffer_size);
+    (
+        cap.map_or(device_max, |b| b.min(device_max)),
+        limits.max_compute_workgroups_per_dimension,
+    )
+}
+
 impl Engine {
     /// Build the pipelines on `device` with default options.
     pub fn new(device: &wgpu::Device) -> Result<Self> {
@@ -166,19 +217,10 @@ impl Engine {
         let pipelines = Kernel::UNIFORM
             .iter()
             .map(|&k| {
-                let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                    label: Some(k.entry_point()),
-                    source: wgpu::ShaderSource::Wgsl(shaders::source(k).into()),
-                });
-                let p = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(k.entry_point()),
-                    layout: Some(&pipeline_layout),
-                    module: &module,
-                    entry_point: Some(k.entry_point()),
-                    compilation_options: Default::default(),
-                    cache: None,
-                });
-                (k, p)
+                (
+                    k,
+                    compute_pipeline(device, k, shaders::source(k), &pipeline_layout),
+                )
             })
             .collect();
         let table = stirling_table();
@@ -190,35 +232,19 @@ impl Engine {
             contents: bytemuck::cast_slice(&flat),
             usage: wgpu::BufferUsages::STORAGE,
         });
-        let unused = |label| {
-            device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size: 64,
-                usage: wgpu::BufferUsages::STORAGE,
-                mapped_at_creation: false,
-            })
-        };
-        let (dummy_read, dummy_write) = (
-            unused("casteljau unused input"),
-            unused("casteljau unused output"),
-        );
+        let (dummy_read, dummy_write) = unused_buffers(device);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(e.to_string()));
         }
-        let limits = device.limits();
-        let device_max = limits
-            .max_storage_buffer_binding_size
-            .min(limits.max_buffer_size);
+        let (max_binding, max_per_dim) = binding_limits(device, options.max_binding_bytes);
         Ok(Self {
             layout,
             pipelines,
             stirling,
             dummy_read,
             dummy_write,
-            max_binding: options
-                .max_binding_bytes
-                .map_or(device_max, |b| b.min(device_max)),
-            max_per_dim: limits.max_compute_workgroups_per_dimension,
+            max_binding,
+            max_per_dim,
         })
     }
 

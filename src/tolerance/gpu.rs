@@ -7,7 +7,10 @@ use crate::cpu::curve::Dim;
 use crate::cpu::segment::Segment;
 use crate::error::{Error, Result};
 use crate::eval::{SegmentSamples, Tessellation};
-use crate::gpu::engine::{kernel_layout, map_read, staging_copy, storage, uniform_entry};
+use crate::gpu::engine::{
+    binding_limits, compute_pipeline, kernel_layout, map_read, staging_copy, storage,
+    uniform_entry, unused_buffers,
+};
 use crate::gpu::layout::*;
 use crate::gpu::{shaders, Kernel};
 use crate::tolerance::{self, CapPolicy, FlattenOptions, PiecePlan, ROUNDS, TABLE_K as K};
@@ -133,18 +136,12 @@ impl AdaptiveEngine {
                 bind_group_layouts: layouts,
                 immediate_size: 0,
             });
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(kernel.entry_point()),
-                source: wgpu::ShaderSource::Wgsl(shaders::adaptive_source(kernel, points).into()),
-            });
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(kernel.entry_point()),
-                layout: Some(&layout),
-                module: &module,
-                entry_point: Some(kernel.entry_point()),
-                compilation_options: Default::default(),
-                cache: None,
-            })
+            compute_pipeline(
+                device,
+                kernel,
+                shaders::adaptive_source(kernel, points),
+                &layout,
+            )
         };
         let two = [Some(&group0), Some(&group1)];
         let variant = |points| {
@@ -160,18 +157,11 @@ impl AdaptiveEngine {
         let variants = [variant(shaders::SMALL_POINTS), variant(MAX_POINTS)];
         let scan_block = make(Kernel::ScanBlock, &[Some(&scan_layout)], MAX_POINTS);
         let scan_add = make(Kernel::ScanAdd, &[Some(&scan_layout)], MAX_POINTS);
-        let dummy = |label| buffer(device, label, 64, wgpu::BufferUsages::STORAGE);
-        let (dummy_read, dummy_write) = (
-            dummy("casteljau unused input"),
-            dummy("casteljau unused output"),
-        );
+        let (dummy_read, dummy_write) = unused_buffers(device);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(e.to_string()));
         }
-        let limits = device.limits();
-        let device_max = limits
-            .max_storage_buffer_binding_size
-            .min(limits.max_buffer_size);
+        let (max_binding, max_per_dim) = binding_limits(device, max_binding_bytes);
         Ok(Self {
             group0,
             group1,
@@ -181,8 +171,8 @@ impl AdaptiveEngine {
             scan_add,
             dummy_read,
             dummy_write,
-            max_binding: max_binding_bytes.map_or(device_max, |b| b.min(device_max)),
-            max_per_dim: limits.max_compute_workgroups_per_dimension,
+            max_binding,
+            max_per_dim,
         })
     }
 
