@@ -31,7 +31,7 @@ struct Params {
     chunk: u32,
     row_stride: u32,
     flags: u32,
-    _pad0: u32,
+    equal_count: u32,
     _pad1: u32,
 }
 
@@ -57,8 +57,12 @@ fn vertex_index(gid: vec3<u32>) -> u32 {
     return gid.x + gid.y * params.row_stride;
 }
 
-// The segment whose output range holds vertex v: binary search on out_offset.
+// The segment whose output range holds vertex v: a division when every segment has the same
+// count, else a binary search on out_offset.
 fn find_segment(v: u32) -> u32 {
+    if (params.equal_count != 0u) {
+        return min(v / params.equal_count, params.segment_count - 1u);
+    }
     var lo = 0u;
     var hi = params.segment_count;
     while (hi - lo > 1u) {
@@ -91,7 +95,39 @@ struct Jet {
     h2: vec4<f32>,
 }
 
+// Degrees 1–3 in straight-line code: the same operations as the general loop, without its
+// private array (which software rasterizers keep in memory and zero-fill on every call).
+fn jet_small(first: u32, n: u32, u: f32) -> Jet {
+    let nf = f32(n);
+    let p0 = points[first];
+    let p1 = points[first + 1u];
+    if (n == 1u) {
+        return Jet(mix(p0, p1, u), nf * (p1 - p0), vec4<f32>(0.0));
+    }
+    let p2 = points[first + 2u];
+    if (n == 2u) {
+        let a = mix(p0, p1, u);
+        let b = mix(p1, p2, u);
+        return Jet(mix(a, b, u), nf * (b - a), nf * (nf - 1.0) * (p0 - 2.0 * p1 + p2));
+    }
+    let p3 = points[first + 3u];
+    let a = mix(p0, p1, u);
+    let b = mix(p1, p2, u);
+    let c = mix(p2, p3, u);
+    let d = mix(a, b, u);
+    let e = mix(b, c, u);
+    return Jet(mix(d, e, u), nf * (e - d), nf * (nf - 1.0) * (a - 2.0 * b + c));
+}
+
 fn jet(first: u32, n: u32, u: f32) -> Jet {
+    // A 4-point build (src/gpu/shaders.rs) folds this to jet_small alone: no private array.
+    if (MAX_POINTS <= 4u || n <= 3u) {
+        return jet_small(first, n, u);
+    }
+    return jet_general(first, n, u);
+}
+
+fn jet_general(first: u32, n: u32, u: f32) -> Jet {
     var w: array<vec4<f32>, MAX_POINTS>;
     for (var i = 0u; i <= n; i++) {
         w[i] = points[first + i];

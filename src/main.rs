@@ -1,9 +1,11 @@
-//! The `casteljau` command-line tool: `eval`, `tessellate` and `demo`.
+//! The `casteljau` command-line tool: `eval`, `tessellate`, `validate`, `bench` and `demo`.
 
+use casteljau::bench::BenchOptions;
 use casteljau::gpu::{render::LineRenderer, Engine, GpuContext};
 use casteljau::io;
 use casteljau::tolerance::AdaptiveEngine;
 use casteljau::tolerance::{flatten_cpu, CapPolicy, FlattenOptions};
+use casteljau::validate::{self, ValidateOptions};
 use casteljau::{
     evaluate_cpu, AttributeSet, Error, Method, Request, Sampling, Segment, Tessellation,
 };
@@ -109,6 +111,53 @@ enum Command {
         #[arg(long, default_value = "")]
         attributes: String,
     },
+    /// Run every GPU kernel against the f64 reference; report errors per kernel and degree range.
+    /// Exit status 0 when all thresholds hold, 1 when any is exceeded, 2 on bad input or no adapter.
+    Validate {
+        #[command(flatten)]
+        input: InputArgs,
+        /// Uniform samples per segment for the uniform kernels.
+        #[arg(long, default_value_t = 129)]
+        samples: u32,
+        /// Forward differencing: steps between exact re-anchoring.
+        #[arg(long, default_value_t = casteljau::eval::DEFAULT_CHUNK)]
+        chunk: u32,
+        /// Adaptive path's tolerance in the curves' units (default: 1e-3 × the median segment size).
+        #[arg(long, allow_hyphen_values = true)]
+        tolerance: Option<f64>,
+        /// Override a threshold: KERNEL=VALUE, relative error for de-casteljau, horner,
+        /// forward-classic, forward-chunked; deviation ÷ tolerance for adaptive. Repeatable.
+        #[arg(long, value_name = "KERNEL=VALUE")]
+        threshold: Vec<String>,
+        /// Write the full report as JSON (adapter, versions, every statistic).
+        #[arg(long, value_name = "FILE.json")]
+        report: Option<PathBuf>,
+        /// Write plots: error against degree per kernel, error along t of the worst segments,
+        /// adaptive deviation against degree.
+        #[arg(long, value_name = "FILE.png")]
+        plot: Option<PathBuf>,
+    },
+    /// Measure segments/s, vertices/s, output GB/s and η for every kernel, against the CPU
+    /// reference (one and all threads) and the kurbo and lyon flatteners.
+    Bench {
+        #[command(flatten)]
+        input: InputArgs,
+        /// Uniform samples per segment.
+        #[arg(long, default_value_t = 64)]
+        samples: u32,
+        /// Adaptive tolerance in the curves' units.
+        #[arg(long, default_value_t = 0.25, allow_hyphen_values = true)]
+        tolerance: f64,
+        /// Timed runs per row (the median is reported).
+        #[arg(long, default_value_t = 5)]
+        repeats: usize,
+        /// Print the report as JSON on stdout instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Skip the GPU rows (CPU reference and peers only).
+        #[arg(long)]
+        no_gpu: bool,
+    },
     /// Tessellate the embedded demo curves and write demo.png and demo.svg.
     Demo {
         /// Output folder.
@@ -120,10 +169,204 @@ enum Command {
     },
 }
 
+/// Segments from a file or generated (validate and bench).
+#[derive(clap::Args)]
+struct InputArgs {
+    /// Segments file (JSON, as for `tessellate`); without it, segments are generated.
+    file: Option<PathBuf>,
+    /// Generate N random segments (validate: 10 000, bench: 100 000 by default).
+    #[arg(long, value_name = "N", conflicts_with = "file")]
+    random: Option<usize>,
+    /// Generator seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Smallest degree generated (default: validate 1, bench = --max-degree).
+    #[arg(long)]
+    min_degree: Option<usize>,
+    /// Largest degree generated (default: validate 31, bench 3).
+    #[arg(long)]
+    max_degree: Option<usize>,
+    /// Fraction of rational segments (weights 0.05–20); `--rational` alone: all (default:
+    /// validate 0.5, bench 0).
+    #[arg(long, num_args = 0..=1, default_missing_value = "1")]
+    rational: Option<f64>,
+    /// Dimensions generated, comma-separated (default: validate 2,3, bench 2).
+    #[arg(long, value_delimiter = ',')]
+    dims: Option<Vec<u32>>,
+    /// Control points uniform in offset ± scale per coordinate (default 100).
+    #[arg(long, allow_hyphen_values = true)]
+    scale: Option<f64>,
+    /// Coordinate offset; large offsets are where f32 hurts (default: validate 0, bench 500).
+    #[arg(long, allow_hyphen_values = true)]
+    offset: Option<f64>,
+    /// Fraction of cubics generated as γ-cubics (Isacoff & Bailey) (default: validate 0.25, bench 0).
+    #[arg(long)]
+    gamma: Option<f64>,
+}
+
+/// Per-command defaults of the generator.
+struct GenDefaults {
+    count: usize,
+    min_degree: Option<usize>,
+    max_degree: usize,
+    rational: f64,
+    three_d: bool,
+    offset: f64,
+    gamma: f64,
+    intervals: bool,
+}
+
+impl InputArgs {
+    /// Read or generate the segments, with a description of where they came from.
+    fn load(&self, d: GenDefaults) -> Result<(Vec<Segment>, String), Error> {
+        if let Some(f) = &self.file {
+            return Ok((io::read_segments(f)?, f.display().to_string()));
+        }
+        let bad = |name, reason: String| Err(Error::InvalidArgument { name, reason });
+        let count = self.random.unwrap_or(d.count);
+        if count == 0 || count > 50_000_000 {
+            return bad(
+                "random",
+                format!("need 1 to 50 000 000 segments, got {count}"),
+            );
+        }
+        let max_degree = self.max_degree.unwrap_or(d.max_degree);
+        let min_degree = self.min_degree.or(d.min_degree).unwrap_or(max_degree);
+        if !(1..=casteljau::MAX_DEGREE).contains(&max_degree)
+            || !(1..=max_degree).contains(&min_degree)
+        {
+            return bad(
+                "degree",
+                format!(
+                    "need 1 ≤ --min-degree ≤ --max-degree ≤ {}, got {min_degree} and {max_degree}",
+                    casteljau::MAX_DEGREE
+                ),
+            );
+        }
+        let fraction = |name, v: f64| {
+            if (0.0..=1.0).contains(&v) {
+                Ok(v)
+            } else {
+                Err(Error::InvalidArgument {
+                    name,
+                    reason: format!("need a fraction in [0, 1], got {v}"),
+                })
+            }
+        };
+        let rational = fraction("rational", self.rational.unwrap_or(d.rational))?;
+        let gamma = fraction("gamma", self.gamma.unwrap_or(d.gamma))?;
+        let dims = self
+            .dims
+            .clone()
+            .unwrap_or(if d.three_d { vec![2, 3] } else { vec![2] });
+        if dims.is_empty() || dims.iter().any(|d| *d != 2 && *d != 3) {
+            return bad("dims", format!("need 2, 3 or 2,3, got {dims:?}"));
+        }
+        let three_d = match (dims.contains(&2), dims.contains(&3)) {
+            (true, true) => 0.5,
+            (false, true) => 1.0,
+            _ => 0.0,
+        };
+        let scale = self.scale.unwrap_or(100.0);
+        let offset = self.offset.unwrap_or(d.offset);
+        if !(scale.is_finite() && scale > 0.0 && scale <= 1e30) {
+            return bad("scale", format!("need 0 < scale ≤ 1e30, got {scale}"));
+        }
+        if !(offset.is_finite() && offset.abs() <= 1e30) {
+            return bad("offset", format!("need |offset| ≤ 1e30, got {offset}"));
+        }
+        let mut spec = casteljau::random::RandomSpec::default();
+        spec.count = count;
+        spec.seed = self.seed;
+        spec.min_degree = min_degree;
+        spec.max_degree = max_degree;
+        spec.rational = rational;
+        spec.three_d = three_d;
+        spec.scale = scale;
+        spec.offset = offset;
+        spec.gamma = gamma;
+        spec.intervals = d.intervals;
+        let source = format!(
+            "random (seed {}, degrees {min_degree}–{max_degree}, rational {rational}, dims {dims:?}, coordinates {offset} ± {scale}, γ-cubics {gamma}{})",
+            self.seed,
+            if d.intervals { ", random intervals" } else { "" }
+        );
+        Ok((casteljau::random::random_segments(&spec), source))
+    }
+}
+
+/// A progress bar on stderr; indicatif draws nothing when stderr is not a terminal.
+fn progress_bar() -> indicatif::ProgressBar {
+    let bar =
+        indicatif::ProgressBar::with_draw_target(Some(0), indicatif::ProgressDrawTarget::stderr());
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{spinner} [{elapsed_precise}] [{bar:30}] {pos}/{len} {msg}",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.enable_steady_tick(std::time::Duration::from_millis(120));
+    bar
+}
+
+/// Check an output path's extension before any work.
+fn require_extension(path: &Path, ext: &str, name: &'static str) -> Result<(), Error> {
+    let ok = path
+        .extension()
+        .is_some_and(|e| e.to_string_lossy().eq_ignore_ascii_case(ext));
+    if ok {
+        Ok(())
+    } else {
+        Err(Error::InvalidArgument {
+            name,
+            reason: format!("{}: expected a .{ext} file", path.display()),
+        })
+    }
+}
+
+/// Parse `KERNEL=VALUE` thresholds into the options.
+fn apply_thresholds(list: &[String], options: &mut ValidateOptions) -> Result<(), Error> {
+    for item in list {
+        let bad = |reason: String| Error::InvalidArgument {
+            name: "threshold",
+            reason: format!("{item:?}: {reason}"),
+        };
+        let (kernel, value) = item
+            .split_once('=')
+            .ok_or_else(|| bad("expected KERNEL=VALUE".into()))?;
+        let value: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| bad("the value is not a number".into()))?;
+        let key = kernel.trim().to_lowercase().replace('_', "-");
+        let slot = match key.as_str() {
+            "de-casteljau" | "decasteljau" => 0,
+            "horner" => 1,
+            "forward-classic" => 2,
+            "forward-chunked" | "forward" => 3,
+            "adaptive" => {
+                options.adaptive_threshold = value;
+                continue;
+            }
+            _ => return Err(bad(
+                "unknown kernel; use de-casteljau, horner, forward-classic, forward-chunked or adaptive".into(),
+            )),
+        };
+        options.thresholds[slot] = Some(value);
+    }
+    options.validate()
+}
+
+/// Outcome of a command: success, or checks that failed (exit 1).
+enum Outcome {
+    Ok,
+    Failed,
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(Outcome::Ok) => ExitCode::SUCCESS,
+        Ok(Outcome::Failed) => ExitCode::from(1),
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(2)
@@ -183,8 +426,115 @@ fn emit(output: Option<&Path>, bytes: &[u8]) -> Result<(), Error> {
     }
 }
 
-fn run(cli: Cli) -> Result<(), Error> {
+fn run(cli: Cli) -> Result<Outcome, Error> {
     match cli.command {
+        Command::Validate {
+            input,
+            samples,
+            chunk,
+            tolerance,
+            threshold,
+            report,
+            plot,
+        } => {
+            let mut options = ValidateOptions::default();
+            options.samples = samples;
+            options.chunk = chunk;
+            options.tolerance = tolerance;
+            apply_thresholds(&threshold, &mut options)?;
+            if let Some(p) = &report {
+                require_extension(p, "json", "report")?;
+            }
+            if let Some(p) = &plot {
+                require_extension(p, "png", "plot")?;
+            }
+            let (segments, source) = input.load(GenDefaults {
+                count: 10_000,
+                min_degree: Some(1),
+                max_degree: 31,
+                rational: 0.5,
+                three_d: true,
+                offset: 0.0,
+                gamma: 0.25,
+                intervals: true,
+            })?;
+            let ctx = GpuContext::headless()?;
+            let bar = progress_bar();
+            let result = validate::run(&ctx, &segments, source, &options, &|what, done, total| {
+                bar.set_length(total);
+                bar.set_position(done);
+                bar.set_message(what.to_string());
+            });
+            bar.finish_and_clear();
+            let result = result?;
+            print!("{}", result.table());
+            if let Some(p) = &report {
+                let json = serde_json::to_string_pretty(&result).map_err(|e| io::io_error(p, e))?;
+                io::write_atomic(p, json.as_bytes())?;
+                eprintln!("wrote {}", p.display());
+            }
+            if let Some(p) = &plot {
+                io::write_atomic(p, &casteljau::plot::validation_png(&result)?)?;
+                eprintln!("wrote {}", p.display());
+            }
+            Ok(if result.pass {
+                Outcome::Ok
+            } else {
+                Outcome::Failed
+            })
+        }
+        Command::Bench {
+            input,
+            samples,
+            tolerance,
+            repeats,
+            json,
+            no_gpu,
+        } => {
+            let mut options = BenchOptions::default();
+            options.samples = samples;
+            options.tolerance = tolerance;
+            options.repeats = repeats;
+            options.gpu = !no_gpu;
+            options.validate()?;
+            let (segments, source) = input.load(GenDefaults {
+                count: 100_000,
+                min_degree: None,
+                max_degree: 3,
+                rational: 0.0,
+                three_d: false,
+                offset: 500.0,
+                gamma: 0.0,
+                intervals: false,
+            })?;
+            let ctx = if no_gpu {
+                None
+            } else {
+                Some(GpuContext::headless()?)
+            };
+            let bar = progress_bar();
+            let result = casteljau::bench::run(
+                ctx.as_ref(),
+                &segments,
+                source,
+                &options,
+                &|what, done, total| {
+                    bar.set_length(total);
+                    bar.set_position(done);
+                    bar.set_message(what.to_string());
+                },
+            );
+            bar.finish_and_clear();
+            let result = result?;
+            if json {
+                let text = serde_json::to_string_pretty(&result)
+                    .map_err(|e| io::io_error(Path::new("<stdout>"), e))?;
+                emit(None, format!("{text}\n").as_bytes())?;
+            } else {
+                print!("{}", result.table());
+            }
+            Ok(Outcome::Ok)
+        }
         Command::Eval { common, samples, t } => {
             let segments = io::read_segments(&common.file)?;
             let sampling = match (samples, t) {
@@ -200,7 +550,8 @@ fn run(cli: Cli) -> Result<(), Error> {
             emit(
                 common.output.as_deref(),
                 io::to_json(&segments, &tess).as_bytes(),
-            )
+            )?;
+            Ok(Outcome::Ok)
         }
         Command::Tessellate {
             common,
@@ -256,9 +607,10 @@ fn run(cli: Cli) -> Result<(), Error> {
                 Some("svg") => io::to_svg(&tess).into_bytes(),
                 _ => io::to_json(&segments, &tess).into_bytes(),
             };
-            emit(common.output.as_deref(), &bytes)
+            emit(common.output.as_deref(), &bytes)?;
+            Ok(Outcome::Ok)
         }
-        Command::Demo { output, backend } => demo(&output, backend),
+        Command::Demo { output, backend } => demo(&output, backend).map(|()| Outcome::Ok),
     }
 }
 

@@ -23,7 +23,7 @@ fn every_kernel_validates_with_naga() {
         Kernel::AdaptiveRanges,
         Kernel::AdaptiveEval,
     ]
-    .map(|k| (k, shaders::adaptive_source(k, shaders::SMALL_POINTS)));
+    .map(|k| (k, shaders::source_with_points(k, shaders::SMALL_POINTS)));
     for (kernel, src) in &small {
         let m = naga::front::wgsl::parse_str(src)
             .unwrap_or_else(|e| panic!("{}: {}", kernel.entry_point(), e.emit_to_string(src)));
@@ -103,7 +103,7 @@ fn rust_twins_match_the_wgsl_layout() {
         ("chunk", offset_of!(Params, chunk)),
         ("row_stride", offset_of!(Params, row_stride)),
         ("flags", offset_of!(Params, flags)),
-        ("_pad0", offset_of!(Params, _pad0)),
+        ("equal_count", offset_of!(Params, equal_count)),
         ("_pad1", offset_of!(Params, _pad1)),
     ];
     assert_eq!(

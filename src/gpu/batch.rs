@@ -7,6 +7,14 @@ use crate::error::{Error, Result};
 use crate::eval::{Request, Sampling};
 use std::ops::Range;
 
+/// The common vertex count of `records` when they all have the same one (0 otherwise).
+fn equal_count(records: &[SegmentRecord]) -> u32 {
+    match records.first() {
+        Some(r) if records.iter().all(|q| q.out_count == r.out_count) => r.out_count,
+        _ => 0,
+    }
+}
+
 /// One dispatch's worth of data, ready to upload.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Batch {
@@ -104,7 +112,7 @@ pub fn plan(segments: &[Segment], request: &Request, max_binding: u64) -> Result
             } else {
                 FLAG_EXPLICIT_U
             },
-            _pad0: 0,
+            equal_count: equal_count(&b.records),
             _pad1: 0,
         };
     }

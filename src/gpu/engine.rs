@@ -33,6 +33,8 @@ impl EngineOptions {
 pub struct Engine {
     layout: wgpu::BindGroupLayout,
     pipelines: Vec<(Kernel, wgpu::ComputePipeline)>,
+    /// de Casteljau for batches of degree ≤ 3 ([`shaders::CUBIC_POINTS`]).
+    cubic: wgpu::ComputePipeline,
     stirling: wgpu::Buffer,
     dummy_read: wgpu::Buffer,
     dummy_write: wgpu::Buffer,
@@ -223,6 +225,12 @@ impl Engine {
                 )
             })
             .collect();
+        let cubic = compute_pipeline(
+            device,
+            Kernel::DeCasteljau,
+            shaders::source_with_points(Kernel::DeCasteljau, shaders::CUBIC_POINTS),
+            &pipeline_layout,
+        );
         let table = stirling_table();
         let flat: Vec<f32> = (0..MAX_POINTS as usize)
             .flat_map(|m| (0..MAX_POINTS as usize).map(move |k| table[m][k] as f32))
@@ -240,6 +248,7 @@ impl Engine {
         Ok(Self {
             layout,
             pipelines,
+            cubic,
             stirling,
             dummy_read,
             dummy_write,
@@ -407,7 +416,13 @@ impl Engine {
                 label: Some(kernel.entry_point()),
                 timestamp_writes: None,
             });
-            pass.set_pipeline(self.pipeline(kernel));
+            let cubic = kernel == Kernel::DeCasteljau
+                && b.records.iter().all(|r| r.degree < shaders::CUBIC_POINTS);
+            pass.set_pipeline(if cubic {
+                &self.cubic
+            } else {
+                self.pipeline(kernel)
+            });
             pass.set_bind_group(0, &bind, &[]);
             pass.dispatch_workgroups(gx, gy, 1);
         }

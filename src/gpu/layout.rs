@@ -56,8 +56,9 @@ pub struct Params {
     pub row_stride: u32,
     /// [`FLAG_EXPLICIT_U`].
     pub flags: u32,
-    /// Padding.
-    pub _pad0: u32,
+    /// When non-zero, every segment of the dispatch has this many vertices, so the segment of
+    /// vertex v is v / `equal_count` (no search).
+    pub equal_count: u32,
     /// Padding.
     pub _pad1: u32,
 }

@@ -6,12 +6,14 @@ pub(crate) mod engine;
 pub(crate) mod layout;
 pub mod render;
 pub mod shaders;
+pub mod timer;
 pub mod twin;
 
 pub use batch::{attribute_bits, dispatch_size, plan, Batch};
 pub use context::{GpuContext, ENV_ADAPTER, ENV_BACKEND};
 pub use engine::{assemble, ChunkData, Engine, EngineOptions, GpuChunk, GpuTessellation};
 pub use layout::*;
+pub use timer::GpuTimer;
 
 /// The compute kernels, one WGSL entry point (and file) each.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

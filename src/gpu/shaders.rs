@@ -13,8 +13,12 @@ pub const ADAPTIVE_SHARED: &str = include_str!("../../shaders/adaptive_shared.wg
 /// scratch memory and zero-fills them on every call).
 pub const SMALL_POINTS: u32 = 8;
 
-/// The source of an adaptive kernel for pieces of degree < `points` (8 or 32).
-pub fn adaptive_source(kernel: Kernel, points: u32) -> String {
+/// Control points of the cubic variant of the de Casteljau kernel (degree ≤ 3): `jet` folds to
+/// straight-line code with no private array, about 3× faster on lavapipe (`casteljau bench`).
+pub const CUBIC_POINTS: u32 = 4;
+
+/// The source of a kernel for segments or pieces of degree < `points` (4, 8 or 32).
+pub fn source_with_points(kernel: Kernel, points: u32) -> String {
     source(kernel).replace(
         "const MAX_POINTS: u32 = 32u;",
         &format!("const MAX_POINTS: u32 = {points}u;"),

@@ -49,6 +49,9 @@ impl Bindings<'_> {
     }
 
     fn find_segment(&self, v: u32) -> u32 {
+        if let Some(s) = v.checked_div(self.params.equal_count) {
+            return s.min(self.params.segment_count - 1);
+        }
         let mut lo = 0u32;
         let mut hi = self.params.segment_count;
         while hi - lo > 1 {
@@ -119,6 +122,45 @@ fn write_vertex(
 /// Twin of `jet` in `shaders/shared.wgsl`: the homogeneous point and its first two
 /// u-derivatives by de Casteljau.
 pub fn jet(points: &[[f32; 4]], first: u32, n: u32, u: f32) -> (Vec4, Vec4, Vec4) {
+    if n <= 3 {
+        return jet_small(points, first, n, u);
+    }
+    jet_general(points, first, n, u)
+}
+
+/// Twin of `jet_small` in `shaders/shared.wgsl` (degrees 1–3 in straight-line code).
+pub fn jet_small(points: &[[f32; 4]], first: u32, n: u32, u: f32) -> (Vec4, Vec4, Vec4) {
+    let nf = n as f32;
+    let p = |i: u32| Vec4::from_array(points[(first + i) as usize]);
+    let (p0, p1) = (p(0), p(1));
+    if n == 1 {
+        return (mix(p0, p1, u), nf * (p1 - p0), Vec4::ZERO);
+    }
+    let p2 = p(2);
+    if n == 2 {
+        let a = mix(p0, p1, u);
+        let b = mix(p1, p2, u);
+        return (
+            mix(a, b, u),
+            nf * (b - a),
+            nf * (nf - 1.0) * (p0 - 2.0 * p1 + p2),
+        );
+    }
+    let p3 = p(3);
+    let a = mix(p0, p1, u);
+    let b = mix(p1, p2, u);
+    let c = mix(p2, p3, u);
+    let d = mix(a, b, u);
+    let e = mix(b, c, u);
+    (
+        mix(d, e, u),
+        nf * (e - d),
+        nf * (nf - 1.0) * (a - 2.0 * b + c),
+    )
+}
+
+/// Twin of `jet_general` in `shaders/shared.wgsl`.
+pub fn jet_general(points: &[[f32; 4]], first: u32, n: u32, u: f32) -> (Vec4, Vec4, Vec4) {
     let mut w = [Vec4::ZERO; MAX_POINTS as usize];
     for i in 0..=n {
         w[i as usize] = Vec4::from_array(points[(first + i) as usize]);

@@ -139,7 +139,7 @@ impl AdaptiveEngine {
             compute_pipeline(
                 device,
                 kernel,
-                shaders::adaptive_source(kernel, points),
+                shaders::source_with_points(kernel, points),
                 &layout,
             )
         };

@@ -1,0 +1,652 @@
+//! Throughput of every kernel against the CPU reference and the peers (`casteljau bench` and
+//! `benches/flatten.rs`).
+//!
+//! GPU rows are timed with timestamp queries where the device has them (the work between two
+//! marks; uploads and read-backs excluded) and always by wall clock (record, submit, wait). The
+//! bandwidth ratio η compares a kernel's output bandwidth with that of the trivial write kernel
+//! (`shaders/fill.wgsl`) writing the same number of vertices in the same run.
+
+use crate::cpu::segment::{Method, Segment};
+use crate::error::{Error, Result};
+use crate::eval::{evaluate_cpu, Request};
+use crate::gpu::{Engine, GpuContext, GpuTimer};
+use crate::random::{random_segments, RandomSpec};
+use crate::tolerance::{
+    flatten_cpu, greedy_chords, measured_deviation, AdaptiveEngine, FlattenOptions,
+};
+use crate::validate::{evaluate_cpu_parallel, AdapterReport, Versions, VERSIONS};
+use crate::{Curve, Dim, Tessellation};
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Bytes of one output vertex (`vec4<f32>` position).
+pub const VERTEX_BYTES: u64 = 16;
+
+/// Curves whose deviation is measured for the adaptive rows.
+pub const DEVIATION_CHECK: usize = 200;
+
+/// What to run.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub struct BenchOptions {
+    /// Uniform samples per segment.
+    pub samples: u32,
+    /// Adaptive tolerance, in the curves' units.
+    pub tolerance: f64,
+    /// Timed repetitions per row (the median is reported).
+    pub repeats: usize,
+    /// Forward differencing chunk.
+    pub chunk: u32,
+    /// Run the GPU rows.
+    pub gpu: bool,
+}
+
+impl Default for BenchOptions {
+    fn default() -> Self {
+        BenchOptions {
+            samples: 64,
+            tolerance: 0.25,
+            repeats: 5,
+            chunk: crate::eval::DEFAULT_CHUNK,
+            gpu: true,
+        }
+    }
+}
+
+impl BenchOptions {
+    /// Check the options.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name, reason: String| Err(Error::InvalidArgument { name, reason });
+        if self.samples < 2 {
+            return bad("samples", format!("need at least 2, got {}", self.samples));
+        }
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return bad(
+                "tolerance",
+                format!("need a finite value > 0, got {}", self.tolerance),
+            );
+        }
+        if self.repeats == 0 {
+            return bad("repeats", "need at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// Pixel-like random segments of the bench: control points in 500 ± 100, interval [0, 1].
+pub fn bench_segments(
+    count: usize,
+    degree: usize,
+    rational: f64,
+    three_d: f64,
+    seed: u64,
+) -> Vec<Segment> {
+    random_segments(&RandomSpec {
+        count,
+        seed,
+        min_degree: degree,
+        max_degree: degree,
+        rational,
+        three_d,
+        intervals: false,
+        scale: 100.0,
+        offset: 500.0,
+        ..Default::default()
+    })
+}
+
+/// One measured row.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct BenchRow {
+    /// "uniform" or "adaptive".
+    pub section: &'static str,
+    /// What ran.
+    pub name: String,
+    /// "gpu" or "cpu".
+    pub backend: &'static str,
+    /// CPU threads used (1 for GPU rows: the recording thread).
+    pub threads: usize,
+    /// "gpu timestamps" or "wall".
+    pub timing: &'static str,
+    /// Median seconds by that timing.
+    pub seconds: f64,
+    /// Median wall-clock seconds (GPU rows: record + submit + wait, no read-back).
+    pub wall_seconds: f64,
+    /// Segments per second (by `seconds`).
+    pub segments_per_s: f64,
+    /// Vertices written.
+    pub vertices: u64,
+    /// Vertices per second (by `seconds`).
+    pub vertices_per_s: f64,
+    /// Output bandwidth, GB/s, counting [`VERTEX_BYTES`] per vertex (by `seconds`).
+    pub output_gb_per_s: f64,
+    /// Output bandwidth ÷ the trivial write kernel's (GPU uniform rows).
+    pub eta: Option<f64>,
+    /// Lines per curve (adaptive rows).
+    pub lines_per_curve: Option<f64>,
+    /// Worst deviation ÷ tolerance measured on the first [`DEVIATION_CHECK`] curves.
+    pub worst_deviation_over_tolerance: Option<f64>,
+    /// Lines on the first [`DEVIATION_CHECK`] curves ÷ those of the greedy farthest-chord
+    /// flattening ([`greedy_chords`], near-optimal) at the same tolerance.
+    pub lines_vs_greedy: Option<f64>,
+}
+
+/// The machine a run was on.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct MachineReport {
+    /// CPU model (Linux `/proc/cpuinfo`; "unknown" elsewhere).
+    pub cpu: String,
+    /// Hardware threads available.
+    pub threads: usize,
+    /// Operating system.
+    pub os: &'static str,
+}
+
+impl MachineReport {
+    /// This machine.
+    pub fn this() -> Self {
+        let cpu = std::fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|s| {
+                s.lines()
+                    .find(|l| l.starts_with("model name"))
+                    .and_then(|l| l.split(':').nth(1))
+                    .map(|m| m.trim().to_string())
+            })
+            .unwrap_or_else(|| "unknown".into());
+        MachineReport {
+            cpu,
+            threads: rayon::current_num_threads(),
+            os: std::env::consts::OS,
+        }
+    }
+}
+
+/// A whole bench run (`--json`).
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct BenchReport {
+    /// Versions.
+    pub versions: Versions,
+    /// Machine.
+    pub machine: MachineReport,
+    /// Adapter (absent when the GPU rows were not run).
+    pub adapter: Option<AdapterReport>,
+    /// Input description.
+    pub input: String,
+    /// Segments.
+    pub segments: usize,
+    /// Uniform samples per segment.
+    pub samples: u32,
+    /// Adaptive tolerance.
+    pub tolerance: f64,
+    /// Repetitions per row.
+    pub repeats: usize,
+    /// Rows.
+    pub rows: Vec<BenchRow>,
+    /// Remarks (rows left out and why, timing fallbacks).
+    pub notes: Vec<String>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Time `f` `repeats` times after one warm-up; medians of (timed, wall) seconds.
+fn timed<T>(
+    repeats: usize,
+    mut f: impl FnMut() -> Result<(Option<f64>, T)>,
+) -> Result<(Option<f64>, f64, T)> {
+    f()?;
+    let (mut gpu, mut wall) = (Vec::new(), Vec::new());
+    let mut last = None;
+    for _ in 0..repeats {
+        let t = Instant::now();
+        let (g, out) = f()?;
+        wall.push(t.elapsed().as_secs_f64());
+        if let Some(g) = g {
+            gpu.push(g);
+        }
+        last = Some(out);
+    }
+    let gpu = (!gpu.is_empty()).then(|| median(gpu));
+    Ok((gpu, median(wall), last.expect("repeats ≥ 1")))
+}
+
+fn wait(device: &wgpu::Device) -> Result<()> {
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map(|_| ())
+        .map_err(|e| Error::Gpu(e.to_string()))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn row(
+    section: &'static str,
+    name: impl Into<String>,
+    backend: &'static str,
+    threads: usize,
+    timestamps: Option<f64>,
+    wall: f64,
+    segments: usize,
+    vertices: u64,
+) -> BenchRow {
+    let (timing, seconds) = match timestamps {
+        Some(s) => ("gpu timestamps", s),
+        None => ("wall", wall),
+    };
+    let seconds = seconds.max(1e-9);
+    BenchRow {
+        section,
+        name: name.into(),
+        backend,
+        threads,
+        timing,
+        seconds,
+        wall_seconds: wall,
+        segments_per_s: segments as f64 / seconds,
+        vertices,
+        vertices_per_s: vertices as f64 / seconds,
+        output_gb_per_s: (vertices * VERTEX_BYTES) as f64 / seconds / 1e9,
+        eta: None,
+        lines_per_curve: None,
+        worst_deviation_over_tolerance: None,
+        lines_vs_greedy: None,
+    }
+}
+
+fn vertex_total(t: &Tessellation) -> u64 {
+    t.segments.iter().map(|s| s.points.len() as u64).sum()
+}
+
+fn worst_deviation(
+    segments: &[Segment],
+    polylines: &[Vec<DVec3>],
+    ts: Option<&Tessellation>,
+    tol: f64,
+) -> f64 {
+    let n = DEVIATION_CHECK.min(segments.len());
+    (0..n)
+        .into_par_iter()
+        .map(|i| match ts {
+            Some(t) => measured_deviation(&segments[i], &t.segments[i], 8),
+            None => polyline_deviation(&segments[i], &polylines[i]),
+        })
+        .reduce(|| 0.0, f64::max)
+        / tol
+}
+
+/// Largest distance from 512 samples of the curve to the polyline (nearest of its segments):
+/// for peers that return no parameters.
+pub fn polyline_deviation(seg: &Segment, poly: &[DVec3]) -> f64 {
+    let (t0, t1) = seg.interval();
+    (0..=512)
+        .map(|i| {
+            let p = seg.eval(t0 + (t1 - t0) * i as f64 / 512.0);
+            poly.windows(2)
+                .map(|w| crate::hull::segment_distance_3d(w[0], w[1], p))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Whether the peers can flatten this segment: 2D polynomial quadratics and cubics.
+pub fn peer_supported(seg: &Segment) -> bool {
+    matches!(seg, Segment::Polynomial(_)) && seg.dim() == Dim::Two && matches!(seg.degree(), 2 | 3)
+}
+
+/// `kurbo::flatten` of a 2D polynomial quadratic or cubic (`None` otherwise).
+pub fn kurbo_flatten(seg: &Segment, tol: f64) -> Option<Vec<DVec3>> {
+    if !peer_supported(seg) || seg.interval() != (0.0, 1.0) {
+        return None;
+    }
+    let p = seg.control_points();
+    let k = |q: DVec3| kurbo::Point::new(q.x, q.y);
+    let mut path = kurbo::BezPath::new();
+    path.move_to(k(p[0]));
+    if p.len() == 4 {
+        path.curve_to(k(p[1]), k(p[2]), k(p[3]));
+    } else {
+        path.quad_to(k(p[1]), k(p[2]));
+    }
+    let mut out = Vec::new();
+    kurbo::flatten(path, tol, |el| match el {
+        kurbo::PathEl::MoveTo(q) | kurbo::PathEl::LineTo(q) => out.push(DVec3::new(q.x, q.y, 0.0)),
+        _ => {}
+    });
+    Some(out)
+}
+
+/// `lyon_geom`'s flattening of a 2D polynomial quadratic or cubic (`None` otherwise).
+pub fn lyon_flatten(seg: &Segment, tol: f64) -> Option<Vec<DVec3>> {
+    if !peer_supported(seg) || seg.interval() != (0.0, 1.0) {
+        return None;
+    }
+    let p = seg.control_points();
+    let l = |q: DVec3| lyon_geom::point(q.x, q.y);
+    let mut out = vec![p[0]];
+    let mut push = |s: &lyon_geom::LineSegment<f64>| out.push(DVec3::new(s.to.x, s.to.y, 0.0));
+    if p.len() == 4 {
+        lyon_geom::CubicBezierSegment {
+            from: l(p[0]),
+            ctrl1: l(p[1]),
+            ctrl2: l(p[2]),
+            to: l(p[3]),
+        }
+        .for_each_flattened(tol, &mut push);
+    } else {
+        lyon_geom::QuadraticBezierSegment {
+            from: l(p[0]),
+            ctrl: l(p[1]),
+            to: l(p[2]),
+        }
+        .for_each_flattened(tol, &mut push);
+    }
+    Some(out)
+}
+
+/// Progress callback: (row being measured, done, total).
+pub type Progress<'a> = &'a dyn Fn(&str, u64, u64);
+
+/// Measure every row on `segments`.
+pub fn run(
+    ctx: Option<&GpuContext>,
+    segments: &[Segment],
+    input: String,
+    options: &BenchOptions,
+    progress: Progress,
+) -> Result<BenchReport> {
+    options.validate()?;
+    let threads = rayon::current_num_threads();
+    let mut rows = Vec::new();
+    let mut notes = Vec::new();
+    let uniform_methods = [
+        (Method::DeCasteljau, "de Casteljau"),
+        (Method::Horner, "Horner"),
+        (Method::ForwardChunked, "forward differencing, chunked"),
+        (Method::ForwardClassic, "forward differencing, classic"),
+    ];
+    let total = 12;
+    let mut step = 0u64;
+    let mut tick = |what: &str| {
+        progress(what, step, total);
+        step += 1;
+    };
+    let request = |m: Method| {
+        Request::uniform(options.samples)
+            .method(m)
+            .chunk(options.chunk)
+    };
+    let vertices = segments.len() as u64 * u64::from(options.samples);
+    // Uniform, GPU.
+    let ctx = ctx.filter(|_| options.gpu);
+    if let Some(ctx) = ctx {
+        let (device, queue) = (&ctx.device, &ctx.queue);
+        let engine = Engine::new(device)?;
+        let timer = GpuTimer::new(device, queue);
+        if timer.is_none() {
+            notes
+                .push("the adapter has no timestamp queries: GPU rows are wall-clock times".into());
+        }
+        let run_gpu = |record: &dyn Fn(&mut wgpu::CommandEncoder) -> Result<()>| -> Result<(Option<f64>, ())> {
+            let mut encoder = device.create_command_encoder(&Default::default());
+            if let Some(t) = &timer {
+                t.begin(&mut encoder);
+            }
+            record(&mut encoder)?;
+            if let Some(t) = &timer {
+                t.end(&mut encoder);
+            }
+            queue.submit([encoder.finish()]);
+            wait(device)?;
+            Ok((timer.as_ref().map(|t| t.seconds(device)).transpose()?, ()))
+        };
+        tick("GPU trivial write kernel");
+        let fill_vertices = u32::try_from(vertices).map_err(|_| Error::InvalidArgument {
+            name: "count",
+            reason: format!("{vertices} vertices exceed one buffer of the fill kernel"),
+        })?;
+        let (g, w, ()) = timed(options.repeats, || {
+            run_gpu(&|e| {
+                engine.record_fill(device, e, fill_vertices);
+                Ok(())
+            })
+        })?;
+        let fill = row(
+            "uniform",
+            "trivial write kernel (fill)",
+            "gpu",
+            1,
+            g,
+            w,
+            segments.len(),
+            vertices,
+        );
+        let fill_bw = fill.output_gb_per_s;
+        rows.push(BenchRow {
+            eta: Some(1.0),
+            ..fill
+        });
+        for (m, name) in uniform_methods {
+            tick(name);
+            let req = request(m);
+            let (g, w, ()) = timed(options.repeats, || {
+                run_gpu(&|e| engine.record(device, e, segments, &req).map(|_| ()))
+            })?;
+            let r = row("uniform", name, "gpu", 1, g, w, segments.len(), vertices);
+            rows.push(BenchRow {
+                eta: Some(r.output_gb_per_s / fill_bw),
+                ..r
+            });
+        }
+    }
+    // Uniform, CPU reference.
+    tick("CPU reference, 1 thread");
+    let req = request(Method::DeCasteljau);
+    let (_, w, _) = timed(options.repeats.min(3), || {
+        Ok((None, evaluate_cpu(segments, &req)?))
+    })?;
+    rows.push(row(
+        "uniform",
+        "f64 reference, de Casteljau",
+        "cpu",
+        1,
+        None,
+        w,
+        segments.len(),
+        vertices,
+    ));
+    tick("CPU reference, all threads");
+    let (_, w, _) = timed(options.repeats.min(3), || {
+        Ok((None, evaluate_cpu_parallel(segments, &req)?))
+    })?;
+    rows.push(row(
+        "uniform",
+        "f64 reference, de Casteljau",
+        "cpu",
+        threads,
+        None,
+        w,
+        segments.len(),
+        vertices,
+    ));
+
+    // Adaptive.
+    let flatten = FlattenOptions::tolerance(options.tolerance);
+    let check = DEVIATION_CHECK.min(segments.len());
+    let greedy: usize = segments[..check]
+        .par_iter()
+        .map(|s| greedy_chords(s, options.tolerance))
+        .sum();
+    let vs_greedy =
+        |lines: &[usize]| lines[..check].iter().sum::<usize>() as f64 / greedy.max(1) as f64;
+    let adaptive_row = |name: &str, backend, threads, g, w, t: &Tessellation| {
+        let v = vertex_total(t);
+        let lines = v - t.segments.len() as u64;
+        let mut r = row("adaptive", name, backend, threads, g, w, segments.len(), v);
+        r.lines_per_curve = Some(lines as f64 / segments.len().max(1) as f64);
+        r.worst_deviation_over_tolerance =
+            Some(worst_deviation(segments, &[], Some(t), options.tolerance));
+        let lines: Vec<usize> = t
+            .segments
+            .iter()
+            .map(|s| s.points.len().saturating_sub(1))
+            .collect();
+        r.lines_vs_greedy = Some(vs_greedy(&lines));
+        r
+    };
+    if let Some(ctx) = ctx {
+        tick("GPU adaptive");
+        let (device, queue) = (&ctx.device, &ctx.queue);
+        let engine = AdaptiveEngine::new(device)?;
+        let timer = GpuTimer::new(device, queue);
+        let (g, w, out) = timed(options.repeats, || {
+            let mut encoder = device.create_command_encoder(&Default::default());
+            if let Some(t) = &timer {
+                t.begin(&mut encoder);
+            }
+            let out = engine.record(device, &mut encoder, segments, &flatten)?;
+            if let Some(t) = &timer {
+                t.end(&mut encoder);
+            }
+            queue.submit([encoder.finish()]);
+            wait(device)?;
+            Ok((timer.as_ref().map(|t| t.seconds(device)).transpose()?, out))
+        })?;
+        let (tess, _) = engine.read_back(device, queue, &out)?;
+        rows.push(adaptive_row("casteljau adaptive", "gpu", 1, g, w, &tess));
+    }
+    tick("CPU adaptive, 1 thread");
+    let (_, w, tess) = timed(options.repeats.min(3), || {
+        Ok((None, flatten_cpu(segments, &flatten)?.0))
+    })?;
+    rows.push(adaptive_row(
+        "casteljau adaptive, f64",
+        "cpu",
+        1,
+        None,
+        w,
+        &tess,
+    ));
+    tick("CPU adaptive, all threads");
+    let (_, w, tess) = timed(options.repeats.min(3), || {
+        let parts = segments
+            .par_chunks(256)
+            .map(|c| flatten_cpu(c, &flatten).map(|r| r.0))
+            .collect::<Result<Vec<_>>>()?;
+        Ok((
+            None,
+            Tessellation {
+                segments: parts.into_iter().flat_map(|t| t.segments).collect(),
+            },
+        ))
+    })?;
+    rows.push(adaptive_row(
+        "casteljau adaptive, f64",
+        "cpu",
+        threads,
+        None,
+        w,
+        &tess,
+    ));
+    let supported = segments
+        .iter()
+        .all(|s| peer_supported(s) && s.interval() == (0.0, 1.0));
+    if supported {
+        type Peer = fn(&Segment, f64) -> Option<Vec<DVec3>>;
+        for (name, f) in [
+            ("kurbo::flatten", kurbo_flatten as Peer),
+            ("lyon_geom", lyon_flatten),
+        ] {
+            tick(name);
+            let tol = options.tolerance;
+            let (_, w, out) = timed(options.repeats.min(3), || {
+                Ok((
+                    None,
+                    segments
+                        .iter()
+                        .map(|s| f(s, tol).unwrap_or_default())
+                        .collect::<Vec<_>>(),
+                ))
+            })?;
+            let v: u64 = out.iter().map(|p| p.len() as u64).sum();
+            let mut r = row("adaptive", name, "cpu", 1, None, w, segments.len(), v);
+            r.lines_per_curve =
+                Some((v - segments.len() as u64) as f64 / segments.len().max(1) as f64);
+            r.worst_deviation_over_tolerance = Some(worst_deviation(segments, &out, None, tol));
+            let lines: Vec<usize> = out.iter().map(|p| p.len().saturating_sub(1)).collect();
+            r.lines_vs_greedy = Some(vs_greedy(&lines));
+            rows.push(r);
+        }
+    } else {
+        notes.push(
+            "kurbo and lyon_geom rows left out: they flatten 2D polynomial quadratics and cubics on [0, 1] only".into(),
+        );
+    }
+    tick("done");
+    Ok(BenchReport {
+        versions: VERSIONS,
+        machine: MachineReport::this(),
+        adapter: ctx.map(AdapterReport::of),
+        input,
+        segments: segments.len(),
+        samples: options.samples,
+        tolerance: options.tolerance,
+        repeats: options.repeats,
+        rows,
+        notes,
+    })
+}
+
+impl BenchReport {
+    /// The Markdown table.
+    pub fn table(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "machine: {} ({} threads, {}); adapter: {}\ninput: {} — {} segments; uniform: {} samples per segment; adaptive: tolerance {}; median of {} runs\n",
+            self.machine.cpu,
+            self.machine.threads,
+            self.machine.os,
+            self.adapter.as_ref().map_or("none (GPU rows not run)".to_string(), |a| format!("{} ({}, {} {})", a.name, a.backend, a.driver, a.driver_info)),
+            self.input,
+            self.segments,
+            self.samples,
+            self.tolerance,
+            self.repeats
+        );
+        let _ = writeln!(s, "| section | kernel | backend | threads | timing | ms | wall ms | segments/s | vertices/s | output GB/s | η | lines/curve | vs greedy | worst dev / tol |");
+        let _ = writeln!(
+            s,
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        );
+        let opt = |v: Option<f64>, p: usize| v.map_or("–".into(), |v| format!("{v:.p$}"));
+        for r in &self.rows {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3e} | {:.3e} | {:.3} | {} | {} | {} | {} |",
+                r.section,
+                r.name,
+                r.backend,
+                r.threads,
+                r.timing,
+                r.seconds * 1e3,
+                r.wall_seconds * 1e3,
+                r.segments_per_s,
+                r.vertices_per_s,
+                r.output_gb_per_s,
+                opt(r.eta, 2),
+                opt(r.lines_per_curve, 2),
+                opt(r.lines_vs_greedy, 3),
+                opt(r.worst_deviation_over_tolerance, 3)
+            );
+        }
+        for n in &self.notes {
+            let _ = writeln!(s, "\nnote: {n}");
+        }
+        s
+    }
+}

@@ -1,0 +1,807 @@
+//! GPU-vs-CPU validation: every GPU kernel against the f64 reference on the same segments and
+//! parameters, summarized per kernel and degree range, with thresholds (`casteljau validate`).
+//!
+//! Errors are measured per sample as |GPU − f64| and reported three ways: absolute, relative to
+//! the segment's [`error_scale`], and in f32 ULPs of the reference point's largest coordinate
+//! (the rounding step of the numbers the GPU holds there). Each segment contributes its largest
+//! error; the 99.9th percentile is taken over those per-segment maxima.
+
+use crate::cpu::segment::{Method, Segment};
+use crate::error::{Error, Result};
+use crate::eval::{documented_bound, error_scale, evaluate_cpu, Request, Tessellation};
+use crate::gpu::{Engine, GpuContext};
+use crate::tolerance::{
+    flatten_cpu, measured_deviation, AdaptiveEngine, CapPolicy, FlattenOptions,
+};
+use crate::Curve;
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Degree ranges the summary is split into.
+pub const DEGREE_RANGES: [[usize; 2]; 4] = [[1, 3], [4, 7], [8, 15], [16, 31]];
+
+/// Samples between consecutive vertices where the adaptive deviation is measured.
+pub const DEVIATION_SAMPLES: usize = 8;
+
+/// Segments listed per kernel among those over the threshold (the count is always complete).
+pub const LISTED: usize = 20;
+
+/// The uniform kernels validated, with their report names.
+pub const KERNELS: [(Method, &str); 4] = [
+    (Method::DeCasteljau, "de_casteljau"),
+    (Method::Horner, "horner"),
+    (Method::ForwardClassic, "forward_classic"),
+    (Method::ForwardChunked, "forward_chunked"),
+];
+
+/// Report name of the adaptive path.
+pub const ADAPTIVE: &str = "adaptive";
+
+/// What to run.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub struct ValidateOptions {
+    /// Uniform samples per segment for the uniform kernels (≥ 2).
+    pub samples: u32,
+    /// Forward differencing re-anchoring interval.
+    pub chunk: u32,
+    /// Tolerance of the adaptive path, in the curves' units (`None`: 10⁻³ × the median segment
+    /// size).
+    pub tolerance: Option<f64>,
+    /// Relative-error threshold per uniform kernel (in [`KERNELS`] order); `None`: the documented
+    /// bound of each segment ([`documented_bound`]).
+    pub thresholds: [Option<f64>; 4],
+    /// Largest allowed adaptive deviation ÷ tolerance (default 1: the guarantee).
+    pub adaptive_threshold: f64,
+}
+
+impl Default for ValidateOptions {
+    fn default() -> Self {
+        ValidateOptions {
+            samples: 129,
+            chunk: crate::eval::DEFAULT_CHUNK,
+            tolerance: None,
+            thresholds: [None; 4],
+            adaptive_threshold: 1.0,
+        }
+    }
+}
+
+impl ValidateOptions {
+    /// Check the options.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name, reason: String| Err(Error::InvalidArgument { name, reason });
+        if self.samples < 2 {
+            return bad("samples", format!("need at least 2, got {}", self.samples));
+        }
+        if self.chunk == 0 {
+            return bad("chunk", "need at least 1".into());
+        }
+        for (t, (_, name)) in self.thresholds.iter().zip(KERNELS) {
+            if let Some(t) = t {
+                if !(t.is_finite() && *t > 0.0) {
+                    return bad(
+                        "threshold",
+                        format!("{name}: need a finite value > 0, got {t}"),
+                    );
+                }
+            }
+        }
+        if !(self.adaptive_threshold.is_finite() && self.adaptive_threshold > 0.0) {
+            return bad(
+                "threshold",
+                format!(
+                    "adaptive: need a finite value > 0, got {}",
+                    self.adaptive_threshold
+                ),
+            );
+        }
+        if let Some(t) = self.tolerance {
+            if !(t.is_finite() && t > 0.0) {
+                return bad("tolerance", format!("need a finite value > 0, got {t}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The adapter a run used.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct AdapterReport {
+    /// Adapter name.
+    pub name: String,
+    /// Graphics backend.
+    pub backend: String,
+    /// Device type (discrete, integrated, CPU, …).
+    pub device_type: String,
+    /// Driver name.
+    pub driver: String,
+    /// Driver version text.
+    pub driver_info: String,
+    /// PCI vendor id.
+    pub vendor: u32,
+    /// PCI device id.
+    pub device: u32,
+    /// Whether the device records timestamp queries.
+    pub timestamps: bool,
+}
+
+impl AdapterReport {
+    /// From a context.
+    pub fn of(ctx: &GpuContext) -> Self {
+        AdapterReport {
+            name: ctx.info.name.clone(),
+            backend: format!("{:?}", ctx.info.backend),
+            device_type: format!("{:?}", ctx.info.device_type),
+            driver: ctx.info.driver.clone(),
+            driver_info: ctx.info.driver_info.clone(),
+            vendor: ctx.info.vendor,
+            device: ctx.info.device,
+            timestamps: ctx.timestamps,
+        }
+    }
+}
+
+/// Versions of what produced a report.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Versions {
+    /// This crate.
+    pub casteljau: &'static str,
+    /// The wgpu major version it was built against.
+    pub wgpu: &'static str,
+}
+
+/// The versions of this build.
+pub const VERSIONS: Versions = Versions {
+    casteljau: env!("CARGO_PKG_VERSION"),
+    wgpu: "30",
+};
+
+/// Statistics of one kernel over one degree range.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct RangeStats {
+    /// Inclusive degree range.
+    pub degrees: [usize; 2],
+    /// Segments in it.
+    pub segments: usize,
+    /// Largest absolute error.
+    pub max_abs: f64,
+    /// 99.9th percentile of the per-segment largest absolute errors.
+    pub p999_abs: f64,
+    /// Largest error relative to the segment size.
+    pub max_rel: f64,
+    /// 99.9th percentile of the per-segment largest relative errors.
+    pub p999_rel: f64,
+    /// Largest error in f32 ULPs of the coordinate magnitude.
+    pub max_ulps: f64,
+    /// 99.9th percentile of the per-segment largest ULP errors.
+    pub p999_ulps: f64,
+    /// Index (in the input) of the segment with the largest relative error.
+    pub worst_segment: Option<usize>,
+    /// Segments over the threshold.
+    pub exceeding: usize,
+}
+
+/// A segment over its threshold.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Exceedance {
+    /// Input index.
+    pub segment: usize,
+    /// Its degree.
+    pub degree: usize,
+    /// Its error (relative, or deviation ÷ tolerance for the adaptive path).
+    pub error: f64,
+    /// The threshold it exceeded.
+    pub threshold: f64,
+}
+
+/// One uniform kernel's result.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct KernelReport {
+    /// Kernel name ([`KERNELS`]).
+    pub kernel: &'static str,
+    /// "documented bound" or the relative threshold given.
+    pub threshold: String,
+    /// All segments.
+    pub overall: RangeStats,
+    /// Per degree range (empty ranges left out).
+    pub ranges: Vec<RangeStats>,
+    /// Largest relative error per degree (index = degree; 0 where no segment has it).
+    pub max_rel_by_degree: Vec<f64>,
+    /// The worst segment's relative error at each sample, against its normalized parameter.
+    pub worst_along_t: Vec<[f64; 2]>,
+    /// The first [`LISTED`] segments over the threshold.
+    pub exceeding: Vec<Exceedance>,
+    /// Whether every segment is within its threshold.
+    pub pass: bool,
+}
+
+/// Adaptive statistics over one degree range.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct AdaptiveRange {
+    /// Inclusive degree range.
+    pub degrees: [usize; 2],
+    /// Segments in it.
+    pub segments: usize,
+    /// Lines the GPU produced.
+    pub lines_gpu: usize,
+    /// Lines the f64 reference produced.
+    pub lines_cpu: usize,
+    /// Largest measured deviation ÷ tolerance.
+    pub max_deviation_over_tolerance: f64,
+    /// Its segment.
+    pub worst_segment: Option<usize>,
+    /// Segments over the threshold.
+    pub exceeding: usize,
+}
+
+/// The adaptive path's result.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct AdaptiveReport {
+    /// Tolerance used.
+    pub tolerance: f64,
+    /// Deviation ÷ tolerance allowed.
+    pub threshold: f64,
+    /// All segments.
+    pub overall: AdaptiveRange,
+    /// Per degree range.
+    pub ranges: Vec<AdaptiveRange>,
+    /// Largest deviation ÷ tolerance per degree.
+    pub max_by_degree: Vec<f64>,
+    /// Segments clipped by the vertex cap (not held to the tolerance, listed here).
+    pub capped: Vec<usize>,
+    /// The first [`LISTED`] segments over the threshold.
+    pub exceeding: Vec<Exceedance>,
+    /// Why the path did not run (e.g. a tolerance below f32 resolution), if it did not.
+    pub not_run: Option<String>,
+    /// Whether every segment that ran is within the threshold.
+    pub pass: bool,
+}
+
+/// Where the segments came from.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct InputReport {
+    /// File path or the generator's settings.
+    pub source: String,
+    /// Segment count.
+    pub segments: usize,
+    /// Smallest and largest degree.
+    pub degrees: [usize; 2],
+    /// Rational segments.
+    pub rational: usize,
+    /// 3D segments.
+    pub three_d: usize,
+    /// Largest coordinate magnitude of any control point.
+    pub max_coordinate: f64,
+}
+
+impl InputReport {
+    /// Describe `segments`.
+    pub fn of(source: String, segments: &[Segment]) -> Self {
+        let degrees = segments.iter().map(|s| s.degree());
+        InputReport {
+            source,
+            segments: segments.len(),
+            degrees: [
+                degrees.clone().min().unwrap_or(0),
+                degrees.max().unwrap_or(0),
+            ],
+            rational: segments
+                .iter()
+                .filter(|s| matches!(s, Segment::Rational(_)))
+                .count(),
+            three_d: segments
+                .iter()
+                .filter(|s| s.dim() == crate::Dim::Three)
+                .count(),
+            max_coordinate: segments
+                .iter()
+                .flat_map(|s| s.control_points())
+                .map(|p| p.abs().max_element())
+                .fold(0.0, f64::max),
+        }
+    }
+}
+
+/// A whole validation run (the `--report` JSON).
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct ValidationReport {
+    /// Versions.
+    pub versions: Versions,
+    /// Adapter.
+    pub adapter: AdapterReport,
+    /// Input.
+    pub input: InputReport,
+    /// Uniform samples per segment.
+    pub samples: u32,
+    /// Forward differencing chunk.
+    pub chunk: u32,
+    /// Uniform kernels.
+    pub kernels: Vec<KernelReport>,
+    /// Adaptive path.
+    pub adaptive: AdaptiveReport,
+    /// One line per failed check.
+    pub failures: Vec<String>,
+    /// Whether every check held.
+    pub pass: bool,
+    /// Wall time of the run, seconds.
+    pub seconds: f64,
+}
+
+/// Progress callback: (what is running, done, total). Called from the running thread.
+pub type Progress<'a> = &'a (dyn Fn(&str, u64, u64) + Sync);
+
+/// The size of an f32 ULP at magnitude `m`.
+pub fn f32_ulp(m: f64) -> f64 {
+    let m = m.abs();
+    if m < f64::from(f32::MIN_POSITIVE) {
+        return 2f64.powi(-149);
+    }
+    2f64.powi(m.log2().floor() as i32 - 23)
+}
+
+/// The `q` quantile (0…1) of `v` (nearest rank); 0 for an empty slice.
+pub fn quantile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let k = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
+    *v.select_nth_unstable_by(k, f64::total_cmp).1
+}
+
+/// Per segment: largest absolute, relative and ULP error, and the per-sample relative errors.
+struct SegmentError {
+    abs: f64,
+    rel: f64,
+    ulps: f64,
+}
+
+fn segment_error(seg: &Segment, gpu: &[DVec3], reference: &[DVec3]) -> (SegmentError, Vec<f64>) {
+    let scale = error_scale(seg);
+    let mut e = SegmentError {
+        abs: 0.0,
+        rel: 0.0,
+        ulps: 0.0,
+    };
+    let mut along = Vec::with_capacity(reference.len());
+    for (g, r) in gpu.iter().zip(reference) {
+        let d = (*g - *r).length();
+        let d = if d.is_finite() { d } else { f64::INFINITY };
+        e.abs = e.abs.max(d);
+        e.rel = e.rel.max(d / scale);
+        e.ulps = e.ulps.max(d / f32_ulp(r.abs().max_element()));
+        along.push(d / scale);
+    }
+    (e, along)
+}
+
+/// Whether `value` is over `bound` (a NaN error counts as over).
+fn exceeds(value: f64, bound: f64) -> bool {
+    !matches!(
+        value.partial_cmp(&bound),
+        Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+    )
+}
+
+fn in_range(range: [usize; 2], degree: usize) -> bool {
+    degree >= range[0] && degree <= range[1]
+}
+
+fn range_stats(range: [usize; 2], errors: &[(usize, &SegmentError, bool)]) -> RangeStats {
+    let mut abs: Vec<f64> = errors.iter().map(|e| e.1.abs).collect();
+    let mut rel: Vec<f64> = errors.iter().map(|e| e.1.rel).collect();
+    let mut ulps: Vec<f64> = errors.iter().map(|e| e.1.ulps).collect();
+    let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+    RangeStats {
+        degrees: range,
+        segments: errors.len(),
+        max_abs: max(&abs),
+        max_rel: max(&rel),
+        max_ulps: max(&ulps),
+        p999_abs: quantile(&mut abs, 0.999),
+        p999_rel: quantile(&mut rel, 0.999),
+        p999_ulps: quantile(&mut ulps, 0.999),
+        worst_segment: errors
+            .iter()
+            .max_by(|a, b| a.1.rel.total_cmp(&b.1.rel))
+            .map(|e| e.0),
+        exceeding: errors.iter().filter(|e| e.2).count(),
+    }
+}
+
+/// Validate one uniform kernel: GPU vs `reference` (the f64 evaluation at the same parameters).
+fn validate_kernel(
+    ctx: &GpuContext,
+    engine: &Engine,
+    segments: &[Segment],
+    reference: &Tessellation,
+    kernel: usize,
+    options: &ValidateOptions,
+) -> Result<KernelReport> {
+    let (method, name) = KERNELS[kernel];
+    let request = Request::uniform(options.samples)
+        .method(method)
+        .chunk(options.chunk);
+    let gpu = engine.evaluate(&ctx.device, &ctx.queue, segments, &request)?;
+    let per: Vec<(SegmentError, f64, Vec<f64>)> = segments
+        .par_iter()
+        .zip(&gpu.segments)
+        .zip(&reference.segments)
+        .map(|((seg, g), r)| {
+            let (e, along) = segment_error(seg, &g.points, &r.points);
+            let bound = options.thresholds[kernel]
+                .unwrap_or_else(|| documented_bound(method, seg, options.samples, options.chunk));
+            (e, bound, along)
+        })
+        .collect();
+    let flagged: Vec<(usize, &SegmentError, bool)> = per
+        .iter()
+        .enumerate()
+        .map(|(i, (e, bound, _))| (i, e, exceeds(e.rel, *bound)))
+        .collect();
+    let ranges: Vec<RangeStats> = DEGREE_RANGES
+        .iter()
+        .map(|&r| {
+            let sub: Vec<_> = flagged
+                .iter()
+                .filter(|e| in_range(r, segments[e.0].degree()))
+                .copied()
+                .collect();
+            range_stats(r, &sub)
+        })
+        .filter(|s| s.segments > 0)
+        .collect();
+    let lo = segments.iter().map(|s| s.degree()).min().unwrap_or(0);
+    let hi = segments.iter().map(|s| s.degree()).max().unwrap_or(0);
+    let overall = range_stats([lo, hi], &flagged);
+    let mut by_degree = vec![0.0f64; crate::MAX_DEGREE + 1];
+    for (seg, (e, _, _)) in segments.iter().zip(&per) {
+        let d = seg.degree().min(crate::MAX_DEGREE);
+        by_degree[d] = by_degree[d].max(e.rel);
+    }
+    let worst_along_t = overall
+        .worst_segment
+        .map(|w| {
+            let n = per[w].2.len().max(2) - 1;
+            per[w]
+                .2
+                .iter()
+                .enumerate()
+                .map(|(k, e)| [k as f64 / n as f64, *e])
+                .collect()
+        })
+        .unwrap_or_default();
+    let exceeding: Vec<Exceedance> = flagged
+        .iter()
+        .filter(|e| e.2)
+        .take(LISTED)
+        .map(|e| Exceedance {
+            segment: e.0,
+            degree: segments[e.0].degree(),
+            error: e.1.rel,
+            threshold: per[e.0].1,
+        })
+        .collect();
+    Ok(KernelReport {
+        kernel: name,
+        threshold: options.thresholds[kernel]
+            .map_or_else(|| "documented bound".to_string(), |t| format!("{t:e}")),
+        pass: overall.exceeding == 0,
+        overall,
+        ranges,
+        max_rel_by_degree: by_degree,
+        worst_along_t,
+        exceeding,
+    })
+}
+
+/// The default adaptive tolerance: 10⁻³ × the median segment size ([`error_scale`]).
+pub fn default_tolerance(segments: &[Segment]) -> f64 {
+    let mut sizes: Vec<f64> = segments
+        .iter()
+        .map(|s| {
+            let p = s.control_points();
+            let (lo, hi) = p.iter().fold(
+                (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+                |(lo, hi), q| (lo.min(*q), hi.max(*q)),
+            );
+            (hi - lo).length()
+        })
+        .collect();
+    let m = quantile(&mut sizes, 0.5);
+    if m > 0.0 && m.is_finite() {
+        1e-3 * m
+    } else {
+        1e-3
+    }
+}
+
+fn validate_adaptive(
+    ctx: &GpuContext,
+    segments: &[Segment],
+    options: &ValidateOptions,
+) -> Result<AdaptiveReport> {
+    let tolerance = options
+        .tolerance
+        .unwrap_or_else(|| default_tolerance(segments));
+    let mut report = AdaptiveReport {
+        tolerance,
+        threshold: options.adaptive_threshold,
+        overall: AdaptiveRange::default(),
+        ranges: Vec::new(),
+        max_by_degree: vec![0.0; crate::MAX_DEGREE + 1],
+        capped: Vec::new(),
+        exceeding: Vec::new(),
+        not_run: None,
+        pass: true,
+    };
+    let flatten = FlattenOptions::tolerance(tolerance).on_cap(CapPolicy::Warn);
+    let engine = AdaptiveEngine::new(&ctx.device)?;
+    let (gpu, capped) = match engine.flatten(&ctx.device, &ctx.queue, segments, &flatten) {
+        Ok(r) => r,
+        // A tolerance the f32 margins cannot meet is a finding about the input, not a failure.
+        Err(e @ Error::Segment { .. }) => {
+            report.not_run = Some(e.to_string());
+            return Ok(report);
+        }
+        Err(e) => return Err(e),
+    };
+    // The f64 reference's line counts, in parallel blocks (each block is independent).
+    let cpu_lines: Vec<usize> = segments
+        .par_chunks(256)
+        .map(|c| {
+            flatten_cpu(c, &flatten).map(|(t, _)| {
+                t.segments
+                    .iter()
+                    .map(|s| s.points.len().saturating_sub(1))
+                    .collect::<Vec<_>>()
+            })
+        })
+        .collect::<Result<Vec<_>>>()?
+        .concat();
+    let dev: Vec<f64> = segments
+        .par_iter()
+        .zip(&gpu.segments)
+        .map(|(seg, s)| measured_deviation(seg, s, DEVIATION_SAMPLES) / tolerance)
+        .collect();
+    let is_capped = |i: usize| capped.binary_search(&i).is_ok();
+    let over = |i: usize| !is_capped(i) && exceeds(dev[i], options.adaptive_threshold);
+    let stats = |range: [usize; 2]| {
+        let idx: Vec<usize> = (0..segments.len())
+            .filter(|&i| in_range(range, segments[i].degree()))
+            .collect();
+        AdaptiveRange {
+            degrees: range,
+            segments: idx.len(),
+            lines_gpu: idx
+                .iter()
+                .map(|&i| gpu.segments[i].points.len().saturating_sub(1))
+                .sum(),
+            lines_cpu: idx.iter().map(|&i| cpu_lines[i]).sum(),
+            max_deviation_over_tolerance: idx.iter().map(|&i| dev[i]).fold(0.0, f64::max),
+            worst_segment: idx
+                .iter()
+                .copied()
+                .max_by(|&a, &b| dev[a].total_cmp(&dev[b])),
+            exceeding: idx.iter().filter(|&&i| over(i)).count(),
+        }
+    };
+    report.ranges = DEGREE_RANGES
+        .iter()
+        .map(|&r| stats(r))
+        .filter(|s| s.segments > 0)
+        .collect();
+    report.overall = stats([0, usize::MAX]);
+    let lo = segments.iter().map(|s| s.degree()).min().unwrap_or(0);
+    let hi = segments.iter().map(|s| s.degree()).max().unwrap_or(0);
+    report.overall.degrees = [lo, hi];
+    for (seg, d) in segments.iter().zip(&dev) {
+        let k = seg.degree().min(crate::MAX_DEGREE);
+        report.max_by_degree[k] = report.max_by_degree[k].max(*d);
+    }
+    report.exceeding = (0..segments.len())
+        .filter(|&i| over(i))
+        .take(LISTED)
+        .map(|i| Exceedance {
+            segment: i,
+            degree: segments[i].degree(),
+            error: dev[i],
+            threshold: options.adaptive_threshold,
+        })
+        .collect();
+    report.pass = report.overall.exceeding == 0;
+    report.capped = capped;
+    Ok(report)
+}
+
+/// Run every kernel on `segments` and compare with the f64 reference.
+pub fn run(
+    ctx: &GpuContext,
+    segments: &[Segment],
+    source: String,
+    options: &ValidateOptions,
+    progress: Progress,
+) -> Result<ValidationReport> {
+    options.validate()?;
+    let start = std::time::Instant::now();
+    let total = KERNELS.len() as u64 + 2;
+    progress("f64 reference", 0, total);
+    let reference = evaluate_cpu_parallel(segments, &Request::uniform(options.samples))?;
+    let engine = Engine::new(&ctx.device)?;
+    let mut kernels = Vec::new();
+    for (k, (_, name)) in KERNELS.iter().enumerate() {
+        progress(name, 1 + k as u64, total);
+        kernels.push(validate_kernel(
+            ctx, &engine, segments, &reference, k, options,
+        )?);
+    }
+    progress(ADAPTIVE, total - 1, total);
+    let adaptive = validate_adaptive(ctx, segments, options)?;
+    progress("done", total, total);
+    let mut failures = Vec::new();
+    for k in &kernels {
+        if !k.pass {
+            let w = k.overall.worst_segment.unwrap_or(0);
+            failures.push(format!(
+                "{}: {} of {} segments exceed {} (worst: segment {w}, degree {}, relative error {:.3e})",
+                k.kernel,
+                k.overall.exceeding,
+                k.overall.segments,
+                if k.threshold == "documented bound" {
+                    "the documented bound".to_string()
+                } else {
+                    format!("the threshold {}", k.threshold)
+                },
+                segments.get(w).map_or(0, |s| s.degree()),
+                k.overall.max_rel
+            ));
+        }
+    }
+    if !adaptive.pass {
+        failures.push(format!(
+            "adaptive: {} of {} segments deviate more than {} × the tolerance {} (worst: segment {}, {:.4} × tolerance)",
+            adaptive.overall.exceeding,
+            adaptive.overall.segments,
+            adaptive.threshold,
+            adaptive.tolerance,
+            adaptive.overall.worst_segment.unwrap_or(0),
+            adaptive.overall.max_deviation_over_tolerance
+        ));
+    }
+    Ok(ValidationReport {
+        versions: VERSIONS,
+        adapter: AdapterReport::of(ctx),
+        input: InputReport::of(source, segments),
+        samples: options.samples,
+        chunk: options.chunk,
+        pass: failures.is_empty(),
+        kernels,
+        adaptive,
+        failures,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// [`evaluate_cpu`] over blocks of segments on all cores (each segment is independent).
+pub fn evaluate_cpu_parallel(segments: &[Segment], request: &Request) -> Result<Tessellation> {
+    request.validate(segments)?;
+    if let crate::eval::Sampling::Params(_) = request.sampling {
+        return evaluate_cpu(segments, request);
+    }
+    let parts = segments
+        .par_chunks(256)
+        .map(|c| evaluate_cpu(c, request))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Tessellation {
+        segments: parts.into_iter().flat_map(|t| t.segments).collect(),
+    })
+}
+
+fn ulps(u: f64) -> String {
+    if u < 1e5 {
+        format!("{u:.1}")
+    } else {
+        format!("{u:.2e}")
+    }
+}
+
+impl ValidationReport {
+    /// The human-readable summary table.
+    pub fn table(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "adapter: {} ({}, {} {})\ninput: {} — {} segments, degrees {}–{}, {} rational, {} 3D, |coordinates| ≤ {:.3e}\n{} samples per segment (forward chunk {})\n",
+            self.adapter.name,
+            self.adapter.backend,
+            self.adapter.driver,
+            self.adapter.driver_info,
+            self.input.source,
+            self.input.segments,
+            self.input.degrees[0],
+            self.input.degrees[1],
+            self.input.rational,
+            self.input.three_d,
+            self.input.max_coordinate,
+            self.samples,
+            self.chunk
+        );
+        let _ = writeln!(
+            s,
+            "| kernel | degrees | segments | max abs | p99.9 abs | max rel | p99.9 rel | max ULPs | p99.9 ULPs | worst segment | over threshold |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+        for k in &self.kernels {
+            for r in k.ranges.iter().chain(std::iter::once(&k.overall)) {
+                let _ =
+                    writeln!(
+                    s,
+                    "| {} | {}–{}{} | {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {} | {} | {} | {} |",
+                    k.kernel,
+                    r.degrees[0],
+                    r.degrees[1],
+                    if std::ptr::eq(r, &k.overall) { " (all)" } else { "" },
+                    r.segments,
+                    r.max_abs,
+                    r.p999_abs,
+                    r.max_rel,
+                    r.p999_rel,
+                    ulps(r.max_ulps),
+                    ulps(r.p999_ulps),
+                    r.worst_segment.map_or("–".into(), |w| w.to_string()),
+                    r.exceeding
+                );
+            }
+        }
+        let a = &self.adaptive;
+        let _ = writeln!(s, "\nadaptive, tolerance {:.4e}:", a.tolerance);
+        if let Some(why) = &a.not_run {
+            let _ = writeln!(s, "  not run: {why}");
+        } else {
+            let _ = writeln!(
+                s,
+                "| degrees | segments | lines GPU | lines f64 | GPU / f64 | max deviation / tol | worst segment | over threshold |"
+            );
+            let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+            for r in a.ranges.iter().chain(std::iter::once(&a.overall)) {
+                let _ = writeln!(
+                    s,
+                    "| {}–{}{} | {} | {} | {} | {:.3} | {:.4} | {} | {} |",
+                    r.degrees[0],
+                    r.degrees[1],
+                    if std::ptr::eq(r, &a.overall) {
+                        " (all)"
+                    } else {
+                        ""
+                    },
+                    r.segments,
+                    r.lines_gpu,
+                    r.lines_cpu,
+                    r.lines_gpu as f64 / r.lines_cpu.max(1) as f64,
+                    r.max_deviation_over_tolerance,
+                    r.worst_segment.map_or("–".into(), |w| w.to_string()),
+                    r.exceeding
+                );
+            }
+            if !a.capped.is_empty() {
+                let _ = writeln!(
+                    s,
+                    "  {} segments capped (not held to the tolerance): {:?}",
+                    a.capped.len(),
+                    &a.capped[..a.capped.len().min(LISTED)]
+                );
+            }
+        }
+        if self.pass {
+            let _ = writeln!(s, "\nPASS: every kernel within its threshold");
+        } else {
+            let _ = writeln!(s, "\nFAIL:");
+            for f in &self.failures {
+                let _ = writeln!(s, "  {f}");
+            }
+        }
+        s
+    }
+}

@@ -1,0 +1,318 @@
+//! `casteljau validate` and `casteljau bench`: exit codes, report schema, plots, bad input.
+
+mod common;
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn casteljau(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_casteljau"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("casteljau-vb-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn validate_passes_and_writes_a_report_and_a_plot() {
+    if common::gpu("validate_passes").is_none() {
+        return;
+    }
+    let (report, plot) = (tmp("report.json"), tmp("plot.png"));
+    let out = casteljau(&[
+        "validate",
+        "--random",
+        "300",
+        "--seed",
+        "5",
+        "--samples",
+        "33",
+        "--report",
+        report.to_str().unwrap(),
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("PASS"), "{table}");
+    assert!(
+        table.contains("| de_casteljau | 1–31 (all) | 300 |"),
+        "{table}"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert_eq!(v["pass"], true);
+    assert_eq!(v["input"]["segments"], 300);
+    assert!(v["adapter"]["name"].as_str().is_some_and(|s| !s.is_empty()));
+    assert_eq!(v["versions"]["wgpu"], "30");
+    let kernels: Vec<&str> = v["kernels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|k| k["kernel"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        kernels,
+        [
+            "de_casteljau",
+            "horner",
+            "forward_classic",
+            "forward_chunked"
+        ]
+    );
+    for k in v["kernels"].as_array().unwrap() {
+        let all = &k["overall"];
+        for key in [
+            "max_abs",
+            "p999_abs",
+            "max_rel",
+            "p999_rel",
+            "max_ulps",
+            "p999_ulps",
+        ] {
+            assert!(all[key].as_f64().unwrap() >= 0.0, "{key} in {k}");
+        }
+        assert!(all["p999_rel"].as_f64() <= all["max_rel"].as_f64());
+        assert_eq!(k["max_rel_by_degree"].as_array().unwrap().len(), 32);
+        assert_eq!(k["worst_along_t"].as_array().unwrap().len(), 33);
+    }
+    // de Casteljau in f32 stays far below its documented 1e-5 relative bound.
+    let dc = v["kernels"][0]["overall"]["max_rel"].as_f64().unwrap();
+    assert!(dc > 0.0 && dc < 1e-5, "{dc}");
+    let a = &v["adaptive"];
+    assert!(a["not_run"].is_null());
+    let worst = a["overall"]["max_deviation_over_tolerance"]
+        .as_f64()
+        .unwrap();
+    assert!(worst > 0.5 && worst <= 1.0, "{worst}");
+    assert_eq!(a["overall"]["segments"], 300);
+    let img = image::open(&plot).expect("decodable PNG").to_rgb8();
+    assert_eq!(img.dimensions(), casteljau::plot::SIZE);
+    // Not blank: the plot has dark text and coloured series.
+    let dark = img.pixels().filter(|p| p.0.iter().all(|c| *c < 80)).count();
+    let blue = img.pixels().filter(|p| p.0 == [31, 119, 180]).count();
+    assert!(dark > 1000 && blue > 100, "dark {dark}, blue {blue}");
+}
+
+#[test]
+fn validate_exits_1_when_a_threshold_is_exceeded() {
+    if common::gpu("validate_exceeded").is_none() {
+        return;
+    }
+    let report = tmp("fail.json");
+    let out = casteljau(&[
+        "validate",
+        "--random",
+        "60",
+        "--max-degree",
+        "5",
+        "--samples",
+        "17",
+        "--threshold",
+        "horner=1e-12",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        table.contains("FAIL") && table.contains("horner: "),
+        "{table}"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert_eq!(v["pass"], false);
+    assert_eq!(v["kernels"][1]["pass"], false);
+    assert_eq!(v["kernels"][0]["pass"], true);
+    let listed = v["kernels"][1]["exceeding"].as_array().unwrap();
+    assert!(!listed.is_empty() && listed.len() <= casteljau::validate::LISTED);
+    assert_eq!(v["failures"].as_array().unwrap().len(), 1);
+}
+
+#[test]
+fn validate_reads_a_segments_file_and_reports_large_offsets() {
+    if common::gpu("validate_file").is_none() {
+        return;
+    }
+    let f = tmp("segs.json");
+    std::fs::write(
+        &f,
+        r#"{"segments": [
+          {"points": [[0, 0], [1, 2], [3, 2], [4, 0]]},
+          {"points": [[1, 0], [1, 1], [0, 1]], "weights": [1, 0.7071067811865476, 1]}
+        ]}"#,
+    )
+    .unwrap();
+    let out = casteljau(&["validate", f.to_str().unwrap(), "--samples", "9"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    // At offset 1e7 the f32 spacing is 1: the tolerance 0.01 cannot be guaranteed, which the
+    // report says instead of failing.
+    let report = tmp("offset.json");
+    let out = casteljau(&[
+        "validate",
+        "--random",
+        "20",
+        "--max-degree",
+        "3",
+        "--offset",
+        "1e7",
+        "--tolerance",
+        "0.01",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.code().is_some_and(|c| c <= 1),
+        "{}",
+        stderr(&out)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let why = v["adaptive"]["not_run"].as_str().expect("not run");
+    assert!(why.contains("below what f32"), "{why}");
+    assert!(v["input"]["max_coordinate"].as_f64().unwrap() > 9e6);
+}
+
+#[test]
+fn validate_and_bench_reject_bad_input_with_exit_2() {
+    let missing = tmp("missing.json");
+    let bad_json = tmp("bad.json");
+    std::fs::write(&bad_json, "{\"segments\": [{\"points\": [[0, 0]]}]}").unwrap();
+    let report_txt = tmp("report.txt");
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["validate", missing.to_str().unwrap()], "missing.json"),
+        (
+            vec!["validate", bad_json.to_str().unwrap()],
+            "at least 2 control points",
+        ),
+        (vec!["validate", "--random", "0"], "random"),
+        (vec!["validate", "--max-degree", "40"], "degree"),
+        (
+            vec!["validate", "--min-degree", "5", "--max-degree", "3"],
+            "degree",
+        ),
+        (vec!["validate", "--rational", "1.5"], "rational"),
+        (vec!["validate", "--dims", "4"], "dims"),
+        (vec!["validate", "--scale", "-1"], "scale"),
+        (vec!["validate", "--offset", "inf"], "offset"),
+        (vec!["validate", "--samples", "1"], "samples"),
+        (vec!["validate", "--threshold", "horner"], "KERNEL=VALUE"),
+        (
+            vec!["validate", "--threshold", "simd=1e-3"],
+            "unknown kernel",
+        ),
+        (vec!["validate", "--threshold", "horner=-1"], "horner"),
+        (vec!["validate", "--tolerance", "0"], "tolerance"),
+        (
+            vec!["validate", "--report", report_txt.to_str().unwrap()],
+            ".json",
+        ),
+        (vec!["validate", "--plot", "x.jpg"], ".png"),
+        (vec!["bench", missing.to_str().unwrap()], "missing.json"),
+        (vec!["bench", "--tolerance", "-1"], "tolerance"),
+        (vec!["bench", "--samples", "0"], "samples"),
+        (vec!["bench", "--repeats", "0"], "repeats"),
+        (vec!["bench", "--max-degree", "0"], "degree"),
+    ];
+    for (args, needle) in cases {
+        let out = casteljau(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
+        let err = stderr(&out);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    assert!(!report_txt.exists());
+}
+
+#[test]
+fn bench_json_has_every_row() {
+    let gpu = common::gpu("bench_json").is_some();
+    let mut args = vec!["bench", "--random", "400", "--repeats", "1", "--json"];
+    if !gpu {
+        args.push("--no-gpu");
+    }
+    let out = casteljau(&args);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+    assert!(v["machine"]["threads"].as_u64().unwrap() >= 1);
+    let rows = v["rows"].as_array().unwrap();
+    let names: Vec<String> = rows
+        .iter()
+        .map(|r| format!("{} {} {}", r["section"], r["backend"], r["name"]).replace('"', ""))
+        .collect();
+    let mut expected = vec![];
+    if gpu {
+        expected.extend([
+            "uniform gpu trivial write kernel (fill)",
+            "uniform gpu de Casteljau",
+            "uniform gpu Horner",
+            "uniform gpu forward differencing, chunked",
+            "uniform gpu forward differencing, classic",
+        ]);
+    }
+    expected.extend([
+        "uniform cpu f64 reference, de Casteljau",
+        "uniform cpu f64 reference, de Casteljau",
+    ]);
+    if gpu {
+        expected.push("adaptive gpu casteljau adaptive");
+    }
+    expected.extend([
+        "adaptive cpu casteljau adaptive, f64",
+        "adaptive cpu casteljau adaptive, f64",
+        "adaptive cpu kurbo::flatten",
+        "adaptive cpu lyon_geom",
+    ]);
+    assert_eq!(names, expected);
+    for r in rows {
+        assert!(r["seconds"].as_f64().unwrap() > 0.0, "{r}");
+        assert!(r["segments_per_s"].as_f64().unwrap() > 0.0, "{r}");
+        let vertices = r["vertices"].as_u64().unwrap();
+        if r["section"] == "uniform" {
+            assert_eq!(vertices, 400 * 64, "{r}");
+        }
+    }
+    if gpu {
+        assert_eq!(rows[0]["eta"].as_f64(), Some(1.0));
+        assert!(rows[1]["eta"].as_f64().unwrap() > 0.0);
+        assert!(v["adapter"]["name"].is_string());
+    }
+    // Our adaptive rows hold the tolerance; lyon (Wang's bound) does too, with more lines.
+    let ours = rows
+        .iter()
+        .find(|r| r["name"] == "casteljau adaptive, f64")
+        .unwrap();
+    let lyon = rows.iter().find(|r| r["name"] == "lyon_geom").unwrap();
+    assert!(ours["worst_deviation_over_tolerance"].as_f64().unwrap() <= 1.0);
+    assert!(lyon["lines_per_curve"].as_f64() > ours["lines_per_curve"].as_f64());
+}
+
+#[test]
+fn bench_table_names_machine_and_leaves_out_peers_for_rational_input() {
+    let out = casteljau(&[
+        "bench",
+        "--random",
+        "50",
+        "--repeats",
+        "1",
+        "--rational",
+        "--no-gpu",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.starts_with("machine: "), "{table}");
+    assert!(
+        table.contains("| adaptive | casteljau adaptive, f64 |"),
+        "{table}"
+    );
+    assert!(!table.contains("lyon_geom |"), "{table}");
+    assert!(
+        table.contains("kurbo and lyon_geom rows left out"),
+        "{table}"
+    );
+}
