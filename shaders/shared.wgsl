@@ -98,19 +98,39 @@ struct Jet {
 // Degrees 1–3 in straight-line code: the same operations as the general loop, without its
 // private array (which software rasterizers keep in memory and zero-fill on every call).
 fn jet_small(first: u32, n: u32, u: f32) -> Jet {
-    let nf = f32(n);
+    return jet_of(small_points(first, n), n, u);
+}
+
+// The control points of a segment of degree ≤ 3 (unused ones repeat the last).
+struct SmallPoints {
+    p0: vec4<f32>,
+    p1: vec4<f32>,
+    p2: vec4<f32>,
+    p3: vec4<f32>,
+}
+
+fn small_points(first: u32, n: u32) -> SmallPoints {
     let p0 = points[first];
     let p1 = points[first + 1u];
+    let p2 = points[first + min(2u, n)];
+    let p3 = points[first + min(3u, n)];
+    return SmallPoints(p0, p1, p2, p3);
+}
+
+fn jet_of(cp: SmallPoints, n: u32, u: f32) -> Jet {
+    let nf = f32(n);
+    let p0 = cp.p0;
+    let p1 = cp.p1;
     if (n == 1u) {
         return Jet(mix(p0, p1, u), nf * (p1 - p0), vec4<f32>(0.0));
     }
-    let p2 = points[first + 2u];
+    let p2 = cp.p2;
     if (n == 2u) {
         let a = mix(p0, p1, u);
         let b = mix(p1, p2, u);
         return Jet(mix(a, b, u), nf * (b - a), nf * (nf - 1.0) * (p0 - 2.0 * p1 + p2));
     }
-    let p3 = points[first + 3u];
+    let p3 = cp.p3;
     let a = mix(p0, p1, u);
     let b = mix(p1, p2, u);
     let c = mix(p2, p3, u);

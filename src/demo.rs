@@ -2,6 +2,16 @@
 //! outline with ordinary cubics vs the refined γ version, control polygons shown), exact circular
 //! arcs and the degree-5 circle, a high-degree curve and a 3D curve seen from above.
 
+/// The demo SVG (arcs, cubics, transforms, both fill rules).
+pub const SVG: &str = include_str!("../assets/demo.svg");
+
+/// The embedded font of the text demo (Ubuntu Light, Ubuntu Font Licence, from
+/// `epaint_default_fonts`).
+pub const FONT: &[u8] = epaint_default_fonts::UBUNTU_LIGHT;
+
+/// The demo's line of text.
+pub const TEXT: &str = "Bézier, de Casteljau & γ-cubics";
+
 use crate::arc::{arc, full_circle};
 use crate::cpu::curve::{BezierCurve, Dim};
 use crate::cpu::gamma::GammaCubic;

@@ -116,6 +116,14 @@ pub enum Error {
         /// What went wrong.
         reason: String,
     },
+    /// An input document (SVG, font) is invalid or unsupported.
+    #[error("{path}: {reason}")]
+    Input {
+        /// The file.
+        path: String,
+        /// What is wrong, with the line where known.
+        reason: String,
+    },
     /// An input file could not be parsed.
     #[error("{path}:{line}:{column}: {reason}")]
     Parse {

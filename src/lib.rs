@@ -40,7 +40,9 @@ pub use eval::{evaluate_cpu, AttributeSet, Request, Sampling, SegmentSamples, Te
 pub mod bench;
 pub mod demo;
 pub mod io;
+pub mod outline;
 pub mod plot;
 pub mod random;
+pub mod raster;
 pub mod tolerance;
 pub mod validate;

@@ -158,7 +158,48 @@ enum Command {
         #[arg(long)]
         no_gpu: bool,
     },
-    /// Tessellate the embedded demo curves and write demo.png and demo.svg.
+    /// Fill an SVG file, or a line of text in a font, into an anti-aliased PNG: adaptive
+    /// tessellation on the GPU, then a stencil-then-cover MSAA fill (or both on the CPU).
+    Raster {
+        /// SVG file (or use --font and --text).
+        #[arg(required_unless_present = "font")]
+        input: Option<PathBuf>,
+        /// Output PNG.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Output width in pixels (default: the SVG's width; with only --height, keeps the aspect).
+        #[arg(long)]
+        width: Option<u32>,
+        /// Output height in pixels.
+        #[arg(long)]
+        height: Option<u32>,
+        /// Output size as a multiple of the SVG's size.
+        #[arg(long, conflicts_with_all = ["width", "height"], allow_hyphen_values = true)]
+        scale: Option<f64>,
+        /// Tessellation tolerance in pixels.
+        #[arg(long, default_value_t = 0.1, allow_hyphen_values = true)]
+        tolerance: f64,
+        /// Samples per pixel: 1, 4, 16 or 64.
+        #[arg(long, default_value_t = 16)]
+        samples_per_pixel: u32,
+        /// Background colour (SVG syntax: white, #rrggbb, rgba(...), transparent).
+        #[arg(long, default_value = "white")]
+        background: String,
+        /// Where to compute.
+        #[arg(long, value_enum, default_value = "gpu")]
+        backend: Backend,
+        /// Font file (.ttf or .otf) for --text.
+        #[arg(long, conflicts_with = "input", requires = "text")]
+        font: Option<PathBuf>,
+        /// Text to draw in one line.
+        #[arg(long, requires = "font")]
+        text: Option<String>,
+        /// Font size in pixels per em.
+        #[arg(long, default_value_t = 48.0, allow_hyphen_values = true)]
+        size: f64,
+    },
+    /// Render the embedded demo assets: the curves (demo.png, demo.svg), an SVG with arcs and
+    /// cubics (svg.png) and a line of text (text.png).
     Demo {
         /// Output folder.
         #[arg(short, long, default_value = "casteljau-demo")]
@@ -610,6 +651,71 @@ fn run(cli: Cli) -> Result<Outcome, Error> {
             emit(common.output.as_deref(), &bytes)?;
             Ok(Outcome::Ok)
         }
+        Command::Raster {
+            input,
+            output,
+            width,
+            height,
+            scale,
+            tolerance,
+            samples_per_pixel,
+            background,
+            backend,
+            font,
+            text,
+            size,
+        } => {
+            require_extension(&output, "png", "output")?;
+            let background = casteljau::raster::parse_color(&background)?;
+            let drawing = match (&input, &font) {
+                (Some(svg), _) => {
+                    let text = std::fs::read_to_string(svg).map_err(|e| io::io_error(svg, e))?;
+                    casteljau::outline::parse_svg(&text, &svg.display().to_string())?
+                }
+                (None, Some(f)) => {
+                    let data = std::fs::read(f).map_err(|e| io::io_error(f, e))?;
+                    casteljau::outline::text_drawing(
+                        &data,
+                        &f.display().to_string(),
+                        text.as_deref().unwrap_or(""),
+                        size,
+                    )?
+                }
+                (None, None) => unreachable!("clap requires an input or --font"),
+            };
+            for w in &drawing.warnings {
+                eprintln!("warning: {w}");
+            }
+            let (w, h) = casteljau::raster::output_size(
+                drawing.width,
+                drawing.height,
+                width,
+                height,
+                scale,
+            )?;
+            let mut options = casteljau::raster::RasterOptions::default();
+            options.width = w;
+            options.height = h;
+            options.tolerance = tolerance;
+            options.samples_per_pixel = samples_per_pixel;
+            options.background = background;
+            options.validate()?;
+            let start = std::time::Instant::now();
+            let ctx = match backend {
+                Backend::Gpu => Some(GpuContext::headless()?),
+                Backend::Cpu => None,
+            };
+            let img = casteljau::raster::rasterize(ctx.as_ref(), &drawing, &options)?;
+            io::write_atomic(&output, &io::png_bytes(&img)?)?;
+            eprintln!(
+                "wrote {} ({w}×{h}, {} paths, {} segments) in {:.2?}",
+                output.display(),
+                drawing.paths.len(),
+                drawing.segments().count(),
+                start.elapsed()
+            );
+            Ok(Outcome::Ok)
+        }
         Command::Demo { output, backend } => demo(&output, backend).map(|()| Outcome::Ok),
     }
 }
@@ -675,6 +781,35 @@ fn demo(dir: &Path, backend: Backend) -> Result<(), Error> {
     io::write_atomic(&svg_path, io::to_svg(&merged).as_bytes())?;
     for l in &layers {
         println!("  {:>2} segments  {}", l.segments.len(), l.name);
+    }
+    // The raster assets: an SVG with arcs and cubics, and a line of text in the embedded font.
+    let ctx = match backend {
+        Backend::Gpu => Some(GpuContext::headless()?),
+        Backend::Cpu => None,
+    };
+    let svg = casteljau::outline::parse_svg(casteljau::demo::SVG, "assets/demo.svg")?;
+    let text = casteljau::outline::text_drawing(
+        casteljau::demo::FONT,
+        "Ubuntu Light (embedded)",
+        casteljau::demo::TEXT,
+        64.0,
+    )?;
+    for (drawing, name) in [(&svg, "svg.png"), (&text, "text.png")] {
+        let t = std::time::Instant::now();
+        let (w, h) =
+            casteljau::raster::output_size(drawing.width, drawing.height, None, None, None)?;
+        let mut options = casteljau::raster::RasterOptions::default();
+        options.width = w;
+        options.height = h;
+        let img = casteljau::raster::rasterize(ctx.as_ref(), drawing, &options)?;
+        let path = dir.join(name);
+        io::write_atomic(&path, &io::png_bytes(&img)?)?;
+        println!(
+            "wrote {} ({w}×{h}, {} segments filled, 16 samples per pixel) in {:.2?}",
+            path.display(),
+            drawing.segments().count(),
+            t.elapsed()
+        );
     }
     println!(
         "wrote {} ({width}×{height}) and {} — {} segments × {} vertices in {:.2?}",

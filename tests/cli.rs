@@ -3,20 +3,9 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn casteljau(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_casteljau"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("casteljau-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
+use common::{casteljau, tmp};
 
 fn write(name: &str, text: &str) -> PathBuf {
     let p = tmp(name);

@@ -24,7 +24,15 @@ fn every_kernel_validates_with_naga() {
         Kernel::AdaptiveEval,
     ]
     .map(|k| (k, shaders::source_with_points(k, shaders::SMALL_POINTS)));
-    for (kernel, src) in &small {
+    // So do the two cubic builds of de Casteljau.
+    let cubic = [
+        (
+            Kernel::DeCasteljau,
+            shaders::source_with_points(Kernel::DeCasteljau, shaders::CUBIC_POINTS),
+        ),
+        (Kernel::DeCasteljau, shaders::cubic_block_source()),
+    ];
+    for (kernel, src) in small.iter().chain(&cubic) {
         let m = naga::front::wgsl::parse_str(src)
             .unwrap_or_else(|e| panic!("{}: {}", kernel.entry_point(), e.emit_to_string(src)));
         naga::valid::Validator::new(
@@ -261,5 +269,39 @@ fn adaptive_and_scan_layouts_match_rust() {
     assert_eq!(
         casteljau::gpu::VERIFY_R as usize,
         casteljau::tolerance::VERIFY_R
+    );
+}
+
+#[test]
+fn fill_shader_validates_and_its_layouts_match_rust() {
+    use casteljau::raster::{PathUniform, View};
+    let src = shaders::FILL_PATHS;
+    let m = naga::front::wgsl::parse_str(src)
+        .unwrap_or_else(|e| panic!("fill_paths: {}", e.emit_to_string(src)));
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all(),
+    )
+    .validate(&m)
+    .expect("fill_paths validates");
+    check_layout!(&m, "View", View, [scale, offset]);
+    check_layout!(
+        &m,
+        "PathUniform",
+        PathUniform,
+        [color, bounds, anchor, _pad]
+    );
+    let fan = module(Kernel::FanArgs);
+    check_layout!(
+        &fan,
+        "DrawArgs",
+        DrawArgs,
+        [vertex_count, instance_count, first_vertex, first_instance]
+    );
+    check_layout!(
+        &fan,
+        "ScanParams",
+        ScanParams,
+        [len, row_stride, _pad0, _pad1]
     );
 }

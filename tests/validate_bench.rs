@@ -2,21 +2,9 @@
 
 mod common;
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn casteljau(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_casteljau"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("casteljau-vb-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
+use common::{casteljau, tmp};
 
 fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
@@ -315,4 +303,194 @@ fn bench_table_names_machine_and_leaves_out_peers_for_rational_input() {
         table.contains("kurbo and lyon_geom rows left out"),
         "{table}"
     );
+}
+
+#[test]
+fn raster_writes_pngs_and_rejects_bad_input_with_exit_2() {
+    let svg = tmp("in.svg");
+    std::fs::write(
+        &svg,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="40" height="20"><circle cx="10" cy="10" r="8" fill="red"/><text>skipped</text></svg>"#,
+    )
+    .unwrap();
+    let empty = tmp("empty.svg");
+    std::fs::write(
+        &empty,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="12" height="7"/>"#,
+    )
+    .unwrap();
+    let broken = tmp("broken.svg");
+    std::fs::write(&broken, "<svg><g></svg>").unwrap();
+    let font = tmp("font.ttf");
+    std::fs::write(&font, b"not a font").unwrap();
+    let png = tmp("out.png");
+    // The CPU backend always runs; the GPU one where an adapter exists.
+    let mut backends = vec!["cpu"];
+    if common::gpu("raster_cli").is_some() {
+        backends.push("gpu");
+    }
+    for b in backends {
+        let out = casteljau(&[
+            "raster",
+            svg.to_str().unwrap(),
+            "-o",
+            png.to_str().unwrap(),
+            "--scale",
+            "2",
+            "--backend",
+            b,
+        ]);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        assert!(stderr(&out).contains("warning: ") && stderr(&out).contains("<text>"));
+        let img = image::open(&png).unwrap().to_rgba8();
+        assert_eq!(img.dimensions(), (80, 40));
+        assert_eq!(img.get_pixel(20, 20).0, [255, 0, 0, 255]);
+        assert_eq!(img.get_pixel(70, 5).0, [255, 255, 255, 255]);
+        let out = casteljau(&[
+            "raster",
+            empty.to_str().unwrap(),
+            "-o",
+            png.to_str().unwrap(),
+            "--background",
+            "transparent",
+            "--backend",
+            b,
+        ]);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        let img = image::open(&png).unwrap().to_rgba8();
+        assert_eq!(img.dimensions(), (12, 7));
+        assert!(img.pixels().all(|p| p.0[3] == 0));
+    }
+    let f = casteljau::demo::FONT;
+    let ubuntu = tmp("ubuntu.ttf");
+    std::fs::write(&ubuntu, f).unwrap();
+    let out = casteljau(&[
+        "raster",
+        "--font",
+        ubuntu.to_str().unwrap(),
+        "--text",
+        "Hi",
+        "--size",
+        "30",
+        "-o",
+        png.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let img = image::open(&png).unwrap().to_rgba8();
+    assert!(img.pixels().any(|p| p.0[0] < 50), "the text is drawn");
+
+    let missing = tmp("missing.svg");
+    let bad_out = tmp("never.png");
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec![
+                "raster",
+                missing.to_str().unwrap(),
+                "-o",
+                bad_out.to_str().unwrap(),
+            ],
+            "missing.svg",
+        ),
+        (
+            vec![
+                "raster",
+                broken.to_str().unwrap(),
+                "-o",
+                bad_out.to_str().unwrap(),
+            ],
+            "broken.svg",
+        ),
+        (
+            vec![
+                "raster",
+                "--font",
+                font.to_str().unwrap(),
+                "--text",
+                "a",
+                "-o",
+                bad_out.to_str().unwrap(),
+            ],
+            "font.ttf",
+        ),
+        (
+            vec![
+                "raster",
+                svg.to_str().unwrap(),
+                "-o",
+                bad_out.to_str().unwrap(),
+                "--width",
+                "1000000",
+                "--height",
+                "1000000",
+            ],
+            "pixels",
+        ),
+        (
+            vec![
+                "raster",
+                svg.to_str().unwrap(),
+                "-o",
+                bad_out.to_str().unwrap(),
+                "--scale",
+                "-2",
+            ],
+            "scale",
+        ),
+        (
+            vec![
+                "raster",
+                svg.to_str().unwrap(),
+                "-o",
+                bad_out.to_str().unwrap(),
+                "--samples-per-pixel",
+                "3",
+            ],
+            "samples-per-pixel",
+        ),
+        (
+            vec![
+                "raster",
+                svg.to_str().unwrap(),
+                "-o",
+                bad_out.to_str().unwrap(),
+                "--tolerance",
+                "0",
+            ],
+            "tolerance",
+        ),
+        (
+            vec![
+                "raster",
+                svg.to_str().unwrap(),
+                "-o",
+                bad_out.to_str().unwrap(),
+                "--background",
+                "nocolour",
+            ],
+            "background",
+        ),
+        (vec!["raster", svg.to_str().unwrap(), "-o", "x.jpg"], ".png"),
+        (
+            vec![
+                "raster",
+                "--font",
+                ubuntu.to_str().unwrap(),
+                "--text",
+                "a",
+                "--size",
+                "-3",
+                "-o",
+                bad_out.to_str().unwrap(),
+            ],
+            "size",
+        ),
+    ];
+    for (args, needle) in cases {
+        let out = casteljau(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
+        assert!(stderr(&out).contains(needle), "{args:?}: {}", stderr(&out));
+    }
+    assert!(!bad_out.exists(), "a failed run leaves no file");
 }

@@ -35,6 +35,8 @@ pub struct Engine {
     pipelines: Vec<(Kernel, wgpu::ComputePipeline)>,
     /// de Casteljau for batches of degree ≤ 3 ([`shaders::CUBIC_POINTS`]).
     cubic: wgpu::ComputePipeline,
+    /// The cubic build writing [`shaders::CUBIC_BLOCK`] vertices per invocation.
+    cubic_block: wgpu::ComputePipeline,
     stirling: wgpu::Buffer,
     dummy_read: wgpu::Buffer,
     dummy_write: wgpu::Buffer,
@@ -231,6 +233,12 @@ impl Engine {
             shaders::source_with_points(Kernel::DeCasteljau, shaders::CUBIC_POINTS),
             &pipeline_layout,
         );
+        let cubic_block = compute_pipeline(
+            device,
+            Kernel::DeCasteljau,
+            shaders::cubic_block_source(),
+            &pipeline_layout,
+        );
         let table = stirling_table();
         let flat: Vec<f32> = (0..MAX_POINTS as usize)
             .flat_map(|m| (0..MAX_POINTS as usize).map(move |k| table[m][k] as f32))
@@ -249,6 +257,7 @@ impl Engine {
             layout,
             pipelines,
             cubic,
+            cubic_block,
             stirling,
             dummy_read,
             dummy_write,
@@ -323,7 +332,24 @@ impl Engine {
         b: &Batch,
     ) -> GpuChunk {
         let vertex_count = b.params.vertex_count;
-        let (gx, gy, row_stride) = dispatch_size(vertex_count, self.max_per_dim);
+        // The de Casteljau variants: cubic block, cubic, general.
+        let cubic = kernel == Kernel::DeCasteljau
+            && b.records.iter().all(|r| r.degree < shaders::CUBIC_POINTS);
+        let block = cubic
+            && b.explicit_u.is_empty()
+            && b.params.equal_count != 0
+            && b.params.equal_count % shaders::CUBIC_BLOCK == 0;
+        let pipeline = match (block, cubic) {
+            (true, _) => &self.cubic_block,
+            (false, true) => &self.cubic,
+            _ => self.pipeline(kernel),
+        };
+        let invocations = if block {
+            vertex_count / shaders::CUBIC_BLOCK
+        } else {
+            vertex_count
+        };
+        let (gx, gy, row_stride) = dispatch_size(invocations, self.max_per_dim);
         let mut params = b.params;
         params.row_stride = row_stride;
         let init = |label: &str, contents: &[u8], usage| {
@@ -416,13 +442,7 @@ impl Engine {
                 label: Some(kernel.entry_point()),
                 timestamp_writes: None,
             });
-            let cubic = kernel == Kernel::DeCasteljau
-                && b.records.iter().all(|r| r.degree < shaders::CUBIC_POINTS);
-            pass.set_pipeline(if cubic {
-                &self.cubic
-            } else {
-                self.pipeline(kernel)
-            });
+            pass.set_pipeline(pipeline);
             pass.set_bind_group(0, &bind, &[]);
             pass.dispatch_workgroups(gx, gy, 1);
         }

@@ -40,11 +40,13 @@ pub enum Kernel {
     ScanBlock,
     /// `shaders/scan_add.wgsl`: adds scanned block totals.
     ScanAdd,
+    /// `shaders/fan_args.wgsl`: triangle-fan draw arguments for the path fill.
+    FanArgs,
 }
 
 impl Kernel {
     /// Every kernel.
-    pub const ALL: [Kernel; 11] = [
+    pub const ALL: [Kernel; 12] = [
         Kernel::DeCasteljau,
         Kernel::Horner,
         Kernel::ForwardDifferencing,
@@ -56,6 +58,7 @@ impl Kernel {
         Kernel::AdaptiveEval,
         Kernel::ScanBlock,
         Kernel::ScanAdd,
+        Kernel::FanArgs,
     ];
     /// The kernels of uniform sampling (built by [`Engine`]).
     pub const UNIFORM: [Kernel; 4] = [
@@ -87,6 +90,7 @@ impl Kernel {
             Kernel::AdaptiveEval => "adaptive_eval",
             Kernel::ScanBlock => "scan_block",
             Kernel::ScanAdd => "scan_add",
+            Kernel::FanArgs => "fan_args",
         }
     }
 }

@@ -17,6 +17,19 @@ pub const SMALL_POINTS: u32 = 8;
 /// straight-line code with no private array, about 3× faster on lavapipe (`casteljau bench`).
 pub const CUBIC_POINTS: u32 = 4;
 
+/// Vertices per invocation of the cubic block build of the de Casteljau kernel.
+pub const CUBIC_BLOCK: u32 = 4;
+
+/// The cubic block build of the de Casteljau kernel: degree ≤ 3, [`CUBIC_BLOCK`] consecutive
+/// vertices per invocation from control points loaded once (for dispatches whose segments all
+/// have the same vertex count, a multiple of [`CUBIC_BLOCK`]).
+pub fn cubic_block_source() -> String {
+    source_with_points(Kernel::DeCasteljau, CUBIC_POINTS).replace(
+        "const VERTICES_PER_INVOCATION: u32 = 1u;",
+        &format!("const VERTICES_PER_INVOCATION: u32 = {CUBIC_BLOCK}u;"),
+    )
+}
+
 /// The source of a kernel for segments or pieces of degree < `points` (4, 8 or 32).
 pub fn source_with_points(kernel: Kernel, points: u32) -> String {
     source(kernel).replace(
@@ -24,6 +37,9 @@ pub fn source_with_points(kernel: Kernel, points: u32) -> String {
         &format!("const MAX_POINTS: u32 = {points}u;"),
     )
 }
+
+/// The stencil-then-cover render shader of the path fill (vertex and fragment stages).
+pub const FILL_PATHS: &str = include_str!("../../shaders/fill_paths.wgsl");
 
 /// The WGSL source of a kernel, shared parts included.
 pub fn source(kernel: Kernel) -> String {
@@ -40,6 +56,7 @@ pub fn source(kernel: Kernel) -> String {
         // The scan kernels stand alone.
         Kernel::ScanBlock => return include_str!("../../shaders/scan_block.wgsl").to_string(),
         Kernel::ScanAdd => return include_str!("../../shaders/scan_add.wgsl").to_string(),
+        Kernel::FanArgs => return include_str!("../../shaders/fan_args.wgsl").to_string(),
     };
     match kernel {
         Kernel::AdaptiveCount

@@ -20,3 +20,19 @@ pub fn gpu(test: &str) -> Option<GpuContext> {
         }
     }
 }
+
+/// Run the `casteljau` binary.
+pub fn casteljau(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_casteljau"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+/// A path in this test binary's own scratch folder.
+pub fn tmp(name: &str) -> std::path::PathBuf {
+    let crate_name = module_path!().split("::").next().unwrap_or("tests");
+    let dir = std::env::temp_dir().join(format!("casteljau-{crate_name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}

@@ -1,0 +1,302 @@
+//! Filled rasterization against resvg (golden comparisons on SVGs and glyphs of two fonts), GPU
+//! fill against the CPU fallback, fill rules, empty drawings and bad sizes.
+
+mod common;
+
+use casteljau::outline::{parse_svg, text_drawing, Drawing};
+use casteljau::raster::{
+    fit, mean_gray_difference, output_size, raster_cpu, rasterize, PathRenderer, RasterOptions,
+};
+use std::path::PathBuf;
+
+/// Mean gray difference allowed against resvg, in 1/255.
+const GOLDEN: f64 = 1.5;
+
+fn out_dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("casteljau-raster-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn corpus(name: &str) -> String {
+    let path = format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"));
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+/// resvg's rendering of an SVG document at `w` × `h` on white, straight RGBA.
+fn resvg_png(svg: &str, w: u32, h: u32) -> image::RgbaImage {
+    let tree = resvg::usvg::Tree::from_str(svg, &resvg::usvg::Options::default()).expect("usvg");
+    let mut pixmap = resvg::tiny_skia::Pixmap::new(w, h).unwrap();
+    pixmap.fill(resvg::tiny_skia::Color::WHITE);
+    let size = tree.size();
+    let t =
+        resvg::tiny_skia::Transform::from_scale(w as f32 / size.width(), h as f32 / size.height());
+    resvg::render(&tree, t, &mut pixmap.as_mut());
+    let mut img = image::RgbaImage::new(w, h);
+    for (p, q) in img.pixels_mut().zip(pixmap.pixels()) {
+        let c = q.demultiply();
+        p.0 = [c.red(), c.green(), c.blue(), c.alpha()];
+    }
+    img
+}
+
+/// Write |a − b| (gray, ×8) and both images when a comparison fails; returns the diff path.
+fn write_diff(name: &str, a: &image::RgbaImage, b: &image::RgbaImage) -> PathBuf {
+    let dir = out_dir();
+    let mut diff = image::GrayImage::new(a.width(), a.height());
+    for ((d, p), q) in diff.pixels_mut().zip(a.pixels()).zip(b.pixels()) {
+        let g = |p: &image::Rgba<u8>| {
+            0.299 * f64::from(p.0[0]) + 0.587 * f64::from(p.0[1]) + 0.114 * f64::from(p.0[2])
+        };
+        d.0 = [(255.0 - ((g(p) - g(q)).abs() * 8.0).min(255.0)) as u8];
+    }
+    let path = dir.join(format!("{name}-diff.png"));
+    diff.save(&path).unwrap();
+    a.save(dir.join(format!("{name}-ours.png"))).unwrap();
+    b.save(dir.join(format!("{name}-reference.png"))).unwrap();
+    path
+}
+
+fn options(w: u32, h: u32) -> RasterOptions {
+    let mut o = RasterOptions::default();
+    o.width = w;
+    o.height = h;
+    o
+}
+
+fn compare(name: &str, ours: &image::RgbaImage, reference: &image::RgbaImage, limit: f64) -> f64 {
+    let d = mean_gray_difference(ours, reference).expect("same size");
+    eprintln!("{name}: mean gray difference {d:.3}/255");
+    if d > limit {
+        let p = write_diff(name, ours, reference);
+        panic!(
+            "{name}: mean difference {d:.3}/255 > {limit}; diff image {}",
+            p.display()
+        );
+    }
+    d
+}
+
+/// Both backends of ours against resvg, and GPU against CPU.
+fn check_svg(name: &str, svg: &str) {
+    let drawing = parse_svg(svg, name).expect("parses");
+    let (w, h) = output_size(drawing.width, drawing.height, None, None, None).unwrap();
+    check_backends(name, &drawing, &resvg_png(svg, w, h));
+}
+
+/// Our CPU and GPU images of `drawing` against `reference`, and against each other.
+fn check_backends(name: &str, drawing: &Drawing, reference: &image::RgbaImage) {
+    let (w, h) = reference.dimensions();
+    let cpu = rasterize(None, drawing, &options(w, h)).unwrap();
+    compare(&format!("{name} cpu"), &cpu, reference, GOLDEN);
+    if let Some(ctx) = common::gpu(name) {
+        let gpu = rasterize(Some(&ctx), drawing, &options(w, h)).unwrap();
+        compare(&format!("{name} gpu"), &gpu, reference, GOLDEN);
+        compare(&format!("{name} gpu vs cpu"), &gpu, &cpu, 0.5);
+    }
+}
+
+#[test]
+fn svg_with_transforms_and_both_fill_rules_matches_resvg() {
+    check_svg("transforms_rules", &corpus("transforms_rules.svg"));
+}
+
+#[test]
+fn svg_arcs_match_resvg() {
+    check_svg("arcs", &corpus("arcs.svg"));
+}
+
+#[test]
+fn thin_shapes_match_resvg() {
+    check_svg("thin", &corpus("thin.svg"));
+}
+
+#[test]
+fn demo_svg_matches_resvg() {
+    check_svg("demo", casteljau::demo::SVG);
+}
+
+/// An SVG path of a glyph run, drawn with ttf-parser independently of our layout code's pen.
+fn glyph_svg(font: &[u8], text: &str, size: f64, drawing: &Drawing) -> String {
+    struct P(String, f64, f64, f64);
+    impl ttf_parser::OutlineBuilder for P {
+        fn move_to(&mut self, x: f32, y: f32) {
+            let (a, b) = (
+                self.1 + f64::from(x) * self.3,
+                self.2 - f64::from(y) * self.3,
+            );
+            self.0 += &format!("M{a} {b}");
+        }
+        fn line_to(&mut self, x: f32, y: f32) {
+            let (a, b) = (
+                self.1 + f64::from(x) * self.3,
+                self.2 - f64::from(y) * self.3,
+            );
+            self.0 += &format!("L{a} {b}");
+        }
+        fn quad_to(&mut self, x1: f32, y1: f32, x: f32, y: f32) {
+            let s = self.3;
+            self.0 += &format!(
+                "Q{} {} {} {}",
+                self.1 + f64::from(x1) * s,
+                self.2 - f64::from(y1) * s,
+                self.1 + f64::from(x) * s,
+                self.2 - f64::from(y) * s
+            );
+        }
+        fn curve_to(&mut self, x1: f32, y1: f32, x2: f32, y2: f32, x: f32, y: f32) {
+            let s = self.3;
+            let (ox, oy) = (self.1, self.2);
+            self.0 += &format!(
+                "C{} {} {} {} {} {}",
+                ox + f64::from(x1) * s,
+                oy - f64::from(y1) * s,
+                ox + f64::from(x2) * s,
+                oy - f64::from(y2) * s,
+                ox + f64::from(x) * s,
+                oy - f64::from(y) * s
+            );
+        }
+        fn close(&mut self) {
+            self.0 += "Z";
+        }
+    }
+    let face = ttf_parser::Face::parse(font, 0).unwrap();
+    let scale = size / f64::from(face.units_per_em());
+    let margin = size * 0.25;
+    let base = margin + f64::from(face.ascender()) * scale;
+    let mut x = margin;
+    let mut d = P(String::new(), 0.0, base, scale);
+    for ch in text.chars() {
+        let id = face.glyph_index(ch).unwrap_or(ttf_parser::GlyphId(0));
+        d.1 = x;
+        face.outline_glyph(id, &mut d);
+        x += f64::from(face.glyph_hor_advance(id).unwrap_or(0)) * scale;
+    }
+    format!(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{}" height="{}"><path d="{}"/></svg>"#,
+        drawing.width, drawing.height, d.0
+    )
+}
+
+fn check_font(name: &str, font: &[u8]) {
+    let text = "Quartz glyph 0189 &@ Wavy";
+    let size = 40.0;
+    let drawing = text_drawing(font, name, text, size).expect("lays out");
+    assert!(drawing.warnings.is_empty(), "{:?}", drawing.warnings);
+    let (w, h) = (drawing.width as u32, drawing.height as u32);
+    check_backends(
+        name,
+        &drawing,
+        &resvg_png(&glyph_svg(font, text, size, &drawing), w, h),
+    );
+}
+
+#[test]
+fn ubuntu_glyphs_match_resvg() {
+    check_font("ubuntu-light", epaint_default_fonts::UBUNTU_LIGHT);
+}
+
+#[test]
+fn hack_glyphs_match_resvg() {
+    check_font("hack-regular", epaint_default_fonts::HACK_REGULAR);
+}
+
+/// The centre pixel of the pentagrams: inside under non-zero, outside under even-odd.
+#[test]
+fn fill_rules_differ_at_the_pentagram_centre() {
+    let star = |rule: &str| {
+        format!(
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="80" height="80"><path d="M 40 5 L 60.6 68.3 L 6.7 29.2 L 73.3 29.2 L 19.4 68.3 Z" fill="black" fill-rule="{rule}"/></svg>"#
+        )
+    };
+    let ctx = common::gpu("fill_rules");
+    for (rule, inside) in [("nonzero", true), ("evenodd", false)] {
+        let d = parse_svg(&star(rule), rule).unwrap();
+        let mut images = vec![rasterize(None, &d, &options(80, 80)).unwrap()];
+        if let Some(ctx) = &ctx {
+            images.push(rasterize(Some(ctx), &d, &options(80, 80)).unwrap());
+        }
+        for img in &images {
+            let centre = img.get_pixel(40, 42).0[0];
+            let arm = img.get_pixel(40, 15).0[0];
+            assert_eq!(arm, 0, "{rule}: an arm is inside under both rules");
+            assert_eq!(centre == 0, inside, "{rule}: centre value {centre}");
+        }
+    }
+}
+
+#[test]
+fn empty_drawing_is_a_blank_image_and_absurd_sizes_are_refused() {
+    let d = parse_svg(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="30" height="20"><g/></svg>"#,
+        "empty",
+    )
+    .unwrap();
+    assert!(d.paths.is_empty());
+    let mut o = options(30, 20);
+    o.background = [10, 20, 30, 255];
+    let img = raster_cpu(&fit(&d, 30, 20).unwrap(), &o).unwrap();
+    assert_eq!(img.dimensions(), (30, 20));
+    assert!(img.pixels().all(|p| p.0 == [10, 20, 30, 255]));
+    if let Some(ctx) = common::gpu("empty") {
+        let r = PathRenderer::new(&ctx.device).unwrap();
+        let img = r.render(&ctx, &fit(&d, 30, 20).unwrap(), &o).unwrap();
+        assert!(img.pixels().all(|p| p.0 == [10, 20, 30, 255]));
+    }
+    for (w, h) in [
+        (1_000_000, 1_000_000),
+        (0, 10),
+        (16_385, 10),
+        (16_000, 16_000),
+    ] {
+        let e = options(w, h).validate().unwrap_err().to_string();
+        assert!(e.contains("pixels"), "{e}");
+    }
+    assert!(output_size(100.0, 50.0, None, None, Some(1e5)).is_err());
+    assert_eq!(
+        output_size(100.0, 50.0, Some(40), None, None).unwrap(),
+        (40, 20)
+    );
+    assert_eq!(
+        output_size(100.0, 50.0, None, None, Some(2.0)).unwrap(),
+        (200, 100)
+    );
+}
+
+#[test]
+fn svg_errors_name_the_file_and_reason() {
+    let cases = [
+        ("<svg", "bad.svg"),
+        (r#"<html xmlns="http://www.w3.org/2000/svg"/>"#, "not <svg>"),
+        (
+            r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 0 10"/>"#,
+            "viewBox",
+        ),
+        (
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><path d="M 0 0 L 1"/></svg>"#,
+            "line 1",
+        ),
+        (
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><g transform="rotate(x)"/></svg>"#,
+            "transform",
+        ),
+    ];
+    for (text, needle) in cases {
+        let e = parse_svg(text, "bad.svg").unwrap_err().to_string();
+        assert!(e.starts_with("bad.svg"), "{e}");
+        assert!(e.contains(needle), "{text}: {e}");
+    }
+    // Unsupported elements are warnings, not errors.
+    let d = parse_svg(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><text>hi</text><rect width="5" height="5" stroke="red"/></svg>"#,
+        "warn.svg",
+    )
+    .unwrap();
+    assert_eq!(d.paths.len(), 1);
+    assert_eq!(d.warnings.len(), 2, "{:?}", d.warnings);
+    assert!(text_drawing(b"not a font", "bad.ttf", "a", 10.0)
+        .unwrap_err()
+        .to_string()
+        .starts_with("bad.ttf"));
+}
