@@ -100,6 +100,61 @@ fn segment_distance(a: vec3<f32>, b: vec3<f32>, q: vec3<f32>) -> f32 {
 // w[i] = Pᵢⁿ⁻ⁱ, the polygon R over [sa, 1]; the same triangle run from the right at
 // τ = (sb − sa)/(1 − sa) leaves w[j] = R₀ʲ, the polygon over [sa, sb].
 fn part_bound(first: u32, n: u32, a: vec3<f32>, b: vec3<f32>, sa: f32, sb: f32) -> f32 {
+    // A 4-point build (src/gpu/shaders.rs) folds this to part_bound_small alone: no private array.
+    if (MAX_POINTS <= 4u || n <= 3u) {
+        return part_bound_small(first, n, a, b, sa, sb);
+    }
+    return part_bound_general(first, n, a, b, sa, sb);
+}
+
+// Degrees 1–3 in straight-line code: the control points of the curve over [sa, sb] are the
+// blossom values b(sa, …, sa, sb, …, sb) (i of the n arguments equal to sb for point i), each a
+// de Casteljau evaluation with those parameters level by level.
+fn part_bound_small(first: u32, n: u32, a: vec3<f32>, b: vec3<f32>, sa: f32, sb: f32) -> f32 {
+    let cp = small_points(first, n);
+    var q0: vec4<f32>;
+    var q1: vec4<f32>;
+    var q2: vec4<f32>;
+    var q3: vec4<f32>;
+    if (n == 1u) {
+        q0 = mix(cp.p0, cp.p1, sa);
+        q3 = mix(cp.p0, cp.p1, sb);
+        q1 = q0;
+        q2 = q3;
+    } else if (n == 2u) {
+        let a0 = mix(cp.p0, cp.p1, sa);
+        let a1 = mix(cp.p1, cp.p2, sa);
+        let b0 = mix(cp.p0, cp.p1, sb);
+        let b1 = mix(cp.p1, cp.p2, sb);
+        q0 = mix(a0, a1, sa);
+        q1 = mix(a0, a1, sb);
+        q2 = q1;
+        q3 = mix(b0, b1, sb);
+    } else {
+        let a0 = mix(cp.p0, cp.p1, sa);
+        let a1 = mix(cp.p1, cp.p2, sa);
+        let a2 = mix(cp.p2, cp.p3, sa);
+        let b0 = mix(cp.p0, cp.p1, sb);
+        let b1 = mix(cp.p1, cp.p2, sb);
+        let b2 = mix(cp.p2, cp.p3, sb);
+        let aa0 = mix(a0, a1, sa);
+        let aa1 = mix(a1, a2, sa);
+        let bb0 = mix(b0, b1, sb);
+        let bb1 = mix(b1, b2, sb);
+        q0 = mix(aa0, aa1, sa);
+        q1 = mix(aa0, aa1, sb);
+        q2 = mix(bb0, bb1, sa);
+        q3 = mix(bb0, bb1, sb);
+    }
+    let bad = q0.w <= 0.0 || q1.w <= 0.0 || q2.w <= 0.0 || q3.w <= 0.0;
+    let worst = max(
+        max(segment_distance(a, b, q0.xyz / q0.w), segment_distance(a, b, q1.xyz / q1.w)),
+        max(segment_distance(a, b, q2.xyz / q2.w), segment_distance(a, b, q3.xyz / q3.w)),
+    );
+    return select(worst, 3.0e38, bad);
+}
+
+fn part_bound_general(first: u32, n: u32, a: vec3<f32>, b: vec3<f32>, sa: f32, sb: f32) -> f32 {
     var w: array<vec4<f32>, MAX_POINTS>;
     for (var i = 0u; i <= n; i++) {
         w[i] = points[first + i];

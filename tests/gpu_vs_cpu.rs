@@ -290,8 +290,9 @@ fn explicit_parameters_and_segment_errors() {
     );
 }
 
-/// Degrees 1–3 take the cubic builds of de Casteljau: 64 samples per segment the 4-vertex block
-/// build, 33 the one-vertex cubic build. Both agree with the twin and the f64 reference.
+/// Degrees 1–3 take the cubic builds of de Casteljau: 64 samples per segment the 16-vertex block
+/// build, 36 the 4-vertex one, 33 the one-vertex cubic build. All agree with the twin and the f64
+/// reference.
 #[test]
 fn cubic_builds_of_de_casteljau_match_twin_and_reference() {
     let Some(ctx) = common::gpu("cubic_builds") else {
@@ -304,6 +305,7 @@ fn cubic_builds_of_de_casteljau_match_twin_and_reference() {
     for (samples, attributes) in [
         (64, AttributeSet::NONE),
         (64, AttributeSet::ALL),
+        (36, AttributeSet::ALL),
         (33, AttributeSet::ALL),
     ] {
         let request = Request::uniform(samples).attributes(attributes);

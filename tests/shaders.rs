@@ -15,7 +15,7 @@ fn module(kernel: Kernel) -> naga::Module {
 
 #[test]
 fn every_kernel_validates_with_naga() {
-    // The adaptive kernels also build with the small array size.
+    // The adaptive kernels also build with the small and cubic array sizes.
     let small = [
         Kernel::AdaptiveCount,
         Kernel::AdaptiveVerify,
@@ -23,14 +23,21 @@ fn every_kernel_validates_with_naga() {
         Kernel::AdaptiveRanges,
         Kernel::AdaptiveEval,
     ]
-    .map(|k| (k, shaders::source_with_points(k, shaders::SMALL_POINTS)));
+    .map(|k| {
+        [
+            (k, shaders::source_with_points(k, shaders::SMALL_POINTS)),
+            (k, shaders::source_with_points(k, shaders::CUBIC_POINTS)),
+        ]
+    })
+    .concat();
     // So do the two cubic builds of de Casteljau.
     let cubic = [
         (
             Kernel::DeCasteljau,
             shaders::source_with_points(Kernel::DeCasteljau, shaders::CUBIC_POINTS),
         ),
-        (Kernel::DeCasteljau, shaders::cubic_block_source()),
+        (Kernel::DeCasteljau, shaders::cubic_block_source(16)),
+        (Kernel::DeCasteljau, shaders::cubic_block_source(4)),
     ];
     for (kernel, src) in small.iter().chain(&cubic) {
         let m = naga::front::wgsl::parse_str(src)

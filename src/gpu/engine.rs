@@ -35,8 +35,8 @@ pub struct Engine {
     pipelines: Vec<(Kernel, wgpu::ComputePipeline)>,
     /// de Casteljau for batches of degree ≤ 3 ([`shaders::CUBIC_POINTS`]).
     cubic: wgpu::ComputePipeline,
-    /// The cubic build writing [`shaders::CUBIC_BLOCK`] vertices per invocation.
-    cubic_block: wgpu::ComputePipeline,
+    /// The cubic builds writing [`shaders::CUBIC_BLOCKS`] vertices per invocation.
+    cubic_blocks: Vec<(u32, wgpu::ComputePipeline)>,
     stirling: wgpu::Buffer,
     dummy_read: wgpu::Buffer,
     dummy_write: wgpu::Buffer,
@@ -233,12 +233,16 @@ impl Engine {
             shaders::source_with_points(Kernel::DeCasteljau, shaders::CUBIC_POINTS),
             &pipeline_layout,
         );
-        let cubic_block = compute_pipeline(
-            device,
-            Kernel::DeCasteljau,
-            shaders::cubic_block_source(),
-            &pipeline_layout,
-        );
+        let cubic_blocks = shaders::CUBIC_BLOCKS
+            .iter()
+            .map(|&b| {
+                let source = shaders::cubic_block_source(b);
+                (
+                    b,
+                    compute_pipeline(device, Kernel::DeCasteljau, source, &pipeline_layout),
+                )
+            })
+            .collect();
         let table = stirling_table();
         let flat: Vec<f32> = (0..MAX_POINTS as usize)
             .flat_map(|m| (0..MAX_POINTS as usize).map(move |k| table[m][k] as f32))
@@ -257,7 +261,7 @@ impl Engine {
             layout,
             pipelines,
             cubic,
-            cubic_block,
+            cubic_blocks,
             stirling,
             dummy_read,
             dummy_write,
@@ -335,19 +339,16 @@ impl Engine {
         // The de Casteljau variants: cubic block, cubic, general.
         let cubic = kernel == Kernel::DeCasteljau
             && b.records.iter().all(|r| r.degree < shaders::CUBIC_POINTS);
-        let block = cubic
-            && b.explicit_u.is_empty()
-            && b.params.equal_count != 0
-            && b.params.equal_count % shaders::CUBIC_BLOCK == 0;
-        let pipeline = match (block, cubic) {
-            (true, _) => &self.cubic_block,
-            (false, true) => &self.cubic,
-            _ => self.pipeline(kernel),
-        };
-        let invocations = if block {
-            vertex_count / shaders::CUBIC_BLOCK
-        } else {
-            vertex_count
+        let block = self.cubic_blocks.iter().find(|(size, _)| {
+            cubic
+                && b.explicit_u.is_empty()
+                && b.params.equal_count != 0
+                && b.params.equal_count % size == 0
+        });
+        let (pipeline, invocations) = match (block, cubic) {
+            (Some((size, p)), _) => (p, vertex_count / size),
+            (None, true) => (&self.cubic, vertex_count),
+            _ => (self.pipeline(kernel), vertex_count),
         };
         let (gx, gy, row_stride) = dispatch_size(invocations, self.max_per_dim);
         let mut params = b.params;

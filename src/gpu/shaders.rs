@@ -17,16 +17,17 @@ pub const SMALL_POINTS: u32 = 8;
 /// straight-line code with no private array, about 3× faster on lavapipe (`casteljau bench`).
 pub const CUBIC_POINTS: u32 = 4;
 
-/// Vertices per invocation of the cubic block build of the de Casteljau kernel.
-pub const CUBIC_BLOCK: u32 = 4;
+/// Vertices per invocation of the cubic block builds of the de Casteljau kernel, largest first.
+pub const CUBIC_BLOCKS: [u32; 2] = [16, 4];
 
-/// The cubic block build of the de Casteljau kernel: degree ≤ 3, [`CUBIC_BLOCK`] consecutive
-/// vertices per invocation from control points loaded once (for dispatches whose segments all
-/// have the same vertex count, a multiple of [`CUBIC_BLOCK`]).
-pub fn cubic_block_source() -> String {
+/// A cubic block build of the de Casteljau kernel: degree ≤ 3, `block` consecutive vertices per
+/// invocation from control points loaded once (for dispatches whose segments all have the same
+/// vertex count, a multiple of `block`). On lavapipe 16 vertices per invocation run about twice
+/// as fast as one (`casteljau bench`).
+pub fn cubic_block_source(block: u32) -> String {
     source_with_points(Kernel::DeCasteljau, CUBIC_POINTS).replace(
         "const VERTICES_PER_INVOCATION: u32 = 1u;",
-        &format!("const VERTICES_PER_INVOCATION: u32 = {CUBIC_BLOCK}u;"),
+        &format!("const VERTICES_PER_INVOCATION: u32 = {block}u;"),
     )
 }
 

@@ -470,6 +470,37 @@ impl AdaptiveBuffers {
         (j as f32 + ((s - a) / (b - a)).clamp(0.0, 1.0)) / TABLE_K as f32
     }
 
+    /// Twin of `part_bound_small` in `shaders/adaptive_shared.wgsl`: the control points over
+    /// [sa, sb] of a piece of degree ≤ 3 as blossom values.
+    fn part_points_small(&self, first: u32, n: u32, sa: f32, sb: f32) -> [Vec4; 4] {
+        let p = |i: u32| self.pt(first + i.min(n));
+        let (p0, p1, p2, p3) = (p(0), p(1), p(2), p(3));
+        match n {
+            1 => {
+                let (q0, q3) = (mix(p0, p1, sa), mix(p0, p1, sb));
+                [q0, q0, q3, q3]
+            }
+            2 => {
+                let (a0, a1) = (mix(p0, p1, sa), mix(p1, p2, sa));
+                let (b0, b1) = (mix(p0, p1, sb), mix(p1, p2, sb));
+                let q1 = mix(a0, a1, sb);
+                [mix(a0, a1, sa), q1, q1, mix(b0, b1, sb)]
+            }
+            _ => {
+                let (a0, a1, a2) = (mix(p0, p1, sa), mix(p1, p2, sa), mix(p2, p3, sa));
+                let (b0, b1, b2) = (mix(p0, p1, sb), mix(p1, p2, sb), mix(p2, p3, sb));
+                let (aa0, aa1) = (mix(a0, a1, sa), mix(a1, a2, sa));
+                let (bb0, bb1) = (mix(b0, b1, sb), mix(b1, b2, sb));
+                [
+                    mix(aa0, aa1, sa),
+                    mix(aa0, aa1, sb),
+                    mix(bb0, bb1, sa),
+                    mix(bb0, bb1, sb),
+                ]
+            }
+        }
+    }
+
     fn chord_bound(&self, first: u32, n: u32, ua: f32, ub: f32) -> f32 {
         let mut worst = 0.0f32;
         let a = self.point_at(first, n, ua);
@@ -483,6 +514,16 @@ impl AdaptiveBuffers {
             } else {
                 ua + ((r + 1) as f32 * 0.25) * d
             };
+            if n <= 3 {
+                let q = self.part_points_small(first, n, sa, sb);
+                if q.iter().any(|p| p.w <= 0.0) {
+                    return 3.0e38;
+                }
+                for p in q {
+                    worst = worst.max(segment_distance(a, b, p.xyz() / p.w));
+                }
+                continue;
+            }
             let mut w = [Vec4::ZERO; MAX_POINTS as usize];
             for i in 0..=n {
                 w[i as usize] = self.pt(first + i);

@@ -26,9 +26,9 @@ pub struct AdaptiveEngine {
     group0: wgpu::BindGroupLayout,
     group1: wgpu::BindGroupLayout,
     scan_layout: wgpu::BindGroupLayout,
-    /// Count, verify, update, ranges, eval: for degree ≤ 7 ([`shaders::SMALL_POINTS`]) and for
-    /// any degree.
-    variants: [[wgpu::ComputePipeline; 5]; 2],
+    /// Count, verify, update, ranges, eval: for degree ≤ 3 ([`shaders::CUBIC_POINTS`]), degree
+    /// ≤ 7 ([`shaders::SMALL_POINTS`]) and any degree (by [`size_class`]).
+    variants: [[wgpu::ComputePipeline; 5]; 3],
     scan_block: wgpu::ComputePipeline,
     scan_add: wgpu::ComputePipeline,
     dummy_read: wgpu::Buffer,
@@ -154,7 +154,11 @@ impl AdaptiveEngine {
             ]
             .map(|k| make(k, &two, points))
         };
-        let variants = [variant(shaders::SMALL_POINTS), variant(MAX_POINTS)];
+        let variants = [
+            variant(shaders::CUBIC_POINTS),
+            variant(shaders::SMALL_POINTS),
+            variant(MAX_POINTS),
+        ];
         let scan_block = make(Kernel::ScanBlock, &[Some(&scan_layout)], MAX_POINTS);
         let scan_add = make(Kernel::ScanAdd, &[Some(&scan_layout)], MAX_POINTS);
         let (dummy_read, dummy_write) = unused_buffers(device);
@@ -274,19 +278,18 @@ impl AdaptiveEngine {
         // Split into batches whose buffers fit one binding.
         let mut batches: Vec<Range<usize>> = Vec::new();
         let (mut start, mut verts, mut pts) = (0usize, 0u64, 0u64);
-        let small = |p: &tolerance::PieceSpec| p.hom.len() as u32 <= shaders::SMALL_POINTS;
         for (i, p) in plan.pieces.iter().enumerate() {
             let (v, n) = (bound(p), p.hom.len() as u64);
             let pieces = (i - start + 1) as u64;
-            // A batch holds pieces of one size class (the kernels' array size).
-            let same_class = i == start || small(p) == small(&plan.pieces[start]);
-            let fits = same_class
-                && (verts + v) * per_vertex <= self.max_binding
+            // A batch runs the kernel build of its largest piece (`size_class`); batches are cut
+            // by size only, since cutting at every change of class would make one batch per run
+            // of pieces in mixed-degree input.
+            let fits = (verts + v) * per_vertex <= self.max_binding
                 && (pts + n) * 16 <= self.max_binding
                 && pieces * u64::from(TABLE_STRIDE) * 4 <= self.max_binding
                 && verts + v <= u64::from(u32::MAX);
             if !fits {
-                if i == start && same_class {
+                if i == start {
                     return Err(Error::InvalidArgument {
                         name: "tolerance",
                         reason: format!(
@@ -337,10 +340,8 @@ impl AdaptiveEngine {
         let specs = &plan.pieces[range.clone()];
         let count = specs.len() as u32;
         let (pieces, points) = pack_pieces(specs);
-        let small = specs
-            .iter()
-            .all(|p| p.hom.len() as u32 <= shaders::SMALL_POINTS);
-        let [count_k, verify_k, update_k, ranges_k, eval_k] = &self.variants[usize::from(!small)];
+        let class = specs.iter().map(size_class).max().unwrap_or(0);
+        let [count_k, verify_k, update_k, ranges_k, eval_k] = &self.variants[class];
         let a = options.attributes;
         let (px, py) = self.groups(count, 64);
         let params = Params {
@@ -674,6 +675,19 @@ impl AdaptiveEngine {
             return Err(Error::Gpu(e.to_string()));
         }
         self.read_back(device, queue, &out?)
+    }
+}
+
+/// Which kernel build a piece needs: 0 for degree ≤ 3, 1 for degree ≤ 7, 2 otherwise (the
+/// builds' private arrays hold 4, 8 and 32 points; lavapipe keeps them in memory).
+pub fn size_class(p: &tolerance::PieceSpec) -> usize {
+    let points = p.hom.len() as u32;
+    if points <= shaders::CUBIC_POINTS {
+        0
+    } else if points <= shaders::SMALL_POINTS {
+        1
+    } else {
+        2
     }
 }
 
