@@ -215,7 +215,7 @@ enum Command {
 struct InputArgs {
     /// Segments file (JSON, as for `tessellate`); without it, segments are generated.
     file: Option<PathBuf>,
-    /// Generate N random segments (validate: 10 000, bench: 100 000 by default).
+    /// Generate N random segments (validate: 2 000, bench: 100 000 by default).
     #[arg(long, value_name = "N", conflicts_with = "file")]
     random: Option<usize>,
     /// Generator seed.
@@ -490,7 +490,7 @@ fn run(cli: Cli) -> Result<Outcome, Error> {
                 require_extension(p, "png", "plot")?;
             }
             let (segments, source) = input.load(GenDefaults {
-                count: 10_000,
+                count: 2_000,
                 min_degree: Some(1),
                 max_degree: 31,
                 rational: 0.5,
@@ -794,6 +794,11 @@ fn demo(dir: &Path, backend: Backend) -> Result<(), Error> {
         casteljau::demo::TEXT,
         64.0,
     )?;
+    // One set of fill pipelines for both images (building them dominates on lavapipe).
+    let renderer = ctx
+        .as_ref()
+        .map(|c| casteljau::raster::PathRenderer::new(&c.device))
+        .transpose()?;
     for (drawing, name) in [(&svg, "svg.png"), (&text, "text.png")] {
         let t = std::time::Instant::now();
         let (w, h) =
@@ -801,7 +806,11 @@ fn demo(dir: &Path, backend: Backend) -> Result<(), Error> {
         let mut options = casteljau::raster::RasterOptions::default();
         options.width = w;
         options.height = h;
-        let img = casteljau::raster::rasterize(ctx.as_ref(), drawing, &options)?;
+        let fitted = casteljau::raster::fit(drawing, w, h)?;
+        let img = match (&ctx, &renderer) {
+            (Some(c), Some(r)) => r.render(c, &fitted, &options)?,
+            _ => casteljau::raster::raster_cpu(&fitted, &options)?,
+        };
         let path = dir.join(name);
         io::write_atomic(&path, &io::png_bytes(&img)?)?;
         println!(

@@ -261,11 +261,8 @@ pub fn validation_png(report: &ValidationReport) -> Result<Vec<u8>> {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(plot_error)?;
         let title = format!(
-            "casteljau validate — {} ({}, {}), {} segments",
-            report.adapter.name,
-            report.adapter.backend,
-            report.adapter.driver_info,
-            report.input.segments
+            "casteljau validate — {} ({}), {} segments",
+            report.adapter.name, report.adapter.backend, report.input.segments
         );
         let root = root
             .titled(&title, ("sans-serif", 26))
