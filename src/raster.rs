@@ -629,8 +629,18 @@ impl PathRenderer {
                 ],
             }));
         }
-        // Per-path uniforms at aligned offsets.
+        // Per-path uniforms at aligned offsets (dynamic offsets are u32).
         let stride = self.uniform_align;
+        if (drawing.paths.len() as u64).saturating_mul(stride) > u64::from(u32::MAX) {
+            return Err(Error::InvalidArgument {
+                name: "paths",
+                reason: format!(
+                    "{} paths exceed what one fill pass can address ({} bytes of uniforms each)",
+                    drawing.paths.len(),
+                    stride
+                ),
+            });
+        }
         let mut bytes = vec![0u8; (stride as usize) * drawing.paths.len().max(1)];
         for (i, p) in drawing.paths.iter().enumerate() {
             let pts = p
@@ -901,7 +911,8 @@ pub fn parse_color(text: &str) -> Result<[u8; 4]> {
 }
 
 /// Rasterize `drawing` (in its own units) at `options`' size on the GPU of `ctx`, or on the CPU
-/// when `ctx` is `None`.
+/// when `ctx` is `None`. Builds the fill pipelines on each call; to render several drawings, keep
+/// one [`PathRenderer`] and call [`PathRenderer::render`] with [`fit`] drawings.
 pub fn rasterize(
     ctx: Option<&GpuContext>,
     drawing: &Drawing,
