@@ -1,12 +1,12 @@
 //! Criterion harness over the rows of `casteljau bench`, on the same inputs
-//! ([`casteljau::bench::bench_segments`]: 10 000 pixel-scale random cubics, 64 samples per
+//! ([`casteljau::validate::bench::bench_segments`]: 10 000 pixel-scale random cubics, 64 samples per
 //! segment or tolerance 0.25) and the same peer adapters. `cargo bench --bench throughput`.
 //! For one table with η and GPU timestamps, run `casteljau bench`.
 #![allow(missing_docs)] // criterion's macros generate undocumented functions
 
-use casteljau::bench::{bench_segments, kurbo_flatten, lyon_flatten};
-use casteljau::gpu::{Engine, GpuContext};
-use casteljau::tolerance::{flatten_cpu, AdaptiveEngine, FlattenOptions};
+use casteljau::gpu::{AdaptiveEngine, Engine, GpuContext, UniformFrame};
+use casteljau::tolerance::{flatten_cpu, FlattenOptions};
+use casteljau::validate::bench::{bench_segments, kurbo_flatten, lyon_flatten};
 use casteljau::validate::evaluate_cpu_parallel;
 use casteljau::{evaluate_cpu, Request};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
@@ -29,22 +29,25 @@ fn uniform(c: &mut Criterion) {
     g.sample_size(10);
     if let Ok(ctx) = GpuContext::headless() {
         let engine = Engine::new(&ctx.device).expect("pipelines");
-        g.bench_function("gpu de Casteljau (record, submit, wait)", |b| {
+        let mut frame = UniformFrame::new();
+        g.bench_function("gpu de Casteljau (prepare, record, submit, wait)", |b| {
             b.iter(|| {
+                engine
+                    .prepare(&ctx.device, &ctx.queue, &mut frame, &segs, &request)
+                    .expect("prepared");
                 let mut e = ctx.device.create_command_encoder(&Default::default());
-                let out = engine.record(&ctx.device, &mut e, &segs, &request);
+                engine.record(&mut e, &frame);
                 ctx.queue.submit([e.finish()]);
                 wait(&ctx);
-                out.expect("recorded")
             })
         });
         g.bench_function("gpu trivial write kernel", |b| {
             b.iter(|| {
+                engine.prepare_fill(&ctx.device, &ctx.queue, &mut frame, COUNT as u32 * SAMPLES);
                 let mut e = ctx.device.create_command_encoder(&Default::default());
-                let out = engine.record_fill(&ctx.device, &mut e, COUNT as u32 * SAMPLES);
+                engine.record(&mut e, &frame);
                 ctx.queue.submit([e.finish()]);
                 wait(&ctx);
-                out
             })
         });
     }

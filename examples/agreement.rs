@@ -1,6 +1,6 @@
 //! Measures the CPU reference's agreement between its evaluation methods and with kurbo.
 //! `cargo run --release --example agreement`
-use casteljau::random::{random_segments, RandomSpec};
+use casteljau::validate::random::{random_segments, RandomSpec};
 use casteljau::{Curve, Segment};
 use kurbo::{ParamCurve, ParamCurveArclen, ParamCurveDeriv};
 fn main() {
@@ -25,7 +25,7 @@ fn main() {
     }
     println!("f64 Horner vs de Casteljau, degrees 1-31, 20000 curves: {dh:.2e} relative");
     println!("f64 forward (64 steps, chunk 8) vs de Casteljau, degrees 1-7: {df:.2e} relative");
-    let mut rng = casteljau::random::Rng::new(3);
+    let mut rng = casteljau::validate::random::Rng::new(3);
     let (mut e, mut d, mut a) = (0.0f64, 0.0f64, 0.0f64);
     for _ in 0..20_000 {
         let p: Vec<glam::DVec2> = (0..4)

@@ -4,8 +4,9 @@
 //!
 //! `cargo run --example embed_lines -- out.png`
 
-use casteljau::gpu::{render::LineRenderer, Engine, GpuContext};
-use casteljau::random::{random_segments, RandomSpec};
+use casteljau::gpu::{Engine, GpuContext, UniformFrame};
+use casteljau::raster::LineRenderer;
+use casteljau::validate::random::{random_segments, RandomSpec};
 use casteljau::{arc, Request, Segment};
 use glam::DVec2;
 
@@ -32,8 +33,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
 
     // Compute recorded into the renderer's encoder; the buffers stay on the GPU.
+    let mut gpu = UniformFrame::new();
+    engine.prepare(device, queue, &mut gpu, &segments, &Request::uniform(64))?;
     let mut encoder = device.create_command_encoder(&Default::default());
-    let gpu = engine.record(device, &mut encoder, &segments, &Request::uniform(64))?;
+    engine.record(&mut encoder, &gpu);
     queue.submit([encoder.finish()]);
     let img = renderer.draw(
         device,

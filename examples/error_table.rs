@@ -5,7 +5,7 @@
 
 use casteljau::eval::error_scale;
 use casteljau::gpu::{Engine, GpuContext};
-use casteljau::random::{random_segments, RandomSpec};
+use casteljau::validate::random::{random_segments, RandomSpec};
 use casteljau::{evaluate_cpu, Curve, Method, Request};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

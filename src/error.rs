@@ -6,7 +6,7 @@ use thiserror::Error;
 ///
 /// Variants that concern one input item name it (segment index, point index, field), so a caller
 /// can point at the bad data.
-#[derive(Debug, Error, Clone, PartialEq)]
+#[derive(Debug, Error, Clone)]
 #[non_exhaustive]
 pub enum Error {
     /// A curve needs at least two control points (degree n ≥ 1).
@@ -93,19 +93,29 @@ pub enum Error {
         source: Box<Error>,
     },
     /// No GPU adapter (not even a software one) could be found.
-    #[error(
-        "no GPU adapter found{detail}. Install a Vulkan driver: on Debian/Ubuntu \
-         `apt-get install -y mesa-vulkan-drivers` gives the lavapipe software driver; \
-         or use `--backend cpu`"
-    )]
+    #[error("no GPU adapter found{detail}")]
     NoAdapter {
-        /// Extra context (requested backend or adapter name).
+        /// What was asked for (backends, adapter name), or empty.
         detail: String,
     },
     /// Requesting a device from the adapter failed.
-    #[error("could not create a GPU device: {0}")]
-    Device(String),
+    #[cfg(feature = "gpu")]
+    #[error("could not create a GPU device")]
+    Device(#[source] std::sync::Arc<wgpu::RequestDeviceError>),
     /// The GPU reported an error (validation, out of memory, device lost).
+    #[cfg(feature = "gpu")]
+    #[error("GPU error")]
+    Wgpu(#[source] std::sync::Arc<wgpu::Error>),
+    /// Waiting for the GPU failed.
+    #[cfg(feature = "gpu")]
+    #[error("waiting for the GPU failed")]
+    Poll(#[source] std::sync::Arc<wgpu::PollError>),
+    /// Mapping a read-back buffer failed.
+    #[cfg(feature = "gpu")]
+    #[error("reading a GPU buffer back failed")]
+    Map(#[source] wgpu::BufferAsyncError),
+    /// A GPU result that breaks an invariant (a bug or a faulty driver), or a read-back that could
+    /// not be completed.
     #[error("GPU error: {0}")]
     Gpu(String),
     /// Reading or writing a file failed.
@@ -139,12 +149,62 @@ pub enum Error {
 }
 
 impl Error {
+    /// This error and its sources, joined by ": " (what a command line prints).
+    pub fn report(&self) -> String {
+        let mut text = self.to_string();
+        let mut source = std::error::Error::source(self);
+        while let Some(e) = source {
+            let part = e.to_string();
+            if !text.ends_with(&part) {
+                text.push_str(": ");
+                text.push_str(&part);
+            }
+            source = e.source();
+        }
+        text
+    }
+
     /// Wrap this error with the index of the segment it concerns.
     pub fn in_segment(self, index: usize) -> Error {
         Error::Segment {
             index,
             source: Box::new(self),
         }
+    }
+}
+
+#[cfg(feature = "gpu")]
+impl From<wgpu::Error> for Error {
+    fn from(e: wgpu::Error) -> Self {
+        Error::Wgpu(std::sync::Arc::new(e))
+    }
+}
+
+#[cfg(feature = "gpu")]
+impl From<wgpu::RequestDeviceError> for Error {
+    fn from(e: wgpu::RequestDeviceError) -> Self {
+        Error::Device(std::sync::Arc::new(e))
+    }
+}
+
+#[cfg(feature = "gpu")]
+impl From<wgpu::PollError> for Error {
+    fn from(e: wgpu::PollError) -> Self {
+        Error::Poll(std::sync::Arc::new(e))
+    }
+}
+
+#[cfg(feature = "gpu")]
+impl From<wgpu::BufferAsyncError> for Error {
+    fn from(e: wgpu::BufferAsyncError) -> Self {
+        Error::Map(e)
+    }
+}
+
+#[cfg(feature = "gpu")]
+impl From<wgpu::MapRangeError> for Error {
+    fn from(e: wgpu::MapRangeError) -> Self {
+        Error::Gpu(e.to_string())
     }
 }
 

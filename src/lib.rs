@@ -24,25 +24,50 @@
 //! # Ok::<(), casteljau::Error>(())
 //! ```
 
+//!
+//! # Features and layers
+//!
+//! Each layer depends only on the ones above it:
+//!
+//! | layer | module | feature |
+//! |---|---|---|
+//! | CPU curve math (f64 reference) | crate root, [`eval`], [`bernstein`], [`arc`], … | always |
+//! | tolerance policy and its f64 reference | [`tolerance`] | always |
+//! | GPU engines (wgpu) | `gpu` | `gpu` plus a backend: `vulkan`, `metal`, `dx12`, `gles`, `webgpu` |
+//! | outlines and raster | `raster` | `raster` |
+//! | GPU-vs-CPU reports and benchmarks | `validate` | `validate` |
+//! | the `casteljau` command | `src/bin/casteljau/` | `cli` |
+//!
+//! The default features are everything (`cli` and every backend). An embedder writes
+//! `casteljau = { version = "0.1", default-features = false, features = ["gpu"] }` and turns
+//! on the backends it wants (here or on its own `wgpu`). The engines take the caller's
+//! `wgpu::Device`; it must come from the same wgpu, version 30, re-exported as `casteljau::wgpu`.
+#![warn(unreachable_pub)]
+
 mod cpu;
 mod error;
 
 pub use cpu::curve::{
     points_from_coords, project, BezierCurve, Curve, Dim, RationalBezier, MAX_DEGREE,
 };
+pub use cpu::eval;
 pub use cpu::gamma::GammaCubic;
+pub use cpu::segment::{Method, Segment};
 pub use cpu::{arc, arclen, bernstein, continuity, distance, explicit, hull};
 pub use error::{Error, Result};
-pub mod eval;
-pub mod gpu;
-pub use cpu::segment::{Method, Segment};
 pub use eval::{evaluate_cpu, AttributeSet, Request, Sampling, SegmentSamples, Tessellation};
-pub mod bench;
-pub mod demo;
-pub mod io;
-pub mod outline;
-pub mod plot;
-pub mod random;
-pub mod raster;
 pub mod tolerance;
+
+#[cfg(feature = "gpu")]
+pub mod gpu;
+/// The wgpu this crate is built against (version 30): create devices with it.
+#[cfg(feature = "gpu")]
+pub use wgpu;
+
+#[cfg(feature = "raster")]
+pub mod raster;
+#[cfg(feature = "validate")]
 pub mod validate;
+
+#[cfg(all(test, feature = "gpu"))]
+mod layout_tests;

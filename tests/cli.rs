@@ -460,12 +460,21 @@ fn demo_writes_png_and_svg() {
     if common::gpu("demo_writes_png_and_svg").is_none() {
         return;
     }
+    // A GPU run on a machine with no display prints nothing on stderr that the program did not
+    // write (Mesa's device-select layer used to make libwayland print XDG_RUNTIME_DIR errors).
     let dir = tmp("demo-gpu");
-    let out = casteljau(&["demo", "-o", dir.to_str().unwrap()]);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_casteljau"))
+        .args(["demo", "-o", dir.to_str().unwrap()])
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("DISPLAY")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
     assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        stderr.trim().is_empty(),
+        "a successful GPU demo wrote to stderr:\n{stderr}"
     );
     check_png(&dir.join("demo.png"));
 }

@@ -693,9 +693,12 @@ proptest! {
         let chunk = 8;
         let fwd = p.eval_forward(steps, chunk);
         let bound = bz::forward_error_bound(p.degree(), steps, chunk, f64::EPSILON) * s.scale();
+        // Against de Casteljau at the same unit parameter u = i/steps: going through
+        // t = t0 + (t1 − t0)·u and back rounds u by ~ε·|t0|/(t1 − t0), which at degree 31 moved
+        // the reference by more than the bound (regression seed in cpu_reference.proptest-regressions).
         for (i, f) in fwd.iter().enumerate() {
-            let ti = s.t0 + (s.t1 - s.t0) * i as f64 / steps as f64;
-            assert_close(*f, p.eval(ti), bound, "forward differencing")?;
+            let u = i as f64 / steps as f64;
+            assert_close(*f, bz::de_casteljau(&s.points, u), bound, "forward differencing")?;
         }
     }
 

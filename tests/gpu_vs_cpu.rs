@@ -3,8 +3,8 @@
 
 mod common;
 
-use casteljau::gpu::{plan, twin, Engine, EngineOptions, Kernel};
-use casteljau::random::{random_segments, RandomSpec};
+use casteljau::gpu::{plan, twin, Engine, EngineOptions, Kernel, UniformFrame};
+use casteljau::validate::random::{random_segments, RandomSpec};
 use casteljau::{eval::error_scale, evaluate_cpu, AttributeSet, Curve, Method, Request, Segment};
 
 const SAMPLES: u32 = 33;
@@ -114,10 +114,12 @@ fn kernels_match_their_cpu_twins() {
         let request = Request::uniform(SAMPLES)
             .method(method)
             .attributes(attributes);
-        let mut encoder = ctx.device.create_command_encoder(&Default::default());
-        let out = engine
-            .record(&ctx.device, &mut encoder, &segs, &request)
+        let mut out = UniformFrame::new();
+        engine
+            .prepare(&ctx.device, &ctx.queue, &mut out, &segs, &request)
             .unwrap();
+        let mut encoder = ctx.device.create_command_encoder(&Default::default());
+        engine.record(&mut encoder, &out);
         ctx.queue.submit([encoder.finish()]);
         let data = engine.read_back(&ctx.device, &ctx.queue, &out).unwrap();
         let batches = plan(&segs, &request, engine.max_binding_bytes()).unwrap();
@@ -224,15 +226,14 @@ fn forced_chunks_give_the_same_vertices() {
         EngineOptions::default().max_binding_bytes(64 * 1024),
     )
     .unwrap();
-    let mut encoder = ctx.device.create_command_encoder(&Default::default());
-    let out = small
-        .record(&ctx.device, &mut encoder, &segs, &request)
+    let mut out = UniformFrame::new();
+    small
+        .prepare(&ctx.device, &ctx.queue, &mut out, &segs, &request)
         .unwrap();
-    ctx.queue.submit([encoder.finish()]);
     assert!(
-        out.chunks.len() > 5,
+        out.chunks().len() > 5,
         "64 KiB bindings should split 3000 × 20 vertices, got {} chunks",
-        out.chunks.len()
+        out.chunks().len()
     );
     let a = whole
         .evaluate(&ctx.device, &ctx.queue, &segs, &request)

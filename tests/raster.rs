@@ -3,10 +3,10 @@
 
 mod common;
 
-use casteljau::outline::{parse_svg, text_drawing, Drawing};
 use casteljau::raster::{
     fit, mean_gray_difference, output_size, raster_cpu, rasterize, PathRenderer, RasterOptions,
 };
+use casteljau::raster::{parse_svg, text_drawing, Drawing};
 use std::path::PathBuf;
 
 /// Mean gray difference allowed against resvg, in 1/255.
@@ -113,7 +113,7 @@ fn thin_shapes_match_resvg() {
 
 #[test]
 fn demo_svg_matches_resvg() {
-    check_svg("demo", casteljau::demo::SVG);
+    check_svg("demo", include_str!("../assets/demo.svg"));
 }
 
 /// An SVG path of a glyph run, drawn with ttf-parser independently of our layout code's pen.

@@ -83,7 +83,7 @@ fn validate_passes_and_writes_a_report_and_a_plot() {
     assert!(worst > 0.5 && worst <= 1.0, "{worst}");
     assert_eq!(a["overall"]["segments"], 300);
     let img = image::open(&plot).expect("decodable PNG").to_rgb8();
-    assert_eq!(img.dimensions(), casteljau::plot::SIZE);
+    assert_eq!(img.dimensions(), casteljau::validate::plot::SIZE);
     // Not blank: the plot has dark text and coloured series.
     let dark = img.pixels().filter(|p| p.0.iter().all(|c| *c < 80)).count();
     let blue = img.pixels().filter(|p| p.0 == [31, 119, 180]).count();
@@ -241,6 +241,7 @@ fn bench_json_has_every_row() {
             "uniform gpu Horner",
             "uniform gpu forward differencing, chunked",
             "uniform gpu forward differencing, classic",
+            "frame gpu warm frame: prepare_packed + record, de Casteljau",
         ]);
     }
     expected.extend([
@@ -257,6 +258,13 @@ fn bench_json_has_every_row() {
         "adaptive cpu lyon_geom",
     ]);
     assert_eq!(names, expected);
+    if let Some(f) = rows.iter().find(|r| r["section"] == "frame") {
+        assert_eq!(
+            f["gpu_objects_created"], 0,
+            "a warm frame reuses every buffer: {f}"
+        );
+        assert!(f["cpu_seconds"].as_f64().unwrap() > 0.0, "{f}");
+    }
     for r in rows {
         assert!(r["seconds"].as_f64().unwrap() > 0.0, "{r}");
         assert!(r["segments_per_s"].as_f64().unwrap() > 0.0, "{r}");
@@ -361,7 +369,7 @@ fn raster_writes_pngs_and_rejects_bad_input_with_exit_2() {
         assert_eq!(img.dimensions(), (12, 7));
         assert!(img.pixels().all(|p| p.0[3] == 0));
     }
-    let f = casteljau::demo::FONT;
+    let f = epaint_default_fonts::UBUNTU_LIGHT;
     let ubuntu = tmp("ubuntu.ttf");
     std::fs::write(&ubuntu, f).unwrap();
     let out = casteljau(&[

@@ -72,6 +72,14 @@ impl Segment {
         }
     }
 
+    /// Call `f` with each homogeneous control point (wᵢPᵢ, wᵢ), with no allocation.
+    pub fn for_each_homogeneous(&self, mut f: impl FnMut(DVec4)) {
+        match self {
+            Segment::Polynomial(c) => c.points().iter().for_each(|p| f(p.extend(1.0))),
+            Segment::Rational(c) => c.homogeneous().iter().copied().for_each(f),
+        }
+    }
+
     /// Whether the segment has weights.
     pub fn is_rational(&self) -> bool {
         matches!(self, Segment::Rational(_))

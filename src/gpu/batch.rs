@@ -1,11 +1,58 @@
-//! Packing segments into the GPU layout, split into chunks that fit the binding limits.
+//! Packing segments into the GPU layout, split into chunks that fit the binding limits. The
+//! batches live in the caller's frame and keep their vectors' capacity from frame to frame.
 
 use super::layout::{Params, SegmentRecord, FLAG_3D, FLAG_EXPLICIT_U, WORKGROUP_SIZE};
+use super::packed::PackedCurve;
 use crate::cpu::curve::{Curve, Dim};
 use crate::cpu::segment::Segment;
 use crate::error::{Error, Result};
 use crate::eval::{Request, Sampling};
 use std::ops::Range;
+
+/// What the batch planner needs of one input curve.
+pub(crate) trait BatchItem {
+    fn degree(&self) -> usize;
+    fn interval(&self) -> (f64, f64);
+    fn is_3d(&self) -> bool;
+    fn push_points(&self, out: &mut Vec<[f32; 4]>);
+    /// Per-item checks beyond the request's (segments are checked when built).
+    fn check(&self) -> Result<()> {
+        Ok(())
+    }
+}
+
+impl BatchItem for Segment {
+    fn degree(&self) -> usize {
+        Curve::degree(self)
+    }
+    fn interval(&self) -> (f64, f64) {
+        Curve::interval(self)
+    }
+    fn is_3d(&self) -> bool {
+        self.dim() == Dim::Three
+    }
+    fn push_points(&self, out: &mut Vec<[f32; 4]>) {
+        self.for_each_homogeneous(|h| out.push(h.as_vec4().to_array()));
+    }
+}
+
+impl BatchItem for PackedCurve {
+    fn degree(&self) -> usize {
+        usize::from(self.degree)
+    }
+    fn interval(&self) -> (f64, f64) {
+        (0.0, 1.0)
+    }
+    fn is_3d(&self) -> bool {
+        false
+    }
+    fn push_points(&self, out: &mut Vec<[f32; 4]>) {
+        out.extend(self.homogeneous());
+    }
+    fn check(&self) -> Result<()> {
+        self.validate()
+    }
+}
 
 /// The common vertex count of `records` when they all have the same one (0 otherwise).
 fn equal_count(records: &[SegmentRecord]) -> u32 {
@@ -30,6 +77,15 @@ pub struct Batch {
     pub params: Params,
 }
 
+impl Batch {
+    fn clear(&mut self, start: usize) {
+        self.segments = start..start;
+        self.records.clear();
+        self.points.clear();
+        self.explicit_u.clear();
+    }
+}
+
 /// Bytes per vertex across the output buffers.
 fn vertex_bytes(request: &Request) -> u64 {
     let mut b = 16;
@@ -44,22 +100,44 @@ fn vertex_bytes(request: &Request) -> u64 {
 
 /// Split the segments into batches whose every buffer stays within `max_binding` bytes.
 /// A single segment that cannot fit is an error naming it.
+#[cfg(any(test, feature = "twins"))]
 pub fn plan(segments: &[Segment], request: &Request, max_binding: u64) -> Result<Vec<Batch>> {
-    request.validate(segments)?;
+    let mut out = Vec::new();
+    let used = plan_into(segments, request, max_binding, &mut out)?;
+    out.truncate(used);
+    Ok(out)
+}
+
+/// [`plan`] into `out`, reusing its batches' vectors; returns how many batches are used (the
+/// ones after that are stale).
+pub(crate) fn plan_into<T: BatchItem>(
+    items: &[T],
+    request: &Request,
+    max_binding: u64,
+    out: &mut Vec<Batch>,
+) -> Result<usize> {
+    request.validate_items(items.len(), |i| (items[i].degree(), items[i].interval()))?;
     // The largest per-vertex buffer: attributes (32 bytes) when requested, else positions (16).
     let per_vertex = if request.attributes.any() { 32 } else { 16 };
-    let mut batches = Vec::new();
-    let mut current = Batch::default();
+    let mut used = 0;
+    let next = |out: &mut Vec<Batch>, used: &mut usize, start: usize| {
+        if *used == out.len() {
+            out.push(Batch::default());
+        }
+        out[*used].clear(start);
+        *used += 1;
+    };
+    next(out, &mut used, 0);
     let mut vertices: u64 = 0;
-    for (i, seg) in segments.iter().enumerate() {
+    for (i, item) in items.iter().enumerate() {
+        item.check().map_err(|e| e.in_segment(i))?;
         let count = request.count(i) as u64;
-        let npts = seg.degree() as u64 + 1;
-        let fits = |b: &Batch, v: u64| {
-            (v + count) * per_vertex <= max_binding
-                && (b.points.len() as u64 + npts) * 16 <= max_binding
-                && (b.records.len() as u64 + 1) * 32 <= max_binding
-        };
-        if !fits(&current, vertices) {
+        let npts = item.degree() as u64 + 1;
+        let current = &out[used - 1];
+        let fits = (vertices + count) * per_vertex <= max_binding
+            && (current.points.len() as u64 + npts) * 16 <= max_binding
+            && (current.records.len() as u64 + 1) * 32 <= max_binding;
+        if !fits {
             if current.records.is_empty() {
                 return Err(Error::InvalidArgument {
                     name: "samples",
@@ -70,25 +148,23 @@ pub fn plan(segments: &[Segment], request: &Request, max_binding: u64) -> Result
                 }
                 .in_segment(i));
             }
-            current.segments.end = i;
-            batches.push(std::mem::take(&mut current));
-            current.segments = i..i;
+            out[used - 1].segments.end = i;
+            next(out, &mut used, i);
             vertices = 0;
         }
-        let (t0, t1) = seg.interval();
+        let current = &mut out[used - 1];
+        let (t0, t1) = item.interval();
         current.records.push(SegmentRecord {
             first_point: current.points.len() as u32,
-            degree: seg.degree() as u32,
+            degree: item.degree() as u32,
             out_offset: vertices as u32,
             out_count: count as u32,
             t0: t0 as f32,
             t1: t1 as f32,
-            flags: if seg.dim() == Dim::Three { FLAG_3D } else { 0 },
+            flags: if item.is_3d() { FLAG_3D } else { 0 },
             _pad: 0,
         });
-        current
-            .points
-            .extend(seg.homogeneous().iter().map(|h| h.as_vec4().to_array()));
+        item.push_points(&mut current.points);
         if let Sampling::Params(ts) = &request.sampling {
             current
                 .explicit_u
@@ -96,11 +172,11 @@ pub fn plan(segments: &[Segment], request: &Request, max_binding: u64) -> Result
         }
         vertices += count;
     }
-    current.segments.end = segments.len();
-    if !current.records.is_empty() {
-        batches.push(current);
+    out[used - 1].segments.end = items.len();
+    if out[used - 1].records.is_empty() {
+        used -= 1;
     }
-    for b in &mut batches {
+    for b in &mut out[..used] {
         b.params = Params {
             segment_count: b.records.len() as u32,
             vertex_count: b.records.last().map_or(0, |r| r.out_offset + r.out_count),
@@ -116,11 +192,11 @@ pub fn plan(segments: &[Segment], request: &Request, max_binding: u64) -> Result
             _pad1: 0,
         };
     }
-    Ok(batches)
+    Ok(used)
 }
 
 /// The `ATTR_*` bits of a request.
-pub fn attribute_bits(request: &Request) -> u32 {
+pub(crate) fn attribute_bits(request: &Request) -> u32 {
     use super::layout::*;
     let a = request.attributes;
     (a.t as u32 * ATTR_T)
@@ -131,7 +207,7 @@ pub fn attribute_bits(request: &Request) -> u32 {
 
 /// Workgroups (x, y) covering `invocations` with at most `max_per_dim` per dimension, and the
 /// resulting row stride in invocations.
-pub fn dispatch_size(invocations: u32, max_per_dim: u32) -> (u32, u32, u32) {
+pub(crate) fn dispatch_size(invocations: u32, max_per_dim: u32) -> (u32, u32, u32) {
     let groups = invocations.div_ceil(WORKGROUP_SIZE).max(1);
     let x = groups.min(max_per_dim.max(1));
     let y = groups.div_ceil(x);

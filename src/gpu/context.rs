@@ -28,17 +28,32 @@ impl GpuContext {
     }
 
     async fn headless_async() -> Result<Self> {
-        let backends = match std::env::var(ENV_BACKEND) {
-            Ok(s) if !s.trim().is_empty() => wgpu::Backends::from_comma_list(&s),
-            _ => wgpu::Backends::all(),
+        quiet_device_select();
+        // Without a choice, the primary backends (Vulkan, Metal, DX12) first, and GL only when
+        // they find no adapter: initialising EGL on a headless Linux machine makes libwayland
+        // print "XDG_RUNTIME_DIR is invalid" on standard error, even on runs that succeed.
+        let requested = std::env::var(ENV_BACKEND)
+            .ok()
+            .filter(|s| !s.trim().is_empty());
+        let tries = match &requested {
+            Some(s) => vec![parse_backends(s)?],
+            None => vec![wgpu::Backends::PRIMARY, wgpu::Backends::SECONDARY],
         };
-        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
-        desc.backends = backends;
-        let instance = wgpu::Instance::new(desc);
+        let mut adapters = Vec::new();
+        let mut backends = wgpu::Backends::empty();
+        for b in tries {
+            let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+            desc.backends = b;
+            let instance = wgpu::Instance::new(desc);
+            adapters = instance.enumerate_adapters(b).await;
+            backends = b;
+            if !adapters.is_empty() {
+                break;
+            }
+        }
         let wanted = std::env::var(ENV_ADAPTER)
             .ok()
             .filter(|s| !s.trim().is_empty());
-        let adapters = instance.enumerate_adapters(backends).await;
         let adapter = match &wanted {
             Some(name) => {
                 let needle = name.to_lowercase();
@@ -60,10 +75,11 @@ impl GpuContext {
                     wgpu::DeviceType::Other => 4,
                 });
                 sorted.into_iter().next().ok_or_else(|| Error::NoAdapter {
-                    detail: if backends == wgpu::Backends::all() {
-                        String::new()
-                    } else {
-                        format!(" for backends {backends:?} ({ENV_BACKEND})")
+                    detail: match &requested {
+                        None => String::new(),
+                        Some(r) => {
+                            format!(" for backends {r:?} ({ENV_BACKEND}, parsed as {backends:?})")
+                        }
                     },
                 })?
             }
@@ -82,8 +98,7 @@ impl GpuContext {
                 required_limits: adapter.limits(),
                 ..Default::default()
             })
-            .await
-            .map_err(|e| Error::Device(e.to_string()))?;
+            .await?;
         Ok(Self {
             device,
             queue,
@@ -98,5 +113,67 @@ impl GpuContext {
             "{} ({:?}, {} {})",
             self.info.name, self.info.backend, self.info.driver, self.info.driver_info
         )
+    }
+}
+
+/// Mesa's implicit Vulkan layer `VK_LAYER_MESA_device_select` asks the Wayland compositor which
+/// GPU drives the display, and libwayland prints "error: `XDG_RUNTIME_DIR` is invalid or not set
+/// in the environment" on standard error when there is none — on every headless run, successful or
+/// not. With no display to ask (neither `WAYLAND_DISPLAY` nor `XDG_RUNTIME_DIR` nor `DISPLAY`) and
+/// no device choice made through the layer (`MESA_VK_DEVICE_SELECT`), the layer has nothing to
+/// do, so the headless context turns it off with its own switch, `NODEVICE_SELECT=1`, once and
+/// before any Vulkan call. Renderers that bring their own device are not affected.
+fn quiet_device_select() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let set = |k: &str| std::env::var_os(k).is_some_and(|v| !v.is_empty());
+        let display = ["WAYLAND_DISPLAY", "XDG_RUNTIME_DIR", "DISPLAY"]
+            .iter()
+            .any(|k| set(k));
+        if !display && !set("MESA_VK_DEVICE_SELECT") && !set("NODEVICE_SELECT") {
+            std::env::set_var("NODEVICE_SELECT", "1");
+        }
+    });
+}
+
+/// Backend names accepted in [`ENV_BACKEND`].
+const BACKEND_NAMES: [&str; 6] = ["vulkan", "metal", "dx12", "gl", "gles", "webgpu"];
+
+/// Parse a comma-separated backend list, naming an unknown entry and the valid ones.
+fn parse_backends(list: &str) -> Result<wgpu::Backends> {
+    let mut out = wgpu::Backends::empty();
+    for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let lower = name.to_lowercase();
+        if !BACKEND_NAMES.contains(&lower.as_str()) {
+            return Err(Error::InvalidArgument {
+                name: ENV_BACKEND,
+                reason: format!(
+                    "unknown backend {:?}; valid: {}",
+                    name.chars().take(40).collect::<String>(),
+                    BACKEND_NAMES.join(", ")
+                ),
+            });
+        }
+        out |= wgpu::Backends::from_comma_list(&lower);
+    }
+    Ok(out)
+}
+
+/// A headless context for the crate's GPU unit tests, or `None` after printing "skipped: no
+/// adapter" — unless `CASTELJAU_REQUIRE_GPU=1`, when a missing adapter fails the test.
+#[cfg(test)]
+pub(crate) fn test_gpu(test: &str) -> Option<GpuContext> {
+    match GpuContext::headless() {
+        Ok(ctx) => {
+            eprintln!("{test}: adapter {}", ctx.describe());
+            Some(ctx)
+        }
+        Err(e) => {
+            if std::env::var("CASTELJAU_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+                panic!("{test}: CASTELJAU_REQUIRE_GPU=1 but {e}");
+            }
+            eprintln!("{test}: skipped: no adapter ({e})");
+            None
+        }
     }
 }

@@ -1,4 +1,4 @@
-//! Rust twins of the structs in `shaders/shared.wgsl`. `tests/shaders.rs` parses the WGSL with
+//! Rust twins of the structs in `shaders/shared.wgsl`. `src/layout_tests.rs` parses the WGSL with
 //! naga and checks sizes and offsets against these.
 
 use bytemuck::{Pod, Zeroable};
@@ -76,12 +76,8 @@ pub struct VertexAttributes {
 /// Workgroup size of every kernel.
 pub const WORKGROUP_SIZE: u32 = 64;
 
-/// Density-table nodes per piece minus one (adaptive tessellation). WGSL: `TABLE_K`.
-pub const TABLE_K: u32 = 32;
 /// Floats per piece in the tables buffer. WGSL: `TABLE_STRIDE`.
 pub const TABLE_STRIDE: u32 = 33;
-/// Sub-pieces per chord in the verification. WGSL: `VERIFY_R`.
-pub const VERIFY_R: u32 = 4;
 /// Piece status bit: the vertex cap clipped the count (the tolerance may not hold).
 pub const STATUS_OVER_CAP: u32 = 1;
 /// Piece status bit: uniform steps with the guaranteed count were used.

@@ -1,19 +1,60 @@
 //! The GPU engine: WGSL compute kernels through wgpu, with f32 CPU twins.
 
-mod batch;
+mod adaptive;
+// `Batch` and `plan` are public with the `twins` feature.
+#[allow(unreachable_pub)]
+pub(crate) mod batch;
 mod context;
-pub(crate) mod engine;
+// Public through the re-exports below (all of them with the `twins` feature).
+#[allow(unreachable_pub)]
 pub(crate) mod layout;
-pub mod render;
-pub mod shaders;
-pub mod timer;
+mod packed;
+mod resources;
+mod scan;
+pub(crate) mod shaders;
+mod tessellator;
+mod timer;
+#[cfg(any(test, feature = "twins"))]
 pub mod twin;
+#[cfg(not(any(test, feature = "twins")))]
+#[allow(dead_code, unreachable_pub)]
+mod twin;
+mod uniform;
+pub(crate) mod util;
 
-pub use batch::{attribute_bits, dispatch_size, plan, Batch};
+pub use adaptive::{AdaptiveChunk, AdaptiveEngine, AdaptiveFrame};
+#[cfg(any(test, feature = "twins"))]
+pub use batch::{plan, Batch};
 pub use context::{GpuContext, ENV_ADAPTER, ENV_BACKEND};
-pub use engine::{assemble, ChunkData, Engine, EngineOptions, GpuChunk, GpuTessellation};
-pub use layout::*;
+#[cfg(any(test, feature = "twins"))]
+pub use layout::{
+    AdaptiveParams, Params, Piece, ScanParams, SegmentRecord, ATTR_CURVATURE, ATTR_NORMAL, ATTR_T,
+    ATTR_TANGENT, FLAG_3D, FLAG_EXPLICIT_U, MAX_POINTS, STATUS_OVER_CAP, STATUS_SEARCHING,
+    STATUS_UNIFORM, TABLE_STRIDE,
+};
+pub use layout::{DrawArgs, VertexAttributes};
+pub use packed::PackedCurve;
+pub use resources::GpuStats;
+pub use tessellator::Tessellator;
 pub use timer::GpuTimer;
+pub use uniform::{ChunkData, Engine, GpuChunk, UniformFrame};
+
+/// Options of an [`Engine`] or an [`AdaptiveEngine`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct EngineOptions {
+    /// Cap on the bytes of any one storage binding, below the device's own limit (to force
+    /// several chunks, or to leave memory to the renderer). `None`: the device limit.
+    pub max_binding_bytes: Option<u64>,
+}
+
+impl EngineOptions {
+    /// Set [`EngineOptions::max_binding_bytes`].
+    pub fn max_binding_bytes(mut self, bytes: u64) -> Self {
+        self.max_binding_bytes = Some(bytes);
+        self
+    }
+}
 
 /// The compute kernels, one WGSL entry point (and file) each.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -45,6 +86,17 @@ pub enum Kernel {
 }
 
 impl Kernel {
+    /// The kernel that implements a method.
+    pub fn for_method(method: crate::Method) -> Kernel {
+        match method {
+            crate::Method::DeCasteljau => Kernel::DeCasteljau,
+            crate::Method::Horner => Kernel::Horner,
+            crate::Method::ForwardClassic | crate::Method::ForwardChunked => {
+                Kernel::ForwardDifferencing
+            }
+        }
+    }
+
     /// Every kernel.
     pub const ALL: [Kernel; 12] = [
         Kernel::DeCasteljau,

@@ -3,28 +3,28 @@
 use super::Kernel;
 
 /// The shared layout and helpers.
-pub const SHARED: &str = include_str!("../../shaders/shared.wgsl");
+pub(crate) const SHARED: &str = include_str!("../../shaders/shared.wgsl");
 
 /// The shared layout of the adaptive kernels, prepended after [`SHARED`].
-pub const ADAPTIVE_SHARED: &str = include_str!("../../shaders/adaptive_shared.wgsl");
+pub(crate) const ADAPTIVE_SHARED: &str = include_str!("../../shaders/adaptive_shared.wgsl");
 
 /// Control points the small variant of the adaptive kernels holds (degree ≤ 7). Their private
 /// arrays are a quarter of the size, which matters on software rasterizers (lavapipe keeps them in
 /// scratch memory and zero-fills them on every call).
-pub const SMALL_POINTS: u32 = 8;
+pub(crate) const SMALL_POINTS: u32 = 8;
 
 /// Control points of the cubic variant of the de Casteljau kernel (degree ≤ 3): `jet` folds to
 /// straight-line code with no private array, about 3× faster on lavapipe (`casteljau bench`).
-pub const CUBIC_POINTS: u32 = 4;
+pub(crate) const CUBIC_POINTS: u32 = 4;
 
 /// Vertices per invocation of the cubic block builds of the de Casteljau kernel, largest first.
-pub const CUBIC_BLOCKS: [u32; 2] = [16, 4];
+pub(crate) const CUBIC_BLOCKS: [u32; 2] = [16, 4];
 
 /// A cubic block build of the de Casteljau kernel: degree ≤ 3, `block` consecutive vertices per
 /// invocation from control points loaded once (for dispatches whose segments all have the same
 /// vertex count, a multiple of `block`). On lavapipe 16 vertices per invocation run about twice
 /// as fast as one (`casteljau bench`).
-pub fn cubic_block_source(block: u32) -> String {
+pub(crate) fn cubic_block_source(block: u32) -> String {
     source_with_points(Kernel::DeCasteljau, CUBIC_POINTS).replace(
         "const VERTICES_PER_INVOCATION: u32 = 1u;",
         &format!("const VERTICES_PER_INVOCATION: u32 = {block}u;"),
@@ -32,7 +32,7 @@ pub fn cubic_block_source(block: u32) -> String {
 }
 
 /// The source of a kernel for segments or pieces of degree < `points` (4, 8 or 32).
-pub fn source_with_points(kernel: Kernel, points: u32) -> String {
+pub(crate) fn source_with_points(kernel: Kernel, points: u32) -> String {
     source(kernel).replace(
         "const MAX_POINTS: u32 = 32u;",
         &format!("const MAX_POINTS: u32 = {points}u;"),
@@ -40,10 +40,11 @@ pub fn source_with_points(kernel: Kernel, points: u32) -> String {
 }
 
 /// The stencil-then-cover render shader of the path fill (vertex and fragment stages).
-pub const FILL_PATHS: &str = include_str!("../../shaders/fill_paths.wgsl");
+#[cfg(feature = "raster")]
+pub(crate) const FILL_PATHS: &str = include_str!("../../shaders/fill_paths.wgsl");
 
 /// The WGSL source of a kernel, shared parts included.
-pub fn source(kernel: Kernel) -> String {
+pub(crate) fn source(kernel: Kernel) -> String {
     let body = match kernel {
         Kernel::DeCasteljau => include_str!("../../shaders/de_casteljau.wgsl"),
         Kernel::Horner => include_str!("../../shaders/horner.wgsl"),

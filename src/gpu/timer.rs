@@ -3,7 +3,7 @@
 //! Two empty compute passes bracket the work: the first writes a timestamp at its beginning,
 //! the second at its end, so no encoder-level timestamp feature is needed.
 
-use super::engine::map_read;
+use super::util::map_read;
 use crate::error::Result;
 
 /// A pair of timestamps around work recorded between [`GpuTimer::begin`] and [`GpuTimer::end`].

@@ -11,11 +11,16 @@
 )]
 
 use super::batch::Batch;
-use super::engine::ChunkData;
 use super::layout::*;
+use super::uniform::ChunkData;
 use super::Kernel;
 use crate::cpu::bernstein::stirling_table;
 use glam::{Vec3, Vec4, Vec4Swizzles};
+
+/// `TABLE_K` of `shaders/adaptive_shared.wgsl` ([`crate::tolerance::TABLE_K`]).
+const TABLE_K: u32 = crate::tolerance::TABLE_K as u32;
+/// `VERIFY_R` of `shaders/adaptive_shared.wgsl` ([`crate::tolerance::VERIFY_R`]).
+const VERIFY_R: u32 = crate::tolerance::VERIFY_R as u32;
 
 /// Buffers of one dispatch, as the kernels see them.
 pub struct Bindings<'a> {

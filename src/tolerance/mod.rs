@@ -38,19 +38,16 @@ use crate::eval::{frame, AttributeSet, SegmentSamples, Tessellation, F32_EPS};
 use glam::{DVec3, DVec4};
 use std::ops::Range;
 
-mod gpu;
-pub use gpu::{adaptive_params, pack_pieces, AdaptiveChunk, AdaptiveEngine, GpuFlattening};
-
 /// Default tolerance: a quarter of a pixel.
 pub const DEFAULT_TOLERANCE: f64 = 0.25;
 /// Default most vertices per segment piece.
 pub const DEFAULT_CAP: u32 = 1 << 16;
 /// Density-table intervals (matches `TABLE_K` in WGSL).
-pub const TABLE_K: usize = 32;
+pub(crate) const TABLE_K: usize = 32;
 /// Parts per chord in the verification (matches `VERIFY_R`).
-pub const VERIFY_R: usize = 4;
+pub(crate) const VERIFY_R: usize = 4;
 /// Verification rounds before the uniform fallback.
-pub const ROUNDS: u32 = 8;
+pub(crate) const ROUNDS: u32 = 8;
 
 /// What to do when a piece needs more vertices than the cap.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -130,32 +127,32 @@ impl FlattenOptions {
 
 /// A piece ready for tessellation: positive weights, translated to its start.
 #[derive(Clone, Debug, PartialEq)]
-pub struct PieceSpec {
+pub(crate) struct PieceSpec {
     /// Index of the input segment.
-    pub input: usize,
+    pub(crate) input: usize,
     /// Homogeneous control points relative to `origin` (w > 0).
-    pub hom: Vec<DVec4>,
+    pub(crate) hom: Vec<DVec4>,
     /// Translation back to the segment's coordinates.
-    pub origin: DVec3,
+    pub(crate) origin: DVec3,
     /// Dimension.
-    pub dim: Dim,
+    pub(crate) dim: Dim,
     /// The piece's parameter interval.
-    pub t0: f64,
+    pub(crate) t0: f64,
     /// See `t0`.
-    pub t1: f64,
+    pub(crate) t1: f64,
     /// Chords of the guaranteed uniform fallback.
-    pub uniform_chords: u32,
+    pub(crate) uniform_chords: u32,
     /// Tolerance reserved for rounding.
-    pub margin: f64,
+    pub(crate) margin: f64,
 }
 
 /// Pieces of all segments, and which pieces belong to each segment.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct PiecePlan {
+pub(crate) struct PiecePlan {
     /// The pieces, segment by segment.
-    pub pieces: Vec<PieceSpec>,
+    pub(crate) pieces: Vec<PieceSpec>,
     /// For each input segment, its pieces.
-    pub of_segment: Vec<Range<usize>>,
+    pub(crate) of_segment: Vec<Range<usize>>,
 }
 
 /// Split a homogeneous polygon over [t0, t1] into pieces whose weights share one sign.
@@ -185,7 +182,7 @@ fn same_sign_pieces(
 /// Cut segments into pieces and compute their guaranteed uniform counts and rounding margins for
 /// arithmetic with unit roundoff `eps` (f32 for the GPU, f64 for the CPU reference). When
 /// `round_f32` is set, the control points are rounded to f32 first, as the GPU will see them.
-pub fn plan_pieces(
+pub(crate) fn plan_pieces(
     segments: &[Segment],
     options: &FlattenOptions,
     eps: f64,
@@ -296,7 +293,7 @@ fn make_piece(
 
 /// Cumulative density table at u = j/K, normalized to [0, 1], with 2 % uniform density added
 /// (see the module docs); also returns the unnormalized total ∫ √(|x′ × x″| / |x′|) du.
-pub fn density_table(hom: &[DVec4]) -> ([f64; TABLE_K + 1], f64) {
+pub(crate) fn density_table(hom: &[DVec4]) -> ([f64; TABLE_K + 1], f64) {
     let mut t = [0.0; TABLE_K + 1];
     let mut total = 0.0;
     let mut g_prev = 0.0;
@@ -330,7 +327,7 @@ pub fn density_table(hom: &[DVec4]) -> ([f64; TABLE_K + 1], f64) {
 }
 
 /// Parameter of vertex k of `chords` chords: the inverse of the piecewise-linear table at k/chords.
-pub fn placement(table: &[f64; TABLE_K + 1], uniform: bool, chords: u32, k: u32) -> f64 {
+pub(crate) fn placement(table: &[f64; TABLE_K + 1], uniform: bool, chords: u32, k: u32) -> f64 {
     if k >= chords {
         return 1.0;
     }
@@ -349,7 +346,7 @@ pub fn placement(table: &[f64; TABLE_K + 1], uniform: bool, chords: u32, k: u32)
 /// Bound on the deviation of the piece over [ua, ub] from its chord: the largest distance from the
 /// control points of its R parts (whose hulls contain them) to the chord; infinite when a part has
 /// a weight ≤ 0 (no hull property).
-pub fn chord_bound(hom: &[DVec4], ua: f64, ub: f64) -> f64 {
+pub(crate) fn chord_bound(hom: &[DVec4], ua: f64, ub: f64) -> f64 {
     let a = project(bz::de_casteljau(hom, ua));
     let b = project(bz::de_casteljau(hom, ub));
     let mut worst = 0.0f64;
@@ -368,20 +365,20 @@ pub fn chord_bound(hom: &[DVec4], ua: f64, ub: f64) -> f64 {
 
 /// The outcome for one piece: chords, whether uniform, whether capped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct PieceCount {
+pub(crate) struct PieceCount {
     /// Number of chords (vertices − 1).
-    pub chords: u32,
+    pub(crate) chords: u32,
     /// Uniform fallback used.
-    pub uniform: bool,
+    pub(crate) uniform: bool,
     /// Clipped by the cap.
-    pub over_cap: bool,
+    pub(crate) over_cap: bool,
 }
 
 /// The count decision for one piece (the f64 reference of `adaptive_count`, `adaptive_verify` and
 /// `adaptive_update`): start at ⌈C(1)/√(8·tol′)⌉; each round computes the largest chord bound,
 /// accepts when it is within tol′, else grows N to max(N + 1, ⌈N·(1 + 0.6(√(bound/tol′) − 1))⌉); reaching
 /// `uniform_chords`, or failing the last of [`ROUNDS`] rounds, falls back to uniform steps.
-pub fn count_piece(
+pub(crate) fn count_piece(
     p: &PieceSpec,
     table: &[f64; TABLE_K + 1],
     total: f64,
@@ -431,12 +428,19 @@ pub fn count_piece(
     }
 }
 
+/// An adaptive tessellation, with the input segments the vertex cap clipped.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Flattening {
+    /// The vertices of every input segment.
+    pub tessellation: Tessellation,
+    /// Input segments whose pieces hit the vertex cap (only with [`CapPolicy::Warn`]; their
+    /// deviation may exceed the tolerance).
+    pub capped: Vec<usize>,
+}
+
 /// Adaptive tessellation with the f64 reference (the `--backend cpu` path): the same pieces,
 /// density tables, verification and fallback as the GPU kernels, in f64.
-pub fn flatten_cpu(
-    segments: &[Segment],
-    options: &FlattenOptions,
-) -> Result<(Tessellation, Vec<usize>)> {
+pub fn flatten_cpu(segments: &[Segment], options: &FlattenOptions) -> Result<Flattening> {
     let plan = plan_pieces(segments, options, f64::EPSILON, false)?;
     let mut over = Vec::new();
     let mut out = Vec::with_capacity(segments.len());
@@ -464,20 +468,23 @@ pub fn flatten_cpu(
         add_attributes(&segments[i], &mut s, options.attributes);
         out.push(s);
     }
-    Ok((Tessellation { segments: out }, over))
+    Ok(Flattening {
+        tessellation: Tessellation { segments: out },
+        capped: over,
+    })
 }
 
 /// The error for a segment over the vertex cap.
-pub fn over_cap_error(index: usize, cap: u32) -> Error {
+pub(crate) fn over_cap_error(index: usize, cap: u32) -> Error {
     Error::InvalidArgument {
         name: "cap",
-        reason: format!("needs more than {cap} vertices for the tolerance (raise --max-vertices, or allow capped output)"),
+        reason: format!("needs more than {cap} vertices for the tolerance (raise the cap, or allow capped output)"),
     }
     .in_segment(index)
 }
 
 /// Fill tangents, normals and curvatures at the samples' parameters from the f64 reference.
-pub fn add_attributes(seg: &Segment, s: &mut SegmentSamples, attrs: AttributeSet) {
+pub(crate) fn add_attributes(seg: &Segment, s: &mut SegmentSamples, attrs: AttributeSet) {
     if !attrs.needs_derivatives() {
         return;
     }
@@ -507,7 +514,8 @@ pub fn measured_deviation(seg: &Segment, s: &SegmentSamples, per_chord: usize) -
 }
 
 /// F32 unit roundoff, re-exported for the GPU planner.
-pub const GPU_EPS: f64 = F32_EPS;
+#[cfg_attr(not(feature = "gpu"), allow(dead_code))]
+pub(crate) const GPU_EPS: f64 = F32_EPS;
 
 /// Chords of the greedy "farthest chord within tolerance" flattening: from each vertex, the
 /// farthest parameter whose chord keeps the curve (sampled at 64 points) within `tolerance`,
@@ -550,7 +558,7 @@ pub enum Spacing {
     /// n parameters evenly spaced over each segment's interval, both ends included (n ≥ 2).
     Samples(u32),
     /// Adaptive, with a guaranteed largest deviation (default cap, errors over it).
-    Tolerance(f32),
+    Tolerance(f64),
 }
 
 /// Tessellate with the f64 reference, uniformly or to a tolerance (de Casteljau).
@@ -566,35 +574,38 @@ pub fn tessellate_cpu(
         ),
         Spacing::Tolerance(tol) => Ok(flatten_cpu(
             segments,
-            &FlattenOptions::tolerance(f64::from(tol)).attributes(attributes),
+            &FlattenOptions::tolerance(tol).attributes(attributes),
         )?
-        .0),
+        .tessellation),
     }
 }
 
-/// Tessellate on the GPU of `ctx`, uniformly or to a tolerance (de Casteljau), reading back.
-/// Renderers that keep the output on the GPU use [`crate::gpu::Engine::record`] and
-/// [`AdaptiveEngine::record`] directly.
-pub fn tessellate_gpu(
-    ctx: &crate::gpu::GpuContext,
-    segments: &[Segment],
-    spacing: Spacing,
-    attributes: AttributeSet,
-) -> Result<Tessellation> {
-    match spacing {
-        Spacing::Samples(n) => crate::gpu::Engine::new(&ctx.device)?.evaluate(
-            &ctx.device,
-            &ctx.queue,
-            segments,
-            &crate::eval::Request::uniform(n).attributes(attributes),
-        ),
-        Spacing::Tolerance(tol) => Ok(AdaptiveEngine::new(&ctx.device)?
-            .flatten(
-                &ctx.device,
-                &ctx.queue,
-                segments,
-                &FlattenOptions::tolerance(f64::from(tol)).attributes(attributes),
-            )?
-            .0),
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::BezierCurve;
+    use glam::DVec2;
+
+    #[test]
+    fn tolerance_below_f32_resolution_is_rejected_by_index() {
+        let c = |x: f64| -> Segment {
+            BezierCurve::new_2d(&[
+                DVec2::new(x, 500.0),
+                DVec2::new(x + 10.0, 520.0),
+                DVec2::new(x + 20.0, 500.0),
+            ])
+            .unwrap()
+            .into()
+        };
+        let segs = [c(500.0), c(510.0), c(520.0)];
+        // f32 cannot guarantee 1e-9 at coordinates near 500; f64 can.
+        let e = plan_pieces(&segs, &FlattenOptions::tolerance(1e-9), GPU_EPS, true).unwrap_err();
+        assert!(
+            e.to_string().contains("segment 0") && e.to_string().contains("f32"),
+            "{e}"
+        );
+        assert!(plan_pieces(&segs, &FlattenOptions::tolerance(1e-9), f64::EPSILON, false).is_ok());
+        let plan = plan_pieces(&segs, &FlattenOptions::tolerance(0.25), GPU_EPS, true).unwrap();
+        assert_eq!(plan.of_segment, vec![0..1, 1..2, 2..3]);
     }
 }

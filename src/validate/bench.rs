@@ -6,14 +6,14 @@
 //! bandwidth ratio η compares a kernel's output bandwidth with that of the trivial write kernel
 //! (`shaders/fill.wgsl`) writing the same number of vertices in the same run.
 
+use super::random::{random_segments, RandomSpec};
 use crate::cpu::segment::{Method, Segment};
 use crate::error::{Error, Result};
 use crate::eval::{evaluate_cpu, Request};
-use crate::gpu::{Engine, GpuContext, GpuTimer};
-use crate::random::{random_segments, RandomSpec};
-use crate::tolerance::{
-    flatten_cpu, greedy_chords, measured_deviation, AdaptiveEngine, FlattenOptions,
+use crate::gpu::{
+    AdaptiveEngine, AdaptiveFrame, Engine, GpuContext, GpuTimer, PackedCurve, UniformFrame,
 };
+use crate::tolerance::{flatten_cpu, greedy_chords, measured_deviation, FlattenOptions};
 use crate::validate::{evaluate_cpu_parallel, AdapterReport, Versions, VERSIONS};
 use crate::{Curve, Dim, Tessellation};
 use glam::DVec3;
@@ -100,7 +100,7 @@ pub fn bench_segments(
 /// One measured row.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct BenchRow {
-    /// "uniform" or "adaptive".
+    /// "uniform", "frame" (a renderer's warm frame) or "adaptive".
     pub section: &'static str,
     /// What ran.
     pub name: String,
@@ -131,6 +131,10 @@ pub struct BenchRow {
     /// Lines on the first [`DEVIATION_CHECK`] curves ÷ those of the greedy farthest-chord
     /// flattening ([`greedy_chords`], near-optimal) at the same tolerance.
     pub lines_vs_greedy: Option<f64>,
+    /// Warm-frame rows: median CPU seconds of `prepare` + `record` + submit.
+    pub cpu_seconds: Option<f64>,
+    /// Warm-frame rows: GPU objects the engine created over the timed frames (0 when reused).
+    pub gpu_objects_created: Option<u64>,
 }
 
 /// The machine a run was on.
@@ -254,6 +258,8 @@ fn row(
         lines_per_curve: None,
         worst_deviation_over_tolerance: None,
         lines_vs_greedy: None,
+        cpu_seconds: None,
+        gpu_objects_created: None,
     }
 }
 
@@ -408,9 +414,11 @@ pub fn run(
             name: "count",
             reason: format!("{vertices} vertices exceed one buffer of the fill kernel"),
         })?;
+        let mut frame = UniformFrame::new();
         let (g, w, ()) = timed(options.repeats, || {
+            engine.prepare_fill(device, queue, &mut frame, fill_vertices);
             run_gpu(&|e| {
-                engine.record_fill(device, e, fill_vertices);
+                engine.record(e, &frame);
                 Ok(())
             })
         })?;
@@ -433,13 +441,49 @@ pub fn run(
             tick(name);
             let req = request(m);
             let (g, w, ()) = timed(options.repeats, || {
-                run_gpu(&|e| engine.record(device, e, segments, &req).map(|_| ()))
+                engine.prepare(device, queue, &mut frame, segments, &req)?;
+                run_gpu(&|e| {
+                    engine.record(e, &frame);
+                    Ok(())
+                })
             })?;
             let r = row("uniform", name, "gpu", 1, g, w, segments.len(), vertices);
             rows.push(BenchRow {
                 eta: Some(r.output_gb_per_s / fill_bw),
                 ..r
             });
+        }
+        // A renderer's warm frame: packed input into reused buffers, then the same kernels.
+        let packed: Result<Vec<PackedCurve>> = segments.iter().map(PackedCurve::try_from).collect();
+        match packed {
+            Ok(curves) => {
+                tick("GPU warm frame");
+                let req = request(Method::DeCasteljau);
+                let mut frame = UniformFrame::new();
+                engine.prepare_packed(device, queue, &mut frame, &curves, &req)?;
+                let before = engine.stats();
+                let (g, w, cpu) = timed(options.repeats, || {
+                    let start = Instant::now();
+                    engine.prepare_packed(device, queue, &mut frame, &curves, &req)?;
+                    let cpu = std::cell::Cell::new(0.0);
+                    let (g, ()) = run_gpu(&|e| {
+                        engine.record(e, &frame);
+                        cpu.set(start.elapsed().as_secs_f64());
+                        Ok(())
+                    })?;
+                    Ok((g, cpu.get()))
+                })?;
+                let created = (engine.stats() - before).total();
+                let name = "warm frame: prepare_packed + record, de Casteljau";
+                let r = row("frame", name, "gpu", 1, g, w, segments.len(), vertices);
+                rows.push(BenchRow {
+                    eta: Some(r.output_gb_per_s / fill_bw),
+                    cpu_seconds: Some(cpu),
+                    gpu_objects_created: Some(created),
+                    ..r
+                });
+            }
+            Err(e) => notes.push(format!("no warm-frame row: the input does not pack ({e})")),
         }
     }
     // Uniform, CPU reference.
@@ -502,25 +546,27 @@ pub fn run(
         let (device, queue) = (&ctx.device, &ctx.queue);
         let engine = AdaptiveEngine::new(device)?;
         let timer = GpuTimer::new(device, queue);
-        let (g, w, out) = timed(options.repeats, || {
+        let mut frame = AdaptiveFrame::new();
+        let (g, w, ()) = timed(options.repeats, || {
+            engine.prepare(device, queue, &mut frame, segments, &flatten)?;
             let mut encoder = device.create_command_encoder(&Default::default());
             if let Some(t) = &timer {
                 t.begin(&mut encoder);
             }
-            let out = engine.record(device, &mut encoder, segments, &flatten)?;
+            engine.record(&mut encoder, &frame);
             if let Some(t) = &timer {
                 t.end(&mut encoder);
             }
             queue.submit([encoder.finish()]);
             wait(device)?;
-            Ok((timer.as_ref().map(|t| t.seconds(device)).transpose()?, out))
+            Ok((timer.as_ref().map(|t| t.seconds(device)).transpose()?, ()))
         })?;
-        let (tess, _) = engine.read_back(device, queue, &out)?;
+        let tess = engine.read_back(device, queue, &frame)?.tessellation;
         rows.push(adaptive_row("casteljau adaptive", "gpu", 1, g, w, &tess));
     }
     tick("CPU adaptive, 1 thread");
     let (_, w, tess) = timed(options.repeats.min(3), || {
-        Ok((None, flatten_cpu(segments, &flatten)?.0))
+        Ok((None, flatten_cpu(segments, &flatten)?.tessellation))
     })?;
     rows.push(adaptive_row(
         "casteljau adaptive, f64",
@@ -534,7 +580,7 @@ pub fn run(
     let (_, w, tess) = timed(options.repeats.min(3), || {
         let parts = segments
             .par_chunks(256)
-            .map(|c| flatten_cpu(c, &flatten).map(|r| r.0))
+            .map(|c| flatten_cpu(c, &flatten).map(|r| r.tessellation))
             .collect::<Result<Vec<_>>>()?;
         Ok((
             None,
@@ -625,11 +671,21 @@ impl BenchReport {
         );
         let opt = |v: Option<f64>, p: usize| v.map_or("–".into(), |v| format!("{v:.p$}"));
         for r in &self.rows {
+            let name = match (r.cpu_seconds, r.gpu_objects_created) {
+                (Some(c), Some(n)) => {
+                    format!(
+                        "{} ({:.3} ms CPU, {n} GPU objects created)",
+                        r.name,
+                        c * 1e3
+                    )
+                }
+                _ => r.name.clone(),
+            };
             let _ = writeln!(
                 s,
                 "| {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3e} | {:.3e} | {:.3} | {} | {} | {} | {} |",
                 r.section,
-                r.name,
+                name,
                 r.backend,
                 r.threads,
                 r.timing,

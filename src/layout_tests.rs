@@ -1,10 +1,10 @@
 //! Shader checks that need no GPU: every kernel validates with naga, and the WGSL structs match
-//! their Rust twins in size and field offsets.
+//! their Rust twins in size and field offsets. (Unit tests: the layouts are crate-internal.)
 
-use casteljau::gpu::{
-    shaders, AdaptiveParams, DrawArgs, Kernel, Params, Piece, ScanParams, SegmentRecord,
-    VertexAttributes,
+use crate::gpu::layout::{
+    AdaptiveParams, DrawArgs, Params, Piece, ScanParams, SegmentRecord, VertexAttributes,
 };
+use crate::gpu::{layout, shaders, Kernel};
 use std::mem::{offset_of, size_of};
 
 fn module(kernel: Kernel) -> naga::Module {
@@ -153,19 +153,20 @@ fn rust_twins_match_the_wgsl_layout() {
 fn wgsl_constants_match_rust() {
     let src = shaders::SHARED;
     for (name, value) in [
-        ("MAX_POINTS", casteljau::gpu::MAX_POINTS),
-        ("ATTR_T", casteljau::gpu::ATTR_T),
-        ("ATTR_TANGENT", casteljau::gpu::ATTR_TANGENT),
-        ("ATTR_NORMAL", casteljau::gpu::ATTR_NORMAL),
-        ("ATTR_CURVATURE", casteljau::gpu::ATTR_CURVATURE),
-        ("FLAG_3D", casteljau::gpu::FLAG_3D),
-        ("FLAG_EXPLICIT_U", casteljau::gpu::FLAG_EXPLICIT_U),
+        ("MAX_POINTS", layout::MAX_POINTS),
+        ("ATTR_T", layout::ATTR_T),
+        ("ATTR_TANGENT", layout::ATTR_TANGENT),
+        ("ATTR_NORMAL", layout::ATTR_NORMAL),
+        ("ATTR_CURVATURE", layout::ATTR_CURVATURE),
+        ("FLAG_3D", layout::FLAG_3D),
+        ("FLAG_EXPLICIT_U", layout::FLAG_EXPLICIT_U),
     ] {
         let line = format!("const {name}: u32 = {value}u;");
         assert!(src.contains(&line), "shared.wgsl should contain `{line}`");
     }
 }
 
+#[cfg(feature = "raster")]
 #[test]
 fn line_render_shader_validates() {
     let src = include_str!("../shaders/render_lines.wgsl");
@@ -178,7 +179,7 @@ fn line_render_shader_validates() {
     .validate(&m)
     .expect("render_lines.wgsl validates");
     let (size, fields) = wgsl_struct(&m, "LineUniforms");
-    use casteljau::gpu::render::LineUniforms;
+    use crate::raster::lines::LineUniforms;
     assert_eq!(size as usize, size_of::<LineUniforms>());
     let rust = [
         ("scale", offset_of!(LineUniforms, scale)),
@@ -256,12 +257,12 @@ fn adaptive_and_scan_layouts_match_rust() {
     }
     let src = shaders::ADAPTIVE_SHARED;
     for (name, value) in [
-        ("TABLE_K", casteljau::gpu::TABLE_K),
-        ("TABLE_STRIDE", casteljau::gpu::TABLE_STRIDE),
-        ("VERIFY_R", casteljau::gpu::VERIFY_R),
-        ("STATUS_OVER_CAP", casteljau::gpu::STATUS_OVER_CAP),
-        ("STATUS_UNIFORM", casteljau::gpu::STATUS_UNIFORM),
-        ("STATUS_SEARCHING", casteljau::gpu::STATUS_SEARCHING),
+        ("TABLE_K", crate::tolerance::TABLE_K as u32),
+        ("TABLE_STRIDE", layout::TABLE_STRIDE),
+        ("VERIFY_R", crate::tolerance::VERIFY_R as u32),
+        ("STATUS_OVER_CAP", layout::STATUS_OVER_CAP),
+        ("STATUS_UNIFORM", layout::STATUS_UNIFORM),
+        ("STATUS_SEARCHING", layout::STATUS_SEARCHING),
     ] {
         let line = format!("const {name}: u32 = {value}u;");
         assert!(
@@ -269,19 +270,13 @@ fn adaptive_and_scan_layouts_match_rust() {
             "adaptive_shared.wgsl should contain `{line}`"
         );
     }
-    assert_eq!(
-        casteljau::gpu::TABLE_K as usize,
-        casteljau::tolerance::TABLE_K
-    );
-    assert_eq!(
-        casteljau::gpu::VERIFY_R as usize,
-        casteljau::tolerance::VERIFY_R
-    );
+    assert_eq!(layout::TABLE_STRIDE as usize, crate::tolerance::TABLE_K + 1);
 }
 
+#[cfg(feature = "raster")]
 #[test]
 fn fill_shader_validates_and_its_layouts_match_rust() {
-    use casteljau::raster::{PathUniform, View};
+    use crate::raster::fill::{PathUniform, View};
     let src = shaders::FILL_PATHS;
     let m = naga::front::wgsl::parse_str(src)
         .unwrap_or_else(|e| panic!("fill_paths: {}", e.emit_to_string(src)));

@@ -1,15 +1,15 @@
 //! Drawing GPU output as line strips with a render pipeline, straight from the positions
 //! buffers (no read-back of the vertices), into an offscreen texture read back as an image.
 
-use super::engine::GpuTessellation;
 use crate::error::{Error, Result};
+use crate::gpu::UniformFrame;
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 /// Uniforms of `shaders/render_lines.wgsl` (`LineUniforms`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct LineUniforms {
+pub(crate) struct LineUniforms {
     /// World → clip scale.
     pub scale: [f32; 2],
     /// World → clip offset.
@@ -117,7 +117,7 @@ impl LineRenderer {
         &self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
-        layers: &[(&GpuTessellation, [f32; 4])],
+        layers: &[(&UniformFrame, [f32; 4])],
         bounds: [f64; 4],
         width: u32,
         height: u32,
@@ -200,11 +200,9 @@ impl LineRenderer {
             pass.set_pipeline(&self.pipeline);
             for ((tess, _), bind) in layers.iter().zip(&binds) {
                 pass.set_bind_group(0, bind, &[]);
-                for chunk in &tess.chunks {
+                for chunk in tess.chunks() {
                     pass.set_vertex_buffer(0, chunk.positions.slice(..));
-                    for &(first, count) in &chunk.ranges {
-                        pass.draw(first..first + count, 0..1);
-                    }
+                    pass.multi_draw_indirect(chunk.draws, 0, chunk.ranges.len() as u32);
                 }
             }
         }
@@ -233,7 +231,7 @@ impl LineRenderer {
             size,
         );
         queue.submit([encoder.finish()]);
-        let data = super::engine::map_read(device, &staging)?;
+        let data = crate::gpu::util::map_read(device, &staging)?;
         let mut pixels = Vec::with_capacity((width * height * 4) as usize);
         for y in 0..height as usize {
             // Clip space has y up and texture rows go down, which already matches an image.

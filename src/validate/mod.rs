@@ -6,13 +6,15 @@
 //! (the rounding step of the numbers the GPU holds there). Each segment contributes its largest
 //! error; the 99.9th percentile is taken over those per-segment maxima.
 
+pub mod bench;
+pub mod plot;
+pub mod random;
+
 use crate::cpu::segment::{Method, Segment};
 use crate::error::{Error, Result};
 use crate::eval::{documented_bound, error_scale, evaluate_cpu, Request, Tessellation};
-use crate::gpu::{Engine, GpuContext};
-use crate::tolerance::{
-    flatten_cpu, measured_deviation, AdaptiveEngine, CapPolicy, FlattenOptions,
-};
+use crate::gpu::{AdaptiveEngine, Engine, GpuContext};
+use crate::tolerance::{flatten_cpu, measured_deviation, CapPolicy, FlattenOptions};
 use crate::Curve;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -342,7 +344,7 @@ pub fn f32_ulp(m: f64) -> f64 {
 }
 
 /// The `q` quantile (0…1) of `v` (nearest rank); 0 for an empty slice.
-pub fn quantile(v: &mut [f64], q: f64) -> f64 {
+pub(crate) fn quantile(v: &mut [f64], q: f64) -> f64 {
     if v.is_empty() {
         return 0.0;
     }
@@ -539,7 +541,7 @@ fn validate_adaptive(
     let flatten = FlattenOptions::tolerance(tolerance).on_cap(CapPolicy::Warn);
     let engine = AdaptiveEngine::new(&ctx.device)?;
     let (gpu, capped) = match engine.flatten(&ctx.device, &ctx.queue, segments, &flatten) {
-        Ok(r) => r,
+        Ok(r) => (r.tessellation, r.capped),
         // A tolerance the f32 margins cannot meet is a finding about the input, not a failure.
         Err(e @ Error::Segment { .. }) => {
             report.not_run = Some(e.to_string());
@@ -551,7 +553,8 @@ fn validate_adaptive(
     let cpu_lines: Vec<usize> = segments
         .par_chunks(256)
         .map(|c| {
-            flatten_cpu(c, &flatten).map(|(t, _)| {
+            flatten_cpu(c, &flatten).map(|f| {
+                let t = f.tessellation;
                 t.segments
                     .iter()
                     .map(|s| s.points.len().saturating_sub(1))

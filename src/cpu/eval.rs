@@ -177,6 +177,17 @@ impl Request {
 
     /// Check the request against the segments; errors name the segment or option.
     pub fn validate(&self, segments: &[Segment]) -> Result<()> {
+        self.validate_items(segments.len(), |i| {
+            (segments[i].degree(), segments[i].interval())
+        })
+    }
+
+    /// [`Request::validate`] for `len` items given by degree and interval.
+    pub(crate) fn validate_items(
+        &self,
+        len: usize,
+        item: impl Fn(usize) -> (usize, (f64, f64)),
+    ) -> Result<()> {
         if self.method == Method::ForwardChunked && self.chunk == 0 {
             return Err(Error::InvalidArgument {
                 name: "chunk",
@@ -187,8 +198,7 @@ impl Request {
             if matches!(self.sampling, Sampling::Params(_)) {
                 return Err(Error::InvalidArgument {
                     name: "method",
-                    reason: "forward differencing evaluates uniform steps only: use --samples"
-                        .into(),
+                    reason: "forward differencing evaluates uniform steps only".into(),
                 });
             }
             if self.attributes.needs_derivatives() {
@@ -205,10 +215,10 @@ impl Request {
                     reason: format!("need at least 2 samples per segment (both ends), got {n}"),
                 })
             }
-            Sampling::PerSegment(v) if v.len() != segments.len() => {
+            Sampling::PerSegment(v) if v.len() != len => {
                 return Err(Error::InvalidArgument {
                     name: "samples",
-                    reason: format!("{} counts for {} segments", v.len(), segments.len()),
+                    reason: format!("{} counts for {len} segments", v.len()),
                 })
             }
             Sampling::Params(t) if t.is_empty() => {
@@ -220,10 +230,11 @@ impl Request {
             _ => {}
         }
         let mut total: u64 = 0;
-        for (i, seg) in segments.iter().enumerate() {
-            if seg.degree() > MAX_DEGREE {
+        for i in 0..len {
+            let (degree, (t0, t1)) = item(i);
+            if degree > MAX_DEGREE {
                 return Err(Error::DegreeTooHigh {
-                    degree: seg.degree(),
+                    degree,
                     max: MAX_DEGREE,
                 }
                 .in_segment(i));
@@ -239,7 +250,6 @@ impl Request {
                 }
             }
             if let Sampling::Params(ts) = &self.sampling {
-                let (t0, t1) = seg.interval();
                 if let Some(t) = ts
                     .iter()
                     .find(|t| !(t.is_finite() && **t >= t0 && **t <= t1))

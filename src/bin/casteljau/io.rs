@@ -1,11 +1,10 @@
 //! Reading segment files and writing results: JSON, CSV, little-endian f32 binary, SVG and PNG,
 //! every file written atomically (a temporary file in the same folder, then a rename).
 
-use crate::cpu::curve::{points_from_coords, BezierCurve, Curve, Dim, RationalBezier};
-use crate::cpu::gamma::GammaCubic;
-use crate::cpu::segment::Segment;
-use crate::error::{Error, Result};
-use crate::eval::Tessellation;
+use casteljau::{
+    points_from_coords, BezierCurve, Curve, Dim, Error, GammaCubic, RationalBezier, Result,
+    Segment, Tessellation,
+};
 use glam::DVec3;
 use serde::Deserialize;
 use std::io::Write;
@@ -29,7 +28,7 @@ struct SegIn {
 /// Parse a segments document `{"segments": [{"points": [[x, y], …], "weights"?: […],
 /// "interval"?: [t0, t1], "gamma"?: [γ1, γ2]}, …]}`. `path` names the source in errors: syntax
 /// errors give line and column, bad segments their index and what is wrong.
-pub fn parse_segments(text: &str, path: &str) -> Result<Vec<Segment>> {
+pub(crate) fn parse_segments(text: &str, path: &str) -> Result<Vec<Segment>> {
     let file: FileIn = serde_json::from_str(text).map_err(|e| Error::Parse {
         path: path.to_string(),
         line: e.line(),
@@ -73,13 +72,13 @@ fn segment_from(s: SegIn) -> Result<Segment> {
 }
 
 /// Read and parse a segments file.
-pub fn read_segments(path: &Path) -> Result<Vec<Segment>> {
+pub(crate) fn read_segments(path: &Path) -> Result<Vec<Segment>> {
     let text = std::fs::read_to_string(path).map_err(|e| io_error(path, e))?;
     parse_segments(&text, &path.display().to_string())
 }
 
 /// An I/O error naming the file.
-pub fn io_error(path: &Path, e: impl std::fmt::Display) -> Error {
+pub(crate) fn io_error(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Io {
         path: path.display().to_string(),
         reason: e.to_string(),
@@ -88,7 +87,7 @@ pub fn io_error(path: &Path, e: impl std::fmt::Display) -> Error {
 
 /// Write `bytes` to `path` atomically: a temporary file beside it, flushed, then renamed. On any
 /// failure the temporary file is removed and `path` is untouched.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -121,7 +120,7 @@ fn coords(p: DVec3, dim: Dim) -> Vec<f64> {
 }
 
 /// `{"segments": [{"t": […], "points": […], "tangent"?, "normal"?, "curvature"?}]}`.
-pub fn to_json(segments: &[Segment], tess: &Tessellation) -> String {
+pub(crate) fn to_json(segments: &[Segment], tess: &Tessellation) -> String {
     let segs: Vec<serde_json::Value> = segments
         .iter()
         .zip(&tess.segments)
@@ -156,7 +155,7 @@ pub fn to_json(segments: &[Segment], tess: &Tessellation) -> String {
 }
 
 /// CSV with a header: `segment,vertex,t,x,y,z[,tx,ty,tz][,nx,ny,nz][,curvature]`.
-pub fn to_csv(tess: &Tessellation) -> String {
+pub(crate) fn to_csv(tess: &Tessellation) -> String {
     let first = tess.segments.first();
     let (tan, nor, cur) = first.map_or((false, false, false), |s| {
         (
@@ -192,13 +191,13 @@ pub fn to_csv(tess: &Tessellation) -> String {
 }
 
 /// Magic bytes of the binary format.
-pub const BIN_MAGIC: &[u8; 4] = b"CSTL";
+pub(crate) const BIN_MAGIC: &[u8; 4] = b"CSTL";
 
 /// Binary, little-endian: magic `CSTL`, u32 version 1, u32 segment count, u32 attribute bits
 /// (1 tangent, 2 normal, 4 curvature); then per segment u32 vertex count and u32 dimension (2/3);
 /// then per segment, per vertex, f32 values: t, the position (dimension values), the tangent and
 /// normal when present (dimension values each), the curvature when present.
-pub fn to_bin(segments: &[Segment], tess: &Tessellation) -> Vec<u8> {
+pub(crate) fn to_bin(segments: &[Segment], tess: &Tessellation) -> Vec<u8> {
     let mut out = Vec::new();
     let first = tess.segments.first();
     let bits = first.map_or(0u32, |s| {
@@ -232,7 +231,7 @@ pub fn to_bin(segments: &[Segment], tess: &Tessellation) -> Vec<u8> {
 }
 
 /// Bounding rectangle (min x, min y, max x, max y) of the vertices' x and y.
-pub fn bounds(tess: &Tessellation) -> [f64; 4] {
+pub(crate) fn bounds(tess: &Tessellation) -> [f64; 4] {
     let mut b = [
         f64::INFINITY,
         f64::INFINITY,
@@ -249,7 +248,7 @@ pub fn bounds(tess: &Tessellation) -> [f64; 4] {
 }
 
 /// SVG with one polyline per segment (x and y; 3D curves projected onto z = 0), y pointing up.
-pub fn to_svg(tess: &Tessellation) -> String {
+pub(crate) fn to_svg(tess: &Tessellation) -> String {
     let [x0, y0, x1, y1] = bounds(tess);
     let (w, h) = ((x1 - x0).max(1e-9), (y1 - y0).max(1e-9));
     let m = 0.05 * w.max(h);
@@ -274,7 +273,7 @@ pub fn to_svg(tess: &Tessellation) -> String {
 }
 
 /// Encode an image as PNG bytes.
-pub fn png_bytes(img: &image::RgbaImage) -> Result<Vec<u8>> {
+pub(crate) fn png_bytes(img: &image::RgbaImage) -> Result<Vec<u8>> {
     let mut bytes = Vec::new();
     img.write_to(
         &mut std::io::Cursor::new(&mut bytes),
@@ -285,14 +284,14 @@ pub fn png_bytes(img: &image::RgbaImage) -> Result<Vec<u8>> {
 }
 
 /// CPU fallback of the line renderer: anti-aliased 1-pixel polylines on white, same framing as
-/// [`crate::gpu::render::fit_transform`].
-pub fn draw_polylines_cpu(
+/// [`casteljau::raster::fit_transform`].
+pub(crate) fn draw_polylines_cpu(
     layers: &[(&Tessellation, [f32; 4])],
     bounds: [f64; 4],
     width: u32,
     height: u32,
 ) -> image::RgbaImage {
-    let (scale, offset) = crate::gpu::render::fit_transform(bounds, width, height);
+    let (scale, offset) = casteljau::raster::fit_transform(bounds, width, height);
     let to_px = |p: DVec3| {
         let cx = p.x * scale[0] as f64 + offset[0] as f64;
         let cy = p.y * scale[1] as f64 + offset[1] as f64;
@@ -317,7 +316,7 @@ pub fn draw_polylines_cpu(
                 for y in ly.max(0)..=hy.min(height as i64 - 1) {
                     for x in lx.max(0)..=hx.min(width as i64 - 1) {
                         let q = glam::DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
-                        let d = crate::hull::segment_distance(
+                        let d = casteljau::hull::segment_distance(
                             glam::DVec2::new(a.0, a.1),
                             glam::DVec2::new(b.0, b.1),
                             q,

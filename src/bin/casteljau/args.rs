@@ -1,0 +1,353 @@
+//! Command-line arguments (clap): one `Args` struct per command.
+
+use crate::io;
+use casteljau::{Error, Method, Segment};
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "casteljau",
+    version,
+    about = "GPU compute tessellation of Bézier curves, checked against an f64 reference"
+)]
+pub(crate) struct Cli {
+    #[command(subcommand)]
+    pub(crate) command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub(crate) enum MethodArg {
+    /// de Casteljau's algorithm.
+    Decasteljau,
+    /// Nested Horner form.
+    Horner,
+    /// Forward differencing, re-anchored every --chunk steps.
+    Forward,
+    /// Forward differencing with a single anchor per segment.
+    ForwardClassic,
+}
+
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Decasteljau => Method::DeCasteljau,
+            MethodArg::Horner => Method::Horner,
+            MethodArg::Forward => Method::ForwardChunked,
+            MethodArg::ForwardClassic => Method::ForwardClassic,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub(crate) enum Backend {
+    /// WGSL compute kernels through wgpu.
+    Gpu,
+    /// The f64 CPU reference.
+    Cpu,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct Common {
+    /// Segments file (JSON: {"segments": [{"points": [[x,y],...], "weights"?, "interval"?, "gamma"?}]}).
+    pub(crate) file: PathBuf,
+    /// Evaluation algorithm.
+    #[arg(long, value_enum, default_value = "decasteljau")]
+    pub(crate) method: MethodArg,
+    /// Where to compute.
+    #[arg(long, value_enum, default_value = "gpu")]
+    pub(crate) backend: Backend,
+    /// Forward differencing: steps between exact re-anchoring.
+    #[arg(long, default_value_t = casteljau::eval::DEFAULT_CHUNK)]
+    pub(crate) chunk: u32,
+    /// Output file (default: standard output).
+    #[arg(short, long)]
+    pub(crate) output: Option<PathBuf>,
+}
+
+#[derive(Subcommand)]
+pub(crate) enum Command {
+    /// Evaluate every segment at N uniform parameters or at given t values; JSON output.
+    Eval(EvalArgs),
+    /// Tessellate every segment into N vertices; output by extension: .json, .csv, .bin, .svg.
+    Tessellate(TessellateArgs),
+    /// Run every GPU kernel against the f64 reference; report errors per kernel and degree range.
+    /// Exit status 0 when all thresholds hold, 1 when any is exceeded, 2 on bad input or no adapter.
+    Validate(ValidateArgs),
+    /// Measure segments/s, vertices/s, output GB/s and η for every kernel, against the CPU
+    /// reference (one and all threads) and the kurbo and lyon flatteners.
+    Bench(BenchArgs),
+    /// Fill an SVG file, or a line of text in a font, into an anti-aliased PNG: adaptive
+    /// tessellation on the GPU, then a stencil-then-cover MSAA fill (or both on the CPU).
+    Raster(RasterArgs),
+    /// Render the embedded demo assets: the curves (demo.png, demo.svg), an SVG with arcs and
+    /// cubics (svg.png) and a line of text (text.png).
+    Demo(DemoArgs),
+}
+
+/// Options of `casteljau eval`.
+#[derive(clap::Args)]
+pub(crate) struct EvalArgs {
+    #[command(flatten)]
+    pub(crate) common: Common,
+    /// N parameters evenly spaced over each segment's interval, both ends included.
+    #[arg(long, conflicts_with = "t", required_unless_present = "t")]
+    pub(crate) samples: Option<u32>,
+    /// Comma-separated parameter values, each inside every segment's interval.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub(crate) t: Option<Vec<f64>>,
+}
+
+/// Options of `casteljau tessellate`.
+#[derive(clap::Args)]
+pub(crate) struct TessellateArgs {
+    #[command(flatten)]
+    pub(crate) common: Common,
+    /// Vertices per segment, both ends included.
+    #[arg(
+        long,
+        conflicts_with = "tolerance",
+        required_unless_present = "tolerance"
+    )]
+    pub(crate) samples: Option<u32>,
+    /// Adaptive tessellation: largest distance from the curve to the polyline, in the curves'
+    /// units (guaranteed; methods decasteljau only).
+    #[arg(long, allow_hyphen_values = true)]
+    pub(crate) tolerance: Option<f64>,
+    /// With --tolerance: most vertices per segment piece.
+    #[arg(long, default_value_t = casteljau::tolerance::DEFAULT_CAP)]
+    pub(crate) max_vertices: u32,
+    /// With --tolerance: return capped segments (listed on stderr) instead of failing.
+    #[arg(long)]
+    pub(crate) allow_capped: bool,
+    /// Per-vertex attributes: comma-separated t, tangent, normal, curvature.
+    #[arg(long, default_value = "")]
+    pub(crate) attributes: String,
+}
+
+/// Options of `casteljau validate`.
+#[derive(clap::Args)]
+pub(crate) struct ValidateArgs {
+    #[command(flatten)]
+    pub(crate) input: InputArgs,
+    /// Uniform samples per segment for the uniform kernels.
+    #[arg(long, default_value_t = 129)]
+    pub(crate) samples: u32,
+    /// Forward differencing: steps between exact re-anchoring.
+    #[arg(long, default_value_t = casteljau::eval::DEFAULT_CHUNK)]
+    pub(crate) chunk: u32,
+    /// Adaptive path's tolerance in the curves' units (default: 1e-3 × the median segment size).
+    #[arg(long, allow_hyphen_values = true)]
+    pub(crate) tolerance: Option<f64>,
+    /// Override a threshold: KERNEL=VALUE, relative error for de-casteljau, horner,
+    /// forward-classic, forward-chunked; deviation ÷ tolerance for adaptive. Repeatable.
+    #[arg(long, value_name = "KERNEL=VALUE")]
+    pub(crate) threshold: Vec<String>,
+    /// Write the full report as JSON (adapter, versions, every statistic).
+    #[arg(long, value_name = "FILE.json")]
+    pub(crate) report: Option<PathBuf>,
+    /// Write plots: error against degree per kernel, error along t of the worst segments,
+    /// adaptive deviation against degree.
+    #[arg(long, value_name = "FILE.png")]
+    pub(crate) plot: Option<PathBuf>,
+}
+
+/// Options of `casteljau bench`.
+#[derive(clap::Args)]
+pub(crate) struct BenchArgs {
+    #[command(flatten)]
+    pub(crate) input: InputArgs,
+    /// Uniform samples per segment.
+    #[arg(long, default_value_t = 64)]
+    pub(crate) samples: u32,
+    /// Adaptive tolerance in the curves' units.
+    #[arg(long, default_value_t = 0.25, allow_hyphen_values = true)]
+    pub(crate) tolerance: f64,
+    /// Timed runs per row (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    pub(crate) repeats: usize,
+    /// Print the report as JSON on stdout instead of the table.
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Skip the GPU rows (CPU reference and peers only).
+    #[arg(long)]
+    pub(crate) no_gpu: bool,
+}
+
+/// Options of `casteljau raster`.
+#[derive(clap::Args)]
+pub(crate) struct RasterArgs {
+    /// SVG file (or use --font and --text).
+    #[arg(required_unless_present = "font")]
+    pub(crate) input: Option<PathBuf>,
+    /// Output PNG.
+    #[arg(short, long)]
+    pub(crate) output: PathBuf,
+    /// Output width in pixels (default: the SVG's width; with only --height, keeps the aspect).
+    #[arg(long)]
+    pub(crate) width: Option<u32>,
+    /// Output height in pixels.
+    #[arg(long)]
+    pub(crate) height: Option<u32>,
+    /// Output size as a multiple of the SVG's size.
+    #[arg(long, conflicts_with_all = ["width", "height"], allow_hyphen_values = true)]
+    pub(crate) scale: Option<f64>,
+    /// Tessellation tolerance in pixels.
+    #[arg(long, default_value_t = 0.1, allow_hyphen_values = true)]
+    pub(crate) tolerance: f64,
+    /// Samples per pixel: 1, 4, 16 or 64.
+    #[arg(long, default_value_t = 16)]
+    pub(crate) samples_per_pixel: u32,
+    /// Background colour (SVG syntax: white, #rrggbb, rgba(...), transparent).
+    #[arg(long, default_value = "white")]
+    pub(crate) background: String,
+    /// Where to compute.
+    #[arg(long, value_enum, default_value = "gpu")]
+    pub(crate) backend: Backend,
+    /// Font file (.ttf or .otf) for --text.
+    #[arg(long, conflicts_with = "input", requires = "text")]
+    pub(crate) font: Option<PathBuf>,
+    /// Text to draw in one line.
+    #[arg(long, requires = "font")]
+    pub(crate) text: Option<String>,
+    /// Font size in pixels per em.
+    #[arg(long, default_value_t = 48.0, allow_hyphen_values = true)]
+    pub(crate) size: f64,
+}
+
+/// Options of `casteljau demo`.
+#[derive(clap::Args)]
+pub(crate) struct DemoArgs {
+    /// Output folder.
+    #[arg(short, long, default_value = "casteljau-demo")]
+    pub(crate) output: PathBuf,
+    /// Where to compute (the PNG is drawn by a GPU render pipeline on the gpu backend).
+    #[arg(long, value_enum, default_value = "gpu")]
+    pub(crate) backend: Backend,
+}
+
+/// Segments from a file or generated (validate and bench).
+#[derive(clap::Args)]
+pub(crate) struct InputArgs {
+    /// Segments file (JSON, as for `tessellate`); without it, segments are generated.
+    pub(crate) file: Option<PathBuf>,
+    /// Generate N random segments (validate: 2 000, bench: 100 000 by default).
+    #[arg(long, value_name = "N", conflicts_with = "file")]
+    pub(crate) random: Option<usize>,
+    /// Generator seed.
+    #[arg(long, default_value_t = 1)]
+    pub(crate) seed: u64,
+    /// Smallest degree generated (default: validate 1, bench = --max-degree).
+    #[arg(long)]
+    pub(crate) min_degree: Option<usize>,
+    /// Largest degree generated (default: validate 31, bench 3).
+    #[arg(long)]
+    pub(crate) max_degree: Option<usize>,
+    /// Fraction of rational segments (weights 0.05–20); `--rational` alone: all (default:
+    /// validate 0.5, bench 0).
+    #[arg(long, num_args = 0..=1, default_missing_value = "1")]
+    pub(crate) rational: Option<f64>,
+    /// Dimensions generated, comma-separated (default: validate 2,3, bench 2).
+    #[arg(long, value_delimiter = ',')]
+    pub(crate) dims: Option<Vec<u32>>,
+    /// Control points uniform in offset ± scale per coordinate (default 100).
+    #[arg(long, allow_hyphen_values = true)]
+    pub(crate) scale: Option<f64>,
+    /// Coordinate offset; large offsets are where f32 hurts (default: validate 0, bench 500).
+    #[arg(long, allow_hyphen_values = true)]
+    pub(crate) offset: Option<f64>,
+    /// Fraction of cubics generated as γ-cubics (Isacoff & Bailey) (default: validate 0.25, bench 0).
+    #[arg(long)]
+    pub(crate) gamma: Option<f64>,
+}
+
+/// Per-command defaults of the generator.
+pub(crate) struct GenDefaults {
+    pub(crate) count: usize,
+    pub(crate) min_degree: Option<usize>,
+    pub(crate) max_degree: usize,
+    pub(crate) rational: f64,
+    pub(crate) three_d: bool,
+    pub(crate) offset: f64,
+    pub(crate) gamma: f64,
+    pub(crate) intervals: bool,
+}
+
+impl InputArgs {
+    /// Read or generate the segments, with a description of where they came from.
+    pub(crate) fn load(&self, d: GenDefaults) -> Result<(Vec<Segment>, String), Error> {
+        if let Some(f) = &self.file {
+            return Ok((io::read_segments(f)?, f.display().to_string()));
+        }
+        let bad = |name, reason: String| Err(Error::InvalidArgument { name, reason });
+        let count = self.random.unwrap_or(d.count);
+        if count == 0 || count > 50_000_000 {
+            return bad(
+                "random",
+                format!("need 1 to 50 000 000 segments, got {count}"),
+            );
+        }
+        let max_degree = self.max_degree.unwrap_or(d.max_degree);
+        let min_degree = self.min_degree.or(d.min_degree).unwrap_or(max_degree);
+        if !(1..=casteljau::MAX_DEGREE).contains(&max_degree)
+            || !(1..=max_degree).contains(&min_degree)
+        {
+            return bad(
+                "degree",
+                format!(
+                    "need 1 ≤ --min-degree ≤ --max-degree ≤ {}, got {min_degree} and {max_degree}",
+                    casteljau::MAX_DEGREE
+                ),
+            );
+        }
+        let fraction = |name, v: f64| {
+            if (0.0..=1.0).contains(&v) {
+                Ok(v)
+            } else {
+                Err(Error::InvalidArgument {
+                    name,
+                    reason: format!("need a fraction in [0, 1], got {v}"),
+                })
+            }
+        };
+        let rational = fraction("rational", self.rational.unwrap_or(d.rational))?;
+        let gamma = fraction("gamma", self.gamma.unwrap_or(d.gamma))?;
+        let dims = self
+            .dims
+            .clone()
+            .unwrap_or(if d.three_d { vec![2, 3] } else { vec![2] });
+        if dims.is_empty() || dims.iter().any(|d| *d != 2 && *d != 3) {
+            return bad("dims", format!("need 2, 3 or 2,3, got {dims:?}"));
+        }
+        let three_d = match (dims.contains(&2), dims.contains(&3)) {
+            (true, true) => 0.5,
+            (false, true) => 1.0,
+            _ => 0.0,
+        };
+        let scale = self.scale.unwrap_or(100.0);
+        let offset = self.offset.unwrap_or(d.offset);
+        if !(scale.is_finite() && scale > 0.0 && scale <= 1e30) {
+            return bad("scale", format!("need 0 < scale ≤ 1e30, got {scale}"));
+        }
+        if !(offset.is_finite() && offset.abs() <= 1e30) {
+            return bad("offset", format!("need |offset| ≤ 1e30, got {offset}"));
+        }
+        let mut spec = casteljau::validate::random::RandomSpec::default();
+        spec.count = count;
+        spec.seed = self.seed;
+        spec.min_degree = min_degree;
+        spec.max_degree = max_degree;
+        spec.rational = rational;
+        spec.three_d = three_d;
+        spec.scale = scale;
+        spec.offset = offset;
+        spec.gamma = gamma;
+        spec.intervals = d.intervals;
+        let source = format!(
+            "random (seed {}, degrees {min_degree}–{max_degree}, rational {rational}, dims {dims:?}, coordinates {offset} ± {scale}, γ-cubics {gamma}{})",
+            self.seed,
+            if d.intervals { ", random intervals" } else { "" }
+        );
+        Ok((casteljau::validate::random::random_segments(&spec), source))
+    }
+}

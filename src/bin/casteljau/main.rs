@@ -1,0 +1,100 @@
+//! The `casteljau` command-line tool: `eval`, `tessellate`, `validate`, `bench`, `raster` and
+//! `demo`, one file per command over the library's public API.
+
+mod args;
+mod bench;
+mod demo;
+mod io;
+mod raster;
+mod tessellate;
+mod validate;
+
+use args::{Cli, Command};
+use casteljau::Error;
+use clap::Parser;
+use std::path::Path;
+use std::process::ExitCode;
+
+/// Outcome of a command: success, or checks that failed (exit 1).
+pub(crate) enum Outcome {
+    Ok,
+    Failed,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Eval(a) => tessellate::eval(a),
+        Command::Tessellate(a) => tessellate::run(a),
+        Command::Validate(a) => validate::run(a),
+        Command::Bench(a) => bench::run(a),
+        Command::Raster(a) => raster::run(a),
+        Command::Demo(a) => demo::run(a),
+    };
+    match result {
+        Ok(Outcome::Ok) => ExitCode::SUCCESS,
+        Ok(Outcome::Failed) => ExitCode::from(1),
+        Err(e) => {
+            eprintln!("error: {}{}", e.report(), hint(&e));
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// What the command line adds to a library error: how to act on it here.
+fn hint(e: &Error) -> &'static str {
+    match e {
+        Error::NoAdapter { .. } => {
+            ". Install a Vulkan driver: on Debian/Ubuntu `apt-get install -y mesa-vulkan-drivers` \
+             gives the lavapipe software driver; or use `--backend cpu`"
+        }
+        Error::Segment { source, .. } => match source.as_ref() {
+            Error::InvalidArgument { name: "cap", .. } => {
+                " (raise --max-vertices, or pass --allow-capped)"
+            }
+            _ => "",
+        },
+        _ => "",
+    }
+}
+
+/// A progress bar on stderr; indicatif draws nothing when stderr is not a terminal.
+pub(crate) fn progress_bar() -> indicatif::ProgressBar {
+    let bar =
+        indicatif::ProgressBar::with_draw_target(Some(0), indicatif::ProgressDrawTarget::stderr());
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{spinner} [{elapsed_precise}] [{bar:30}] {pos}/{len} {msg}",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.enable_steady_tick(std::time::Duration::from_millis(120));
+    bar
+}
+
+/// Check an output path's extension before any work.
+pub(crate) fn require_extension(path: &Path, ext: &str, name: &'static str) -> Result<(), Error> {
+    let ok = path
+        .extension()
+        .is_some_and(|e| e.to_string_lossy().eq_ignore_ascii_case(ext));
+    if ok {
+        Ok(())
+    } else {
+        Err(Error::InvalidArgument {
+            name,
+            reason: format!("{}: expected a .{ext} file", path.display()),
+        })
+    }
+}
+
+/// Write `bytes` to `output` atomically, or to standard output.
+pub(crate) fn emit(output: Option<&Path>, bytes: &[u8]) -> Result<(), Error> {
+    match output {
+        Some(p) => io::write_atomic(p, bytes),
+        None => {
+            use std::io::Write;
+            std::io::stdout()
+                .write_all(bytes)
+                .map_err(|e| io::io_error(Path::new("<stdout>"), e))
+        }
+    }
+}

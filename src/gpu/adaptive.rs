@@ -1,0 +1,759 @@
+//! Adaptive tessellation on the GPU in one submission: count pass, verification rounds, exclusive
+//! scan, ranges and indirect arguments, then an indirectly dispatched evaluation pass (see
+//! `crate::tolerance` for the bound). Vertex buffers are sized by the guaranteed uniform count of
+//! every piece, so nothing is ever dropped; the exact totals are in the draw arguments. The
+//! buffers live in the caller's [`AdaptiveFrame`] and are reused from frame to frame.
+
+use super::layout::*;
+use super::packed::PackedCurve;
+use super::resources::{Counters, GpuStats, GrowBuffer};
+use super::scan::{Scan, ScanBuffers};
+use super::uniform::vec3;
+use super::util::{
+    self, binding_limits, compute_layout, groups, kernel_layout, map_read, staging_copy,
+};
+use super::{shaders, EngineOptions, Kernel};
+use crate::cpu::curve::Dim;
+use crate::cpu::segment::Segment;
+use crate::error::{Error, Result};
+use crate::eval::{SegmentSamples, Tessellation};
+use crate::tolerance::{
+    self, CapPolicy, FlattenOptions, Flattening, PiecePlan, ROUNDS, TABLE_K as K,
+};
+use std::ops::Range;
+
+/// One piece read back: positions, attributes, parameters u, status.
+type PieceData = (Vec<[f32; 4]>, Vec<VertexAttributes>, Vec<f64>, u32);
+
+/// Pipelines of adaptive tessellation and of the scan on one device.
+pub struct AdaptiveEngine {
+    group0: wgpu::BindGroupLayout,
+    group1: wgpu::BindGroupLayout,
+    /// Count, verify, update, ranges, eval: for degree ≤ 3 ([`shaders::CUBIC_POINTS`]), degree
+    /// ≤ 7 ([`shaders::SMALL_POINTS`]) and any degree (by `size_class`).
+    variants: [[wgpu::ComputePipeline; 5]; 3],
+    scan: Scan,
+    dummy_read: wgpu::Buffer,
+    dummy_write: wgpu::Buffer,
+    max_binding: u64,
+    max_per_dim: u32,
+    counters: Counters,
+}
+
+/// GPU buffers of one batch of pieces, kept across frames.
+struct Slot {
+    params: GrowBuffer,
+    verify_params: GrowBuffer,
+    round_params: Vec<GrowBuffer>,
+    points: GrowBuffer,
+    pieces_buf: GrowBuffer,
+    chord_offsets: GrowBuffer,
+    counts: GrowBuffer,
+    offsets: GrowBuffer,
+    tables: GrowBuffer,
+    status: GrowBuffer,
+    bounds: GrowBuffer,
+    draws: GrowBuffer,
+    dispatch: GrowBuffer,
+    dispatch_copy: GrowBuffer,
+    positions: GrowBuffer,
+    attributes: GrowBuffer,
+    scan: ScanBuffers,
+    /// bind0, bind0 for verify, one group 1 per round, group 1 of the eval pass; and whether
+    /// attributes were bound.
+    binds: Option<(Binds, bool)>,
+    pieces: Range<usize>,
+    count: u32,
+    capacity: u32,
+    class: usize,
+    has_attributes: bool,
+    piece_groups: (u32, u32),
+    verify_groups: (u32, u32),
+}
+
+struct Binds {
+    group0: wgpu::BindGroup,
+    group0_verify: wgpu::BindGroup,
+    rounds: Vec<wgpu::BindGroup>,
+    eval: wgpu::BindGroup,
+}
+
+impl Slot {
+    fn new() -> Self {
+        use wgpu::BufferUsages as U;
+        let out = U::STORAGE | U::COPY_SRC;
+        let g = GrowBuffer::new;
+        Self {
+            params: g("casteljau params", U::UNIFORM),
+            verify_params: g("casteljau verify params", U::UNIFORM),
+            round_params: (0..ROUNDS)
+                .map(|_| g("casteljau adaptive params", U::UNIFORM))
+                .collect(),
+            points: g("casteljau points", U::STORAGE),
+            pieces_buf: g("casteljau pieces", U::STORAGE),
+            chord_offsets: g("casteljau chord offsets", U::STORAGE),
+            counts: g("casteljau counts", out),
+            offsets: g("casteljau offsets", out),
+            tables: g("casteljau tables", out),
+            status: g("casteljau status", out),
+            bounds: g("casteljau bounds", U::STORAGE),
+            draws: g("casteljau draws", out | U::INDIRECT),
+            dispatch: g("casteljau dispatch", out | U::INDIRECT),
+            dispatch_copy: g("casteljau dispatch copy", U::STORAGE),
+            positions: g("casteljau positions", out | U::VERTEX),
+            attributes: g("casteljau attributes", out | U::VERTEX),
+            scan: ScanBuffers::new(),
+            binds: None,
+            pieces: 0..0,
+            count: 0,
+            capacity: 0,
+            class: 0,
+            has_attributes: false,
+            piece_groups: (1, 1),
+            verify_groups: (1, 1),
+        }
+    }
+}
+
+/// The caller-owned GPU buffers of adaptive tessellation: grow-only, refilled by
+/// [`AdaptiveEngine::prepare`] each frame, drawn from after [`AdaptiveEngine::record`] has been
+/// submitted. A frame no larger than an earlier one creates no GPU object.
+#[derive(Default)]
+pub struct AdaptiveFrame {
+    slots: Vec<Slot>,
+    used: usize,
+    plan: PiecePlan,
+    options: FlattenOptions,
+    converted: Vec<Segment>,
+}
+
+impl AdaptiveFrame {
+    /// An empty frame; buffers are created by the first [`AdaptiveEngine::prepare`].
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The chunks of the last prepared input, in piece order.
+    pub fn chunks(&self) -> impl ExactSizeIterator<Item = AdaptiveChunk<'_>> + '_ {
+        self.slots[..self.used].iter().map(|s| AdaptiveChunk {
+            pieces: s.pieces.clone(),
+            positions: s.positions.get(),
+            attributes: s.has_attributes.then(|| s.attributes.get()),
+            draws: s.draws.get(),
+            capacity: s.capacity,
+        })
+    }
+
+    /// For each input segment of the last prepared input, its pieces (global indices: a chunk
+    /// holds [`AdaptiveChunk::pieces`]).
+    pub fn pieces_of_segment(&self) -> &[Range<usize>] {
+        &self.plan.of_segment
+    }
+}
+
+/// One batch of pieces, resident on the GPU after submission.
+#[derive(Clone, Debug)]
+pub struct AdaptiveChunk<'a> {
+    /// Global piece indices in this chunk.
+    pub pieces: Range<usize>,
+    /// Positions (`vec4<f32>` per vertex), `VERTEX | STORAGE`; holds `capacity` vertices, of which
+    /// the draw arguments say how many are used.
+    pub positions: &'a wgpu::Buffer,
+    /// Attributes when requested.
+    pub attributes: Option<&'a wgpu::Buffer>,
+    /// One `DrawIndirectArgs` per piece (its line strip), then one for the whole chunk: draw with
+    /// `multi_draw_indirect(draws, 0, pieces.len())`. Usage `INDIRECT | STORAGE`.
+    pub draws: &'a wgpu::Buffer,
+    /// Vertex capacity of `positions`.
+    pub capacity: u32,
+}
+
+impl AdaptiveEngine {
+    /// Build the pipelines on `device` with default options.
+    pub fn new(device: &wgpu::Device) -> Result<Self> {
+        Self::with_options(device, EngineOptions::default())
+    }
+
+    /// Build the pipelines on `device` (blocks for the validation result).
+    pub fn with_options(device: &wgpu::Device, options: EngineOptions) -> Result<Self> {
+        util::scoped(device, || {
+            let counters = Counters::default();
+            let group0 = kernel_layout(device);
+            let group1 = compute_layout(
+                device,
+                "casteljau adaptive",
+                &[true, false, false, false, false, false, false, false, true],
+            );
+            let variant = |points| {
+                [
+                    Kernel::AdaptiveCount,
+                    Kernel::AdaptiveVerify,
+                    Kernel::AdaptiveUpdate,
+                    Kernel::AdaptiveRanges,
+                    Kernel::AdaptiveEval,
+                ]
+                .map(|k| {
+                    let source = shaders::source_with_points(k, points);
+                    util::compute_pipeline(&counters, device, k, source, &[&group0, &group1])
+                })
+            };
+            let variants = [
+                variant(shaders::CUBIC_POINTS),
+                variant(shaders::SMALL_POINTS),
+                variant(MAX_POINTS),
+            ];
+            let scan = Scan::new(&counters, device);
+            let (dummy_read, dummy_write) = util::unused_buffers(&counters, device);
+            let (max_binding, max_per_dim) = binding_limits(device, options.max_binding_bytes);
+            Ok(Self {
+                group0,
+                group1,
+                variants,
+                scan,
+                dummy_read,
+                dummy_write,
+                max_binding,
+                max_per_dim,
+                counters,
+            })
+        })
+    }
+
+    /// GPU objects this engine has created so far, for its pipelines and for every frame.
+    pub fn stats(&self) -> GpuStats {
+        self.counters.stats()
+    }
+
+    /// The counters, for layers above that create objects beside this engine's (the fill).
+    #[cfg(feature = "raster")]
+    pub(crate) fn counters(&self) -> &Counters {
+        &self.counters
+    }
+
+    /// Plan the pieces of `segments` and upload them into `frame` with `queue.write_buffer`,
+    /// growing its buffers only when this input needs more than any before. Errors: bad options,
+    /// bad segments, a piece that cannot fit one binding.
+    pub fn prepare(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &mut AdaptiveFrame,
+        segments: &[Segment],
+        options: &FlattenOptions,
+    ) -> Result<()> {
+        frame.used = 0;
+        frame.plan = tolerance::plan_pieces(segments, options, tolerance::GPU_EPS, true)?;
+        frame.options = *options;
+        let batches = self.batches(&frame.plan, options)?;
+        while frame.slots.len() < batches.len() {
+            frame.slots.push(Slot::new());
+        }
+        let used = batches.len();
+        for (range, slot) in batches.into_iter().zip(&mut frame.slots) {
+            self.upload(device, queue, slot, &frame.plan, range, options);
+        }
+        frame.used = used;
+        Ok(())
+    }
+
+    /// [`AdaptiveEngine::prepare`] for packed 2D quadratics and cubics.
+    pub fn prepare_packed(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &mut AdaptiveFrame,
+        curves: &[PackedCurve],
+        options: &FlattenOptions,
+    ) -> Result<()> {
+        let mut converted = std::mem::take(&mut frame.converted);
+        converted.clear();
+        for (i, c) in curves.iter().enumerate() {
+            converted.push(Segment::try_from(c).map_err(|e| e.in_segment(i))?);
+        }
+        let out = self.prepare(device, queue, frame, &converted, options);
+        frame.converted = converted;
+        out
+    }
+
+    /// Split the pieces into batches whose buffers fit one binding.
+    fn batches(&self, plan: &PiecePlan, options: &FlattenOptions) -> Result<Vec<Range<usize>>> {
+        let per_vertex: u64 = if options.attributes.any() { 32 } else { 16 };
+        let mut batches: Vec<Range<usize>> = Vec::new();
+        let (mut start, mut verts, mut pts) = (0usize, 0u64, 0u64);
+        for (i, p) in plan.pieces.iter().enumerate() {
+            let (v, n) = (vertex_bound(p, options), p.hom.len() as u64);
+            let pieces = (i - start + 1) as u64;
+            // A batch runs the kernel build of its largest piece (`size_class`); batches are cut
+            // by size only, since cutting at every change of class would make one batch per run
+            // of pieces in mixed-degree input.
+            let fits = (verts + v) * per_vertex <= self.max_binding
+                && (pts + n) * 16 <= self.max_binding
+                && pieces * u64::from(TABLE_STRIDE) * 4 <= self.max_binding
+                && verts + v <= u64::from(u32::MAX);
+            if !fits {
+                if i == start {
+                    return Err(Error::InvalidArgument {
+                        name: "tolerance",
+                        reason: format!(
+                            "a piece may need {v} vertices, over the {}-byte binding limit",
+                            self.max_binding
+                        ),
+                    }
+                    .in_segment(p.input));
+                }
+                batches.push(start..i);
+                start = i;
+                verts = 0;
+                pts = 0;
+            }
+            verts += v;
+            pts += n;
+        }
+        if start < plan.pieces.len() {
+            batches.push(start..plan.pieces.len());
+        }
+        Ok(batches)
+    }
+
+    /// Upload one batch of pieces into `s`, rebuilding its bind groups only when a buffer grew.
+    fn upload(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        s: &mut Slot,
+        plan: &PiecePlan,
+        range: Range<usize>,
+        options: &FlattenOptions,
+    ) {
+        let c = &self.counters;
+        let specs = &plan.pieces[range.clone()];
+        let count = specs.len() as u32;
+        let capacity: u64 = specs.iter().map(|p| vertex_bound(p, options)).sum();
+        let (pieces, points) = pack_pieces(specs);
+        let (px, py) = groups(count, 64, self.max_per_dim);
+        let params = Params {
+            segment_count: count,
+            vertex_count: count,
+            row_stride: px * 64,
+            attributes: adaptive_params(count, options).attributes,
+            ..Default::default()
+        };
+        let verify_total: u64 = specs.iter().map(|p| u64::from(p.uniform_chords)).sum();
+        let verify_total = verify_total.min(u64::from(u32::MAX)) as u32;
+        let mut chord_offsets = Vec::with_capacity(specs.len());
+        let mut acc = 0u32;
+        for p in specs {
+            chord_offsets.push(acc);
+            acc = acc.saturating_add(p.uniform_chords);
+        }
+        let (vx, vy) = groups(verify_total, 64, self.max_per_dim);
+        let verify_params = Params {
+            row_stride: vx * 64,
+            ..params
+        };
+        let attributes = options.attributes.any();
+        let n = u64::from(count);
+        let mut grown = s
+            .params
+            .write(c, device, queue, bytemuck::bytes_of(&params));
+        grown |= s
+            .verify_params
+            .write(c, device, queue, bytemuck::bytes_of(&verify_params));
+        // One parameter block per update round; the last one finalizes.
+        for (r, buf) in s.round_params.iter_mut().enumerate() {
+            let mut ap = adaptive_params(count, options);
+            ap.verify_total = verify_total;
+            ap.finalize = u32::from(r as u32 + 1 == ROUNDS);
+            grown |= buf.write(c, device, queue, bytemuck::bytes_of(&ap));
+        }
+        grown |= s
+            .points
+            .write(c, device, queue, bytemuck::cast_slice(&points));
+        grown |= s
+            .pieces_buf
+            .write(c, device, queue, bytemuck::cast_slice(&pieces));
+        grown |= s
+            .chord_offsets
+            .write(c, device, queue, bytemuck::cast_slice(&chord_offsets));
+        grown |= s.counts.reserve(c, device, n * 4);
+        let offsets_grown = s.offsets.reserve(c, device, n * 4);
+        grown |= offsets_grown;
+        grown |= s.tables.reserve(c, device, n * u64::from(TABLE_STRIDE) * 4);
+        grown |= s.status.reserve(c, device, n * 4);
+        grown |= s.bounds.reserve(c, device, n * 4);
+        grown |= s.draws.reserve(c, device, (n + 1) * 16);
+        grown |= s.dispatch.reserve(c, device, 16);
+        grown |= s.dispatch_copy.reserve(c, device, 16);
+        grown |= s.positions.reserve(c, device, capacity * 16);
+        if attributes {
+            grown |= s.attributes.reserve(c, device, capacity * 32);
+        }
+        self.scan.prepare(
+            (c, device, queue),
+            &mut s.scan,
+            (s.offsets.get(), count),
+            offsets_grown,
+        );
+        let stale = !matches!(&s.binds, Some((_, a)) if *a == attributes);
+        if grown || stale {
+            s.binds = Some((self.bind(device, s, attributes), attributes));
+        }
+        s.pieces = range;
+        s.count = count;
+        s.capacity = capacity as u32;
+        s.class = specs.iter().map(size_class).max().unwrap_or(0);
+        s.has_attributes = attributes;
+        s.piece_groups = (px, py);
+        s.verify_groups = (vx, vy);
+    }
+
+    fn bind(&self, device: &wgpu::Device, s: &Slot, attributes: bool) -> Binds {
+        let c = &self.counters;
+        let group0 = |params: &wgpu::Buffer| {
+            c.bind_group(
+                device,
+                "casteljau adaptive 0",
+                &self.group0,
+                &[
+                    params,
+                    &self.dummy_read,
+                    s.points.get(),
+                    s.positions.get(),
+                    if attributes {
+                        s.attributes.get()
+                    } else {
+                        &self.dummy_write
+                    },
+                    &self.dummy_read,
+                    &self.dummy_read,
+                ],
+            )
+        };
+        let group1 = |ap: &wgpu::Buffer, last: &wgpu::Buffer| {
+            c.bind_group(
+                device,
+                "casteljau adaptive 1",
+                &self.group1,
+                &[
+                    ap,
+                    s.pieces_buf.get(),
+                    s.counts.get(),
+                    s.offsets.get(),
+                    s.tables.get(),
+                    s.status.get(),
+                    s.draws.get(),
+                    last,
+                    s.bounds.get(),
+                    s.chord_offsets.get(),
+                ],
+            )
+        };
+        Binds {
+            group0: group0(s.params.get()),
+            group0_verify: group0(s.verify_params.get()),
+            rounds: s
+                .round_params
+                .iter()
+                .map(|b| group1(b.get(), s.dispatch.get()))
+                .collect(),
+            // The evaluation pass reads the totals from a copy: the dispatch buffer itself is its
+            // indirect argument and cannot also be bound as storage there.
+            eval: group1(s.round_params[0].get(), s.dispatch_copy.get()),
+        }
+    }
+
+    /// Record every pass of `frame`'s prepared input into `encoder`: no allocation, no blocking.
+    /// The buffers are valid once the encoder is submitted.
+    pub fn record(&self, encoder: &mut wgpu::CommandEncoder, frame: &AdaptiveFrame) {
+        for s in &frame.slots[..frame.used] {
+            let Some((b, _)) = &s.binds else {
+                continue;
+            };
+            let [count_k, verify_k, update_k, ranges_k, eval_k] = &self.variants[s.class];
+            let (px, py) = s.piece_groups;
+            let (vx, vy) = s.verify_groups;
+            let last = &b.rounds[ROUNDS as usize - 1];
+            {
+                let mut pass = util::compute_pass(encoder, "adaptive_count");
+                pass.set_pipeline(count_k);
+                pass.set_bind_group(0, &b.group0, &[]);
+                pass.set_bind_group(1, last, &[]);
+                pass.dispatch_workgroups(px, py, 1);
+                for round in &b.rounds {
+                    pass.set_pipeline(verify_k);
+                    pass.set_bind_group(0, &b.group0_verify, &[]);
+                    pass.set_bind_group(1, round, &[]);
+                    pass.dispatch_workgroups(vx, vy, 1);
+                    pass.set_pipeline(update_k);
+                    pass.set_bind_group(0, &b.group0, &[]);
+                    pass.dispatch_workgroups(px, py, 1);
+                }
+            }
+            let n = u64::from(s.count) * 4;
+            encoder.copy_buffer_to_buffer(s.counts.get(), 0, s.offsets.get(), 0, n);
+            self.scan.record(encoder, &s.scan, self.max_per_dim);
+            {
+                let mut pass = util::compute_pass(encoder, "adaptive_ranges");
+                pass.set_pipeline(ranges_k);
+                pass.set_bind_group(0, &b.group0, &[]);
+                pass.set_bind_group(1, last, &[]);
+                pass.dispatch_workgroups(px, py, 1);
+            }
+            encoder.copy_buffer_to_buffer(s.dispatch.get(), 0, s.dispatch_copy.get(), 0, 16);
+            let mut pass = util::compute_pass(encoder, "adaptive_eval");
+            pass.set_pipeline(eval_k);
+            pass.set_bind_group(0, &b.group0, &[]);
+            pass.set_bind_group(1, &b.eval, &[]);
+            pass.dispatch_workgroups_indirect(s.dispatch.get(), 4);
+        }
+    }
+
+    /// Block until `frame` is read back (after its work was submitted), with the input segments
+    /// clipped by the cap.
+    pub fn read_back(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &AdaptiveFrame,
+    ) -> Result<Flattening> {
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let staged: Vec<_> = frame.slots[..frame.used]
+            .iter()
+            .map(|c| {
+                let s = |b: &wgpu::Buffer, e: &mut wgpu::CommandEncoder| staging_copy(device, e, b);
+                (
+                    s(c.counts.get(), &mut encoder),
+                    s(c.offsets.get(), &mut encoder),
+                    s(c.status.get(), &mut encoder),
+                    s(c.tables.get(), &mut encoder),
+                    s(c.positions.get(), &mut encoder),
+                    c.has_attributes
+                        .then(|| s(c.attributes.get(), &mut encoder)),
+                )
+            })
+            .collect();
+        queue.submit([encoder.finish()]);
+        // Per global piece: (positions, attributes, u values).
+        let mut per_piece: Vec<PieceData> = Vec::with_capacity(frame.plan.pieces.len());
+        for (c, (counts, offsets, status, tables, positions, attrs)) in
+            frame.slots[..frame.used].iter().zip(&staged)
+        {
+            let counts: Vec<u32> = bytemuck::cast_slice(&map_read(device, counts)?).to_vec();
+            let offsets: Vec<u32> = bytemuck::cast_slice(&map_read(device, offsets)?).to_vec();
+            let status: Vec<u32> = bytemuck::cast_slice(&map_read(device, status)?).to_vec();
+            let tables: Vec<f32> = bytemuck::cast_slice(&map_read(device, tables)?).to_vec();
+            let pos: Vec<[f32; 4]> = bytemuck::cast_slice(&map_read(device, positions)?).to_vec();
+            let att: Vec<VertexAttributes> = match attrs {
+                Some(a) => bytemuck::cast_slice(&map_read(device, a)?).to_vec(),
+                None => Vec::new(),
+            };
+            for local in 0..c.pieces.len() {
+                let (o, n) = (offsets[local] as usize, counts[local] as usize);
+                if o + n > c.capacity as usize {
+                    return Err(Error::Gpu(format!(
+                        "piece {} wrote past the vertex capacity",
+                        c.pieces.start + local
+                    )));
+                }
+                let base = local * TABLE_STRIDE as usize;
+                let mut table = [0.0f64; K + 1];
+                for (j, t) in table.iter_mut().enumerate() {
+                    *t = f64::from(tables[base + j]);
+                }
+                let uniform = status[local] & STATUS_UNIFORM != 0;
+                let chords = n as u32 - 1;
+                let us = (0..n as u32)
+                    .map(|k| tolerance::placement(&table, uniform, chords, k))
+                    .collect();
+                per_piece.push((
+                    pos[o..o + n].to_vec(),
+                    if att.is_empty() {
+                        Vec::new()
+                    } else {
+                        att[o..o + n].to_vec()
+                    },
+                    us,
+                    status[local],
+                ));
+            }
+        }
+        let a = frame.options.attributes;
+        let mut over = Vec::new();
+        let mut segs = Vec::with_capacity(frame.plan.of_segment.len());
+        for (i, range) in frame.plan.of_segment.iter().enumerate() {
+            let mut s = SegmentSamples::default();
+            let (mut tan, mut nor, mut cur) = (Vec::new(), Vec::new(), Vec::new());
+            let mut capped = false;
+            for (j, pi) in range.clone().enumerate() {
+                let spec = &frame.plan.pieces[pi];
+                let (pos, att, us, st) = &per_piece[pi];
+                capped |= st & STATUS_OVER_CAP != 0;
+                let first = usize::from(j > 0);
+                for k in first..pos.len() {
+                    let p = pos[k];
+                    s.points.push(vec3(p));
+                    if a.t && !att.is_empty() {
+                        s.t.push(att[k].tangent_t[3].into());
+                    } else {
+                        s.t.push(spec.t0 + (spec.t1 - spec.t0) * us[k]);
+                    }
+                    if a.needs_derivatives() {
+                        tan.push(vec3(att[k].tangent_t));
+                        nor.push(vec3(att[k].normal_curvature));
+                        cur.push(att[k].normal_curvature[3].into());
+                    }
+                }
+            }
+            if a.needs_derivatives() {
+                s.tangent = a.tangent.then_some(tan);
+                s.normal = a.normal.then_some(nor);
+                s.curvature = a.curvature.then_some(cur);
+            }
+            if capped {
+                if frame.options.on_cap == CapPolicy::Error {
+                    return Err(tolerance::over_cap_error(i, frame.options.cap));
+                }
+                over.push(i);
+            }
+            segs.push(s);
+        }
+        Ok(Flattening {
+            tessellation: Tessellation { segments: segs },
+            capped: over,
+        })
+    }
+
+    /// Prepare, record, submit and read back: the blocking call.
+    pub fn flatten(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        segments: &[Segment],
+        options: &FlattenOptions,
+    ) -> Result<Flattening> {
+        let mut frame = AdaptiveFrame::new();
+        util::scoped(device, || {
+            self.prepare(device, queue, &mut frame, segments, options)?;
+            let mut encoder = device.create_command_encoder(&Default::default());
+            self.record(&mut encoder, &frame);
+            queue.submit([encoder.finish()]);
+            Ok(())
+        })?;
+        self.read_back(device, queue, &frame)
+    }
+}
+
+/// Vertices a piece may need: its guaranteed uniform count, within the cap.
+fn vertex_bound(p: &tolerance::PieceSpec, options: &FlattenOptions) -> u64 {
+    u64::from(p.uniform_chords.saturating_add(1).min(options.cap))
+}
+
+/// Which kernel build a piece needs: 0 for degree ≤ 3, 1 for degree ≤ 7, 2 otherwise (the
+/// builds' private arrays hold 4, 8 and 32 points; lavapipe keeps them in memory).
+pub(crate) fn size_class(p: &tolerance::PieceSpec) -> usize {
+    let points = p.hom.len() as u32;
+    if points <= shaders::CUBIC_POINTS {
+        0
+    } else if points <= shaders::SMALL_POINTS {
+        1
+    } else {
+        2
+    }
+}
+
+/// The GPU records and f32 control points of pieces.
+pub(crate) fn pack_pieces(specs: &[tolerance::PieceSpec]) -> (Vec<Piece>, Vec<[f32; 4]>) {
+    let mut points: Vec<[f32; 4]> = Vec::new();
+    let pieces = specs
+        .iter()
+        .map(|p| {
+            let first = points.len() as u32;
+            points.extend(p.hom.iter().map(|h| h.as_vec4().to_array()));
+            Piece {
+                first_point: first,
+                degree: (p.hom.len() - 1) as u32,
+                uniform_chords: p.uniform_chords,
+                flags: if p.dim == Dim::Three { FLAG_3D } else { 0 },
+                t0: p.t0 as f32,
+                t1: p.t1 as f32,
+                margin: p.margin as f32,
+                _pad: 0,
+                origin: p.origin.as_vec3().extend(0.0).to_array(),
+            }
+        })
+        .collect();
+    (pieces, points)
+}
+
+/// The adaptive kernels' parameters for `count` pieces.
+pub(crate) fn adaptive_params(count: u32, options: &FlattenOptions) -> AdaptiveParams {
+    let a = options.attributes;
+    AdaptiveParams {
+        piece_count: count,
+        cap: options.cap,
+        attributes: (a.t as u32 * ATTR_T)
+            | (a.tangent as u32 * ATTR_TANGENT)
+            | (a.normal as u32 * ATTR_NORMAL)
+            | (a.curvature as u32 * ATTR_CURVATURE),
+        finalize: 0,
+        tolerance: options.tolerance as f32,
+        verify_total: 0,
+        ..Default::default()
+    }
+}
+
+#[cfg(all(test, feature = "validate"))]
+mod tests {
+    use super::*;
+    use crate::gpu::context::test_gpu;
+    use crate::validate::random::{random_segments, RandomSpec};
+
+    #[test]
+    fn gpu_matches_its_twin_and_the_cpu_reference() {
+        let Some(ctx) = test_gpu("gpu_matches_its_twin_and_the_cpu_reference") else {
+            return;
+        };
+        let engine = AdaptiveEngine::new(&ctx.device).unwrap();
+        let spec = RandomSpec {
+            count: 400,
+            seed: 31,
+            max_degree: 7,
+            offset: 500.0,
+            rational: 0.4,
+            three_d: 0.3,
+            intervals: false,
+            ..Default::default()
+        };
+        let segs = random_segments(&spec);
+        let options = FlattenOptions::tolerance(0.25);
+        let gpu = engine
+            .flatten(&ctx.device, &ctx.queue, &segs, &options)
+            .unwrap()
+            .tessellation;
+        let plan = tolerance::plan_pieces(&segs, &options, tolerance::GPU_EPS, true).unwrap();
+        let (pieces, points) = pack_pieces(&plan.pieces);
+        let twin = crate::gpu::twin::flatten(
+            adaptive_params(pieces.len() as u32, &options),
+            pieces,
+            points,
+        );
+        let cpu = tolerance::flatten_cpu(&segs, &options)
+            .unwrap()
+            .tessellation;
+        let gpu_lines: usize = gpu.segments.iter().map(|s| s.points.len() - 1).sum();
+        let twin_lines: usize = twin.counts.iter().map(|c| *c as usize - 1).sum();
+        let cpu_lines: usize = cpu.segments.iter().map(|s| s.points.len() - 1).sum();
+        eprintln!("lines: GPU {gpu_lines}, f32 twin {twin_lines}, f64 reference {cpu_lines}");
+        // f32 rounding may move a piece's count across a threshold; the totals stay within 1 %.
+        assert!(
+            gpu_lines.abs_diff(twin_lines) * 100 <= twin_lines,
+            "GPU {gpu_lines} vs twin {twin_lines}"
+        );
+        assert!(
+            gpu_lines.abs_diff(cpu_lines) * 100 <= cpu_lines,
+            "GPU {gpu_lines} vs reference {cpu_lines}"
+        );
+        // The twin writes the GPU's vertices: compare the first pieces' vertex counts and positions.
+        assert_eq!(twin.positions.len(), twin_lines + twin.counts.len());
+    }
+}

@@ -1,0 +1,548 @@
+//! Uniform sampling on the GPU: pipelines built once per device ([`Engine`]), buffers owned by the
+//! caller's [`UniformFrame`] and reused from frame to frame, upload ([`Engine::prepare`]) apart
+//! from recording ([`Engine::record`]), and per-segment indirect draw arguments so a renderer
+//! draws a whole chunk with one `multi_draw_indirect`.
+
+use super::batch::{dispatch_size, plan_into, Batch, BatchItem};
+use super::layout::{DrawArgs, Params, VertexAttributes, MAX_POINTS};
+use super::packed::PackedCurve;
+use super::resources::{Counters, GpuStats, GrowBuffer};
+use super::util::{self, binding_limits, kernel_layout, map_read, staging_copy};
+use super::{shaders, EngineOptions, Kernel};
+use crate::cpu::bernstein::stirling_table;
+use crate::cpu::segment::Segment;
+use crate::error::Result;
+use crate::eval::{Request, SegmentSamples, Tessellation};
+use glam::DVec3;
+use std::ops::Range;
+
+/// Compute pipelines of uniform sampling on one device (every method of [`crate::Method`]).
+pub struct Engine {
+    layout: wgpu::BindGroupLayout,
+    pipelines: Vec<(Kernel, wgpu::ComputePipeline)>,
+    /// de Casteljau for batches of degree ≤ 3 ([`shaders::CUBIC_POINTS`]).
+    cubic: wgpu::ComputePipeline,
+    /// The cubic builds writing [`shaders::CUBIC_BLOCKS`] vertices per invocation.
+    cubic_blocks: Vec<(u32, wgpu::ComputePipeline)>,
+    stirling: wgpu::Buffer,
+    dummy_read: wgpu::Buffer,
+    dummy_write: wgpu::Buffer,
+    max_binding: u64,
+    max_per_dim: u32,
+    counters: Counters,
+}
+
+/// Which build of a kernel a chunk runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Build {
+    /// The general build of the kernel.
+    General(Kernel),
+    /// de Casteljau for degree ≤ 3.
+    Cubic,
+    /// de Casteljau for degree ≤ 3, this many vertices per invocation.
+    CubicBlock(u32),
+}
+
+/// GPU buffers of one chunk, kept across frames.
+struct Slot {
+    params: GrowBuffer,
+    records: GrowBuffer,
+    points: GrowBuffer,
+    explicit: GrowBuffer,
+    positions: GrowBuffer,
+    attributes: GrowBuffer,
+    draws: GrowBuffer,
+    /// The bind group and what it was built with (attributes bound, explicit u bound).
+    bind: Option<(wgpu::BindGroup, bool, bool)>,
+    segments: Range<usize>,
+    vertex_count: u32,
+    build: Build,
+    groups: (u32, u32),
+    has_attributes: bool,
+    ranges: Vec<(u32, u32)>,
+    draw_args: Vec<DrawArgs>,
+}
+
+impl Slot {
+    fn new() -> Self {
+        use wgpu::BufferUsages as U;
+        let out = U::VERTEX | U::STORAGE | U::COPY_SRC;
+        Self {
+            params: GrowBuffer::new("casteljau params", U::UNIFORM),
+            records: GrowBuffer::new("casteljau segments", U::STORAGE),
+            points: GrowBuffer::new("casteljau points", U::STORAGE),
+            explicit: GrowBuffer::new("casteljau explicit u", U::STORAGE),
+            positions: GrowBuffer::new("casteljau positions", out),
+            attributes: GrowBuffer::new("casteljau attributes", out),
+            draws: GrowBuffer::new("casteljau draws", U::INDIRECT | U::STORAGE | U::COPY_SRC),
+            bind: None,
+            segments: 0..0,
+            vertex_count: 0,
+            build: Build::General(Kernel::DeCasteljau),
+            groups: (1, 1),
+            has_attributes: false,
+            ranges: Vec::new(),
+            draw_args: Vec::new(),
+        }
+    }
+}
+
+/// The caller-owned GPU buffers of uniform sampling: grow-only, refilled by
+/// [`Engine::prepare`] each frame, drawn from after [`Engine::record`] has been submitted. A
+/// frame no larger than an earlier one creates no GPU object.
+#[derive(Default)]
+pub struct UniformFrame {
+    slots: Vec<Slot>,
+    used: usize,
+    batches: Vec<Batch>,
+}
+
+impl UniformFrame {
+    /// An empty frame; buffers are created by the first [`Engine::prepare`].
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The chunks of the last prepared input, in input order.
+    pub fn chunks(&self) -> impl ExactSizeIterator<Item = GpuChunk<'_>> + '_ {
+        self.slots[..self.used].iter().map(|s| GpuChunk {
+            segments: s.segments.clone(),
+            positions: s.positions.get(),
+            attributes: s.has_attributes.then(|| s.attributes.get()),
+            draws: s.draws.get(),
+            vertex_count: s.vertex_count,
+            ranges: &s.ranges,
+        })
+    }
+
+    /// Vertices of the last prepared input.
+    pub fn vertex_count(&self) -> u64 {
+        self.slots[..self.used]
+            .iter()
+            .map(|s| u64::from(s.vertex_count))
+            .sum()
+    }
+}
+
+/// One chunk of output, resident on the GPU once the recorded work is submitted.
+#[derive(Clone, Debug)]
+pub struct GpuChunk<'a> {
+    /// Which input segments it holds.
+    pub segments: Range<usize>,
+    /// Positions, `vec4<f32>` (x, y, z, 1) per vertex; usage `VERTEX | STORAGE | COPY_SRC`.
+    pub positions: &'a wgpu::Buffer,
+    /// Attributes ([`VertexAttributes`], 32 bytes per vertex) when requested.
+    pub attributes: Option<&'a wgpu::Buffer>,
+    /// One `DrawIndirectArgs` per segment of the chunk (its line strip): draw the chunk with
+    /// `multi_draw_indirect(draws, 0, ranges.len())`. Usage `INDIRECT | STORAGE`.
+    pub draws: &'a wgpu::Buffer,
+    /// Vertices in this chunk.
+    pub vertex_count: u32,
+    /// Per segment of the chunk: first vertex and count (the same as `draws`).
+    pub ranges: &'a [(u32, u32)],
+}
+
+/// Raw per-vertex output of one chunk, read back.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ChunkData {
+    /// Positions per vertex.
+    pub positions: Vec<[f32; 4]>,
+    /// Attributes per vertex (empty when not requested).
+    pub attributes: Vec<VertexAttributes>,
+}
+
+impl Engine {
+    /// Build the pipelines on `device` with default options.
+    pub fn new(device: &wgpu::Device) -> Result<Self> {
+        Self::with_options(device, EngineOptions::default())
+    }
+
+    /// Build the pipelines on `device` (blocks for the validation result).
+    pub fn with_options(device: &wgpu::Device, options: EngineOptions) -> Result<Self> {
+        util::scoped(device, || {
+            let counters = Counters::default();
+            let layout = kernel_layout(device);
+            let build =
+                |k, source| util::compute_pipeline(&counters, device, k, source, &[&layout]);
+            let pipelines = Kernel::UNIFORM
+                .iter()
+                .map(|&k| (k, build(k, shaders::source(k))))
+                .collect();
+            let cubic = build(
+                Kernel::DeCasteljau,
+                shaders::source_with_points(Kernel::DeCasteljau, shaders::CUBIC_POINTS),
+            );
+            let cubic_blocks = shaders::CUBIC_BLOCKS
+                .iter()
+                .map(|&b| {
+                    (
+                        b,
+                        build(Kernel::DeCasteljau, shaders::cubic_block_source(b)),
+                    )
+                })
+                .collect();
+            let table = stirling_table();
+            let flat: Vec<f32> = (0..MAX_POINTS as usize)
+                .flat_map(|m| (0..MAX_POINTS as usize).map(move |k| table[m][k] as f32))
+                .collect();
+            let stirling = counters.buffer_init(
+                device,
+                "casteljau stirling",
+                bytemuck::cast_slice(&flat),
+                wgpu::BufferUsages::STORAGE,
+            );
+            let (dummy_read, dummy_write) = util::unused_buffers(&counters, device);
+            let (max_binding, max_per_dim) = binding_limits(device, options.max_binding_bytes);
+            Ok(Self {
+                layout,
+                pipelines,
+                cubic,
+                cubic_blocks,
+                stirling,
+                dummy_read,
+                dummy_write,
+                max_binding,
+                max_per_dim,
+                counters,
+            })
+        })
+    }
+
+    /// GPU objects this engine has created so far, for its pipelines and for every frame.
+    pub fn stats(&self) -> GpuStats {
+        self.counters.stats()
+    }
+
+    /// The largest storage binding this engine fills.
+    pub fn max_binding_bytes(&self) -> u64 {
+        self.max_binding
+    }
+
+    fn pipeline(&self, build: Build) -> &wgpu::ComputePipeline {
+        match build {
+            Build::Cubic => &self.cubic,
+            Build::CubicBlock(size) => {
+                &self
+                    .cubic_blocks
+                    .iter()
+                    .find(|(s, _)| *s == size)
+                    .expect("block sizes come from cubic_blocks")
+                    .1
+            }
+            Build::General(kernel) => {
+                &self
+                    .pipelines
+                    .iter()
+                    .find(|(k, _)| *k == kernel)
+                    .expect("every uniform kernel is built")
+                    .1
+            }
+        }
+    }
+
+    /// Check `segments` against `request`, pack them and upload them into `frame` with
+    /// `queue.write_buffer`, growing its buffers only when this input is larger than any before.
+    /// Nothing runs until [`Engine::record`]'s encoder is submitted.
+    pub fn prepare(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &mut UniformFrame,
+        segments: &[Segment],
+        request: &Request,
+    ) -> Result<()> {
+        self.prepare_items(device, queue, frame, segments, request)
+    }
+
+    /// [`Engine::prepare`] for packed 2D quadratics and cubics (no per-curve allocation).
+    pub fn prepare_packed(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &mut UniformFrame,
+        curves: &[PackedCurve],
+        request: &Request,
+    ) -> Result<()> {
+        self.prepare_items(device, queue, frame, curves, request)
+    }
+
+    /// Prepare the trivial write kernel over `vertex_count` vertices (the bandwidth reference of
+    /// `casteljau bench`).
+    pub fn prepare_fill(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &mut UniformFrame,
+        vertex_count: u32,
+    ) {
+        frame.batches.truncate(1);
+        if frame.batches.is_empty() {
+            frame.batches.push(Batch::default());
+        }
+        let b = &mut frame.batches[0];
+        *b = Batch {
+            segments: 0..1,
+            params: Params {
+                vertex_count,
+                segment_count: 1,
+                chunk: 1,
+                ..Default::default()
+            },
+            records: vec![super::layout::SegmentRecord {
+                out_count: vertex_count,
+                ..Default::default()
+            }],
+            points: vec![[0.0; 4]],
+            explicit_u: Vec::new(),
+        };
+        self.upload(device, queue, frame, Kernel::Fill, 1);
+    }
+
+    fn prepare_items<T: BatchItem>(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &mut UniformFrame,
+        items: &[T],
+        request: &Request,
+    ) -> Result<()> {
+        frame.used = 0;
+        let used = plan_into(items, request, self.max_binding, &mut frame.batches)?;
+        self.upload(
+            device,
+            queue,
+            frame,
+            Kernel::for_method(request.method),
+            used,
+        );
+        Ok(())
+    }
+
+    /// Upload the first `used` batches of `frame` into its slots.
+    fn upload(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &mut UniformFrame,
+        kernel: Kernel,
+        used: usize,
+    ) {
+        while frame.slots.len() < used {
+            frame.slots.push(Slot::new());
+        }
+        let c = &self.counters;
+        for (b, s) in frame.batches[..used].iter().zip(&mut frame.slots) {
+            let vertex_count = b.params.vertex_count;
+            // The de Casteljau variants: cubic block, cubic, general.
+            let cubic = kernel == Kernel::DeCasteljau
+                && b.records.iter().all(|r| r.degree < shaders::CUBIC_POINTS);
+            let block = shaders::CUBIC_BLOCKS.iter().copied().find(|size| {
+                cubic
+                    && b.explicit_u.is_empty()
+                    && b.params.equal_count != 0
+                    && b.params.equal_count % size == 0
+            });
+            let (build, invocations) = match (block, cubic) {
+                (Some(size), _) => (Build::CubicBlock(size), vertex_count / size),
+                (None, true) => (Build::Cubic, vertex_count),
+                _ => (Build::General(kernel), vertex_count),
+            };
+            let (gx, gy, row_stride) = dispatch_size(invocations, self.max_per_dim);
+            let params = Params {
+                row_stride,
+                ..b.params
+            };
+            let attributes = b.params.attributes != 0;
+            let explicit = !b.explicit_u.is_empty();
+            s.draw_args.clear();
+            s.ranges.clear();
+            for r in &b.records {
+                s.ranges.push((r.out_offset, r.out_count));
+                s.draw_args.push(DrawArgs {
+                    vertex_count: r.out_count,
+                    instance_count: 1,
+                    first_vertex: r.out_offset,
+                    first_instance: 0,
+                });
+            }
+            let mut grown = s
+                .params
+                .write(c, device, queue, bytemuck::bytes_of(&params));
+            grown |= s
+                .records
+                .write(c, device, queue, bytemuck::cast_slice(&b.records));
+            grown |= s
+                .points
+                .write(c, device, queue, bytemuck::cast_slice(&b.points));
+            if explicit {
+                grown |= s
+                    .explicit
+                    .write(c, device, queue, bytemuck::cast_slice(&b.explicit_u));
+            }
+            grown |= s.positions.reserve(c, device, u64::from(vertex_count) * 16);
+            if attributes {
+                grown |= s
+                    .attributes
+                    .reserve(c, device, u64::from(vertex_count) * 32);
+            }
+            s.draws
+                .write(c, device, queue, bytemuck::cast_slice(&s.draw_args));
+            let stale = !matches!(&s.bind, Some((_, a, e)) if *a == attributes && *e == explicit);
+            if grown || stale {
+                let group = c.bind_group(
+                    device,
+                    "casteljau",
+                    &self.layout,
+                    &[
+                        s.params.get(),
+                        s.records.get(),
+                        s.points.get(),
+                        s.positions.get(),
+                        if attributes {
+                            s.attributes.get()
+                        } else {
+                            &self.dummy_write
+                        },
+                        if explicit {
+                            s.explicit.get()
+                        } else {
+                            &self.dummy_read
+                        },
+                        &self.stirling,
+                    ],
+                );
+                s.bind = Some((group, attributes, explicit));
+            }
+            s.segments = b.segments.clone();
+            s.vertex_count = vertex_count;
+            s.build = build;
+            s.groups = (gx, gy);
+            s.has_attributes = attributes;
+        }
+        frame.used = used;
+    }
+
+    /// Record the evaluation of `frame`'s prepared input into `encoder`: one compute pass per
+    /// chunk, no allocation, no blocking. The output is valid once the encoder is submitted.
+    pub fn record(&self, encoder: &mut wgpu::CommandEncoder, frame: &UniformFrame) {
+        for s in &frame.slots[..frame.used] {
+            let Some((bind, _, _)) = &s.bind else {
+                continue;
+            };
+            let mut pass = util::compute_pass(encoder, "casteljau uniform");
+            pass.set_pipeline(self.pipeline(s.build));
+            pass.set_bind_group(0, bind, &[]);
+            pass.dispatch_workgroups(s.groups.0, s.groups.1, 1);
+        }
+    }
+
+    /// Block until the chunks of `frame` are read back (after its work was submitted).
+    pub fn read_back(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &UniformFrame,
+    ) -> Result<Vec<ChunkData>> {
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let staging: Vec<_> = frame
+            .chunks()
+            .map(|c| {
+                let p = staging_copy(device, &mut encoder, c.positions);
+                let a = c.attributes.map(|b| staging_copy(device, &mut encoder, b));
+                (p, a, c.vertex_count as usize)
+            })
+            .collect();
+        queue.submit([encoder.finish()]);
+        staging
+            .iter()
+            .map(|(p, a, n)| {
+                let pb = map_read(device, p)?;
+                let positions: Vec<[f32; 4]> = bytemuck::cast_slice(&pb[..n * 16]).to_vec();
+                let attributes = match a {
+                    Some(a) => bytemuck::cast_slice(&map_read(device, a)?[..n * 32]).to_vec(),
+                    None => Vec::new(),
+                };
+                Ok(ChunkData {
+                    positions,
+                    attributes,
+                })
+            })
+            .collect()
+    }
+
+    /// Read `frame` back as per-segment samples of `segments` (those it was prepared with).
+    pub fn read_tessellation(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &UniformFrame,
+        segments: &[Segment],
+        request: &Request,
+    ) -> Result<Tessellation> {
+        let data = self.read_back(device, queue, frame)?;
+        Ok(assemble(segments, request, frame, &data))
+    }
+
+    /// Prepare, record, submit and read back: the blocking call for offline users.
+    pub fn evaluate(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        segments: &[Segment],
+        request: &Request,
+    ) -> Result<Tessellation> {
+        let mut frame = UniformFrame::new();
+        util::scoped(device, || {
+            self.prepare(device, queue, &mut frame, segments, request)?;
+            let mut encoder = device.create_command_encoder(&Default::default());
+            self.record(&mut encoder, &frame);
+            queue.submit([encoder.finish()]);
+            Ok(())
+        })?;
+        self.read_tessellation(device, queue, &frame, segments, request)
+    }
+}
+
+/// Turn read-back chunks into per-segment samples (t values from the request, in f64).
+fn assemble(
+    segments: &[Segment],
+    request: &Request,
+    frame: &UniformFrame,
+    data: &[ChunkData],
+) -> Tessellation {
+    let a = request.attributes;
+    let mut result = Vec::with_capacity(segments.len());
+    for (chunk, d) in frame.chunks().zip(data) {
+        for (local, i) in chunk.segments.clone().enumerate() {
+            let (first, count) = chunk.ranges[local];
+            let range = first as usize..(first + count) as usize;
+            let mut s = SegmentSamples {
+                t: request.params_of(i, &segments[i]),
+                points: d.positions[range.clone()]
+                    .iter()
+                    .map(|p| vec3(*p))
+                    .collect(),
+                ..Default::default()
+            };
+            if a.needs_derivatives() {
+                let attrs = &d.attributes[range];
+                s.tangent = a
+                    .tangent
+                    .then(|| attrs.iter().map(|a| vec3(a.tangent_t)).collect());
+                s.normal = a
+                    .normal
+                    .then(|| attrs.iter().map(|a| vec3(a.normal_curvature)).collect());
+                s.curvature = a
+                    .curvature
+                    .then(|| attrs.iter().map(|a| a.normal_curvature[3].into()).collect());
+            }
+            result.push(s);
+        }
+    }
+    Tessellation { segments: result }
+}
+
+/// xyz of a GPU `vec4<f32>` in f64.
+pub(crate) fn vec3(p: [f32; 4]) -> DVec3 {
+    DVec3::new(p[0].into(), p[1].into(), p[2].into())
+}

@@ -1,0 +1,263 @@
+//! Filled, anti-aliased rasterization of a [`Drawing`]: adaptive tessellation to a tolerance in
+//! pixels, then per-sample winding numbers. On the GPU, the tessellation stays in its vertex
+//! buffer and a stencil-then-cover render pass with MSAA fills it (`shaders/fill_paths.wgsl`);
+//! on the CPU, the f64 reference tessellates and a scanline pass evaluates the same winding rule
+//! at the same sample positions (`raster_cpu`). Both composite premultiplied colour "over" in
+//! the order of the paths, and the result is read back once.
+//!
+//! Samples per pixel K ∈ {1, 4, 16, 64}: the standard 4× MSAA pattern (or the pixel centre for
+//! K = 1) repeated on a √(K/4) × √(K/4) grid of sub-pixels (the GPU renders at that multiple of
+//! the size and averages).
+
+mod cpu;
+pub(crate) mod fill;
+mod font;
+pub(crate) mod lines;
+mod outline;
+mod svg;
+
+pub use cpu::raster_cpu;
+pub use fill::PathRenderer;
+pub use font::{check_font, text_drawing};
+pub use lines::{fit_transform, LineRenderer};
+pub use outline::{Drawing, FillPath, FillRule};
+pub use svg::parse_svg;
+
+use crate::error::{Error, Result};
+use crate::gpu::GpuContext;
+use crate::tolerance::{CapPolicy, FlattenOptions};
+use glam::DVec2;
+
+/// Largest width or height accepted.
+pub const MAX_SIDE: u32 = 16_384;
+/// Largest pixel count accepted (checked before any allocation).
+pub const MAX_PIXELS: u64 = 1 << 26;
+
+/// How to rasterize.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub struct RasterOptions {
+    /// Output width in pixels.
+    pub width: u32,
+    /// Output height in pixels.
+    pub height: u32,
+    /// Tessellation tolerance in pixels.
+    pub tolerance: f64,
+    /// Samples per pixel: 1, 4, 16 or 64.
+    pub samples_per_pixel: u32,
+    /// Background, straight RGBA8.
+    pub background: [u8; 4],
+}
+
+impl Default for RasterOptions {
+    fn default() -> Self {
+        RasterOptions {
+            width: 256,
+            height: 256,
+            tolerance: 0.1,
+            samples_per_pixel: 16,
+            background: [255; 4],
+        }
+    }
+}
+
+impl RasterOptions {
+    /// Check sizes and settings (before anything is allocated).
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name, reason: String| Err(Error::InvalidArgument { name, reason });
+        let (w, h) = (self.width, self.height);
+        if w == 0
+            || h == 0
+            || w > MAX_SIDE
+            || h > MAX_SIDE
+            || u64::from(w) * u64::from(h) > MAX_PIXELS
+        {
+            return bad(
+                "size",
+                format!("{w} × {h} pixels: need 1 to {MAX_SIDE} per side and at most {MAX_PIXELS} pixels"),
+            );
+        }
+        if !matches!(self.samples_per_pixel, 1 | 4 | 16 | 64) {
+            return bad(
+                "samples-per-pixel",
+                format!("need 1, 4, 16 or 64, got {}", self.samples_per_pixel),
+            );
+        }
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return bad(
+                "tolerance",
+                format!("need a finite tolerance > 0 pixels, got {}", self.tolerance),
+            );
+        }
+        Ok(())
+    }
+
+    /// (MSAA samples, sub-pixel grid side) for the samples per pixel.
+    pub fn sampling(&self) -> (u32, u32) {
+        match self.samples_per_pixel {
+            1 => (1, 1),
+            4 => (4, 1),
+            16 => (4, 2),
+            _ => (4, 4),
+        }
+    }
+}
+
+/// The standard 4× MSAA sample positions within a pixel (Vulkan, D3D).
+pub const MSAA4: [[f64; 2]; 4] = [
+    [0.375, 0.125],
+    [0.875, 0.375],
+    [0.125, 0.625],
+    [0.625, 0.875],
+];
+
+/// Sample offsets within a pixel for `options`.
+pub fn sample_offsets(options: &RasterOptions) -> Vec<DVec2> {
+    let (msaa, ss) = options.sampling();
+    let base: Vec<[f64; 2]> = if msaa == 1 {
+        vec![[0.5, 0.5]]
+    } else {
+        MSAA4.to_vec()
+    };
+    let mut out = Vec::new();
+    for j in 0..ss {
+        for i in 0..ss {
+            for b in &base {
+                out.push(DVec2::new(
+                    (f64::from(i) + b[0]) / f64::from(ss),
+                    (f64::from(j) + b[1]) / f64::from(ss),
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// Map a drawing onto `width` × `height` pixels (scaling its canvas).
+pub fn fit(drawing: &Drawing, width: u32, height: u32) -> Result<Drawing> {
+    let (w, h) = (f64::from(width), f64::from(height));
+    let m = glam::DAffine2::from_scale(DVec2::new(w / drawing.width, h / drawing.height));
+    drawing.transformed(m, w, h)
+}
+
+fn flatten_options(options: &RasterOptions) -> FlattenOptions {
+    FlattenOptions::tolerance(options.tolerance).on_cap(CapPolicy::Warn)
+}
+
+fn premultiplied(c: [f64; 4]) -> [f32; 4] {
+    let a = c[3].clamp(0.0, 1.0);
+    [
+        (c[0] * a) as f32,
+        (c[1] * a) as f32,
+        (c[2] * a) as f32,
+        a as f32,
+    ]
+}
+
+fn background(options: &RasterOptions) -> [f32; 4] {
+    let b = options.background.map(|v| f64::from(v) / 255.0);
+    premultiplied(b)
+}
+
+/// Premultiplied f32 pixels → straight RGBA8.
+fn to_image(width: u32, height: u32, px: &[[f32; 4]]) -> image::RgbaImage {
+    let mut img = image::RgbaImage::new(width, height);
+    for (p, c) in img.pixels_mut().zip(px) {
+        let a = c[3].clamp(0.0, 1.0);
+        let un = |v: f32| {
+            if a > 0.0 {
+                (v / a).clamp(0.0, 1.0)
+            } else {
+                0.0
+            }
+        };
+        let q = |v: f32| (v * 255.0 + 0.5) as u8;
+        p.0 = [q(un(c[0])), q(un(c[1])), q(un(c[2])), q(a)];
+    }
+    img
+}
+
+/// Mean absolute difference of two images in 8-bit gray (luma of the colours composited on
+/// white), in units of 1/255; `None` when the sizes differ.
+pub fn mean_gray_difference(a: &image::RgbaImage, b: &image::RgbaImage) -> Option<f64> {
+    if a.dimensions() != b.dimensions() {
+        return None;
+    }
+    let gray = |p: &image::Rgba<u8>| {
+        let alpha = f64::from(p.0[3]) / 255.0;
+        let on_white = |c: u8| f64::from(c) * alpha + 255.0 * (1.0 - alpha);
+        0.299 * on_white(p.0[0]) + 0.587 * on_white(p.0[1]) + 0.114 * on_white(p.0[2])
+    };
+    let total: f64 = a
+        .pixels()
+        .zip(b.pixels())
+        .map(|(p, q)| (gray(p) - gray(q)).abs())
+        .sum();
+    Some(total / (f64::from(a.width()) * f64::from(a.height())).max(1.0))
+}
+
+/// The output size for a canvas of `w` × `h` units: both of `width`/`height`, one of them
+/// (keeping the aspect ratio), `scale` × the canvas, or the canvas rounded up. Checked against
+/// [`MAX_SIDE`] and [`MAX_PIXELS`] before anything is allocated.
+pub fn output_size(
+    w: f64,
+    h: f64,
+    width: Option<u32>,
+    height: Option<u32>,
+    scale: Option<f64>,
+) -> Result<(u32, u32)> {
+    if let Some(s) = scale {
+        if !(s.is_finite() && s > 0.0) {
+            return Err(Error::InvalidArgument {
+                name: "scale",
+                reason: format!("need a finite scale > 0, got {s}"),
+            });
+        }
+    }
+    let (fw, fh) = match (width, height, scale) {
+        (Some(a), Some(b), _) => (f64::from(a), f64::from(b)),
+        (Some(a), None, _) => (f64::from(a), (f64::from(a) * h / w).round()),
+        (None, Some(b), _) => ((f64::from(b) * w / h).round(), f64::from(b)),
+        (None, None, Some(s)) => ((w * s).ceil(), (h * s).ceil()),
+        (None, None, None) => (w.ceil(), h.ceil()),
+    };
+    let side = f64::from(MAX_SIDE);
+    if !(fw >= 1.0 && fh >= 1.0 && fw <= side && fh <= side && fw * fh <= MAX_PIXELS as f64) {
+        return Err(Error::InvalidArgument {
+            name: "size",
+            reason: format!(
+                "{fw} × {fh} pixels: need 1 to {MAX_SIDE} per side and at most {MAX_PIXELS} pixels"
+            ),
+        });
+    }
+    Ok((fw as u32, fh as u32))
+}
+
+/// Parse a background colour (any SVG colour: `white`, `#rrggbb`, `rgba(…)`, `transparent`).
+pub fn parse_color(text: &str) -> Result<[u8; 4]> {
+    if text.trim().eq_ignore_ascii_case("transparent") {
+        return Ok([0; 4]);
+    }
+    text.parse::<svgtypes::Color>()
+        .map(|c| [c.red, c.green, c.blue, c.alpha])
+        .map_err(|e| Error::InvalidArgument {
+            name: "background",
+            reason: format!("{text:?}: {e}"),
+        })
+}
+
+/// Rasterize `drawing` (in its own units) at `options`' size on the GPU of `ctx`, or on the CPU
+/// when `ctx` is `None`. Builds the fill pipelines on each call; to render several drawings, keep
+/// one [`PathRenderer`] and call [`PathRenderer::render`] with [`fit`] drawings.
+pub fn rasterize(
+    ctx: Option<&GpuContext>,
+    drawing: &Drawing,
+    options: &RasterOptions,
+) -> Result<image::RgbaImage> {
+    options.validate()?;
+    let fitted = fit(drawing, options.width, options.height)?;
+    match ctx {
+        Some(ctx) => PathRenderer::new(&ctx.device)?.render(ctx, &fitted, options),
+        None => raster_cpu(&fitted, options),
+    }
+}

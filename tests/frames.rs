@@ -1,0 +1,193 @@
+//! Renderer-style use: GPU resources reused across frames. A warm frame (no larger than an
+//! earlier one) creates no buffer, bind group or pipeline, counted by the engines' own
+//! statistics, and the reused buffers give the same vertices as a fresh blocking call.
+
+mod common;
+
+use casteljau::gpu::{AdaptiveEngine, AdaptiveFrame, Engine, PackedCurve, UniformFrame};
+use casteljau::tolerance::FlattenOptions;
+use casteljau::{BezierCurve, Request, Segment};
+use glam::DVec2;
+
+/// `count` cubics in a grid, bent by `phase` (frames repeat every 4 phases).
+fn animated(count: usize, phase: usize) -> Vec<PackedCurve> {
+    let a = (phase % 4) as f32 * 0.7;
+    (0..count)
+        .map(|i| {
+            let (x, y) = ((i % 100) as f32 * 12.0, (i / 100) as f32 * 12.0);
+            let bend = 6.0 * (a + i as f32 * 0.01).sin();
+            PackedCurve::cubic(
+                [x, y],
+                [x + 3.0, y + bend],
+                [x + 7.0, y - bend],
+                [x + 10.0, y + 1.0],
+            )
+        })
+        .collect()
+}
+
+fn segments(curves: &[PackedCurve]) -> Vec<Segment> {
+    curves
+        .iter()
+        .map(|c| {
+            let p: Vec<DVec2> = c
+                .points
+                .iter()
+                .map(|p| DVec2::new(p[0].into(), p[1].into()))
+                .collect();
+            BezierCurve::new_2d(&p).unwrap().into()
+        })
+        .collect()
+}
+
+fn submit(
+    ctx: &casteljau::gpu::GpuContext,
+    record: impl FnOnce(&mut casteljau::wgpu::CommandEncoder),
+) {
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    record(&mut encoder);
+    ctx.queue.submit([encoder.finish()]);
+}
+
+#[test]
+fn warm_uniform_frames_create_no_gpu_objects() {
+    let Some(ctx) = common::gpu("warm_uniform_frames_create_no_gpu_objects") else {
+        return;
+    };
+    let (device, queue) = (&ctx.device, &ctx.queue);
+    let engine = Engine::new(device).unwrap();
+    let built = engine.stats();
+    assert!(built.pipelines > 0 && built.buffers > 0);
+    let request = Request::uniform(32);
+    let mut frame = UniformFrame::new();
+    for phase in 0..2 {
+        let curves = animated(2_000, phase);
+        engine
+            .prepare_packed(device, queue, &mut frame, &curves, &request)
+            .unwrap();
+        submit(&ctx, |e| engine.record(e, &frame));
+    }
+    let cold = engine.stats() - built;
+    assert!(
+        cold.buffers > 0 && cold.bind_groups > 0,
+        "the first frame allocates: {cold:?}"
+    );
+    let warm = engine.stats();
+    for phase in 2..12 {
+        // Packed and general input, and a smaller frame, all reuse the same buffers.
+        let curves = animated(if phase == 7 { 500 } else { 2_000 }, phase);
+        if phase % 2 == 0 {
+            engine
+                .prepare_packed(device, queue, &mut frame, &curves, &request)
+                .unwrap();
+        } else {
+            engine
+                .prepare(device, queue, &mut frame, &segments(&curves), &request)
+                .unwrap();
+        }
+        submit(&ctx, |e| engine.record(e, &frame));
+    }
+    let created = engine.stats() - warm;
+    assert_eq!(
+        created.total(),
+        0,
+        "warm frames created GPU objects: {created:?}"
+    );
+    // The reused buffers hold this frame's vertices: the same as a fresh blocking evaluation.
+    let curves = animated(2_000, 5);
+    let segs = segments(&curves);
+    engine
+        .prepare_packed(device, queue, &mut frame, &curves, &request)
+        .unwrap();
+    submit(&ctx, |e| engine.record(e, &frame));
+    let reused = engine
+        .read_tessellation(device, queue, &frame, &segs, &request)
+        .unwrap();
+    let fresh = engine.evaluate(device, queue, &segs, &request).unwrap();
+    assert_eq!(reused, fresh);
+    // One indirect draw per segment, matching the ranges.
+    let chunk = frame.chunks().next().unwrap();
+    assert_eq!(chunk.ranges.len(), 2_000);
+    assert_eq!(chunk.ranges[3], (3 * 32, 32));
+}
+
+#[test]
+fn warm_adaptive_frames_create_no_gpu_objects() {
+    let Some(ctx) = common::gpu("warm_adaptive_frames_create_no_gpu_objects") else {
+        return;
+    };
+    let (device, queue) = (&ctx.device, &ctx.queue);
+    let engine = AdaptiveEngine::new(device).unwrap();
+    let options = FlattenOptions::tolerance(0.1);
+    let mut frame = AdaptiveFrame::new();
+    // Warm-up: one period of the animation.
+    for phase in 0..4 {
+        engine
+            .prepare_packed(device, queue, &mut frame, &animated(1_000, phase), &options)
+            .unwrap();
+        submit(&ctx, |e| engine.record(e, &frame));
+    }
+    let warm = engine.stats();
+    for phase in 4..16 {
+        engine
+            .prepare_packed(device, queue, &mut frame, &animated(1_000, phase), &options)
+            .unwrap();
+        submit(&ctx, |e| engine.record(e, &frame));
+    }
+    let created = engine.stats() - warm;
+    assert_eq!(
+        created.total(),
+        0,
+        "warm frames created GPU objects: {created:?}"
+    );
+    let segs = segments(&animated(1_000, 2));
+    engine
+        .prepare(device, queue, &mut frame, &segs, &options)
+        .unwrap();
+    submit(&ctx, |e| engine.record(e, &frame));
+    let reused = engine.read_back(device, queue, &frame).unwrap();
+    let fresh = engine.flatten(device, queue, &segs, &options).unwrap();
+    assert_eq!(
+        reused, fresh,
+        "reused buffers give other vertices than a fresh flatten"
+    );
+}
+
+#[test]
+fn packed_curves_are_checked_and_convert_from_peers() {
+    let bad = PackedCurve::cubic([0.0, 0.0], [f32::NAN, 1.0], [2.0, 1.0], [3.0, 0.0]);
+    let e = Segment::try_from(&bad).unwrap_err();
+    assert!(e.to_string().contains("control point 1"), "{e}");
+    let w = PackedCurve::rational_quadratic([[0.0, 0.0], [1.0, 1.0], [2.0, 0.0]], [1.0, 0.0, 1.0]);
+    assert!(w.validate().unwrap_err().to_string().contains("weight 1"));
+    let k: PackedCurve =
+        kurbo::CubicBez::new((0.0, 0.0), (1.0, 2.0), (3.0, 2.0), (4.0, 0.0)).into();
+    let l: PackedCurve = lyon_geom::CubicBezierSegment {
+        from: lyon_geom::point(0.0f32, 0.0),
+        ctrl1: lyon_geom::point(1.0, 2.0),
+        ctrl2: lyon_geom::point(3.0, 2.0),
+        to: lyon_geom::point(4.0, 0.0),
+    }
+    .into();
+    assert_eq!(k, l);
+    let q: PackedCurve = kurbo::QuadBez::new((0.0, 0.0), (1.0, 2.0), (2.0, 0.0)).into();
+    let s = Segment::try_from(&q).unwrap();
+    use casteljau::Curve;
+    assert!((s.eval(0.5) - glam::DVec3::new(1.0, 1.0, 0.0)).length() < 1e-12);
+    // A GPU frame rejects the bad curve by index.
+    let Some(ctx) = common::gpu("packed_curves_are_checked_and_convert_from_peers") else {
+        return;
+    };
+    let engine = Engine::new(&ctx.device).unwrap();
+    let mut frame = UniformFrame::new();
+    let e = engine
+        .prepare_packed(
+            &ctx.device,
+            &ctx.queue,
+            &mut frame,
+            &[k, k, bad],
+            &Request::uniform(8),
+        )
+        .unwrap_err();
+    assert!(e.to_string().starts_with("segment 2:"), "{e}");
+}
