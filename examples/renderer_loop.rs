@@ -81,79 +81,128 @@ fn median_p95(mut v: Vec<f64>) -> (f64, f64) {
     (at(0.5), at(0.95))
 }
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args = args()?;
-    // Stands in for the renderer's own device and queue.
-    let ctx = GpuContext::headless()?;
-    let (device, queue) = (&ctx.device, &ctx.queue);
-    let uniform = Engine::new(device)?;
-    let adaptive = AdaptiveEngine::new(device)?;
-    let timer = GpuTimer::new(device, queue);
+/// The renderer's own line pipeline (`shaders/render_lines.wgsl`) into an offscreen target,
+/// and one uniform bind group per layer: all created once.
+struct Lines {
+    target: wgpu::Texture,
+    view: wgpu::TextureView,
+    pipeline: wgpu::RenderPipeline,
+    /// Uniform on the left half in blue, adaptive on the right half in red.
+    layers: [wgpu::BindGroup; 2],
+}
 
-    // The renderer's own objects, created once.
-    let target = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("renderer target"),
-        size: wgpu::Extent3d {
-            width: SIZE,
-            height: SIZE,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: FORMAT,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-        view_formats: &[],
-    });
-    let view = target.create_view(&Default::default());
-    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("line uniforms"),
-        entries: &[wgpu::BindGroupLayoutEntry {
-            binding: 0,
-            visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: false,
-                min_binding_size: None,
+impl Lines {
+    fn new(device: &wgpu::Device) -> Self {
+        let target = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("renderer target"),
+            size: wgpu::Extent3d {
+                width: SIZE,
+                height: SIZE,
+                depth_or_array_layers: 1,
             },
-            count: None,
-        }],
-    });
-    let layer = |x0, color| {
-        let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("line uniforms"),
-            contents: bytemuck::cast_slice(&line_uniforms(x0, color)),
-            usage: wgpu::BufferUsages::UNIFORM,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
         });
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("line uniforms"),
-            layout: &layout,
-            entries: &[wgpu::BindGroupEntry {
+            entries: &[wgpu::BindGroupLayoutEntry {
                 binding: 0,
-                resource: buf.as_entire_binding(),
+                visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
             }],
-        })
-    };
-    // Uniform on the left half in blue, adaptive on the right half in red.
-    let uniform_layer = layer(-1.0, [0.1, 0.2, 0.7, 1.0]);
-    let adaptive_layer = layer(0.0, [0.8, 0.1, 0.1, 1.0]);
+        });
+        let layer = |x0, color| {
+            let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("line uniforms"),
+                contents: bytemuck::cast_slice(&line_uniforms(x0, color)),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("line uniforms"),
+                layout: &layout,
+                entries: &[wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: buf.as_entire_binding(),
+                }],
+            })
+        };
+        let layers = [
+            layer(-1.0, [0.1, 0.2, 0.7, 1.0]),
+            layer(0.0, [0.8, 0.1, 0.1, 1.0]),
+        ];
+        Self {
+            view: target.create_view(&Default::default()),
+            pipeline: line_pipeline(device, &layout),
+            target,
+            layers,
+        }
+    }
+
+    /// Draw both frames' chunks straight from the engines' buffers, one
+    /// `multi_draw_indirect` per chunk.
+    fn draw(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        uniform: &UniformFrame,
+        adaptive: &AdaptiveFrame,
+    ) {
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("curves"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &self.view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::WHITE),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &self.layers[0], &[]);
+        for chunk in uniform.chunks() {
+            pass.set_vertex_buffer(0, chunk.positions.slice(..));
+            pass.multi_draw_indirect(chunk.draws, 0, chunk.ranges.len() as u32);
+        }
+        pass.set_bind_group(0, &self.layers[1], &[]);
+        for chunk in adaptive.chunks() {
+            pass.set_vertex_buffer(0, chunk.positions.slice(..));
+            pass.multi_draw_indirect(chunk.draws, 0, chunk.pieces.len() as u32);
+        }
+    }
+}
+
+/// Line strips of `vec4<f32>` positions (the engines' output layout).
+fn line_pipeline(device: &wgpu::Device, layout: &wgpu::BindGroupLayout) -> wgpu::RenderPipeline {
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("render_lines"),
         source: wgpu::ShaderSource::Wgsl(include_str!("../shaders/render_lines.wgsl").into()),
     });
     let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some("lines"),
-        bind_group_layouts: &[Some(&layout)],
+        bind_group_layouts: &[Some(layout)],
         immediate_size: 0,
     });
-    let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some("lines"),
         layout: Some(&pipeline_layout),
         vertex: wgpu::VertexState {
             module: &module,
             entry_point: Some("vs_main"),
             compilation_options: Default::default(),
-            // The engines' positions: one vec4<f32> per vertex.
             buffers: &[Some(wgpu::VertexBufferLayout {
                 array_stride: 16,
                 step_mode: wgpu::VertexStepMode::Vertex,
@@ -174,8 +223,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }),
         multiview_mask: None,
         cache: None,
-    });
+    })
+}
 
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args = args()?;
+    // Stands in for the renderer's own device and queue.
+    let ctx = GpuContext::headless()?;
+    let (device, queue) = (&ctx.device, &ctx.queue);
+    let uniform = Engine::new(device)?;
+    let adaptive = AdaptiveEngine::new(device)?;
+    let timer = GpuTimer::new(device, queue);
+    let lines = Lines::new(device);
     let request = Request::uniform(32);
     let options = FlattenOptions::tolerance(0.25);
     let mut uniform_frame = UniformFrame::new();
@@ -203,35 +262,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         uniform.record(&mut encoder, &uniform_frame);
         adaptive.record(&mut encoder, &adaptive_frame);
-        {
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("curves"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::WHITE),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_pipeline(&pipeline);
-            pass.set_bind_group(0, &uniform_layer, &[]);
-            for chunk in uniform_frame.chunks() {
-                pass.set_vertex_buffer(0, chunk.positions.slice(..));
-                pass.multi_draw_indirect(chunk.draws, 0, chunk.ranges.len() as u32);
-            }
-            pass.set_bind_group(0, &adaptive_layer, &[]);
-            for chunk in adaptive_frame.chunks() {
-                pass.set_vertex_buffer(0, chunk.positions.slice(..));
-                pass.multi_draw_indirect(chunk.draws, 0, chunk.pieces.len() as u32);
-            }
-        }
+        lines.draw(&mut encoder, &uniform_frame, &adaptive_frame);
         if let Some(t) = &timer {
             t.end(&mut encoder);
         }
@@ -263,7 +294,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         u.total() + a.total()
     );
     if let Some(path) = &args.png {
-        save_png(device, queue, &target, path)?;
+        save_png(device, queue, &lines.target, path)?;
         println!("wrote {path}");
     }
     if u.total() + a.total() != 0 {

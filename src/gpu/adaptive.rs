@@ -516,111 +516,8 @@ impl AdaptiveEngine {
         queue: &wgpu::Queue,
         frame: &AdaptiveFrame,
     ) -> Result<Flattening> {
-        let mut encoder = device.create_command_encoder(&Default::default());
-        let staged: Vec<_> = frame.slots[..frame.used]
-            .iter()
-            .map(|c| {
-                let s = |b: &wgpu::Buffer, e: &mut wgpu::CommandEncoder| staging_copy(device, e, b);
-                (
-                    s(c.counts.get(), &mut encoder),
-                    s(c.offsets.get(), &mut encoder),
-                    s(c.status.get(), &mut encoder),
-                    s(c.tables.get(), &mut encoder),
-                    s(c.positions.get(), &mut encoder),
-                    c.has_attributes
-                        .then(|| s(c.attributes.get(), &mut encoder)),
-                )
-            })
-            .collect();
-        queue.submit([encoder.finish()]);
-        // Per global piece: (positions, attributes, u values).
-        let mut per_piece: Vec<PieceData> = Vec::with_capacity(frame.plan.pieces.len());
-        for (c, (counts, offsets, status, tables, positions, attrs)) in
-            frame.slots[..frame.used].iter().zip(&staged)
-        {
-            let counts: Vec<u32> = bytemuck::cast_slice(&map_read(device, counts)?).to_vec();
-            let offsets: Vec<u32> = bytemuck::cast_slice(&map_read(device, offsets)?).to_vec();
-            let status: Vec<u32> = bytemuck::cast_slice(&map_read(device, status)?).to_vec();
-            let tables: Vec<f32> = bytemuck::cast_slice(&map_read(device, tables)?).to_vec();
-            let pos: Vec<[f32; 4]> = bytemuck::cast_slice(&map_read(device, positions)?).to_vec();
-            let att: Vec<VertexAttributes> = match attrs {
-                Some(a) => bytemuck::cast_slice(&map_read(device, a)?).to_vec(),
-                None => Vec::new(),
-            };
-            for local in 0..c.pieces.len() {
-                let (o, n) = (offsets[local] as usize, counts[local] as usize);
-                if o + n > c.capacity as usize {
-                    return Err(Error::Gpu(format!(
-                        "piece {} wrote past the vertex capacity",
-                        c.pieces.start + local
-                    )));
-                }
-                let base = local * TABLE_STRIDE as usize;
-                let mut table = [0.0f64; K + 1];
-                for (j, t) in table.iter_mut().enumerate() {
-                    *t = f64::from(tables[base + j]);
-                }
-                let uniform = status[local] & STATUS_UNIFORM != 0;
-                let chords = n as u32 - 1;
-                let us = (0..n as u32)
-                    .map(|k| tolerance::placement(&table, uniform, chords, k))
-                    .collect();
-                per_piece.push((
-                    pos[o..o + n].to_vec(),
-                    if att.is_empty() {
-                        Vec::new()
-                    } else {
-                        att[o..o + n].to_vec()
-                    },
-                    us,
-                    status[local],
-                ));
-            }
-        }
-        let a = frame.options.attributes;
-        let mut over = Vec::new();
-        let mut segs = Vec::with_capacity(frame.plan.of_segment.len());
-        for (i, range) in frame.plan.of_segment.iter().enumerate() {
-            let mut s = SegmentSamples::default();
-            let (mut tan, mut nor, mut cur) = (Vec::new(), Vec::new(), Vec::new());
-            let mut capped = false;
-            for (j, pi) in range.clone().enumerate() {
-                let spec = &frame.plan.pieces[pi];
-                let (pos, att, us, st) = &per_piece[pi];
-                capped |= st & STATUS_OVER_CAP != 0;
-                let first = usize::from(j > 0);
-                for k in first..pos.len() {
-                    let p = pos[k];
-                    s.points.push(vec3(p));
-                    if a.t && !att.is_empty() {
-                        s.t.push(att[k].tangent_t[3].into());
-                    } else {
-                        s.t.push(spec.t0 + (spec.t1 - spec.t0) * us[k]);
-                    }
-                    if a.needs_derivatives() {
-                        tan.push(vec3(att[k].tangent_t));
-                        nor.push(vec3(att[k].normal_curvature));
-                        cur.push(att[k].normal_curvature[3].into());
-                    }
-                }
-            }
-            if a.needs_derivatives() {
-                s.tangent = a.tangent.then_some(tan);
-                s.normal = a.normal.then_some(nor);
-                s.curvature = a.curvature.then_some(cur);
-            }
-            if capped {
-                if frame.options.on_cap == CapPolicy::Error {
-                    return Err(tolerance::over_cap_error(i, frame.options.cap));
-                }
-                over.push(i);
-            }
-            segs.push(s);
-        }
-        Ok(Flattening {
-            tessellation: Tessellation { segments: segs },
-            capped: over,
-        })
+        let per_piece = read_pieces(device, queue, frame)?;
+        assemble(frame, &per_piece)
     }
 
     /// Prepare, record, submit and read back: the blocking call.
@@ -641,6 +538,124 @@ impl AdaptiveEngine {
         })?;
         self.read_back(device, queue, &frame)
     }
+}
+
+/// Read back every piece of `frame`: positions, attributes, parameters u and status.
+fn read_pieces(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    frame: &AdaptiveFrame,
+) -> Result<Vec<PieceData>> {
+    let mut encoder = device.create_command_encoder(&Default::default());
+    let staged: Vec<_> = frame.slots[..frame.used]
+        .iter()
+        .map(|c| {
+            let s = |b: &wgpu::Buffer, e: &mut wgpu::CommandEncoder| staging_copy(device, e, b);
+            (
+                s(c.counts.get(), &mut encoder),
+                s(c.offsets.get(), &mut encoder),
+                s(c.status.get(), &mut encoder),
+                s(c.tables.get(), &mut encoder),
+                s(c.positions.get(), &mut encoder),
+                c.has_attributes
+                    .then(|| s(c.attributes.get(), &mut encoder)),
+            )
+        })
+        .collect();
+    queue.submit([encoder.finish()]);
+    // Per global piece: (positions, attributes, u values).
+    let mut per_piece: Vec<PieceData> = Vec::with_capacity(frame.plan.pieces.len());
+    for (c, (counts, offsets, status, tables, positions, attrs)) in
+        frame.slots[..frame.used].iter().zip(&staged)
+    {
+        let counts: Vec<u32> = bytemuck::cast_slice(&map_read(device, counts)?).to_vec();
+        let offsets: Vec<u32> = bytemuck::cast_slice(&map_read(device, offsets)?).to_vec();
+        let status: Vec<u32> = bytemuck::cast_slice(&map_read(device, status)?).to_vec();
+        let tables: Vec<f32> = bytemuck::cast_slice(&map_read(device, tables)?).to_vec();
+        let pos: Vec<[f32; 4]> = bytemuck::cast_slice(&map_read(device, positions)?).to_vec();
+        let att: Vec<VertexAttributes> = match attrs {
+            Some(a) => bytemuck::cast_slice(&map_read(device, a)?).to_vec(),
+            None => Vec::new(),
+        };
+        for local in 0..c.pieces.len() {
+            let (o, n) = (offsets[local] as usize, counts[local] as usize);
+            if o + n > c.capacity as usize {
+                return Err(Error::Gpu(format!(
+                    "piece {} wrote past the vertex capacity",
+                    c.pieces.start + local
+                )));
+            }
+            let base = local * TABLE_STRIDE as usize;
+            let mut table = [0.0f64; K + 1];
+            for (j, t) in table.iter_mut().enumerate() {
+                *t = f64::from(tables[base + j]);
+            }
+            let uniform = status[local] & STATUS_UNIFORM != 0;
+            let chords = n as u32 - 1;
+            let us = (0..n as u32)
+                .map(|k| tolerance::placement(&table, uniform, chords, k))
+                .collect();
+            per_piece.push((
+                pos[o..o + n].to_vec(),
+                if att.is_empty() {
+                    Vec::new()
+                } else {
+                    att[o..o + n].to_vec()
+                },
+                us,
+                status[local],
+            ));
+        }
+    }
+    Ok(per_piece)
+}
+
+/// Per-segment samples from the pieces read back; the cap policy applies here.
+fn assemble(frame: &AdaptiveFrame, per_piece: &[PieceData]) -> Result<Flattening> {
+    let a = frame.options.attributes;
+    let mut over = Vec::new();
+    let mut segs = Vec::with_capacity(frame.plan.of_segment.len());
+    for (i, range) in frame.plan.of_segment.iter().enumerate() {
+        let mut s = SegmentSamples::default();
+        let (mut tan, mut nor, mut cur) = (Vec::new(), Vec::new(), Vec::new());
+        let mut capped = false;
+        for (j, pi) in range.clone().enumerate() {
+            let spec = &frame.plan.pieces[pi];
+            let (pos, att, us, st) = &per_piece[pi];
+            capped |= st & STATUS_OVER_CAP != 0;
+            let first = usize::from(j > 0);
+            for k in first..pos.len() {
+                let p = pos[k];
+                s.points.push(vec3(p));
+                if a.t && !att.is_empty() {
+                    s.t.push(att[k].tangent_t[3].into());
+                } else {
+                    s.t.push(spec.t0 + (spec.t1 - spec.t0) * us[k]);
+                }
+                if a.needs_derivatives() {
+                    tan.push(vec3(att[k].tangent_t));
+                    nor.push(vec3(att[k].normal_curvature));
+                    cur.push(att[k].normal_curvature[3].into());
+                }
+            }
+        }
+        if a.needs_derivatives() {
+            s.tangent = a.tangent.then_some(tan);
+            s.normal = a.normal.then_some(nor);
+            s.curvature = a.curvature.then_some(cur);
+        }
+        if capped {
+            if frame.options.on_cap == CapPolicy::Error {
+                return Err(tolerance::over_cap_error(i, frame.options.cap));
+            }
+            over.push(i);
+        }
+        segs.push(s);
+    }
+    Ok(Flattening {
+        tessellation: Tessellation { segments: segs },
+        capped: over,
+    })
 }
 
 /// Vertices a piece may need: its guaranteed uniform count, within the cap.

@@ -333,20 +333,7 @@ impl Engine {
         let c = &self.counters;
         for (b, s) in frame.batches[..used].iter().zip(&mut frame.slots) {
             let vertex_count = b.params.vertex_count;
-            // The de Casteljau variants: cubic block, cubic, general.
-            let cubic = kernel == Kernel::DeCasteljau
-                && b.records.iter().all(|r| r.degree < shaders::CUBIC_POINTS);
-            let block = shaders::CUBIC_BLOCKS.iter().copied().find(|size| {
-                cubic
-                    && b.explicit_u.is_empty()
-                    && b.params.equal_count != 0
-                    && b.params.equal_count % size == 0
-            });
-            let (build, invocations) = match (block, cubic) {
-                (Some(size), _) => (Build::CubicBlock(size), vertex_count / size),
-                (None, true) => (Build::Cubic, vertex_count),
-                _ => (Build::General(kernel), vertex_count),
-            };
+            let (build, invocations) = build_for(kernel, b);
             let (gx, gy, row_stride) = dispatch_size(invocations, self.max_per_dim);
             let params = Params {
                 row_stride,
@@ -389,29 +376,11 @@ impl Engine {
                 .write(c, device, queue, bytemuck::cast_slice(&s.draw_args));
             let stale = !matches!(&s.bind, Some((_, a, e)) if *a == attributes && *e == explicit);
             if grown || stale {
-                let group = c.bind_group(
-                    device,
-                    "casteljau",
-                    &self.layout,
-                    &[
-                        s.params.get(),
-                        s.records.get(),
-                        s.points.get(),
-                        s.positions.get(),
-                        if attributes {
-                            s.attributes.get()
-                        } else {
-                            &self.dummy_write
-                        },
-                        if explicit {
-                            s.explicit.get()
-                        } else {
-                            &self.dummy_read
-                        },
-                        &self.stirling,
-                    ],
-                );
-                s.bind = Some((group, attributes, explicit));
+                s.bind = Some((
+                    self.bind(device, s, attributes, explicit),
+                    attributes,
+                    explicit,
+                ));
             }
             s.segments = b.segments.clone();
             s.vertex_count = vertex_count;
@@ -420,6 +389,37 @@ impl Engine {
             s.has_attributes = attributes;
         }
         frame.used = used;
+    }
+
+    /// The bind group of a slot (attributes and explicit u bound, or the unused buffers).
+    fn bind(
+        &self,
+        device: &wgpu::Device,
+        s: &Slot,
+        attributes: bool,
+        explicit: bool,
+    ) -> wgpu::BindGroup {
+        let attrs = if attributes {
+            s.attributes.get()
+        } else {
+            &self.dummy_write
+        };
+        let explicit = if explicit {
+            s.explicit.get()
+        } else {
+            &self.dummy_read
+        };
+        let buffers = [
+            s.params.get(),
+            s.records.get(),
+            s.points.get(),
+            s.positions.get(),
+            attrs,
+            explicit,
+            &self.stirling,
+        ];
+        self.counters
+            .bind_group(device, "casteljau", &self.layout, &buffers)
     }
 
     /// Record the evaluation of `frame`'s prepared input into `encoder`: one compute pass per
@@ -500,6 +500,26 @@ impl Engine {
             Ok(())
         })?;
         self.read_tessellation(device, queue, &frame, segments, request)
+    }
+}
+
+/// The build a batch runs and its invocations: for de Casteljau at degree ≤ 3, the cubic block
+/// build when every segment has the same multiple of a block of vertices, else the cubic build;
+/// otherwise the general build of the kernel.
+fn build_for(kernel: Kernel, b: &Batch) -> (Build, u32) {
+    let vertex_count = b.params.vertex_count;
+    let cubic =
+        kernel == Kernel::DeCasteljau && b.records.iter().all(|r| r.degree < shaders::CUBIC_POINTS);
+    let block = shaders::CUBIC_BLOCKS.iter().copied().find(|size| {
+        cubic
+            && b.explicit_u.is_empty()
+            && b.params.equal_count != 0
+            && b.params.equal_count % size == 0
+    });
+    match (block, cubic) {
+        (Some(size), _) => (Build::CubicBlock(size), vertex_count / size),
+        (None, true) => (Build::Cubic, vertex_count),
+        _ => (Build::General(kernel), vertex_count),
     }
 }
 

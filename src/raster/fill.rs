@@ -1,7 +1,9 @@
 //! The GPU fill: adaptive tessellation kept in its vertex buffer, then stencil-then-cover with
 //! MSAA (`shaders/fill_paths.wgsl`).
 
-use super::{background, flatten_options, to_image, Drawing, FillRule, RasterOptions};
+use super::{
+    background, copy_rgba, flatten_options, texture, to_image, Drawing, FillRule, RasterOptions,
+};
 use crate::error::{Error, Result};
 use crate::gpu::batch::dispatch_size;
 use crate::gpu::layout::ScanParams;
@@ -159,7 +161,6 @@ struct Targets {
     resolved_view: wgpu::TextureView,
     color_view: Option<wgpu::TextureView>,
     stencil_view: wgpu::TextureView,
-    size: wgpu::Extent3d,
 }
 
 impl Targets {
@@ -169,30 +170,19 @@ impl Targets {
             height,
             depth_or_array_layers: 1,
         };
-        let texture = |label, format, samples, usage| {
-            device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size,
-                mip_level_count: 1,
-                sample_count: samples,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
-        };
         let target = wgpu::TextureUsages::RENDER_ATTACHMENT;
         let copy = target | wgpu::TextureUsages::COPY_SRC;
-        let resolved = texture("casteljau fill resolved", COLOR, 1, copy);
-        let color = (msaa > 1).then(|| texture("casteljau fill msaa", COLOR, msaa, target));
-        let stencil = texture("casteljau fill stencil", STENCIL, msaa, target);
+        let make =
+            |label, format, samples, usage| texture(device, label, size, format, samples, usage);
+        let resolved = make("casteljau fill resolved", COLOR, 1, copy);
+        let color = (msaa > 1).then(|| make("casteljau fill msaa", COLOR, msaa, target));
+        let stencil = make("casteljau fill stencil", STENCIL, msaa, target);
         let view = |t: &wgpu::Texture| t.create_view(&Default::default());
         Self {
             resolved_view: view(&resolved),
             color_view: color.as_ref().map(view),
             stencil_view: view(&stencil),
             resolved,
-            size,
         }
     }
 
@@ -234,34 +224,6 @@ impl Targets {
             occlusion_query_set: None,
             multiview_mask: None,
         })
-    }
-
-    /// Copy the resolved image into a new read-back buffer; returns it and its row pitch.
-    fn copy_out(
-        &self,
-        device: &wgpu::Device,
-        encoder: &mut wgpu::CommandEncoder,
-    ) -> (wgpu::Buffer, u32) {
-        let row = (self.size.width * 4).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
-        let staging = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("casteljau fill read-back"),
-            size: u64::from(row) * u64::from(self.size.height),
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        encoder.copy_texture_to_buffer(
-            self.resolved.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &staging,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(row),
-                    rows_per_image: Some(self.size.height),
-                },
-            },
-            self.size,
-        );
-        (staging, row)
     }
 }
 
@@ -523,7 +485,7 @@ impl PathRenderer {
                 &paths,
                 msaa,
             );
-            let out = targets.copy_out(device, &mut encoder);
+            let out = copy_rgba(device, &mut encoder, &targets.resolved);
             queue.submit([encoder.finish()]);
             Ok(out)
         })?;

@@ -1,6 +1,7 @@
 //! Drawing GPU output as line strips with a render pipeline, straight from the positions
 //! buffers (no read-back of the vertices), into an offscreen texture read back as an image.
 
+use super::{copy_rgba, texture};
 use crate::error::{Error, Result};
 use crate::gpu::UniformFrame;
 use bytemuck::{Pod, Zeroable};
@@ -135,23 +136,11 @@ impl LineRenderer {
             height,
             depth_or_array_layers: 1,
         };
-        let target = |samples, usage| {
-            device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("casteljau target"),
-                size,
-                mip_level_count: 1,
-                sample_count: samples,
-                dimension: wgpu::TextureDimension::D2,
-                format: FORMAT,
-                usage,
-                view_formats: &[],
-            })
-        };
-        let msaa = target(SAMPLES, wgpu::TextureUsages::RENDER_ATTACHMENT);
-        let resolved = target(
-            1,
-            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-        );
+        let attach = wgpu::TextureUsages::RENDER_ATTACHMENT;
+        let make =
+            |samples, usage| texture(device, "casteljau target", size, FORMAT, samples, usage);
+        let msaa = make(SAMPLES, attach);
+        let resolved = make(1, attach | wgpu::TextureUsages::COPY_SRC);
         let (mv, rv) = (
             msaa.create_view(&Default::default()),
             resolved.create_view(&Default::default()),
@@ -206,30 +195,7 @@ impl LineRenderer {
                 }
             }
         }
-        let row = (width * 4).div_ceil(256) * 256;
-        let staging = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("casteljau image read-back"),
-            size: u64::from(row) * u64::from(height),
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        encoder.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo {
-                texture: &resolved,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::TexelCopyBufferInfo {
-                buffer: &staging,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(row),
-                    rows_per_image: Some(height),
-                },
-            },
-            size,
-        );
+        let (staging, row) = copy_rgba(device, &mut encoder, &resolved);
         queue.submit([encoder.finish()]);
         let data = crate::gpu::util::map_read(device, &staging)?;
         let mut pixels = Vec::with_capacity((width * height * 4) as usize);

@@ -159,6 +159,57 @@ fn background(options: &RasterOptions) -> [f32; 4] {
     premultiplied(b)
 }
 
+/// A 2D render target of `size` with `samples` per pixel.
+fn texture(
+    device: &wgpu::Device,
+    label: &str,
+    size: wgpu::Extent3d,
+    format: wgpu::TextureFormat,
+    samples: u32,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size,
+        mip_level_count: 1,
+        sample_count: samples,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
+}
+
+/// Copy an RGBA8 texture into a new read-back buffer in `encoder`; returns it and its row pitch
+/// in bytes (rows padded to `COPY_BYTES_PER_ROW_ALIGNMENT`).
+fn copy_rgba(
+    device: &wgpu::Device,
+    encoder: &mut wgpu::CommandEncoder,
+    texture: &wgpu::Texture,
+) -> (wgpu::Buffer, u32) {
+    let size = texture.size();
+    let row = (size.width * 4).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+    let staging = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("casteljau image read-back"),
+        size: u64::from(row) * u64::from(size.height),
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    encoder.copy_texture_to_buffer(
+        texture.as_image_copy(),
+        wgpu::TexelCopyBufferInfo {
+            buffer: &staging,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(row),
+                rows_per_image: Some(size.height),
+            },
+        },
+        size,
+    );
+    (staging, row)
+}
+
 /// Premultiplied f32 pixels → straight RGBA8.
 fn to_image(width: u32, height: u32, px: &[[f32; 4]]) -> image::RgbaImage {
     let mut img = image::RgbaImage::new(width, height);

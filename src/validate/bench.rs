@@ -263,10 +263,6 @@ fn row(
     }
 }
 
-fn vertex_total(t: &Tessellation) -> u64 {
-    t.segments.iter().map(|s| s.points.len() as u64).sum()
-}
-
 fn worst_deviation(
     segments: &[Segment],
     polylines: &[Vec<DVec3>],
@@ -356,6 +352,355 @@ pub fn lyon_flatten(seg: &Segment, tol: f64) -> Option<Vec<DVec3>> {
 /// Progress callback: (row being measured, done, total).
 pub type Progress<'a> = &'a dyn Fn(&str, u64, u64);
 
+/// Uniform GPU kernels measured, with their row names.
+const UNIFORM_METHODS: [(Method, &str); 4] = [
+    (Method::DeCasteljau, "de Casteljau"),
+    (Method::Horner, "Horner"),
+    (Method::ForwardChunked, "forward differencing, chunked"),
+    (Method::ForwardClassic, "forward differencing, classic"),
+];
+
+/// One bench run's inputs and the rows measured so far.
+struct Runner<'a> {
+    segments: &'a [Segment],
+    options: &'a BenchOptions,
+    progress: Progress<'a>,
+    step: u64,
+    threads: usize,
+    rows: Vec<BenchRow>,
+    notes: Vec<String>,
+}
+
+/// Record `record` between the timer's marks, submit and wait; GPU seconds when timed.
+fn run_gpu(
+    ctx: &GpuContext,
+    timer: Option<&GpuTimer>,
+    record: impl FnOnce(&mut wgpu::CommandEncoder),
+) -> Result<Option<f64>> {
+    let device = &ctx.device;
+    let mut encoder = device.create_command_encoder(&Default::default());
+    if let Some(t) = timer {
+        t.begin(&mut encoder);
+    }
+    record(&mut encoder);
+    if let Some(t) = timer {
+        t.end(&mut encoder);
+    }
+    ctx.queue.submit([encoder.finish()]);
+    wait(device)?;
+    timer.map(|t| t.seconds(device)).transpose()
+}
+
+impl Runner<'_> {
+    fn tick(&mut self, what: &str) {
+        (self.progress)(what, self.step, 12);
+        self.step += 1;
+    }
+
+    fn request(&self, m: Method) -> Request {
+        Request::uniform(self.options.samples)
+            .method(m)
+            .chunk(self.options.chunk)
+    }
+
+    fn vertices(&self) -> u64 {
+        self.segments.len() as u64 * u64::from(self.options.samples)
+    }
+
+    /// A row of `vertices` measured as (GPU seconds, wall seconds).
+    fn row(
+        &self,
+        section: &'static str,
+        name: &str,
+        backend: &'static str,
+        threads: usize,
+        (g, w): (Option<f64>, f64),
+        vertices: u64,
+    ) -> BenchRow {
+        row(
+            section,
+            name,
+            backend,
+            threads,
+            g,
+            w,
+            self.segments.len(),
+            vertices,
+        )
+    }
+
+    /// The trivial write kernel, every uniform kernel and a renderer's warm frame on the GPU.
+    fn gpu_uniform(&mut self, ctx: &GpuContext) -> Result<()> {
+        let (device, queue) = (&ctx.device, &ctx.queue);
+        let engine = Engine::new(device)?;
+        let timer = GpuTimer::new(device, queue);
+        if timer.is_none() {
+            self.notes
+                .push("the adapter has no timestamp queries: GPU rows are wall-clock times".into());
+        }
+        let (repeats, vertices) = (self.options.repeats, self.vertices());
+        self.tick("GPU trivial write kernel");
+        let fill_vertices = u32::try_from(vertices).map_err(|_| Error::InvalidArgument {
+            name: "count",
+            reason: format!("{vertices} vertices exceed one buffer of the fill kernel"),
+        })?;
+        let mut frame = UniformFrame::new();
+        let (g, w, ()) = timed(repeats, || {
+            engine.prepare_fill(device, queue, &mut frame, fill_vertices);
+            Ok((
+                run_gpu(ctx, timer.as_ref(), |e| engine.record(e, &frame))?,
+                (),
+            ))
+        })?;
+        let fill = self.row(
+            "uniform",
+            "trivial write kernel (fill)",
+            "gpu",
+            1,
+            (g, w),
+            vertices,
+        );
+        let fill_bw = fill.output_gb_per_s;
+        self.rows.push(BenchRow {
+            eta: Some(1.0),
+            ..fill
+        });
+        for (m, name) in UNIFORM_METHODS {
+            self.tick(name);
+            let req = self.request(m);
+            let (g, w, ()) = timed(repeats, || {
+                engine.prepare(device, queue, &mut frame, self.segments, &req)?;
+                Ok((
+                    run_gpu(ctx, timer.as_ref(), |e| engine.record(e, &frame))?,
+                    (),
+                ))
+            })?;
+            let r = self.row("uniform", name, "gpu", 1, (g, w), vertices);
+            self.rows.push(BenchRow {
+                eta: Some(r.output_gb_per_s / fill_bw),
+                ..r
+            });
+        }
+        self.warm_frame(ctx, &engine, timer.as_ref(), fill_bw)
+    }
+
+    /// A renderer's warm frame: packed input into reused buffers, then de Casteljau; the CPU
+    /// time of prepare + record + submit and the GPU objects created (0 when reused).
+    fn warm_frame(
+        &mut self,
+        ctx: &GpuContext,
+        engine: &Engine,
+        timer: Option<&GpuTimer>,
+        fill_bw: f64,
+    ) -> Result<()> {
+        let (device, queue) = (&ctx.device, &ctx.queue);
+        let curves = match self
+            .segments
+            .iter()
+            .map(PackedCurve::try_from)
+            .collect::<Result<Vec<_>>>()
+        {
+            Ok(c) => c,
+            Err(e) => {
+                self.notes
+                    .push(format!("no warm-frame row: the input does not pack ({e})"));
+                return Ok(());
+            }
+        };
+        self.tick("GPU warm frame");
+        let req = self.request(Method::DeCasteljau);
+        let mut frame = UniformFrame::new();
+        engine.prepare_packed(device, queue, &mut frame, &curves, &req)?;
+        let before = engine.stats();
+        let mut cpu = Vec::new();
+        let (g, w, ()) = timed(self.options.repeats, || {
+            let start = Instant::now();
+            engine.prepare_packed(device, queue, &mut frame, &curves, &req)?;
+            let mut encoder = device.create_command_encoder(&Default::default());
+            if let Some(t) = timer {
+                t.begin(&mut encoder);
+            }
+            engine.record(&mut encoder, &frame);
+            if let Some(t) = timer {
+                t.end(&mut encoder);
+            }
+            queue.submit([encoder.finish()]);
+            cpu.push(start.elapsed().as_secs_f64());
+            wait(device)?;
+            Ok((timer.map(|t| t.seconds(device)).transpose()?, ()))
+        })?;
+        let created = (engine.stats() - before).total();
+        let name = "warm frame: prepare_packed + record, de Casteljau";
+        let r = self.row("frame", name, "gpu", 1, (g, w), self.vertices());
+        self.rows.push(BenchRow {
+            eta: Some(r.output_gb_per_s / fill_bw),
+            cpu_seconds: Some(median(cpu)),
+            gpu_objects_created: Some(created),
+            ..r
+        });
+        Ok(())
+    }
+
+    /// The f64 reference on one thread and on all.
+    fn cpu_uniform(&mut self) -> Result<()> {
+        let req = self.request(Method::DeCasteljau);
+        let segments = self.segments;
+        let repeats = self.options.repeats.min(3);
+        self.tick("CPU reference, 1 thread");
+        let (_, w, _) = timed(repeats, || Ok((None, evaluate_cpu(segments, &req)?)))?;
+        let r = self.row(
+            "uniform",
+            "f64 reference, de Casteljau",
+            "cpu",
+            1,
+            (None, w),
+            self.vertices(),
+        );
+        self.rows.push(r);
+        self.tick("CPU reference, all threads");
+        let (_, w, _) = timed(repeats, || {
+            Ok((None, evaluate_cpu_parallel(segments, &req)?))
+        })?;
+        let r = self.row(
+            "uniform",
+            "f64 reference, de Casteljau",
+            "cpu",
+            self.threads,
+            (None, w),
+            self.vertices(),
+        );
+        self.rows.push(r);
+        Ok(())
+    }
+
+    /// An adaptive row with its line counts and measured deviation.
+    /// `lines` per curve, `(greedy, deviation)`: the greedy count of the checked curves and the
+    /// worst deviation measured on them.
+    fn adaptive_row(
+        &self,
+        name: &str,
+        backend: &'static str,
+        threads: usize,
+        timing: (Option<f64>, f64),
+        lines: &[usize],
+        (greedy, deviation): (usize, f64),
+    ) -> BenchRow {
+        let n = self.segments.len();
+        let check = DEVIATION_CHECK.min(n);
+        let total: u64 = lines.iter().map(|&l| l as u64 + 1).sum();
+        let mut r = self.row("adaptive", name, backend, threads, timing, total);
+        r.lines_per_curve = Some((total - n as u64) as f64 / n.max(1) as f64);
+        r.worst_deviation_over_tolerance = Some(deviation);
+        r.lines_vs_greedy =
+            Some(lines[..check].iter().sum::<usize>() as f64 / greedy.max(1) as f64);
+        r
+    }
+
+    /// Adaptive tessellation on the GPU, in f64 (one and all threads) and by the peers.
+    fn adaptive(&mut self, ctx: Option<&GpuContext>) -> Result<()> {
+        let (segments, tol) = (self.segments, self.options.tolerance);
+        let flatten = FlattenOptions::tolerance(tol);
+        let check = DEVIATION_CHECK.min(segments.len());
+        let greedy: usize = segments[..check]
+            .par_iter()
+            .map(|s| greedy_chords(s, tol))
+            .sum();
+        let lines_of = |t: &Tessellation| -> Vec<usize> {
+            t.segments
+                .iter()
+                .map(|s| s.points.len().saturating_sub(1))
+                .collect()
+        };
+        let ours = |r: &Self, name, backend, threads, g, w, t: &Tessellation| {
+            let dev = worst_deviation(segments, &[], Some(t), tol);
+            r.adaptive_row(name, backend, threads, (g, w), &lines_of(t), (greedy, dev))
+        };
+        if let Some(ctx) = ctx {
+            self.tick("GPU adaptive");
+            let (device, queue) = (&ctx.device, &ctx.queue);
+            let engine = AdaptiveEngine::new(device)?;
+            let timer = GpuTimer::new(device, queue);
+            let mut frame = AdaptiveFrame::new();
+            let (g, w, ()) = timed(self.options.repeats, || {
+                engine.prepare(device, queue, &mut frame, segments, &flatten)?;
+                Ok((
+                    run_gpu(ctx, timer.as_ref(), |e| engine.record(e, &frame))?,
+                    (),
+                ))
+            })?;
+            let tess = engine.read_back(device, queue, &frame)?.tessellation;
+            self.rows
+                .push(ours(self, "casteljau adaptive", "gpu", 1, g, w, &tess));
+        }
+        let repeats = self.options.repeats.min(3);
+        self.tick("CPU adaptive, 1 thread");
+        let (_, w, tess) = timed(repeats, || {
+            Ok((None, flatten_cpu(segments, &flatten)?.tessellation))
+        })?;
+        self.rows.push(ours(
+            self,
+            "casteljau adaptive, f64",
+            "cpu",
+            1,
+            None,
+            w,
+            &tess,
+        ));
+        self.tick("CPU adaptive, all threads");
+        let (_, w, tess) = timed(repeats, || {
+            let parts = segments
+                .par_chunks(256)
+                .map(|c| flatten_cpu(c, &flatten).map(|r| r.tessellation))
+                .collect::<Result<Vec<_>>>()?;
+            let segments = parts.into_iter().flat_map(|t| t.segments).collect();
+            Ok((None, Tessellation { segments }))
+        })?;
+        self.rows.push(ours(
+            self,
+            "casteljau adaptive, f64",
+            "cpu",
+            self.threads,
+            None,
+            w,
+            &tess,
+        ));
+        self.peers(greedy)
+    }
+
+    /// `kurbo::flatten` and `lyon_geom` at the same tolerance, where they apply.
+    fn peers(&mut self, greedy: usize) -> Result<()> {
+        let (segments, tol) = (self.segments, self.options.tolerance);
+        let supported = segments
+            .iter()
+            .all(|s| peer_supported(s) && s.interval() == (0.0, 1.0));
+        if !supported {
+            self.notes.push(
+                "kurbo and lyon_geom rows left out: they flatten 2D polynomial quadratics and cubics on [0, 1] only".into(),
+            );
+            return Ok(());
+        }
+        type Peer = fn(&Segment, f64) -> Option<Vec<DVec3>>;
+        for (name, f) in [
+            ("kurbo::flatten", kurbo_flatten as Peer),
+            ("lyon_geom", lyon_flatten),
+        ] {
+            self.tick(name);
+            let (_, w, out) = timed(self.options.repeats.min(3), || {
+                let polylines: Vec<_> = segments
+                    .iter()
+                    .map(|s| f(s, tol).unwrap_or_default())
+                    .collect();
+                Ok((None, polylines))
+            })?;
+            let lines: Vec<usize> = out.iter().map(|p| p.len().saturating_sub(1)).collect();
+            let dev = worst_deviation(segments, &out, None, tol);
+            let r = self.adaptive_row(name, "cpu", 1, (None, w), &lines, (greedy, dev));
+            self.rows.push(r);
+        }
+        Ok(())
+    }
+}
+
 /// Measure every row on `segments`.
 pub fn run(
     ctx: Option<&GpuContext>,
@@ -365,273 +710,22 @@ pub fn run(
     progress: Progress,
 ) -> Result<BenchReport> {
     options.validate()?;
-    let threads = rayon::current_num_threads();
-    let mut rows = Vec::new();
-    let mut notes = Vec::new();
-    let uniform_methods = [
-        (Method::DeCasteljau, "de Casteljau"),
-        (Method::Horner, "Horner"),
-        (Method::ForwardChunked, "forward differencing, chunked"),
-        (Method::ForwardClassic, "forward differencing, classic"),
-    ];
-    let total = 12;
-    let mut step = 0u64;
-    let mut tick = |what: &str| {
-        progress(what, step, total);
-        step += 1;
-    };
-    let request = |m: Method| {
-        Request::uniform(options.samples)
-            .method(m)
-            .chunk(options.chunk)
-    };
-    let vertices = segments.len() as u64 * u64::from(options.samples);
-    // Uniform, GPU.
     let ctx = ctx.filter(|_| options.gpu);
-    if let Some(ctx) = ctx {
-        let (device, queue) = (&ctx.device, &ctx.queue);
-        let engine = Engine::new(device)?;
-        let timer = GpuTimer::new(device, queue);
-        if timer.is_none() {
-            notes
-                .push("the adapter has no timestamp queries: GPU rows are wall-clock times".into());
-        }
-        let run_gpu = |record: &dyn Fn(&mut wgpu::CommandEncoder) -> Result<()>| -> Result<(Option<f64>, ())> {
-            let mut encoder = device.create_command_encoder(&Default::default());
-            if let Some(t) = &timer {
-                t.begin(&mut encoder);
-            }
-            record(&mut encoder)?;
-            if let Some(t) = &timer {
-                t.end(&mut encoder);
-            }
-            queue.submit([encoder.finish()]);
-            wait(device)?;
-            Ok((timer.as_ref().map(|t| t.seconds(device)).transpose()?, ()))
-        };
-        tick("GPU trivial write kernel");
-        let fill_vertices = u32::try_from(vertices).map_err(|_| Error::InvalidArgument {
-            name: "count",
-            reason: format!("{vertices} vertices exceed one buffer of the fill kernel"),
-        })?;
-        let mut frame = UniformFrame::new();
-        let (g, w, ()) = timed(options.repeats, || {
-            engine.prepare_fill(device, queue, &mut frame, fill_vertices);
-            run_gpu(&|e| {
-                engine.record(e, &frame);
-                Ok(())
-            })
-        })?;
-        let fill = row(
-            "uniform",
-            "trivial write kernel (fill)",
-            "gpu",
-            1,
-            g,
-            w,
-            segments.len(),
-            vertices,
-        );
-        let fill_bw = fill.output_gb_per_s;
-        rows.push(BenchRow {
-            eta: Some(1.0),
-            ..fill
-        });
-        for (m, name) in uniform_methods {
-            tick(name);
-            let req = request(m);
-            let (g, w, ()) = timed(options.repeats, || {
-                engine.prepare(device, queue, &mut frame, segments, &req)?;
-                run_gpu(&|e| {
-                    engine.record(e, &frame);
-                    Ok(())
-                })
-            })?;
-            let r = row("uniform", name, "gpu", 1, g, w, segments.len(), vertices);
-            rows.push(BenchRow {
-                eta: Some(r.output_gb_per_s / fill_bw),
-                ..r
-            });
-        }
-        // A renderer's warm frame: packed input into reused buffers, then the same kernels.
-        let packed: Result<Vec<PackedCurve>> = segments.iter().map(PackedCurve::try_from).collect();
-        match packed {
-            Ok(curves) => {
-                tick("GPU warm frame");
-                let req = request(Method::DeCasteljau);
-                let mut frame = UniformFrame::new();
-                engine.prepare_packed(device, queue, &mut frame, &curves, &req)?;
-                let before = engine.stats();
-                let (g, w, cpu) = timed(options.repeats, || {
-                    let start = Instant::now();
-                    engine.prepare_packed(device, queue, &mut frame, &curves, &req)?;
-                    let cpu = std::cell::Cell::new(0.0);
-                    let (g, ()) = run_gpu(&|e| {
-                        engine.record(e, &frame);
-                        cpu.set(start.elapsed().as_secs_f64());
-                        Ok(())
-                    })?;
-                    Ok((g, cpu.get()))
-                })?;
-                let created = (engine.stats() - before).total();
-                let name = "warm frame: prepare_packed + record, de Casteljau";
-                let r = row("frame", name, "gpu", 1, g, w, segments.len(), vertices);
-                rows.push(BenchRow {
-                    eta: Some(r.output_gb_per_s / fill_bw),
-                    cpu_seconds: Some(cpu),
-                    gpu_objects_created: Some(created),
-                    ..r
-                });
-            }
-            Err(e) => notes.push(format!("no warm-frame row: the input does not pack ({e})")),
-        }
-    }
-    // Uniform, CPU reference.
-    tick("CPU reference, 1 thread");
-    let req = request(Method::DeCasteljau);
-    let (_, w, _) = timed(options.repeats.min(3), || {
-        Ok((None, evaluate_cpu(segments, &req)?))
-    })?;
-    rows.push(row(
-        "uniform",
-        "f64 reference, de Casteljau",
-        "cpu",
-        1,
-        None,
-        w,
-        segments.len(),
-        vertices,
-    ));
-    tick("CPU reference, all threads");
-    let (_, w, _) = timed(options.repeats.min(3), || {
-        Ok((None, evaluate_cpu_parallel(segments, &req)?))
-    })?;
-    rows.push(row(
-        "uniform",
-        "f64 reference, de Casteljau",
-        "cpu",
-        threads,
-        None,
-        w,
-        segments.len(),
-        vertices,
-    ));
-
-    // Adaptive.
-    let flatten = FlattenOptions::tolerance(options.tolerance);
-    let check = DEVIATION_CHECK.min(segments.len());
-    let greedy: usize = segments[..check]
-        .par_iter()
-        .map(|s| greedy_chords(s, options.tolerance))
-        .sum();
-    let vs_greedy =
-        |lines: &[usize]| lines[..check].iter().sum::<usize>() as f64 / greedy.max(1) as f64;
-    let adaptive_row = |name: &str, backend, threads, g, w, t: &Tessellation| {
-        let v = vertex_total(t);
-        let lines = v - t.segments.len() as u64;
-        let mut r = row("adaptive", name, backend, threads, g, w, segments.len(), v);
-        r.lines_per_curve = Some(lines as f64 / segments.len().max(1) as f64);
-        r.worst_deviation_over_tolerance =
-            Some(worst_deviation(segments, &[], Some(t), options.tolerance));
-        let lines: Vec<usize> = t
-            .segments
-            .iter()
-            .map(|s| s.points.len().saturating_sub(1))
-            .collect();
-        r.lines_vs_greedy = Some(vs_greedy(&lines));
-        r
+    let mut runner = Runner {
+        segments,
+        options,
+        progress,
+        step: 0,
+        threads: rayon::current_num_threads(),
+        rows: Vec::new(),
+        notes: Vec::new(),
     };
     if let Some(ctx) = ctx {
-        tick("GPU adaptive");
-        let (device, queue) = (&ctx.device, &ctx.queue);
-        let engine = AdaptiveEngine::new(device)?;
-        let timer = GpuTimer::new(device, queue);
-        let mut frame = AdaptiveFrame::new();
-        let (g, w, ()) = timed(options.repeats, || {
-            engine.prepare(device, queue, &mut frame, segments, &flatten)?;
-            let mut encoder = device.create_command_encoder(&Default::default());
-            if let Some(t) = &timer {
-                t.begin(&mut encoder);
-            }
-            engine.record(&mut encoder, &frame);
-            if let Some(t) = &timer {
-                t.end(&mut encoder);
-            }
-            queue.submit([encoder.finish()]);
-            wait(device)?;
-            Ok((timer.as_ref().map(|t| t.seconds(device)).transpose()?, ()))
-        })?;
-        let tess = engine.read_back(device, queue, &frame)?.tessellation;
-        rows.push(adaptive_row("casteljau adaptive", "gpu", 1, g, w, &tess));
+        runner.gpu_uniform(ctx)?;
     }
-    tick("CPU adaptive, 1 thread");
-    let (_, w, tess) = timed(options.repeats.min(3), || {
-        Ok((None, flatten_cpu(segments, &flatten)?.tessellation))
-    })?;
-    rows.push(adaptive_row(
-        "casteljau adaptive, f64",
-        "cpu",
-        1,
-        None,
-        w,
-        &tess,
-    ));
-    tick("CPU adaptive, all threads");
-    let (_, w, tess) = timed(options.repeats.min(3), || {
-        let parts = segments
-            .par_chunks(256)
-            .map(|c| flatten_cpu(c, &flatten).map(|r| r.tessellation))
-            .collect::<Result<Vec<_>>>()?;
-        Ok((
-            None,
-            Tessellation {
-                segments: parts.into_iter().flat_map(|t| t.segments).collect(),
-            },
-        ))
-    })?;
-    rows.push(adaptive_row(
-        "casteljau adaptive, f64",
-        "cpu",
-        threads,
-        None,
-        w,
-        &tess,
-    ));
-    let supported = segments
-        .iter()
-        .all(|s| peer_supported(s) && s.interval() == (0.0, 1.0));
-    if supported {
-        type Peer = fn(&Segment, f64) -> Option<Vec<DVec3>>;
-        for (name, f) in [
-            ("kurbo::flatten", kurbo_flatten as Peer),
-            ("lyon_geom", lyon_flatten),
-        ] {
-            tick(name);
-            let tol = options.tolerance;
-            let (_, w, out) = timed(options.repeats.min(3), || {
-                Ok((
-                    None,
-                    segments
-                        .iter()
-                        .map(|s| f(s, tol).unwrap_or_default())
-                        .collect::<Vec<_>>(),
-                ))
-            })?;
-            let v: u64 = out.iter().map(|p| p.len() as u64).sum();
-            let mut r = row("adaptive", name, "cpu", 1, None, w, segments.len(), v);
-            r.lines_per_curve =
-                Some((v - segments.len() as u64) as f64 / segments.len().max(1) as f64);
-            r.worst_deviation_over_tolerance = Some(worst_deviation(segments, &out, None, tol));
-            let lines: Vec<usize> = out.iter().map(|p| p.len().saturating_sub(1)).collect();
-            r.lines_vs_greedy = Some(vs_greedy(&lines));
-            rows.push(r);
-        }
-    } else {
-        notes.push(
-            "kurbo and lyon_geom rows left out: they flatten 2D polynomial quadratics and cubics on [0, 1] only".into(),
-        );
-    }
-    tick("done");
+    runner.cpu_uniform()?;
+    runner.adaptive(ctx)?;
+    runner.tick("done");
     Ok(BenchReport {
         versions: VERSIONS,
         machine: MachineReport::this(),
@@ -641,8 +735,8 @@ pub fn run(
         samples: options.samples,
         tolerance: options.tolerance,
         repeats: options.repeats,
-        rows,
-        notes,
+        rows: runner.rows,
+        notes: runner.notes,
     })
 }
 
