@@ -297,7 +297,7 @@ pub struct Tessellation {
 
 /// Unit normal and curvature from the first two derivatives: the left normal and signed
 /// curvature in 2D, the principal normal and |P′ × P″|/|P′|³ in 3D (zero vectors where P′ = 0).
-pub fn frame(d1: DVec3, d2: DVec3, dim: Dim) -> (DVec3, f64) {
+pub(crate) fn frame(d1: DVec3, d2: DVec3, dim: Dim) -> (DVec3, f64) {
     let speed = d1.length();
     if speed == 0.0 {
         return (DVec3::ZERO, 0.0);
@@ -376,7 +376,7 @@ pub fn error_scale(seg: &Segment) -> f64 {
 }
 
 /// Unit roundoff of f32, 2⁻²⁴.
-pub const F32_EPS: f64 = 1.0 / 16_777_216.0;
+pub(crate) const F32_EPS: f64 = 1.0 / 16_777_216.0;
 
 /// The documented bound on a GPU kernel's error for one segment, relative to [`error_scale`],
 /// at `samples` uniform samples (see README, "Measured error bounds"):

@@ -104,7 +104,7 @@ impl RasterOptions {
 }
 
 /// The standard 4× MSAA sample positions within a pixel (Vulkan, D3D).
-pub const MSAA4: [[f64; 2]; 4] = [
+pub(crate) const MSAA4: [[f64; 2]; 4] = [
     [0.375, 0.125],
     [0.875, 0.375],
     [0.125, 0.625],
@@ -112,7 +112,7 @@ pub const MSAA4: [[f64; 2]; 4] = [
 ];
 
 /// Sample offsets within a pixel for `options`.
-pub fn sample_offsets(options: &RasterOptions) -> Vec<DVec2> {
+pub(crate) fn sample_offsets(options: &RasterOptions) -> Vec<DVec2> {
     let (msaa, ss) = options.sampling();
     let base: Vec<[f64; 2]> = if msaa == 1 {
         vec![[0.5, 0.5]]

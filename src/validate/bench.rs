@@ -481,7 +481,7 @@ impl Runner<'_> {
                 ..r
             });
         }
-        self.warm_frame(ctx, &engine, timer.as_ref(), fill_bw)
+        self.warm_frame(ctx, (&engine, &mut frame), timer.as_ref(), fill_bw)
     }
 
     /// A renderer's warm frame: packed input into reused buffers, then de Casteljau; the CPU
@@ -489,7 +489,7 @@ impl Runner<'_> {
     fn warm_frame(
         &mut self,
         ctx: &GpuContext,
-        engine: &Engine,
+        (engine, frame): (&Engine, &mut UniformFrame),
         timer: Option<&GpuTimer>,
         fill_bw: f64,
     ) -> Result<()> {
@@ -509,18 +509,18 @@ impl Runner<'_> {
         };
         self.tick("GPU warm frame");
         let req = self.request(Method::DeCasteljau);
-        let mut frame = UniformFrame::new();
-        engine.prepare_packed(device, queue, &mut frame, &curves, &req)?;
+        // The frame of the rows above, as a renderer keeps one: warm once, then timed.
+        engine.prepare_packed(device, queue, frame, &curves, &req)?;
         let before = engine.stats();
         let mut cpu = Vec::new();
         let (g, w, ()) = timed(self.options.repeats, || {
             let start = Instant::now();
-            engine.prepare_packed(device, queue, &mut frame, &curves, &req)?;
+            engine.prepare_packed(device, queue, frame, &curves, &req)?;
             let mut encoder = device.create_command_encoder(&Default::default());
             if let Some(t) = timer {
                 t.begin(&mut encoder);
             }
-            engine.record(&mut encoder, &frame);
+            engine.record(&mut encoder, frame);
             if let Some(t) = timer {
                 t.end(&mut encoder);
             }
