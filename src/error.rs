@@ -208,5 +208,5 @@ impl From<wgpu::MapRangeError> for Error {
     }
 }
 
-/// Result alias with [`Error`].
+/// Result alias with [`enum@Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;

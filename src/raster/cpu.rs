@@ -16,7 +16,7 @@ struct Edge {
 }
 
 /// Rasterize on the CPU from the f64 reference (the `--backend cpu` path). `drawing` is in
-/// pixels (see [`fit`]).
+/// pixels (see [`fit`](super::fit)).
 pub fn raster_cpu(drawing: &Drawing, options: &RasterOptions) -> Result<image::RgbaImage> {
     options.validate()?;
     let (w, h) = (options.width as usize, options.height as usize);
