@@ -574,3 +574,121 @@ fn tessellate_to_a_tolerance() {
         assert_eq!(gpu["segments"].as_array().unwrap().len(), 4);
     }
 }
+
+#[test]
+fn outputs_are_safe_and_checked_before_any_work() {
+    let input = write("safe-in.json", SEGMENTS);
+    let before = std::fs::read(&input).unwrap();
+    let i = input.to_str().unwrap();
+    // The input as output (directly or through a symlink) is refused and stays intact.
+    fails(
+        &[
+            "tessellate",
+            i,
+            "--samples",
+            "5",
+            "--backend",
+            "cpu",
+            "-o",
+            i,
+        ],
+        "is the input file",
+    );
+    let alias = tmp("safe-alias.json");
+    let _ = std::fs::remove_file(&alias);
+    std::os::unix::fs::symlink(&input, &alias).unwrap();
+    fails(
+        &[
+            "eval",
+            i,
+            "--samples",
+            "5",
+            "--backend",
+            "cpu",
+            "-o",
+            alias.to_str().unwrap(),
+        ],
+        "is the input file",
+    );
+    assert_eq!(std::fs::read(&input).unwrap(), before);
+    // eval writes JSON only; a missing folder is found before the work.
+    let csv = tmp("safe-eval.csv");
+    fails(
+        &[
+            "eval",
+            i,
+            "--samples",
+            "5",
+            "--backend",
+            "cpu",
+            "-o",
+            csv.to_str().unwrap(),
+        ],
+        "eval writes JSON",
+    );
+    assert!(!csv.exists());
+    let missing = tmp("no-such-folder").join("out.json");
+    fails(
+        &[
+            "tessellate",
+            i,
+            "--samples",
+            "5",
+            "--backend",
+            "cpu",
+            "-o",
+            missing.to_str().unwrap(),
+        ],
+        "does not exist",
+    );
+    // A 0600 output stays 0600; a symlinked output is written through.
+    use std::os::unix::fs::PermissionsExt;
+    let out = tmp("safe-out.json");
+    std::fs::write(&out, b"old").unwrap();
+    std::fs::set_permissions(&out, std::fs::Permissions::from_mode(0o600)).unwrap();
+    let link = tmp("safe-link.json");
+    let _ = std::fs::remove_file(&link);
+    std::os::unix::fs::symlink(&out, &link).unwrap();
+    let run = casteljau(&[
+        "tessellate",
+        i,
+        "--samples",
+        "5",
+        "--backend",
+        "cpu",
+        "-o",
+        link.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert!(std::fs::read_to_string(&out)
+        .unwrap()
+        .contains("\"segments\""));
+    assert_eq!(
+        std::fs::metadata(&out).unwrap().permissions().mode() & 0o777,
+        0o600
+    );
+    // A standard output that cannot take the bytes is an error, not a silent success.
+    let full = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "'{}' eval '{i}' --samples 5 --backend cpu > /dev/full",
+            env!("CARGO_BIN_EXE_casteljau")
+        ))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&full.stderr);
+    assert_eq!(
+        full.status.code(),
+        Some(2),
+        "a full stdout must fail: {err}"
+    );
+    assert!(err.contains("<stdout>"), "{err}");
+}

@@ -1,5 +1,5 @@
 //! Reading segment files and writing results: JSON, CSV, little-endian f32 binary, SVG and PNG,
-//! every file written atomically (a temporary file in the same folder, then a rename).
+//! every file written through [`crate::atomic`].
 
 use casteljau::{
     points_from_coords, BezierCurve, Curve, Dim, Error, GammaCubic, RationalBezier, Result,
@@ -7,7 +7,6 @@ use casteljau::{
 };
 use glam::DVec3;
 use serde::Deserialize;
-use std::io::Write;
 use std::path::Path;
 
 #[derive(Deserialize)]
@@ -85,32 +84,7 @@ pub(crate) fn io_error(path: &Path, e: impl std::fmt::Display) -> Error {
     }
 }
 
-/// Write `bytes` to `path` atomically: a temporary file beside it, flushed, then renamed. On any
-/// failure the temporary file is removed and `path` is untouched.
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .ok_or_else(|| io_error(path, "not a file name"))?;
-    let tmp = dir.join(format!(
-        ".{}.{}.tmp",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io_error(path, e)
-    })
-}
+pub(crate) use crate::atomic::write_atomic;
 
 fn coords(p: DVec3, dim: Dim) -> Vec<f64> {
     match dim {

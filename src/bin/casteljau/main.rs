@@ -2,6 +2,7 @@
 //! `demo`, one file per command over the library's public API.
 
 mod args;
+mod atomic;
 mod bench;
 mod demo;
 mod io;
@@ -71,30 +72,30 @@ pub(crate) fn progress_bar() -> indicatif::ProgressBar {
     bar
 }
 
-/// Check an output path's extension before any work.
-pub(crate) fn require_extension(path: &Path, ext: &str, name: &'static str) -> Result<(), Error> {
+/// Check an output path before any work: its extension, its folder, and that it is no input.
+pub(crate) fn require_extension(
+    path: &Path,
+    ext: &str,
+    name: &'static str,
+    inputs: &[&Path],
+) -> Result<(), Error> {
     let ok = path
         .extension()
         .is_some_and(|e| e.to_string_lossy().eq_ignore_ascii_case(ext));
-    if ok {
-        Ok(())
-    } else {
-        Err(Error::InvalidArgument {
+    if !ok {
+        return Err(Error::InvalidArgument {
             name,
             reason: format!("{}: expected a .{ext} file", path.display()),
-        })
+        });
     }
+    atomic::check_output(path)?;
+    atomic::check_not_input(path, inputs, name)
 }
 
 /// Write `bytes` to `output` atomically, or to standard output.
 pub(crate) fn emit(output: Option<&Path>, bytes: &[u8]) -> Result<(), Error> {
     match output {
         Some(p) => io::write_atomic(p, bytes),
-        None => {
-            use std::io::Write;
-            std::io::stdout()
-                .write_all(bytes)
-                .map_err(|e| io::io_error(Path::new("<stdout>"), e))
-        }
+        None => atomic::write_stdout(bytes),
     }
 }

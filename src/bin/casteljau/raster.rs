@@ -21,7 +21,8 @@ pub(crate) fn run(args: RasterArgs) -> Result<Outcome, Error> {
         text,
         size,
     } = args;
-    require_extension(&output, "png", "output")?;
+    let inputs: Vec<&std::path::Path> = input.iter().chain(&font).map(|p| p.as_path()).collect();
+    require_extension(&output, "png", "output", &inputs)?;
     let background = casteljau::raster::parse_color(&background)?;
     let drawing = match (&input, &font) {
         (Some(svg), _) => {

@@ -1,7 +1,7 @@
 //! `casteljau eval` and `casteljau tessellate`: uniform or adaptive vertices of a segments file.
 
-use crate::args::{Backend, EvalArgs, MethodArg, TessellateArgs};
-use crate::{emit, io, Outcome};
+use crate::args::{Backend, Common, EvalArgs, MethodArg, TessellateArgs};
+use crate::{atomic, emit, io, Outcome};
 use casteljau::gpu::{AdaptiveEngine, Engine, GpuContext};
 use casteljau::tolerance::{flatten_cpu, CapPolicy, FlattenOptions};
 use casteljau::{evaluate_cpu, AttributeSet, Error, Request, Sampling, Segment, Tessellation};
@@ -57,9 +57,39 @@ fn flatten(
     Ok(tess)
 }
 
+/// Check `-o` before any work: a known extension of `formats` (none: JSON), an existing folder,
+/// and not the input file. Returns the lower-case extension.
+fn check_output(common: &Common, formats: &[&str], hint: &str) -> Result<Option<String>, Error> {
+    let Some(out) = &common.output else {
+        return Ok(None);
+    };
+    let ext = out.extension().map(|e| e.to_string_lossy().to_lowercase());
+    if let Some(e) = ext.as_deref() {
+        if !formats.contains(&e) {
+            let list: Vec<String> = formats.iter().map(|f| format!(".{f}")).collect();
+            return Err(Error::InvalidArgument {
+                name: "output",
+                reason: format!(
+                    "{}: unknown extension .{e}; use {}{hint}",
+                    out.display(),
+                    list.join(", ")
+                ),
+            });
+        }
+    }
+    atomic::check_output(out)?;
+    atomic::check_not_input(out, &[&common.file], "output")?;
+    Ok(ext)
+}
+
 /// `casteljau eval`.
 pub(crate) fn eval(args: EvalArgs) -> Result<Outcome, Error> {
     let EvalArgs { common, samples, t } = args;
+    check_output(
+        &common,
+        &["json"],
+        " (eval writes JSON; tessellate writes .csv, .bin and .svg)",
+    )?;
     let segments = io::read_segments(&common.file)?;
     let sampling = match (samples, t) {
         (Some(n), _) => Sampling::Uniform(n),
@@ -88,25 +118,13 @@ pub(crate) fn run(args: TessellateArgs) -> Result<Outcome, Error> {
         allow_capped,
         attributes,
     } = args;
+    let ext = check_output(&common, &["json", "csv", "bin", "svg"], "")?;
     let segments = io::read_segments(&common.file)?;
     let attributes = AttributeSet::parse(&attributes)?;
     let request = Request::uniform(samples.unwrap_or(2))
         .method(common.method.into())
         .chunk(common.chunk)
         .attributes(attributes);
-    let ext = common
-        .output
-        .as_ref()
-        .and_then(|p| p.extension())
-        .map(|e| e.to_string_lossy().to_lowercase());
-    if let Some(e) = ext.as_deref() {
-        if !["json", "csv", "bin", "svg"].contains(&e) {
-            return Err(Error::InvalidArgument {
-                name: "output",
-                reason: format!("unknown extension .{e}; use .json, .csv, .bin or .svg"),
-            });
-        }
-    }
     let tess = match tolerance {
         Some(tol) => {
             if common.method != MethodArg::Decasteljau {

@@ -55,11 +55,12 @@ pub(crate) fn run(args: ValidateArgs) -> Result<Outcome, Error> {
     options.chunk = chunk;
     options.tolerance = tolerance;
     apply_thresholds(&threshold, &mut options)?;
+    let inputs: Vec<&std::path::Path> = input.file.iter().map(|p| p.as_path()).collect();
     if let Some(p) = &report {
-        require_extension(p, "json", "report")?;
+        require_extension(p, "json", "report", &inputs)?;
     }
     if let Some(p) = &plot {
-        require_extension(p, "png", "plot")?;
+        require_extension(p, "png", "plot", &inputs)?;
     }
     let (segments, source) = input.load(GenDefaults {
         count: 2_000,

@@ -1,0 +1,319 @@
+//! Safe output files. A regular file (new or existing) is replaced atomically: the bytes go to a
+//! temporary file created exclusively (`create_new`, so a planted file or symlink is never opened)
+//! under an unpredictable name in the target's own folder, are flushed to disk, get the existing
+//! file's permissions, and are renamed over the target. A symlinked target is written through: the
+//! file it points to is replaced and the link is kept. A target that is not a regular file (a
+//! device such as `/dev/null`, a FIFO) is written directly and never replaced; a folder is an error.
+//! On any failure the temporary file is removed and the target is untouched.
+
+use crate::io::io_error;
+use casteljau::{Error, Result};
+use std::fs::{File, OpenOptions};
+use std::hash::{BuildHasher, Hasher};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// How many temporary names to try before giving up (each collision is an existing file).
+const NAME_TRIES: usize = 16;
+
+/// Write `bytes` to `path` as described in the module docs.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let target = resolve(path)?;
+    match std::fs::metadata(&target) {
+        Ok(m) if m.is_dir() => Err(io_error(path, "is a folder, not a file")),
+        Ok(m) if !m.is_file() => write_in_place(path, &target, bytes),
+        Ok(m) => replace(path, &target, bytes, Some(m.permissions())),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => replace(path, &target, bytes, None),
+        Err(e) => Err(io_error(path, e)),
+    }
+}
+
+/// The file a path names once symlinks are followed (the path itself when it does not exist).
+/// A dangling link resolves to where it points, so the new file is created there.
+fn resolve(path: &Path) -> Result<PathBuf> {
+    let mut p = path.to_path_buf();
+    for _ in 0..40 {
+        match std::fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let link = std::fs::read_link(&p).map_err(|e| io_error(path, e))?;
+                p = match p.parent() {
+                    Some(dir) if link.is_relative() => dir.join(link),
+                    _ => link,
+                };
+            }
+            _ => return Ok(p),
+        }
+    }
+    Err(io_error(path, "too many levels of symbolic links"))
+}
+
+/// Devices and FIFOs: write to them as they are.
+fn write_in_place(path: &Path, target: &Path, bytes: &[u8]) -> Result<()> {
+    let mut f = OpenOptions::new()
+        .write(true)
+        .open(target)
+        .map_err(|e| io_error(path, e))?;
+    f.write_all(bytes).map_err(|e| io_error(path, e))
+}
+
+/// A name no other process can predict: the process id and 64 random bits (std's per-process
+/// random hash keys, mixed with the time).
+fn temp_name(file: &str) -> String {
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write_u128(
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos()),
+    );
+    format!(".{file}.{}.{:016x}.tmp", std::process::id(), h.finish())
+}
+
+/// Create a fresh temporary file beside `target`.
+fn create_temp(path: &Path, target: &Path) -> Result<(File, PathBuf)> {
+    let dir = target
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let file = target
+        .file_name()
+        .ok_or_else(|| io_error(path, "not a file name"))?
+        .to_string_lossy();
+    for _ in 0..NAME_TRIES {
+        let tmp = dir.join(temp_name(&file));
+        match OpenOptions::new().write(true).create_new(true).open(&tmp) {
+            Ok(f) => return Ok((f, tmp)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(io_error(path, e)),
+        }
+    }
+    Err(io_error(
+        path,
+        "could not create a temporary file beside it",
+    ))
+}
+
+/// Regular files: temporary file, permissions of the old file, rename.
+fn replace(
+    path: &Path,
+    target: &Path,
+    bytes: &[u8],
+    permissions: Option<std::fs::Permissions>,
+) -> Result<()> {
+    let (mut f, tmp) = create_temp(path, target)?;
+    let result = (|| {
+        f.write_all(bytes)?;
+        if let Some(p) = permissions {
+            f.set_permissions(p)?;
+        }
+        f.sync_all()?;
+        drop(f);
+        std::fs::rename(&tmp, target)
+    })();
+    result.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io_error(path, e)
+    })
+}
+
+/// Check before any work that `path` can be an output: its folder exists and it is not a folder.
+pub(crate) fn check_output(path: &Path) -> Result<()> {
+    let target = resolve(path)?;
+    if std::fs::metadata(&target).is_ok_and(|m| m.is_dir()) {
+        return Err(io_error(path, "is a folder, not a file"));
+    }
+    let dir = target
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => Err(io_error(path, format!("{} is not a folder", dir.display()))),
+        Err(_) => Err(io_error(
+            path,
+            format!("the folder {} does not exist", dir.display()),
+        )),
+    }
+}
+
+/// Whether two paths name the same existing file (same device and inode on Unix, the same
+/// canonical path elsewhere).
+pub(crate) fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        match (std::fs::metadata(a), std::fs::metadata(b)) {
+            (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+            _ => false,
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        matches!(
+            (std::fs::canonicalize(a), std::fs::canonicalize(b)),
+            (Ok(x), Ok(y)) if x == y
+        )
+    }
+}
+
+/// Refuse an output that is one of the inputs (it would be replaced before anyone could read it
+/// back); `what` names the output option.
+pub(crate) fn check_not_input(output: &Path, inputs: &[&Path], what: &'static str) -> Result<()> {
+    match inputs.iter().find(|i| same_file(output, i)) {
+        Some(i) => Err(Error::InvalidArgument {
+            name: what,
+            reason: format!(
+                "{} is the input file {}; write the output elsewhere",
+                output.display(),
+                i.display()
+            ),
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Write to standard output and flush, so that a full disk or a closed pipe is an error naming
+/// `<stdout>`. (A descriptor closed before start-up cannot be told from `/dev/null`: Rust's
+/// runtime reopens closed standard descriptors on `/dev/null`.)
+pub(crate) fn write_stdout(bytes: &[u8]) -> Result<()> {
+    let failed = |e: std::io::Error| io_error(Path::new("<stdout>"), e);
+    let mut lock = std::io::stdout().lock();
+    lock.write_all(bytes).map_err(failed)?;
+    lock.flush().map_err(failed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(name: &str) -> PathBuf {
+        let d =
+            std::env::temp_dir().join(format!("casteljau-atomic-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn leftovers(d: &Path) -> Vec<String> {
+        std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".tmp"))
+            .collect()
+    }
+
+    #[test]
+    fn new_and_existing_files_keep_their_permissions() {
+        use std::os::unix::fs::PermissionsExt;
+        let d = dir("perm");
+        let p = d.join("out.json");
+        write_atomic(&p, b"one").unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"one");
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o600)).unwrap();
+        write_atomic(&p, b"two").unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"two");
+        let mode = std::fs::metadata(&p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o600, "a 0600 file stays 0600");
+        assert!(leftovers(&d).is_empty());
+    }
+
+    #[test]
+    fn symlinked_target_is_written_through_and_the_link_kept() {
+        let d = dir("link");
+        let real = d.join("real.json");
+        std::fs::write(&real, b"old").unwrap();
+        let link = d.join("link.json");
+        std::os::unix::fs::symlink("real.json", &link).unwrap();
+        write_atomic(&link, b"new").unwrap();
+        assert!(std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        assert_eq!(std::fs::read(&real).unwrap(), b"new");
+        // A dangling link creates the file it points to.
+        let dangling = d.join("dangling.json");
+        std::os::unix::fs::symlink("made.json", &dangling).unwrap();
+        write_atomic(&dangling, b"made").unwrap();
+        assert_eq!(std::fs::read(d.join("made.json")).unwrap(), b"made");
+        assert!(std::fs::symlink_metadata(&dangling)
+            .unwrap()
+            .file_type()
+            .is_symlink());
+    }
+
+    #[test]
+    fn planted_symlinks_at_predictable_names_are_never_followed() {
+        // The old temporary name was `.NAME.PID.tmp`: plant symlinks there (and at the names of
+        // the next process ids) pointing at a victim file; the write must leave the victim alone.
+        let d = dir("race");
+        let victim = d.join("victim");
+        std::fs::write(&victim, b"precious").unwrap();
+        let pid = std::process::id();
+        for p in pid..pid + 64 {
+            let _ = std::os::unix::fs::symlink(&victim, d.join(format!(".out.json.{p}.tmp")));
+        }
+        let out = d.join("out.json");
+        write_atomic(&out, b"result").unwrap();
+        assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
+        assert_eq!(std::fs::read(&out).unwrap(), b"result");
+        // And the exclusive create refuses a planted name outright.
+        let planted = d.join("planted");
+        std::os::unix::fs::symlink(&victim, &planted).unwrap();
+        let e = OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&planted);
+        assert_eq!(e.unwrap_err().kind(), std::io::ErrorKind::AlreadyExists);
+        assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
+    }
+
+    #[test]
+    fn devices_are_written_not_replaced_and_folders_refused() {
+        write_atomic(Path::new("/dev/null"), b"discarded").unwrap();
+        let m = std::fs::metadata("/dev/null").unwrap();
+        use std::os::unix::fs::FileTypeExt;
+        assert!(
+            m.file_type().is_char_device(),
+            "/dev/null is still a device"
+        );
+        let d = dir("folder");
+        let e = write_atomic(&d, b"x").unwrap_err();
+        assert!(e.to_string().contains("is a folder"), "{e}");
+        assert!(leftovers(&d).is_empty());
+    }
+
+    #[test]
+    fn failure_leaves_no_file_and_the_target_untouched() {
+        let d = dir("fail");
+        let e = write_atomic(&d.join("missing/sub/out.json"), b"x").unwrap_err();
+        assert!(e.to_string().contains("out.json"), "{e}");
+        assert!(leftovers(&d).is_empty());
+    }
+
+    #[test]
+    fn outputs_are_checked_before_any_work() {
+        let d = dir("check");
+        assert!(check_output(&d.join("fine.json")).is_ok());
+        let e = check_output(&d.join("nope/out.json")).unwrap_err();
+        assert!(e.to_string().contains("does not exist"), "{e}");
+        let e = check_output(&d).unwrap_err();
+        assert!(e.to_string().contains("is a folder"), "{e}");
+        let file = d.join("file");
+        std::fs::write(&file, b"").unwrap();
+        let e = check_output(&file.join("out.json")).unwrap_err();
+        assert!(e.to_string().contains("is not a folder"), "{e}");
+    }
+
+    #[test]
+    fn output_equal_to_an_input_is_refused() {
+        let d = dir("same");
+        let input = d.join("in.json");
+        std::fs::write(&input, b"{}").unwrap();
+        let alias = d.join("alias.json");
+        std::os::unix::fs::symlink("in.json", &alias).unwrap();
+        for out in [&input, &alias, &d.join("./in.json")] {
+            let e = check_not_input(out, &[&input], "output").unwrap_err();
+            assert!(e.to_string().contains("is the input file"), "{e}");
+        }
+        assert!(check_not_input(&d.join("other.json"), &[&input], "output").is_ok());
+    }
+}
