@@ -32,7 +32,10 @@ pub enum Error {
         value: f64,
     },
     /// Points with different numbers of coordinates, or a dimension other than 2 or 3.
-    #[error("control point {index} has {got} coordinates, expected {expected}")]
+    #[error(
+        "control point {index} has {got} coordinate{}, expected {expected} (points are [x, y] or [x, y, z], one dimension per segment)",
+        if *got == 1 { "" } else { "s" }
+    )]
     DimensionMismatch {
         /// Index of the control point.
         index: usize,
@@ -66,6 +69,17 @@ pub enum Error {
         t0: f64,
         /// Interval end.
         t1: f64,
+    },
+    /// Every weight is zero (or subnormal): the denominator vanishes on the whole interval.
+    #[error("every weight is 0: the rational denominator w(t) vanishes everywhere")]
+    ZeroDenominator,
+    /// A value that f64 holds but the GPU's f32 arithmetic cannot.
+    #[error("{what} {value:e} is outside what the GPU's f32 arithmetic holds (|x| ≤ 3.4e38, non-zero |w| ≥ 1.2e-38)")]
+    OutsideF32 {
+        /// Which value ("coordinate of control point 2", "weight 1").
+        what: String,
+        /// The value.
+        value: f64,
     },
     /// The parameter interval is not finite or not increasing.
     #[error("invalid parameter interval [{t0}, {t1}]: need finite t0 < t1")]

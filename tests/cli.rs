@@ -692,3 +692,182 @@ fn outputs_are_safe_and_checked_before_any_work() {
     );
     assert!(err.contains("<stdout>"), "{err}");
 }
+
+#[test]
+fn values_f32_cannot_hold_are_errors_not_null_points() {
+    // All-zero weights: no point is defined, on either backend and either path.
+    let zero = write(
+        "zero-weights.json",
+        r#"{"segments": [{"points": [[0, 0], [1, 2], [3, 2]], "weights": [0, 0, 0]}]}"#,
+    );
+    let z = zero.to_str().unwrap();
+    fails(
+        &["eval", z, "--samples", "3", "--backend", "cpu"],
+        "every weight is 0",
+    );
+    fails(
+        &["tessellate", z, "--tolerance", "0.1", "--backend", "cpu"],
+        "every weight is 0",
+    );
+    if common::gpu("values_f32_cannot_hold_are_errors_not_null_points").is_none() {
+        return;
+    }
+    fails(&["eval", z, "--samples", "3"], "every weight is 0");
+    // A coordinate beyond f32: an error naming segment and point, with the f64 backend as hint.
+    let huge = write(
+        "huge.json",
+        r#"{"segments": [{"points": [[0, 0], [1, 2]]}, {"points": [[0, 0], [1e300, 2], [3, 2]]}]}"#,
+    );
+    let h = huge.to_str().unwrap();
+    for args in [
+        vec!["eval", h, "--samples", "3"],
+        vec!["tessellate", h, "--samples", "3", "-o", "/dev/null"],
+        vec!["tessellate", h, "--tolerance", "0.5"],
+    ] {
+        fails(
+            &args,
+            "segment 1: homogeneous coordinate of control point 1",
+        );
+        fails(&args, "--backend cpu");
+    }
+    // Tiny weights (f32-subnormal as given) are rescaled, not rounded away: GPU = CPU.
+    let tiny = write(
+        "tiny-weights.json",
+        r#"{"segments": [{"points": [[0, 0], [1, 2], [3, 2]], "weights": [1e-40, 2e-40, 1e-40]}]}"#,
+    );
+    let t = tiny.to_str().unwrap();
+    let gpu = json(&casteljau(&["eval", t, "--samples", "5"]));
+    let cpu = json(&casteljau(&[
+        "eval",
+        t,
+        "--samples",
+        "5",
+        "--backend",
+        "cpu",
+    ]));
+    let pts = |v: &serde_json::Value| -> Vec<f64> {
+        v["segments"][0]["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|p| p.as_array().unwrap().iter().map(|c| c.as_f64().unwrap()))
+            .collect()
+    };
+    for (g, c) in pts(&gpu).iter().zip(pts(&cpu)) {
+        assert!((g - c).abs() < 1e-5, "GPU {g} vs CPU {c}");
+    }
+}
+
+#[test]
+fn input_and_option_mistakes_get_messages_that_name_them() {
+    // A UTF-8 byte-order mark is skipped; `-` reads standard input.
+    let bom = tmp("bom.json");
+    std::fs::write(
+        &bom,
+        b"\xef\xbb\xbf{\"segments\": [{\"points\": [[0, 0], [1, 1]]}]}",
+    )
+    .unwrap();
+    let out = casteljau(&[
+        "eval",
+        bom.to_str().unwrap(),
+        "--samples",
+        "2",
+        "--backend",
+        "cpu",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    use std::io::Write;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_casteljau"))
+        .args(["eval", "-", "--samples", "3", "--backend", "cpu"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(SEGMENTS.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    assert_eq!(json(&out)["segments"].as_array().unwrap().len(), 4);
+    // Endless or huge inputs are refused by size, not read into memory.
+    fails(
+        &["eval", "/dev/zero", "--samples", "2", "--backend", "cpu"],
+        "input limit",
+    );
+    // Options that do not apply, and bad values, are named.
+    let seg = write("mistakes.json", SEGMENTS);
+    let s = seg.to_str().unwrap();
+    fails(
+        &[
+            "tessellate",
+            s,
+            "--samples",
+            "3",
+            "--max-vertices",
+            "5",
+            "--backend",
+            "cpu",
+        ],
+        "max-vertices: applies to adaptive tessellation",
+    );
+    fails(
+        &["eval", s, "--backend", "cpu"],
+        "--samples <SAMPLES>|--t <T>",
+    );
+    fails(
+        &["bench", "--no-gpu", "--repeats", "4294967295"],
+        "need 1 to 1000",
+    );
+    let dims = write(
+        "dims.json",
+        r#"{"segments": [{"points": [[0, 0, 1, 2], [1, 1]]}]}"#,
+    );
+    fails(
+        &[
+            "eval",
+            dims.to_str().unwrap(),
+            "--samples",
+            "2",
+            "--backend",
+            "cpu",
+        ],
+        "control point 0 has 4 coordinates, expected 2 (points are [x, y] or [x, y, z]",
+    );
+    let one = write("one.json", r#"{"segments": [{"points": [[0], [1, 1]]}]}"#);
+    fails(
+        &[
+            "eval",
+            one.to_str().unwrap(),
+            "--samples",
+            "2",
+            "--backend",
+            "cpu",
+        ],
+        "has 1 coordinate,",
+    );
+    // More samples than can be allocated: an error naming the segment, not an abort.
+    let single = write(
+        "single.json",
+        r#"{"segments": [{"points": [[0, 0], [1, 2], [3, 0]]}]}"#,
+    );
+    fails(
+        &[
+            "eval",
+            single.to_str().unwrap(),
+            "--samples",
+            "2147483648",
+            "--backend",
+            "cpu",
+            "-o",
+            "/dev/null",
+        ],
+        "segment 0: invalid samples",
+    );
+}

@@ -300,3 +300,45 @@ fn svg_errors_name_the_file_and_reason() {
         .to_string()
         .starts_with("bad.ttf"));
 }
+
+#[test]
+fn deep_nesting_is_an_error_naming_the_line_not_a_stack_overflow() {
+    let deep = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"10\" height=\"10\">\n{}<rect width=\"5\" height=\"5\"/>{}</svg>",
+        "<g>\n".repeat(10_000),
+        "</g>".repeat(10_000)
+    );
+    let e = parse_svg(&deep, "deep.svg").unwrap_err().to_string();
+    let limit = casteljau::raster::MAX_DEPTH;
+    assert!(
+        e.contains("deep.svg") && e.contains(&format!("nested deeper than {limit}")),
+        "{e}"
+    );
+    // The element is named by its line (one <g> per line: the first too deep is on line limit + 2).
+    assert!(e.contains(&format!("line {}", limit + 2)), "{e}");
+    // Just inside the limit parses.
+    let ok = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"10\" height=\"10\">{}<rect width=\"5\" height=\"5\"/>{}</svg>",
+        "<g>".repeat(limit - 1),
+        "</g>".repeat(limit - 1)
+    );
+    assert_eq!(parse_svg(&ok, "ok.svg").unwrap().paths.len(), 1);
+}
+
+#[test]
+fn warnings_name_the_right_line_in_long_documents() {
+    // Line numbers come from an index built once (the old per-element scan was quadratic).
+    let mut svg =
+        String::from("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"10\" height=\"10\">\n");
+    for _ in 0..5_000 {
+        svg.push_str("<rect width=\"1\" height=\"1\"/>\n");
+    }
+    svg.push_str("<image href=\"x.png\"/>\n</svg>\n");
+    let d = parse_svg(&svg, "long.svg").unwrap();
+    assert_eq!(d.paths.len(), 5_000);
+    assert!(
+        d.warnings.iter().any(|w| w.contains("5002")),
+        "{:?}",
+        d.warnings
+    );
+}

@@ -390,6 +390,10 @@ impl RationalBezier {
             return Err(Error::TooFewPoints { got: hom.len() });
         }
         let w: Vec<f64> = hom.iter().map(|h| h.w).collect();
+        // Zero (or subnormal) weights everywhere: w(t) ≡ 0, no point is defined.
+        if w.iter().all(|x| x.abs() < f64::MIN_POSITIVE) {
+            return Err(Error::ZeroDenominator);
+        }
         let all_pos = w.iter().all(|&x| x > 0.0);
         let all_neg = w.iter().all(|&x| x < 0.0);
         if !all_pos && !all_neg {

@@ -328,14 +328,30 @@ pub fn evaluate_cpu(segments: &[Segment], request: &Request) -> Result<Tessellat
         .iter()
         .enumerate()
         .map(|(i, seg)| {
-            let t = request.params_of(i, seg);
-            let points = if request.method.is_forward() {
-                seg.eval_forward(t.len() - 1, request.effective_chunk() as usize)
+            // The sample count comes from the user: reserve first, so that too many is an error
+            // rather than an abort inside the allocator.
+            let n = request.count(i);
+            let mut points: Vec<DVec3> = Vec::new();
+            let mut t: Vec<f64> = Vec::new();
+            points
+                .try_reserve_exact(n)
+                .and_then(|()| t.try_reserve_exact(n))
+                .map_err(|_| {
+                    Error::InvalidArgument {
+                        name: "samples",
+                        reason: format!(
+                            "{n} vertices need {} MB, more than can be allocated",
+                            n as u64 * 32 / 1_000_000
+                        ),
+                    }
+                    .in_segment(i)
+                })?;
+            t.extend(request.params_of(i, seg));
+            if request.method.is_forward() {
+                points = seg.eval_forward(t.len() - 1, request.effective_chunk() as usize);
             } else {
-                t.iter()
-                    .map(|&t| seg.eval_with(t, request.method))
-                    .collect()
-            };
+                points.extend(t.iter().map(|&t| seg.eval_with(t, request.method)));
+            }
             let mut s = SegmentSamples {
                 points,
                 ..SegmentSamples::default()
@@ -354,9 +370,9 @@ pub fn evaluate_cpu(segments: &[Segment], request: &Request) -> Result<Tessellat
                     .then(|| frames.iter().map(|x| x.1).collect());
             }
             s.t = t;
-            s
+            Ok(s)
         })
-        .collect();
+        .collect::<Result<_>>()?;
     Ok(Tessellation { segments: out })
 }
 

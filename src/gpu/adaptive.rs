@@ -241,10 +241,13 @@ impl AdaptiveEngine {
         segments: &[Segment],
         options: &FlattenOptions,
     ) -> Result<()> {
+        // A failed prepare leaves an empty frame, not the last frame's pieces.
         frame.used = 0;
-        frame.plan = tolerance::plan_pieces(segments, options, tolerance::GPU_EPS, true)?;
+        frame.plan = PiecePlan::default();
+        let plan = tolerance::plan_pieces(segments, options, tolerance::GPU_EPS, true)?;
+        let batches = self.batches(&plan, options)?;
+        frame.plan = plan;
         frame.options = *options;
-        let batches = self.batches(&frame.plan, options)?;
         while frame.slots.len() < batches.len() {
             frame.slots.push(Slot::new());
         }

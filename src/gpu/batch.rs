@@ -32,7 +32,29 @@ impl BatchItem for Segment {
         self.dim() == Dim::Three
     }
     fn push_points(&self, out: &mut Vec<[f32; 4]>) {
-        self.for_each_homogeneous(|h| out.push(h.as_vec4().to_array()));
+        let start = out.len();
+        let mut max = 0.0f64;
+        self.for_each_homogeneous(|h| {
+            max = max.max(h.w.abs());
+            out.push(h.as_vec4().to_array());
+        });
+        // Weights far from 1 (1e-40, 1e40) lose their f32 precision or range: rescale by a power
+        // of two (the same curve), as `tolerance::normalize_weights` does for the adaptive path.
+        if self.is_rational() && !(0.5..2.0).contains(&max) {
+            let mut hom = Vec::with_capacity(out.len() - start);
+            self.for_each_homogeneous(|h| hom.push(h));
+            crate::tolerance::normalize_weights(&mut hom);
+            for (o, h) in out[start..].iter_mut().zip(&hom) {
+                *o = h.as_vec4().to_array();
+            }
+        }
+    }
+    /// Control points and weights the kernels' f32 cannot hold are errors, not `NaN` output.
+    fn check(&self) -> Result<()> {
+        let mut hom = Vec::with_capacity(Curve::degree(self) + 1);
+        self.for_each_homogeneous(|h| hom.push(h));
+        crate::tolerance::normalize_weights(&mut hom);
+        crate::tolerance::check_f32(&hom)
     }
 }
 

@@ -21,7 +21,7 @@ pub use fill::PathRenderer;
 pub use font::{check_font, text_drawing};
 pub use lines::{fit_transform, LineRenderer};
 pub use outline::{Drawing, FillPath, FillRule};
-pub use svg::parse_svg;
+pub use svg::{parse_svg, MAX_DEPTH};
 
 use crate::error::{Error, Result};
 use crate::gpu::GpuContext;
@@ -267,8 +267,9 @@ pub fn output_size(
     }
     let (fw, fh) = match (width, height, scale) {
         (Some(a), Some(b), _) => (f64::from(a), f64::from(b)),
-        (Some(a), None, _) => (f64::from(a), (f64::from(a) * h / w).round()),
-        (None, Some(b), _) => ((f64::from(b) * w / h).round(), f64::from(b)),
+        // The other side keeps the aspect ratio, at least one pixel.
+        (Some(a), None, _) => (f64::from(a), (f64::from(a) * h / w).round().max(1.0)),
+        (None, Some(b), _) => ((f64::from(b) * w / h).round().max(1.0), f64::from(b)),
         (None, None, Some(s)) => ((w * s).ceil(), (h * s).ceil()),
         (None, None, None) => (w.ceil(), h.ceil()),
     };

@@ -121,7 +121,13 @@ pub fn parse_svg(text: &str, path: &str) -> Result<Drawing> {
         color: [0.0; 3],
         transform: m,
     };
-    walk(root, &style, path, &mut drawing, true)?;
+    walk(
+        root,
+        &style,
+        &Source::new(path, text),
+        &mut drawing,
+        (true, 0),
+    )?;
     Ok(drawing)
 }
 
@@ -158,15 +164,47 @@ fn view_box_transform(
     DAffine2::from_cols(DVec2::new(sx, 0.0), DVec2::new(0.0, sy), DVec2::new(tx, ty))
 }
 
+/// Deepest element nesting accepted: deeper documents are refused with an error rather than
+/// recursing without bound (10 000 nested groups overflowed the stack).
+pub const MAX_DEPTH: usize = 256;
+
+/// The document's name and where its lines start, for line numbers in O(log n) (roxmltree's
+/// `text_pos_at` scans from the start of the text: quadratic over a document's elements).
+struct Source<'a> {
+    path: &'a str,
+    line_starts: Vec<usize>,
+}
+
+impl<'a> Source<'a> {
+    fn new(path: &'a str, text: &str) -> Self {
+        let line_starts = std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+            .collect();
+        Self { path, line_starts }
+    }
+
+    /// 1-based line of byte offset `at`.
+    fn line(&self, at: usize) -> usize {
+        self.line_starts.partition_point(|&s| s <= at)
+    }
+}
+
 fn walk(
     node: roxmltree::Node,
     parent: &Style,
-    path: &str,
+    src: &Source,
     out: &mut Drawing,
-    is_root: bool,
+    (is_root, depth): (bool, usize),
 ) -> Result<()> {
+    let path = src.path;
     let name = node.tag_name().name();
-    let line = node.document().text_pos_at(node.range().start).row;
+    let line = src.line(node.range().start);
+    if depth > MAX_DEPTH {
+        return Err(svg_error(
+            path,
+            format!("line {line}: <{name}> is nested deeper than {MAX_DEPTH} elements"),
+        ));
+    }
     let at = || format!("{path}:{line}: <{name}>");
     if property(node, "display") == Some("none") {
         return Ok(());
@@ -320,7 +358,7 @@ fn walk(
     }
     if matches!(name, "svg" | "g" | "a") {
         for child in node.children().filter(|c| c.is_element()) {
-            walk(child, &style, path, out, false)?;
+            walk(child, &style, src, out, (false, depth + 1))?;
         }
     }
     Ok(())

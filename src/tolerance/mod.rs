@@ -179,6 +179,40 @@ fn same_sign_pieces(
     same_sign_pieces(&l, t0, tm, depth - 1, out) && same_sign_pieces(&r, tm, t1, depth - 1, out)
 }
 
+/// Scale homogeneous control points by the power of two that brings the largest |wᵢ| to [0.5, 2):
+/// the same curve (a rational curve is unchanged when every weight is scaled alike), exact in
+/// binary floating point, and it keeps tiny or huge weights inside f32's range.
+pub(crate) fn normalize_weights(hom: &mut [DVec4]) {
+    let max = hom.iter().fold(0.0f64, |m, h| m.max(h.w.abs()));
+    if max > 0.0 && max.is_finite() {
+        let e = max.log2().round() as i32;
+        if e != 0 {
+            let s = 2f64.powi(-e.clamp(-1000, 1000));
+            hom.iter_mut().for_each(|h| *h *= s);
+        }
+    }
+}
+
+/// Whether homogeneous control points survive the conversion to the GPU's f32: finite, and
+/// weights that are non-zero in f64 stay normal (non-zero) in f32. Errors name the value.
+pub(crate) fn check_f32(hom: &[DVec4]) -> Result<()> {
+    for (index, h) in hom.iter().enumerate() {
+        if let Some(v) = h.to_array().into_iter().find(|v| !(*v as f32).is_finite()) {
+            return Err(Error::OutsideF32 {
+                what: format!("homogeneous coordinate of control point {index}"),
+                value: v,
+            });
+        }
+        if h.w != 0.0 && !(h.w as f32).is_normal() {
+            return Err(Error::OutsideF32 {
+                what: format!("weight {index}"),
+                value: h.w,
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Cut segments into pieces and compute their guaranteed uniform counts and rounding margins for
 /// arithmetic with unit roundoff `eps` (f32 for the GPU, f64 for the CPU reference). When
 /// `round_f32` is set, the control points are rounded to f32 first, as the GPU will see them.
@@ -210,7 +244,11 @@ pub(crate) fn plan_pieces(
             .in_segment(i));
         }
         let start = plan.pieces.len();
-        for (hom, pa, pb) in parts {
+        for (mut hom, pa, pb) in parts {
+            normalize_weights(&mut hom);
+            if round_f32 {
+                check_f32(&hom).map_err(|e| e.in_segment(i))?;
+            }
             plan.pieces.push(make_piece(
                 i,
                 seg.dim(),

@@ -68,8 +68,11 @@ impl BenchOptions {
                 format!("need a finite value > 0, got {}", self.tolerance),
             );
         }
-        if self.repeats == 0 {
-            return bad("repeats", "need at least 1".into());
+        if !(1..=MAX_REPEATS).contains(&self.repeats) {
+            return bad(
+                "repeats",
+                format!("need 1 to {MAX_REPEATS}, got {}", self.repeats),
+            );
         }
         Ok(())
     }
@@ -197,6 +200,9 @@ fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
 }
+
+/// Most timed runs per row.
+pub const MAX_REPEATS: usize = 1000;
 
 /// Time `f` `repeats` times after one warm-up; medians of (timed, wall) seconds.
 fn timed<T>(

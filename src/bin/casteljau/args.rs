@@ -87,14 +87,20 @@ pub(crate) enum Command {
 
 /// Options of `casteljau eval`.
 #[derive(clap::Args)]
+#[group(id = "sampling", required = true, multiple = false, args = ["samples", "t"])]
 pub(crate) struct EvalArgs {
     #[command(flatten)]
     pub(crate) common: Common,
     /// N parameters evenly spaced over each segment's interval, both ends included.
-    #[arg(long, conflicts_with = "t", required_unless_present = "t")]
+    #[arg(long, group = "sampling")]
     pub(crate) samples: Option<u32>,
     /// Comma-separated parameter values, each inside every segment's interval.
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        group = "sampling"
+    )]
     pub(crate) t: Option<Vec<f64>>,
 }
 
@@ -114,9 +120,9 @@ pub(crate) struct TessellateArgs {
     /// units (guaranteed; methods decasteljau only).
     #[arg(long, allow_hyphen_values = true)]
     pub(crate) tolerance: Option<f64>,
-    /// With --tolerance: most vertices per segment piece.
-    #[arg(long, default_value_t = casteljau::tolerance::DEFAULT_CAP)]
-    pub(crate) max_vertices: u32,
+    /// With --tolerance: most vertices per segment piece (default 65536).
+    #[arg(long)]
+    pub(crate) max_vertices: Option<u32>,
     /// With --tolerance: return capped segments (listed on stderr) instead of failing.
     #[arg(long)]
     pub(crate) allow_capped: bool,

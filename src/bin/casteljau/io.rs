@@ -70,10 +70,52 @@ fn segment_from(s: SegIn) -> Result<Segment> {
     })
 }
 
-/// Read and parse a segments file.
+/// Largest input file read (segments, SVG, fonts): larger ones are refused before reading.
+pub(crate) const MAX_INPUT_BYTES: u64 = 1 << 30;
+
+/// Read a whole input file (`-`: standard input), refusing more than [`MAX_INPUT_BYTES`] —
+/// also from devices and pipes that never end (`/dev/zero`).
+pub(crate) fn read_input(path: &Path) -> Result<Vec<u8>> {
+    use std::io::Read;
+    let too_big = || {
+        io_error(
+            path,
+            format!("larger than the {} MiB input limit", MAX_INPUT_BYTES >> 20),
+        )
+    };
+    let mut bytes = Vec::new();
+    let read = if path == Path::new("-") {
+        std::io::stdin()
+            .lock()
+            .take(MAX_INPUT_BYTES + 1)
+            .read_to_end(&mut bytes)
+    } else {
+        let f = std::fs::File::open(path).map_err(|e| io_error(path, e))?;
+        if f.metadata()
+            .is_ok_and(|m| m.is_file() && m.len() > MAX_INPUT_BYTES)
+        {
+            return Err(too_big());
+        }
+        f.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes)
+    };
+    read.map_err(|e| io_error(path, e))?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(too_big());
+    }
+    Ok(bytes)
+}
+
+/// Read and parse a segments file (`-`: standard input); a UTF-8 byte-order mark is skipped.
 pub(crate) fn read_segments(path: &Path) -> Result<Vec<Segment>> {
-    let text = std::fs::read_to_string(path).map_err(|e| io_error(path, e))?;
-    parse_segments(&text, &path.display().to_string())
+    let bytes = read_input(path)?;
+    let name = if path == Path::new("-") {
+        "<stdin>".to_string()
+    } else {
+        path.display().to_string()
+    };
+    let text =
+        std::str::from_utf8(&bytes).map_err(|e| io_error(path, format!("not UTF-8 text: {e}")))?;
+    parse_segments(text.strip_prefix('\u{feff}').unwrap_or(text), &name)
 }
 
 /// An I/O error naming the file.

@@ -49,10 +49,14 @@ fn hint(e: &Error) -> &'static str {
             ". Install a Vulkan driver: on Debian/Ubuntu `apt-get install -y mesa-vulkan-drivers` \
              gives the lavapipe software driver; or use `--backend cpu`"
         }
+        Error::Wgpu(w) if matches!(w.as_ref(), casteljau::wgpu::Error::OutOfMemory { .. }) => {
+            " (the GPU ran out of memory: try a smaller size, --samples-per-pixel 1, or --backend cpu)"
+        }
         Error::Segment { source, .. } => match source.as_ref() {
             Error::InvalidArgument { name: "cap", .. } => {
                 " (raise --max-vertices, or pass --allow-capped)"
             }
+            Error::OutsideF32 { .. } => " (--backend cpu computes in f64)",
             _ => "",
         },
         _ => "",

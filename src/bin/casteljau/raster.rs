@@ -26,11 +26,13 @@ pub(crate) fn run(args: RasterArgs) -> Result<Outcome, Error> {
     let background = casteljau::raster::parse_color(&background)?;
     let drawing = match (&input, &font) {
         (Some(svg), _) => {
-            let text = std::fs::read_to_string(svg).map_err(|e| io::io_error(svg, e))?;
-            casteljau::raster::parse_svg(&text, &svg.display().to_string())?
+            let bytes = io::read_input(svg)?;
+            let text = std::str::from_utf8(&bytes)
+                .map_err(|e| io::io_error(svg, format!("not UTF-8 text: {e}")))?;
+            casteljau::raster::parse_svg(text, &svg.display().to_string())?
         }
         (None, Some(f)) => {
-            let data = std::fs::read(f).map_err(|e| io::io_error(f, e))?;
+            let data = io::read_input(f)?;
             casteljau::raster::text_drawing(
                 &data,
                 &f.display().to_string(),

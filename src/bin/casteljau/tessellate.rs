@@ -118,6 +118,12 @@ pub(crate) fn run(args: TessellateArgs) -> Result<Outcome, Error> {
         allow_capped,
         attributes,
     } = args;
+    if tolerance.is_none() && (max_vertices.is_some() || allow_capped) {
+        return Err(Error::InvalidArgument {
+            name: if allow_capped { "allow-capped" } else { "max-vertices" },
+            reason: "applies to adaptive tessellation (--tolerance) only; --samples gives every segment exactly that many vertices".into(),
+        });
+    }
     let ext = check_output(&common, &["json", "csv", "bin", "svg"], "")?;
     let segments = io::read_segments(&common.file)?;
     let attributes = AttributeSet::parse(&attributes)?;
@@ -134,7 +140,7 @@ pub(crate) fn run(args: TessellateArgs) -> Result<Outcome, Error> {
                 });
             }
             let options = FlattenOptions::tolerance(tol)
-                .cap(max_vertices)
+                .cap(max_vertices.unwrap_or(casteljau::tolerance::DEFAULT_CAP))
                 .on_cap(if allow_capped {
                     CapPolicy::Warn
                 } else {
