@@ -342,3 +342,58 @@ fn warnings_name_the_right_line_in_long_documents() {
         d.warnings
     );
 }
+
+/// The font with its `glyf` table overwritten: the table directory still parses, the outlines
+/// do not.
+fn corrupt_glyf(font: &[u8]) -> Vec<u8> {
+    let mut data = font.to_vec();
+    let tables = u16::from_be_bytes([data[4], data[5]]) as usize;
+    for i in 0..tables {
+        let at = 12 + 16 * i;
+        if &data[at..at + 4] == b"glyf" {
+            let be = |o: usize| {
+                u32::from_be_bytes([data[o], data[o + 1], data[o + 2], data[o + 3]]) as usize
+            };
+            let (offset, len) = (be(at + 8), be(at + 12));
+            data[offset..offset + len].fill(0xff);
+            return data;
+        }
+    }
+    panic!("the test font has no glyf table");
+}
+
+#[test]
+fn corrupt_fonts_are_reported_not_drawn_blank() {
+    let font = epaint_default_fonts::UBUNTU_LIGHT;
+    let bad = corrupt_glyf(font);
+    let e = text_drawing(&bad, "corrupt.ttf", "Hello", 32.0)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("corrupt.ttf") && e.contains("could be drawn"),
+        "{e}"
+    );
+    // Blank text is still fine, and a good font draws without warnings.
+    assert!(text_drawing(&bad, "corrupt.ttf", "  ", 32.0).is_ok());
+    let good = text_drawing(font, "ubuntu.ttf", "Hello", 32.0).unwrap();
+    assert!(good.warnings.is_empty(), "{:?}", good.warnings);
+    assert_eq!(good.paths.len(), 1);
+}
+
+#[test]
+fn huge_attribute_values_are_not_echoed_whole() {
+    let huge = "x".repeat(5_000_000);
+    let svg = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"10\" height=\"10\"><rect width=\"5\" height=\"5\" fill=\"{huge}\"/></svg>"
+    );
+    let message = match parse_svg(&svg, "huge.svg") {
+        Ok(d) => d.warnings.join("\n"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        message.contains("5000000 bytes"),
+        "{}",
+        &message[..message.len().min(300)]
+    );
+    assert!(message.len() < 400, "message of {} bytes", message.len());
+}

@@ -103,13 +103,27 @@ pub fn text_drawing(data: &[u8], path: &str, text: &str, size: f64) -> Result<Dr
             pen: &mut pen,
             error: None,
         };
-        face.outline_glyph(id, &mut builder);
+        let outlined = face.outline_glyph(id, &mut builder).is_some();
         if let Some(e) = builder.error {
             return Err(svg_error(path, format!("glyph for {ch:?}: {e}")));
+        }
+        if !outlined && !ch.is_whitespace() {
+            drawing.warnings.push(format!(
+                "{path}: the glyph for {ch:?} has no outline (empty, or unreadable in this font)"
+            ));
         }
         contours.extend(pen.finish()?);
         x += f64::from(face.glyph_hor_advance(id).unwrap_or(0)) * scale;
         prev = Some(id);
+    }
+    if contours.is_empty() && text.chars().any(|c| !c.is_whitespace()) {
+        return Err(svg_error(
+            path,
+            format!(
+                "none of the glyphs of {:?} could be drawn: the font's outlines are missing or corrupt",
+                text.chars().take(40).collect::<String>()
+            ),
+        ));
     }
     drawing.width = (x + margin).ceil().max(1.0);
     drawing.height = (ascent - descent + 2.0 * margin).ceil().max(1.0);

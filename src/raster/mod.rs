@@ -294,7 +294,7 @@ pub fn parse_color(text: &str) -> Result<[u8; 4]> {
         .map(|c| [c.red, c.green, c.blue, c.alpha])
         .map_err(|e| Error::InvalidArgument {
             name: "background",
-            reason: format!("{text:?}: {e}"),
+            reason: format!("{}: {e}", outline::clip(text)),
         })
 }
 

@@ -261,3 +261,12 @@ pub(super) fn svg_error(path: &str, reason: impl std::fmt::Display) -> Error {
         reason: reason.to_string(),
     }
 }
+
+/// A value quoted in a message, cut to 60 characters (a 5 MB attribute is not echoed whole).
+pub(crate) fn clip(value: &str) -> String {
+    const MAX: usize = 60;
+    match value.char_indices().nth(MAX) {
+        None => format!("{value:?}"),
+        Some((end, _)) => format!("{:?}… ({} bytes)", &value[..end], value.len()),
+    }
+}

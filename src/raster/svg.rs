@@ -1,7 +1,7 @@
 //! The SVG front end: `roxmltree` for the tree, `svgtypes` for path data, transforms, colours,
 //! lengths and view boxes (see [`super::outline`] for what is supported).
 
-use super::outline::{svg_error, Drawing, FillPath, FillRule, Pen};
+use super::outline::{clip, svg_error, Drawing, FillPath, FillRule, Pen};
 use crate::error::{Error, Result};
 use glam::{DAffine2, DVec2};
 
@@ -251,11 +251,16 @@ fn walk(
                     _ => Some([0.0; 3]),
                 };
             }
-            Ok(_) => out
-                .warnings
-                .push(format!("{}: fill {v:?} is not supported; inherited", at())),
+            Ok(_) => out.warnings.push(format!(
+                "{}: fill {} is not supported; inherited",
+                at(),
+                clip(v)
+            )),
             Err(e) => {
-                return Err(svg_error(path, format!("line {line}: fill {v:?}: {e}")));
+                return Err(svg_error(
+                    path,
+                    format!("line {line}: fill {}: {e}", clip(v)),
+                ));
             }
         }
     }

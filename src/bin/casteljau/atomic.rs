@@ -83,7 +83,15 @@ fn create_temp(path: &Path, target: &Path) -> Result<(File, PathBuf)> {
         match OpenOptions::new().write(true).create_new(true).open(&tmp) {
             Ok(f) => return Ok((f, tmp)),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-            Err(e) => return Err(io_error(path, e)),
+            Err(e) => {
+                return Err(io_error(
+                    path,
+                    format!(
+                        "cannot create the temporary file for the atomic write in {}: {e}",
+                        dir.display()
+                    ),
+                ))
+            }
         }
     }
     Err(io_error(
