@@ -352,3 +352,74 @@ pub(crate) fn draw_polylines_cpu(
     }
     img
 }
+
+#[cfg(test)]
+mod fuzz {
+    //! Property-based fuzzing of the segments reader: any text, and structured documents with
+    //! hostile values, give segments or an error naming the place — never a panic.
+    use super::parse_segments;
+    use proptest::prelude::*;
+
+    /// A JSON number, or something in its place that is not one.
+    fn value() -> impl Strategy<Value = String> {
+        prop_oneof![
+            any::<f64>().prop_map(|v| format!("{v:e}")),
+            (-1e3f64..1e3).prop_map(|v| v.to_string()),
+            Just("1e400".to_string()),
+            Just("-1e-400".to_string()),
+            Just("null".to_string()),
+            Just("\"1\"".to_string()),
+            Just("[]".to_string()),
+            Just("{}".to_string()),
+            Just("9".repeat(300)),
+        ]
+    }
+
+    fn array(items: impl Strategy<Value = String>, max: usize) -> impl Strategy<Value = String> {
+        prop::collection::vec(items, 0..max).prop_map(|v| format!("[{}]", v.join(",")))
+    }
+
+    fn segment() -> impl Strategy<Value = String> {
+        (
+            array(array(value(), 5), 34),
+            prop::option::of(array(value(), 34)),
+            prop::option::of(array(value(), 3)),
+            prop::option::of(array(value(), 3)),
+        )
+            .prop_map(|(points, weights, interval, gamma)| {
+                let mut s = format!("{{\"points\":{points}");
+                for (k, v) in [
+                    ("weights", weights),
+                    ("interval", interval),
+                    ("gamma", gamma),
+                ] {
+                    if let Some(v) = v {
+                        s.push_str(&format!(",\"{k}\":{v}"));
+                    }
+                }
+                s + "}"
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, .. ProptestConfig::default() })]
+
+        #[test]
+        fn any_text_is_segments_or_an_error(text in ".{0,400}") {
+            let _ = parse_segments(&text, "fuzz.json");
+        }
+
+        #[test]
+        fn hostile_segment_documents_never_panic(segs in prop::collection::vec(segment(), 0..6)) {
+            let doc = format!("{{\"segments\":[{}]}}", segs.join(","));
+            match parse_segments(&doc, "fuzz.json") {
+                Ok(s) => prop_assert_eq!(s.len(), segs.len()),
+                Err(e) => {
+                    let m = e.to_string();
+                    prop_assert!(m.contains("fuzz.json") || m.starts_with("segment "), "{}", m);
+                    prop_assert!(m.len() < 600, "message of {} bytes", m.len());
+                }
+            }
+        }
+    }
+}
