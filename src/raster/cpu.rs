@@ -1,6 +1,7 @@
 //! The CPU rasterizer: the f64 reference tessellates, a scanline pass evaluates the winding rule
 //! at the same sample positions as the GPU fill.
 
+use super::outline::path_error;
 use super::{
     background, flatten_options, premultiplied, sample_offsets, to_image, Drawing, FillRule,
     RasterOptions,
@@ -40,7 +41,9 @@ pub fn raster_cpu(drawing: &Drawing, options: &RasterOptions) -> Result<image::R
     for path in &drawing.paths {
         let mut edges = Vec::new();
         for contour in &path.contours {
-            let tess = flatten_cpu(contour, &flatten)?.tessellation;
+            let tess = flatten_cpu(contour, &flatten)
+                .map_err(|e| path_error(path, options.tolerance, "f64", e))?
+                .tessellation;
             for s in &tess.segments {
                 for pair in s.points.windows(2) {
                     edges.push(Edge {

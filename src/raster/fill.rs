@@ -1,6 +1,7 @@
 //! The GPU fill: adaptive tessellation kept in its vertex buffer, then stencil-then-cover with
 //! MSAA (`shaders/fill_paths.wgsl`).
 
+use super::outline::path_error;
 use super::{
     background, copy_rgba, flatten_options, texture, to_image, Drawing, FillRule, RasterOptions,
 };
@@ -257,6 +258,16 @@ fn path_uniform(p: &super::FillPath) -> PathUniform {
     }
 }
 
+/// The path that holds segment `index` of `drawing.segments()`.
+fn path_of_segment(drawing: &Drawing, index: usize) -> Option<&super::FillPath> {
+    let mut first = 0;
+    drawing.paths.iter().find(|p| {
+        let count: usize = p.contours.iter().map(Vec::len).sum();
+        first += count;
+        index < first
+    })
+}
+
 /// Average `ss` × `ss` sub-pixels of the read-back rows (premultiplied) into pixels.
 fn downsample(data: &[u8], row: usize, width: u32, height: u32, ss: u32) -> Vec<[f32; 4]> {
     let (w, h, ss) = (width as usize, height as usize, ss as usize);
@@ -456,13 +467,21 @@ impl PathRenderer {
             // Tessellate every segment in one go; paths own consecutive ranges of segments.
             let segments: Vec<_> = drawing.segments().cloned().collect();
             let mut flat = AdaptiveFrame::new();
-            self.adaptive.prepare(
-                device,
-                queue,
-                &mut flat,
-                &segments,
-                &flatten_options(options),
-            )?;
+            self.adaptive
+                .prepare(
+                    device,
+                    queue,
+                    &mut flat,
+                    &segments,
+                    &flatten_options(options),
+                )
+                .map_err(|e| match e {
+                    Error::Segment { index, .. } => match path_of_segment(drawing, index) {
+                        Some(p) => path_error(p, options.tolerance, "the GPU's f32", e),
+                        None => e,
+                    },
+                    e => e,
+                })?;
             self.adaptive.record(&mut encoder, &flat);
             let view = View {
                 scale: [2.0 / options.width as f32, -2.0 / options.height as f32],

@@ -132,6 +132,7 @@ pub fn text_drawing(data: &[u8], path: &str, text: &str, size: f64) -> Result<Dr
             contours,
             color: [0.0, 0.0, 0.0, 1.0],
             rule: FillRule::NonZero,
+            source: format!("{path}: {:?}", text.chars().take(40).collect::<String>()),
         });
     }
     Ok(drawing)

@@ -39,6 +39,8 @@ pub struct FillPath {
     pub color: [f64; 4],
     /// Fill rule.
     pub rule: FillRule,
+    /// Where it came from, for messages: `file:line: <element>` or `font: text`.
+    pub source: String,
 }
 
 /// Filled paths in painter's order on a `width` × `height` canvas.
@@ -83,6 +85,7 @@ impl Drawing {
                 contours,
                 color: p.color,
                 rule: p.rule,
+                source: p.source.clone(),
             });
         }
         Ok(out)
@@ -251,6 +254,27 @@ impl Pen {
     pub(super) fn finish(mut self) -> Result<Vec<Vec<Segment>>> {
         self.close()?;
         Ok(self.contours)
+    }
+}
+
+/// An error of the tessellation of `path`'s outline, restated for the element it came from: the
+/// segment index of the tessellator means nothing to someone with an SVG file, and the tolerance is
+/// the rasterizer's own (in pixels), which the user may not have set.
+/// `arithmetic` names the backend's ("the GPU's f32", "f64").
+pub(crate) fn path_error(path: &FillPath, tolerance: f64, arithmetic: &str, e: Error) -> Error {
+    let inner = match e {
+        Error::Segment { source, .. } => *source,
+        other => other,
+    };
+    let reason = match &inner {
+        Error::InvalidArgument { name: "tolerance", .. } => format!(
+            "its coordinates are too large for {arithmetic} to guarantee the rasterizer's tolerance of {tolerance} px (a huge coordinate or transform, or an extreme skew) ({inner})"
+        ),
+        _ => inner.to_string(),
+    };
+    Error::Input {
+        path: path.source.clone(),
+        reason,
     }
 }
 

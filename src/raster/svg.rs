@@ -358,6 +358,7 @@ fn walk(
                 contours,
                 color: [rgb[0], rgb[1], rgb[2], alpha],
                 rule: style.rule,
+                source: at(),
             });
         }
     }
