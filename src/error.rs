@@ -81,6 +81,14 @@ pub enum Error {
         /// The value.
         value: f64,
     },
+    /// The GPU computed a non-finite vertex: f32 overflowed inside the evaluation (the inputs fit).
+    #[error("the GPU result at vertex {vertex} is not finite ({value}): f32 overflowed while evaluating")]
+    NonFiniteResult {
+        /// Index of the vertex within the segment.
+        vertex: usize,
+        /// The coordinate found.
+        value: f64,
+    },
     /// The parameter interval is not finite or not increasing.
     #[error("invalid parameter interval [{t0}, {t1}]: need finite t0 < t1")]
     BadInterval {

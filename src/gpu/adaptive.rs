@@ -520,7 +520,9 @@ impl AdaptiveEngine {
         frame: &AdaptiveFrame,
     ) -> Result<Flattening> {
         let per_piece = read_pieces(device, queue, frame)?;
-        assemble(frame, &per_piece)
+        let flat = assemble(frame, &per_piece)?;
+        super::uniform::check_finite(&flat.tessellation)?;
+        Ok(flat)
     }
 
     /// Prepare, record, submit and read back: the blocking call.

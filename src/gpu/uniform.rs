@@ -480,11 +480,28 @@ impl Engine {
         request: &Request,
     ) -> Result<Tessellation> {
         let data = self.read_back(device, queue, frame)?;
-        Ok(assemble(segments, request, frame, &data))
+        let tess = assemble(segments, request, frame, &data);
+        check_finite(&tess)?;
+        Ok(tess)
     }
 
-    /// Prepare, record, submit and read back: the blocking call for offline users.
+    /// Prepare, record, submit and read back: the blocking call for offline users. A non-finite
+    /// vertex (f32 overflow inside a kernel) is an error naming the segment.
     pub fn evaluate(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        segments: &[Segment],
+        request: &Request,
+    ) -> Result<Tessellation> {
+        let tess = self.evaluate_unchecked(device, queue, segments, request)?;
+        check_finite(&tess)?;
+        Ok(tess)
+    }
+
+    /// [`Engine::evaluate`] without the finiteness check, for `validate`, which reports
+    /// non-finite vertices as errors of the kernel.
+    pub(crate) fn evaluate_unchecked(
         &self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
@@ -499,7 +516,8 @@ impl Engine {
             queue.submit([encoder.finish()]);
             Ok(())
         })?;
-        self.read_tessellation(device, queue, &frame, segments, request)
+        let data = self.read_back(device, queue, &frame)?;
+        Ok(assemble(segments, request, &frame, &data))
     }
 }
 
@@ -560,6 +578,29 @@ fn assemble(
         }
     }
     Tessellation { segments: result }
+}
+
+/// Read-back results must be finite: a NaN or infinity from f32 overflow inside a kernel is an
+/// error naming the segment and vertex, never `null` in the output.
+pub(crate) fn check_finite(tess: &Tessellation) -> Result<()> {
+    for (i, s) in tess.segments.iter().enumerate() {
+        let attrs = s.tangent.iter().chain(&s.normal).flatten();
+        for (vertex, p) in s.points.iter().enumerate().chain(attrs.enumerate()) {
+            if let Some(&value) = p.to_array().iter().find(|v| !v.is_finite()) {
+                return Err(crate::Error::NonFiniteResult { vertex, value }.in_segment(i));
+            }
+        }
+        if let Some((vertex, &value)) = s
+            .curvature
+            .iter()
+            .flatten()
+            .enumerate()
+            .find(|(_, c)| c.is_nan())
+        {
+            return Err(crate::Error::NonFiniteResult { vertex, value }.in_segment(i));
+        }
+    }
+    Ok(())
 }
 
 /// xyz of a GPU `vec4<f32>` in f64.

@@ -425,7 +425,7 @@ fn validate_kernel(
     let request = Request::uniform(options.samples)
         .method(method)
         .chunk(options.chunk);
-    let gpu = engine.evaluate(&ctx.device, &ctx.queue, segments, &request)?;
+    let gpu = engine.evaluate_unchecked(&ctx.device, &ctx.queue, segments, &request)?;
     let per: Vec<(SegmentError, f64, Vec<f64>)> = segments
         .par_iter()
         .zip(&gpu.segments)

@@ -57,6 +57,9 @@ fn hint(e: &Error) -> &'static str {
                 " (raise --max-vertices, or pass --allow-capped)"
             }
             Error::OutsideF32 { .. } => " (--backend cpu computes in f64)",
+            Error::NonFiniteResult { .. } => {
+                " (--method decasteljau keeps intermediate values smaller; --backend cpu computes in f64)"
+            }
             _ => "",
         },
         _ => "",
