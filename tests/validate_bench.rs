@@ -502,3 +502,39 @@ fn raster_writes_pngs_and_rejects_bad_input_with_exit_2() {
     }
     assert!(!bad_out.exists(), "a failed run leaves no file");
 }
+
+#[test]
+fn validate_soak_runs_chunks_with_consecutive_seeds() {
+    if common::gpu("validate_soak_runs_chunks_with_consecutive_seeds").is_none() {
+        return;
+    }
+    let out = casteljau(&["validate", "--random", "40", "--soak", "2", "--seed", "11"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{text}{}", stderr(&out));
+    assert!(
+        text.contains("chunk 1/2 (seed 11, 40 segments") && text.contains("chunk 2/2 (seed 12"),
+        "{text}"
+    );
+    assert!(
+        text.contains("soak: 2 chunks, 80 segments, 0 failed"),
+        "{text}"
+    );
+    // A chunk over a threshold fails the soak.
+    let out = casteljau(&[
+        "validate",
+        "--random",
+        "40",
+        "--soak",
+        "2",
+        "--threshold",
+        "horner=1e-12",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let out = casteljau(&["validate", "--soak", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -156,6 +156,11 @@ pub(crate) struct ValidateArgs {
     /// adaptive deviation against degree.
     #[arg(long, value_name = "FILE.png")]
     pub(crate) plot: Option<PathBuf>,
+    /// A long soak: K generated chunks of --random N segments each (seeds --seed, --seed + 1,
+    /// …), validated one after the other in the memory of one chunk; one line per chunk, the
+    /// worst over all at the end, exit 1 if any chunk fails.
+    #[arg(long, value_name = "K", conflicts_with_all = ["file", "report", "plot"])]
+    pub(crate) soak: Option<u64>,
 }
 
 /// Options of `casteljau bench`.

@@ -1,6 +1,6 @@
 //! `casteljau validate`: every GPU kernel against the f64 reference.
 
-use crate::args::{GenDefaults, ValidateArgs};
+use crate::args::{GenDefaults, InputArgs, ValidateArgs};
 use crate::{io, progress_bar, require_extension, Outcome};
 use casteljau::gpu::GpuContext;
 use casteljau::validate::{self, ValidateOptions};
@@ -39,6 +39,78 @@ fn apply_thresholds(list: &[String], options: &mut ValidateOptions) -> Result<()
     options.validate()
 }
 
+/// The generator's defaults for validate: every degree, half rational, 2D and 3D.
+fn defaults() -> GenDefaults {
+    GenDefaults {
+        count: 2_000,
+        min_degree: Some(1),
+        max_degree: 31,
+        rational: 0.5,
+        three_d: true,
+        offset: 0.0,
+        gamma: 0.25,
+        intervals: true,
+    }
+}
+
+/// `--soak K`: K chunks with consecutive seeds, one line each and the worst over all.
+fn soak_run(
+    mut input: InputArgs,
+    chunks: u64,
+    options: &ValidateOptions,
+) -> Result<Outcome, Error> {
+    if chunks == 0 {
+        return Err(Error::InvalidArgument {
+            name: "soak",
+            reason: "need at least 1 chunk".into(),
+        });
+    }
+    let ctx = GpuContext::headless()?;
+    let first = input.seed;
+    let mut worst: Vec<(&'static str, f64)> = Vec::new();
+    let mut worst_adaptive = 0.0f64;
+    let (mut failed, mut segments_total) = (0u64, 0usize);
+    for k in 0..chunks {
+        input.seed = first.wrapping_add(k);
+        let (segments, source) = input.load(defaults())?;
+        let r = validate::run(&ctx, &segments, source, options, &|_, _, _| {})?;
+        segments_total += segments.len();
+        let mut line = format!(
+            "chunk {}/{chunks} (seed {}, {} segments, {:.1} s): {}",
+            k + 1,
+            input.seed,
+            segments.len(),
+            r.seconds,
+            if r.pass { "PASS" } else { "FAIL" }
+        );
+        for kr in &r.kernels {
+            line.push_str(&format!("; {} {:.2e}", kr.kernel, kr.overall.max_rel));
+            match worst.iter_mut().find(|(name, _)| *name == kr.kernel) {
+                Some(w) => w.1 = w.1.max(kr.overall.max_rel),
+                None => worst.push((kr.kernel, kr.overall.max_rel)),
+            }
+        }
+        let dev = r.adaptive.overall.max_deviation_over_tolerance;
+        worst_adaptive = worst_adaptive.max(dev);
+        line.push_str(&format!("; adaptive deviation/tolerance {dev:.3}"));
+        println!("{line}");
+        for f in &r.failures {
+            println!("  {f}");
+        }
+        failed += u64::from(!r.pass);
+    }
+    let kernels: Vec<String> = worst.iter().map(|(k, v)| format!("{k} {v:.2e}")).collect();
+    println!(
+        "soak: {chunks} chunks, {segments_total} segments, {failed} failed; worst relative error {}; adaptive deviation/tolerance {worst_adaptive:.3}",
+        kernels.join(", ")
+    );
+    Ok(if failed == 0 {
+        Outcome::Ok
+    } else {
+        Outcome::Failed
+    })
+}
+
 /// `casteljau validate`.
 pub(crate) fn run(args: ValidateArgs) -> Result<Outcome, Error> {
     let ValidateArgs {
@@ -49,6 +121,7 @@ pub(crate) fn run(args: ValidateArgs) -> Result<Outcome, Error> {
         threshold,
         report,
         plot,
+        soak,
     } = args;
     let mut options = ValidateOptions::default();
     options.samples = samples;
@@ -62,16 +135,10 @@ pub(crate) fn run(args: ValidateArgs) -> Result<Outcome, Error> {
     if let Some(p) = &plot {
         require_extension(p, "png", "plot", &inputs)?;
     }
-    let (segments, source) = input.load(GenDefaults {
-        count: 2_000,
-        min_degree: Some(1),
-        max_degree: 31,
-        rational: 0.5,
-        three_d: true,
-        offset: 0.0,
-        gamma: 0.25,
-        intervals: true,
-    })?;
+    if let Some(chunks) = soak {
+        return soak_run(input, chunks, &options);
+    }
+    let (segments, source) = input.load(defaults())?;
     let ctx = GpuContext::headless()?;
     let bar = progress_bar();
     let result = validate::run(&ctx, &segments, source, &options, &|what, done, total| {
