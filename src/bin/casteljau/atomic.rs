@@ -125,6 +125,12 @@ fn replace(
 
 /// Check before any work that `path` can be an output: its folder exists and it is not a folder.
 pub(crate) fn check_output(path: &Path) -> Result<()> {
+    if path.as_os_str().to_string_lossy().ends_with('/') {
+        return Err(io_error(
+            path,
+            "names a folder (it ends in /): give a file name",
+        ));
+    }
     let target = resolve(path)?;
     if std::fs::metadata(&target).is_ok_and(|m| m.is_dir()) {
         return Err(io_error(path, "is a folder, not a file"));
@@ -305,6 +311,9 @@ mod tests {
         assert!(e.to_string().contains("does not exist"), "{e}");
         let e = check_output(&d).unwrap_err();
         assert!(e.to_string().contains("is a folder"), "{e}");
+        let slash = PathBuf::from(format!("{}/", d.join("fine.json").display()));
+        let e = check_output(&slash).unwrap_err();
+        assert!(e.to_string().contains("ends in /"), "{e}");
         let file = d.join("file");
         std::fs::write(&file, b"").unwrap();
         let e = check_output(&file.join("out.json")).unwrap_err();
