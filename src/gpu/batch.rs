@@ -14,11 +14,8 @@ pub(crate) trait BatchItem {
     fn degree(&self) -> usize;
     fn interval(&self) -> (f64, f64);
     fn is_3d(&self) -> bool;
-    fn push_points(&self, out: &mut Vec<[f32; 4]>);
-    /// Per-item checks beyond the request's (segments are checked when built).
-    fn check(&self) -> Result<()> {
-        Ok(())
-    }
+    /// Append the homogeneous control points in f32, or say why the kernels cannot take them.
+    fn push_points(&self, out: &mut Vec<[f32; 4]>) -> Result<()>;
 }
 
 impl BatchItem for Segment {
@@ -31,30 +28,32 @@ impl BatchItem for Segment {
     fn is_3d(&self) -> bool {
         self.dim() == Dim::Three
     }
-    fn push_points(&self, out: &mut Vec<[f32; 4]>) {
+    /// Weights far from 1 (1e-40, 1e40) would lose their f32 precision or range: they are
+    /// rescaled by a power of two (the same curve), as `tolerance::normalize_weights` does for the
+    /// adaptive path. Values f32 still cannot hold are errors, not `NaN` output. No allocation
+    /// unless the check fails.
+    fn push_points(&self, out: &mut Vec<[f32; 4]>) -> Result<()> {
         let start = out.len();
         let mut max = 0.0f64;
-        self.for_each_homogeneous(|h| {
-            max = max.max(h.w.abs());
-            out.push(h.as_vec4().to_array());
-        });
-        // Weights far from 1 (1e-40, 1e40) lose their f32 precision or range: rescale by a power
-        // of two (the same curve), as `tolerance::normalize_weights` does for the adaptive path.
-        if self.is_rational() && !(0.5..2.0).contains(&max) {
+        self.for_each_homogeneous(|h| max = max.max(h.w.abs()));
+        let s = if self.is_rational() {
+            crate::tolerance::weight_scale(max)
+        } else {
+            1.0
+        };
+        self.for_each_homogeneous(|h| out.push((h * s).as_vec4().to_array()));
+        // Zero is not normal either: exact zero weights go to the precise check too.
+        let suspect = out[start..]
+            .iter()
+            .any(|p| p.iter().any(|v| !v.is_finite()) || !p[3].is_normal());
+        if suspect {
+            // The precise check in f64 (a weight that is exactly 0 is allowed in mixed-sign
+            // rational segments), which names the value.
             let mut hom = Vec::with_capacity(out.len() - start);
-            self.for_each_homogeneous(|h| hom.push(h));
-            crate::tolerance::normalize_weights(&mut hom);
-            for (o, h) in out[start..].iter_mut().zip(&hom) {
-                *o = h.as_vec4().to_array();
-            }
+            self.for_each_homogeneous(|h| hom.push(h * s));
+            crate::tolerance::check_f32(&hom)?;
         }
-    }
-    /// Control points and weights the kernels' f32 cannot hold are errors, not `NaN` output.
-    fn check(&self) -> Result<()> {
-        let mut hom = Vec::with_capacity(Curve::degree(self) + 1);
-        self.for_each_homogeneous(|h| hom.push(h));
-        crate::tolerance::normalize_weights(&mut hom);
-        crate::tolerance::check_f32(&hom)
+        Ok(())
     }
 }
 
@@ -68,11 +67,10 @@ impl BatchItem for PackedCurve {
     fn is_3d(&self) -> bool {
         false
     }
-    fn push_points(&self, out: &mut Vec<[f32; 4]>) {
+    fn push_points(&self, out: &mut Vec<[f32; 4]>) -> Result<()> {
+        self.validate()?;
         out.extend(self.homogeneous());
-    }
-    fn check(&self) -> Result<()> {
-        self.validate()
+        Ok(())
     }
 }
 
@@ -152,7 +150,6 @@ pub(crate) fn plan_into<T: BatchItem>(
     next(out, &mut used, 0);
     let mut vertices: u64 = 0;
     for (i, item) in items.iter().enumerate() {
-        item.check().map_err(|e| e.in_segment(i))?;
         let count = request.count(i) as u64;
         let npts = item.degree() as u64 + 1;
         let current = &out[used - 1];
@@ -186,7 +183,8 @@ pub(crate) fn plan_into<T: BatchItem>(
             flags: if item.is_3d() { FLAG_3D } else { 0 },
             _pad: 0,
         });
-        item.push_points(&mut current.points);
+        item.push_points(&mut current.points)
+            .map_err(|e| e.in_segment(i))?;
         if let Sampling::Params(ts) = &request.sampling {
             current
                 .explicit_u
@@ -230,8 +228,6 @@ pub(crate) fn attribute_bits(request: &Request) -> u32 {
 /// Workgroups (x, y) covering `invocations` with at most `max_per_dim` per dimension, and the
 /// resulting row stride in invocations.
 pub(crate) fn dispatch_size(invocations: u32, max_per_dim: u32) -> (u32, u32, u32) {
-    let groups = invocations.div_ceil(WORKGROUP_SIZE).max(1);
-    let x = groups.min(max_per_dim.max(1));
-    let y = groups.div_ceil(x);
+    let (x, y) = super::util::groups(invocations, WORKGROUP_SIZE, max_per_dim);
     (x, y, x * WORKGROUP_SIZE)
 }

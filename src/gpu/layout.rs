@@ -83,6 +83,8 @@ pub const STATUS_OVER_CAP: u32 = 1;
 /// Piece status bit: uniform steps with the guaranteed count were used.
 pub const STATUS_UNIFORM: u32 = 2;
 /// Piece status bit: still searching for a verified count.
+// Read by the twin and the layout test only (the kernels set it in WGSL).
+#[cfg_attr(not(any(test, feature = "twins")), allow(dead_code))]
 pub const STATUS_SEARCHING: u32 = 4;
 
 /// One piece of adaptive tessellation. WGSL twin: `Piece` in `shaders/adaptive_shared.wgsl`.

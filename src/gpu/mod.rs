@@ -16,9 +16,6 @@ mod tessellator;
 mod timer;
 #[cfg(any(test, feature = "twins"))]
 pub mod twin;
-#[cfg(not(any(test, feature = "twins")))]
-#[allow(dead_code, unreachable_pub)]
-mod twin;
 mod uniform;
 pub(crate) mod util;
 

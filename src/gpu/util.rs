@@ -146,7 +146,7 @@ pub(crate) fn groups(invocations: u32, size: u32, max_per_dim: u32) -> (u32, u32
     (x, groups.div_ceil(x))
 }
 
-/// Block until `buf` (`MAP_READ`) is mapped and return its first `len` bytes (all: `None`).
+/// Block until `buf` (`MAP_READ`) is mapped and return its bytes.
 pub(crate) fn map_read(device: &wgpu::Device, buf: &wgpu::Buffer) -> Result<Vec<u8>> {
     let (tx, rx) = std::sync::mpsc::channel();
     buf.slice(..).map_async(wgpu::MapMode::Read, move |r| {

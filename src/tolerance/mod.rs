@@ -184,12 +184,18 @@ fn same_sign_pieces(
 /// binary floating point, and it keeps tiny or huge weights inside f32's range.
 pub(crate) fn normalize_weights(hom: &mut [DVec4]) {
     let max = hom.iter().fold(0.0f64, |m, h| m.max(h.w.abs()));
+    let s = weight_scale(max);
+    if s != 1.0 {
+        hom.iter_mut().for_each(|h| *h *= s);
+    }
+}
+
+/// The power of two that [`normalize_weights`] multiplies by, for a largest |wᵢ| of `max`.
+pub(crate) fn weight_scale(max: f64) -> f64 {
     if max > 0.0 && max.is_finite() {
-        let e = max.log2().round() as i32;
-        if e != 0 {
-            let s = 2f64.powi(-e.clamp(-1000, 1000));
-            hom.iter_mut().for_each(|h| *h *= s);
-        }
+        2f64.powi(-(max.log2().round() as i32).clamp(-1000, 1000))
+    } else {
+        1.0
     }
 }
 
