@@ -852,22 +852,419 @@ fn input_and_option_mistakes_get_messages_that_name_them() {
         ],
         "has 1 coordinate,",
     );
-    // More samples than can be allocated: an error naming the segment, not an abort.
-    let single = write(
-        "single.json",
-        r#"{"segments": [{"points": [[0, 0], [1, 2], [3, 0]]}]}"#,
+    // More vertices in all than the kernels index: an error before any work or output. (Any
+    // count below that streams to the output in bounded memory; see `eval_streams_*`.)
+    let two = write(
+        "two.json",
+        r#"{"segments": [{"points": [[0, 0], [1, 2], [3, 0]]}, {"points": [[0, 0], [1, 1]]}]}"#,
     );
     fails(
         &[
             "eval",
-            single.to_str().unwrap(),
+            two.to_str().unwrap(),
             "--samples",
-            "2147483648",
+            "4294967295",
             "--backend",
             "cpu",
             "-o",
             "/dev/null",
         ],
-        "segment 0: invalid samples",
+        "8589934590 vertices in all exceed",
     );
+}
+
+/// Run the binary and return its status, stderr and peak resident memory in bytes: the kernel's
+/// high-water mark (`VmHWM` in `/proc/PID/status`, which only grows), read every 2 ms until the
+/// process exits.
+fn casteljau_peak_rss(args: &[&str]) -> (std::process::ExitStatus, Vec<u8>, u64) {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_casteljau"))
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    let status_file = format!("/proc/{}/status", child.id());
+    let mut peak = 0u64;
+    let status = loop {
+        if let Ok(text) = std::fs::read_to_string(&status_file) {
+            if let Some(kb) = text
+                .lines()
+                .find_map(|l| l.strip_prefix("VmHWM:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+            {
+                peak = peak.max(kb * 1024);
+            }
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    };
+    let mut err = Vec::new();
+    std::io::Read::read_to_end(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(peak > 0, "no VmHWM read from {status_file}");
+    (status, err, peak)
+}
+
+#[test]
+fn eval_streams_large_outputs_in_bounded_memory() {
+    // 3 M vertices of one cubic: ~170 MB of JSON, produced a block at a time. Holding the
+    // result would take ~100 MB of samples and, as a JSON tree, over 1 GB.
+    let f = write(
+        "big-input.json",
+        r#"{"segments": [{"points": [[0, 0], [1, 2], [3, 2], [4, 0]]}]}"#,
+    );
+    let out = tmp("big.json");
+    let n = 3_000_000;
+    let (status, err, rss) = casteljau_peak_rss(&[
+        "eval",
+        f.to_str().unwrap(),
+        "--samples",
+        &n.to_string(),
+        "--backend",
+        "cpu",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(status.success(), "{}", String::from_utf8_lossy(&err));
+    let len = std::fs::metadata(&out).unwrap().len();
+    eprintln!("eval --samples {n}: {len} bytes written, peak RSS {rss} bytes");
+    assert!(len > 150_000_000, "{len} bytes");
+    assert!(
+        rss < 80_000_000,
+        "peak RSS {rss} bytes for a {len}-byte output: the output is not streamed"
+    );
+    // The document is whole: it ends with the last point, (4, 0) at t = 1.
+    let bytes = std::fs::read(&out).unwrap();
+    assert!(bytes.starts_with(b"{\"segments\":[{\"t\":[0.0,"));
+    assert!(bytes.ends_with(b",[4.0,0.0]]}]}\n"));
+    let _ = std::fs::remove_file(&out);
+}
+
+#[test]
+fn segments_split_into_blocks_match_the_reference() {
+    use casteljau::{evaluate_cpu, AttributeSet, Request};
+    // Over two blocks of 2^18 vertices: the split segment (in the middle) is written a block at
+    // a time, one pass per JSON member; its neighbours are whole.
+    let text = r#"{"segments": [
+      {"points": [[0, 0], [1, 1]]},
+      {"points": [[0, 0], [1, 2], [3, 2], [4, 0]], "weights": [1, 2, 0.5, 1], "interval": [1, 3]},
+      {"points": [[0, 0, 0], [1, 2, 3], [2, 0, 1]]}
+    ]}"#;
+    let f = write("split.json", text);
+    let segments = vec![
+        casteljau::Segment::Polynomial(
+            casteljau::BezierCurve::new_2d(&[glam::DVec2::ZERO, glam::DVec2::ONE]).unwrap(),
+        ),
+        casteljau::Segment::Rational(
+            casteljau::RationalBezier::with_interval_from(
+                [[0.0, 0.0], [1.0, 2.0], [3.0, 2.0], [4.0, 0.0]]
+                    .map(|[x, y]| glam::DVec3::new(x, y, 0.0))
+                    .to_vec(),
+                vec![1.0, 2.0, 0.5, 1.0],
+                casteljau::Dim::Two,
+                1.0,
+                3.0,
+            )
+            .unwrap(),
+        ),
+        casteljau::Segment::Polynomial(
+            casteljau::BezierCurve::new_3d(&[
+                glam::DVec3::ZERO,
+                glam::DVec3::new(1.0, 2.0, 3.0),
+                glam::DVec3::new(2.0, 0.0, 1.0),
+            ])
+            .unwrap(),
+        ),
+    ];
+    let n: usize = 600_001;
+    let attributes = AttributeSet {
+        tangent: true,
+        curvature: true,
+        ..AttributeSet::NONE
+    };
+    let reference = evaluate_cpu(
+        &segments,
+        &Request::uniform(n as u32).attributes(attributes),
+    )
+    .unwrap();
+    let out = tmp("split-out.json");
+    let run = casteljau(&[
+        "tessellate",
+        f.to_str().unwrap(),
+        "--samples",
+        &n.to_string(),
+        "--attributes",
+        "tangent,curvature",
+        "--backend",
+        "cpu",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let vectors = |x: &serde_json::Value| -> Vec<Vec<f64>> {
+        x.as_array()
+            .unwrap()
+            .iter()
+            .map(|p| {
+                p.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|c| c.as_f64().unwrap())
+                    .collect()
+            })
+            .collect()
+    };
+    // serde_json reads floats to within an ulp or so (no `float_roundtrip`): compare at 1e-14.
+    let close = |what: &str, got: &[f64], want: &[f64]| {
+        assert_eq!(got.len(), want.len(), "{what}: count");
+        let worst = got
+            .iter()
+            .zip(want)
+            .map(|(a, b)| (a - b).abs() / b.abs().max(1.0))
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-14, "{what}: off by {worst:e}");
+    };
+    let scalars = |x: &serde_json::Value| -> Vec<f64> {
+        x.as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c.as_f64().unwrap())
+            .collect()
+    };
+    for (i, r) in reference.segments.iter().enumerate() {
+        let s = &v["segments"][i];
+        let dim = if i == 2 { 3 } else { 2 };
+        let flat = |v: &[glam::DVec3]| -> Vec<f64> {
+            v.iter()
+                .flat_map(|p| p.to_array()[..dim].to_vec())
+                .collect()
+        };
+        close(&format!("segment {i}: t"), &scalars(&s["t"]), &r.t);
+        let points: Vec<f64> = vectors(&s["points"]).concat();
+        close(&format!("segment {i}: points"), &points, &flat(&r.points));
+        let tangent: Vec<f64> = vectors(&s["tangent"]).concat();
+        close(
+            &format!("segment {i}: tangents"),
+            &tangent,
+            &flat(r.tangent.as_ref().unwrap()),
+        );
+        let k = scalars(&s["curvature"]);
+        close(
+            &format!("segment {i}: curvature"),
+            &k,
+            r.curvature.as_ref().unwrap(),
+        );
+    }
+    // Forward differencing steps from the exact start of each block: within 1e-9 of de Casteljau.
+    let run = casteljau(&[
+        "eval",
+        f.to_str().unwrap(),
+        "--samples",
+        &n.to_string(),
+        "--method",
+        "forward",
+        "--backend",
+        "cpu",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    for (i, r) in reference.segments.iter().enumerate() {
+        let got = vectors(&v["segments"][i]["points"]);
+        assert_eq!(got.len(), n);
+        for (g, p) in got.iter().zip(&r.points) {
+            for (a, b) in g.iter().zip(p.to_array()) {
+                assert!((a - b).abs() < 1e-9, "segment {i}: forward {a} vs {b}");
+            }
+        }
+    }
+    // CSV and binary: every vertex once, numbered within its segment.
+    let csv = tmp("split-out.csv");
+    let run = casteljau(&[
+        "tessellate",
+        f.to_str().unwrap(),
+        "--samples",
+        &n.to_string(),
+        "--backend",
+        "cpu",
+        "-o",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), 1 + 3 * n);
+    let last_of_split = format!("\n1,{},3,4,0,0\n", n - 1);
+    assert!(
+        text.contains(&last_of_split),
+        "the split segment's last row"
+    );
+    let bin = tmp("split-out.bin");
+    let run = casteljau(&[
+        "tessellate",
+        f.to_str().unwrap(),
+        "--samples",
+        &n.to_string(),
+        "--backend",
+        "cpu",
+        "-o",
+        bin.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let len = std::fs::metadata(&bin).unwrap().len() as usize;
+    assert_eq!(len, 16 + 3 * 8 + 4 * n * (3 + 3 + 4));
+    // The GPU backend streams the same way, one device and engine for every block.
+    if common::gpu("segments_split_into_blocks_match_the_reference").is_some() {
+        let run = casteljau(&[
+            "eval",
+            f.to_str().unwrap(),
+            "--samples",
+            &n.to_string(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+        for (i, r) in reference.segments.iter().enumerate() {
+            let got = vectors(&v["segments"][i]["points"]);
+            assert_eq!(got.len(), n);
+            let worst = got
+                .iter()
+                .zip(&r.points)
+                .flat_map(|(g, p)| g.iter().zip(p.to_array()).map(|(a, b)| (a - b).abs()))
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-5, "segment {i}: GPU off by {worst:e}");
+        }
+    }
+    for p in [out, csv, bin] {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+#[test]
+fn adaptive_output_streams_in_batches_and_fails_whole() {
+    use casteljau::tolerance::{flatten_cpu, FlattenOptions};
+    // 3000 cubics: several batches (the first is 1024 segments). JSON equals the library's
+    // result; the binary format (counts first, so two passes) agrees with it.
+    let mut text = String::from(r#"{"segments": ["#);
+    let mut segments = Vec::new();
+    for i in 0..3000 {
+        let k = i as f64;
+        let p = [[0.0, 0.0], [k % 7.0, 3.0], [5.0, k % 11.0], [9.0, 1.0]];
+        if i > 0 {
+            text.push(',');
+        }
+        text.push_str(&format!(r#"{{"points": {p:?}}}"#));
+        segments.push(casteljau::Segment::Polynomial(
+            casteljau::BezierCurve::new_2d(&p.map(|[x, y]| glam::DVec2::new(x, y))).unwrap(),
+        ));
+    }
+    text.push_str("]}");
+    let f = write("many.json", &text);
+    let want = flatten_cpu(&segments, &FlattenOptions::tolerance(0.01)).unwrap();
+    let out = tmp("many-out.json");
+    let run = casteljau(&[
+        "tessellate",
+        f.to_str().unwrap(),
+        "--tolerance",
+        "0.01",
+        "--backend",
+        "cpu",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let got = v["segments"].as_array().unwrap();
+    assert_eq!(got.len(), 3000);
+    for (i, (g, w)) in got.iter().zip(&want.tessellation.segments).enumerate() {
+        let n = g["points"].as_array().unwrap().len();
+        assert_eq!(n, w.points.len(), "segment {i}: vertex count");
+        let last = &g["points"][n - 1];
+        let p = w.points[n - 1];
+        assert!(
+            (last[0].as_f64().unwrap() - p.x).abs() < 1e-12,
+            "segment {i}"
+        );
+    }
+    let bin = tmp("many-out.bin");
+    let run = casteljau(&[
+        "tessellate",
+        f.to_str().unwrap(),
+        "--tolerance",
+        "0.01",
+        "--backend",
+        "cpu",
+        "-o",
+        bin.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let b = std::fs::read(&bin).unwrap();
+    let u = |i: usize| u32::from_le_bytes(b[i..i + 4].try_into().unwrap()) as usize;
+    let counts: Vec<usize> = (0..3000).map(|s| u(16 + 8 * s)).collect();
+    let want_counts: Vec<usize> = want
+        .tessellation
+        .segments
+        .iter()
+        .map(|s| s.points.len())
+        .collect();
+    assert!(
+        counts == want_counts,
+        "binary header counts differ from the library's"
+    );
+    let total: usize = counts.iter().sum();
+    assert_eq!(b.len(), 16 + 8 * 3000 + 4 * 3 * total, "t, x, y per vertex");
+    // A segment far into the input over --max-vertices fails the run after earlier batches were
+    // encoded: no file, and nothing on standard output (held until the end).
+    let mut bad = text.strip_suffix("]}").unwrap().to_string();
+    bad.push_str(r#",{"points": [[0, 0], [1000, 3000], [-2000, 900], [9, 1]]}]}"#);
+    let f = write("many-bad.json", &bad);
+    let none = tmp("many-bad-out.json");
+    for o in [Some(none.to_str().unwrap()), None] {
+        let mut args = vec![
+            "tessellate",
+            f.to_str().unwrap(),
+            "--tolerance",
+            "0.01",
+            "--max-vertices",
+            "64",
+            "--backend",
+            "cpu",
+        ];
+        args.extend(o.iter().flat_map(|o| ["-o", o]));
+        fails(&args, "segment 3000:");
+    }
+    assert!(!none.exists(), "a failed run leaves no file");
+    let _ = std::fs::remove_file(out);
+    let _ = std::fs::remove_file(bin);
 }

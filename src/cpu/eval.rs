@@ -157,20 +157,26 @@ impl Request {
 
     /// Parameter values of segment `seg` (in f64).
     pub fn params_of(&self, i: usize, seg: &Segment) -> Vec<f64> {
-        let (t0, t1) = seg.interval();
         match &self.sampling {
             Sampling::Params(t) => t.clone(),
+            _ => (0..self.count(i)).map(|k| self.param(i, seg, k)).collect(),
+        }
+    }
+
+    /// Parameter of vertex `k` of segment `i` (`seg`): element k of [`Request::params_of`],
+    /// computed alone so that a huge sample count can be produced a block at a time.
+    pub fn param(&self, i: usize, seg: &Segment, k: usize) -> f64 {
+        let (t0, t1) = seg.interval();
+        match &self.sampling {
+            Sampling::Params(t) => t[k],
             _ => {
                 let n = self.count(i);
-                (0..n)
-                    .map(|k| {
-                        if k + 1 == n {
-                            t1
-                        } else {
-                            t0 + (t1 - t0) * k as f64 / (n - 1) as f64
-                        }
-                    })
-                    .collect()
+                if k + 1 == n {
+                    t1
+                } else {
+                    // Rounding never carries an inner parameter past the end.
+                    (t0 + (t1 - t0) * k as f64 / (n - 1) as f64).min(t1)
+                }
             }
         }
     }

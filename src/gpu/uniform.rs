@@ -485,6 +485,20 @@ impl Engine {
         Ok(tess)
     }
 
+    /// Check `segments` against `request` as [`Engine::prepare`] does, without a device: the
+    /// request, and every control point and weight in f32 (after the exact weight rescaling).
+    /// Errors name the segment. Offline callers that stream results use it to fail before any
+    /// output is written.
+    pub fn check(segments: &[Segment], request: &Request) -> Result<()> {
+        request.validate(segments)?;
+        let mut scratch = Vec::new();
+        for (i, seg) in segments.iter().enumerate() {
+            scratch.clear();
+            super::batch::BatchItem::push_points(seg, &mut scratch).map_err(|e| e.in_segment(i))?;
+        }
+        Ok(())
+    }
+
     /// Prepare, record, submit and read back: the blocking call for offline users. A non-finite
     /// vertex (f32 overflow inside a kernel) is an error naming the segment.
     pub fn evaluate(

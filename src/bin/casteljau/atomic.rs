@@ -10,7 +10,7 @@ use crate::io::io_error;
 use casteljau::{Error, Result};
 use std::fs::{File, OpenOptions};
 use std::hash::{BuildHasher, Hasher};
-use std::io::Write;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 /// How many temporary names to try before giving up (each collision is an existing file).
@@ -18,12 +18,23 @@ const NAME_TRIES: usize = 16;
 
 /// Write `bytes` to `path` as described in the module docs.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic_with(path, |w| w.write_all(bytes).map_err(|e| io_error(path, e)))
+}
+
+/// Stream into `path` as described in the module docs: `produce` writes the content a block at a
+/// time into a buffered writer (a temporary file, or the device itself), so that no output is held
+/// whole in memory. If `produce` fails, its error is returned and the target is left as it was
+/// (a device has received what was written).
+pub(crate) fn write_atomic_with(
+    path: &Path,
+    produce: impl FnOnce(&mut dyn Write) -> Result<()>,
+) -> Result<()> {
     let target = resolve(path)?;
     match std::fs::metadata(&target) {
         Ok(m) if m.is_dir() => Err(io_error(path, "is a folder, not a file")),
-        Ok(m) if !m.is_file() => write_in_place(path, &target, bytes),
-        Ok(m) => replace(path, &target, bytes, Some(m.permissions())),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => replace(path, &target, bytes, None),
+        Ok(m) if !m.is_file() => write_in_place(path, &target, produce),
+        Ok(m) => replace(path, &target, produce, Some(m.permissions())),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => replace(path, &target, produce, None),
         Err(e) => Err(io_error(path, e)),
     }
 }
@@ -48,12 +59,18 @@ fn resolve(path: &Path) -> Result<PathBuf> {
 }
 
 /// Devices and FIFOs: write to them as they are.
-fn write_in_place(path: &Path, target: &Path, bytes: &[u8]) -> Result<()> {
-    let mut f = OpenOptions::new()
+fn write_in_place(
+    path: &Path,
+    target: &Path,
+    produce: impl FnOnce(&mut dyn Write) -> Result<()>,
+) -> Result<()> {
+    let f = OpenOptions::new()
         .write(true)
         .open(target)
         .map_err(|e| io_error(path, e))?;
-    f.write_all(bytes).map_err(|e| io_error(path, e))
+    let mut w = BufWriter::new(f);
+    produce(&mut w)?;
+    w.flush().map_err(|e| io_error(path, e))
 }
 
 /// A name no other process can predict: the process id and 64 random bits (std's per-process
@@ -104,23 +121,27 @@ fn create_temp(path: &Path, target: &Path) -> Result<(File, PathBuf)> {
 fn replace(
     path: &Path,
     target: &Path,
-    bytes: &[u8],
+    produce: impl FnOnce(&mut dyn Write) -> Result<()>,
     permissions: Option<std::fs::Permissions>,
 ) -> Result<()> {
-    let (mut f, tmp) = create_temp(path, target)?;
-    let result = (|| {
-        f.write_all(bytes)?;
-        if let Some(p) = permissions {
-            f.set_permissions(p)?;
-        }
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, target)
-    })();
-    result.map_err(|e| {
+    let (f, tmp) = create_temp(path, target)?;
+    let mut w = BufWriter::new(f);
+    let result = produce(&mut w).and_then(|()| {
+        (|| {
+            let f = w.into_inner().map_err(|e| e.into_error())?;
+            if let Some(p) = permissions {
+                f.set_permissions(p)?;
+            }
+            f.sync_all()?;
+            drop(f);
+            std::fs::rename(&tmp, target)
+        })()
+        .map_err(|e| io_error(path, e))
+    });
+    if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
-        io_error(path, e)
-    })
+    }
+    result
 }
 
 /// Check before any work that `path` can be an output: its folder exists and it is not a folder.
@@ -189,10 +210,58 @@ pub(crate) fn check_not_input(output: &Path, inputs: &[&Path], what: &'static st
 /// `<stdout>`. (A descriptor closed before start-up cannot be told from `/dev/null`: Rust's
 /// runtime reopens closed standard descriptors on `/dev/null`.)
 pub(crate) fn write_stdout(bytes: &[u8]) -> Result<()> {
-    let failed = |e: std::io::Error| io_error(Path::new("<stdout>"), e);
-    let mut lock = std::io::stdout().lock();
-    lock.write_all(bytes).map_err(failed)?;
-    lock.flush().map_err(failed)
+    write_stdout_with(|w| {
+        w.write_all(bytes)
+            .map_err(|e| io_error(Path::new("<stdout>"), e))
+    })
+}
+
+/// Output to standard output held back before any of it is written: a result that fails within
+/// this many bytes leaves standard output empty.
+const STDOUT_SPOOL: usize = 64 << 20;
+
+/// [`write_stdout`] for content produced a block at a time (see [`write_atomic_with`]). The first
+/// [`STDOUT_SPOOL`] bytes are held, so that an output of up to that size is all or nothing, as
+/// with `-o`; beyond it the blocks go out as they come, and an error part-way leaves what was
+/// written (standard output cannot be taken back).
+pub(crate) fn write_stdout_with(produce: impl FnOnce(&mut dyn Write) -> Result<()>) -> Result<()> {
+    let mut spool = Spool {
+        held: Vec::new(),
+        out: None,
+    };
+    produce(&mut spool)?;
+    spool
+        .flush()
+        .map_err(|e| io_error(Path::new("<stdout>"), e))
+}
+
+/// Holds output until it passes [`STDOUT_SPOOL`] bytes, then writes through.
+struct Spool {
+    held: Vec<u8>,
+    out: Option<BufWriter<std::io::StdoutLock<'static>>>,
+}
+
+impl Write for Spool {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        if let Some(out) = &mut self.out {
+            return out.write(buf);
+        }
+        self.held.extend_from_slice(buf);
+        if self.held.len() > STDOUT_SPOOL {
+            let mut out = BufWriter::new(std::io::stdout().lock());
+            out.write_all(&std::mem::take(&mut self.held))?;
+            self.out = Some(out);
+        }
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        let out = self
+            .out
+            .get_or_insert_with(|| BufWriter::new(std::io::stdout().lock()));
+        out.write_all(&std::mem::take(&mut self.held))?;
+        out.flush()
+    }
 }
 
 #[cfg(test)]

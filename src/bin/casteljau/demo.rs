@@ -13,12 +13,13 @@ pub(crate) const FONT: &[u8] = epaint_default_fonts::UBUNTU_LIGHT;
 pub(crate) const TEXT: &str = "Bézier, de Casteljau & γ-cubics";
 
 use crate::args::{Backend, DemoArgs};
-use crate::{io, Outcome};
+use crate::{io, stream, Outcome};
 use casteljau::arc::{arc, full_circle};
 use casteljau::gpu::{Engine, GpuContext, UniformFrame};
 use casteljau::raster::LineRenderer;
 use casteljau::{
-    evaluate_cpu, BezierCurve, Dim, Error, GammaCubic, Request, Result, Segment, Tessellation,
+    evaluate_cpu, BezierCurve, Curve, Dim, Error, GammaCubic, Request, Result, Segment,
+    Tessellation,
 };
 use glam::{DVec2, DVec3};
 use std::path::Path;
@@ -183,7 +184,7 @@ fn render(dir: &Path, backend: Backend) -> Result<(), Error> {
                 .zip(&gpu)
                 .map(|(l, g)| engine.read_tessellation(device, queue, g, &l.segments, &request))
                 .collect::<Result<_, Error>>()?;
-            let bounds = io::bounds(&Tessellation {
+            let bounds = stream::vertex_bounds(&Tessellation {
                 segments: tess.iter().flat_map(|t| t.segments.clone()).collect(),
             });
             let draw: Vec<_> = gpu.iter().zip(&layers).map(|(g, l)| (g, l.color)).collect();
@@ -197,7 +198,7 @@ fn render(dir: &Path, backend: Backend) -> Result<(), Error> {
                 .iter()
                 .map(|l| evaluate_cpu(&l.segments, &request))
                 .collect::<Result<_, _>>()?;
-            let bounds = io::bounds(&Tessellation {
+            let bounds = stream::vertex_bounds(&Tessellation {
                 segments: tess.iter().flat_map(|t| t.segments.clone()).collect(),
             });
             let draw: Vec<_> = tess
@@ -214,7 +215,15 @@ fn render(dir: &Path, backend: Backend) -> Result<(), Error> {
         segments: tessellations.into_iter().flat_map(|t| t.segments).collect(),
     };
     let svg_path = dir.join("demo.svg");
-    io::write_atomic(&svg_path, io::to_svg(&merged).as_bytes())?;
+    let dims: Vec<Dim> = layers
+        .iter()
+        .flat_map(|l| l.segments.iter().map(Curve::dim))
+        .collect();
+    let name = svg_path.display().to_string();
+    io::write_atomic_with(&svg_path, |w| {
+        let (format, attributes) = (stream::Format::Svg, casteljau::AttributeSet::NONE);
+        stream::write_held(w, &name, format, attributes, &|i| dims[i], &merged)
+    })?;
     for l in &layers {
         println!("  {:>2} segments  {}", l.segments.len(), l.name);
     }

@@ -7,6 +7,7 @@ mod bench;
 mod demo;
 mod io;
 mod raster;
+mod stream;
 mod tessellate;
 mod validate;
 
@@ -104,5 +105,20 @@ pub(crate) fn emit(output: Option<&Path>, bytes: &[u8]) -> Result<(), Error> {
     match output {
         Some(p) => io::write_atomic(p, bytes),
         None => atomic::write_stdout(bytes),
+    }
+}
+
+/// Stream into `output` atomically, or into standard output: `produce` gets the writer and the
+/// name its I/O errors should carry.
+pub(crate) fn emit_with(
+    output: Option<&Path>,
+    produce: impl FnOnce(&mut dyn std::io::Write, &str) -> Result<(), Error>,
+) -> Result<(), Error> {
+    match output {
+        Some(p) => {
+            let name = p.display().to_string();
+            atomic::write_atomic_with(p, |w| produce(w, &name))
+        }
+        None => atomic::write_stdout_with(|w| produce(w, "<stdout>")),
     }
 }

@@ -1,60 +1,99 @@
 //! `casteljau eval` and `casteljau tessellate`: uniform or adaptive vertices of a segments file.
 
 use crate::args::{Backend, Common, EvalArgs, MethodArg, TessellateArgs};
-use crate::{atomic, emit, io, Outcome};
-use casteljau::gpu::{AdaptiveEngine, Engine, GpuContext};
-use casteljau::tolerance::{flatten_cpu, CapPolicy, FlattenOptions};
-use casteljau::{evaluate_cpu, AttributeSet, Error, Request, Sampling, Segment, Tessellation};
+use crate::stream::{self, Evaluator, Flattener, Format, Header, Writer};
+use crate::{atomic, emit_with, io, Outcome};
+use casteljau::tolerance::{CapPolicy, FlattenOptions};
+use casteljau::{AttributeSet, Curve, Error, Request, Sampling, Segment};
+use std::path::Path;
 
-/// Uniform samples on the chosen backend.
-fn compute(
+/// Uniform samples on the chosen backend, streamed to `output` (standard output when `None`) in
+/// `format`: the request is checked and the backend started before the output is begun.
+fn stream_uniform(
     segments: &[Segment],
     request: &Request,
     backend: Backend,
-) -> Result<Tessellation, Error> {
-    match backend {
-        Backend::Cpu => evaluate_cpu(segments, request),
-        Backend::Gpu => {
-            request.validate(segments)?;
-            let ctx = GpuContext::headless()?;
-            eprintln!("adapter: {}", ctx.describe());
-            let engine = Engine::new(&ctx.device)?;
-            engine.evaluate(&ctx.device, &ctx.queue, segments, request)
-        }
-    }
+    format: Format,
+    output: Option<&Path>,
+) -> Result<(), Error> {
+    request.validate(segments)?;
+    let evaluator = Evaluator::new(backend)?;
+    evaluator.check(segments, request)?;
+    let bounds = if format == Format::Svg {
+        stream::segment_bounds(segments)
+    } else {
+        [0.0; 4]
+    };
+    let header = Header {
+        format,
+        attributes: request.attributes,
+        segments: segments.len(),
+        dim: &|i| segments[i].dim(),
+        count: &|i| request.count(i),
+        bounds,
+    };
+    emit_with(output, |w, name| {
+        let mut out = Writer::begin(w, name, &header)?;
+        stream::uniform(&evaluator, segments, request, &mut out)?;
+        out.finish()
+    })
 }
 
-/// Adaptive vertices on the chosen backend.
-fn flatten(
+/// Adaptive vertices on the chosen backend, streamed to `output` in `format` a batch of segments
+/// at a time. The binary format lists every vertex count first, so it flattens twice: once for
+/// the counts, once for the vertices.
+fn stream_adaptive(
     segments: &[Segment],
     options: &FlattenOptions,
     backend: Backend,
-) -> Result<Tessellation, Error> {
+    format: Format,
+    output: Option<&Path>,
+) -> Result<(), Error> {
     options.validate()?;
-    let (tess, capped) = match backend {
-        Backend::Cpu => {
-            let f = flatten_cpu(segments, options)?;
-            (f.tessellation, f.capped)
-        }
-        Backend::Gpu => {
-            let ctx = GpuContext::headless()?;
-            eprintln!("adapter: {}", ctx.describe());
-            let f = AdaptiveEngine::new(&ctx.device)?.flatten(
-                &ctx.device,
-                &ctx.queue,
-                segments,
-                options,
-            )?;
-            (f.tessellation, f.capped)
+    let flattener = Flattener::new(backend)?;
+    let warn = |capped: &[usize]| {
+        for i in capped {
+            eprintln!(
+                "warning: segment {i}: capped at {} vertices; it may exceed the tolerance",
+                options.cap
+            );
         }
     };
-    for i in capped {
-        eprintln!(
-            "warning: segment {i}: capped at {} vertices; it may exceed the tolerance",
-            options.cap
-        );
+    let mut counts = Vec::new();
+    if format == Format::Bin {
+        counts.reserve(segments.len());
+        stream::adaptive(&flattener, segments, options, &mut |_, f| {
+            warn(&f.capped);
+            counts.extend(f.tessellation.segments.iter().map(|s| s.points.len()));
+            Ok(())
+        })?;
     }
-    Ok(tess)
+    let bounds = if format == Format::Svg {
+        stream::segment_bounds(segments)
+    } else {
+        [0.0; 4]
+    };
+    let header = Header {
+        format,
+        attributes: options.attributes,
+        segments: segments.len(),
+        dim: &|i| segments[i].dim(),
+        count: &|i| counts[i],
+        bounds,
+    };
+    emit_with(output, |w, name| {
+        let mut out = Writer::begin(w, name, &header)?;
+        stream::adaptive(&flattener, segments, options, &mut |start, f| {
+            if format != Format::Bin {
+                warn(&f.capped);
+            }
+            for (k, s) in f.tessellation.segments.iter().enumerate() {
+                out.segment(start + k, segments[start + k].dim(), s)?;
+            }
+            Ok(())
+        })?;
+        out.finish()
+    })
 }
 
 /// Check `-o` before any work: a known extension of `formats` (none: JSON), an existing folder,
@@ -100,10 +139,12 @@ pub(crate) fn eval(args: EvalArgs) -> Result<Outcome, Error> {
         .sampling(sampling)
         .method(common.method.into())
         .chunk(common.chunk);
-    let tess = compute(&segments, &request, common.backend)?;
-    emit(
+    stream_uniform(
+        &segments,
+        &request,
+        common.backend,
+        Format::Json,
         common.output.as_deref(),
-        io::to_json(&segments, &tess).as_bytes(),
     )?;
     Ok(Outcome::Ok)
 }
@@ -131,32 +172,26 @@ pub(crate) fn run(args: TessellateArgs) -> Result<Outcome, Error> {
         .method(common.method.into())
         .chunk(common.chunk)
         .attributes(attributes);
-    let tess = match tolerance {
-        Some(tol) => {
-            if common.method != MethodArg::Decasteljau {
-                return Err(Error::InvalidArgument {
-                    name: "method",
-                    reason: "adaptive tessellation (--tolerance) evaluates by de Casteljau".into(),
-                });
-            }
-            let options = FlattenOptions::tolerance(tol)
-                .cap(max_vertices.unwrap_or(casteljau::tolerance::DEFAULT_CAP))
-                .on_cap(if allow_capped {
-                    CapPolicy::Warn
-                } else {
-                    CapPolicy::Error
-                })
-                .attributes(attributes);
-            flatten(&segments, &options, common.backend)?
-        }
-        None => compute(&segments, &request, common.backend)?,
+    let format = Format::from_extension(ext.as_deref());
+    let output = common.output.as_deref();
+    let Some(tol) = tolerance else {
+        return stream_uniform(&segments, &request, common.backend, format, output)
+            .map(|()| Outcome::Ok);
     };
-    let bytes = match ext.as_deref() {
-        Some("csv") => io::to_csv(&tess).into_bytes(),
-        Some("bin") => io::to_bin(&segments, &tess),
-        Some("svg") => io::to_svg(&tess).into_bytes(),
-        _ => io::to_json(&segments, &tess).into_bytes(),
-    };
-    emit(common.output.as_deref(), &bytes)?;
+    if common.method != MethodArg::Decasteljau {
+        return Err(Error::InvalidArgument {
+            name: "method",
+            reason: "adaptive tessellation (--tolerance) evaluates by de Casteljau".into(),
+        });
+    }
+    let options = FlattenOptions::tolerance(tol)
+        .cap(max_vertices.unwrap_or(casteljau::tolerance::DEFAULT_CAP))
+        .on_cap(if allow_capped {
+            CapPolicy::Warn
+        } else {
+            CapPolicy::Error
+        })
+        .attributes(attributes);
+    stream_adaptive(&segments, &options, common.backend, format, output)?;
     Ok(Outcome::Ok)
 }
