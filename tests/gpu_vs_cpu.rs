@@ -5,7 +5,10 @@ mod common;
 
 use casteljau::gpu::{plan, twin, Engine, EngineOptions, Kernel, UniformFrame};
 use casteljau::validate::random::{random_segments, RandomSpec};
-use casteljau::{eval::error_scale, evaluate_cpu, AttributeSet, Curve, Method, Request, Segment};
+use casteljau::{
+    eval::error_scale, evaluate_cpu, AttributeSet, BezierCurve, Curve, Method, Request, Segment,
+};
+use glam::DVec2;
 
 const SAMPLES: u32 = 33;
 
@@ -341,4 +344,42 @@ fn cubic_builds_of_de_casteljau_match_twin_and_reference() {
             "{samples}: GPU vs f64 {worst:e}"
         );
     }
+}
+
+#[test]
+fn validation_in_chunks_numbers_segments_across_chunks() {
+    use casteljau::validate::{run, ValidateOptions, CHUNK};
+    let Some(ctx) = common::gpu("validation_in_chunks_numbers_segments_across_chunks") else {
+        return;
+    };
+    // Lines through exactly representable points are exact in f32 at 129 samples; one cubic
+    // in the third chunk is not. With a de Casteljau threshold of 1e-300 only it exceeds, and every
+    // report names it by its index in the whole input.
+    let line = Segment::Polynomial(BezierCurve::new_2d(&[DVec2::ZERO, DVec2::ONE]).unwrap());
+    let bad_index = 2 * CHUNK + 7;
+    let mut segments = vec![line; 2 * CHUNK + 40];
+    segments[bad_index] = Segment::Polynomial(
+        BezierCurve::new_2d(&[
+            DVec2::new(0.1, 0.3),
+            DVec2::new(0.7, 1.9),
+            DVec2::new(2.3, -0.3),
+            DVec2::new(3.1, 0.9),
+        ])
+        .unwrap(),
+    );
+    let mut options = ValidateOptions::default();
+    options.thresholds[0] = Some(1e-300);
+    let r = run(&ctx, &segments, "chunks".into(), &options, &|_, _, _| {}).unwrap();
+    let dc = &r.kernels[0];
+    assert_eq!(dc.kernel, "de_casteljau");
+    assert_eq!(dc.overall.segments, segments.len());
+    assert_eq!(dc.overall.exceeding, 1, "{:?}", dc.exceeding);
+    assert_eq!(dc.exceeding[0].segment, bad_index);
+    assert_eq!(dc.overall.worst_segment, Some(bad_index));
+    assert!(dc.worst_along_t.iter().any(|p| p[1] > 0.0));
+    assert_eq!(r.adaptive.overall.segments, segments.len());
+    assert_eq!(
+        r.adaptive.overall.worst_segment.map(|w| w >= 2 * CHUNK),
+        Some(true)
+    );
 }

@@ -412,90 +412,146 @@ fn range_stats(range: [usize; 2], errors: &[(usize, &SegmentError, bool)]) -> Ra
     }
 }
 
-/// Validate one uniform kernel: GPU vs `reference` (the f64 evaluation at the same parameters).
-fn validate_kernel(
-    ctx: &GpuContext,
-    engine: &Engine,
-    segments: &[Segment],
-    reference: &Tessellation,
-    kernel: usize,
-    options: &ValidateOptions,
-) -> Result<KernelReport> {
-    let (method, name) = KERNELS[kernel];
-    let request = Request::uniform(options.samples)
-        .method(method)
-        .chunk(options.chunk);
-    let gpu = engine.evaluate_unchecked(&ctx.device, &ctx.queue, segments, &request)?;
-    let per: Vec<(SegmentError, f64, Vec<f64>)> = segments
-        .par_iter()
-        .zip(&gpu.segments)
-        .zip(&reference.segments)
-        .map(|((seg, g), r)| {
-            let (e, along) = segment_error(seg, &g.points, &r.points);
-            let bound = options.thresholds[kernel]
-                .unwrap_or_else(|| documented_bound(method, seg, options.samples, options.chunk));
-            (e, bound, along)
-        })
-        .collect();
-    let flagged: Vec<(usize, &SegmentError, bool)> = per
-        .iter()
-        .enumerate()
-        .map(|(i, (e, bound, _))| (i, e, exceeds(e.rel, *bound)))
-        .collect();
-    let ranges: Vec<RangeStats> = DEGREE_RANGES
-        .iter()
-        .map(|&r| {
-            let sub: Vec<_> = flagged
-                .iter()
-                .filter(|e| in_range(r, segments[e.0].degree()))
-                .copied()
-                .collect();
-            range_stats(r, &sub)
-        })
-        .filter(|s| s.segments > 0)
-        .collect();
-    let lo = segments.iter().map(|s| s.degree()).min().unwrap_or(0);
-    let hi = segments.iter().map(|s| s.degree()).max().unwrap_or(0);
-    let overall = range_stats([lo, hi], &flagged);
-    let mut by_degree = vec![0.0f64; crate::MAX_DEGREE + 1];
-    for (seg, (e, _, _)) in segments.iter().zip(&per) {
-        let d = seg.degree().min(crate::MAX_DEGREE);
-        by_degree[d] = by_degree[d].max(e.rel);
+/// Segments validated at a time: the f64 reference, the GPU results and the adaptive vertices of
+/// one chunk are held, and only per-segment scalars of the whole input — so memory grows with the
+/// segment count by a few hundred bytes per segment, whatever the sample count.
+pub const CHUNK: usize = 2048;
+
+/// One uniform kernel's per-segment results, gathered chunk by chunk.
+#[derive(Default)]
+struct KernelAcc {
+    /// Per segment: its errors and the threshold it is held to.
+    per: Vec<(SegmentError, f64)>,
+    /// The worst segment so far by relative error, with its errors along t.
+    worst: Option<(usize, f64, Vec<f64>)>,
+}
+
+impl KernelAcc {
+    /// Validate one uniform kernel on a chunk starting at segment `offset`: GPU vs `reference`
+    /// (the f64 evaluation at the same parameters).
+    #[allow(clippy::too_many_arguments)]
+    fn add(
+        &mut self,
+        ctx: &GpuContext,
+        engine: &Engine,
+        chunk: &[Segment],
+        offset: usize,
+        reference: &Tessellation,
+        kernel: usize,
+        options: &ValidateOptions,
+    ) -> Result<()> {
+        let method = KERNELS[kernel].0;
+        let request = Request::uniform(options.samples)
+            .method(method)
+            .chunk(options.chunk);
+        let gpu = engine
+            .evaluate_unchecked(&ctx.device, &ctx.queue, chunk, &request)
+            .map_err(|e| renumber(e, offset))?;
+        let per: Vec<(SegmentError, f64, Vec<f64>)> = chunk
+            .par_iter()
+            .zip(&gpu.segments)
+            .zip(&reference.segments)
+            .map(|((seg, g), r)| {
+                let (e, along) = segment_error(seg, &g.points, &r.points);
+                let bound = options.thresholds[kernel].unwrap_or_else(|| {
+                    documented_bound(method, seg, options.samples, options.chunk)
+                });
+                (e, bound, along)
+            })
+            .collect();
+        for (k, (e, bound, along)) in per.into_iter().enumerate() {
+            // The last of equal maxima, as `Iterator::max_by` picks.
+            let better = self
+                .worst
+                .as_ref()
+                .is_none_or(|w| e.rel.total_cmp(&w.1) != std::cmp::Ordering::Less);
+            if better {
+                self.worst = Some((offset + k, e.rel, along));
+            }
+            self.per.push((e, bound));
+        }
+        Ok(())
     }
-    let worst_along_t = overall
-        .worst_segment
-        .map(|w| {
-            let n = per[w].2.len().max(2) - 1;
-            per[w]
-                .2
-                .iter()
-                .enumerate()
-                .map(|(k, e)| [k as f64 / n as f64, *e])
-                .collect()
-        })
-        .unwrap_or_default();
-    let exceeding: Vec<Exceedance> = flagged
-        .iter()
-        .filter(|e| e.2)
-        .take(LISTED)
-        .map(|e| Exceedance {
-            segment: e.0,
-            degree: segments[e.0].degree(),
-            error: e.1.rel,
-            threshold: per[e.0].1,
-        })
-        .collect();
-    Ok(KernelReport {
-        kernel: name,
-        threshold: options.thresholds[kernel]
-            .map_or_else(|| "documented bound".to_string(), |t| format!("{t:e}")),
-        pass: overall.exceeding == 0,
-        overall,
-        ranges,
-        max_rel_by_degree: by_degree,
-        worst_along_t,
-        exceeding,
-    })
+
+    /// The kernel's report over every segment.
+    fn finish(
+        self,
+        segments: &[Segment],
+        kernel: usize,
+        options: &ValidateOptions,
+    ) -> KernelReport {
+        let name = KERNELS[kernel].1;
+        let per = self.per;
+        let flagged: Vec<(usize, &SegmentError, bool)> = per
+            .iter()
+            .enumerate()
+            .map(|(i, (e, bound))| (i, e, exceeds(e.rel, *bound)))
+            .collect();
+        let ranges: Vec<RangeStats> = DEGREE_RANGES
+            .iter()
+            .map(|&r| {
+                let sub: Vec<_> = flagged
+                    .iter()
+                    .filter(|e| in_range(r, segments[e.0].degree()))
+                    .copied()
+                    .collect();
+                range_stats(r, &sub)
+            })
+            .filter(|s| s.segments > 0)
+            .collect();
+        let lo = segments.iter().map(|s| s.degree()).min().unwrap_or(0);
+        let hi = segments.iter().map(|s| s.degree()).max().unwrap_or(0);
+        let overall = range_stats([lo, hi], &flagged);
+        let mut by_degree = vec![0.0f64; crate::MAX_DEGREE + 1];
+        for (seg, (e, _)) in segments.iter().zip(&per) {
+            let d = seg.degree().min(crate::MAX_DEGREE);
+            by_degree[d] = by_degree[d].max(e.rel);
+        }
+        let worst_along_t = self
+            .worst
+            .map(|(_, _, along)| {
+                let n = along.len().max(2) - 1;
+                along
+                    .iter()
+                    .enumerate()
+                    .map(|(k, e)| [k as f64 / n as f64, *e])
+                    .collect()
+            })
+            .unwrap_or_default();
+        let exceeding: Vec<Exceedance> = flagged
+            .iter()
+            .filter(|e| e.2)
+            .take(LISTED)
+            .map(|e| Exceedance {
+                segment: e.0,
+                degree: segments[e.0].degree(),
+                error: e.1.rel,
+                threshold: per[e.0].1,
+            })
+            .collect();
+        KernelReport {
+            kernel: name,
+            threshold: options.thresholds[kernel]
+                .map_or_else(|| "documented bound".to_string(), |t| format!("{t:e}")),
+            pass: overall.exceeding == 0,
+            overall,
+            ranges,
+            max_rel_by_degree: by_degree,
+            worst_along_t,
+            exceeding,
+        }
+    }
+}
+
+/// An error of a chunk renumbered to the whole input.
+fn renumber(e: Error, offset: usize) -> Error {
+    match e {
+        Error::Segment { index, source } => Error::Segment {
+            index: index + offset,
+            source,
+        },
+        other => other,
+    }
 }
 
 /// The default adaptive tolerance: 10⁻³ × the median segment size ([`error_scale`]).
@@ -519,103 +575,150 @@ pub fn default_tolerance(segments: &[Segment]) -> f64 {
     }
 }
 
-fn validate_adaptive(
-    ctx: &GpuContext,
-    segments: &[Segment],
-    options: &ValidateOptions,
-) -> Result<AdaptiveReport> {
-    let tolerance = options
-        .tolerance
-        .unwrap_or_else(|| default_tolerance(segments));
-    let mut report = AdaptiveReport {
-        tolerance,
-        threshold: options.adaptive_threshold,
-        overall: AdaptiveRange::default(),
-        ranges: Vec::new(),
-        max_by_degree: vec![0.0; crate::MAX_DEGREE + 1],
-        capped: Vec::new(),
-        exceeding: Vec::new(),
-        not_run: None,
-        pass: true,
-    };
-    let flatten = FlattenOptions::tolerance(tolerance).on_cap(CapPolicy::Warn);
-    let engine = AdaptiveEngine::new(&ctx.device)?;
-    let (gpu, capped) = match engine.flatten(&ctx.device, &ctx.queue, segments, &flatten) {
-        Ok(r) => (r.tessellation, r.capped),
-        // A tolerance the f32 margins cannot meet is a finding about the input, not a failure.
-        Err(e @ Error::Segment { .. }) => {
-            report.not_run = Some(e.to_string());
-            return Ok(report);
-        }
-        Err(e) => return Err(e),
-    };
-    // The f64 reference's line counts, in parallel blocks (each block is independent).
-    let cpu_lines: Vec<usize> = segments
-        .par_chunks(256)
-        .map(|c| {
-            flatten_cpu(c, &flatten).map(|f| {
-                let t = f.tessellation;
-                t.segments
-                    .iter()
-                    .map(|s| s.points.len().saturating_sub(1))
-                    .collect::<Vec<_>>()
-            })
+/// The adaptive path's per-segment results, gathered chunk by chunk.
+struct AdaptiveAcc {
+    report: AdaptiveReport,
+    engine: AdaptiveEngine,
+    /// Per segment: GPU lines, f64 reference lines, deviation ÷ tolerance.
+    lines_gpu: Vec<usize>,
+    lines_cpu: Vec<usize>,
+    dev: Vec<f64>,
+}
+
+impl AdaptiveAcc {
+    fn new(ctx: &GpuContext, tolerance: f64, options: &ValidateOptions) -> Result<Self> {
+        Ok(AdaptiveAcc {
+            report: AdaptiveReport {
+                tolerance,
+                threshold: options.adaptive_threshold,
+                overall: AdaptiveRange::default(),
+                ranges: Vec::new(),
+                max_by_degree: vec![0.0; crate::MAX_DEGREE + 1],
+                capped: Vec::new(),
+                exceeding: Vec::new(),
+                not_run: None,
+                pass: true,
+            },
+            engine: AdaptiveEngine::new(&ctx.device)?,
+            lines_gpu: Vec::new(),
+            lines_cpu: Vec::new(),
+            dev: Vec::new(),
         })
-        .collect::<Result<Vec<_>>>()?
-        .concat();
-    let dev: Vec<f64> = segments
-        .par_iter()
-        .zip(&gpu.segments)
-        .map(|(seg, s)| measured_deviation(seg, s, DEVIATION_SAMPLES) / tolerance)
-        .collect();
-    let is_capped = |i: usize| capped.binary_search(&i).is_ok();
-    let over = |i: usize| !is_capped(i) && exceeds(dev[i], options.adaptive_threshold);
-    let stats = |range: [usize; 2]| {
-        let idx: Vec<usize> = (0..segments.len())
-            .filter(|&i| in_range(range, segments[i].degree()))
-            .collect();
-        AdaptiveRange {
-            degrees: range,
-            segments: idx.len(),
-            lines_gpu: idx
-                .iter()
-                .map(|&i| gpu.segments[i].points.len().saturating_sub(1))
-                .sum(),
-            lines_cpu: idx.iter().map(|&i| cpu_lines[i]).sum(),
-            max_deviation_over_tolerance: idx.iter().map(|&i| dev[i]).fold(0.0, f64::max),
-            worst_segment: idx
-                .iter()
-                .copied()
-                .max_by(|&a, &b| dev[a].total_cmp(&dev[b])),
-            exceeding: idx.iter().filter(|&&i| over(i)).count(),
-        }
-    };
-    report.ranges = DEGREE_RANGES
-        .iter()
-        .map(|&r| stats(r))
-        .filter(|s| s.segments > 0)
-        .collect();
-    report.overall = stats([0, usize::MAX]);
-    let lo = segments.iter().map(|s| s.degree()).min().unwrap_or(0);
-    let hi = segments.iter().map(|s| s.degree()).max().unwrap_or(0);
-    report.overall.degrees = [lo, hi];
-    for (seg, d) in segments.iter().zip(&dev) {
-        let k = seg.degree().min(crate::MAX_DEGREE);
-        report.max_by_degree[k] = report.max_by_degree[k].max(*d);
     }
-    report.exceeding = (0..segments.len())
-        .filter(|&i| over(i))
-        .take(LISTED)
-        .map(|i| Exceedance {
-            segment: i,
-            degree: segments[i].degree(),
-            error: dev[i],
-            threshold: options.adaptive_threshold,
-        })
-        .collect();
-    report.pass = report.overall.exceeding == 0;
-    report.capped = capped;
-    Ok(report)
+
+    /// Flatten a chunk starting at segment `offset` on the GPU and with the f64 reference.
+    fn add(&mut self, ctx: &GpuContext, chunk: &[Segment], offset: usize) -> Result<()> {
+        if self.report.not_run.is_some() {
+            return Ok(());
+        }
+        let tolerance = self.report.tolerance;
+        let flatten = FlattenOptions::tolerance(tolerance).on_cap(CapPolicy::Warn);
+        let gpu = match self
+            .engine
+            .flatten(&ctx.device, &ctx.queue, chunk, &flatten)
+        {
+            Ok(r) => {
+                let capped = r.capped.iter().map(|i| i + offset);
+                self.report.capped.extend(capped);
+                r.tessellation
+            }
+            // A tolerance the f32 margins cannot meet is a finding about the input, not a failure.
+            Err(e @ Error::Segment { .. }) => {
+                self.report.not_run = Some(renumber(e, offset).to_string());
+                return Ok(());
+            }
+            Err(e) => return Err(e),
+        };
+        // The f64 reference's line counts, in parallel blocks (each block is independent).
+        let cpu_lines: Vec<usize> = chunk
+            .par_chunks(256)
+            .map(|c| {
+                flatten_cpu(c, &flatten).map(|f| {
+                    let t = f.tessellation;
+                    t.segments
+                        .iter()
+                        .map(|s| s.points.len().saturating_sub(1))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect::<Result<Vec<_>>>()
+            .map_err(|e| renumber(e, offset))?
+            .concat();
+        self.lines_cpu.extend(cpu_lines);
+        self.lines_gpu.extend(
+            gpu.segments
+                .iter()
+                .map(|s| s.points.len().saturating_sub(1)),
+        );
+        let dev: Vec<f64> = chunk
+            .par_iter()
+            .zip(&gpu.segments)
+            .map(|(seg, s)| measured_deviation(seg, s, DEVIATION_SAMPLES) / tolerance)
+            .collect();
+        self.dev.extend(dev);
+        Ok(())
+    }
+
+    /// The adaptive report over every segment (empty, with the reason, when it could not run).
+    fn finish(self, segments: &[Segment]) -> AdaptiveReport {
+        let mut report = self.report;
+        if report.not_run.is_some() {
+            report.capped.clear();
+            return report;
+        }
+        let (dev, gpu, cpu) = (&self.dev, &self.lines_gpu, &self.lines_cpu);
+        let capped = &report.capped;
+        let threshold = report.threshold;
+        let is_capped = |i: usize| capped.binary_search(&i).is_ok();
+        let over = |i: usize| !is_capped(i) && exceeds(dev[i], threshold);
+        let stats = |range: [usize; 2]| {
+            let idx: Vec<usize> = (0..segments.len())
+                .filter(|&i| in_range(range, segments[i].degree()))
+                .collect();
+            AdaptiveRange {
+                degrees: range,
+                segments: idx.len(),
+                lines_gpu: idx.iter().map(|&i| gpu[i]).sum(),
+                lines_cpu: idx.iter().map(|&i| cpu[i]).sum(),
+                max_deviation_over_tolerance: idx.iter().map(|&i| dev[i]).fold(0.0, f64::max),
+                worst_segment: idx
+                    .iter()
+                    .copied()
+                    .max_by(|&a, &b| dev[a].total_cmp(&dev[b])),
+                exceeding: idx.iter().filter(|&&i| over(i)).count(),
+            }
+        };
+        let ranges: Vec<AdaptiveRange> = DEGREE_RANGES
+            .iter()
+            .map(|&r| stats(r))
+            .filter(|s| s.segments > 0)
+            .collect();
+        let mut overall = stats([0, usize::MAX]);
+        let lo = segments.iter().map(|s| s.degree()).min().unwrap_or(0);
+        let hi = segments.iter().map(|s| s.degree()).max().unwrap_or(0);
+        overall.degrees = [lo, hi];
+        let mut max_by_degree = report.max_by_degree.clone();
+        for (seg, d) in segments.iter().zip(dev) {
+            let k = seg.degree().min(crate::MAX_DEGREE);
+            max_by_degree[k] = max_by_degree[k].max(*d);
+        }
+        let exceeding = (0..segments.len())
+            .filter(|&i| over(i))
+            .take(LISTED)
+            .map(|i| Exceedance {
+                segment: i,
+                degree: segments[i].degree(),
+                error: dev[i],
+                threshold,
+            })
+            .collect();
+        report.pass = overall.exceeding == 0;
+        report.ranges = ranges;
+        report.overall = overall;
+        report.max_by_degree = max_by_degree;
+        report.exceeding = exceeding;
+        report
+    }
 }
 
 /// Run every kernel on `segments` and compare with the f64 reference.
@@ -628,20 +731,35 @@ pub fn run(
 ) -> Result<ValidationReport> {
     options.validate()?;
     let start = std::time::Instant::now();
-    let total = KERNELS.len() as u64 + 2;
-    progress("f64 reference", 0, total);
-    let reference = evaluate_cpu_parallel(segments, &Request::uniform(options.samples))?;
+    let chunks = segments.len().div_ceil(CHUNK).max(1) as u64;
+    let steps = KERNELS.len() as u64 + 2;
+    let total = chunks * steps;
     let engine = Engine::new(&ctx.device)?;
-    let mut kernels = Vec::new();
-    for (k, (_, name)) in KERNELS.iter().enumerate() {
-        progress(name, 1 + k as u64, total);
-        kernels.push(validate_kernel(
-            ctx, &engine, segments, &reference, k, options,
-        )?);
+    let tolerance = options
+        .tolerance
+        .unwrap_or_else(|| default_tolerance(segments));
+    let mut adaptive = AdaptiveAcc::new(ctx, tolerance, options)?;
+    let mut kernels: Vec<KernelAcc> = KERNELS.iter().map(|_| KernelAcc::default()).collect();
+    for (c, chunk) in segments.chunks(CHUNK).enumerate() {
+        let (offset, at) = (c * CHUNK, c as u64 * steps);
+        progress("f64 reference", at, total);
+        let reference = evaluate_cpu_parallel(chunk, &Request::uniform(options.samples))
+            .map_err(|e| renumber(e, offset))?;
+        for (k, acc) in kernels.iter_mut().enumerate() {
+            progress(KERNELS[k].1, at + 1 + k as u64, total);
+            acc.add(ctx, &engine, chunk, offset, &reference, k, options)?;
+        }
+        drop(reference);
+        progress(ADAPTIVE, at + steps - 1, total);
+        adaptive.add(ctx, chunk, offset)?;
     }
-    progress(ADAPTIVE, total - 1, total);
-    let adaptive = validate_adaptive(ctx, segments, options)?;
     progress("done", total, total);
+    let kernels: Vec<KernelReport> = kernels
+        .into_iter()
+        .enumerate()
+        .map(|(k, acc)| acc.finish(segments, k, options))
+        .collect();
+    let adaptive = adaptive.finish(segments);
     let mut failures = Vec::new();
     for k in &kernels {
         if !k.pass {

@@ -242,7 +242,7 @@ pub(crate) struct DemoArgs {
 pub(crate) struct InputArgs {
     /// Segments file (JSON, as for `tessellate`); without it, segments are generated.
     pub(crate) file: Option<PathBuf>,
-    /// Generate N random segments (validate: 2 000, bench: 100 000 by default).
+    /// Generate N random segments (validate: 2 000, bench: 100 000 by default; at most 1 000 000).
     #[arg(long, value_name = "N", conflicts_with = "file")]
     pub(crate) random: Option<usize>,
     /// Generator seed.
@@ -275,6 +275,9 @@ pub(crate) struct InputArgs {
 /// Per-command defaults of the generator.
 pub(crate) struct GenDefaults {
     pub(crate) count: usize,
+    /// The most `--random` segments the command holds in this machine's memory, and what to do
+    /// instead beyond it.
+    pub(crate) max_count: (usize, &'static str),
     pub(crate) min_degree: Option<usize>,
     pub(crate) max_degree: usize,
     pub(crate) rational: f64,
@@ -292,10 +295,11 @@ impl InputArgs {
         }
         let bad = |name, reason: String| Err(Error::InvalidArgument { name, reason });
         let count = self.random.unwrap_or(d.count);
-        if count == 0 || count > 50_000_000 {
+        let (max, instead) = d.max_count;
+        if count == 0 || count > max {
             return bad(
                 "random",
-                format!("need 1 to 50 000 000 segments, got {count}"),
+                format!("need 1 to {max} segments, got {count}{instead}"),
             );
         }
         let max_degree = self.max_degree.unwrap_or(d.max_degree);

@@ -25,6 +25,8 @@ pub(crate) fn run(args: BenchArgs) -> Result<Outcome, Error> {
     options.validate()?;
     let (segments, source) = input.load(GenDefaults {
         count: 100_000,
+        // Every row's output is held for its checks: ~4.5 KB per cubic (4.5 GB at 1 M).
+        max_count: (1_000_000, ""),
         min_degree: None,
         max_degree: 3,
         rational: 0.0,

@@ -43,6 +43,12 @@ fn apply_thresholds(list: &[String], options: &mut ValidateOptions) -> Result<()
 fn defaults() -> GenDefaults {
     GenDefaults {
         count: 2_000,
+        // Chunks of segments are validated at a time; the segments themselves and a few hundred
+        // bytes of results per segment are held.
+        max_count: (
+            1_000_000,
+            " (for more, --soak K validates K chunks of --random N in the memory of one)",
+        ),
         min_degree: Some(1),
         max_degree: 31,
         rational: 0.5,
