@@ -15,7 +15,7 @@ fn adaptive_count(@builtin(global_invocation_id) gid: vec3<u32>) {
     let piece = pieces[p];
     let n = piece.degree;
     let first = piece.first_point;
-    let limit = ap.tolerance - piece.margin;
+    let limit = piece.limit;
     // Density table (trapezoid rule), plus 2 % uniform density so it increases strictly.
     let base = p * TABLE_STRIDE;
     var g_prev = 0.0;

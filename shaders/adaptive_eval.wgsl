@@ -29,8 +29,18 @@ fn adaptive_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     let k = v - offsets[p];
     let u = placement(p, counts[p] - 1u, k);
     let jt = jet(piece.first_point, piece.degree, u);
-    // write_vertex (shared.wgsl) writes the point relative to the piece's origin: move it back.
+    // write_vertex (shared.wgsl) writes the point in the piece's units: scale it and move it back
+    // (the scale is a power of two, so the product is exact); tangents scale alike, curvature
+    // inversely, normals not at all.
     let seg = Segment(piece.first_point, piece.degree, offsets[p], counts[p], piece.t0, piece.t1, piece.flags, 0u);
     write_vertex(v, seg, u, jt.h, jt.h1, jt.h2);
-    positions[v] = vec4<f32>(positions[v].xyz + piece.origin.xyz, 1.0);
+    let scale = piece.origin.w;
+    positions[v] = vec4<f32>(positions[v].xyz * scale + piece.origin.xyz, 1.0);
+    if (params.attributes != 0u) {
+        let a = attributes[v];
+        attributes[v] = Attributes(
+            vec4<f32>(a.tangent_t.xyz * scale, a.tangent_t.w),
+            vec4<f32>(a.normal_curvature.xyz, a.normal_curvature.w / scale),
+        );
+    }
 }

@@ -13,7 +13,9 @@ const STATUS_OVER_CAP: u32 = 1u;
 const STATUS_UNIFORM: u32 = 2u;
 const STATUS_SEARCHING: u32 = 4u;
 
-// Rust twin: casteljau::gpu::Piece (48 bytes). Control points are translated by -origin.
+// Rust twin: casteljau::gpu::Piece (48 bytes). Control points are translated by -origin and
+// divided by origin.w (a power of two that brings the piece to an extent of about 1); `limit` is
+// the tolerance left after the rounding margin, in those units.
 struct Piece {
     first_point: u32,
     degree: u32,
@@ -21,7 +23,7 @@ struct Piece {
     flags: u32,
     t0: f32,
     t1: f32,
-    margin: f32,
+    limit: f32,
     _pad: u32,
     origin: vec4<f32>,
 }

@@ -14,7 +14,7 @@ fn adaptive_update(@builtin(global_invocation_id) gid: vec3<u32>) {
     let piece = pieces[p];
     let chords = counts[p] - 1u;
     let searching = (status[p] & STATUS_SEARCHING) != 0u;
-    let ratio = bitcast<f32>(atomicLoad(&bounds[p])) / (ap.tolerance - piece.margin);
+    let ratio = bitcast<f32>(atomicLoad(&bounds[p])) / piece.limit;
     atomicStore(&bounds[p], 0u);
     let found = searching && ratio <= 1.0;
     let grown = max(chords + 1u, u32(clamp(ceil(f32(chords) * (1.0 + 0.6 * (sqrt(min(ratio, 1.0e6)) - 1.0))), 0.0, 2.0e9)));

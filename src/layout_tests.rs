@@ -217,7 +217,7 @@ fn adaptive_and_scan_layouts_match_rust() {
             flags,
             t0,
             t1,
-            margin,
+            limit,
             _pad,
             origin
         ]

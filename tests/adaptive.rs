@@ -170,3 +170,79 @@ fn spacing_api_samples_beside_tolerance() {
         .unwrap();
     assert!(g.segments.iter().all(|s| s.points.len() == 9));
 }
+
+/// `seg` with every control point multiplied by `f` (weights and interval kept).
+fn scaled(seg: &Segment, f: f64) -> Segment {
+    let (t0, t1) = seg.interval();
+    match seg {
+        Segment::Polynomial(c) => Segment::Polynomial(
+            casteljau::BezierCurve::with_interval_from(
+                c.points().iter().map(|p| *p * f).collect(),
+                c.dim(),
+                t0,
+                t1,
+            )
+            .unwrap(),
+        ),
+        Segment::Rational(c) => Segment::Rational(
+            casteljau::RationalBezier::with_interval_from(
+                c.points().iter().map(|p| *p * f).collect(),
+                c.weights(),
+                c.dim(),
+                t0,
+                t1,
+            )
+            .unwrap(),
+        ),
+    }
+}
+
+#[test]
+fn guarantee_is_scale_invariant_from_1e_minus_30_to_1e30() {
+    use casteljau::tolerance::flatten_cpu;
+    let Some(ctx) = common::gpu("guarantee_is_scale_invariant_from_1e_minus_30_to_1e30") else {
+        return;
+    };
+    let engine = AdaptiveEngine::new(&ctx.device).unwrap();
+    // Each piece is scaled to an extent of about 1 (a power of two) with the tolerance: the same
+    // drawing at 1e-30 or 1e30 of its size keeps the guarantee on the GPU and about its line count.
+    let base = pixel_segments(300, 41, 50.0);
+    let tol = 0.05;
+    let lines = |t: &casteljau::Tessellation| -> usize {
+        t.segments.iter().map(|s| s.points.len() - 1).sum()
+    };
+    let unit = engine
+        .flatten(
+            &ctx.device,
+            &ctx.queue,
+            &base,
+            &FlattenOptions::tolerance(tol),
+        )
+        .unwrap();
+    let unit_lines = lines(&unit.tessellation);
+    for f in [1e-30, 1e-20, 1e-10, 1e10, 1e20, 1e30] {
+        let segs: Vec<Segment> = base.iter().map(|s| scaled(s, f)).collect();
+        let options = FlattenOptions::tolerance(tol * f);
+        let gpu = engine
+            .flatten(&ctx.device, &ctx.queue, &segs, &options)
+            .unwrap();
+        let cpu = flatten_cpu(&segs, &options).unwrap();
+        for (name, t) in [("GPU", &gpu.tessellation), ("CPU", &cpu.tessellation)] {
+            let worst = segs
+                .iter()
+                .zip(&t.segments)
+                .map(|(seg, s)| measured_deviation(seg, s, 8) / (tol * f))
+                .fold(0.0, f64::max);
+            let ratio = lines(t) as f64 / unit_lines as f64;
+            eprintln!("scale {f:e}: {name} worst deviation {worst:.3} × tolerance, lines {ratio:.3} × scale 1");
+            assert!(
+                worst <= 1.0,
+                "scale {f:e}: {name} deviates {worst} × the tolerance"
+            );
+            assert!(
+                (0.9..=1.1).contains(&ratio),
+                "scale {f:e}: {name} needs {ratio} × the lines of scale 1"
+            );
+        }
+    }
+}

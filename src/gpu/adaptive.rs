@@ -696,9 +696,9 @@ pub(crate) fn pack_pieces(specs: &[tolerance::PieceSpec]) -> (Vec<Piece>, Vec<[f
                 flags: if p.dim == Dim::Three { FLAG_3D } else { 0 },
                 t0: p.t0 as f32,
                 t1: p.t1 as f32,
-                margin: p.margin as f32,
+                limit: p.limit as f32,
                 _pad: 0,
-                origin: p.origin.as_vec3().extend(0.0).to_array(),
+                origin: p.origin.as_vec3().extend(p.scale as f32).to_array(),
             }
         })
         .collect();

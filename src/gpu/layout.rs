@@ -91,7 +91,7 @@ pub const STATUS_SEARCHING: u32 = 4;
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct Piece {
-    /// Index of the first homogeneous control point (translated by −origin).
+    /// Index of the first homogeneous control point (translated by −origin, divided by the scale).
     pub first_point: u32,
     /// Degree n.
     pub degree: u32,
@@ -103,11 +103,12 @@ pub struct Piece {
     pub t0: f32,
     /// Parameter interval end of the piece.
     pub t1: f32,
-    /// Part of the tolerance reserved for f32 rounding.
-    pub margin: f32,
+    /// The tolerance left after the f32 rounding margin, in the piece's scaled units.
+    pub limit: f32,
     /// Padding.
     pub _pad: u32,
-    /// Translation added back to every output vertex (w unused).
+    /// Translation added back to every output vertex (xyz), after multiplying it by the piece's
+    /// scale (w, a power of two).
     pub origin: [f32; 4],
 }
 

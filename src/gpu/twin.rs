@@ -581,7 +581,7 @@ pub fn adaptive_count(b: &mut AdaptiveBuffers, p: u32) {
     let piece = b.pieces[p as usize];
     let n = piece.degree;
     let first = piece.first_point;
-    let limit = b.params.tolerance - piece.margin;
+    let limit = piece.limit;
     let base = (p * TABLE_STRIDE) as usize;
     let k = TABLE_K as usize;
     let mut g_prev = 0.0f32;
@@ -664,7 +664,7 @@ pub fn adaptive_update(b: &mut AdaptiveBuffers, p: u32) {
     let piece = b.pieces[i];
     let chords = b.counts[i] - 1;
     let searching = b.status[i] & STATUS_SEARCHING != 0;
-    let ratio = f32::from_bits(b.bounds[i]) / (b.params.tolerance - piece.margin);
+    let ratio = f32::from_bits(b.bounds[i]) / piece.limit;
     b.bounds[i] = 0;
     let found = searching && ratio <= 1.0;
     let grown = (chords + 1).max(
@@ -743,9 +743,8 @@ pub fn adaptive_eval(b: &mut AdaptiveBuffers, v: u32) {
     let u = b.placement(p, b.counts[p as usize] - 1, k);
     let (h, _, _) = b.jet(piece.first_point, piece.degree, u);
     let x = h.xyz() / h.w;
-    b.positions[v as usize] = (x + Vec4::from_array(piece.origin).xyz())
-        .extend(1.0)
-        .to_array();
+    let origin = Vec4::from_array(piece.origin);
+    b.positions[v as usize] = (x * origin.w + origin.xyz()).extend(1.0).to_array();
 }
 
 /// Run the adaptive twins over pieces already packed as for the GPU: count, verification rounds,

@@ -5,7 +5,10 @@
 //! Deviation is the largest distance from any point of the curve to the output polyline.
 //! Every segment is cut into *pieces* whose weights all have one sign (mixed-sign rational
 //! segments are subdivided until they do; all-negative weights are negated, the same curve), each
-//! translated so that its start is the origin. For a piece, chords are accepted in one of two ways:
+//! translated so that its start is the origin and divided by the power of two nearest its extent
+//! (exact; the tolerance is divided alike, so every test below is scale-free and the f32 kernels
+//! neither underflow nor overflow on curves of size 1e-30 or 1e30). For a piece, chords are
+//! accepted in one of two ways:
 //!
 //! 1. **Verified placement.** N chords are placed at equal steps of the density
 //!    C(u) = ∫ √(|x′ × x″| / |x′|) du (so that their number follows ∫ √(κ / 8·tol) ds, the count of a
@@ -26,7 +29,8 @@
 //! **Rounding.** On the GPU every evaluation is f32. With positive weights each de Casteljau level
 //! is a convex combination, so a computed point (or control point) is within 2n·ε·R of the exact
 //! one, ε = 2⁻²⁴; the final f32 position adds ε·|x|. Both tests use tol′ = tol − margin with
-//! margin = ε·(8(n + 2)·R + 2(R + |origin|)), and a segment whose margin reaches the tolerance is
+//! margin = ε·(8(n + 2)·R + 2(R + |origin|)) + 64·2⁻¹⁴⁹ (R in the segment's units; the last term
+//! covers results in f32's subnormal range), and a segment whose margin reaches the tolerance is
 //! rejected by index (its coordinates are too large for f32 at that tolerance). Translating each
 //! piece to its start keeps R at the piece's size rather than its position.
 
@@ -130,10 +134,15 @@ impl FlattenOptions {
 pub(crate) struct PieceSpec {
     /// Index of the input segment.
     pub(crate) input: usize,
-    /// Homogeneous control points relative to `origin` (w > 0).
+    /// Homogeneous control points relative to `origin`, divided by `scale` (w > 0).
     pub(crate) hom: Vec<DVec4>,
     /// Translation back to the segment's coordinates.
     pub(crate) origin: DVec3,
+    /// The power of two that brings the piece's extent to about 1: a point x of `hom` is
+    /// `origin + scale·x` in the segment's coordinates.
+    pub(crate) scale: f64,
+    /// The tolerance left after the rounding margin, in the units of `hom` ((tol − margin)/scale).
+    pub(crate) limit: f64,
     /// Dimension.
     pub(crate) dim: Dim,
     /// The piece's parameter interval.
@@ -293,14 +302,33 @@ fn make_piece(
         .iter()
         .map(|h| (h.truncate() - origin * h.w).extend(h.w))
         .collect();
-    if round_f32 {
-        local = local.iter().map(|h| h.as_vec4().as_dvec4()).collect();
-    }
     let r = local
         .iter()
         .map(|h| (h.truncate() / h.w).length())
         .fold(0.0, f64::max);
-    let margin = eps * (8.0 * (n as f64 + 2.0) * r + 2.0 * (r + origin.length()));
+    // Scale the piece to an extent of about 1 by a power of two (exact, the same curve): squares
+    // and products in the density and hull tests neither underflow nor overflow f32, and every
+    // bound below is in those units with the tolerance scaled alike — the guarantee holds at any
+    // scale f32 can hold. The exponent stays where f32 scales are normal.
+    let scale = if r > 0.0 && r.is_finite() {
+        2f64.powi((r.log2().round() as i32).clamp(-126, 126))
+    } else {
+        1.0
+    };
+    local
+        .iter_mut()
+        .for_each(|h| *h = (h.truncate() / scale).extend(h.w));
+    if round_f32 {
+        local = local.iter().map(|h| h.as_vec4().as_dvec4()).collect();
+    }
+    // Relative rounding as in the module docs, plus an absolute term for results that fall into
+    // the subnormal range (the spacing there is the smallest subnormal, 2⁻¹⁴⁹ in f32).
+    let tiny = if round_f32 {
+        2f64.powi(-149)
+    } else {
+        2f64.powi(-1074)
+    };
+    let margin = eps * (8.0 * (n as f64 + 2.0) * r + 2.0 * (r + origin.length())) + 64.0 * tiny;
     let tol = tolerance - margin;
     if tol <= 0.0 {
         return Err(Error::InvalidArgument {
@@ -319,7 +347,8 @@ fn make_piece(
     }
     let w_min = local.iter().map(|h| h.w).fold(f64::INFINITY, f64::min);
     let nn = (n * n.saturating_sub(1)) as f64;
-    let chords = (nn * (a_bound + r * b_bound) / (8.0 * w_min * tol))
+    let limit = tol / scale;
+    let chords = (nn * (a_bound + r / scale * b_bound) / (8.0 * w_min * limit))
         .sqrt()
         .ceil()
         .max(1.0);
@@ -327,6 +356,8 @@ fn make_piece(
         input,
         hom: local,
         origin,
+        scale,
+        limit,
         dim,
         t0,
         t1,
@@ -428,7 +459,7 @@ pub(crate) fn count_piece(
     total: f64,
     options: &FlattenOptions,
 ) -> PieceCount {
-    let limit = options.tolerance - p.margin;
+    let limit = p.limit;
     let first = ((total / (8.0 * limit).sqrt()).ceil().clamp(0.0, 2.0e9) as u32).max(1);
     let mut uniform = first >= p.uniform_chords;
     let mut chords = if uniform { p.uniform_chords } else { first };
@@ -500,7 +531,7 @@ pub fn flatten_cpu(segments: &[Segment], options: &FlattenOptions) -> Result<Fla
                 let u = placement(&table, c.uniform, c.chords, k);
                 s.t.push(p.t0 + (p.t1 - p.t0) * u);
                 s.points
-                    .push(project(bz::de_casteljau(&p.hom, u)) + p.origin);
+                    .push(project(bz::de_casteljau(&p.hom, u)) * p.scale + p.origin);
             }
         }
         if capped {
