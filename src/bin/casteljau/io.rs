@@ -32,13 +32,75 @@ pub(crate) fn parse_segments(text: &str, path: &str) -> Result<Vec<Segment>> {
         path: path.to_string(),
         line: e.line(),
         column: e.column(),
-        reason: e.to_string(),
+        reason: json_reason(text, &e),
     })?;
     file.segments
         .into_iter()
         .enumerate()
         .map(|(i, s)| segment_from(s).map_err(|e| e.in_segment(i)))
         .collect()
+}
+
+/// serde's message in the words of the file format: the member it concerns (the last key before
+/// the error), JSON's names for types, and no second copy of the position (the error has it).
+fn json_reason(text: &str, e: &serde_json::Error) -> String {
+    let mut msg = e.to_string();
+    if let Some(at) = msg.rfind(" at line ") {
+        msg.truncate(at);
+    }
+    for (from, to) in [
+        ("invalid type: map", "found an object"),
+        ("invalid type: sequence", "found a list"),
+        ("invalid type: integer", "found the number"),
+        ("invalid type: floating point", "found the number"),
+        ("invalid type: string", "found the string"),
+        ("invalid type: boolean", "found"),
+        ("invalid type: null", "found null"),
+        ("expected a sequence", "expected a list [...]"),
+        ("expected f64", "expected a number"),
+        (
+            "expected a tuple of size 2",
+            "expected a list of two numbers [a, b]",
+        ),
+        (
+            "expected struct FileIn",
+            "expected an object {\"segments\": [...]}",
+        ),
+        (
+            "expected struct SegIn",
+            "expected a segment object {\"points\": [...], ...}",
+        ),
+        (
+            "number out of range",
+            "a number beyond f64's range (±1.8e308)",
+        ),
+    ] {
+        msg = msg.replace(from, to);
+    }
+    msg = msg.replace('`', "");
+    // The member being read: the last "key": before the error's position.
+    let offset = text
+        .split_inclusive('\n')
+        .take(e.line().saturating_sub(1))
+        .map(str::len)
+        .sum::<usize>()
+        + e.column();
+    let before = text.get(..offset.min(text.len())).unwrap_or(text);
+    let key = before.rmatch_indices("\":").find_map(|(end, _)| {
+        let start = before[..end].rfind('"')? + 1;
+        let k = &before[start..end];
+        (!k.is_empty() && k.len() <= 32 && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'))
+            .then_some(k)
+    });
+    let data = e.classify() == serde_json::error::Category::Data || msg.contains("beyond f64");
+    match key {
+        Some(k)
+            if data && !msg.starts_with("unknown field") && !msg.starts_with("missing field") =>
+        {
+            format!("in \"{k}\": {msg}")
+        }
+        _ => msg,
+    }
 }
 
 fn segment_from(s: SegIn) -> Result<Segment> {
