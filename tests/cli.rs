@@ -873,39 +873,6 @@ fn input_and_option_mistakes_get_messages_that_name_them() {
     );
 }
 
-/// Run the binary and return its status, stderr and peak resident memory in bytes: the kernel's
-/// high-water mark (`VmHWM` in `/proc/PID/status`, which only grows), read every 2 ms until the
-/// process exits.
-fn casteljau_peak_rss(args: &[&str]) -> (std::process::ExitStatus, Vec<u8>, u64) {
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_casteljau"))
-        .args(args)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("runs");
-    let status_file = format!("/proc/{}/status", child.id());
-    let mut peak = 0u64;
-    let status = loop {
-        if let Ok(text) = std::fs::read_to_string(&status_file) {
-            if let Some(kb) = text
-                .lines()
-                .find_map(|l| l.strip_prefix("VmHWM:"))
-                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
-            {
-                peak = peak.max(kb * 1024);
-            }
-        }
-        if let Some(status) = child.try_wait().unwrap() {
-            break status;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    };
-    let mut err = Vec::new();
-    std::io::Read::read_to_end(&mut child.stderr.take().unwrap(), &mut err).unwrap();
-    assert!(peak > 0, "no VmHWM read from {status_file}");
-    (status, err, peak)
-}
-
 #[test]
 fn eval_streams_large_outputs_in_bounded_memory() {
     // 3 M vertices of one cubic: ~170 MB of JSON, produced a block at a time. Holding the
@@ -916,7 +883,7 @@ fn eval_streams_large_outputs_in_bounded_memory() {
     );
     let out = tmp("big.json");
     let n = 3_000_000;
-    let (status, err, rss) = casteljau_peak_rss(&[
+    let (status, err, rss) = common::casteljau_peak_rss(&[
         "eval",
         f.to_str().unwrap(),
         "--samples",

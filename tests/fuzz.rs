@@ -1,7 +1,8 @@
 //! Property-based fuzzing of the front ends, on the stable toolchain (proptest): the SVG parser
 //! and the CPU fill on hostile documents, the font path on corrupted fonts, and the command line
-//! on random argument combinations. Each asserts no panic and an answer in bounded time; the
-//! budgets are small so the suite stays fast in debug builds.
+//! on random argument combinations. Each asserts no panic and an answer in bounded time (the
+//! command lines also in bounded memory); the budgets are small so the suite stays fast in debug
+//! builds.
 
 mod common;
 
@@ -214,16 +215,17 @@ proptest! {
             })
             .collect();
         let start = Instant::now();
-        let run = std::process::Command::new(env!("CARGO_BIN_EXE_casteljau"))
-            .args(&args)
-            .output()
-            .unwrap();
-        let code = run.status.code();
-        let err = String::from_utf8_lossy(&run.stderr);
+        let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (status, err, peak) = common::casteljau_peak_rss(&argv);
+        let code = status.code();
+        let err = String::from_utf8_lossy(&err);
         // 0 success, 1 failed checks, 2 bad input (clap's usage errors too); a panic is 101 and
         // a signal has no code.
         prop_assert!(matches!(code, Some(0..=2)), "{args:?} → {code:?}: {err}");
         prop_assert!(!err.contains("panicked"), "{args:?}: {err}");
         prop_assert!(start.elapsed() < Duration::from_secs(60), "{args:?} took {:?}", start.elapsed());
+        // Bounded memory: the largest values these options take (2^31 samples, 16384² pixels
+        // refused or streamed) stay far below this.
+        prop_assert!(peak < 1 << 30, "{args:?} peaked at {peak} bytes");
     }
 }

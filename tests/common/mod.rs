@@ -36,3 +36,40 @@ pub fn tmp(name: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
 }
+
+/// Run the binary; return its status, stderr and peak resident memory in bytes: the kernel's
+/// high-water mark (`VmHWM` in `/proc/PID/status`, which only grows), read every 2 ms until the
+/// process exits. Standard output is discarded; stderr is read on a thread so it never blocks.
+pub fn casteljau_peak_rss(args: &[&str]) -> (std::process::ExitStatus, Vec<u8>, u64) {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_casteljau"))
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    let mut stderr = child.stderr.take().expect("piped");
+    let reader = std::thread::spawn(move || {
+        let mut err = Vec::new();
+        let _ = std::io::Read::read_to_end(&mut stderr, &mut err);
+        err
+    });
+    let status_file = format!("/proc/{}/status", child.id());
+    let mut peak = 0u64;
+    let status = loop {
+        if let Ok(text) = std::fs::read_to_string(&status_file) {
+            if let Some(kb) = text
+                .lines()
+                .find_map(|l| l.strip_prefix("VmHWM:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+            {
+                peak = peak.max(kb * 1024);
+            }
+        }
+        if let Some(status) = child.try_wait().expect("waits") {
+            break status;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    };
+    let err = reader.join().expect("stderr reader");
+    (status, err, peak)
+}
