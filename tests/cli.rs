@@ -20,6 +20,17 @@ const SEGMENTS: &str = r#"{"segments": [
   {"points": [[0, 0], [1, 2], [3, 2], [4, 0]], "gamma": [1.5, 2.5]}
 ]}"#;
 
+/// Run the binary and require success, showing its stderr otherwise.
+fn succeeds(args: &[&str]) -> Output {
+    let run = casteljau(args);
+    assert!(
+        run.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    run
+}
+
 fn json(out: &Output) -> serde_json::Value {
     assert!(
         out.status.success(),
@@ -649,7 +660,7 @@ fn outputs_are_safe_and_checked_before_any_work() {
     let link = tmp("safe-link.json");
     let _ = std::fs::remove_file(&link);
     std::os::unix::fs::symlink(&out, &link).unwrap();
-    let run = casteljau(&[
+    succeeds(&[
         "tessellate",
         i,
         "--samples",
@@ -659,11 +670,6 @@ fn outputs_are_safe_and_checked_before_any_work() {
         "-o",
         link.to_str().unwrap(),
     ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
     assert!(std::fs::symlink_metadata(&link)
         .unwrap()
         .file_type()
@@ -956,7 +962,7 @@ fn segments_split_into_blocks_match_the_reference() {
     )
     .unwrap();
     let out = tmp("split-out.json");
-    let run = casteljau(&[
+    succeeds(&[
         "tessellate",
         f.to_str().unwrap(),
         "--samples",
@@ -968,11 +974,6 @@ fn segments_split_into_blocks_match_the_reference() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     let vectors = |x: &serde_json::Value| -> Vec<Vec<f64>> {
         x.as_array()
@@ -1029,7 +1030,7 @@ fn segments_split_into_blocks_match_the_reference() {
         );
     }
     // Forward differencing steps from the exact start of each block: within 1e-9 of de Casteljau.
-    let run = casteljau(&[
+    succeeds(&[
         "eval",
         f.to_str().unwrap(),
         "--samples",
@@ -1041,11 +1042,6 @@ fn segments_split_into_blocks_match_the_reference() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     for (i, r) in reference.segments.iter().enumerate() {
         let got = vectors(&v["segments"][i]["points"]);
@@ -1058,7 +1054,7 @@ fn segments_split_into_blocks_match_the_reference() {
     }
     // CSV and binary: every vertex once, numbered within its segment.
     let csv = tmp("split-out.csv");
-    let run = casteljau(&[
+    succeeds(&[
         "tessellate",
         f.to_str().unwrap(),
         "--samples",
@@ -1068,11 +1064,6 @@ fn segments_split_into_blocks_match_the_reference() {
         "-o",
         csv.to_str().unwrap(),
     ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), 1 + 3 * n);
     let last_of_split = format!("\n1,{},3,4,0,0\n", n - 1);
@@ -1081,7 +1072,7 @@ fn segments_split_into_blocks_match_the_reference() {
         "the split segment's last row"
     );
     let bin = tmp("split-out.bin");
-    let run = casteljau(&[
+    succeeds(&[
         "tessellate",
         f.to_str().unwrap(),
         "--samples",
@@ -1091,16 +1082,11 @@ fn segments_split_into_blocks_match_the_reference() {
         "-o",
         bin.to_str().unwrap(),
     ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
     let len = std::fs::metadata(&bin).unwrap().len() as usize;
     assert_eq!(len, 16 + 3 * 8 + 4 * n * (3 + 3 + 4));
     // The GPU backend streams the same way, one device and engine for every block.
     if common::gpu("segments_split_into_blocks_match_the_reference").is_some() {
-        let run = casteljau(&[
+        succeeds(&[
             "eval",
             f.to_str().unwrap(),
             "--samples",
@@ -1108,11 +1094,6 @@ fn segments_split_into_blocks_match_the_reference() {
             "-o",
             out.to_str().unwrap(),
         ]);
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
         let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
         for (i, r) in reference.segments.iter().enumerate() {
             let got = vectors(&v["segments"][i]["points"]);
@@ -1152,7 +1133,7 @@ fn adaptive_output_streams_in_batches_and_fails_whole() {
     let f = write("many.json", &text);
     let want = flatten_cpu(&segments, &FlattenOptions::tolerance(0.01)).unwrap();
     let out = tmp("many-out.json");
-    let run = casteljau(&[
+    succeeds(&[
         "tessellate",
         f.to_str().unwrap(),
         "--tolerance",
@@ -1162,11 +1143,6 @@ fn adaptive_output_streams_in_batches_and_fails_whole() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     let got = v["segments"].as_array().unwrap();
     assert_eq!(got.len(), 3000);
@@ -1181,7 +1157,7 @@ fn adaptive_output_streams_in_batches_and_fails_whole() {
         );
     }
     let bin = tmp("many-out.bin");
-    let run = casteljau(&[
+    succeeds(&[
         "tessellate",
         f.to_str().unwrap(),
         "--tolerance",
@@ -1191,11 +1167,6 @@ fn adaptive_output_streams_in_batches_and_fails_whole() {
         "-o",
         bin.to_str().unwrap(),
     ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
     let b = std::fs::read(&bin).unwrap();
     let u = |i: usize| u32::from_le_bytes(b[i..i + 4].try_into().unwrap()) as usize;
     let counts: Vec<usize> = (0..3000).map(|s| u(16 + 8 * s)).collect();

@@ -59,6 +59,31 @@ pub(crate) struct Header<'a> {
     pub(crate) bounds: [f64; 4],
 }
 
+impl<'a> Header<'a> {
+    /// The header of an output of `segments`: their dimensions (`dim`), the vertex counts
+    /// `count`, and for SVG a view box from the segments' bounding boxes, which hold every vertex.
+    pub(crate) fn of_segments(
+        format: Format,
+        attributes: AttributeSet,
+        segments: &[Segment],
+        dim: &'a dyn Fn(usize) -> Dim,
+        count: &'a dyn Fn(usize) -> usize,
+    ) -> Self {
+        Header {
+            format,
+            attributes,
+            segments: segments.len(),
+            dim,
+            count,
+            bounds: if format == Format::Svg {
+                segment_bounds(segments)
+            } else {
+                [0.0; 4]
+            },
+        }
+    }
+}
+
 /// One member of a JSON segment object; [`Field::All`] is every member from one set of samples.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Field {

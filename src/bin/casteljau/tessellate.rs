@@ -19,19 +19,9 @@ fn stream_uniform(
     request.validate(segments)?;
     let evaluator = Evaluator::new(backend)?;
     evaluator.check(segments, request)?;
-    let bounds = if format == Format::Svg {
-        stream::segment_bounds(segments)
-    } else {
-        [0.0; 4]
-    };
-    let header = Header {
-        format,
-        attributes: request.attributes,
-        segments: segments.len(),
-        dim: &|i| segments[i].dim(),
-        count: &|i| request.count(i),
-        bounds,
-    };
+    let dim = |i: usize| segments[i].dim();
+    let count = |i: usize| request.count(i);
+    let header = Header::of_segments(format, request.attributes, segments, &dim, &count);
     emit_with(output, |w, name| {
         let mut out = Writer::begin(w, name, &header)?;
         stream::uniform(&evaluator, segments, request, &mut out)?;
@@ -68,19 +58,9 @@ fn stream_adaptive(
             Ok(())
         })?;
     }
-    let bounds = if format == Format::Svg {
-        stream::segment_bounds(segments)
-    } else {
-        [0.0; 4]
-    };
-    let header = Header {
-        format,
-        attributes: options.attributes,
-        segments: segments.len(),
-        dim: &|i| segments[i].dim(),
-        count: &|i| counts[i],
-        bounds,
-    };
+    let dim = |i: usize| segments[i].dim();
+    let count = |i: usize| counts[i];
+    let header = Header::of_segments(format, options.attributes, segments, &dim, &count);
     emit_with(output, |w, name| {
         let mut out = Writer::begin(w, name, &header)?;
         stream::adaptive(&flattener, segments, options, &mut |start, f| {
