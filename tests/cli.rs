@@ -1053,17 +1053,20 @@ fn segments_split_into_blocks_match_the_reference() {
         }
     }
     // CSV and binary: every vertex once, numbered within its segment.
+    let samples_to = |o: &Path| {
+        succeeds(&[
+            "tessellate",
+            f.to_str().unwrap(),
+            "--samples",
+            &n.to_string(),
+            "--backend",
+            "cpu",
+            "-o",
+            o.to_str().unwrap(),
+        ])
+    };
     let csv = tmp("split-out.csv");
-    succeeds(&[
-        "tessellate",
-        f.to_str().unwrap(),
-        "--samples",
-        &n.to_string(),
-        "--backend",
-        "cpu",
-        "-o",
-        csv.to_str().unwrap(),
-    ]);
+    samples_to(&csv);
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), 1 + 3 * n);
     let last_of_split = format!("\n1,{},3,4,0,0\n", n - 1);
@@ -1072,16 +1075,7 @@ fn segments_split_into_blocks_match_the_reference() {
         "the split segment's last row"
     );
     let bin = tmp("split-out.bin");
-    succeeds(&[
-        "tessellate",
-        f.to_str().unwrap(),
-        "--samples",
-        &n.to_string(),
-        "--backend",
-        "cpu",
-        "-o",
-        bin.to_str().unwrap(),
-    ]);
+    samples_to(&bin);
     let len = std::fs::metadata(&bin).unwrap().len() as usize;
     assert_eq!(len, 16 + 3 * 8 + 4 * n * (3 + 3 + 4));
     // The GPU backend streams the same way, one device and engine for every block.
@@ -1132,17 +1126,20 @@ fn adaptive_output_streams_in_batches_and_fails_whole() {
     text.push_str("]}");
     let f = write("many.json", &text);
     let want = flatten_cpu(&segments, &FlattenOptions::tolerance(0.01)).unwrap();
+    let flatten_to = |o: &Path| {
+        succeeds(&[
+            "tessellate",
+            f.to_str().unwrap(),
+            "--tolerance",
+            "0.01",
+            "--backend",
+            "cpu",
+            "-o",
+            o.to_str().unwrap(),
+        ])
+    };
     let out = tmp("many-out.json");
-    succeeds(&[
-        "tessellate",
-        f.to_str().unwrap(),
-        "--tolerance",
-        "0.01",
-        "--backend",
-        "cpu",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    flatten_to(&out);
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     let got = v["segments"].as_array().unwrap();
     assert_eq!(got.len(), 3000);
@@ -1157,16 +1154,7 @@ fn adaptive_output_streams_in_batches_and_fails_whole() {
         );
     }
     let bin = tmp("many-out.bin");
-    succeeds(&[
-        "tessellate",
-        f.to_str().unwrap(),
-        "--tolerance",
-        "0.01",
-        "--backend",
-        "cpu",
-        "-o",
-        bin.to_str().unwrap(),
-    ]);
+    flatten_to(&bin);
     let b = std::fs::read(&bin).unwrap();
     let u = |i: usize| u32::from_le_bytes(b[i..i + 4].try_into().unwrap()) as usize;
     let counts: Vec<usize> = (0..3000).map(|s| u(16 + 8 * s)).collect();

@@ -449,39 +449,54 @@ fn rect(points: impl Iterator<Item = DVec3>) -> [f64; 4] {
     b
 }
 
-/// Where uniform blocks are computed: the f64 reference, or one GPU device and engine for all
-/// blocks.
-pub(crate) enum Evaluator {
+/// Where blocks are computed: the f64 reference, or one GPU device and engine `E` for all of them.
+pub(crate) enum Compute<E> {
     Cpu,
-    Gpu(Box<(GpuContext, Engine)>),
+    Gpu(Box<(GpuContext, E)>),
 }
 
-impl Evaluator {
+impl<E> Compute<E> {
     /// The f64 reference, or the GPU (adapter found, engine built; its name goes to stderr).
-    pub(crate) fn new(backend: Backend) -> Result<Self> {
+    fn start(
+        backend: Backend,
+        engine: impl FnOnce(&casteljau::wgpu::Device) -> Result<E>,
+    ) -> Result<Self> {
         Ok(match backend {
-            Backend::Cpu => Evaluator::Cpu,
+            Backend::Cpu => Compute::Cpu,
             Backend::Gpu => {
                 let ctx = GpuContext::headless()?;
                 eprintln!("adapter: {}", ctx.describe());
-                let engine = Engine::new(&ctx.device)?;
-                Evaluator::Gpu(Box::new((ctx, engine)))
+                let engine = engine(&ctx.device)?;
+                Compute::Gpu(Box::new((ctx, engine)))
             }
         })
+    }
+}
+
+/// Uniform evaluation, a block at a time.
+pub(crate) type Evaluator = Compute<Engine>;
+
+/// Adaptive flattening, a batch at a time.
+pub(crate) type Flattener = Compute<AdaptiveEngine>;
+
+impl Evaluator {
+    /// See [`Compute::start`].
+    pub(crate) fn new(backend: Backend) -> Result<Self> {
+        Self::start(backend, Engine::new)
     }
 
     /// Check the whole request as this backend will take it, before any output is begun.
     pub(crate) fn check(&self, segments: &[Segment], request: &Request) -> Result<()> {
         match self {
-            Evaluator::Cpu => request.validate(segments),
-            Evaluator::Gpu(_) => Engine::check(segments, request),
+            Compute::Cpu => request.validate(segments),
+            Compute::Gpu(_) => Engine::check(segments, request),
         }
     }
 
     fn eval(&self, segments: &[Segment], request: &Request) -> Result<Tessellation> {
         match self {
-            Evaluator::Cpu => evaluate_cpu(segments, request),
-            Evaluator::Gpu(g) => {
+            Compute::Cpu => evaluate_cpu(segments, request),
+            Compute::Gpu(g) => {
                 let (ctx, engine) = g.as_ref();
                 engine.evaluate(&ctx.device, &ctx.queue, segments, request)
             }
@@ -611,31 +626,16 @@ fn block_samples(
     Ok(s)
 }
 
-/// Where adaptive batches are flattened: the f64 reference, or one GPU device and adaptive engine
-/// for all batches.
-pub(crate) enum Flattener {
-    Cpu,
-    Gpu(Box<(GpuContext, AdaptiveEngine)>),
-}
-
 impl Flattener {
-    /// The f64 reference, or the GPU (adapter found, engine built; its name goes to stderr).
+    /// See [`Compute::start`].
     pub(crate) fn new(backend: Backend) -> Result<Self> {
-        Ok(match backend {
-            Backend::Cpu => Flattener::Cpu,
-            Backend::Gpu => {
-                let ctx = GpuContext::headless()?;
-                eprintln!("adapter: {}", ctx.describe());
-                let engine = AdaptiveEngine::new(&ctx.device)?;
-                Flattener::Gpu(Box::new((ctx, engine)))
-            }
-        })
+        Self::start(backend, AdaptiveEngine::new)
     }
 
     fn flatten(&self, segments: &[Segment], options: &FlattenOptions) -> Result<Flattening> {
         match self {
-            Flattener::Cpu => flatten_cpu(segments, options),
-            Flattener::Gpu(g) => {
+            Compute::Cpu => flatten_cpu(segments, options),
+            Compute::Gpu(g) => {
                 let (ctx, engine) = g.as_ref();
                 engine.flatten(&ctx.device, &ctx.queue, segments, options)
             }
