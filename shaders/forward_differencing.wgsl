@@ -1,5 +1,6 @@
 // Forward differencing. One invocation per anchor: vertex k of a segment is an anchor when
-// k % params.chunk == 0 (params.chunk ≥ the step count gives the classic single anchor). At an
+// k % chunk == 0, chunk being the segment's own (chosen from the error bound on the CPU) or else
+// params.chunk (≥ the step count gives the classic single anchor). At an
 // anchor u₀ the differences Δᵏ (step h = 1/steps) come from the Taylor coefficients of
 // g(v) = f(u₀ + v h), aₘ = C(n,m)·σᵐ·ΔᵐE₀, where E is the control polygon of f over [u₀, 1]
 // (σ = h/(1 − u₀)) or, for u₀ ≥ ½, the reversed polygon over [0, u₀] (σ = −h/u₀), both from one
@@ -44,10 +45,11 @@ fn forward_differencing(@builtin(global_invocation_id) gid: vec3<u32>) {
         write_position(v, seg, u, direct(seg.first_point, n, u));
         return;
     }
-    if (k % params.chunk != 0u) {
+    let chunk = select(params.chunk, seg.chunk, seg.chunk != 0u);
+    if (k % chunk != 0u) {
         return;
     }
-    let walk = min(params.chunk - 1u, steps - k);
+    let walk = min(chunk - 1u, steps - k);
     let u0 = f32(k) * h;
     // de Casteljau triangle at u0: right polygon E (over [u0, 1]) or reversed left polygon.
     var w: array<vec4<f32>, MAX_POINTS>;

@@ -20,7 +20,8 @@ struct Segment {
     t0: f32,
     t1: f32,
     flags: u32,
-    _pad: u32,
+    // Chunked forward differencing: this segment's re-anchoring distance (0: params.chunk).
+    chunk: u32,
 }
 
 // Rust twin: casteljau::gpu::Params (32 bytes).

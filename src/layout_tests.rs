@@ -100,7 +100,7 @@ fn rust_twins_match_the_wgsl_layout() {
         ("t0", offset_of!(SegmentRecord, t0)),
         ("t1", offset_of!(SegmentRecord, t1)),
         ("flags", offset_of!(SegmentRecord, flags)),
-        ("_pad", offset_of!(SegmentRecord, _pad)),
+        ("chunk", offset_of!(SegmentRecord, chunk)),
     ];
     assert_eq!(
         fields,

@@ -98,6 +98,14 @@ fn check_methods(
             "{}: worst {worst:.3e} at segment {i} (its bound {bound:.3e})",
             method.name()
         );
+        if method == Method::ForwardChunked {
+            // Automatic chunks keep forward differencing to de Casteljau's accuracy at any
+            // degree and sample count (a fixed chunk of 8 reached 2.3 × the size at 33 samples).
+            assert!(
+                worst <= casteljau::eval::FORWARD_TARGET,
+                "forward_chunked: {worst:e} over the target"
+            );
+        }
     }
 }
 

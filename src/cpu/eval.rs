@@ -5,8 +5,15 @@ use crate::cpu::segment::{Method, Segment};
 use crate::error::{Error, Result};
 use glam::DVec3;
 
-/// Default number of steps between exact re-anchoring in chunked forward differencing.
-pub const DEFAULT_CHUNK: u32 = 8;
+/// The chunk of [`Request::chunk`] that means *automatic*: each segment gets [`auto_chunk`].
+pub const AUTO_CHUNK: u32 = 0;
+
+/// The relative error (÷ [`error_scale`]) that automatic forward-differencing chunks keep to:
+/// that of the de Casteljau kernel.
+pub const FORWARD_TARGET: f64 = 1e-5;
+
+/// The longest automatic chunk.
+pub const MAX_AUTO_CHUNK: u32 = 64;
 
 /// Where to evaluate each segment.
 #[derive(Clone, Debug, PartialEq)]
@@ -91,7 +98,8 @@ pub struct Request {
     pub method: Method,
     /// Which attributes.
     pub attributes: AttributeSet,
-    /// Forward differencing: re-anchor every `chunk` steps (chunked variant only).
+    /// Forward differencing: re-anchor every `chunk` steps (chunked variant only); [`AUTO_CHUNK`]
+    /// (the default) chooses per segment from the error bound ([`auto_chunk`]).
     pub chunk: u32,
 }
 
@@ -102,7 +110,7 @@ impl Request {
             sampling: Sampling::Uniform(n),
             method: Method::DeCasteljau,
             attributes: AttributeSet::NONE,
-            chunk: DEFAULT_CHUNK,
+            chunk: AUTO_CHUNK,
         }
     }
 
@@ -138,11 +146,20 @@ impl Request {
         self
     }
 
-    /// The chunk the kernels use: `u32::MAX` for classic forward differencing.
+    /// The chunk the kernels use for all segments: `u32::MAX` for classic forward differencing,
+    /// [`AUTO_CHUNK`] when each segment has its own ([`Request::chunk_of`]).
     pub fn effective_chunk(&self) -> u32 {
         match self.method {
             Method::ForwardClassic => u32::MAX,
             _ => self.chunk,
+        }
+    }
+
+    /// The chunk segment `i` (`seg`) is evaluated with: the request's, or [`auto_chunk`].
+    pub fn chunk_of(&self, i: usize, seg: &Segment) -> u32 {
+        match self.effective_chunk() {
+            AUTO_CHUNK => auto_chunk(seg, self.count(i).min(u32::MAX as usize) as u32),
+            c => c,
         }
     }
 
@@ -194,12 +211,6 @@ impl Request {
         len: usize,
         item: impl Fn(usize) -> (usize, (f64, f64)),
     ) -> Result<()> {
-        if self.method == Method::ForwardChunked && self.chunk == 0 {
-            return Err(Error::InvalidArgument {
-                name: "chunk",
-                reason: "forward differencing needs a chunk of at least 1 step".into(),
-            });
-        }
         if self.method.is_forward() {
             if matches!(self.sampling, Sampling::Params(_)) {
                 return Err(Error::InvalidArgument {
@@ -354,7 +365,7 @@ pub fn evaluate_cpu(segments: &[Segment], request: &Request) -> Result<Tessellat
                 })?;
             t.extend(request.params_of(i, seg));
             if request.method.is_forward() {
-                points = seg.eval_forward(t.len() - 1, request.effective_chunk() as usize);
+                points = seg.eval_forward(t.len() - 1, request.chunk_of(i, seg) as usize);
             } else {
                 points.extend(t.iter().map(|&t| seg.eval_with(t, request.method)));
             }
@@ -414,10 +425,10 @@ pub fn documented_bound(method: Method, seg: &Segment, samples: u32, chunk: u32)
         Method::DeCasteljau => 1e-5,
         Method::Horner => 16.0 * (n as f64 + 1.0) * F32_EPS,
         Method::ForwardClassic | Method::ForwardChunked => {
-            let chunk = if method == Method::ForwardClassic {
-                usize::MAX
-            } else {
-                chunk as usize
+            let chunk = match (method, chunk) {
+                (Method::ForwardClassic, _) => usize::MAX,
+                (_, AUTO_CHUNK) => auto_chunk(seg, samples) as usize,
+                (_, c) => c as usize,
             };
             let fb = crate::cpu::bernstein::forward_error_bound(
                 n,
@@ -425,10 +436,103 @@ pub fn documented_bound(method: Method, seg: &Segment, samples: u32, chunk: u32)
                 chunk,
                 F32_EPS,
             );
-            let hom = seg.homogeneous();
-            let m = hom.iter().map(|h| h.length()).fold(0.0, f64::max);
-            let wmin = hom.iter().map(|h| h.w.abs()).fold(f64::INFINITY, f64::min);
-            (fb * m / (wmin * error_scale(seg))).max(1e-5)
+            (fb * forward_factor(seg)).max(1e-5)
+        }
+    }
+}
+
+/// M / (`w_min` · [`error_scale`]): what turns the forward-differencing bound, relative to the
+/// largest homogeneous control point M, into an error relative to the segment's scale.
+fn forward_factor(seg: &Segment) -> f64 {
+    let (mut m, mut wmin) = (0.0f64, f64::INFINITY);
+    seg.for_each_homogeneous(|h| {
+        m = m.max(h.length());
+        wmin = wmin.min(h.w.abs());
+    });
+    m / (wmin * error_scale(seg))
+}
+
+/// The re-anchoring distance of chunked forward differencing for `seg` at `samples` uniform
+/// samples: the longest chunk c ≤ [`MAX_AUTO_CHUNK`] whose f32 error bound
+/// ([`crate::bernstein::forward_error_bound`], relative to [`error_scale`]) is within
+/// [`FORWARD_TARGET`]; 1 (every vertex an exact anchor) when none is. The bound grows with c, so
+/// this is the fastest chunk that keeps the de Casteljau kernel's accuracy. Bounds are cached per
+/// degree and step count.
+pub fn auto_chunk(seg: &Segment, samples: u32) -> u32 {
+    use std::cell::RefCell;
+    use std::collections::HashMap;
+    thread_local! {
+        static BOUNDS: RefCell<HashMap<(usize, usize), Vec<f64>>> = RefCell::new(HashMap::new());
+    }
+    let steps = samples.max(2) as usize - 1;
+    let n = seg.degree();
+    let limit = FORWARD_TARGET / forward_factor(seg);
+    BOUNDS.with(|cache| {
+        let mut cache = cache.borrow_mut();
+        let bounds = cache.entry((n, steps)).or_insert_with(|| {
+            let longest = (steps + 1).min(MAX_AUTO_CHUNK as usize);
+            (1..=longest)
+                .map(|c| crate::cpu::bernstein::forward_error_bound(n, steps, c, F32_EPS))
+                .collect()
+        });
+        // bounds[c − 1] grows with c: the number of chunks within the limit is the longest.
+        bounds.partition_point(|b| *b <= limit).max(1) as u32
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{BezierCurve, RationalBezier};
+    use glam::{DVec2, DVec3};
+
+    #[test]
+    fn automatic_chunks_follow_the_error_bound() {
+        let cubic = Segment::Polynomial(
+            BezierCurve::new_2d(&[
+                DVec2::new(0.0, 0.0),
+                DVec2::new(1.0, 2.0),
+                DVec2::new(3.0, 2.0),
+                DVec2::new(4.0, 0.0),
+            ])
+            .unwrap(),
+        );
+        let points: Vec<DVec3> = (0..31)
+            .map(|i| DVec3::new(i as f64, ((i * 7) % 5) as f64, 0.0))
+            .collect();
+        let weights: Vec<f64> = (0..31).map(|i| 1.0 + (i % 3) as f64).collect();
+        let high = Segment::Rational(RationalBezier::new(points, weights, Dim::Two).unwrap());
+        // Low degree, many samples: long chunks; degree 30 at 33 samples: every vertex anchored.
+        let c = auto_chunk(&cubic, 1025);
+        assert!((2..=MAX_AUTO_CHUNK).contains(&c), "cubic chunk {c}");
+        assert_eq!(auto_chunk(&high, 33), 1);
+        // Fewer steps than the degree: direct evaluation, the chunk is moot but stays in range.
+        assert!(auto_chunk(&high, 9) >= 1);
+        for (seg, samples) in [(&cubic, 9), (&cubic, 33), (&cubic, 1025), (&high, 129)] {
+            let c = auto_chunk(seg, samples);
+            let fb = |c: u32| {
+                crate::cpu::bernstein::forward_error_bound(
+                    seg.degree(),
+                    samples as usize - 1,
+                    c as usize,
+                    F32_EPS,
+                ) * forward_factor(seg)
+            };
+            // The chosen chunk meets the target (unless nothing does), the next one would not.
+            assert!(c == 1 || fb(c) <= FORWARD_TARGET, "{samples}: chunk {c}");
+            if c < MAX_AUTO_CHUNK && (c as usize) < samples as usize {
+                assert!(
+                    fb(c + 1) > FORWARD_TARGET,
+                    "{samples}: chunk {c} is not the longest"
+                );
+            }
+            let request = Request::uniform(samples).method(Method::ForwardChunked);
+            assert_eq!(request.chunk_of(0, seg), c);
+            assert_eq!(
+                request.chunk(8).chunk_of(0, seg),
+                8,
+                "an explicit chunk overrides"
+            );
         }
     }
 }

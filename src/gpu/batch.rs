@@ -16,6 +16,8 @@ pub(crate) trait BatchItem {
     fn is_3d(&self) -> bool;
     /// Append the homogeneous control points in f32, or say why the kernels cannot take them.
     fn push_points(&self, out: &mut Vec<[f32; 4]>) -> Result<()>;
+    /// The automatic forward-differencing chunk at `samples` samples ([`crate::eval::auto_chunk`]).
+    fn auto_chunk(&self, samples: u32) -> u32;
 }
 
 impl BatchItem for Segment {
@@ -55,6 +57,9 @@ impl BatchItem for Segment {
         }
         Ok(())
     }
+    fn auto_chunk(&self, samples: u32) -> u32 {
+        crate::eval::auto_chunk(self, samples)
+    }
 }
 
 impl BatchItem for PackedCurve {
@@ -71,6 +76,9 @@ impl BatchItem for PackedCurve {
         self.validate()?;
         out.extend(self.homogeneous());
         Ok(())
+    }
+    fn auto_chunk(&self, samples: u32) -> u32 {
+        Segment::try_from(self).map_or(1, |s| crate::eval::auto_chunk(&s, samples))
     }
 }
 
@@ -148,6 +156,8 @@ pub(crate) fn plan_into<T: BatchItem>(
         *used += 1;
     };
     next(out, &mut used, 0);
+    let auto_chunk = request.method == crate::Method::ForwardChunked
+        && request.effective_chunk() == crate::eval::AUTO_CHUNK;
     let mut vertices: u64 = 0;
     for (i, item) in items.iter().enumerate() {
         let count = request.count(i) as u64;
@@ -181,7 +191,11 @@ pub(crate) fn plan_into<T: BatchItem>(
             t0: t0 as f32,
             t1: t1 as f32,
             flags: if item.is_3d() { FLAG_3D } else { 0 },
-            _pad: 0,
+            chunk: if auto_chunk {
+                item.auto_chunk(count as u32)
+            } else {
+                0
+            },
         });
         item.push_points(&mut current.points)
             .map_err(|e| e.in_segment(i))?;

@@ -36,8 +36,8 @@ pub struct SegmentRecord {
     pub t1: f32,
     /// [`FLAG_3D`].
     pub flags: u32,
-    /// Padding to 32 bytes.
-    pub _pad: u32,
+    /// Chunked forward differencing: this segment's re-anchoring distance (0: `Params::chunk`).
+    pub chunk: u32,
 }
 
 /// Per-dispatch parameters. WGSL twin: `Params` in `shaders/shared.wgsl`.

@@ -297,10 +297,15 @@ pub fn forward_differencing(b: &Bindings, out: &mut Outputs, v: u32) {
         write_position(b, out, v, &seg, u, p);
         return;
     }
-    if k % b.params.chunk != 0 {
+    let chunk = if seg.chunk != 0 {
+        seg.chunk
+    } else {
+        b.params.chunk
+    };
+    if k % chunk != 0 {
         return;
     }
-    let walk = (b.params.chunk - 1).min(steps - k);
+    let walk = (chunk - 1).min(steps - k);
     let u0 = k as f32 * h;
     let nu = n as usize;
     let mut w = [Vec4::ZERO; MAX_POINTS as usize];

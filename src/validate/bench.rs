@@ -49,7 +49,7 @@ impl Default for BenchOptions {
             samples: 64,
             tolerance: 0.25,
             repeats: 5,
-            chunk: crate::eval::DEFAULT_CHUNK,
+            chunk: crate::eval::AUTO_CHUNK,
             gpu: true,
         }
     }

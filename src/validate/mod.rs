@@ -62,7 +62,7 @@ impl Default for ValidateOptions {
     fn default() -> Self {
         ValidateOptions {
             samples: 129,
-            chunk: crate::eval::DEFAULT_CHUNK,
+            chunk: crate::eval::AUTO_CHUNK,
             tolerance: None,
             thresholds: [None; 4],
             adaptive_threshold: 1.0,
@@ -76,9 +76,6 @@ impl ValidateOptions {
         let bad = |name, reason: String| Err(Error::InvalidArgument { name, reason });
         if self.samples < 2 {
             return bad("samples", format!("need at least 2, got {}", self.samples));
-        }
-        if self.chunk == 0 {
-            return bad("chunk", "need at least 1".into());
         }
         for (t, (_, name)) in self.thresholds.iter().zip(KERNELS) {
             if let Some(t) = t {
@@ -847,7 +844,11 @@ impl ValidationReport {
             self.input.three_d,
             self.input.max_coordinate,
             self.samples,
-            self.chunk
+            if self.chunk == crate::eval::AUTO_CHUNK {
+                "automatic, from the error bound".to_string()
+            } else {
+                self.chunk.to_string()
+            }
         );
         let _ = writeln!(
             s,

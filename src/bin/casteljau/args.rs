@@ -57,9 +57,10 @@ pub(crate) struct Common {
     /// Where to compute.
     #[arg(long, value_enum, default_value = "gpu")]
     pub(crate) backend: Backend,
-    /// Forward differencing: steps between exact re-anchoring.
-    #[arg(long, default_value_t = casteljau::eval::DEFAULT_CHUNK)]
-    pub(crate) chunk: u32,
+    /// Forward differencing: steps between exact re-anchoring (default: per segment, the longest
+    /// whose f32 error bound is within 1e-5 relative).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    pub(crate) chunk: Option<u32>,
     /// Output file (default: standard output).
     #[arg(short, long)]
     pub(crate) output: Option<PathBuf>,
@@ -139,9 +140,10 @@ pub(crate) struct ValidateArgs {
     /// Uniform samples per segment for the uniform kernels.
     #[arg(long, default_value_t = 129)]
     pub(crate) samples: u32,
-    /// Forward differencing: steps between exact re-anchoring.
-    #[arg(long, default_value_t = casteljau::eval::DEFAULT_CHUNK)]
-    pub(crate) chunk: u32,
+    /// Forward differencing: steps between exact re-anchoring (default: per segment, the longest
+    /// whose f32 error bound is within 1e-5 relative).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    pub(crate) chunk: Option<u32>,
     /// Adaptive path's tolerance in the curves' units (default: 1e-3 × the median segment size).
     #[arg(long, allow_hyphen_values = true)]
     pub(crate) tolerance: Option<f64>,

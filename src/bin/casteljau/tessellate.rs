@@ -118,7 +118,7 @@ pub(crate) fn eval(args: EvalArgs) -> Result<Outcome, Error> {
     let request = Request::uniform(2)
         .sampling(sampling)
         .method(common.method.into())
-        .chunk(common.chunk);
+        .chunk(common.chunk.unwrap_or(casteljau::eval::AUTO_CHUNK));
     stream_uniform(
         &segments,
         &request,
@@ -150,7 +150,7 @@ pub(crate) fn run(args: TessellateArgs) -> Result<Outcome, Error> {
     let attributes = AttributeSet::parse(&attributes)?;
     let request = Request::uniform(samples.unwrap_or(2))
         .method(common.method.into())
-        .chunk(common.chunk)
+        .chunk(common.chunk.unwrap_or(casteljau::eval::AUTO_CHUNK))
         .attributes(attributes);
     let format = Format::from_extension(ext.as_deref());
     let output = common.output.as_deref();

@@ -131,7 +131,7 @@ pub(crate) fn run(args: ValidateArgs) -> Result<Outcome, Error> {
     } = args;
     let mut options = ValidateOptions::default();
     options.samples = samples;
-    options.chunk = chunk;
+    options.chunk = chunk.unwrap_or(casteljau::eval::AUTO_CHUNK);
     options.tolerance = tolerance;
     apply_thresholds(&threshold, &mut options)?;
     let inputs: Vec<&std::path::Path> = input.file.iter().map(|p| p.as_path()).collect();
