@@ -756,3 +756,43 @@ proptest! {
         assert_close(g.eval_matrix(t), g.eval(t), 1e-12 * 100.0, "T M_γ P")?;
     }
 }
+
+#[test]
+fn parallel_cpu_paths_equal_the_serial_ones_and_number_segments_globally() {
+    use casteljau::eval::Sampling;
+    use casteljau::tolerance::{flatten_cpu, CapPolicy, FlattenOptions};
+    use casteljau::validate::random::{random_segments, RandomSpec};
+    use casteljau::validate::{evaluate_cpu_parallel, flatten_cpu_parallel};
+    let mut spec = RandomSpec::default();
+    spec.count = 700;
+    spec.max_degree = 5;
+    let segs = random_segments(&spec);
+    // Per-segment counts: each block must take its own slice of them.
+    let counts: Vec<u32> = (0..segs.len() as u32).map(|i| 2 + i % 7).collect();
+    let request = casteljau::Request::uniform(2).sampling(Sampling::PerSegment(counts.clone()));
+    let par = evaluate_cpu_parallel(&segs, &request).unwrap();
+    assert_eq!(par, casteljau::evaluate_cpu(&segs, &request).unwrap());
+    for (s, n) in par.segments.iter().zip(&counts) {
+        assert_eq!(s.points.len(), *n as usize);
+    }
+    let options = FlattenOptions::tolerance(0.05)
+        .cap(8)
+        .on_cap(CapPolicy::Warn);
+    let (p, s) = (
+        flatten_cpu_parallel(&segs, &options).unwrap(),
+        flatten_cpu(&segs, &options).unwrap(),
+    );
+    assert_eq!(p.tessellation, s.tessellation);
+    assert_eq!(p.capped, s.capped);
+    assert!(
+        p.capped.iter().any(|&i| i >= 256),
+        "capped segments past the first block"
+    );
+    // An error in a later block names the segment by its index in the whole input.
+    let e = flatten_cpu_parallel(&segs, &FlattenOptions::tolerance(0.05).cap(8)).unwrap_err();
+    let first = s.capped[0];
+    assert!(
+        e.to_string().starts_with(&format!("segment {first}:")),
+        "{e}"
+    );
+}

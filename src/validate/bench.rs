@@ -654,12 +654,10 @@ impl Runner<'_> {
         ));
         self.tick("CPU adaptive, all threads");
         let (_, w, tess) = timed(repeats, || {
-            let parts = segments
-                .par_chunks(256)
-                .map(|c| flatten_cpu(c, &flatten).map(|r| r.tessellation))
-                .collect::<Result<Vec<_>>>()?;
-            let segments = parts.into_iter().flat_map(|t| t.segments).collect();
-            Ok((None, Tessellation { segments }))
+            Ok((
+                None,
+                super::flatten_cpu_parallel(segments, &flatten)?.tessellation,
+            ))
         })?;
         self.rows.push(ours(
             self,

@@ -627,20 +627,13 @@ impl AdaptiveAcc {
             Err(e) => return Err(e),
         };
         // The f64 reference's line counts, in parallel blocks (each block is independent).
-        let cpu_lines: Vec<usize> = chunk
-            .par_chunks(256)
-            .map(|c| {
-                flatten_cpu(c, &flatten).map(|f| {
-                    let t = f.tessellation;
-                    t.segments
-                        .iter()
-                        .map(|s| s.points.len().saturating_sub(1))
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect::<Result<Vec<_>>>()
+        let cpu_lines: Vec<usize> = flatten_cpu_parallel(chunk, &flatten)
             .map_err(|e| renumber(e, offset))?
-            .concat();
+            .tessellation
+            .segments
+            .iter()
+            .map(|s| s.points.len().saturating_sub(1))
+            .collect();
         self.lines_cpu.extend(cpu_lines);
         self.lines_gpu.extend(
             gpu.segments
@@ -804,16 +797,61 @@ pub fn run(
 /// [`evaluate_cpu`] over blocks of segments on all cores (each segment is independent).
 pub fn evaluate_cpu_parallel(segments: &[Segment], request: &Request) -> Result<Tessellation> {
     request.validate(segments)?;
-    if let crate::eval::Sampling::Params(_) = request.sampling {
-        return evaluate_cpu(segments, request);
-    }
     let parts = segments
-        .par_chunks(256)
-        .map(|c| evaluate_cpu(c, request))
+        .par_chunks(PARALLEL_BLOCK)
+        .enumerate()
+        .map(|(b, c)| {
+            let offset = b * PARALLEL_BLOCK;
+            let sub = match &request.sampling {
+                crate::eval::Sampling::PerSegment(v) => request.clone().sampling(
+                    crate::eval::Sampling::PerSegment(v[offset..offset + c.len()].to_vec()),
+                ),
+                _ => request.clone(),
+            };
+            evaluate_cpu(c, &sub).map_err(|e| renumber(e, offset))
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
         .collect::<Result<Vec<_>>>()?;
     Ok(Tessellation {
         segments: parts.into_iter().flat_map(|t| t.segments).collect(),
     })
+}
+
+/// Segments per parallel block of the CPU reference.
+const PARALLEL_BLOCK: usize = 256;
+
+/// [`flatten_cpu`] over blocks of segments on all cores: the same result, capped segments and
+/// errors numbered in the whole input (the error of the first failing segment, as serially).
+pub fn flatten_cpu_parallel(
+    segments: &[Segment],
+    options: &FlattenOptions,
+) -> Result<crate::tolerance::Flattening> {
+    options.validate()?;
+    let parts = segments
+        .par_chunks(PARALLEL_BLOCK)
+        .enumerate()
+        .map(|(b, c)| {
+            let offset = b * PARALLEL_BLOCK;
+            flatten_cpu(c, options)
+                .map(|mut f| {
+                    f.capped.iter_mut().for_each(|i| *i += offset);
+                    f
+                })
+                .map_err(|e| renumber(e, offset))
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .collect::<Result<Vec<_>>>()?;
+    let mut out = crate::tolerance::Flattening {
+        tessellation: Tessellation::default(),
+        capped: Vec::new(),
+    };
+    for f in parts {
+        out.tessellation.segments.extend(f.tessellation.segments);
+        out.capped.extend(f.capped);
+    }
+    Ok(out)
 }
 
 fn ulps(u: f64) -> String {

@@ -5,7 +5,7 @@
 
 use crate::args::Backend;
 use casteljau::gpu::{AdaptiveEngine, Engine, GpuContext};
-use casteljau::tolerance::{flatten_cpu, FlattenOptions, Flattening};
+use casteljau::tolerance::{FlattenOptions, Flattening};
 use casteljau::{
     evaluate_cpu, AttributeSet, Curve, Dim, Error, Method, Request, Result, Sampling, Segment,
     SegmentSamples, Tessellation,
@@ -634,7 +634,8 @@ impl Flattener {
 
     fn flatten(&self, segments: &[Segment], options: &FlattenOptions) -> Result<Flattening> {
         match self {
-            Compute::Cpu => flatten_cpu(segments, options),
+            // All cores, blocks of segments (the same result as one thread).
+            Compute::Cpu => casteljau::validate::flatten_cpu_parallel(segments, options),
             Compute::Gpu(g) => {
                 let (ctx, engine) = g.as_ref();
                 engine.flatten(&ctx.device, &ctx.queue, segments, options)
