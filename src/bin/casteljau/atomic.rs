@@ -373,6 +373,27 @@ mod tests {
     }
 
     #[test]
+    fn a_stream_that_fails_part_way_leaves_the_old_file() {
+        let d = dir("stream");
+        let p = d.join("out.json");
+        std::fs::write(&p, b"old").unwrap();
+        // Ten megabytes written through the buffer, then the producer fails.
+        let e = write_atomic_with(&p, |w| {
+            for _ in 0..10 {
+                w.write_all(&[b'x'; 1 << 20]).map_err(|e| io_error(&p, e))?;
+            }
+            Err(Error::Gpu("device lost part-way".into()))
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("device lost part-way"), "{e}");
+        assert_eq!(std::fs::read(&p).unwrap(), b"old");
+        assert!(leftovers(&d).is_empty(), "the temporary file is removed");
+        // The same stream, finishing, replaces the file whole.
+        write_atomic_with(&p, |w| w.write_all(b"new").map_err(|e| io_error(&p, e))).unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"new");
+    }
+
+    #[test]
     fn outputs_are_checked_before_any_work() {
         let d = dir("check");
         assert!(check_output(&d.join("fine.json")).is_ok());
