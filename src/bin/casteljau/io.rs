@@ -12,7 +12,34 @@ use std::path::Path;
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FileIn {
-    segments: Vec<SegIn>,
+    /// Each segment is converted as soon as it is read, so that the parsed form of the whole
+    /// file (a `Vec` per control point) is never held beside the segments.
+    #[serde(deserialize_with = "segments_as_read")]
+    segments: Vec<Result<Segment>>,
+}
+
+/// The `segments` array, converted element by element ([`segment_from`]).
+fn segments_as_read<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Vec<Result<Segment>>, D::Error> {
+    struct Each;
+    impl<'de> serde::de::Visitor<'de> for Each {
+        type Value = Vec<Result<Segment>>;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a sequence")
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(
+            self,
+            mut seq: A,
+        ) -> std::result::Result<Self::Value, A::Error> {
+            let mut out = Vec::with_capacity(seq.size_hint().unwrap_or(0).min(1 << 16));
+            while let Some(s) = seq.next_element::<SegIn>()? {
+                out.push(segment_from(s));
+            }
+            Ok(out)
+        }
+    }
+    d.deserialize_seq(Each)
 }
 
 #[derive(Deserialize)]
@@ -37,7 +64,7 @@ pub(crate) fn parse_segments(text: &str, path: &str) -> Result<Vec<Segment>> {
     file.segments
         .into_iter()
         .enumerate()
-        .map(|(i, s)| segment_from(s).map_err(|e| e.in_segment(i)))
+        .map(|(i, s)| s.map_err(|e| e.in_segment(i)))
         .collect()
 }
 
