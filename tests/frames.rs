@@ -154,6 +154,55 @@ fn warm_adaptive_frames_create_no_gpu_objects() {
 }
 
 #[test]
+fn blocking_calls_in_a_callers_frame_reuse_it() {
+    let Some(ctx) = common::gpu("blocking_calls_in_a_callers_frame_reuse_it") else {
+        return;
+    };
+    let (device, queue) = (&ctx.device, &ctx.queue);
+    // Block after block, as `casteljau eval` and `tessellate` stream: once the frame has seen
+    // one period of the animation, `evaluate_in` and `flatten_in` create no GPU object, and they
+    // give what the fresh blocking calls give.
+    let engine = Engine::new(device).unwrap();
+    let adaptive = AdaptiveEngine::new(device).unwrap();
+    let request = Request::uniform(33);
+    let options = FlattenOptions::tolerance(0.1);
+    let (mut frame, mut aframe) = (UniformFrame::new(), AdaptiveFrame::new());
+    for phase in 0..4 {
+        let segs = segments(&animated(500, phase));
+        engine
+            .evaluate_in(device, queue, &mut frame, &segs, &request)
+            .unwrap();
+        adaptive
+            .flatten_in(device, queue, &mut aframe, &segs, &options)
+            .unwrap();
+    }
+    let (warm, awarm) = (engine.stats(), adaptive.stats());
+    let reused: Vec<_> = (4..8)
+        .map(|phase| {
+            let segs = segments(&animated(500, phase));
+            let u = engine.evaluate_in(device, queue, &mut frame, &segs, &request);
+            let a = adaptive.flatten_in(device, queue, &mut aframe, &segs, &options);
+            (segs, u.unwrap(), a.unwrap())
+        })
+        .collect();
+    let (created, acreated) = (engine.stats() - warm, adaptive.stats() - awarm);
+    assert_eq!(
+        created.total(),
+        0,
+        "evaluate_in created GPU objects: {created:?}"
+    );
+    assert_eq!(
+        acreated.total(),
+        0,
+        "flatten_in created GPU objects: {acreated:?}"
+    );
+    for (segs, u, a) in reused {
+        assert_eq!(u, engine.evaluate(device, queue, &segs, &request).unwrap());
+        assert_eq!(a, adaptive.flatten(device, queue, &segs, &options).unwrap());
+    }
+}
+
+#[test]
 fn packed_curves_are_checked_and_convert_from_peers() {
     let bad = PackedCurve::cubic([0.0, 0.0], [f32::NAN, 1.0], [2.0, 1.0], [3.0, 0.0]);
     let e = Segment::try_from(&bad).unwrap_err();

@@ -533,15 +533,27 @@ impl AdaptiveEngine {
         segments: &[Segment],
         options: &FlattenOptions,
     ) -> Result<Flattening> {
-        let mut frame = AdaptiveFrame::new();
+        self.flatten_in(device, queue, &mut AdaptiveFrame::new(), segments, options)
+    }
+
+    /// [`AdaptiveEngine::flatten`] in a caller's frame, for callers that flatten batch after
+    /// batch: the frame's buffers are reused and grow only for a batch larger than any before.
+    pub fn flatten_in(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &mut AdaptiveFrame,
+        segments: &[Segment],
+        options: &FlattenOptions,
+    ) -> Result<Flattening> {
         util::scoped(device, || {
-            self.prepare(device, queue, &mut frame, segments, options)?;
+            self.prepare(device, queue, frame, segments, options)?;
             let mut encoder = device.create_command_encoder(&Default::default());
-            self.record(&mut encoder, &frame);
+            self.record(&mut encoder, frame);
             queue.submit([encoder.finish()]);
             Ok(())
         })?;
-        self.read_back(device, queue, &frame)
+        self.read_back(device, queue, frame)
     }
 }
 

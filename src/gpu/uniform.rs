@@ -508,30 +508,43 @@ impl Engine {
         segments: &[Segment],
         request: &Request,
     ) -> Result<Tessellation> {
-        let tess = self.evaluate_unchecked(device, queue, segments, request)?;
+        self.evaluate_in(device, queue, &mut UniformFrame::new(), segments, request)
+    }
+
+    /// [`Engine::evaluate`] in a caller's frame, for callers that evaluate block after block: the
+    /// frame's buffers are reused and grow only for a block larger than any before.
+    pub fn evaluate_in(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &mut UniformFrame,
+        segments: &[Segment],
+        request: &Request,
+    ) -> Result<Tessellation> {
+        let tess = self.evaluate_unchecked_in(device, queue, frame, segments, request)?;
         check_finite(&tess)?;
         Ok(tess)
     }
 
-    /// [`Engine::evaluate`] without the finiteness check, for `validate`, which reports
+    /// [`Engine::evaluate_in`] without the finiteness check, for `validate`, which reports
     /// non-finite vertices as errors of the kernel.
-    pub(crate) fn evaluate_unchecked(
+    pub(crate) fn evaluate_unchecked_in(
         &self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
+        frame: &mut UniformFrame,
         segments: &[Segment],
         request: &Request,
     ) -> Result<Tessellation> {
-        let mut frame = UniformFrame::new();
         util::scoped(device, || {
-            self.prepare(device, queue, &mut frame, segments, request)?;
+            self.prepare(device, queue, frame, segments, request)?;
             let mut encoder = device.create_command_encoder(&Default::default());
-            self.record(&mut encoder, &frame);
+            self.record(&mut encoder, frame);
             queue.submit([encoder.finish()]);
             Ok(())
         })?;
-        let data = self.read_back(device, queue, &frame)?;
-        Ok(assemble(segments, request, &frame, &data))
+        let data = self.read_back(device, queue, frame)?;
+        Ok(assemble(segments, request, frame, &data))
     }
 }
 

@@ -13,7 +13,7 @@ pub mod random;
 use crate::cpu::segment::{Method, Segment};
 use crate::error::{Error, Result};
 use crate::eval::{documented_bound, error_scale, evaluate_cpu, Request, Tessellation};
-use crate::gpu::{AdaptiveEngine, Engine, GpuContext};
+use crate::gpu::{AdaptiveEngine, AdaptiveFrame, Engine, GpuContext, UniformFrame};
 use crate::tolerance::{flatten_cpu, measured_deviation, CapPolicy, FlattenOptions};
 use crate::Curve;
 use glam::DVec3;
@@ -425,12 +425,13 @@ struct KernelAcc {
 
 impl KernelAcc {
     /// Validate one uniform kernel on a chunk starting at segment `offset`: GPU vs `reference`
-    /// (the f64 evaluation at the same parameters).
+    /// (the f64 evaluation at the same parameters), in `frame` (reused chunk after chunk).
     #[allow(clippy::too_many_arguments)]
     fn add(
         &mut self,
         ctx: &GpuContext,
         engine: &Engine,
+        frame: &mut UniformFrame,
         chunk: &[Segment],
         offset: usize,
         reference: &Tessellation,
@@ -442,7 +443,7 @@ impl KernelAcc {
             .method(method)
             .chunk(options.chunk);
         let gpu = engine
-            .evaluate_unchecked(&ctx.device, &ctx.queue, chunk, &request)
+            .evaluate_unchecked_in(&ctx.device, &ctx.queue, frame, chunk, &request)
             .map_err(|e| renumber(e, offset))?;
         let per: Vec<(SegmentError, f64, Vec<f64>)> = chunk
             .par_iter()
@@ -576,6 +577,8 @@ pub fn default_tolerance(segments: &[Segment]) -> f64 {
 struct AdaptiveAcc {
     report: AdaptiveReport,
     engine: AdaptiveEngine,
+    /// Reused chunk after chunk.
+    frame: AdaptiveFrame,
     /// Per segment: GPU lines, f64 reference lines, deviation ÷ tolerance.
     lines_gpu: Vec<usize>,
     lines_cpu: Vec<usize>,
@@ -597,6 +600,7 @@ impl AdaptiveAcc {
                 pass: true,
             },
             engine: AdaptiveEngine::new(&ctx.device)?,
+            frame: AdaptiveFrame::new(),
             lines_gpu: Vec::new(),
             lines_cpu: Vec::new(),
             dev: Vec::new(),
@@ -610,10 +614,10 @@ impl AdaptiveAcc {
         }
         let tolerance = self.report.tolerance;
         let flatten = FlattenOptions::tolerance(tolerance).on_cap(CapPolicy::Warn);
-        let gpu = match self
-            .engine
-            .flatten(&ctx.device, &ctx.queue, chunk, &flatten)
-        {
+        let flat =
+            self.engine
+                .flatten_in(&ctx.device, &ctx.queue, &mut self.frame, chunk, &flatten);
+        let gpu = match flat {
             Ok(r) => {
                 let capped = r.capped.iter().map(|i| i + offset);
                 self.report.capped.extend(capped);
@@ -730,6 +734,7 @@ pub fn run(
         .unwrap_or_else(|| default_tolerance(segments));
     let mut adaptive = AdaptiveAcc::new(ctx, tolerance, options)?;
     let mut kernels: Vec<KernelAcc> = KERNELS.iter().map(|_| KernelAcc::default()).collect();
+    let mut frame = UniformFrame::new();
     for (c, chunk) in segments.chunks(CHUNK).enumerate() {
         let (offset, at) = (c * CHUNK, c as u64 * steps);
         progress("f64 reference", at, total);
@@ -737,7 +742,9 @@ pub fn run(
             .map_err(|e| renumber(e, offset))?;
         for (k, acc) in kernels.iter_mut().enumerate() {
             progress(KERNELS[k].1, at + 1 + k as u64, total);
-            acc.add(ctx, &engine, chunk, offset, &reference, k, options)?;
+            acc.add(
+                ctx, &engine, &mut frame, chunk, offset, &reference, k, options,
+            )?;
         }
         drop(reference);
         progress(ADAPTIVE, at + steps - 1, total);

@@ -4,7 +4,7 @@
 //! ([`Writer`]) write JSON, CSV, binary and SVG a block at a time into any [`Write`].
 
 use crate::args::Backend;
-use casteljau::gpu::{AdaptiveEngine, Engine, GpuContext};
+use casteljau::gpu::{AdaptiveEngine, AdaptiveFrame, Engine, GpuContext, UniformFrame};
 use casteljau::tolerance::{FlattenOptions, Flattening};
 use casteljau::{
     evaluate_cpu, AttributeSet, Curve, Dim, Error, Method, Request, Result, Sampling, Segment,
@@ -244,16 +244,14 @@ impl<'w> Writer<'w> {
     /// Start a field of the current segment.
     pub(crate) fn begin_field(&mut self, field: Field) -> Result<()> {
         self.vertex = 0;
-        if self.format != Format::Json || field == Field::All {
-            return Ok(());
-        }
-        let name = match field {
-            Field::T => "t",
-            Field::Points => "points",
-            Field::Tangent => "tangent",
-            Field::Normal => "normal",
-            Field::Curvature => "curvature",
-            Field::All => unreachable!("handled above"),
+        let name = match (self.format, field) {
+            (Format::Json, Field::T) => "t",
+            (Format::Json, Field::Points) => "points",
+            (Format::Json, Field::Tangent) => "tangent",
+            (Format::Json, Field::Normal) => "normal",
+            (Format::Json, Field::Curvature) => "curvature",
+            // Whole vertices, or a whole JSON object: no member name of its own.
+            _ => return Ok(()),
         };
         let sep = if self.any_field { "," } else { "" };
         self.any_field = true;
@@ -449,13 +447,14 @@ fn rect(points: impl Iterator<Item = DVec3>) -> [f64; 4] {
     b
 }
 
-/// Where blocks are computed: the f64 reference, or one GPU device and engine `E` for all of them.
-pub(crate) enum Compute<E> {
+/// Where blocks are computed: the f64 reference, or one GPU device, engine `E` and frame `F`
+/// (its buffers reused block after block) for all of them.
+pub(crate) enum Compute<E, F> {
     Cpu,
-    Gpu(Box<(GpuContext, E)>),
+    Gpu(Box<(GpuContext, E, F)>),
 }
 
-impl<E> Compute<E> {
+impl<E, F: Default> Compute<E, F> {
     /// The f64 reference, or the GPU (adapter found, engine built; its name goes to stderr).
     fn start(
         backend: Backend,
@@ -467,17 +466,17 @@ impl<E> Compute<E> {
                 let ctx = GpuContext::headless()?;
                 eprintln!("adapter: {}", ctx.describe());
                 let engine = engine(&ctx.device)?;
-                Compute::Gpu(Box::new((ctx, engine)))
+                Compute::Gpu(Box::new((ctx, engine, F::default())))
             }
         })
     }
 }
 
 /// Uniform evaluation, a block at a time.
-pub(crate) type Evaluator = Compute<Engine>;
+pub(crate) type Evaluator = Compute<Engine, UniformFrame>;
 
 /// Adaptive flattening, a batch at a time.
-pub(crate) type Flattener = Compute<AdaptiveEngine>;
+pub(crate) type Flattener = Compute<AdaptiveEngine, AdaptiveFrame>;
 
 impl Evaluator {
     /// See [`Compute::start`].
@@ -493,12 +492,12 @@ impl Evaluator {
         }
     }
 
-    fn eval(&self, segments: &[Segment], request: &Request) -> Result<Tessellation> {
+    fn eval(&mut self, segments: &[Segment], request: &Request) -> Result<Tessellation> {
         match self {
             Compute::Cpu => evaluate_cpu(segments, request),
             Compute::Gpu(g) => {
-                let (ctx, engine) = g.as_ref();
-                engine.evaluate(&ctx.device, &ctx.queue, segments, request)
+                let (ctx, engine, frame) = g.as_mut();
+                engine.evaluate_in(&ctx.device, &ctx.queue, frame, segments, request)
             }
         }
     }
@@ -525,7 +524,7 @@ fn renumber(e: Error, offset: usize, first: usize) -> Error {
 /// Evaluate `request` (checked with [`Evaluator::check`] before the output was begun) on `segments` and
 /// write every vertex through `out`, [`BLOCK`] vertices at a time.
 pub(crate) fn uniform(
-    evaluator: &Evaluator,
+    evaluator: &mut Evaluator,
     segments: &[Segment],
     request: &Request,
     out: &mut Writer,
@@ -562,7 +561,7 @@ pub(crate) fn uniform(
 /// Segment `i`, of more than [`BLOCK`] vertices, a block of its parameter range at a time (one
 /// pass per field where the format needs it).
 fn split(
-    evaluator: &Evaluator,
+    evaluator: &mut Evaluator,
     segments: &[Segment],
     i: usize,
     request: &Request,
@@ -596,7 +595,7 @@ fn split(
 /// de Casteljau and Horner evaluate the parameters as given; forward differencing steps over the
 /// same parameters from the exact start of the block, on the piece of the segment they cover.
 fn block_samples(
-    evaluator: &Evaluator,
+    evaluator: &mut Evaluator,
     seg: &Segment,
     request: &Request,
     t: Vec<f64>,
@@ -632,13 +631,13 @@ impl Flattener {
         Self::start(backend, AdaptiveEngine::new)
     }
 
-    fn flatten(&self, segments: &[Segment], options: &FlattenOptions) -> Result<Flattening> {
+    fn flatten(&mut self, segments: &[Segment], options: &FlattenOptions) -> Result<Flattening> {
         match self {
             // All cores, blocks of segments (the same result as one thread).
             Compute::Cpu => casteljau::validate::flatten_cpu_parallel(segments, options),
             Compute::Gpu(g) => {
-                let (ctx, engine) = g.as_ref();
-                engine.flatten(&ctx.device, &ctx.queue, segments, options)
+                let (ctx, engine, frame) = g.as_mut();
+                engine.flatten_in(&ctx.device, &ctx.queue, frame, segments, options)
             }
         }
     }
@@ -652,7 +651,7 @@ const FIRST_BATCH: usize = 1024;
 /// its first segment (capped segments renumbered to the whole input), so that only one batch's
 /// vertices are held.
 pub(crate) fn adaptive(
-    flattener: &Flattener,
+    flattener: &mut Flattener,
     segments: &[Segment],
     options: &FlattenOptions,
     each: &mut dyn FnMut(usize, Flattening) -> Result<()>,

@@ -17,14 +17,14 @@ fn stream_uniform(
     output: Option<&Path>,
 ) -> Result<(), Error> {
     request.validate(segments)?;
-    let evaluator = Evaluator::new(backend)?;
+    let mut evaluator = Evaluator::new(backend)?;
     evaluator.check(segments, request)?;
     let dim = |i: usize| segments[i].dim();
     let count = |i: usize| request.count(i);
     let header = Header::of_segments(format, request.attributes, segments, &dim, &count);
     emit_with(output, |w, name| {
         let mut out = Writer::begin(w, name, &header)?;
-        stream::uniform(&evaluator, segments, request, &mut out)?;
+        stream::uniform(&mut evaluator, segments, request, &mut out)?;
         out.finish()
     })
 }
@@ -40,7 +40,7 @@ fn stream_adaptive(
     output: Option<&Path>,
 ) -> Result<(), Error> {
     options.validate()?;
-    let flattener = Flattener::new(backend)?;
+    let mut flattener = Flattener::new(backend)?;
     let warn = |capped: &[usize]| {
         for i in capped {
             eprintln!(
@@ -52,7 +52,7 @@ fn stream_adaptive(
     let mut counts = Vec::new();
     if format == Format::Bin {
         counts.reserve(segments.len());
-        stream::adaptive(&flattener, segments, options, &mut |_, f| {
+        stream::adaptive(&mut flattener, segments, options, &mut |_, f| {
             warn(&f.capped);
             counts.extend(f.tessellation.segments.iter().map(|s| s.points.len()));
             Ok(())
@@ -63,7 +63,7 @@ fn stream_adaptive(
     let header = Header::of_segments(format, options.attributes, segments, &dim, &count);
     emit_with(output, |w, name| {
         let mut out = Writer::begin(w, name, &header)?;
-        stream::adaptive(&flattener, segments, options, &mut |start, f| {
+        stream::adaptive(&mut flattener, segments, options, &mut |start, f| {
             if format != Format::Bin {
                 warn(&f.capped);
             }
