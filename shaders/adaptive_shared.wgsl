@@ -12,6 +12,8 @@ const VERIFY_R: u32 = 4u;
 const STATUS_OVER_CAP: u32 = 1u;
 const STATUS_UNIFORM: u32 = 2u;
 const STATUS_SEARCHING: u32 = 4u;
+// Placed by the walk (adaptive_walk): parameters in tables[chord_offsets[p] + k].
+const STATUS_WALK: u32 = 8u;
 
 // Rust twin: casteljau::gpu::Piece (48 bytes). Control points are translated by -origin and
 // divided by origin.w (a power of two that brings the piece to an extent of about 1); `limit` is

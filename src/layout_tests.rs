@@ -22,6 +22,7 @@ fn every_kernel_validates_with_naga() {
         Kernel::AdaptiveUpdate,
         Kernel::AdaptiveRanges,
         Kernel::AdaptiveEval,
+        Kernel::AdaptiveWalk,
     ]
     .map(|k| {
         [

@@ -246,3 +246,98 @@ fn guarantee_is_scale_invariant_from_1e_minus_30_to_1e30() {
         }
     }
 }
+
+/// Curves the closed-form walk must get right: cusps, loops, inflections, collinear turn-backs,
+/// coincident control points, near-lines, conics with weights 1e-3 … 1e3 and a half circle.
+fn adversarial() -> Vec<Segment> {
+    use casteljau::{BezierCurve, RationalBezier};
+    use glam::DVec2;
+    let v = |p: &[[f64; 2]]| -> Vec<DVec2> { p.iter().map(|q| DVec2::from_array(*q)).collect() };
+    let mut out: Vec<Segment> = Vec::new();
+    let cubics: [&[[f64; 2]]; 9] = [
+        &[[0.0, 0.0], [100.0, 100.0], [0.0, 100.0], [100.0, 0.0]],
+        &[[0.0, 0.0], [200.0, 200.0], [-100.0, 200.0], [100.0, 0.0]],
+        &[[0.0, 0.0], [100.0, 100.0], [200.0, -100.0], [300.0, 0.0]],
+        &[[0.0, 0.0], [300.0, 0.0], [-100.0, 0.0], [100.0, 0.0]],
+        &[[0.0, 0.0], [0.0, 0.0], [100.0, 100.0], [100.0, 100.0]],
+        &[[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [100.0, 1.0]],
+        &[[0.0, 0.0], [50.0, 1e-9], [100.0, -1e-9], [150.0, 0.0]],
+        &[[0.0, 0.0], [100.0, 0.0], [100.0, 0.0], [100.0, 100.0]],
+        &[[10.0, 10.0], [10.0, 10.0], [10.0, 10.0], [10.0, 10.0]],
+    ];
+    for c in cubics {
+        out.push(BezierCurve::new_2d(&v(c)).unwrap().into());
+    }
+    let quads: [&[[f64; 2]]; 4] = [
+        &[[0.0, 0.0], [1000.0, 1000.0], [2000.0, 0.0]],
+        &[[0.0, 0.0], [200.0, 0.0], [100.0, 0.0]],
+        &[[0.0, 0.0], [0.0, 0.0], [50.0, 50.0]],
+        &[[0.0, 0.0], [1e3, 1.0], [0.0, 2.0]],
+    ];
+    for q in quads {
+        out.push(BezierCurve::new_2d(&v(q)).unwrap().into());
+    }
+    for w in [1e-3, 0.01, 0.3, 1.0, 3.0, 100.0, 1e3] {
+        let p = v(&[[0.0, 0.0], [200.0, 300.0], [400.0, 0.0]]);
+        out.push(RationalBezier::new_2d(&p, &[1.0, w, 1.0]).unwrap().into());
+        let p = v(&[[0.0, 0.0], [400.0, 10.0], [0.0, 20.0]]);
+        out.push(RationalBezier::new_2d(&p, &[2.0, w, 0.5]).unwrap().into());
+    }
+    out.push(
+        casteljau::arc::arc_quadratic(DVec2::new(500.0, 500.0), 300.0, 0.0, 3.0)
+            .unwrap()
+            .into(),
+    );
+    out
+}
+
+#[test]
+fn the_walk_keeps_the_tolerance_on_adversarial_curves_on_both_backends() {
+    let segs = adversarial();
+    let gpu = common::gpu("the_walk_keeps_the_tolerance_on_adversarial_curves");
+    let engine = gpu
+        .as_ref()
+        .map(|c| AdaptiveEngine::new(&c.device).unwrap());
+    for tol in [1.0, 0.25, 0.05] {
+        let options = FlattenOptions::tolerance(tol);
+        let mut results = vec![(
+            "cpu",
+            casteljau::tolerance::flatten_cpu(&segs, &options)
+                .unwrap()
+                .tessellation,
+        )];
+        if let (Some(ctx), Some(engine)) = (&gpu, &engine) {
+            let flat = engine
+                .flatten(&ctx.device, &ctx.queue, &segs, &options)
+                .unwrap();
+            results.push(("gpu", flat.tessellation));
+        }
+        for (backend, tess) in &results {
+            for (i, (seg, s)) in segs.iter().zip(&tess.segments).enumerate() {
+                let d = measured_deviation(seg, s, 256);
+                assert!(
+                    d <= tol,
+                    "{backend}, tolerance {tol}: segment {i} deviates {d}"
+                );
+                assert_eq!(s.points.len(), s.t.len());
+            }
+        }
+        // Near-greedy counts even here (where overhanging chords take the looser bound |D|/4);
+        // the bench measures the ratio on random and real curves.
+        let ours: usize = results[0]
+            .1
+            .segments
+            .iter()
+            .map(|s| s.points.len() - 1)
+            .sum();
+        let greedy: usize = segs
+            .iter()
+            .map(|s| casteljau::tolerance::greedy_chords(s, tol))
+            .sum();
+        eprintln!("tolerance {tol}: {ours} lines, greedy {greedy}");
+        assert!(
+            ours * 100 <= greedy * 130,
+            "{ours} lines vs greedy {greedy}"
+        );
+    }
+}

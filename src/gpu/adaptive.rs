@@ -32,6 +32,8 @@ pub struct AdaptiveEngine {
     /// Count, verify, update, ranges, eval: for degree ≤ 3 ([`shaders::CUBIC_POINTS`]), degree
     /// ≤ 7 ([`shaders::SMALL_POINTS`]) and any degree (by `size_class`).
     variants: [[wgpu::ComputePipeline; 5]; 3],
+    /// The walk (`adaptive_walk`, degree ≤ 3 build): lines, quadratics, cubics, conics.
+    walk: wgpu::ComputePipeline,
     scan: Scan,
     dummy_read: wgpu::Buffer,
     dummy_write: wgpu::Buffer,
@@ -63,8 +65,11 @@ struct Slot {
     /// attributes were bound.
     binds: Option<(Binds, bool)>,
     pieces: Range<usize>,
+    /// Walk batches: each piece's first slot in `tables` (exclusive prefix of its vertex bound).
+    walk_offsets: Vec<u32>,
     count: u32,
     capacity: u32,
+    /// [`piece_class`] of every piece in the batch.
     class: usize,
     has_attributes: bool,
     piece_groups: (u32, u32),
@@ -105,6 +110,7 @@ impl Slot {
             scan: ScanBuffers::new(),
             binds: None,
             pieces: 0..0,
+            walk_offsets: Vec::new(),
             count: 0,
             capacity: 0,
             class: 0,
@@ -202,6 +208,13 @@ impl AdaptiveEngine {
                 variant(shaders::SMALL_POINTS),
                 variant(MAX_POINTS),
             ];
+            let walk = util::compute_pipeline(
+                &counters,
+                device,
+                Kernel::AdaptiveWalk,
+                shaders::source_with_points(Kernel::AdaptiveWalk, shaders::CUBIC_POINTS),
+                &[&group0, &group1],
+            );
             let scan = Scan::new(&counters, device);
             let (dummy_read, dummy_write) = util::unused_buffers(&counters, device);
             let (max_binding, max_per_dim) = binding_limits(device, options.max_binding_bytes);
@@ -209,6 +222,7 @@ impl AdaptiveEngine {
                 group0,
                 group1,
                 variants,
+                walk,
                 scan,
                 dummy_read,
                 dummy_write,
@@ -244,7 +258,8 @@ impl AdaptiveEngine {
         // A failed prepare leaves an empty frame, not the last frame's pieces.
         frame.used = 0;
         frame.plan = PiecePlan::default();
-        let plan = tolerance::plan_pieces(segments, options, tolerance::GPU_EPS, true)?;
+        let mut plan = tolerance::plan_pieces(segments, options, tolerance::GPU_EPS, true)?;
+        sort_by_class(&mut plan);
         let batches = self.batches(&plan, options)?;
         frame.plan = plan;
         frame.options = *options;
@@ -286,10 +301,11 @@ impl AdaptiveEngine {
         for (i, p) in plan.pieces.iter().enumerate() {
             let (v, n) = (vertex_bound(p, options), p.hom.len() as u64);
             let pieces = (i - start + 1) as u64;
-            // A batch runs the kernel build of its largest piece (`size_class`); batches are cut
-            // by size only, since cutting at every change of class would make one batch per run
-            // of pieces in mixed-degree input.
-            let fits = (verts + v) * per_vertex <= self.max_binding
+            // A batch runs one kernel build: pieces are sorted by class (`sort_by_class`), so
+            // cutting where the class changes makes at most one extra batch per class.
+            let same_class = i == start || piece_class(p) == piece_class(&plan.pieces[start]);
+            let fits = same_class
+                && (verts + v) * per_vertex <= self.max_binding
                 && (pts + n) * 16 <= self.max_binding
                 && pieces * u64::from(TABLE_STRIDE) * 4 <= self.max_binding
                 && verts + v <= u64::from(u32::MAX);
@@ -341,14 +357,28 @@ impl AdaptiveEngine {
             attributes: adaptive_params(count, options).attributes,
             ..Default::default()
         };
+        let class = specs.first().map_or(0, piece_class);
+        let walk = class == WALK_CLASS;
         let verify_total: u64 = specs.iter().map(|p| u64::from(p.uniform_chords)).sum();
         let verify_total = verify_total.min(u64::from(u32::MAX)) as u32;
+        // Verification slots (uniform_chords per piece), or for a walk batch the parameter slots
+        // (vertex bound per piece) of `tables`.
         let mut chord_offsets = Vec::with_capacity(specs.len());
         let mut acc = 0u32;
         for p in specs {
             chord_offsets.push(acc);
-            acc = acc.saturating_add(p.uniform_chords);
+            let slots = if walk {
+                vertex_bound(p, options) as u32
+            } else {
+                p.uniform_chords
+            };
+            acc = acc.saturating_add(slots);
         }
+        let table_floats = if walk {
+            u64::from(acc).max(1)
+        } else {
+            n_table(specs.len())
+        };
         let (vx, vy) = groups(verify_total, 64, self.max_per_dim);
         let verify_params = Params {
             row_stride: vx * 64,
@@ -381,7 +411,7 @@ impl AdaptiveEngine {
         grown |= s.counts.reserve(c, device, n * 4);
         let offsets_grown = s.offsets.reserve(c, device, n * 4);
         grown |= offsets_grown;
-        grown |= s.tables.reserve(c, device, n * u64::from(TABLE_STRIDE) * 4);
+        grown |= s.tables.reserve(c, device, table_floats * 4);
         grown |= s.status.reserve(c, device, n * 4);
         grown |= s.bounds.reserve(c, device, n * 4);
         grown |= s.draws.reserve(c, device, (n + 1) * 16);
@@ -402,9 +432,10 @@ impl AdaptiveEngine {
             s.binds = Some((self.bind(device, s, attributes), attributes));
         }
         s.pieces = range;
+        s.walk_offsets = if walk { chord_offsets } else { Vec::new() };
         s.count = count;
         s.capacity = capacity as u32;
-        s.class = specs.iter().map(size_class).max().unwrap_or(0);
+        s.class = class;
         s.has_attributes = attributes;
         s.piece_groups = (px, py);
         s.verify_groups = (vx, vy);
@@ -472,11 +503,19 @@ impl AdaptiveEngine {
             let Some((b, _)) = &s.binds else {
                 continue;
             };
-            let [count_k, verify_k, update_k, ranges_k, eval_k] = &self.variants[s.class];
+            let walk = s.class == WALK_CLASS;
+            let build = s.class.saturating_sub(1);
+            let [count_k, verify_k, update_k, ranges_k, eval_k] = &self.variants[build];
             let (px, py) = s.piece_groups;
             let (vx, vy) = s.verify_groups;
             let last = &b.rounds[ROUNDS as usize - 1];
-            {
+            if walk {
+                let mut pass = util::compute_pass(encoder, "adaptive_walk");
+                pass.set_pipeline(&self.walk);
+                pass.set_bind_group(0, &b.group0, &[]);
+                pass.set_bind_group(1, last, &[]);
+                pass.dispatch_workgroups(px, py, 1);
+            } else {
                 let mut pass = util::compute_pass(encoder, "adaptive_count");
                 pass.set_pipeline(count_k);
                 pass.set_bind_group(0, &b.group0, &[]);
@@ -602,16 +641,26 @@ fn read_pieces(
                     c.pieces.start + local
                 )));
             }
-            let base = local * TABLE_STRIDE as usize;
-            let mut table = [0.0f64; K + 1];
-            for (j, t) in table.iter_mut().enumerate() {
-                *t = f64::from(tables[base + j]);
-            }
-            let uniform = status[local] & STATUS_UNIFORM != 0;
             let chords = n as u32 - 1;
-            let us = (0..n as u32)
-                .map(|k| tolerance::placement(&table, uniform, chords, k))
-                .collect();
+            let us = if status[local] & STATUS_WALK != 0 {
+                let first = c.walk_offsets[local] as usize;
+                tables[first..first + n]
+                    .iter()
+                    .map(|&u| f64::from(u))
+                    .collect()
+            } else {
+                let uniform = status[local] & STATUS_UNIFORM != 0;
+                let mut table = [0.0f64; K + 1];
+                if !uniform {
+                    let base = local * TABLE_STRIDE as usize;
+                    for (j, t) in table.iter_mut().enumerate() {
+                        *t = f64::from(tables[base + j]);
+                    }
+                }
+                (0..n as u32)
+                    .map(|k| tolerance::placement(&table, uniform, chords, k))
+                    .collect()
+            };
             per_piece.push((
                 pos[o..o + n].to_vec(),
                 if att.is_empty() {
@@ -678,6 +727,54 @@ fn assemble(frame: &AdaptiveFrame, per_piece: &[PieceData]) -> Result<Flattening
 /// Vertices a piece may need: its guaranteed uniform count, within the cap.
 fn vertex_bound(p: &tolerance::PieceSpec, options: &FlattenOptions) -> u64 {
     u64::from(p.uniform_chords.saturating_add(1).min(options.cap))
+}
+
+/// The class of the walk: pieces with a [`tolerance::walk::WalkCurve`].
+pub(crate) const WALK_CLASS: usize = 0;
+
+/// The batch class of a piece: [`WALK_CLASS`], else 1 + [`size_class`].
+pub(crate) fn piece_class(p: &tolerance::PieceSpec) -> usize {
+    if p.walk.is_some() {
+        WALK_CLASS
+    } else {
+        1 + size_class(p)
+    }
+}
+
+/// Floats of the density tables of `pieces` pieces.
+fn n_table(pieces: usize) -> u64 {
+    pieces as u64 * u64::from(TABLE_STRIDE)
+}
+
+/// Order the pieces by [`piece_class`] (stable), so that a few high-degree pieces do not put every
+/// piece of their batch on the slow build. A segment's pieces share one class, so each segment's
+/// pieces stay contiguous; `of_segment` follows them.
+pub(crate) fn sort_by_class(plan: &mut PiecePlan) {
+    let classes: Vec<usize> = plan
+        .of_segment
+        .iter()
+        .map(|r| plan.pieces.get(r.start).map_or(0, piece_class))
+        .collect();
+    if classes.windows(2).all(|w| w[0] <= w[1]) {
+        return;
+    }
+    let mut order: Vec<usize> = (0..plan.of_segment.len()).collect();
+    order.sort_by_key(|&i| classes[i]);
+    let mut old: Vec<Option<tolerance::PieceSpec>> = std::mem::take(&mut plan.pieces)
+        .into_iter()
+        .map(Some)
+        .collect();
+    let mut of_segment = vec![0..0; plan.of_segment.len()];
+    for i in order {
+        let start = plan.pieces.len();
+        for j in plan.of_segment[i].clone() {
+            if let Some(p) = old[j].take() {
+                plan.pieces.push(p);
+            }
+        }
+        of_segment[i] = start..plan.pieces.len();
+    }
+    plan.of_segment = of_segment;
 }
 
 /// Which kernel build a piece needs: 0 for degree ≤ 3, 1 for degree ≤ 7, 2 otherwise (the
@@ -763,17 +860,26 @@ mod tests {
             .unwrap()
             .tessellation;
         let plan = tolerance::plan_pieces(&segs, &options, tolerance::GPU_EPS, true).unwrap();
-        let (pieces, points) = pack_pieces(&plan.pieces);
-        let twin = crate::gpu::twin::flatten(
-            adaptive_params(pieces.len() as u32, &options),
-            pieces,
-            points,
-        );
+        // Walk pieces run the walk batch's sequence, the others the verified search.
+        let (walked, searched): (Vec<_>, Vec<_>) =
+            plan.pieces.iter().cloned().partition(|p| p.walk.is_some());
+        assert!(!walked.is_empty() && !searched.is_empty());
+        let (pieces, points) = pack_pieces(&walked);
+        let params = adaptive_params(pieces.len() as u32, &options);
+        let walk_twin = crate::gpu::twin::flatten_walk(params, pieces, points);
+        let (pieces, points) = pack_pieces(&searched);
+        let params = adaptive_params(pieces.len() as u32, &options);
+        let twin = crate::gpu::twin::flatten(params, pieces, points);
         let cpu = tolerance::flatten_cpu(&segs, &options)
             .unwrap()
             .tessellation;
         let gpu_lines: usize = gpu.segments.iter().map(|s| s.points.len() - 1).sum();
-        let twin_lines: usize = twin.counts.iter().map(|c| *c as usize - 1).sum();
+        let twin_lines: usize = twin
+            .counts
+            .iter()
+            .chain(&walk_twin.counts)
+            .map(|c| *c as usize - 1)
+            .sum();
         let cpu_lines: usize = cpu.segments.iter().map(|s| s.points.len() - 1).sum();
         eprintln!("lines: GPU {gpu_lines}, f32 twin {twin_lines}, f64 reference {cpu_lines}");
         // f32 rounding may move a piece's count across a threshold; the totals stay within 1 %.
@@ -786,6 +892,10 @@ mod tests {
             "GPU {gpu_lines} vs reference {cpu_lines}"
         );
         // The twin writes the GPU's vertices: compare the first pieces' vertex counts and positions.
-        assert_eq!(twin.positions.len(), twin_lines + twin.counts.len());
+        assert_eq!(
+            twin.positions.len() + walk_twin.positions.len(),
+            twin_lines + twin.counts.len() + walk_twin.counts.len()
+        );
+        assert!(walk_twin.status.iter().any(|s| s & STATUS_WALK != 0));
     }
 }

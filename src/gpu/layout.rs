@@ -86,6 +86,8 @@ pub const STATUS_UNIFORM: u32 = 2;
 // Read by the twin and the layout test only (the kernels set it in WGSL).
 #[cfg_attr(not(any(test, feature = "twins")), allow(dead_code))]
 pub const STATUS_SEARCHING: u32 = 4;
+/// Per-piece status: placed by the walk (`adaptive_walk`); the parameters are in `tables`.
+pub const STATUS_WALK: u32 = 8;
 
 /// One piece of adaptive tessellation. WGSL twin: `Piece` in `shaders/adaptive_shared.wgsl`.
 #[repr(C)]

@@ -74,6 +74,9 @@ pub enum Kernel {
     AdaptiveRanges,
     /// `shaders/adaptive_eval.wgsl`: vertices of adaptive tessellation.
     AdaptiveEval,
+    /// `shaders/adaptive_walk.wgsl`: chords of lines, quadratics, cubics and conics placed with
+    /// closed-form bounds, in one pass.
+    AdaptiveWalk,
     /// `shaders/scan_block.wgsl`: exclusive scan within blocks.
     ScanBlock,
     /// `shaders/scan_add.wgsl`: adds scanned block totals.
@@ -95,7 +98,7 @@ impl Kernel {
     }
 
     /// Every kernel.
-    pub const ALL: [Kernel; 12] = [
+    pub const ALL: [Kernel; 13] = [
         Kernel::DeCasteljau,
         Kernel::Horner,
         Kernel::ForwardDifferencing,
@@ -105,6 +108,7 @@ impl Kernel {
         Kernel::AdaptiveUpdate,
         Kernel::AdaptiveRanges,
         Kernel::AdaptiveEval,
+        Kernel::AdaptiveWalk,
         Kernel::ScanBlock,
         Kernel::ScanAdd,
         Kernel::FanArgs,
@@ -137,6 +141,7 @@ impl Kernel {
             Kernel::AdaptiveUpdate => "adaptive_update",
             Kernel::AdaptiveRanges => "adaptive_ranges",
             Kernel::AdaptiveEval => "adaptive_eval",
+            Kernel::AdaptiveWalk => "adaptive_walk",
             Kernel::ScanBlock => "scan_block",
             Kernel::ScanAdd => "scan_add",
             Kernel::FanArgs => "fan_args",

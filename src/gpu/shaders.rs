@@ -55,6 +55,7 @@ pub(crate) fn source(kernel: Kernel) -> String {
         Kernel::AdaptiveUpdate => include_str!("../../shaders/adaptive_update.wgsl"),
         Kernel::AdaptiveRanges => include_str!("../../shaders/adaptive_ranges.wgsl"),
         Kernel::AdaptiveEval => include_str!("../../shaders/adaptive_eval.wgsl"),
+        Kernel::AdaptiveWalk => include_str!("../../shaders/adaptive_walk.wgsl"),
         // The scan kernels stand alone.
         Kernel::ScanBlock => return include_str!("../../shaders/scan_block.wgsl").to_string(),
         Kernel::ScanAdd => return include_str!("../../shaders/scan_add.wgsl").to_string(),
@@ -65,7 +66,8 @@ pub(crate) fn source(kernel: Kernel) -> String {
         | Kernel::AdaptiveVerify
         | Kernel::AdaptiveUpdate
         | Kernel::AdaptiveRanges
-        | Kernel::AdaptiveEval => {
+        | Kernel::AdaptiveEval
+        | Kernel::AdaptiveWalk => {
             format!("{SHARED}\n{ADAPTIVE_SHARED}\n{body}")
         }
         _ => format!("{SHARED}\n{body}"),

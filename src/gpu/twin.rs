@@ -630,6 +630,251 @@ pub fn adaptive_count(b: &mut AdaptiveBuffers, p: u32) {
     b.bounds[p as usize] = 0;
 }
 
+/// Power form of a walk piece (`WalkCurve` in `shaders/adaptive_walk.wgsl`).
+#[derive(Clone, Copy)]
+struct WalkCurve {
+    c: [Vec4; 4],
+    conic: bool,
+}
+
+/// `WalkPoint` in `shaders/adaptive_walk.wgsl`.
+#[derive(Clone, Copy)]
+struct WalkPoint {
+    u: f32,
+    h: Vec4,
+    d: Vec4,
+}
+
+fn walk_curve(b: &AdaptiveBuffers, first: u32, n: u32) -> WalkCurve {
+    let p = |i: u32| b.pt(first + i.min(n));
+    let (p0, p1, p2, p3) = (p(0), p(1), p(2), p(3));
+    let z = Vec4::ZERO;
+    if p0.w == p1.w && p0.w == p2.w && p0.w == p3.w {
+        let x = |q: Vec4| (q.xyz() / q.w).extend(1.0);
+        let (x0, x1, x2, x3) = (x(p0), x(p1), x(p2), x(p3));
+        let c = match n {
+            1 => [x0, x1 - x0, z, z],
+            2 => [x0, 2.0 * (x1 - x0), x0 - 2.0 * x1 + x2, z],
+            _ => [
+                x0,
+                3.0 * (x1 - x0),
+                3.0 * (x0 - 2.0 * x1 + x2),
+                x3 - 3.0 * x2 + 3.0 * x1 - x0,
+            ],
+        };
+        return WalkCurve { c, conic: false };
+    }
+    let c = if n == 1 {
+        [p0, p1 - p0, z, z]
+    } else {
+        [p0, 2.0 * (p1 - p0), p0 - 2.0 * p1 + p2, z]
+    };
+    WalkCurve { c, conic: true }
+}
+
+fn walk_at(c: &WalkCurve, u: f32) -> WalkPoint {
+    let [c0, c1, c2, c3] = c.c;
+    if c.conic {
+        return WalkPoint {
+            u,
+            h: (c2 * u + c1) * u + c0,
+            d: c2 * (2.0 * u) + c1,
+        };
+    }
+    let x = ((c3 * u + c2) * u + c1) * u + c0;
+    let d = (c3 * (3.0 * u) + 2.0 * c2) * u + c1;
+    WalkPoint {
+        u,
+        h: x.xyz().extend(1.0),
+        d: d.xyz().extend(0.0),
+    }
+}
+
+fn cubic_peak(a: f32, b: f32) -> f32 {
+    let r = if b > 0.0 {
+        (((a * a + 3.0 * b * b).sqrt() - a) / (3.0 * b)).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (1.0 - r * r) * (a + b * r) * 0.25
+}
+
+fn walk_bound(c: &WalkCurve, a: &WalkPoint, b: &WalkPoint) -> f32 {
+    let dt = b.u - a.u;
+    if c.conic {
+        let k1 = a.h + a.d * (0.5 * dt);
+        let bad = !(a.h.w > 0.0 && k1.w > 0.0 && b.h.w > 0.0);
+        let c0 = a.h.xyz() / a.h.w;
+        let c1 = k1.xyz() / k1.w;
+        let c2 = b.h.xyz() / b.h.w;
+        let e = c2 - c0;
+        let f = c1 - c0;
+        let e2 = e.dot(e);
+        let monotone = f.dot(e) >= 0.0 && (c2 - c1).dot(e) >= 0.0 && e2 > 0.0;
+        let omega = k1.w / (a.h.w * b.h.w).sqrt();
+        let line = omega / (1.0 + omega) * f.cross(e).length() / e2.sqrt();
+        let hull = segment_distance(c0, c2, c1);
+        return if bad {
+            3.0e38
+        } else if monotone {
+            line
+        } else {
+            hull
+        };
+    }
+    let da = a.d.xyz() * dt;
+    let db = b.d.xyz() * dt;
+    let e = b.h.xyz() - a.h.xyz();
+    let d = (db - da) * 0.5;
+    let t = c.c[3].xyz() * (dt * dt * dt);
+    let e2 = e.dot(e);
+    let monotone = da.dot(e) >= 0.0
+        && db.dot(e) >= 0.0
+        && (e - (da + db) * (1.0 / 3.0)).dot(e) >= 0.0
+        && e2 > 0.0;
+    let inv = 1.0 / e2.sqrt();
+    if monotone {
+        cubic_peak(d.cross(e).length() * inv, 0.5 * t.cross(e).length() * inv)
+    } else {
+        cubic_peak(d.length(), 0.5 * t.length())
+    }
+}
+
+fn curvature_step(c: &WalkCurve, u: f32, limit: f32) -> f32 {
+    if c.conic {
+        return 1.0;
+    }
+    let [_, c1, c2, c3] = c.c;
+    let d1 = ((c3 * (3.0 * u) + 2.0 * c2) * u + c1).xyz();
+    let d2 = (c3 * (6.0 * u) + 2.0 * c2).xyz();
+    let k = d2.cross(d1).length() / d1.length();
+    if k > 0.0 {
+        (8.0 * WALK_TARGET * limit / k).sqrt()
+    } else {
+        1.0
+    }
+}
+
+fn walk_root(x: f32, p: f32) -> f32 {
+    if p == 2.0 {
+        x.sqrt()
+    } else {
+        x.powf(1.0 / p)
+    }
+}
+
+/// `WALK_*` of `shaders/adaptive_walk.wgsl`.
+const WALK_TRIES: u32 = 6;
+const WALK_TARGET: f32 = 0.98;
+const WALK_LOW: f32 = 0.95;
+const WALK_MIN_STEP: f32 = 2.384_185_8e-7;
+const WALK_EPS: f32 = 5.960_464_5e-8;
+
+/// Twin of `adaptive_walk` in `shaders/adaptive_walk.wgsl`.
+pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32) {
+    if p >= b.params.piece_count {
+        return;
+    }
+    let i = p as usize;
+    let piece = b.pieces[i];
+    let c = walk_curve(b, piece.first_point, piece.degree);
+    let limit = piece.limit * (1.0 - 1.0 / 1024.0) - 64.0 * WALK_EPS;
+    let base = b.chord_offsets[i];
+    let slots = (piece.uniform_chords + 1).min(b.params.cap);
+    let mut a = walk_at(&c, 0.0);
+    let mut best = a;
+    let mut best_ratio = 0.0f32;
+    let mut have_best = false;
+    let mut last_h = 0.0f32;
+    let mut last_r = -1.0f32;
+    let mut tries = 0u32;
+    let mut density = -1.0f32;
+    let mut chords = 0u32;
+    let mut ok = limit > 0.0;
+    let mut done = !ok;
+    let g0 = curvature_step(&c, 0.0, limit);
+    let mut step = 1.0f32.min(curvature_step(&c, 0.5 * g0.min(1.0), limit));
+    let steps = (piece.uniform_chords.min(b.params.cap) + 1) * (WALK_TRIES + 2);
+    let mut it = 0;
+    while it < steps && !done {
+        let ub = (a.u + step).min(1.0);
+        let bp = walk_at(&c, ub);
+        let ratio = (walk_bound(&c, &a, &bp) / limit).min(1.0e30);
+        let h = ub - a.u;
+        let measured = last_r > 0.0 && ratio > 0.0 && last_h != h;
+        let e = if measured {
+            ((ratio / last_r).ln() / (h / last_h).ln()).clamp(1.5, 4.0)
+        } else {
+            2.0
+        };
+        last_h = h;
+        last_r = ratio;
+        let passed = ratio <= 1.0;
+        let f = walk_root(WALK_TARGET / ratio.max(1.0e-30), e);
+        if passed {
+            best = bp;
+            best_ratio = ratio;
+        }
+        have_best = have_best || passed;
+        let accept = if passed {
+            ub >= 1.0 || ratio >= WALK_LOW || tries >= WALK_TRIES
+        } else {
+            have_best
+        };
+        step = if passed {
+            h * f.min(4.0)
+        } else {
+            h * if f >= 1.0 / 16.0 {
+                f.min(0.9)
+            } else {
+                1.0 / 16.0
+            }
+        };
+        ok = ok && (have_best || step >= WALK_MIN_STEP);
+        tries += 1;
+        let slot = base + (chords + u32::from(accept)).min(slots - 1);
+        b.tables[slot as usize] = if accept { best.u } else { a.u };
+        if accept {
+            chords += 1;
+            ok = ok && chords <= piece.uniform_chords && chords < slots;
+            let hb = best.u - a.u;
+            let g = best_ratio.sqrt() / hb;
+            let predicted = (2.0 * g - density).clamp(0.5 * g, 2.0 * g);
+            let extrapolated = if density >= 0.0 {
+                WALK_TARGET.sqrt() / predicted.max(1.0e-30)
+            } else {
+                hb
+            };
+            density = g;
+            a = best;
+            have_best = false;
+            tries = 0;
+            last_r = -1.0;
+            let g1 = curvature_step(&c, a.u, limit);
+            step = extrapolated.min(curvature_step(&c, a.u + 0.5 * g1.min(1.0), limit));
+        }
+        done = !ok || a.u >= 1.0;
+        it += 1;
+    }
+    ok = ok && a.u >= 1.0;
+    let uniform_count = piece.uniform_chords + 1;
+    let over = uniform_count > b.params.cap;
+    let fallback = if over {
+        STATUS_UNIFORM | STATUS_OVER_CAP
+    } else {
+        STATUS_UNIFORM
+    };
+    b.status[i] = if ok { STATUS_WALK } else { fallback };
+    b.counts[i] = if ok {
+        chords + 1
+    } else if over {
+        b.params.cap
+    } else {
+        uniform_count
+    };
+    b.bounds[i] = 0;
+}
+
 /// Twin of `adaptive_verify` in `shaders/adaptive_verify.wgsl`.
 pub fn adaptive_verify(b: &mut AdaptiveBuffers, v: u32) {
     if v >= b.params.verify_total {
@@ -745,7 +990,12 @@ pub fn adaptive_eval(b: &mut AdaptiveBuffers, v: u32) {
     let p = lo;
     let piece = b.pieces[p as usize];
     let k = v - b.offsets[p as usize];
-    let u = b.placement(p, b.counts[p as usize] - 1, k);
+    let chords = b.counts[p as usize] - 1;
+    let u = if b.status[p as usize] & STATUS_WALK != 0 {
+        b.tables[(b.chord_offsets[p as usize] + k.min(chords)) as usize]
+    } else {
+        b.placement(p, chords, k)
+    };
     let (h, _, _) = b.jet(piece.first_point, piece.degree, u);
     let x = h.xyz() / h.w;
     let origin = Vec4::from_array(piece.origin);
@@ -792,6 +1042,49 @@ pub fn flatten(
         for p in 0..n as u32 {
             adaptive_update(&mut b, p);
         }
+    }
+    b.offsets = b.counts.clone();
+    scan(&mut b.offsets);
+    for p in 0..n as u32 {
+        adaptive_ranges(&mut b, p);
+    }
+    b.positions = vec![[0.0; 4]; b.dispatch[0] as usize];
+    for v in 0..b.dispatch[0] {
+        adaptive_eval(&mut b, v);
+    }
+    b
+}
+
+/// Run the adaptive twins over a walk batch (pieces with a walk form, packed as for the GPU):
+/// walk, scan, ranges, eval — the sequence the engine records for such a batch.
+pub fn flatten_walk(
+    params: AdaptiveParams,
+    pieces: Vec<Piece>,
+    points: Vec<[f32; 4]>,
+) -> AdaptiveBuffers {
+    let n = pieces.len();
+    let mut chord_offsets = Vec::with_capacity(n);
+    let mut acc = 0u32;
+    for p in &pieces {
+        chord_offsets.push(acc);
+        acc += (p.uniform_chords + 1).min(params.cap);
+    }
+    let mut b = AdaptiveBuffers {
+        params,
+        pieces,
+        points,
+        counts: vec![0; n],
+        offsets: vec![0; n],
+        tables: vec![0.0; acc.max(1) as usize],
+        status: vec![0; n],
+        draws: vec![DrawArgs::default(); n + 1],
+        bounds: vec![0; n],
+        chord_offsets,
+        dispatch: [0; 4],
+        positions: Vec::new(),
+    };
+    for p in 0..n as u32 {
+        adaptive_walk(&mut b, p);
     }
     b.offsets = b.counts.clone();
     scan(&mut b.offsets);

@@ -528,7 +528,8 @@ impl PathRenderer {
         };
         // Segment → its pieces → (chunk, local piece).
         let of_segment = flat.pieces_of_segment();
-        let mut piece_chunk = vec![(0usize, 0u64); of_segment.last().map_or(0, |r| r.end)];
+        let pieces = of_segment.iter().map(|r| r.end).max().unwrap_or(0);
+        let mut piece_chunk = vec![(0usize, 0u64); pieces];
         for (c, chunk) in flat.chunks().enumerate() {
             for (l, g) in chunk.pieces.clone().enumerate() {
                 piece_chunk[g] = (c, l as u64);

@@ -17,6 +17,9 @@
 //!    positive weights for rational parts, §2.9), and the distance to a segment is a convex function,
 //!    so the largest distance from those control points to the chord bounds the deviation of the
 //!    chord. N grows from ⌈C(1)/√(8·tol)⌉ until every chord passes.
+//! 0. **The walk** (the private module `walk`): lines, quadratics, cubics and conics. Every
+//!    chord is certified by a closed-form bound on its own deviation as it is placed, in one pass
+//!    (proofs in that module's docs). Pieces of higher degree, and rational cubics, take 1 and 2.
 //! 2. **Uniform fallback (Wang-type bound).** If the search reaches `uniform_chords`, the piece
 //!    uses that many uniform steps h = 1/N. For the homogeneous polynomial H = (X, W) of degree n,
 //!    linear interpolation between step ends errs by E with |E| ≤ h²/8·max|H″| ≤ h²/8·n(n − 1)·
@@ -41,6 +44,8 @@ use crate::error::{Error, Result};
 use crate::eval::{frame, AttributeSet, SegmentSamples, Tessellation, F32_EPS};
 use glam::{DVec3, DVec4};
 use std::ops::Range;
+
+pub(crate) mod walk;
 
 /// Default tolerance: a quarter of a pixel.
 pub const DEFAULT_TOLERANCE: f64 = 0.25;
@@ -153,6 +158,9 @@ pub(crate) struct PieceSpec {
     pub(crate) uniform_chords: u32,
     /// Tolerance reserved for rounding.
     pub(crate) margin: f64,
+    /// The walk form (degree ≤ 3 polynomial or rational degree ≤ 2): its chords are placed by
+    /// [`walk::walk`] with closed-form bounds instead of the verified search.
+    pub(crate) walk: Option<walk::WalkCurve>,
 }
 
 /// Pieces of all segments, and which pieces belong to each segment.
@@ -249,8 +257,12 @@ pub(crate) fn plan_pieces(
             .in_segment(i));
         }
         let (t0, t1) = seg.interval();
+        let hom = seg.homogeneous();
         let mut parts = Vec::new();
-        if !same_sign_pieces(&seg.homogeneous(), t0, t1, 24, &mut parts) {
+        if hom.iter().all(|h| h.w > 0.0) {
+            // The common case, with no copy: one piece, the segment itself.
+            parts.push((hom, t0, t1));
+        } else if !same_sign_pieces(&hom, t0, t1, 24, &mut parts) {
             return Err(Error::InvalidArgument {
                 name: "weights",
                 reason: "the denominator comes too close to zero to split into pieces of one sign"
@@ -267,7 +279,7 @@ pub(crate) fn plan_pieces(
             plan.pieces.push(make_piece(
                 i,
                 seg.dim(),
-                &hom,
+                hom,
                 pa,
                 pb,
                 options.tolerance,
@@ -286,7 +298,7 @@ pub(crate) fn plan_pieces(
 fn make_piece(
     input: usize,
     dim: Dim,
-    hom: &[DVec4],
+    hom: Vec<DVec4>,
     t0: f64,
     t1: f64,
     tolerance: f64,
@@ -298,10 +310,10 @@ fn make_piece(
     if round_f32 {
         origin = origin.as_vec3().as_dvec3();
     }
-    let mut local: Vec<DVec4> = hom
-        .iter()
-        .map(|h| (h.truncate() - origin * h.w).extend(h.w))
-        .collect();
+    let mut local = hom;
+    local
+        .iter_mut()
+        .for_each(|h| *h = (h.truncate() - origin * h.w).extend(h.w));
     let r = local
         .iter()
         .map(|h| (h.truncate() / h.w).length())
@@ -319,7 +331,7 @@ fn make_piece(
         .iter_mut()
         .for_each(|h| *h = (h.truncate() / scale).extend(h.w));
     if round_f32 {
-        local = local.iter().map(|h| h.as_vec4().as_dvec4()).collect();
+        local.iter_mut().for_each(|h| *h = h.as_vec4().as_dvec4());
     }
     // Relative rounding as in the module docs, plus an absolute term for results that fall into
     // the subnormal range (the spacing there is the smallest subnormal, 2⁻¹⁴⁹ in f32).
@@ -352,7 +364,7 @@ fn make_piece(
         .sqrt()
         .ceil()
         .max(1.0);
-    Ok(PieceSpec {
+    let mut spec = PieceSpec {
         input,
         hom: local,
         origin,
@@ -363,7 +375,10 @@ fn make_piece(
         t1,
         uniform_chords: chords.min(f64::from(u32::MAX / 2)) as u32,
         margin,
-    })
+        walk: None,
+    };
+    spec.walk = walk::WalkCurve::of_piece(&spec);
+    Ok(spec)
 }
 
 /// Cumulative density table at u = j/K, normalized to [0, 1], with 2 % uniform density added
@@ -492,12 +507,14 @@ pub(crate) fn count_piece(
             chords = grown;
         }
     }
-    let over_cap = chords + 1 > options.cap;
-    if over_cap {
-        chords = options.cap - 1;
-    }
+    cap_count(chords, uniform, options.cap)
+}
+
+/// A count within the vertex cap.
+pub(crate) fn cap_count(chords: u32, uniform: bool, cap: u32) -> PieceCount {
+    let over_cap = chords + 1 > cap;
     PieceCount {
-        chords,
+        chords: if over_cap { cap - 1 } else { chords },
         uniform,
         over_cap,
     }
@@ -521,12 +538,47 @@ pub fn flatten_cpu(segments: &[Segment], options: &FlattenOptions) -> Result<Fla
     let mut out = Vec::with_capacity(segments.len());
     for (i, range) in plan.of_segment.iter().enumerate() {
         let mut s = SegmentSamples::default();
+        // About the walk's count (half the uniform one), so that the vectors rarely grow.
+        let expected: usize = plan.pieces[range.clone()]
+            .iter()
+            .map(|p| (p.uniform_chords as usize / 2 + 2).min(4096))
+            .sum();
+        s.t.reserve(expected);
+        s.points.reserve(expected);
         let mut capped = false;
         for (j, p) in plan.pieces[range.clone()].iter().enumerate() {
-            let (table, total) = density_table(&p.hom);
-            let c = count_piece(p, &table, total, options);
-            capped |= c.over_cap;
             let first = if j == 0 { 0 } else { 1 };
+            if let Some(w) = &p.walk {
+                let start = s.points.len();
+                if first == 0 {
+                    s.t.push(p.t0);
+                    s.points.push(p.origin + project(p.hom[0]) * p.scale);
+                }
+                let limit = walk::walk_limit(p.limit, f64::EPSILON);
+                let walked = walk::walk(w, limit, p.uniform_chords, |q| {
+                    s.t.push(p.t0 + (p.t1 - p.t0) * q.u);
+                    s.points.push(p.origin + q.h.truncate() / q.h.w * p.scale);
+                });
+                match walked {
+                    Some(chords) if chords < options.cap => continue,
+                    _ => {
+                        // Uniform steps (or the cap) instead: drop what the walk emitted.
+                        s.t.truncate(start);
+                        s.points.truncate(start);
+                    }
+                }
+            }
+            let (table, c) = match &p.walk {
+                Some(_) => (
+                    [0.0; TABLE_K + 1],
+                    cap_count(p.uniform_chords, true, options.cap),
+                ),
+                None => {
+                    let (table, total) = density_table(&p.hom);
+                    (table, count_piece(p, &table, total, options))
+                }
+            };
+            capped |= c.over_cap;
             for k in first..=c.chords {
                 let u = placement(&table, c.uniform, c.chords, k);
                 s.t.push(p.t0 + (p.t1 - p.t0) * u);
