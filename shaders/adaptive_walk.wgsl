@@ -141,6 +141,9 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
     let g0 = curvature_step(c, 0.0, limit);
     var step = min(1.0, curvature_step(c, 0.5 * min(g0, 1.0), limit));
     let steps = (min(piece.uniform_chords, ap.cap) + 1u) * (WALK_TRIES + 2u);
+    // Vertex 0 (the loop writes its slot only when the first try is not accepted; buffers are
+    // reused from frame to frame).
+    tables[base] = 0.0;
     for (var it = 0u; it < steps && !done; it++) {
         let ub = min(a.u + step, 1.0);
         let b = walk_at(c, ub);

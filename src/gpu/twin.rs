@@ -795,6 +795,7 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32) {
     let g0 = curvature_step(&c, 0.0, limit);
     let mut step = 1.0f32.min(curvature_step(&c, 0.5 * g0.min(1.0), limit));
     let steps = (piece.uniform_chords.min(b.params.cap) + 1) * (WALK_TRIES + 2);
+    b.tables[base as usize] = 0.0;
     let mut it = 0;
     while it < steps && !done {
         let ub = (a.u + step).min(1.0);
