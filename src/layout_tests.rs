@@ -23,6 +23,7 @@ fn every_kernel_validates_with_naga() {
         Kernel::AdaptiveRanges,
         Kernel::AdaptiveEval,
         Kernel::AdaptiveWalk,
+        Kernel::AdaptiveWalkEval,
     ]
     .map(|k| {
         [

@@ -34,6 +34,8 @@ pub struct AdaptiveEngine {
     variants: [[wgpu::ComputePipeline; 5]; 3],
     /// The walk (`adaptive_walk`, degree ≤ 3 build): lines, quadratics, cubics, conics.
     walk: wgpu::ComputePipeline,
+    /// `adaptive_walk_eval` (degree ≤ 3 build): the vertices of a walk batch.
+    walk_eval: wgpu::ComputePipeline,
     scan: Scan,
     dummy_read: wgpu::Buffer,
     dummy_write: wgpu::Buffer,
@@ -215,6 +217,13 @@ impl AdaptiveEngine {
                 shaders::source_with_points(Kernel::AdaptiveWalk, shaders::CUBIC_POINTS),
                 &[&group0, &group1],
             );
+            let walk_eval = util::compute_pipeline(
+                &counters,
+                device,
+                Kernel::AdaptiveWalkEval,
+                shaders::source_with_points(Kernel::AdaptiveWalkEval, shaders::CUBIC_POINTS),
+                &[&group0, &group1],
+            );
             let scan = Scan::new(&counters, device);
             let (dummy_read, dummy_write) = util::unused_buffers(&counters, device);
             let (max_binding, max_per_dim) = binding_limits(device, options.max_binding_bytes);
@@ -223,6 +232,7 @@ impl AdaptiveEngine {
                 group1,
                 variants,
                 walk,
+                walk_eval,
                 scan,
                 dummy_read,
                 dummy_write,
@@ -540,6 +550,14 @@ impl AdaptiveEngine {
                 pass.set_bind_group(0, &b.group0, &[]);
                 pass.set_bind_group(1, last, &[]);
                 pass.dispatch_workgroups(px, py, 1);
+            }
+            if walk {
+                let mut pass = util::compute_pass(encoder, "adaptive_walk_eval");
+                pass.set_pipeline(&self.walk_eval);
+                pass.set_bind_group(0, &b.group0, &[]);
+                pass.set_bind_group(1, &b.eval, &[]);
+                pass.dispatch_workgroups(px, py, 1);
+                continue;
             }
             encoder.copy_buffer_to_buffer(s.dispatch.get(), 0, s.dispatch_copy.get(), 0, 16);
             let mut pass = util::compute_pass(encoder, "adaptive_eval");

@@ -77,6 +77,8 @@ pub enum Kernel {
     /// `shaders/adaptive_walk.wgsl`: chords of lines, quadratics, cubics and conics placed with
     /// closed-form bounds, in one pass.
     AdaptiveWalk,
+    /// `shaders/adaptive_walk_eval.wgsl`: vertices of a walk batch, one invocation per piece.
+    AdaptiveWalkEval,
     /// `shaders/scan_block.wgsl`: exclusive scan within blocks.
     ScanBlock,
     /// `shaders/scan_add.wgsl`: adds scanned block totals.
@@ -98,7 +100,7 @@ impl Kernel {
     }
 
     /// Every kernel.
-    pub const ALL: [Kernel; 13] = [
+    pub const ALL: [Kernel; 14] = [
         Kernel::DeCasteljau,
         Kernel::Horner,
         Kernel::ForwardDifferencing,
@@ -109,6 +111,7 @@ impl Kernel {
         Kernel::AdaptiveRanges,
         Kernel::AdaptiveEval,
         Kernel::AdaptiveWalk,
+        Kernel::AdaptiveWalkEval,
         Kernel::ScanBlock,
         Kernel::ScanAdd,
         Kernel::FanArgs,
@@ -142,6 +145,7 @@ impl Kernel {
             Kernel::AdaptiveRanges => "adaptive_ranges",
             Kernel::AdaptiveEval => "adaptive_eval",
             Kernel::AdaptiveWalk => "adaptive_walk",
+            Kernel::AdaptiveWalkEval => "adaptive_walk_eval",
             Kernel::ScanBlock => "scan_block",
             Kernel::ScanAdd => "scan_add",
             Kernel::FanArgs => "fan_args",

@@ -56,6 +56,7 @@ pub(crate) fn source(kernel: Kernel) -> String {
         Kernel::AdaptiveRanges => include_str!("../../shaders/adaptive_ranges.wgsl"),
         Kernel::AdaptiveEval => include_str!("../../shaders/adaptive_eval.wgsl"),
         Kernel::AdaptiveWalk => include_str!("../../shaders/adaptive_walk.wgsl"),
+        Kernel::AdaptiveWalkEval => include_str!("../../shaders/adaptive_walk_eval.wgsl"),
         // The scan kernels stand alone.
         Kernel::ScanBlock => return include_str!("../../shaders/scan_block.wgsl").to_string(),
         Kernel::ScanAdd => return include_str!("../../shaders/scan_add.wgsl").to_string(),
@@ -67,7 +68,8 @@ pub(crate) fn source(kernel: Kernel) -> String {
         | Kernel::AdaptiveUpdate
         | Kernel::AdaptiveRanges
         | Kernel::AdaptiveEval
-        | Kernel::AdaptiveWalk => {
+        | Kernel::AdaptiveWalk
+        | Kernel::AdaptiveWalkEval => {
             format!("{SHARED}\n{ADAPTIVE_SHARED}\n{body}")
         }
         _ => format!("{SHARED}\n{body}"),

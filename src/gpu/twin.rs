@@ -1093,10 +1093,40 @@ pub fn flatten_walk(
         adaptive_ranges(&mut b, p);
     }
     b.positions = vec![[0.0; 4]; b.dispatch[0] as usize];
-    for v in 0..b.dispatch[0] {
-        adaptive_eval(&mut b, v);
+    for p in 0..n as u32 {
+        adaptive_walk_eval(&mut b, p);
     }
     b
+}
+
+/// Twin of `adaptive_walk_eval` in `shaders/adaptive_walk_eval.wgsl` (positions only).
+pub fn adaptive_walk_eval(b: &mut AdaptiveBuffers, p: u32) {
+    if p >= b.params.piece_count {
+        return;
+    }
+    let i = p as usize;
+    let piece = b.pieces[i];
+    let count = b.counts[i];
+    let chords = count - 1;
+    let first = b.offsets[i];
+    let base = b.chord_offsets[i];
+    let walked = b.status[i] & STATUS_WALK != 0;
+    let origin = Vec4::from_array(piece.origin);
+    for k in 0..count {
+        let uniform_u = if k >= chords {
+            1.0
+        } else {
+            k as f32 / chords.max(1) as f32
+        };
+        let u = if walked {
+            b.tables[(base + k.min(chords)) as usize]
+        } else {
+            uniform_u
+        };
+        let (h, _, _) = b.jet(piece.first_point, piece.degree, u);
+        let x = h.xyz() / h.w;
+        b.positions[(first + k) as usize] = (x * origin.w + origin.xyz()).extend(1.0).to_array();
+    }
 }
 
 /// Twin of `fan_args` in `shaders/fan_args.wgsl`: triangle-fan draw arguments per piece.

@@ -1,0 +1,37 @@
+// Evaluation pass of a walk batch (after adaptive_walk, the scan and adaptive_ranges), one
+// invocation per piece: its vertices in a loop, at the parameters the walk wrote to `tables`
+// (uniform steps for a piece that fell back to them). No search for the piece of each vertex.
+// Evaluated by de Casteljau (the degree ≤ 3 build folds `jet` to straight-line code) and moved
+// back by the piece's origin, as adaptive_eval does.
+// CPU twin: casteljau::gpu::twin::adaptive_walk_eval.
+
+@compute @workgroup_size(64)
+fn adaptive_walk_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let p = vertex_index(gid);
+    if (p >= ap.piece_count) {
+        return;
+    }
+    let piece = pieces[p];
+    let count = counts[p];
+    let chords = count - 1u;
+    let first = offsets[p];
+    let base = chord_offsets[p];
+    let walked = (status[p] & STATUS_WALK) != 0u;
+    let scale = piece.origin.w;
+    let seg = Segment(piece.first_point, piece.degree, first, count, piece.t0, piece.t1, piece.flags, 0u);
+    for (var k = 0u; k < count; k++) {
+        let uniform_u = select(f32(k) / f32(max(chords, 1u)), 1.0, k >= chords);
+        let u = select(uniform_u, tables[base + min(k, chords)], walked);
+        let jt = jet(piece.first_point, piece.degree, u);
+        let v = first + k;
+        write_vertex(v, seg, u, jt.h, jt.h1, jt.h2);
+        positions[v] = vec4<f32>(jt.h.xyz / jt.h.w * scale + piece.origin.xyz, 1.0);
+        if (params.attributes != 0u) {
+            let a = attributes[v];
+            attributes[v] = Attributes(
+                vec4<f32>(a.tangent_t.xyz * scale, a.tangent_t.w),
+                vec4<f32>(a.normal_curvature.xyz, a.normal_curvature.w / scale),
+            );
+        }
+    }
+}
