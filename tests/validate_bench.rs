@@ -207,6 +207,10 @@ fn validate_and_bench_reject_bad_input_with_exit_2() {
         (vec!["bench", "--samples", "0"], "samples"),
         (vec!["bench", "--repeats", "0"], "repeats"),
         (vec!["bench", "--max-degree", "0"], "degree"),
+        (
+            vec!["bench", "--outlines", missing.to_str().unwrap()],
+            "missing.json",
+        ),
     ];
     for (args, needle) in cases {
         let out = casteljau(&args);
@@ -537,4 +541,50 @@ fn validate_soak_runs_chunks_with_consecutive_seeds() {
     );
     let out = casteljau(&["validate", "--soak", "0"]);
     assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn bench_takes_real_outlines() {
+    let svg = tmp("a.svg");
+    std::fs::write(
+        &svg,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="200" height="200">
+  <path d="M10 100 C 40 10, 160 10, 190 100 Q 100 190 10 100 Z" fill="black"/>
+  <circle cx="100" cy="100" r="40" fill="red"/>
+</svg>"#,
+    )
+    .unwrap();
+    let arg = format!("embedded,{}", svg.display());
+    let out = casteljau(&[
+        "bench",
+        "--outlines",
+        &arg,
+        "--repeats",
+        "1",
+        "--no-gpu",
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+    let input = v["input"].as_str().unwrap();
+    assert!(
+        input.contains("embedded font") && input.contains("a.svg"),
+        "{input}"
+    );
+    let rows = v["rows"].as_array().unwrap();
+    let adaptive: Vec<&serde_json::Value> =
+        rows.iter().filter(|r| r["section"] == "adaptive").collect();
+    // Ours on every segment; the peers on the quadratics and cubics they take (a note says so).
+    assert!(adaptive.iter().any(|r| r["name"] == "kurbo::flatten"));
+    for r in &adaptive {
+        let dev = r["worst_deviation_over_tolerance"].as_f64().unwrap();
+        let name = r["name"].as_str().unwrap();
+        if name.starts_with("casteljau") {
+            assert!(dev <= 1.0, "{name}: {dev}");
+            assert!(r["lines_vs_greedy"].as_f64().unwrap() <= 1.10, "{r}");
+        }
+    }
+    let notes = v["notes"].to_string();
+    assert!(notes.contains("segments they take"), "{notes}");
+    std::fs::remove_file(svg).unwrap();
 }

@@ -591,7 +591,8 @@ impl Runner<'_> {
         lines: &[usize],
         (greedy, deviation): (usize, f64),
     ) -> BenchRow {
-        let n = self.segments.len();
+        // One entry of `lines` per segment of the row's input (the peers may take a subset).
+        let n = lines.len();
         let check = DEVIATION_CHECK.min(n);
         let total: u64 = lines.iter().map(|&l| l as u64 + 1).sum();
         let mut r = self.row("adaptive", name, backend, threads, timing, total);
@@ -673,16 +674,33 @@ impl Runner<'_> {
 
     /// `kurbo::flatten` and `lyon_geom` at the same tolerance, where they apply.
     fn peers(&mut self, greedy: usize) -> Result<()> {
-        let (segments, tol) = (self.segments, self.options.tolerance);
-        let supported = segments
+        let (all, tol) = (self.segments, self.options.tolerance);
+        let taken: Vec<Segment> = all
             .iter()
-            .all(|s| peer_supported(s) && s.interval() == (0.0, 1.0));
-        if !supported {
+            .filter(|s| peer_supported(s) && s.interval() == (0.0, 1.0))
+            .cloned()
+            .collect();
+        if taken.is_empty() {
             self.notes.push(
                 "kurbo and lyon_geom rows left out: they flatten 2D polynomial quadratics and cubics on [0, 1] only".into(),
             );
             return Ok(());
         }
+        let (segments, greedy) = if taken.len() == all.len() {
+            (all, greedy)
+        } else {
+            self.notes.push(format!(
+                "kurbo and lyon_geom rows: the {} of {} segments they take (2D polynomial quadratics and cubics on [0, 1]; not lines, conics or higher degrees), so their curves/s and lines are over those",
+                taken.len(),
+                all.len()
+            ));
+            let check = DEVIATION_CHECK.min(taken.len());
+            let greedy = taken[..check]
+                .par_iter()
+                .map(|s| greedy_chords(s, tol))
+                .sum();
+            (&taken[..], greedy)
+        };
         type Peer = fn(&Segment, f64) -> Option<Vec<DVec3>>;
         for (name, f) in [
             ("kurbo::flatten", kurbo_flatten as Peer),

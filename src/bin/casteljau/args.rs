@@ -185,6 +185,11 @@ pub(crate) struct BenchArgs {
     /// Skip the GPU rows (CPU reference and peers only).
     #[arg(long)]
     pub(crate) no_gpu: bool,
+    /// Real outlines instead of segments, comma-separated: fonts (.ttf, .otf: every glyph of
+    /// the font's character map at 64 px per em), SVG files, folders of SVG files (recursively),
+    /// or `embedded` (the font the binary embeds).
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["file", "random"])]
+    pub(crate) outlines: Vec<PathBuf>,
 }
 
 /// Options of `casteljau raster`.

@@ -16,6 +16,7 @@ pub(crate) fn run(args: BenchArgs) -> Result<Outcome, Error> {
         repeats,
         json,
         no_gpu,
+        outlines,
     } = args;
     let mut options = BenchOptions::default();
     options.samples = samples;
@@ -23,18 +24,22 @@ pub(crate) fn run(args: BenchArgs) -> Result<Outcome, Error> {
     options.repeats = repeats;
     options.gpu = !no_gpu;
     options.validate()?;
-    let (segments, source) = input.load(GenDefaults {
-        count: 100_000,
-        // Every row's output is held for its checks: ~4.5 KB per cubic (4.5 GB at 1 M).
-        max_count: (1_000_000, ""),
-        min_degree: None,
-        max_degree: 3,
-        rational: 0.0,
-        three_d: false,
-        offset: 500.0,
-        gamma: 0.0,
-        intervals: false,
-    })?;
+    let (segments, source) = if outlines.is_empty() {
+        input.load(GenDefaults {
+            count: 100_000,
+            // Every row's output is held for its checks: ~4.5 KB per cubic (4.5 GB at 1 M).
+            max_count: (1_000_000, ""),
+            min_degree: None,
+            max_degree: 3,
+            rational: 0.0,
+            three_d: false,
+            offset: 500.0,
+            gamma: 0.0,
+            intervals: false,
+        })?
+    } else {
+        outline_segments(&outlines)?
+    };
     let ctx = if no_gpu {
         None
     } else {
@@ -62,4 +67,98 @@ pub(crate) fn run(args: BenchArgs) -> Result<Outcome, Error> {
         print!("{}", result.table());
     }
     Ok(Outcome::Ok)
+}
+
+/// Pixels per em of the glyphs `--outlines` takes from fonts.
+const GLYPH_SIZE: f64 = 64.0;
+
+/// The segments of `--outlines`, and a description of them.
+fn outline_segments(
+    paths: &[std::path::PathBuf],
+) -> Result<(Vec<casteljau::Segment>, String), Error> {
+    let mut segments = Vec::new();
+    let mut parts = Vec::new();
+    for path in paths {
+        let before = segments.len();
+        let name = path.display().to_string();
+        if name == "embedded" {
+            glyph_segments(crate::demo::FONT, "the embedded font", &mut segments)?;
+            parts.push(format!(
+                "the embedded font's glyphs at {GLYPH_SIZE} px ({} segments)",
+                segments.len() - before
+            ));
+        } else if path.is_dir() {
+            let (files, failed) = svg_folder(path, &mut segments)?;
+            parts.push(format!("{files} SVG files under {name} ({} segments; {failed} files that do not parse left out)", segments.len() - before));
+        } else if name.ends_with(".svg") {
+            let text =
+                String::from_utf8(io::read_input(path)?).map_err(|e| io::io_error(path, e))?;
+            let drawing = casteljau::raster::parse_svg(&text, &name)?;
+            segments.extend(drawing.segments().cloned());
+            parts.push(format!("{name} ({} segments)", segments.len() - before));
+        } else {
+            let data = io::read_input(path)?;
+            glyph_segments(&data, &name, &mut segments)?;
+            parts.push(format!(
+                "{name}'s glyphs at {GLYPH_SIZE} px ({} segments)",
+                segments.len() - before
+            ));
+        }
+    }
+    if segments.is_empty() {
+        return Err(Error::InvalidArgument {
+            name: "outlines",
+            reason: "no segments in the outlines given".into(),
+        });
+    }
+    Ok((segments, parts.join(", ")))
+}
+
+/// Every glyph of a font's character map (one line of text), as segments.
+fn glyph_segments(data: &[u8], name: &str, out: &mut Vec<casteljau::Segment>) -> Result<(), Error> {
+    casteljau::raster::check_font(data, name)?;
+    let face = ttf_parser::Face::parse(data, 0).map_err(|e| Error::InvalidArgument {
+        name: "outlines",
+        reason: format!("{name}: {e}"),
+    })?;
+    let text: String = (0x21u32..0x3_0000)
+        .filter_map(char::from_u32)
+        .filter(|&c| !c.is_whitespace() && face.glyph_index(c).is_some())
+        .collect();
+    let drawing = casteljau::raster::text_drawing(data, name, &text, GLYPH_SIZE)?;
+    out.extend(drawing.segments().cloned());
+    Ok(())
+}
+
+/// The segments of every SVG file under `dir` that parses: (files read, files left out).
+fn svg_folder(dir: &Path, out: &mut Vec<casteljau::Segment>) -> Result<(usize, usize), Error> {
+    let mut stack = vec![dir.to_path_buf()];
+    let mut files = Vec::new();
+    while let Some(d) = stack.pop() {
+        let entries = std::fs::read_dir(&d).map_err(|e| io::io_error(&d, e))?;
+        for entry in entries {
+            let p = entry.map_err(|e| io::io_error(&d, e))?.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|e| e == "svg") {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    let (mut read, mut failed) = (0, 0);
+    for f in &files {
+        let parsed = io::read_input(f)
+            .ok()
+            .and_then(|b| String::from_utf8(b).ok())
+            .map(|t| casteljau::raster::parse_svg(&t, &f.display().to_string()));
+        match parsed {
+            Some(Ok(d)) => {
+                out.extend(d.segments().cloned());
+                read += 1;
+            }
+            _ => failed += 1,
+        }
+    }
+    Ok((read, failed))
 }
