@@ -810,7 +810,7 @@ pub(crate) fn size_class(p: &tolerance::PieceSpec) -> usize {
 
 /// The GPU records and f32 control points of pieces.
 pub(crate) fn pack_pieces(specs: &[tolerance::PieceSpec]) -> (Vec<Piece>, Vec<[f32; 4]>) {
-    let mut points: Vec<[f32; 4]> = Vec::new();
+    let mut points: Vec<[f32; 4]> = Vec::with_capacity(specs.iter().map(|p| p.hom.len()).sum());
     let pieces = specs
         .iter()
         .map(|p| {

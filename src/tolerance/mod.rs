@@ -246,7 +246,10 @@ pub(crate) fn plan_pieces(
     round_f32: bool,
 ) -> Result<PiecePlan> {
     options.validate()?;
-    let mut plan = PiecePlan::default();
+    let mut plan = PiecePlan {
+        pieces: Vec::with_capacity(segments.len()),
+        of_segment: Vec::with_capacity(segments.len()),
+    };
     for (i, seg) in segments.iter().enumerate() {
         let n = seg.degree();
         if n > crate::MAX_DEGREE {

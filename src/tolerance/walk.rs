@@ -110,8 +110,10 @@ impl WalkCurve {
         let n = h.len() - 1;
         let polynomial = h.iter().all(|q| q.w == h[0].w);
         if polynomial && n <= 3 {
-            let x: Vec<DVec3> = h.iter().map(|q| q.truncate() / q.w).collect();
-            let x = |i: usize| x[i.min(n)];
+            let x = |i: usize| {
+                let q = h[i.min(n)];
+                q.truncate() / q.w
+            };
             // Pad lower degrees by repeating the last point: the same polynomial in the basis
             // of degree n, whose higher coefficients vanish.
             let a = match n {

@@ -134,7 +134,8 @@ pub struct BenchRow {
     /// Lines on the first [`DEVIATION_CHECK`] curves ÷ those of the greedy farthest-chord
     /// flattening ([`greedy_chords`], near-optimal) at the same tolerance.
     pub lines_vs_greedy: Option<f64>,
-    /// Warm-frame rows: median CPU seconds of `prepare` + `record` + submit.
+    /// Warm-frame rows: median CPU seconds of `prepare` + `record` + submit; the GPU adaptive
+    /// row: of `AdaptiveEngine::prepare` (piece planning and upload).
     pub cpu_seconds: Option<f64>,
     /// Warm-frame rows: GPU objects the engine created over the timed frames (0 when reused).
     pub gpu_objects_created: Option<u64>,
@@ -628,16 +629,23 @@ impl Runner<'_> {
             let engine = AdaptiveEngine::new(device)?;
             let timer = GpuTimer::new(device, queue);
             let mut frame = AdaptiveFrame::new();
+            let mut prepare = Vec::new();
             let (g, w, ()) = timed(self.options.repeats, || {
+                let start = Instant::now();
                 engine.prepare(device, queue, &mut frame, segments, &flatten)?;
+                prepare.push(start.elapsed().as_secs_f64());
                 Ok((
                     run_gpu(ctx, timer.as_ref(), |e| engine.record(e, &frame))?,
                     (),
                 ))
             })?;
             let tess = engine.read_back(device, queue, &frame)?.tessellation;
-            self.rows
-                .push(ours(self, "casteljau adaptive", "gpu", 1, g, w, &tess));
+            let r = ours(self, "casteljau adaptive", "gpu", 1, g, w, &tess);
+            // The host's part: piece planning in f64 and the upload (`AdaptiveEngine::prepare`).
+            self.rows.push(BenchRow {
+                cpu_seconds: Some(median(prepare)),
+                ..r
+            });
         }
         let repeats = self.options.repeats.min(3);
         self.tick("CPU adaptive, 1 thread");
@@ -795,6 +803,7 @@ impl BenchReport {
                         c * 1e3
                     )
                 }
+                (Some(c), None) => format!("{} ({:.3} ms CPU in prepare)", r.name, c * 1e3),
                 _ => r.name.clone(),
             };
             let _ = writeln!(
