@@ -172,7 +172,7 @@ impl WalkCurve {
             WalkCurve::Poly(a) => {
                 let d1 = (a[3] * (3.0 * u) + a[2] * 2.0) * u + a[1];
                 let d2 = a[3] * (6.0 * u) + a[2] * 2.0;
-                let k = d2.cross(d1).length() / d1.length();
+                let k = cross_len(d2, d1) / d1.length();
                 (8.0 * TARGET * limit / k).sqrt()
             }
             WalkCurve::Conic(_) => f64::INFINITY,
@@ -198,7 +198,7 @@ impl WalkCurve {
                     && e2 > 0.0;
                 if monotone {
                     let inv = 1.0 / e2.sqrt();
-                    cubic_peak(d.cross(e).length() * inv, 0.5 * t.cross(e).length() * inv)
+                    cubic_peak(cross_len(d, e) * inv, 0.5 * cross_len(t, e) * inv)
                 } else {
                     cubic_peak(d.length(), 0.5 * t.length())
                 }
@@ -217,7 +217,7 @@ impl WalkCurve {
                 let monotone = f.dot(e) >= 0.0 && (c2 - c1).dot(e) >= 0.0 && e2 > 0.0;
                 if monotone {
                     let omega = k1.w / (a.h.w * b.h.w).sqrt();
-                    omega / (1.0 + omega) * f.cross(e).length() / e2.sqrt()
+                    omega / (1.0 + omega) * cross_len(f, e) / e2.sqrt()
                 } else {
                     crate::hull::segment_distance_3d(c0, c2, c1)
                 }
@@ -235,6 +235,15 @@ pub(crate) fn cubic_peak(a: f64, b: f64) -> f64 {
         0.0
     };
     (1.0 - r * r) * (a + b * r) * 0.25
+}
+
+/// |a × b|, without a square root in the plane (z = 0).
+fn cross_len(a: DVec3, b: DVec3) -> f64 {
+    if a.z == 0.0 && b.z == 0.0 {
+        (a.x * b.y - a.y * b.x).abs()
+    } else {
+        a.cross(b).length()
+    }
 }
 
 /// x^(1/p), a square root in the common case.
