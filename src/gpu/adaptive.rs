@@ -210,20 +210,12 @@ impl AdaptiveEngine {
                 variant(shaders::SMALL_POINTS),
                 variant(MAX_POINTS),
             ];
-            let walk = util::compute_pipeline(
-                &counters,
-                device,
-                Kernel::AdaptiveWalk,
-                shaders::source_with_points(Kernel::AdaptiveWalk, shaders::CUBIC_POINTS),
-                &[&group0, &group1],
-            );
-            let walk_eval = util::compute_pipeline(
-                &counters,
-                device,
-                Kernel::AdaptiveWalkEval,
-                shaders::source_with_points(Kernel::AdaptiveWalkEval, shaders::CUBIC_POINTS),
-                &[&group0, &group1],
-            );
+            let cubic_build = |k| {
+                let source = shaders::source_with_points(k, shaders::CUBIC_POINTS);
+                util::compute_pipeline(&counters, device, k, source, &[&group0, &group1])
+            };
+            let walk = cubic_build(Kernel::AdaptiveWalk);
+            let walk_eval = cubic_build(Kernel::AdaptiveWalkEval);
             let scan = Scan::new(&counters, device);
             let (dummy_read, dummy_write) = util::unused_buffers(&counters, device);
             let (max_binding, max_per_dim) = binding_limits(device, options.max_binding_bytes);

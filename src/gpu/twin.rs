@@ -1003,6 +1003,41 @@ pub fn adaptive_eval(b: &mut AdaptiveBuffers, v: u32) {
     b.positions[v as usize] = (x * origin.w + origin.xyz()).extend(1.0).to_array();
 }
 
+/// Fresh buffers of one batch, with `tables` of `table_len` floats.
+fn batch_buffers(
+    params: AdaptiveParams,
+    pieces: Vec<Piece>,
+    points: Vec<[f32; 4]>,
+    chord_offsets: Vec<u32>,
+    table_len: usize,
+) -> AdaptiveBuffers {
+    let n = pieces.len();
+    AdaptiveBuffers {
+        params,
+        pieces,
+        points,
+        counts: vec![0; n],
+        offsets: vec![0; n],
+        tables: vec![0.0; table_len],
+        status: vec![0; n],
+        draws: vec![DrawArgs::default(); n + 1],
+        bounds: vec![0; n],
+        chord_offsets,
+        dispatch: [0; 4],
+        positions: Vec::new(),
+    }
+}
+
+/// After the counts: the scan, the ranges and room for the positions.
+fn scan_and_ranges(b: &mut AdaptiveBuffers) {
+    b.offsets = b.counts.clone();
+    scan(&mut b.offsets);
+    for p in 0..b.pieces.len() as u32 {
+        adaptive_ranges(b, p);
+    }
+    b.positions = vec![[0.0; 4]; b.dispatch[0] as usize];
+}
+
 /// Run the adaptive twins over pieces already packed as for the GPU: count, verification rounds,
 /// scan, ranges, eval — the same sequence the engine records.
 pub fn flatten(
@@ -1018,20 +1053,8 @@ pub fn flatten(
         acc = acc.saturating_add(p.uniform_chords);
     }
     params.verify_total = acc;
-    let mut b = AdaptiveBuffers {
-        params,
-        pieces,
-        points,
-        counts: vec![0; n],
-        offsets: vec![0; n],
-        tables: vec![0.0; n * TABLE_STRIDE as usize],
-        status: vec![0; n],
-        draws: vec![DrawArgs::default(); n + 1],
-        bounds: vec![0; n],
-        chord_offsets,
-        dispatch: [0; 4],
-        positions: Vec::new(),
-    };
+    let table_len = n * TABLE_STRIDE as usize;
+    let mut b = batch_buffers(params, pieces, points, chord_offsets, table_len);
     for p in 0..n as u32 {
         adaptive_count(&mut b, p);
     }
@@ -1044,12 +1067,7 @@ pub fn flatten(
             adaptive_update(&mut b, p);
         }
     }
-    b.offsets = b.counts.clone();
-    scan(&mut b.offsets);
-    for p in 0..n as u32 {
-        adaptive_ranges(&mut b, p);
-    }
-    b.positions = vec![[0.0; 4]; b.dispatch[0] as usize];
+    scan_and_ranges(&mut b);
     for v in 0..b.dispatch[0] {
         adaptive_eval(&mut b, v);
     }
@@ -1070,29 +1088,11 @@ pub fn flatten_walk(
         chord_offsets.push(acc);
         acc += (p.uniform_chords + 1).min(params.cap);
     }
-    let mut b = AdaptiveBuffers {
-        params,
-        pieces,
-        points,
-        counts: vec![0; n],
-        offsets: vec![0; n],
-        tables: vec![0.0; acc.max(1) as usize],
-        status: vec![0; n],
-        draws: vec![DrawArgs::default(); n + 1],
-        bounds: vec![0; n],
-        chord_offsets,
-        dispatch: [0; 4],
-        positions: Vec::new(),
-    };
+    let mut b = batch_buffers(params, pieces, points, chord_offsets, acc.max(1) as usize);
     for p in 0..n as u32 {
         adaptive_walk(&mut b, p);
     }
-    b.offsets = b.counts.clone();
-    scan(&mut b.offsets);
-    for p in 0..n as u32 {
-        adaptive_ranges(&mut b, p);
-    }
-    b.positions = vec![[0.0; 4]; b.dispatch[0] as usize];
+    scan_and_ranges(&mut b);
     for p in 0..n as u32 {
         adaptive_walk_eval(&mut b, p);
     }
