@@ -434,10 +434,16 @@ fn bad_inputs_name_the_problem_and_write_nothing() {
         "unknown extension .png",
     );
     assert!(!tmp("x.png").exists());
+    // Temporary files of this test's outputs (`.NAME.*.tmp`); other tests write theirs into the
+    // same folder at the same time.
     let leftovers: Vec<_> = std::fs::read_dir(out.parent().unwrap())
         .unwrap()
         .filter_map(|e| e.ok())
-        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .filter(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            name.ends_with(".tmp")
+                && (name.starts_with(".kept.json.") || name.starts_with(".x.png."))
+        })
         .collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
 }
