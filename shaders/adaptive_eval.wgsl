@@ -27,14 +27,7 @@ fn adaptive_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     let p = find_piece(v);
     let piece = pieces[p];
     let k = v - offsets[p];
-    let chords = counts[p] - 1u;
-    var u: f32;
-    if ((status[p] & STATUS_WALK) != 0u) {
-        // A walk batch: `tables` holds each vertex's parameter.
-        u = tables[chord_offsets[p] + min(k, chords)];
-    } else {
-        u = placement(p, chords, k);
-    }
+    let u = placement(p, counts[p] - 1u, k);
     let jt = jet(piece.first_point, piece.degree, u);
     // write_vertex (shared.wgsl) writes the point in the piece's units: scale it and move it back
     // (the scale is a power of two, so the product is exact); tangents scale alike, curvature

@@ -653,11 +653,17 @@ fn read_pieces(
             }
             let chords = n as u32 - 1;
             let us = if status[local] & STATUS_WALK != 0 {
-                let first = c.walk_offsets[local] as usize;
-                tables[first..first + n]
-                    .iter()
-                    .map(|&u| f64::from(u))
-                    .collect()
+                let slots = c.walk_offsets.get(local).and_then(|&first| {
+                    let first = first as usize;
+                    tables.get(first..first + n)
+                });
+                let slots = slots.ok_or_else(|| {
+                    Error::Gpu(format!(
+                        "piece {} reported more vertices than its parameter slots",
+                        c.pieces.start + local
+                    ))
+                })?;
+                slots.iter().map(|&u| f64::from(u)).collect()
             } else {
                 let uniform = status[local] & STATUS_UNIFORM != 0;
                 let mut table = [0.0f64; K + 1];

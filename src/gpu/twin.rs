@@ -991,12 +991,7 @@ pub fn adaptive_eval(b: &mut AdaptiveBuffers, v: u32) {
     let p = lo;
     let piece = b.pieces[p as usize];
     let k = v - b.offsets[p as usize];
-    let chords = b.counts[p as usize] - 1;
-    let u = if b.status[p as usize] & STATUS_WALK != 0 {
-        b.tables[(b.chord_offsets[p as usize] + k.min(chords)) as usize]
-    } else {
-        b.placement(p, chords, k)
-    };
+    let u = b.placement(p, b.counts[p as usize] - 1, k);
     let (h, _, _) = b.jet(piece.first_point, piece.degree, u);
     let x = h.xyz() / h.w;
     let origin = Vec4::from_array(piece.origin);
@@ -1028,6 +1023,21 @@ fn batch_buffers(
     }
 }
 
+/// Each piece's first slot (exclusive prefix sum of `slots`) and the total, as the engine
+/// uploads `chord_offsets`.
+fn exclusive_prefix(pieces: &[Piece], slots: impl Fn(&Piece) -> u32) -> (Vec<u32>, u32) {
+    let mut acc = 0u32;
+    let offsets = pieces
+        .iter()
+        .map(|p| {
+            let first = acc;
+            acc = acc.saturating_add(slots(p));
+            first
+        })
+        .collect();
+    (offsets, acc)
+}
+
 /// After the counts: the scan, the ranges and room for the positions.
 fn scan_and_ranges(b: &mut AdaptiveBuffers) {
     b.offsets = b.counts.clone();
@@ -1046,12 +1056,7 @@ pub fn flatten(
     points: Vec<[f32; 4]>,
 ) -> AdaptiveBuffers {
     let n = pieces.len();
-    let mut chord_offsets = Vec::with_capacity(n);
-    let mut acc = 0u32;
-    for p in &pieces {
-        chord_offsets.push(acc);
-        acc = acc.saturating_add(p.uniform_chords);
-    }
+    let (chord_offsets, acc) = exclusive_prefix(&pieces, |p| p.uniform_chords);
     params.verify_total = acc;
     let table_len = n * TABLE_STRIDE as usize;
     let mut b = batch_buffers(params, pieces, points, chord_offsets, table_len);
@@ -1082,12 +1087,8 @@ pub fn flatten_walk(
     points: Vec<[f32; 4]>,
 ) -> AdaptiveBuffers {
     let n = pieces.len();
-    let mut chord_offsets = Vec::with_capacity(n);
-    let mut acc = 0u32;
-    for p in &pieces {
-        chord_offsets.push(acc);
-        acc += (p.uniform_chords + 1).min(params.cap);
-    }
+    let (chord_offsets, acc) =
+        exclusive_prefix(&pieces, |p| (p.uniform_chords + 1).min(params.cap));
     let mut b = batch_buffers(params, pieces, points, chord_offsets, acc.max(1) as usize);
     for p in 0..n as u32 {
         adaptive_walk(&mut b, p);
