@@ -56,6 +56,7 @@ pub use cpu::segment::{Method, Segment};
 pub use cpu::{arc, arclen, bernstein, continuity, distance, explicit, hull};
 pub use error::{Error, Result};
 pub use eval::{evaluate_cpu, AttributeSet, Request, Sampling, SegmentSamples, Tessellation};
+pub mod stroke;
 pub mod tolerance;
 
 #[cfg(feature = "gpu")]

@@ -112,6 +112,13 @@ fn thin_shapes_match_resvg() {
 }
 
 #[test]
+fn strokes_match_resvg() {
+    // Joins, caps, miter limits, dashes, a non-uniform scale, paint-order, stroke-opacity and
+    // zero-length subpaths, on both backends.
+    check_svg("strokes", &corpus("strokes.svg"));
+}
+
+#[test]
 fn demo_svg_matches_resvg() {
     check_svg("demo", include_str!("../assets/demo.svg"));
 }
@@ -274,10 +281,6 @@ fn svg_errors_name_the_file_and_reason() {
             "viewBox",
         ),
         (
-            r#"<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><path d="M 0 0 L 1"/></svg>"#,
-            "line 1",
-        ),
-        (
             r#"<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><g transform="rotate(x)"/></svg>"#,
             "transform",
         ),
@@ -293,8 +296,27 @@ fn svg_errors_name_the_file_and_reason() {
         "warn.svg",
     )
     .unwrap();
+    // The rect's fill and its stroke; one warning, for the text.
+    assert_eq!(d.paths.len(), 2);
+    assert!(d.paths[1].stroke.is_some());
+    assert_eq!(d.warnings.len(), 1, "{:?}", d.warnings);
+    // Bad path data draws up to the error (as SVG says), with a warning naming the line.
+    let d = parse_svg(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><path d="M 0 0 L 5 0 L 5 5 L 1"/></svg>"#,
+        "bad-d.svg",
+    )
+    .unwrap();
     assert_eq!(d.paths.len(), 1);
-    assert_eq!(d.warnings.len(), 2, "{:?}", d.warnings);
+    assert_eq!(
+        d.paths[0].contours[0].len(),
+        3,
+        "two lines and the closing one"
+    );
+    assert!(
+        d.warnings.len() == 1 && d.warnings[0].contains("bad-d.svg:1: <path>"),
+        "{:?}",
+        d.warnings
+    );
     assert!(text_drawing(b"not a font", "bad.ttf", "a", 10.0)
         .unwrap_err()
         .to_string()

@@ -20,6 +20,8 @@ struct Edge {
 /// pixels (see [`fit`](super::fit)).
 pub fn raster_cpu(drawing: &Drawing, options: &RasterOptions) -> Result<image::RgbaImage> {
     options.validate()?;
+    let expanded = drawing.with_strokes_expanded(&flatten_options(options))?;
+    let drawing = &*expanded;
     let (w, h) = (options.width as usize, options.height as usize);
     let bg = background(options);
     let mut px = vec![bg; w * h];

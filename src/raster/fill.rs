@@ -460,6 +460,9 @@ impl PathRenderer {
         options: &RasterOptions,
     ) -> Result<image::RgbaImage> {
         options.validate()?;
+        // Strokes become non-zero fills of their outlines (the f64 expansion).
+        let expanded = drawing.with_strokes_expanded(&flatten_options(options))?;
+        let drawing = &*expanded;
         let (device, queue) = (&ctx.device, &ctx.queue);
         let (msaa, ss) = self.sampling(options)?;
         let (staging, row) = util::scoped(device, || {

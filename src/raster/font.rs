@@ -112,7 +112,7 @@ pub fn text_drawing(data: &[u8], path: &str, text: &str, size: f64) -> Result<Dr
                 "{path}: the glyph for {ch:?} has no outline (empty, or unreadable in this font)"
             ));
         }
-        contours.extend(pen.finish()?);
+        contours.extend(pen.finish()?.0);
         x += f64::from(face.glyph_hor_advance(id).unwrap_or(0)) * scale;
         prev = Some(id);
     }
@@ -133,6 +133,7 @@ pub fn text_drawing(data: &[u8], path: &str, text: &str, size: f64) -> Result<Dr
             color: [0.0, 0.0, 0.0, 1.0],
             rule: FillRule::NonZero,
             source: format!("{path}: {:?}", text.chars().take(40).collect::<String>()),
+            stroke: None,
         });
     }
     Ok(drawing)

@@ -19,7 +19,10 @@ use crate::cpu::curve::Curve;
 use crate::cpu::curve::{BezierCurve, RationalBezier};
 use crate::cpu::segment::Segment;
 use crate::error::{Error, Result};
+use crate::stroke::{stroke_cpu, StrokeStyle, Subpath};
+use crate::tolerance::FlattenOptions;
 use glam::{DAffine2, DVec2};
+use std::borrow::Cow;
 
 /// How a path's inside is decided.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -30,10 +33,11 @@ pub enum FillRule {
     EvenOdd,
 }
 
-/// One filled path: closed contours of segments, a colour and a rule.
+/// One filled path: closed contours of segments, a colour and a rule; or, with `stroke` set, the
+/// stroke of a centreline.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FillPath {
-    /// Closed contours (each ends where it starts), in drawing coordinates.
+    /// Closed contours (each ends where it starts), in drawing coordinates. Empty for a stroke.
     pub contours: Vec<Vec<Segment>>,
     /// Straight (not premultiplied) RGBA in [0, 1], opacity included.
     pub color: [f64; 4],
@@ -41,6 +45,60 @@ pub struct FillPath {
     pub rule: FillRule,
     /// Where it came from, for messages: `file:line: <element>` or `font: text`.
     pub source: String,
+    /// When set, this item paints the stroke of its centreline (filled with the non-zero rule,
+    /// whatever `rule` says) instead of `contours`.
+    pub stroke: Option<Stroke>,
+}
+
+/// A stroke to paint: the centreline in its own user space, the pen, and the map from that space
+/// to the drawing (SVG strokes in user space, then transforms, so a non-uniform scale makes the
+/// stroke's width vary along the path).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stroke {
+    /// The subpaths, in user space.
+    pub subpaths: Vec<Subpath>,
+    /// The pen, in user space.
+    pub style: StrokeStyle,
+    /// User space → drawing coordinates.
+    pub transform: DAffine2,
+}
+
+impl Stroke {
+    /// The stroke's outline in drawing coordinates, within `tolerance` there: the expansion runs in
+    /// user space to `tolerance`/σ, σ the transform's largest singular value (the most it
+    /// stretches a distance), so that mapped errors stay within `tolerance`. Each ring becomes a
+    /// closed contour of lines.
+    pub fn outline(&self, options: &FlattenOptions) -> Result<Vec<Vec<Segment>>> {
+        let m = self.transform.matrix2;
+        let (a, b, c, d) = (m.x_axis.x, m.x_axis.y, m.y_axis.x, m.y_axis.y);
+        // σ_max² is the largest eigenvalue of MᵀM.
+        let (p, q, r) = (a * a + b * b, a * c + b * d, c * c + d * d);
+        let sigma = (0.5 * (p + r) + (0.25 * (p - r) * (p - r) + q * q).sqrt()).sqrt();
+        if !(sigma.is_finite() && sigma > 0.0) {
+            return Ok(Vec::new());
+        }
+        let mut user = *options;
+        user.tolerance = options.tolerance / sigma;
+        let outline = stroke_cpu(&self.subpaths, &self.style, &user)?;
+        let mut contours = Vec::with_capacity(outline.rings.len());
+        for ring in &outline.rings {
+            let pts: Vec<DVec2> = ring
+                .iter()
+                .map(|&p| self.transform.transform_point2(p))
+                .collect();
+            let mut contour = Vec::with_capacity(pts.len());
+            for (i, &a) in pts.iter().enumerate() {
+                let b = pts[(i + 1) % pts.len()];
+                if a != b {
+                    contour.push(Segment::Polynomial(BezierCurve::new_2d(&[a, b])?));
+                }
+            }
+            if contour.len() >= 2 {
+                contours.push(contour);
+            }
+        }
+        Ok(contours)
+    }
 }
 
 /// Filled paths in painter's order on a `width` × `height` canvas.
@@ -86,9 +144,47 @@ impl Drawing {
                 color: p.color,
                 rule: p.rule,
                 source: p.source.clone(),
+                stroke: p.stroke.as_ref().map(|s| Stroke {
+                    transform: m * s.transform,
+                    ..s.clone()
+                }),
             });
         }
         Ok(out)
+    }
+
+    /// The drawing with every stroke replaced by its outline as a non-zero fill (borrowed when it
+    /// has none), to `options`' tolerance in drawing units. Errors name the element.
+    pub fn with_strokes_expanded(&self, options: &FlattenOptions) -> Result<Cow<'_, Drawing>> {
+        if self.paths.iter().all(|p| p.stroke.is_none()) {
+            return Ok(Cow::Borrowed(self));
+        }
+        let mut out = Drawing {
+            width: self.width,
+            height: self.height,
+            paths: Vec::with_capacity(self.paths.len()),
+            warnings: self.warnings.clone(),
+        };
+        for p in &self.paths {
+            match &p.stroke {
+                None => out.paths.push(p.clone()),
+                Some(s) => {
+                    let contours = s
+                        .outline(options)
+                        .map_err(|e| path_error(p, options.tolerance, "f64", e))?;
+                    if !contours.is_empty() {
+                        out.paths.push(FillPath {
+                            contours,
+                            color: p.color,
+                            rule: FillRule::NonZero,
+                            source: p.source.clone(),
+                            stroke: None,
+                        });
+                    }
+                }
+            }
+        }
+        Ok(Cow::Owned(out))
     }
 }
 
@@ -104,13 +200,17 @@ pub(super) fn map_segment(s: &Segment, m: DAffine2) -> Result<Segment> {
     })
 }
 
-/// Builds closed contours from pen moves, in drawing coordinates after `m`.
+/// Builds closed contours from pen moves, in drawing coordinates after `m`, and the same moves as
+/// subpaths in local coordinates for strokes (open or closed, zero-length ones kept).
 pub(super) struct Pen {
     m: DAffine2,
     contours: Vec<Vec<Segment>>,
     current: Vec<Segment>,
     start: DVec2,
     pub(super) at: DVec2,
+    subpaths: Vec<Subpath>,
+    /// The subpath being drawn, once a command after its move has drawn something.
+    local: Option<Subpath>,
 }
 
 impl Pen {
@@ -121,51 +221,64 @@ impl Pen {
             current: Vec::new(),
             start: DVec2::ZERO,
             at: DVec2::ZERO,
+            subpaths: Vec::new(),
+            local: None,
         }
     }
-    pub(super) fn push(&mut self, s: Result<Segment>) -> Result<()> {
-        self.current.push(s?);
+    /// Add a segment given by its local control points (and weights for a rational one).
+    fn push(&mut self, points: &[DVec2], weights: Option<&[f64]>) -> Result<()> {
+        let mapped: Vec<DVec2> = points.iter().map(|&p| self.m.transform_point2(p)).collect();
+        let make = |pts: &[DVec2]| match weights {
+            None => BezierCurve::new_2d(pts).map(Segment::Polynomial),
+            Some(w) => RationalBezier::new_2d(pts, w).map(Segment::Rational),
+        };
+        let local = make(points)?;
+        if points.iter().any(|&p| p != points[0]) {
+            self.current.push(make(&mapped)?);
+        }
+        let start = self.start;
+        self.local
+            .get_or_insert_with(|| Subpath {
+                start,
+                segments: Vec::new(),
+                closed: false,
+            })
+            .segments
+            .push(local);
         Ok(())
     }
-    pub(super) fn map(&self, p: DVec2) -> DVec2 {
-        self.m.transform_point2(p)
+    /// End the stroke subpath being drawn.
+    fn end_subpath(&mut self, closed: bool) {
+        if let Some(mut sub) = self.local.take() {
+            sub.closed = closed;
+            self.subpaths.push(sub);
+        }
     }
     pub(super) fn move_to(&mut self, p: DVec2) -> Result<()> {
-        self.close()?;
+        self.close_fill()?;
+        self.end_subpath(false);
         self.start = p;
         self.at = p;
         Ok(())
     }
     pub(super) fn line_to(&mut self, p: DVec2) -> Result<()> {
-        if p != self.at {
-            let s = BezierCurve::new_2d(&[self.map(self.at), self.map(p)]).map(Segment::Polynomial);
-            self.push(s)?;
-        }
+        self.push(&[self.at, p], None)?;
         self.at = p;
         Ok(())
     }
     pub(super) fn quad_to(&mut self, c: DVec2, p: DVec2) -> Result<()> {
-        let s = BezierCurve::new_2d(&[self.map(self.at), self.map(c), self.map(p)])
-            .map(Segment::Polynomial);
-        self.push(s)?;
+        self.push(&[self.at, c, p], None)?;
         self.at = p;
         Ok(())
     }
     pub(super) fn cubic_to(&mut self, c1: DVec2, c2: DVec2, p: DVec2) -> Result<()> {
-        let s = BezierCurve::new_2d(&[self.map(self.at), self.map(c1), self.map(c2), self.map(p)])
-            .map(Segment::Polynomial);
-        self.push(s)?;
+        self.push(&[self.at, c1, c2, p], None)?;
         self.at = p;
         Ok(())
     }
     /// A rational quadratic given in local coordinates.
     pub(super) fn conic_to(&mut self, c: DVec2, p: DVec2, w: f64) -> Result<()> {
-        let s = RationalBezier::new_2d(
-            &[self.map(self.at), self.map(c), self.map(p)],
-            &[1.0, w, 1.0],
-        )
-        .map(Segment::Rational);
-        self.push(s)?;
+        self.push(&[self.at, c, p], Some(&[1.0, w, 1.0]))?;
         self.at = p;
         Ok(())
     }
@@ -241,19 +354,40 @@ impl Pen {
         }
         Ok(())
     }
-    /// Close the open contour (a line back to its start when needed).
-    pub(super) fn close(&mut self) -> Result<()> {
+    /// Close the fill contour (a line back to its start when needed).
+    fn close_fill(&mut self) -> Result<()> {
         if !self.current.is_empty() {
-            let start = self.start;
-            self.line_to(start)?;
+            let (a, b) = (
+                self.m.transform_point2(self.at),
+                self.m.transform_point2(self.start),
+            );
+            if a != b {
+                self.current
+                    .push(Segment::Polynomial(BezierCurve::new_2d(&[a, b])?));
+            }
             self.contours.push(std::mem::take(&mut self.current));
         }
+        Ok(())
+    }
+    /// SVG `Z`: close the contour and the stroke subpath (a zero-length one if nothing was
+    /// drawn since the move), and go back to its start.
+    pub(super) fn close(&mut self) -> Result<()> {
+        self.close_fill()?;
+        let start = self.start;
+        self.local.get_or_insert_with(|| Subpath {
+            start,
+            segments: Vec::new(),
+            closed: true,
+        });
+        self.end_subpath(true);
         self.at = self.start;
         Ok(())
     }
-    pub(super) fn finish(mut self) -> Result<Vec<Vec<Segment>>> {
-        self.close()?;
-        Ok(self.contours)
+    /// The fill contours (drawing coordinates) and the stroke subpaths (local coordinates).
+    pub(super) fn finish(mut self) -> Result<(Vec<Vec<Segment>>, Vec<Subpath>)> {
+        self.close_fill()?;
+        self.end_subpath(false);
+        Ok((self.contours, self.subpaths))
     }
 }
 

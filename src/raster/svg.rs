@@ -1,8 +1,9 @@
 //! The SVG front end: `roxmltree` for the tree, `svgtypes` for path data, transforms, colours,
 //! lengths and view boxes (see [`super::outline`] for what is supported).
 
-use super::outline::{clip, svg_error, Drawing, FillPath, FillRule, Pen};
+use super::outline::{clip, svg_error, Drawing, FillPath, FillRule, Pen, Stroke};
 use crate::error::{Error, Result};
+use crate::stroke::{Cap, Join, StrokeStyle};
 use glam::{DAffine2, DVec2};
 
 /// Inherited style while walking the tree.
@@ -14,6 +15,17 @@ struct Style {
     rule: FillRule,
     color: [f64; 3],
     transform: DAffine2,
+    stroke: Option<[f64; 3]>,
+    stroke_opacity: f64,
+    pen: StrokeStyle,
+    /// `paint-order` puts the stroke below the fill.
+    stroke_first: bool,
+    /// `vector-effect="non-scaling-stroke"`: the width is in the viewport's units.
+    non_scaling: bool,
+    /// `font-size`, for `em` and `ex` lengths.
+    font_size: f64,
+    /// The viewport's size in user units, for percentages.
+    viewport: DVec2,
 }
 
 /// The value of a presentation property: `style` first, then the attribute.
@@ -30,10 +42,61 @@ fn property<'a>(node: roxmltree::Node<'a, 'a>, name: &str) -> Option<&'a str> {
     node.attribute(name).map(str::trim)
 }
 
-fn number(node: roxmltree::Node, name: &str, default: f64) -> f64 {
+/// Which viewport side a percentage refers to.
+#[derive(Clone, Copy)]
+enum Axis {
+    X,
+    Y,
+    /// √((w² + h²)/2), for lengths that are neither (widths of strokes, radii of circles).
+    Diagonal,
+}
+
+/// A length in user units: absolute units at 96 per inch, `em`/`ex` from the font size,
+/// percentages of the viewport (SVG 1.1 §7.10).
+fn user_length(l: svgtypes::Length, style: &Style, axis: Axis) -> f64 {
+    use svgtypes::LengthUnit as U;
+    let n = l.number;
+    match l.unit {
+        U::None | U::Px => n,
+        U::Em => n * style.font_size,
+        U::Ex => n * style.font_size / 2.0,
+        U::In => n * 96.0,
+        U::Cm => n * 96.0 / 2.54,
+        U::Mm => n * 96.0 / 25.4,
+        U::Pt => n * 4.0 / 3.0,
+        U::Pc => n * 16.0,
+        U::Percent => {
+            let v = style.viewport;
+            let base = match axis {
+                Axis::X => v.x,
+                Axis::Y => v.y,
+                Axis::Diagonal => ((v.x * v.x + v.y * v.y) / 2.0).sqrt(),
+            };
+            n / 100.0 * base
+        }
+    }
+}
+
+/// An attribute length in user units, or `None` when absent or invalid.
+fn length(node: roxmltree::Node, name: &str, style: &Style, axis: Axis) -> Option<f64> {
     node.attribute(name)
         .and_then(|v| v.parse::<svgtypes::Length>().ok())
-        .map_or(default, |l| l.number)
+        .map(|l| user_length(l, style, axis))
+        .filter(|v| v.is_finite())
+}
+
+fn number(node: roxmltree::Node, name: &str, style: &Style, axis: Axis) -> f64 {
+    length(node, name, style, axis).unwrap_or(0.0)
+}
+
+/// An opacity: a number or a percentage, clamped to [0, 1].
+fn opacity(v: &str) -> Option<f64> {
+    let v = v.trim();
+    let a = match v.strip_suffix('%') {
+        Some(p) => p.trim().parse::<f64>().ok()? / 100.0,
+        None => v.parse::<svgtypes::Number>().ok()?.0,
+    };
+    a.is_finite().then(|| a.clamp(0.0, 1.0))
 }
 
 fn color_of(c: svgtypes::Color) -> ([f64; 3], f64) {
@@ -120,6 +183,14 @@ pub fn parse_svg(text: &str, path: &str) -> Result<Drawing> {
         rule: FillRule::NonZero,
         color: [0.0; 3],
         transform: m,
+        stroke: None,
+        stroke_opacity: 1.0,
+        pen: StrokeStyle::width(1.0),
+        stroke_first: false,
+        non_scaling: false,
+        // usvg's default, so that documents without a font size match resvg.
+        font_size: 12.0,
+        viewport: view_box.map_or(DVec2::new(width, height), |v| DVec2::new(v.w, v.h)),
     };
     walk(
         root,
@@ -225,69 +296,50 @@ fn walk(
     if let Some(c) = property(node, "color").and_then(|v| v.parse::<svgtypes::Color>().ok()) {
         style.color = color_of(c).0;
     }
+    if let Some(v) = property(node, "font-size") {
+        style.font_size = match v.parse::<svgtypes::Length>() {
+            Ok(l) if l.unit == svgtypes::LengthUnit::Percent => parent.font_size * l.number / 100.0,
+            Ok(l) => user_length(l, parent, Axis::Diagonal),
+            Err(_) => match v {
+                "xx-small" => 12.0 / 1.2f64.powi(3),
+                "x-small" => 12.0 / 1.2f64.powi(2),
+                "small" | "smaller" => parent.font_size / 1.2,
+                "large" | "larger" => parent.font_size * 1.2,
+                "x-large" => 12.0 * 1.2f64.powi(2),
+                "xx-large" => 12.0 * 1.2f64.powi(3),
+                _ => 12.0,
+            },
+        };
+    }
     if let Some(v) = property(node, "fill") {
-        match svgtypes::Paint::from_str(v) {
-            Ok(svgtypes::Paint::None) => style.fill = None,
-            Ok(svgtypes::Paint::Color(c)) => {
-                let (rgb, a) = color_of(c);
-                style.fill = Some(rgb);
-                style.fill_opacity = parent.fill_opacity * a;
-            }
-            Ok(svgtypes::Paint::CurrentColor) => style.fill = Some(style.color),
-            Ok(svgtypes::Paint::Inherit) => {}
-            Ok(svgtypes::Paint::FuncIRI(iri, fallback)) => {
-                out.warnings.push(format!(
-                    "{}: fill url(#{iri}) (gradients and patterns) is not supported; {}",
-                    at(),
-                    if fallback.is_some() {
-                        "using the fallback colour"
-                    } else {
-                        "filled black"
-                    }
-                ));
-                style.fill = match fallback {
-                    Some(svgtypes::PaintFallback::Color(c)) => Some(color_of(c).0),
-                    Some(svgtypes::PaintFallback::None) => None,
-                    _ => Some([0.0; 3]),
-                };
-            }
-            Ok(_) => out.warnings.push(format!(
-                "{}: fill {} is not supported; inherited",
-                at(),
-                clip(v)
-            )),
-            Err(e) => {
-                return Err(svg_error(
-                    path,
-                    format!("line {line}: fill {}: {e}", clip(v)),
-                ));
-            }
+        let (paint, alpha) = paint(v, "fill", &style, style.fill, &at, line, path, out)?;
+        style.fill = paint;
+        if let Some(a) = alpha {
+            style.fill_opacity = parent.fill_opacity * a;
         }
     }
+    if let Some(v) = property(node, "stroke") {
+        let (paint, alpha) = paint(v, "stroke", &style, style.stroke, &at, line, path, out)?;
+        style.stroke = paint;
+        if let Some(a) = alpha {
+            style.stroke_opacity = parent.stroke_opacity * a;
+        }
+    }
+    stroke_properties(node, &mut style, &at, line, path, out)?;
     if let Some(v) = property(node, "fill-opacity") {
-        let a: f64 = v
-            .parse::<svgtypes::Number>()
-            .map(|n| n.0)
-            .map_err(|e| svg_error(path, format!("line {line}: fill-opacity: {e}")))?;
-        style.fill_opacity = a.clamp(0.0, 1.0);
+        let a = opacity(v)
+            .ok_or_else(|| svg_error(path, format!("line {line}: fill-opacity: {}", clip(v))))?;
+        style.fill_opacity = a;
     }
     if let Some(v) = property(node, "opacity") {
-        let a: f64 = v
-            .parse::<svgtypes::Number>()
-            .map(|n| n.0)
-            .map_err(|e| svg_error(path, format!("line {line}: opacity: {e}")))?;
-        style.opacity = parent.opacity * a.clamp(0.0, 1.0);
+        let a = opacity(v)
+            .ok_or_else(|| svg_error(path, format!("line {line}: opacity: {}", clip(v))))?;
+        style.opacity = parent.opacity * a;
     }
     match property(node, "fill-rule") {
         Some("evenodd") => style.rule = FillRule::EvenOdd,
         Some("nonzero") => style.rule = FillRule::NonZero,
         _ => {}
-    }
-    if property(node, "stroke").is_some_and(|s| s != "none") {
-        out.warnings.push(format!(
-            "{}: strokes are not supported; only the fill is drawn",
-            at()
-        ));
     }
     let mut pen = Pen::new(style.transform);
     let wrap = |e: Error| svg_error(path, format!("line {line}: <{name}>: {e}"));
@@ -296,16 +348,28 @@ fn walk(
         "g" | "a" | "svg" => {}
         "path" => {
             let d = node.attribute("d").unwrap_or("");
-            path_data(&mut pen, d).map_err(wrap)?;
+            if let Err(e) = path_data(&mut pen, d) {
+                // SVG renders a path up to its first error.
+                out.warnings
+                    .push(format!("{}: {e}; drawn up to the error", at()));
+            }
         }
         "rect" => {
-            let (x, y) = (number(node, "x", 0.0), number(node, "y", 0.0));
-            let (w, h) = (number(node, "width", 0.0), number(node, "height", 0.0));
-            let (rx, ry) = match (node.attribute("rx"), node.attribute("ry")) {
+            let (x, y) = (
+                number(node, "x", &style, Axis::X),
+                number(node, "y", &style, Axis::Y),
+            );
+            let (w, h) = (
+                number(node, "width", &style, Axis::X),
+                number(node, "height", &style, Axis::Y),
+            );
+            // SVG 2: a missing or negative radius takes the other one ("auto").
+            let rx = length(node, "rx", &style, Axis::X).filter(|r| *r >= 0.0);
+            let ry = length(node, "ry", &style, Axis::Y).filter(|r| *r >= 0.0);
+            let (rx, ry) = match (rx, ry) {
                 (None, None) => (0.0, 0.0),
-                (Some(_), None) => (number(node, "rx", 0.0), number(node, "rx", 0.0)),
-                (None, Some(_)) => (number(node, "ry", 0.0), number(node, "ry", 0.0)),
-                _ => (number(node, "rx", 0.0), number(node, "ry", 0.0)),
+                (Some(r), None) | (None, Some(r)) => (r, r),
+                (Some(a), Some(b)) => (a, b),
             };
             if w > 0.0 && h > 0.0 {
                 rect(
@@ -321,15 +385,36 @@ fn walk(
             }
         }
         "circle" | "ellipse" => {
-            let c = DVec2::new(number(node, "cx", 0.0), number(node, "cy", 0.0));
+            let c = DVec2::new(
+                number(node, "cx", &style, Axis::X),
+                number(node, "cy", &style, Axis::Y),
+            );
             let r = if name == "circle" {
-                DVec2::splat(number(node, "r", 0.0))
+                DVec2::splat(number(node, "r", &style, Axis::Diagonal))
             } else {
-                DVec2::new(number(node, "rx", 0.0), number(node, "ry", 0.0))
+                let rx = length(node, "rx", &style, Axis::X).filter(|r| *r >= 0.0);
+                let ry = length(node, "ry", &style, Axis::Y).filter(|r| *r >= 0.0);
+                match (rx, ry) {
+                    (None, None) => DVec2::ZERO,
+                    (Some(r), None) | (None, Some(r)) => DVec2::splat(r),
+                    (Some(a), Some(b)) => DVec2::new(a, b),
+                }
             };
             if r.x > 0.0 && r.y > 0.0 {
                 ellipse(&mut pen, c, r).map_err(wrap)?;
             }
+        }
+        "line" => {
+            let a = DVec2::new(
+                number(node, "x1", &style, Axis::X),
+                number(node, "y1", &style, Axis::Y),
+            );
+            let b = DVec2::new(
+                number(node, "x2", &style, Axis::X),
+                number(node, "y2", &style, Axis::Y),
+            );
+            pen.move_to(a).map_err(wrap)?;
+            pen.line_to(b).map_err(wrap)?;
         }
         "polygon" | "polyline" => {
             let pts: Vec<DVec2> =
@@ -341,31 +426,230 @@ fn walk(
                 for p in rest {
                     pen.line_to(*p).map_err(wrap)?;
                 }
+                if name == "polygon" {
+                    pen.close().map_err(wrap)?;
+                }
             }
         }
-        "line" | "title" | "desc" | "metadata" | "defs" | "style" => {}
+        "title" | "desc" | "metadata" | "defs" | "style" => {}
         other => {
             out.warnings
                 .push(format!("{}: <{other}> is not supported; skipped", at()));
             return Ok(());
         }
     }
-    let contours = pen.finish().map_err(wrap)?;
-    if let (false, Some(rgb)) = (contours.is_empty(), style.fill) {
-        let alpha = style.fill_opacity * style.opacity;
-        if alpha > 0.0 {
-            out.paths.push(FillPath {
-                contours,
-                color: [rgb[0], rgb[1], rgb[2], alpha],
-                rule: style.rule,
+    let (contours, subpaths) = pen.finish().map_err(wrap)?;
+    let fill = match (contours.is_empty(), style.fill) {
+        (false, Some(rgb)) if style.fill_opacity * style.opacity > 0.0 => Some(FillPath {
+            contours,
+            color: [rgb[0], rgb[1], rgb[2], style.fill_opacity * style.opacity],
+            rule: style.rule,
+            source: at(),
+            stroke: None,
+        }),
+        _ => None,
+    };
+    let stroke = match (subpaths.is_empty(), style.stroke) {
+        (false, Some(rgb))
+            if style.stroke_opacity * style.opacity > 0.0 && style.pen.width > 0.0 =>
+        {
+            let (subpaths, transform) = if style.non_scaling {
+                // Stroked in the viewport's units: the centreline mapped first.
+                let mapped = subpaths
+                    .iter()
+                    .map(|s| {
+                        Ok(crate::stroke::Subpath {
+                            start: style.transform.transform_point2(s.start),
+                            segments: s
+                                .segments
+                                .iter()
+                                .map(|g| super::outline::map_segment(g, style.transform))
+                                .collect::<Result<_>>()?,
+                            closed: s.closed,
+                        })
+                    })
+                    .collect::<Result<Vec<_>>>()
+                    .map_err(wrap)?;
+                (mapped, DAffine2::IDENTITY)
+            } else {
+                (subpaths, style.transform)
+            };
+            Some(FillPath {
+                contours: Vec::new(),
+                color: [rgb[0], rgb[1], rgb[2], style.stroke_opacity * style.opacity],
+                rule: FillRule::NonZero,
                 source: at(),
-            });
+                stroke: Some(Stroke {
+                    subpaths,
+                    style: style.pen.clone(),
+                    transform,
+                }),
+            })
         }
-    }
+        _ => None,
+    };
+    let order = if style.stroke_first {
+        [stroke, fill]
+    } else {
+        [fill, stroke]
+    };
+    out.paths.extend(order.into_iter().flatten());
     if matches!(name, "svg" | "g" | "a") {
         for child in node.children().filter(|c| c.is_element()) {
             walk(child, &style, src, out, (false, depth + 1))?;
         }
+    }
+    Ok(())
+}
+
+/// A `fill` or `stroke` paint: the colour (`None` for `none`) and the opacity it carries, or the
+/// current value where it is not supported (with a warning).
+#[allow(clippy::too_many_arguments)]
+fn paint(
+    v: &str,
+    name: &str,
+    style: &Style,
+    current: Option<[f64; 3]>,
+    at: &dyn Fn() -> String,
+    line: usize,
+    path: &str,
+    out: &mut Drawing,
+) -> Result<(Option<[f64; 3]>, Option<f64>)> {
+    Ok(match svgtypes::Paint::from_str(v) {
+        Ok(svgtypes::Paint::None) => (None, None),
+        Ok(svgtypes::Paint::Color(c)) => {
+            let (rgb, a) = color_of(c);
+            (Some(rgb), Some(a))
+        }
+        Ok(svgtypes::Paint::CurrentColor) => (Some(style.color), None),
+        Ok(svgtypes::Paint::Inherit) => (current, None),
+        Ok(svgtypes::Paint::FuncIRI(iri, fallback)) => {
+            out.warnings.push(format!(
+                "{}: {name} url(#{iri}) (gradients and patterns) is not supported; {}",
+                at(),
+                if fallback.is_some() {
+                    "using the fallback colour"
+                } else if name == "fill" {
+                    "filled black"
+                } else {
+                    "not stroked"
+                }
+            ));
+            let paint = match fallback {
+                Some(svgtypes::PaintFallback::Color(c)) => Some(color_of(c).0),
+                Some(svgtypes::PaintFallback::None) => None,
+                Some(svgtypes::PaintFallback::CurrentColor) => Some(style.color),
+                None if name == "fill" => Some([0.0; 3]),
+                None => None,
+            };
+            (paint, None)
+        }
+        Ok(_) => {
+            out.warnings.push(format!(
+                "{}: {name} {} is not supported; inherited",
+                at(),
+                clip(v)
+            ));
+            (current, None)
+        }
+        Err(e) => {
+            return Err(svg_error(
+                path,
+                format!("line {line}: {name} {}: {e}", clip(v)),
+            ));
+        }
+    })
+}
+
+/// The inherited stroke properties (`stroke-width`, `-linecap`, `-linejoin`, `-miterlimit`,
+/// `-dasharray`, `-dashoffset`, `-opacity`, `paint-order`, `vector-effect`). Invalid values are
+/// ignored with a warning, as SVG says (an invalid dash array draws solid).
+fn stroke_properties(
+    node: roxmltree::Node,
+    style: &mut Style,
+    at: &dyn Fn() -> String,
+    line: usize,
+    path: &str,
+    out: &mut Drawing,
+) -> Result<()> {
+    let mut warn = |what: String| {
+        out.warnings
+            .push(format!("{}: {what} is invalid; ignored", at()));
+    };
+    if let Some(v) = property(node, "stroke-opacity") {
+        let a = opacity(v)
+            .ok_or_else(|| svg_error(path, format!("line {line}: stroke-opacity: {}", clip(v))))?;
+        style.stroke_opacity = a;
+    }
+    if let Some(v) = property(node, "stroke-width") {
+        match v.parse::<svgtypes::Length>() {
+            Ok(l) if l.number.is_finite() => {
+                // A negative width draws nothing (as resvg).
+                style.pen.width = user_length(l, style, Axis::Diagonal).max(0.0);
+            }
+            _ => warn(format!("stroke-width {}", clip(v))),
+        }
+    }
+    match property(node, "stroke-linecap") {
+        Some("butt") => style.pen.cap = Cap::Butt,
+        Some("round") => style.pen.cap = Cap::Round,
+        Some("square") => style.pen.cap = Cap::Square,
+        Some("inherit") | None => {}
+        Some(v) => warn(format!("stroke-linecap {}", clip(v))),
+    }
+    match property(node, "stroke-linejoin") {
+        Some("miter" | "miter-clip" | "arcs") => style.pen.join = Join::Miter,
+        Some("round") => style.pen.join = Join::Round,
+        Some("bevel") => style.pen.join = Join::Bevel,
+        Some("inherit") | None => {}
+        Some(v) => warn(format!("stroke-linejoin {}", clip(v))),
+    }
+    if let Some(v) = property(node, "stroke-miterlimit") {
+        match v.parse::<svgtypes::Number>() {
+            Ok(n) if n.0 >= 1.0 && n.0.is_finite() => style.pen.miter_limit = n.0,
+            _ => warn(format!("stroke-miterlimit {}", clip(v))),
+        }
+    }
+    if let Some(v) = property(node, "stroke-dasharray") {
+        if v == "none" {
+            style.pen.dash.clear();
+        } else if v != "inherit" {
+            let parsed: std::result::Result<Vec<f64>, _> = v
+                .split(|c: char| c == ',' || c.is_whitespace())
+                .filter(|t| !t.is_empty())
+                .map(|t| {
+                    t.parse::<svgtypes::Length>()
+                        .map(|l| user_length(l, style, Axis::Diagonal))
+                })
+                .collect();
+            match parsed {
+                Ok(d) if d.iter().all(|x| x.is_finite() && *x >= 0.0) => style.pen.dash = d,
+                _ => {
+                    warn(format!("stroke-dasharray {}", clip(v)));
+                    style.pen.dash.clear();
+                }
+            }
+        }
+    }
+    if let Some(v) = property(node, "stroke-dashoffset") {
+        match v.parse::<svgtypes::Length>() {
+            Ok(l) if l.number.is_finite() => {
+                style.pen.dash_offset = user_length(l, style, Axis::Diagonal)
+            }
+            _ => warn(format!("stroke-dashoffset {}", clip(v))),
+        }
+    }
+    if let Some(v) = property(node, "paint-order") {
+        let tokens: Vec<&str> = v.split_whitespace().collect();
+        let pos = |t: &str| tokens.iter().position(|&x| x == t);
+        style.stroke_first = match (pos("stroke"), pos("fill")) {
+            (Some(s), Some(f)) => s < f,
+            (Some(_), None) => true,
+            _ => false,
+        };
+    }
+    if let Some(v) = node.attribute("vector-effect") {
+        style.non_scaling = v.trim() == "non-scaling-stroke";
     }
     Ok(())
 }

@@ -1,0 +1,977 @@
+//! Stroke expansion to a guaranteed tolerance: the outline of a path drawn with a pen of width
+//! `w`, with joins, caps and dashes as SVG specifies them, as closed polygons to fill with the
+//! non-zero rule.
+//!
+//! ```
+//! use casteljau::stroke::{stroke_cpu, Cap, Join, StrokeStyle, Subpath};
+//! use casteljau::tolerance::FlattenOptions;
+//! use casteljau::{BezierCurve, Segment};
+//! use glam::DVec2;
+//!
+//! let arc = BezierCurve::new_2d(&[
+//!     DVec2::new(0.0, 0.0),
+//!     DVec2::new(50.0, 80.0),
+//!     DVec2::new(100.0, 0.0),
+//! ])?;
+//! let path = Subpath::open(vec![Segment::Polynomial(arc)]);
+//! let style = StrokeStyle::width(10.0).join(Join::Round).cap(Cap::Round);
+//! let outline = stroke_cpu(&[path], &style, &FlattenOptions::tolerance(0.1))?;
+//! // The middle of the centreline is inside, a point 6 units off the start is outside.
+//! assert_ne!(outline.winding(DVec2::new(50.0, 40.0)), 0);
+//! assert_eq!(outline.winding(DVec2::new(-6.0, 0.0)), 0);
+//! # Ok::<(), casteljau::Error>(())
+//! ```
+//!
+//! # The construction
+//!
+//! Let r = w/2 and τ the tolerance. Each subpath's centreline C is flattened adaptively
+//! ([`flatten_cpu`]) to a polyline P within δ = τ/2 of it (both ways: each chord's
+//! points are within δ of the curve and each curve point within δ of its chord). The outline is
+//! the chain sum of simple, positively oriented pieces:
+//! - one rectangle per chord, {p : 0 ≤ (p − a)·u ≤ |b − a|, |(p − a)·n| ≤ r};
+//! - at each vertex where the direction turns by θ, a *join piece* on the outer side: the circular
+//!   wedge of angle θ (inside a segment, where the exact stroke is the sweep of the curve's
+//!   normals) or the join of the path's style (`miter`, `round`, `bevel`) between two segments.
+//!   At a segment's ends the direction turns through the segment's exact end tangent (the first
+//!   or last control point distinct from the end point), so joins, caps and dash ends use exact
+//!   tangents, not chord directions;
+//! - caps at the ends of open subpaths and dashes (`butt`: none, `square`: a rectangle r long,
+//!   `round`: a half disk); a zero-length subpath or dash gets a whole disk (round) or a square
+//!   (square), axis-aligned for a subpath and along the path for a dash.
+//!
+//! The rectangles' shared edges cancel in the sum, so the outline of an open subpath is one ring
+//! (right side forward, end cap, left side backward, start cap) and a closed one two rings. On a
+//! join's inner side the ring passes through the vertex itself, so that the winding number of
+//! the sum at a point is the number of pieces that contain it: **the non-zero fill of the rings
+//! is exactly the union of the pieces**, at cusps, 180° turns and where r exceeds the radius
+//! of curvature (no evolute spikes or holes to repair). Where the two chords are long enough
+//! (r·tan(θ/2) and r·sin θ at most both lengths, θ < 90°), the inner point is instead the
+//! intersection X of the two offset lines: the quadrilateral (v, v + r·n₁, X, v + r·n₂) that this
+//! removes once lies in both rectangles, and a point in k rectangles loses it at most k − 1 times
+//! (consecutive pairs), so the union is unchanged.
+//!
+//! Arcs (round joins, round caps, the wedges) are inscribed polygons with sagitta
+//! r(1 − cos(φ/2)) ≤ 0.499τ per edge of angle φ, or one circumscribed point at distance
+//! r/cos(θ/2) when r(1/cos(θ/2) − 1) ≤ 0.499τ. Turns with r·|sin θ| ≤ τ/1000 (a chord against
+//! the exact tangent it nearly equals) get no join: the sliver left out is at most τ/1000 wide.
+//!
+//! # The guarantee
+//!
+//! With round joins and round caps the exact stroke is the Minkowski sum C ⊕ B(r) (every point
+//! within r of the centreline). The pieces of P contain P ⊕ B(r − τ/2) (inscribed arcs) and are
+//! contained in P ⊕ B(r + τ/2) (circumscribed points), and the Hausdorff distance between P and C
+//! is at most δ = τ/2, so
+//!
+//! C ⊕ B(r − τ) ⊆ outline ⊆ C ⊕ B(r + τ):
+//!
+//! every point of the outline's boundary is within r ± τ of the centreline. `tests/stroke.rs`
+//! checks both inclusions on dense grids against the exact f64 distance to the curves. For miter
+//! and bevel joins and butt and square caps, the same pieces are placed along exact tangents;
+//! those are compared with tiny-skia's strokes.
+
+use crate::cpu::curve::{Curve, Dim};
+use crate::cpu::segment::Segment;
+use crate::error::{Error, Result};
+use crate::tolerance::{flatten_cpu, FlattenOptions};
+use glam::DVec2;
+
+/// SVG's default `stroke-miterlimit`.
+pub const DEFAULT_MITER_LIMIT: f64 = 4.0;
+
+/// Most outline points one call produces (a dash pattern of 10⁻⁹ on a long path would otherwise
+/// allocate without bound); more is an error.
+pub const MAX_STROKE_POINTS: usize = 1 << 24;
+
+/// How two segments meet (SVG `stroke-linejoin`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Join {
+    /// Extend the outer edges to their intersection, or bevel where the miter ratio
+    /// 1/sin(φ/2) (φ the angle between the segments) exceeds the miter limit.
+    #[default]
+    Miter,
+    /// A circular arc of radius w/2 around the joint.
+    Round,
+    /// A straight line across the outer corners.
+    Bevel,
+}
+
+/// How open ends look (SVG `stroke-linecap`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Cap {
+    /// Cut square at the end point.
+    #[default]
+    Butt,
+    /// A half disk of radius w/2.
+    Round,
+    /// A half square extending w/2 past the end.
+    Square,
+}
+
+/// A pen: width, joins, caps, dashes.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub struct StrokeStyle {
+    /// Width w (> 0, finite), in the curves' units.
+    pub width: f64,
+    /// Join between segments.
+    pub join: Join,
+    /// Miter limit (≥ 1): the largest miter length ÷ width before a miter becomes a bevel.
+    pub miter_limit: f64,
+    /// Cap of open subpaths and dashes.
+    pub cap: Cap,
+    /// Dash lengths, alternately drawn and skipped (each ≥ 0; an odd count is repeated once, as
+    /// SVG says). Empty, or all zero, draws solid.
+    pub dash: Vec<f64>,
+    /// Distance into the dash pattern at each subpath's start (any sign).
+    pub dash_offset: f64,
+}
+
+impl Default for StrokeStyle {
+    fn default() -> Self {
+        StrokeStyle {
+            width: 1.0,
+            join: Join::Miter,
+            miter_limit: DEFAULT_MITER_LIMIT,
+            cap: Cap::Butt,
+            dash: Vec::new(),
+            dash_offset: 0.0,
+        }
+    }
+}
+
+impl StrokeStyle {
+    /// A solid pen of `width` with miter joins and butt caps (SVG's defaults).
+    pub fn width(width: f64) -> Self {
+        StrokeStyle {
+            width,
+            ..Default::default()
+        }
+    }
+    /// Set the join.
+    pub fn join(mut self, join: Join) -> Self {
+        self.join = join;
+        self
+    }
+    /// Set the miter limit.
+    pub fn miter_limit(mut self, limit: f64) -> Self {
+        self.miter_limit = limit;
+        self
+    }
+    /// Set the cap.
+    pub fn cap(mut self, cap: Cap) -> Self {
+        self.cap = cap;
+        self
+    }
+    /// Set the dash pattern and its offset.
+    pub fn dash(mut self, dash: &[f64], offset: f64) -> Self {
+        self.dash = dash.to_vec();
+        self.dash_offset = offset;
+        self
+    }
+    /// Check the style; errors name the field.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name, reason: String| Err(Error::InvalidArgument { name, reason });
+        if !(self.width.is_finite() && self.width > 0.0) {
+            return bad(
+                "stroke-width",
+                format!("need a finite width > 0, got {}", self.width),
+            );
+        }
+        if !(self.miter_limit.is_finite() && self.miter_limit >= 1.0) {
+            return bad(
+                "miter-limit",
+                format!("need a finite limit ≥ 1, got {}", self.miter_limit),
+            );
+        }
+        if let Some((i, d)) = self
+            .dash
+            .iter()
+            .enumerate()
+            .find(|(_, d)| !(d.is_finite() && **d >= 0.0))
+        {
+            return bad("dash", format!("entry {i} is {d}: need finite lengths ≥ 0"));
+        }
+        if !self.dash_offset.is_finite() {
+            return bad(
+                "dash-offset",
+                format!("need a finite offset, got {}", self.dash_offset),
+            );
+        }
+        Ok(())
+    }
+    /// The dash pattern with an even count, or `None` for a solid stroke.
+    fn pattern(&self) -> Option<Vec<f64>> {
+        let sum: f64 = self.dash.iter().sum();
+        if self.dash.is_empty() || sum <= 0.0 {
+            return None;
+        }
+        let mut p = self.dash.clone();
+        if p.len() % 2 == 1 {
+            p.extend_from_slice(&self.dash);
+        }
+        Some(p)
+    }
+}
+
+/// One subpath of a centreline: 2D segments, each starting where the previous one ends, from
+/// `start`. With no segments (or only zero-length ones) it is a zero-length subpath, drawn as a
+/// dot by round and square caps.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Subpath {
+    /// Where it starts (used when there are no segments).
+    pub start: DVec2,
+    /// The segments, in order.
+    pub segments: Vec<Segment>,
+    /// Closed (SVG `Z`): a line back to the start where needed, and a join there instead of caps.
+    pub closed: bool,
+}
+
+impl Subpath {
+    /// An open subpath of `segments` (which must not be empty; use the fields for a dot).
+    pub fn open(segments: Vec<Segment>) -> Self {
+        let start = segments
+            .first()
+            .map_or(DVec2::ZERO, |s| s.eval(0.0).truncate());
+        Subpath {
+            start,
+            segments,
+            closed: false,
+        }
+    }
+    /// A closed subpath of `segments`.
+    pub fn closed(segments: Vec<Segment>) -> Self {
+        Subpath {
+            closed: true,
+            ..Subpath::open(segments)
+        }
+    }
+}
+
+/// A stroke's outline: closed rings (the last point joins the first) to fill with the non-zero
+/// rule. Their winding number at a point counts the pieces of the construction that contain it
+/// (see the [module docs](self)), so it is never negative.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StrokeOutline {
+    /// The rings.
+    pub rings: Vec<Vec<DVec2>>,
+    /// Indices of the input segments (counted across subpaths) whose centreline hit the vertex
+    /// cap (only with [`CapPolicy::Warn`](crate::tolerance::CapPolicy::Warn); there the
+    /// tolerance may be exceeded).
+    pub capped: Vec<usize>,
+}
+
+impl StrokeOutline {
+    /// Number of edges (each ring is closed, so one per point).
+    pub fn line_count(&self) -> usize {
+        self.rings.iter().map(Vec::len).sum()
+    }
+
+    /// Winding number of the rings at `p`.
+    pub fn winding(&self, p: DVec2) -> i32 {
+        let mut w = 0;
+        for ring in &self.rings {
+            for (i, &a) in ring.iter().enumerate() {
+                let b = ring[(i + 1) % ring.len()];
+                if a.y <= p.y {
+                    if b.y > p.y && (b - a).perp_dot(p - a) > 0.0 {
+                        w += 1;
+                    }
+                } else if b.y <= p.y && (b - a).perp_dot(p - a) < 0.0 {
+                    w -= 1;
+                }
+            }
+        }
+        w
+    }
+}
+
+/// Expand the stroke of `subpaths` with `style`, to `options.tolerance` (split evenly between the
+/// centreline's flattening and the arcs; see the module docs for the guarantee). The cap and its
+/// policy apply to the centreline as in [`flatten_cpu`]. Errors name the segment (counted across
+/// subpaths) or the style's field; 3D segments are refused.
+pub fn stroke_cpu(
+    subpaths: &[Subpath],
+    style: &StrokeStyle,
+    options: &FlattenOptions,
+) -> Result<StrokeOutline> {
+    options.validate()?;
+    style.validate()?;
+    let half = options.tolerance * 0.5;
+    let arc_tolerance = options.tolerance * 0.499;
+    let flatten = FlattenOptions::tolerance(half)
+        .cap(options.cap)
+        .on_cap(options.on_cap);
+    let mut b = Builder {
+        r: style.width * 0.5,
+        arc_step: arc_step(style.width * 0.5, arc_tolerance),
+        arc_tolerance,
+        sliver: options.tolerance * 1e-3,
+        style,
+        out: StrokeOutline::default(),
+        points: 0,
+    };
+    let pattern = style.pattern();
+    let mut first_index = 0;
+    for sub in subpaths {
+        let count = sub.segments.len();
+        b.subpath(sub, first_index, &flatten, pattern.as_deref())?;
+        first_index += count;
+    }
+    Ok(b.out)
+}
+
+/// A polyline vertex: its point and where it lies on the centreline (segment, parameter).
+#[derive(Clone, Copy, Debug)]
+struct Vertex {
+    p: DVec2,
+    seg: usize,
+    t: f64,
+}
+
+/// Whether a turn is inside a segment (a wedge of the normals' sweep) or between segments (the
+/// style's join).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Turn {
+    Smooth,
+    Styled,
+}
+
+/// A straight step of the centreline from `q` along unit `u` for `len` (0 for an exact tangent
+/// at a segment's end), entered by `turn`.
+#[derive(Clone, Copy, Debug)]
+struct Entry {
+    q: DVec2,
+    u: DVec2,
+    len: f64,
+    turn: Turn,
+}
+
+impl Entry {
+    fn end(&self) -> DVec2 {
+        self.q + self.u * self.len
+    }
+    fn reversed(&self, turn: Turn) -> Entry {
+        Entry {
+            q: self.end(),
+            u: -self.u,
+            len: self.len,
+            turn,
+        }
+    }
+}
+
+/// Left normal.
+fn normal(u: DVec2) -> DVec2 {
+    DVec2::new(-u.y, u.x)
+}
+
+/// Rotate unit `v` by `angle` radians.
+fn rotate(v: DVec2, angle: f64) -> DVec2 {
+    let (s, c) = angle.sin_cos();
+    DVec2::new(v.x * c - v.y * s, v.x * s + v.y * c)
+}
+
+/// Largest angle per inscribed edge with sagitta r(1 − cos(φ/2)) ≤ `tolerance`.
+fn arc_step(r: f64, tolerance: f64) -> f64 {
+    if tolerance >= r {
+        std::f64::consts::PI
+    } else {
+        (2.0 * (1.0 - tolerance / r).acos()).max(1e-9)
+    }
+}
+
+/// Exact unit tangents at a segment's start and end (direction to the first, from the last
+/// control point distinct from the end point), or `None` when all its control points coincide.
+fn end_tangents(seg: &Segment) -> Option<(DVec2, DVec2)> {
+    let cps: Vec<DVec2> = seg.control_points().iter().map(|p| p.truncate()).collect();
+    let (p0, pn) = (cps[0], cps[cps.len() - 1]);
+    let start = cps.iter().find(|&&p| p != p0).map(|&p| p - p0)?;
+    let end = cps.iter().rev().find(|&&p| p != pn).map(|&p| pn - p)?;
+    let (s, e) = (start.normalize_or_zero(), end.normalize_or_zero());
+    (s != DVec2::ZERO && e != DVec2::ZERO).then_some((s, e))
+}
+
+struct Builder<'a> {
+    r: f64,
+    arc_step: f64,
+    arc_tolerance: f64,
+    sliver: f64,
+    style: &'a StrokeStyle,
+    out: StrokeOutline,
+    points: usize,
+}
+
+impl Builder<'_> {
+    fn subpath(
+        &mut self,
+        sub: &Subpath,
+        first_index: usize,
+        flatten: &FlattenOptions,
+        pattern: Option<&[f64]>,
+    ) -> Result<()> {
+        // Drop zero-length segments; close with a line where needed.
+        let mut segs: Vec<Segment> = Vec::with_capacity(sub.segments.len() + 1);
+        let mut tangents = Vec::with_capacity(sub.segments.len() + 1);
+        for (i, s) in sub.segments.iter().enumerate() {
+            if s.dim() != Dim::Two {
+                return Err(Error::InvalidArgument {
+                    name: "segment",
+                    reason: "strokes need 2D segments".into(),
+                }
+                .in_segment(first_index + i));
+            }
+            if let Some(t) = end_tangents(s) {
+                segs.push(s.clone());
+                tangents.push(t);
+            }
+        }
+        let start = segs.first().map_or(sub.start, |s| s.eval(0.0).truncate());
+        if sub.closed {
+            if let Some(last) = segs.last() {
+                let end = last.eval(1.0).truncate();
+                if end != start {
+                    let line = crate::BezierCurve::new_2d(&[end, start])?;
+                    segs.push(Segment::Polynomial(line));
+                    tangents.push(((start - end).normalize(), (start - end).normalize()));
+                }
+            }
+        }
+        if segs.is_empty() {
+            // A zero-length subpath: SVG caps it along the x axis.
+            self.dot(start, DVec2::X);
+            return self.check();
+        }
+        // Indices of the kept segments in the input, for errors and caps.
+        let kept: Vec<usize> = sub
+            .segments
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| end_tangents(s).is_some())
+            .map(|(i, _)| first_index + i)
+            .collect();
+        let input_index = |j: usize| kept.get(j).copied().unwrap_or(first_index);
+        let flat = flatten_cpu(&segs, flatten).map_err(|e| match e {
+            Error::Segment { index, source } => Error::Segment {
+                index: input_index(index),
+                source,
+            },
+            other => other,
+        })?;
+        self.out
+            .capped
+            .extend(flat.capped.iter().map(|&j| input_index(j)));
+        let mut run = Vec::new();
+        for (j, s) in flat.tessellation.segments.iter().enumerate() {
+            for (p, &t) in s.points.iter().zip(&s.t) {
+                run.push(Vertex {
+                    p: p.truncate(),
+                    seg: j,
+                    t,
+                });
+            }
+        }
+        let ctx = Centreline {
+            segs: &segs,
+            tangents: &tangents,
+        };
+        match pattern {
+            None if sub.closed => self.closed_run(&ctx, &run),
+            None => self.open_run(&ctx, &run),
+            Some(pattern) => self.dashes(&ctx, &run, sub.closed, pattern)?,
+        }
+        self.check()
+    }
+
+    fn check(&self) -> Result<()> {
+        if self.points > MAX_STROKE_POINTS {
+            return Err(Error::InvalidArgument {
+                name: "stroke",
+                reason: format!(
+                    "the outline needs more than {MAX_STROKE_POINTS} points (a dash pattern too fine for the path's length, or a tolerance too small for the width)"
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    fn push_ring(&mut self, ring: Vec<DVec2>) {
+        if ring.len() >= 3 {
+            self.points += ring.len();
+            self.out.rings.push(ring);
+        }
+    }
+
+    /// A zero-length subpath or dash at `p`, caps along `u`.
+    fn dot(&mut self, p: DVec2, u: DVec2) {
+        let r = self.r;
+        let n = normal(u);
+        match self.style.cap {
+            Cap::Butt => {}
+            Cap::Square => self.push_ring(vec![
+                p + (u - n) * r,
+                p + (u + n) * r,
+                p + (n - u) * r,
+                p - (u + n) * r,
+            ]),
+            Cap::Round => {
+                let k = (std::f64::consts::TAU / self.arc_step).ceil().max(4.0) as usize;
+                let ring = (0..k)
+                    .map(|i| p + rotate(u, std::f64::consts::TAU * i as f64 / k as f64) * r)
+                    .collect();
+                self.push_ring(ring);
+            }
+        }
+    }
+
+    fn open_run(&mut self, c: &Centreline, run: &[Vertex]) {
+        let entries = c.entries(run);
+        if !entries.iter().any(|e| e.len > 0.0) {
+            let u = entries.first().map_or(DVec2::X, |e| e.u);
+            self.dot(run[0].p, u);
+            return;
+        }
+        let reversed = reverse(&entries);
+        let mut ring = Vec::new();
+        self.side(&mut ring, &entries, false);
+        let last = entries[entries.len() - 1];
+        self.cap(&mut ring, last.end(), last.u);
+        self.side(&mut ring, &reversed, false);
+        self.cap(&mut ring, entries[0].q, -entries[0].u);
+        self.push_ring(ring);
+    }
+
+    fn closed_run(&mut self, c: &Centreline, run: &[Vertex]) {
+        let mut entries = c.entries(run);
+        if !entries.iter().any(|e| e.len > 0.0) {
+            let u = entries.first().map_or(DVec2::X, |e| e.u);
+            self.dot(run[0].p, u);
+            return;
+        }
+        entries[0].turn = Turn::Styled;
+        let mut reversed = reverse(&entries);
+        reversed[0].turn = Turn::Styled;
+        for e in [&entries, &reversed] {
+            let mut ring = Vec::new();
+            self.side(&mut ring, e, true);
+            self.push_ring(ring);
+        }
+    }
+
+    /// The right-hand offset of `entries` (with the joins), appended to `ring`; `closed` adds the
+    /// join from the last entry back to the first.
+    fn side(&self, ring: &mut Vec<DVec2>, entries: &[Entry], closed: bool) {
+        let r = self.r;
+        ring.push(entries[0].q - normal(entries[0].u) * r);
+        for (k, e) in entries.iter().enumerate() {
+            let end = e.end();
+            if e.len > 0.0 {
+                ring.push(end - normal(e.u) * r);
+            }
+            let next = if k + 1 < entries.len() {
+                entries[k + 1]
+            } else if closed {
+                entries[0]
+            } else {
+                break;
+            };
+            self.join(ring, end, e, &next);
+        }
+        if closed {
+            // The wrap join ended where the ring starts.
+            if ring.len() > 1 && ring.last() == ring.first() {
+                ring.pop();
+            }
+        }
+    }
+
+    /// The right-hand side of the turn at `v` from `a` into `b` (the last point pushed is
+    /// v − r·n(a)).
+    fn join(&self, ring: &mut Vec<DVec2>, v: DVec2, a: &Entry, b: &Entry) {
+        let (cross, dot) = (a.u.perp_dot(b.u), a.u.dot(b.u));
+        let r = self.r;
+        // A turn this small leaves a sliver at most r·|sin θ| ≤ τ/1000 wide: none.
+        if dot > 0.0 && r * cross.abs() <= self.sliver {
+            return;
+        }
+        let theta = cross.atan2(dot).abs();
+        let (oa, ob) = (-normal(a.u), -normal(b.u));
+        let left_turn = cross > 0.0 || (cross == 0.0 && dot < 0.0);
+        if !left_turn {
+            // Inner side: through the intersection of the offset lines where both rectangles
+            // contain the cut-off quadrilateral, else through the vertex.
+            let half = 0.5 * theta;
+            let shortest = a.len.min(b.len);
+            if theta < std::f64::consts::FRAC_PI_2
+                && r * half.tan() <= shortest
+                && r * theta.sin() <= shortest
+            {
+                ring.pop();
+                ring.push(v + (oa + ob) * (r / (1.0 + oa.dot(ob))));
+            } else {
+                ring.push(v);
+                ring.push(v + ob * r);
+            }
+            return;
+        }
+        let join = match b.turn {
+            Turn::Styled => self.style.join,
+            Turn::Smooth => Join::Round,
+        };
+        let cos_half = (0.5 * theta).cos();
+        match join {
+            Join::Miter if cos_half > 0.0 && 1.0 / cos_half <= self.style.miter_limit => {
+                ring.push(v + (oa + ob) * (r / (1.0 + oa.dot(ob))));
+            }
+            Join::Miter | Join::Bevel => {}
+            Join::Round => {
+                if cos_half > 0.5 && r * (1.0 / cos_half - 1.0) <= self.arc_tolerance {
+                    ring.push(v + (oa + ob) * (r / (1.0 + oa.dot(ob))));
+                } else {
+                    let k = (theta / self.arc_step).ceil().max(1.0) as usize;
+                    for i in 1..k {
+                        ring.push(v + rotate(oa, theta * i as f64 / k as f64) * r);
+                    }
+                }
+            }
+        }
+        ring.push(v + ob * r);
+    }
+
+    /// The cap at end point `v` of direction `u`, from v − r·n(u) (pushed) to v + r·n(u) (pushed
+    /// by the next side).
+    fn cap(&self, ring: &mut Vec<DVec2>, v: DVec2, u: DVec2) {
+        let r = self.r;
+        let n = normal(u);
+        match self.style.cap {
+            Cap::Butt => {}
+            Cap::Square => {
+                ring.push(v + (u - n) * r);
+                ring.push(v + (u + n) * r);
+            }
+            Cap::Round => {
+                let k = (std::f64::consts::PI / self.arc_step).ceil().max(2.0) as usize;
+                for i in 1..k {
+                    ring.push(v + rotate(-n, std::f64::consts::PI * i as f64 / k as f64) * r);
+                }
+            }
+        }
+    }
+
+    /// Cut `run` by the dash pattern and stroke each dash as an open run (a closed subpath's last
+    /// and first dashes join at its start when both reach it).
+    fn dashes(
+        &mut self,
+        c: &Centreline,
+        run: &[Vertex],
+        closed: bool,
+        pattern: &[f64],
+    ) -> Result<()> {
+        let period: f64 = pattern.iter().sum();
+        let mut phase = self.style.dash_offset.rem_euclid(period);
+        let mut i = 0;
+        while phase >= pattern[i] && phase > 0.0 {
+            phase -= pattern[i];
+            i = (i + 1) % pattern.len();
+        }
+        let mut left = pattern[i] - phase;
+        let mut on = i % 2 == 0;
+        let starts_on = on;
+        let mut dashes: Vec<Vec<Vertex>> = Vec::new();
+        let mut cur: Vec<Vertex> = if on { vec![run[0]] } else { Vec::new() };
+        for w in run.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let len = (b.p - a.p).length();
+            let mut pos = 0.0;
+            while len - pos > left {
+                pos += left;
+                let f = pos / len;
+                let v = Vertex {
+                    p: a.p + (b.p - a.p) * f,
+                    seg: a.seg,
+                    t: if a.seg == b.seg {
+                        a.t + (b.t - a.t) * f
+                    } else {
+                        a.t
+                    },
+                };
+                if on {
+                    cur.push(v);
+                    dashes.push(std::mem::take(&mut cur));
+                    if dashes.len() > MAX_STROKE_POINTS / 4 {
+                        self.points = MAX_STROKE_POINTS + 1;
+                        return self.check();
+                    }
+                } else {
+                    cur = vec![v];
+                }
+                on = !on;
+                i = (i + 1) % pattern.len();
+                left = pattern[i];
+            }
+            left -= len - pos;
+            if on {
+                cur.push(b);
+            }
+        }
+        let ends_on = on && !cur.is_empty();
+        if ends_on {
+            dashes.push(cur);
+        }
+        if closed && starts_on && ends_on {
+            if dashes.len() == 1 {
+                // Never off: the whole closed subpath.
+                self.closed_run(c, run);
+                return Ok(());
+            }
+            // The last dash continues into the first through the start's join.
+            let first = dashes.remove(0);
+            let n = c.segs.len();
+            if let Some(last) = dashes.last_mut() {
+                last.extend(first.iter().map(|v| Vertex {
+                    seg: v.seg + n,
+                    ..*v
+                }));
+            }
+        }
+        for d in &dashes {
+            self.open_run(c, d);
+            self.check()?;
+        }
+        Ok(())
+    }
+}
+
+/// The centreline's exact tangents, for the entries of a run.
+struct Centreline<'a> {
+    segs: &'a [Segment],
+    tangents: &'a [(DVec2, DVec2)],
+}
+
+impl Centreline<'_> {
+    /// The unit tangent at a vertex (exact at segment ends; `None` where the derivative
+    /// vanishes inside a segment).
+    fn tangent(&self, v: &Vertex) -> Option<DVec2> {
+        let j = v.seg % self.segs.len();
+        if v.t <= 0.0 {
+            return Some(self.tangents[j].0);
+        }
+        if v.t >= 1.0 {
+            return Some(self.tangents[j].1);
+        }
+        let d = self.segs[j].deriv_at(v.t, 1).truncate().normalize_or_zero();
+        (d != DVec2::ZERO && d.is_finite()).then_some(d)
+    }
+
+    /// The steps of a run: chords, and the exact tangents at its ends and at segment boundaries
+    /// (zero-length entries), with the styled turn between segments.
+    fn entries(&self, run: &[Vertex]) -> Vec<Entry> {
+        let mut out: Vec<Entry> = Vec::with_capacity(run.len() + 4);
+        let mut styled = false;
+        let push = |out: &mut Vec<Entry>, q: DVec2, u: DVec2, len: f64, styled: &mut bool| {
+            let turn = if std::mem::take(styled) {
+                Turn::Styled
+            } else {
+                Turn::Smooth
+            };
+            out.push(Entry { q, u, len, turn });
+        };
+        if let Some(t) = self.tangent(&run[0]) {
+            push(&mut out, run[0].p, t, 0.0, &mut styled);
+        }
+        for w in run.windows(2) {
+            let (a, b) = (&w[0], &w[1]);
+            if a.seg != b.seg {
+                if let Some(t) = self.tangent(a) {
+                    push(&mut out, a.p, t, 0.0, &mut styled);
+                }
+                styled = true;
+            }
+            let d = b.p - a.p;
+            let len = d.length();
+            if len > 0.0 && len.is_finite() {
+                push(&mut out, a.p, d / len, len, &mut styled);
+            }
+            if a.seg != b.seg {
+                if let Some(t) = self.tangent(b) {
+                    push(&mut out, b.p, t, 0.0, &mut styled);
+                }
+            }
+        }
+        if let Some(last) = run.last() {
+            if let Some(t) = self.tangent(last) {
+                push(&mut out, last.p, t, 0.0, &mut styled);
+            }
+        }
+        if out.is_empty() {
+            out.push(Entry {
+                q: run[0].p,
+                u: DVec2::X,
+                len: 0.0,
+                turn: Turn::Smooth,
+            });
+        }
+        out
+    }
+}
+
+/// The entries walked backward (the left side as a right side), each entered by the turn that
+/// left it going forward.
+fn reverse(entries: &[Entry]) -> Vec<Entry> {
+    let m = entries.len();
+    (0..m)
+        .map(|i| {
+            let turn = if i == 0 {
+                Turn::Smooth
+            } else {
+                entries[m - i].turn
+            };
+            entries[m - 1 - i].reversed(turn)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::BezierCurve;
+
+    fn line(a: DVec2, b: DVec2) -> Segment {
+        Segment::Polynomial(BezierCurve::new_2d(&[a, b]).unwrap())
+    }
+
+    fn area(ring: &[DVec2]) -> f64 {
+        (0..ring.len())
+            .map(|i| ring[i].perp_dot(ring[(i + 1) % ring.len()]))
+            .sum::<f64>()
+            * 0.5
+    }
+
+    #[test]
+    fn a_butt_line_is_its_rectangle() {
+        let v = DVec2::new;
+        let s = Subpath::open(vec![line(v(0.0, 0.0), v(10.0, 0.0))]);
+        let o = stroke_cpu(
+            &[s],
+            &StrokeStyle::width(2.0),
+            &FlattenOptions::tolerance(0.01),
+        )
+        .unwrap();
+        assert_eq!(o.rings.len(), 1);
+        let a = area(&o.rings[0]);
+        assert!((a - 20.0).abs() < 1e-9, "area {a}");
+        assert_eq!(o.winding(v(5.0, 0.9)), 1);
+        assert_eq!(o.winding(v(5.0, 1.1)), 0);
+        assert_eq!(o.winding(v(10.1, 0.0)), 0);
+    }
+
+    #[test]
+    fn square_caps_and_miters_have_their_closed_form_areas() {
+        let v = DVec2::new;
+        // An L: two lines of 10 at a right angle, width 2.
+        let s = Subpath::open(vec![
+            line(v(0.0, 0.0), v(10.0, 0.0)),
+            line(v(10.0, 0.0), v(10.0, 10.0)),
+        ]);
+        let tol = FlattenOptions::tolerance(0.01);
+        let miter = stroke_cpu(std::slice::from_ref(&s), &StrokeStyle::width(2.0), &tol).unwrap();
+        // Miter: the outer corner square is filled: 2·(10·2) − 1·1... union area = 2·20 + 1 − 1.
+        let cover = |o: &StrokeOutline, step: f64| {
+            let mut n = 0usize;
+            let mut y = -3.0 + step / 2.0;
+            while y < 13.0 {
+                let mut x = -3.0 + step / 2.0;
+                while x < 13.0 {
+                    if o.winding(v(x, y)) != 0 {
+                        n += 1;
+                    }
+                    x += step;
+                }
+                y += step;
+            }
+            n as f64 * step * step
+        };
+        let a = cover(&miter, 0.05);
+        assert!((a - 40.0).abs() < 0.3, "miter area {a}, want 40");
+        let bevel = stroke_cpu(
+            std::slice::from_ref(&s),
+            &StrokeStyle::width(2.0).join(Join::Bevel),
+            &tol,
+        )
+        .unwrap();
+        let a = cover(&bevel, 0.05);
+        assert!((a - 39.5).abs() < 0.3, "bevel area {a}, want 39.5");
+        let square = stroke_cpu(&[s], &StrokeStyle::width(2.0).cap(Cap::Square), &tol).unwrap();
+        let a = cover(&square, 0.05);
+        assert!((a - 44.0).abs() < 0.3, "square-capped area {a}, want 44");
+    }
+
+    #[test]
+    fn the_winding_is_never_negative_at_a_reversal() {
+        let v = DVec2::new;
+        let s = Subpath::open(vec![
+            line(v(0.0, 0.0), v(10.0, 0.0)),
+            line(v(10.0, 0.0), v(2.0, 0.0)),
+        ]);
+        for join in [Join::Miter, Join::Round, Join::Bevel] {
+            let o = stroke_cpu(
+                std::slice::from_ref(&s),
+                &StrokeStyle::width(3.0).join(join),
+                &FlattenOptions::tolerance(0.05),
+            )
+            .unwrap();
+            for i in 0..200 {
+                for j in 0..40 {
+                    let p = v(-2.0 + i as f64 * 0.08, -2.0 + j as f64 * 0.1);
+                    assert!(o.winding(p) >= 0, "{join:?} at {p}");
+                }
+            }
+            assert_ne!(o.winding(v(9.0, 1.4)), 0);
+        }
+    }
+
+    #[test]
+    fn dashes_cut_at_their_lengths() {
+        let v = DVec2::new;
+        let s = Subpath::open(vec![line(v(0.0, 0.0), v(10.0, 0.0))]);
+        let o = stroke_cpu(
+            &[s],
+            &StrokeStyle::width(1.0).dash(&[2.0, 1.0], 0.5),
+            &FlattenOptions::tolerance(0.01),
+        )
+        .unwrap();
+        // From offset 0.5: on [0, 1.5], off [1.5, 2.5], on [2.5, 4.5], …
+        assert_eq!(o.rings.len(), 4);
+        for (x, inside) in [
+            (1.4, true),
+            (1.6, false),
+            (2.6, true),
+            (4.4, true),
+            (4.6, false),
+        ] {
+            assert_eq!(o.winding(v(x, 0.0)) != 0, inside, "x = {x}");
+        }
+    }
+
+    #[test]
+    fn bad_styles_name_the_field() {
+        let s = Subpath::open(vec![line(DVec2::ZERO, DVec2::X)]);
+        let tol = FlattenOptions::tolerance(0.1);
+        for (style, field) in [
+            (StrokeStyle::width(0.0), "stroke-width"),
+            (StrokeStyle::width(1.0).miter_limit(0.5), "miter-limit"),
+            (StrokeStyle::width(1.0).dash(&[1.0, -1.0], 0.0), "dash"),
+            (
+                StrokeStyle::width(1.0).dash(&[1.0], f64::NAN),
+                "dash-offset",
+            ),
+        ] {
+            let e = stroke_cpu(std::slice::from_ref(&s), &style, &tol)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(field), "{e}");
+        }
+        let too_fine = StrokeStyle::width(1.0).dash(&[1e-9, 1e-9], 0.0);
+        let e = stroke_cpu(&[s], &too_fine, &tol).unwrap_err().to_string();
+        assert!(e.contains("more than"), "{e}");
+    }
+}
