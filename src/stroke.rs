@@ -231,7 +231,7 @@ impl Subpath {
     pub fn open(segments: Vec<Segment>) -> Self {
         let start = segments
             .first()
-            .map_or(DVec2::ZERO, |s| s.eval(0.0).truncate());
+            .map_or(DVec2::ZERO, |s| s.eval(s.interval().0).truncate());
         Subpath {
             start,
             segments,
@@ -425,10 +425,12 @@ impl Builder<'_> {
                 tangents.push(t);
             }
         }
-        let start = segs.first().map_or(sub.start, |s| s.eval(0.0).truncate());
+        let start = segs
+            .first()
+            .map_or(sub.start, |s| s.eval(s.interval().0).truncate());
         if sub.closed {
             if let Some(last) = segs.last() {
-                let end = last.eval(1.0).truncate();
+                let end = last.eval(last.interval().1).truncate();
                 if end != start {
                     let line = crate::BezierCurve::new_2d(&[end, start])?;
                     segs.push(Segment::Polynomial(line));
@@ -752,10 +754,11 @@ impl Centreline<'_> {
     /// vanishes inside a segment).
     fn tangent(&self, v: &Vertex) -> Option<DVec2> {
         let j = v.seg % self.segs.len();
-        if v.t <= 0.0 {
+        let (t0, t1) = self.segs[j].interval();
+        if v.t <= t0 {
             return Some(self.tangents[j].0);
         }
-        if v.t >= 1.0 {
+        if v.t >= t1 {
             return Some(self.tangents[j].1);
         }
         let d = self.segs[j].deriv_at(v.t, 1).truncate().normalize_or_zero();

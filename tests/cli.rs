@@ -1200,3 +1200,153 @@ fn adaptive_output_streams_in_batches_and_fails_whole() {
     let _ = std::fs::remove_file(out);
     let _ = std::fs::remove_file(bin);
 }
+
+#[test]
+fn tessellate_strokes_to_outline_polygons() {
+    // A closed square (four joined lines) and a separate open quadratic.
+    let input = write(
+        "stroke.json",
+        r#"{"segments": [
+  {"points": [[0, 0], [10, 0]]}, {"points": [[10, 0], [10, 10]]},
+  {"points": [[10, 10], [0, 10]]}, {"points": [[0, 10], [0, 0]]},
+  {"points": [[20, 0], [25, 10], [30, 0]]}
+]}"#,
+    );
+    let path = input.to_str().unwrap();
+    let out = json(&succeeds(&[
+        "tessellate",
+        path,
+        "--tolerance",
+        "0.01",
+        "--stroke-width",
+        "2",
+        "--join",
+        "miter",
+        "--cap",
+        "square",
+    ]));
+    assert_eq!(out["fill_rule"], "nonzero");
+    let rings: Vec<Vec<[f64; 2]>> = out["rings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            r.as_array()
+                .unwrap()
+                .iter()
+                .map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()])
+                .collect()
+        })
+        .collect();
+    // The closed square gives two rings (outer and inner side), the quadratic one.
+    assert_eq!(rings.len(), 3, "{rings:?}");
+    let winding = |x: f64, y: f64| {
+        let mut w = 0;
+        for ring in &rings {
+            for i in 0..ring.len() {
+                let (a, b) = (ring[i], ring[(i + 1) % ring.len()]);
+                let cross = (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0]);
+                if a[1] <= y && b[1] > y && cross > 0.0 {
+                    w += 1;
+                } else if a[1] > y && b[1] <= y && cross < 0.0 {
+                    w -= 1;
+                }
+            }
+        }
+        w
+    };
+    // Inside the pen along an edge, at a mitered corner, outside, and the hole of the square.
+    for (x, y, inside) in [
+        (5.0, 0.9, true),
+        (-0.9, -0.9, true),
+        (5.0, 1.1, false),
+        (5.0, 5.0, false),
+        (25.0, 5.0, true),
+        (18.5, 0.0, false),
+    ] {
+        assert_eq!(winding(x, y) != 0, inside, "({x}, {y})");
+    }
+    // CSV and SVG too; bad pens and formats are errors naming the option.
+    let csv = tmp("stroke.csv");
+    succeeds(&[
+        "tessellate",
+        path,
+        "--tolerance",
+        "0.1",
+        "--stroke-width",
+        "1",
+        "--dash",
+        "2,1",
+        "-o",
+        csv.to_str().unwrap(),
+    ]);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with("ring,vertex,x,y\n") && text.lines().count() > 40);
+    fails(
+        &[
+            "tessellate",
+            path,
+            "--tolerance",
+            "0.1",
+            "--stroke-width",
+            "0",
+        ],
+        "stroke-width",
+    );
+    fails(
+        &[
+            "tessellate",
+            path,
+            "--tolerance",
+            "0.1",
+            "--stroke-width",
+            "1",
+            "--dash",
+            "1,-1",
+        ],
+        "dash",
+    );
+    fails(
+        &[
+            "tessellate",
+            path,
+            "--tolerance",
+            "0.1",
+            "--stroke-width",
+            "1",
+            "--miter-limit",
+            "0.5",
+        ],
+        "miter-limit",
+    );
+    let bin = tmp("stroke.bin");
+    fails(
+        &[
+            "tessellate",
+            path,
+            "--tolerance",
+            "0.1",
+            "--stroke-width",
+            "1",
+            "-o",
+            bin.to_str().unwrap(),
+        ],
+        "polygons",
+    );
+    assert!(!bin.exists());
+    let space = write(
+        "space.json",
+        r#"{"segments": [{"points": [[0, 0, 0], [1, 1, 1]]}]}"#,
+    );
+    fails(
+        &[
+            "tessellate",
+            space.to_str().unwrap(),
+            "--tolerance",
+            "0.1",
+            "--stroke-width",
+            "1",
+        ],
+        "segment 0",
+    );
+}

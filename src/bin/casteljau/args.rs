@@ -130,6 +130,58 @@ pub(crate) struct TessellateArgs {
     /// Per-vertex attributes: comma-separated t, tangent, normal, curvature.
     #[arg(long, default_value = "")]
     pub(crate) attributes: String,
+    /// Stroke instead: write the outline polygons of the segments drawn with a pen this wide
+    /// (needs --tolerance; .json, .csv or .svg). Segments that join form a subpath, closed when
+    /// it ends where it starts.
+    #[arg(
+        long,
+        requires = "tolerance",
+        conflicts_with = "samples",
+        allow_hyphen_values = true
+    )]
+    pub(crate) stroke_width: Option<f64>,
+    /// With --stroke-width: the join between segments.
+    #[arg(long, value_enum, default_value = "miter", requires = "stroke_width")]
+    pub(crate) join: JoinArg,
+    /// With --stroke-width: miter length ÷ width beyond which a miter becomes a bevel (≥ 1).
+    #[arg(long, default_value_t = casteljau::stroke::DEFAULT_MITER_LIMIT, requires = "stroke_width")]
+    pub(crate) miter_limit: f64,
+    /// With --stroke-width: the cap of open ends and dashes.
+    #[arg(long, value_enum, default_value = "butt", requires = "stroke_width")]
+    pub(crate) cap: CapArg,
+    /// With --stroke-width: dash lengths, alternately drawn and skipped (comma-separated).
+    #[arg(long, value_delimiter = ',', requires = "stroke_width")]
+    pub(crate) dash: Vec<f64>,
+    /// With --stroke-width: distance into the dash pattern at each subpath's start.
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        allow_hyphen_values = true,
+        requires = "stroke_width"
+    )]
+    pub(crate) dash_offset: f64,
+}
+
+/// Stroke joins.
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub(crate) enum JoinArg {
+    /// Outer edges extended to a point (a bevel past the miter limit).
+    Miter,
+    /// A circular arc.
+    Round,
+    /// A straight cut.
+    Bevel,
+}
+
+/// Stroke caps.
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub(crate) enum CapArg {
+    /// Cut at the end point.
+    Butt,
+    /// A half disk.
+    Round,
+    /// A half square.
+    Square,
 }
 
 /// Options of `casteljau validate`.

@@ -1,10 +1,13 @@
 //! `casteljau eval` and `casteljau tessellate`: uniform or adaptive vertices of a segments file.
 
-use crate::args::{Backend, Common, EvalArgs, MethodArg, TessellateArgs};
+use crate::args::{Backend, CapArg, Common, EvalArgs, JoinArg, MethodArg, TessellateArgs};
 use crate::stream::{self, Evaluator, Flattener, Format, Header, Writer};
 use crate::{atomic, emit_with, io, Outcome};
+use casteljau::stroke::{stroke_cpu, Cap, Join, StrokeOutline, StrokeStyle, Subpath};
 use casteljau::tolerance::{CapPolicy, FlattenOptions};
-use casteljau::{AttributeSet, Curve, Error, Request, Sampling, Segment};
+use casteljau::{AttributeSet, Curve, Dim, Error, Request, Sampling, Segment};
+use glam::DVec2;
+use std::io::Write;
 use std::path::Path;
 
 /// Uniform samples on the chosen backend, streamed to `output` (standard output when `None`) in
@@ -138,12 +141,63 @@ pub(crate) fn run(args: TessellateArgs) -> Result<Outcome, Error> {
         max_vertices,
         allow_capped,
         attributes,
+        stroke_width,
+        join,
+        miter_limit,
+        cap,
+        dash,
+        dash_offset,
     } = args;
     if tolerance.is_none() && (max_vertices.is_some() || allow_capped) {
         return Err(Error::InvalidArgument {
             name: if allow_capped { "allow-capped" } else { "max-vertices" },
             reason: "applies to adaptive tessellation (--tolerance) only; --samples gives every segment exactly that many vertices".into(),
         });
+    }
+    if let Some(width) = stroke_width {
+        let ext = check_output(
+            &common,
+            &["json", "csv", "svg"],
+            " (stroke outlines are polygons, not vertex lists)",
+        )?;
+        if !attributes.is_empty() {
+            return Err(Error::InvalidArgument {
+                name: "attributes",
+                reason: "stroke outlines have positions only".into(),
+            });
+        }
+        let segments = io::read_segments(&common.file)?;
+        let style = StrokeStyle::width(width)
+            .join(match join {
+                JoinArg::Miter => Join::Miter,
+                JoinArg::Round => Join::Round,
+                JoinArg::Bevel => Join::Bevel,
+            })
+            .cap(match cap {
+                CapArg::Butt => Cap::Butt,
+                CapArg::Round => Cap::Round,
+                CapArg::Square => Cap::Square,
+            })
+            .miter_limit(miter_limit)
+            .dash(&dash, dash_offset);
+        let options = FlattenOptions::tolerance(tolerance.unwrap_or(f64::NAN))
+            .cap(max_vertices.unwrap_or(casteljau::tolerance::DEFAULT_CAP))
+            .on_cap(if allow_capped {
+                CapPolicy::Warn
+            } else {
+                CapPolicy::Error
+            });
+        let outline = stroke_cpu(&subpaths(&segments)?, &style, &options)?;
+        for i in &outline.capped {
+            eprintln!(
+                "warning: segment {i}: capped at {} vertices; the stroke may exceed the tolerance",
+                options.cap
+            );
+        }
+        emit_with(common.output.as_deref(), |w, name| {
+            write_outline(w, ext.as_deref(), &outline).map_err(|e| io::io_error(Path::new(name), e))
+        })?;
+        return Ok(Outcome::Ok);
     }
     let ext = check_output(&common, &["json", "csv", "bin", "svg"], "")?;
     let segments = io::read_segments(&common.file)?;
@@ -174,4 +228,95 @@ pub(crate) fn run(args: TessellateArgs) -> Result<Outcome, Error> {
         .attributes(attributes);
     stream_adaptive(&segments, &options, common.backend, format, output)?;
     Ok(Outcome::Ok)
+}
+
+/// The segments of a file as stroke subpaths: a segment that starts where the previous one ends
+/// (within 10⁻⁹ of the coordinates' size) continues its subpath, which is closed when it ends
+/// where it starts. 3D segments are refused, naming the segment.
+fn subpaths(segments: &[Segment]) -> Result<Vec<Subpath>, Error> {
+    let mut out: Vec<Subpath> = Vec::new();
+    let mut end: Option<DVec2> = None;
+    for (i, s) in segments.iter().enumerate() {
+        if s.dim() != Dim::Two {
+            return Err(Error::InvalidArgument {
+                name: "segment",
+                reason: "strokes need 2D segments".into(),
+            }
+            .in_segment(i));
+        }
+        let a = s.eval(s.interval().0).truncate();
+        let b = s.eval(s.interval().1).truncate();
+        let close = |p: DVec2, q: DVec2| {
+            (p - q).length() <= 1e-9 * p.abs().max(q.abs()).max_element().max(1.0)
+        };
+        match (end, out.last_mut()) {
+            (Some(e), Some(sub)) if close(e, a) => sub.segments.push(s.clone()),
+            _ => out.push(Subpath::open(vec![s.clone()])),
+        }
+        end = Some(b);
+    }
+    for sub in &mut out {
+        let (a, b) = (&sub.segments[0], &sub.segments[sub.segments.len() - 1]);
+        let first = a.eval(a.interval().0).truncate();
+        let last = b.eval(b.interval().1).truncate();
+        sub.closed = sub.segments.len() > 1 && first == last;
+    }
+    Ok(out)
+}
+
+/// Write stroke outline rings: JSON `{"fill_rule": "nonzero", "rings": [[[x, y], …], …]}`, CSV
+/// `ring,vertex,x,y`, or an SVG path filled with the non-zero rule.
+fn write_outline(
+    w: &mut dyn Write,
+    ext: Option<&str>,
+    outline: &StrokeOutline,
+) -> std::io::Result<()> {
+    let mut w = std::io::BufWriter::new(w);
+    match ext {
+        Some("csv") => {
+            writeln!(w, "ring,vertex,x,y")?;
+            for (r, ring) in outline.rings.iter().enumerate() {
+                for (k, p) in ring.iter().enumerate() {
+                    writeln!(w, "{r},{k},{},{}", p.x, p.y)?;
+                }
+            }
+        }
+        Some("svg") => {
+            let (lo, hi) = outline.rings.iter().flatten().fold(
+                (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+                |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+            );
+            let (lo, size) = if lo.x <= hi.x {
+                (lo, (hi - lo).max(DVec2::splat(1e-9)))
+            } else {
+                (DVec2::ZERO, DVec2::ONE)
+            };
+            writeln!(
+                w,
+                r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="{} {} {} {}">"#,
+                lo.x, lo.y, size.x, size.y
+            )?;
+            write!(w, r#"<path fill-rule="nonzero" d=""#)?;
+            for ring in &outline.rings {
+                for (k, p) in ring.iter().enumerate() {
+                    write!(w, "{}{} {} ", if k == 0 { "M" } else { "L" }, p.x, p.y)?;
+                }
+                write!(w, "Z ")?;
+            }
+            writeln!(w, r#""/>"#)?;
+            writeln!(w, "</svg>")?;
+        }
+        _ => {
+            write!(w, r#"{{"fill_rule": "nonzero", "rings": ["#)?;
+            for (r, ring) in outline.rings.iter().enumerate() {
+                write!(w, "{}[", if r == 0 { "" } else { ", " })?;
+                for (k, p) in ring.iter().enumerate() {
+                    write!(w, "{}[{}, {}]", if k == 0 { "" } else { ", " }, p.x, p.y)?;
+                }
+                write!(w, "]")?;
+            }
+            writeln!(w, "]}}")?;
+        }
+    }
+    w.flush()
 }
