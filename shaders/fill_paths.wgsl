@@ -1,4 +1,5 @@
-// Stencil-then-cover fill of tessellated paths, straight from the adaptive vertex buffer.
+// Stencil-then-cover fill of tessellated paths, straight from the adaptive vertex buffer (and of
+// strokes, from the stroke kernels' triangles).
 // Pass 1 (`fan`): one triangle (anchor, vᵢ, vᵢ₊₁) per chord; the stencil counts windings
 // (non-zero: +1 front, −1 back; even-odd: invert). Pass 2 (`cover`): the path's bounding box,
 // painted where the stencil says inside, and the stencil reset. With MSAA the samples give the
@@ -34,6 +35,13 @@ fn fan(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
         p = positions[chord + corner - 1u].xy;
     }
     return vec4<f32>(p * view.scale + view.offset, 0.0, 1.0);
+}
+
+// A stroke's triangles (casteljau::gpu::StrokeEngine), bound as `positions`: every covering
+// triangle increments the stencil, saturating.
+@vertex
+fn triangles(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
+    return vec4<f32>(positions[i].xy * view.scale + view.offset, 0.0, 1.0);
 }
 
 @vertex

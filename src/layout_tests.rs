@@ -309,3 +309,63 @@ fn fill_shader_validates_and_its_layouts_match_rust() {
         [len, row_stride, _pad0, _pad1]
     );
 }
+
+#[test]
+fn stroke_layouts_match_rust() {
+    use crate::gpu::layout::{StrokeParams, StrokePiece};
+    for k in [Kernel::StrokeCount, Kernel::StrokeWrite] {
+        let m = module(k);
+        check_layout!(
+            &m,
+            "StrokeParams",
+            StrokeParams,
+            [
+                piece_count,
+                row_stride,
+                arc_tolerance,
+                sliver,
+                capacity,
+                _pad0,
+                _pad1,
+                _pad2
+            ]
+        );
+        check_layout!(
+            &m,
+            "StrokePiece",
+            StrokePiece,
+            [
+                t_start,
+                t_end,
+                t_next,
+                radius,
+                miter_limit,
+                flags,
+                _pad0,
+                _pad1,
+                _pad2
+            ]
+        );
+        check_layout!(
+            &m,
+            "DrawArgs",
+            DrawArgs,
+            [vertex_count, instance_count, first_vertex, first_instance]
+        );
+    }
+    let src = shaders::STROKE_SHARED;
+    for (name, value) in [
+        ("STROKE_START_CAP", layout::STROKE_START_CAP),
+        ("STROKE_END_CAP", layout::STROKE_END_CAP),
+        ("STROKE_JOIN_NEXT", layout::STROKE_JOIN_NEXT),
+        ("STROKE_STYLED", layout::STROKE_STYLED),
+        ("STROKE_CAP_SHIFT", layout::STROKE_CAP_SHIFT),
+        ("STROKE_JOIN_SHIFT", layout::STROKE_JOIN_SHIFT),
+    ] {
+        let line = format!("const {name}: u32 = {value}u;");
+        assert!(
+            src.contains(&line),
+            "stroke_shared.wgsl should contain `{line}`"
+        );
+    }
+}

@@ -447,3 +447,130 @@ fn space_curves_are_refused_naming_the_segment() {
     assert!(e.to_string().contains("segment 2"), "{e}");
     assert!(e.report().contains("2D"), "{}", e.report());
 }
+
+mod common;
+
+/// Whether `p` lies in one of the triangles (vertex triples).
+fn in_triangles(tris: &[[f32; 4]], p: DVec2) -> bool {
+    tris.chunks_exact(3).any(|t| {
+        let q = |i: usize| DVec2::new(f64::from(t[i][0]), f64::from(t[i][1]));
+        let (a, b, c) = (q(0), q(1), q(2));
+        let s = |u: DVec2, w: DVec2| (w - u).perp_dot(p - u);
+        let (x, y, z) = (s(a, b), s(b, c), s(c, a));
+        (x >= 0.0 && y >= 0.0 && z >= 0.0) || (x <= 0.0 && y <= 0.0 && z <= 0.0)
+    })
+}
+
+#[test]
+fn gpu_round_strokes_stay_within_the_tolerance_of_the_exact_stroke() {
+    let Some(ctx) = common::gpu("gpu_round_strokes") else {
+        return;
+    };
+    let engine = casteljau::gpu::StrokeEngine::new(&ctx.device).unwrap();
+    let mut rng = Rng(0x2545f4914f6cdd1d);
+    for (name, paths) in centrelines() {
+        if paths.iter().any(|p| p.segments.is_empty()) {
+            continue;
+        }
+        let lines = dense(&paths, 1e-4);
+        for &(width, tol) in &[(1.0, 0.25), (10.0, 0.05), (40.0, 0.25), (160.0, 0.5)] {
+            let style = StrokeStyle::width(width).join(Join::Round).cap(Cap::Round);
+            let tris = engine
+                .stroke(
+                    &ctx.device,
+                    &ctx.queue,
+                    &paths,
+                    &style,
+                    &FlattenOptions::tolerance(tol),
+                )
+                .unwrap();
+            assert!(tris.len() % 3 == 0 && !tris.is_empty());
+            // Every triangle counter-clockwise (or degenerate).
+            for t in tris.chunks_exact(3) {
+                let area = (t[1][0] - t[0][0]) * (t[2][1] - t[0][1])
+                    - (t[1][1] - t[0][1]) * (t[2][0] - t[0][0]);
+                assert!(
+                    area >= -1e-3 * width as f32,
+                    "{name}: a clockwise triangle {t:?}"
+                );
+            }
+            let r = width / 2.0;
+            let (mut inside, mut outside) = (0, 0);
+            for _ in 0..600 {
+                let (a, b) =
+                    lines[((rng.next() * lines.len() as f64) as usize).min(lines.len() - 1)];
+                {
+                    let c = a + (b - a) * rng.next();
+                    let angle = rng.next() * std::f64::consts::TAU;
+                    let dir = DVec2::new(angle.cos(), angle.sin());
+                    let near = c + dir * (r - 1.05 * tol).max(0.0);
+                    if distance(near, &lines) + 1e-4 < r - tol {
+                        inside += 1;
+                        assert!(
+                            in_triangles(&tris, near),
+                            "{name}, w {width}, tol {tol}: {near} is inside the exact stroke by more than the tolerance but not covered"
+                        );
+                    }
+                    let n = (b - a).perp().normalize_or_zero();
+                    let out = if n == DVec2::ZERO {
+                        dir
+                    } else {
+                        n * if rng.next() < 0.5 { 1.0 } else { -1.0 }
+                    };
+                    let far = c + out * (r + 1.05 * tol);
+                    if distance(far, &lines) - 1e-4 > r + tol {
+                        outside += 1;
+                        assert!(
+                            !in_triangles(&tris, far),
+                            "{name}, w {width}, tol {tol}: {far} is outside the exact stroke by more than the tolerance but covered"
+                        );
+                    }
+                }
+            }
+            assert!(
+                inside > 50 && outside > 10,
+                "{name}: {inside} inside, {outside} outside"
+            );
+        }
+    }
+}
+
+#[test]
+fn gpu_strokes_cover_what_the_f64_strokes_cover() {
+    // Miter, bevel and square caps: the GPU triangles against the f64 outline at the pixel
+    // centres of a fine grid (only pixels within the tolerance of either boundary may differ).
+    let Some(ctx) = common::gpu("gpu_strokes_cover") else {
+        return;
+    };
+    let engine = casteljau::gpu::StrokeEngine::new(&ctx.device).unwrap();
+    for (name, paths) in centrelines() {
+        if paths.iter().any(|p| p.segments.is_empty()) {
+            continue;
+        }
+        for (join, cap) in [
+            (Join::Miter, Cap::Butt),
+            (Join::Bevel, Cap::Square),
+            (Join::Round, Cap::Round),
+        ] {
+            let style = StrokeStyle::width(9.0).join(join).cap(cap).miter_limit(6.0);
+            let options = FlattenOptions::tolerance(0.05);
+            let tris = engine
+                .stroke(&ctx.device, &ctx.queue, &paths, &style, &options)
+                .unwrap();
+            let cpu = stroke_cpu(&paths, &style, &options).unwrap();
+            let (mut differ, mut covered) = (0, 0);
+            for i in 0..120 {
+                for j in 0..120 {
+                    let p = DVec2::new(-20.0 + i as f64 * 1.17, -20.0 + j as f64 * 1.17);
+                    let (a, b) = (cpu.winding(p) != 0, in_triangles(&tris, p));
+                    covered += usize::from(a);
+                    differ += usize::from(a != b);
+                }
+            }
+            assert!(
+                covered > 300 && differ * 100 <= covered,
+                "{name}, {join:?}, {cap:?}: {differ} of {covered} grid points differ between the GPU and f64 strokes"
+            );
+        }
+    }
+}

@@ -130,7 +130,7 @@ impl Slot {
 pub struct AdaptiveFrame {
     slots: Vec<Slot>,
     used: usize,
-    plan: PiecePlan,
+    pub(crate) plan: PiecePlan,
     options: FlattenOptions,
     converted: Vec<Segment>,
 }

@@ -150,6 +150,66 @@ pub struct DrawArgs {
     pub first_instance: u32,
 }
 
+/// Bit of [`StrokePiece::flags`]: the piece starts an open subpath (start cap).
+pub const STROKE_START_CAP: u32 = 1;
+/// Bit of [`StrokePiece::flags`]: the piece ends an open subpath (end cap).
+pub const STROKE_END_CAP: u32 = 2;
+/// Bit of [`StrokePiece::flags`]: a join at the piece's end to `t_next`.
+pub const STROKE_JOIN_NEXT: u32 = 4;
+/// Bit of [`StrokePiece::flags`]: that join is between segments (the style's join; else round).
+pub const STROKE_STYLED: u32 = 8;
+/// Shift of the cap kind (0 butt, 1 round, 2 square) in [`StrokePiece::flags`].
+pub const STROKE_CAP_SHIFT: u32 = 4;
+/// Shift of the join kind (0 miter, 1 round, 2 bevel) in [`StrokePiece::flags`].
+pub const STROKE_JOIN_SHIFT: u32 = 6;
+
+/// Parameters of the stroke kernels. WGSL twin: `StrokeParams` in `shaders/stroke_shared.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct StrokeParams {
+    /// Pieces in the batch.
+    pub piece_count: u32,
+    /// Invocations per row of a 2D dispatch.
+    pub row_stride: u32,
+    /// Largest sagitta of an arc edge.
+    pub arc_tolerance: f32,
+    /// Turns with r·|sin θ| at most this get no join.
+    pub sliver: f32,
+    /// Vertices the batch's triangle buffer holds.
+    pub capacity: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
+}
+
+/// One piece of a stroke's centreline. WGSL twin: `StrokePiece` in `shaders/stroke_shared.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct StrokePiece {
+    /// Exact unit tangent at the piece's first vertex.
+    pub t_start: [f32; 2],
+    /// Exact unit tangent at its last vertex.
+    pub t_end: [f32; 2],
+    /// Exact unit tangent at the next piece's first vertex (with [`STROKE_JOIN_NEXT`]).
+    pub t_next: [f32; 2],
+    /// Half the stroke width.
+    pub radius: f32,
+    /// Miter limit.
+    pub miter_limit: f32,
+    /// [`STROKE_START_CAP`], [`STROKE_END_CAP`], [`STROKE_JOIN_NEXT`], [`STROKE_STYLED`], cap and
+    /// join kinds.
+    pub flags: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
+}
+
 /// Parameters of the scan kernels. WGSL twin: `ScanParams` in `shaders/scan_*.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]

@@ -12,6 +12,7 @@ mod packed;
 mod resources;
 mod scan;
 pub(crate) mod shaders;
+mod stroke;
 mod tessellator;
 mod timer;
 #[cfg(any(test, feature = "twins"))]
@@ -27,11 +28,13 @@ pub use context::{GpuContext, ENV_ADAPTER, ENV_BACKEND};
 pub use layout::{
     AdaptiveParams, Params, Piece, ScanParams, SegmentRecord, ATTR_CURVATURE, ATTR_NORMAL, ATTR_T,
     ATTR_TANGENT, FLAG_3D, FLAG_EXPLICIT_U, MAX_POINTS, STATUS_OVER_CAP, STATUS_SEARCHING,
-    STATUS_UNIFORM, TABLE_STRIDE,
+    STATUS_UNIFORM, STROKE_CAP_SHIFT, STROKE_END_CAP, STROKE_JOIN_NEXT, STROKE_JOIN_SHIFT,
+    STROKE_START_CAP, STROKE_STYLED, TABLE_STRIDE,
 };
-pub use layout::{DrawArgs, VertexAttributes};
+pub use layout::{DrawArgs, StrokeParams, StrokePiece, VertexAttributes};
 pub use packed::PackedCurve;
 pub use resources::GpuStats;
+pub use stroke::{StrokeChunk, StrokeEngine, StrokeFrame};
 pub use tessellator::Tessellator;
 pub use timer::GpuTimer;
 pub use uniform::{ChunkData, Engine, GpuChunk, UniformFrame};
@@ -85,6 +88,10 @@ pub enum Kernel {
     ScanAdd,
     /// `shaders/fan_args.wgsl`: triangle-fan draw arguments for the path fill.
     FanArgs,
+    /// `shaders/stroke_count.wgsl`: triangle vertices of each piece of a stroke.
+    StrokeCount,
+    /// `shaders/stroke_write.wgsl`: the triangles of each piece of a stroke.
+    StrokeWrite,
 }
 
 impl Kernel {
@@ -100,7 +107,7 @@ impl Kernel {
     }
 
     /// Every kernel.
-    pub const ALL: [Kernel; 14] = [
+    pub const ALL: [Kernel; 16] = [
         Kernel::DeCasteljau,
         Kernel::Horner,
         Kernel::ForwardDifferencing,
@@ -115,6 +122,8 @@ impl Kernel {
         Kernel::ScanBlock,
         Kernel::ScanAdd,
         Kernel::FanArgs,
+        Kernel::StrokeCount,
+        Kernel::StrokeWrite,
     ];
     /// The kernels of uniform sampling (built by [`Engine`]).
     pub const UNIFORM: [Kernel; 4] = [
@@ -149,6 +158,8 @@ impl Kernel {
             Kernel::ScanBlock => "scan_block",
             Kernel::ScanAdd => "scan_add",
             Kernel::FanArgs => "fan_args",
+            Kernel::StrokeCount => "stroke_count",
+            Kernel::StrokeWrite => "stroke_write",
         }
     }
 }

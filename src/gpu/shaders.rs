@@ -8,6 +8,9 @@ pub(crate) const SHARED: &str = include_str!("../../shaders/shared.wgsl");
 /// The shared layout of the adaptive kernels, prepended after [`SHARED`].
 pub(crate) const ADAPTIVE_SHARED: &str = include_str!("../../shaders/adaptive_shared.wgsl");
 
+/// The shared layout and geometry of the stroke kernels (they stand alone otherwise).
+pub(crate) const STROKE_SHARED: &str = include_str!("../../shaders/stroke_shared.wgsl");
+
 /// Control points the small variant of the adaptive kernels holds (degree ≤ 7). Their private
 /// arrays are a quarter of the size, which matters on software rasterizers (lavapipe keeps them in
 /// scratch memory and zero-fills them on every call).
@@ -61,6 +64,18 @@ pub(crate) fn source(kernel: Kernel) -> String {
         Kernel::ScanBlock => return include_str!("../../shaders/scan_block.wgsl").to_string(),
         Kernel::ScanAdd => return include_str!("../../shaders/scan_add.wgsl").to_string(),
         Kernel::FanArgs => return include_str!("../../shaders/fan_args.wgsl").to_string(),
+        Kernel::StrokeCount => {
+            return format!(
+                "{STROKE_SHARED}\n{}",
+                include_str!("../../shaders/stroke_count.wgsl")
+            )
+        }
+        Kernel::StrokeWrite => {
+            return format!(
+                "{STROKE_SHARED}\n{}",
+                include_str!("../../shaders/stroke_write.wgsl")
+            )
+        }
     };
     match kernel {
         Kernel::AdaptiveCount

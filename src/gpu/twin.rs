@@ -1142,3 +1142,299 @@ pub fn fan_args(strips: &[DrawArgs]) -> Vec<DrawArgs> {
         })
         .collect()
 }
+
+/// The stroke kernels' fans (`Fan` in `shaders/stroke_shared.wgsl`).
+#[derive(Clone, Copy, Debug)]
+struct Fan {
+    v: glam::Vec2,
+    oa: glam::Vec2,
+    ob: glam::Vec2,
+    phi: f32,
+    m: u32,
+    kind: u32,
+}
+
+const FAN_NONE: u32 = 0;
+const FAN_ARC: u32 = 1;
+const FAN_TIP: u32 = 2;
+const FAN_BEVEL: u32 = 3;
+const FAN_SQUARE: u32 = 4;
+const JOIN_MITER: u32 = 0;
+const JOIN_ROUND: u32 = 1;
+const JOIN_BEVEL: u32 = 2;
+const CAP_ROUND: u32 = 1;
+const CAP_SQUARE: u32 = 2;
+const STROKE_PI: f32 = std::f32::consts::PI;
+
+fn no_fan() -> Fan {
+    Fan {
+        v: glam::Vec2::ZERO,
+        oa: glam::Vec2::X,
+        ob: glam::Vec2::X,
+        phi: 0.0,
+        m: 0,
+        kind: FAN_NONE,
+    }
+}
+
+fn arc_step(sp: &StrokeParams, r: f32) -> f32 {
+    if sp.arc_tolerance >= r {
+        STROKE_PI
+    } else {
+        (2.0 * (1.0 - sp.arc_tolerance / r).acos()).max(1.0e-6)
+    }
+}
+
+fn turn_fan(
+    sp: &StrokeParams,
+    v: glam::Vec2,
+    a: glam::Vec2,
+    b: glam::Vec2,
+    r: f32,
+    join: u32,
+    limit: f32,
+) -> Fan {
+    use glam::Vec2;
+    let cr = a.x * b.y - a.y * b.x;
+    let dt = a.dot(b);
+    let straight = dt > 0.0 && r * cr.abs() <= sp.sliver;
+    let left = cr > 0.0 || (cr == 0.0 && dt < 0.0);
+    let theta = cr.atan2(dt).abs();
+    let (oa, ob) = if left {
+        (Vec2::new(a.y, -a.x), Vec2::new(b.y, -b.x))
+    } else {
+        (Vec2::new(-a.y, a.x), Vec2::new(-b.y, b.x))
+    };
+    let phi = if left { theta } else { -theta };
+    let ch = (0.5 * theta).cos();
+    let round_tip = ch > 0.5 && r * (1.0 / ch - 1.0) <= sp.arc_tolerance;
+    let miter = ch > 0.0 && 1.0 / ch <= limit;
+    let mut kind = if round_tip { FAN_TIP } else { FAN_ARC };
+    if join == JOIN_MITER {
+        kind = if miter { FAN_TIP } else { FAN_BEVEL };
+    }
+    if join == JOIN_BEVEL {
+        kind = FAN_BEVEL;
+    }
+    let arcs = ((theta / arc_step(sp, r)).ceil() as u32).max(1);
+    let m = match kind {
+        FAN_ARC => arcs,
+        FAN_TIP => 2,
+        _ => 1,
+    };
+    Fan {
+        v,
+        oa,
+        ob,
+        phi,
+        m: if straight { 0 } else { m },
+        kind: if straight { FAN_NONE } else { kind },
+    }
+}
+
+fn cap_fan(sp: &StrokeParams, v: glam::Vec2, u: glam::Vec2, r: f32, cap: u32) -> Fan {
+    let oa = glam::Vec2::new(u.y, -u.x);
+    let arcs = ((STROKE_PI / arc_step(sp, r)).ceil() as u32).max(2);
+    let (m, kind) = match cap {
+        CAP_ROUND => (arcs, FAN_ARC),
+        CAP_SQUARE => (3, FAN_SQUARE),
+        _ => (0, FAN_NONE),
+    };
+    Fan {
+        v,
+        oa,
+        ob: -oa,
+        phi: STROKE_PI,
+        m,
+        kind,
+    }
+}
+
+fn rotate2(v: glam::Vec2, angle: f32) -> glam::Vec2 {
+    let (s, c) = (angle.sin(), angle.cos());
+    glam::Vec2::new(v.x * c - v.y * s, v.x * s + v.y * c)
+}
+
+fn fan_point(f: &Fan, j: u32, r: f32) -> glam::Vec2 {
+    if j == f.m {
+        return f.v + f.ob * r;
+    }
+    if j == 0 {
+        return f.v + f.oa * r;
+    }
+    let ext = glam::Vec2::new(-f.oa.y, f.oa.x);
+    match f.kind {
+        FAN_TIP if j == 1 => f.v + (f.oa + f.ob) * (r / (1.0 + f.oa.dot(f.ob))),
+        FAN_SQUARE if j == 1 || j == 2 => f.v + (if j == 1 { f.oa } else { f.ob } + ext) * r,
+        _ => f.v + rotate2(f.oa, f.phi * j as f32 / f.m.max(1) as f32) * r,
+    }
+}
+
+fn fan_triangle(f: &Fan, i: u32, r: f32) -> [glam::Vec2; 3] {
+    let (p, q) = (fan_point(f, i, r), fan_point(f, i + 1, r));
+    if f.phi >= 0.0 {
+        [f.v, p, q]
+    } else {
+        [f.v, q, p]
+    }
+}
+
+/// `Unit` of `shaders/stroke_shared.wgsl`: chord k's triangles.
+struct Unit {
+    a: glam::Vec2,
+    b: glam::Vec2,
+    d: glam::Vec2,
+    next_d: glam::Vec2,
+    fans: [Fan; 5],
+    len: u32,
+}
+
+fn make_unit(
+    sp: &StrokeParams,
+    positions: &[[f32; 4]],
+    piece: &StrokePiece,
+    first: u32,
+    n: u32,
+    k: u32,
+    d: glam::Vec2,
+) -> Unit {
+    use glam::Vec2;
+    let at = |i: u32| Vec2::new(positions[i as usize][0], positions[i as usize][1]);
+    let r = piece.radius;
+    let cap = (piece.flags >> STROKE_CAP_SHIFT) & 3;
+    let join = (piece.flags >> STROKE_JOIN_SHIFT) & 3;
+    let (t_start, t_end, t_next) = (
+        Vec2::from(piece.t_start),
+        Vec2::from(piece.t_end),
+        Vec2::from(piece.t_next),
+    );
+    let a = at(first + k);
+    let b = at(first + k + 1);
+    let last = k + 2 >= n;
+    let c = at(first + (k + 2).min(n - 1));
+    let e = c - b;
+    let le = e.length();
+    let next_d = if le > 0.0 && !last { e / le } else { d };
+    let mut fans = [no_fan(); 5];
+    if k == 0 {
+        if piece.flags & STROKE_START_CAP != 0 {
+            fans[0] = cap_fan(sp, a, -t_start, r, cap);
+        }
+        fans[1] = turn_fan(sp, a, t_start, d, r, JOIN_ROUND, piece.miter_limit);
+    }
+    fans[2] = turn_fan(sp, b, d, next_d, r, JOIN_ROUND, piece.miter_limit);
+    if last {
+        fans[2] = turn_fan(sp, b, d, t_end, r, JOIN_ROUND, piece.miter_limit);
+        if piece.flags & STROKE_JOIN_NEXT != 0 {
+            let styled = piece.flags & STROKE_STYLED != 0;
+            let j = if styled { join } else { JOIN_ROUND };
+            fans[3] = turn_fan(sp, b, t_end, t_next, r, j, piece.miter_limit);
+        }
+        if piece.flags & STROKE_END_CAP != 0 {
+            fans[4] = cap_fan(sp, b, t_end, r, cap);
+        }
+    }
+    let len = fans[0].m + fans[1].m + 2 + fans[2].m + fans[3].m + fans[4].m;
+    Unit {
+        a,
+        b,
+        d,
+        next_d,
+        fans,
+        len,
+    }
+}
+
+fn unit_triangle(u: &Unit, i: u32, r: f32) -> [glam::Vec2; 3] {
+    let n = glam::Vec2::new(-u.d.y, u.d.x) * r;
+    let s0 = u.fans[0].m;
+    let s1 = s0 + u.fans[1].m;
+    let s2 = s1 + 2;
+    let s3 = s2 + u.fans[2].m;
+    let s4 = s3 + u.fans[3].m;
+    if i < s0 {
+        fan_triangle(&u.fans[0], i, r)
+    } else if i < s1 {
+        fan_triangle(&u.fans[1], i - s0, r)
+    } else if i == s1 {
+        [u.a - n, u.b - n, u.b + n]
+    } else if i < s2 {
+        [u.a - n, u.b + n, u.a + n]
+    } else if i < s3 {
+        fan_triangle(&u.fans[2], i - s2, r)
+    } else if i < s4 {
+        fan_triangle(&u.fans[3], i - s3, r)
+    } else {
+        fan_triangle(&u.fans[4], i - s4, r)
+    }
+}
+
+fn first_direction(positions: &[[f32; 4]], piece: &StrokePiece, first: u32) -> glam::Vec2 {
+    let p = |i: u32| glam::Vec2::new(positions[i as usize][0], positions[i as usize][1]);
+    let e = p(first + 1) - p(first);
+    let l = e.length();
+    if l > 0.0 {
+        e / l
+    } else {
+        glam::Vec2::from(piece.t_start)
+    }
+}
+
+/// Twin of `stroke_count` in `shaders/stroke_count.wgsl`: the triangle vertices of piece `p`
+/// (its line strip `strips[p]` in `positions`).
+pub fn stroke_count(
+    sp: &StrokeParams,
+    strips: &[DrawArgs],
+    positions: &[[f32; 4]],
+    pieces: &[StrokePiece],
+    p: usize,
+) -> u32 {
+    let (piece, strip) = (&pieces[p], strips[p]);
+    let n = strip.vertex_count;
+    let mut total = 0;
+    if n >= 2 {
+        let mut d = first_direction(positions, piece, strip.first_vertex);
+        for k in 0..n - 1 {
+            let u = make_unit(sp, positions, piece, strip.first_vertex, n, k, d);
+            total += u.len;
+            d = u.next_d;
+        }
+    }
+    3 * total
+}
+
+/// Twin of `stroke_write` in `shaders/stroke_write.wgsl`: piece `p`'s `count` triangle vertices
+/// (from [`stroke_count`]), as `vec4` positions (z = 0, w = 1).
+pub fn stroke_write(
+    sp: &StrokeParams,
+    strips: &[DrawArgs],
+    positions: &[[f32; 4]],
+    pieces: &[StrokePiece],
+    p: usize,
+    count: u32,
+) -> Vec<[f32; 4]> {
+    let (piece, strip) = (&pieces[p], strips[p]);
+    let n = strip.vertex_count;
+    let total = count / 3;
+    let mut out = Vec::with_capacity(count as usize);
+    if n < 2 || total == 0 {
+        return out;
+    }
+    let r = piece.radius;
+    let mut d = first_direction(positions, piece, strip.first_vertex);
+    let (mut k, mut i) = (0, 0);
+    let mut u = make_unit(sp, positions, piece, strip.first_vertex, n, 0, d);
+    for _ in 0..total {
+        if i >= u.len && k + 2 < n {
+            d = u.next_d;
+            k += 1;
+            i = 0;
+            u = make_unit(sp, positions, piece, strip.first_vertex, n, k, d);
+        }
+        for q in unit_triangle(&u, i, r) {
+            out.push([q.x, q.y, 0.0, 1.0]);
+        }
+        i += 1;
+    }
+    out
+}

@@ -9,6 +9,8 @@ use crate::error::{Error, Result};
 use crate::gpu::batch::dispatch_size;
 use crate::gpu::layout::ScanParams;
 use crate::gpu::{util, AdaptiveEngine, AdaptiveFrame, DrawArgs, GpuContext, Kernel};
+use crate::gpu::{StrokeEngine, StrokeFrame};
+use crate::stroke::{StrokeStyle, Subpath};
 use crate::Curve;
 use bytemuck::{Pod, Zeroable};
 use glam::DVec2;
@@ -40,13 +42,14 @@ pub(crate) struct PathUniform {
 
 /// Pipelines of the GPU fill on one device.
 pub struct PathRenderer {
-    adaptive: AdaptiveEngine,
+    /// The GPU strokes, and the adaptive engine that fills share with them.
+    strokes: StrokeEngine,
     fan_layout: wgpu::BindGroupLayout,
     fan_args: wgpu::ComputePipeline,
     group0: wgpu::BindGroupLayout,
     group1: wgpu::BindGroupLayout,
-    /// [non-zero, even-odd] × [fan, cover], per MSAA count (1 and 4).
-    pipelines: Vec<(u32, [[wgpu::RenderPipeline; 2]; 2])>,
+    /// [non-zero, even-odd] × [fan, cover], then the stroke triangles, per MSAA count (1 and 4).
+    pipelines: Vec<(u32, [[wgpu::RenderPipeline; 2]; 2], wgpu::RenderPipeline)>,
     uniform_align: u64,
     max_dim: u32,
 }
@@ -66,6 +69,19 @@ fn stencil_face(
         fail_op: fail,
         depth_fail_op: wgpu::StencilOperation::Keep,
         pass_op: pass,
+    }
+}
+
+/// The stencil state of a stroke's triangles: every covering triangle counts, saturating (their
+/// union is the stroke; a wrapping count could return to 0 under 256 overlaps).
+fn stroke_stencil() -> wgpu::StencilState {
+    use wgpu::{CompareFunction as C, StencilOperation as S};
+    let f = stencil_face(C::Always, S::IncrementClamp, S::Keep);
+    wgpu::StencilState {
+        front: f,
+        back: f,
+        read_mask: 0xff,
+        write_mask: 0xff,
     }
 }
 
@@ -104,18 +120,31 @@ fn stencil_state(rule: FillRule, cover: bool) -> wgpu::StencilState {
     }
 }
 
-/// One render pipeline of `shaders/fill_paths.wgsl`: the fan (stencil only) or the cover pass.
+/// The passes of `shaders/fill_paths.wgsl`.
+#[derive(Clone, Copy, PartialEq)]
+enum Pass {
+    /// A path's fans into the stencil.
+    Fan,
+    /// A stroke's triangles into the stencil.
+    Triangles,
+    /// The bounding box, painted where the stencil says inside.
+    Cover,
+}
+
+/// One render pipeline of `shaders/fill_paths.wgsl`.
 fn fill_pipeline(
     device: &wgpu::Device,
     layout: &wgpu::PipelineLayout,
     module: &wgpu::ShaderModule,
     msaa: u32,
     rule: FillRule,
-    cover: bool,
+    pass: Pass,
 ) -> wgpu::RenderPipeline {
-    let (label, vs, fs) = match cover {
-        true => ("casteljau cover", "cover", "paint"),
-        false => ("casteljau fan", "fan", "stencil_only"),
+    let cover = pass == Pass::Cover;
+    let (label, vs, fs) = match pass {
+        Pass::Cover => ("casteljau cover", "cover", "paint"),
+        Pass::Fan => ("casteljau fan", "fan", "stencil_only"),
+        Pass::Triangles => ("casteljau stroke", "triangles", "stencil_only"),
     };
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(label),
@@ -131,7 +160,10 @@ fn fill_pipeline(
             format: STENCIL,
             depth_write_enabled: Some(false),
             depth_compare: Some(wgpu::CompareFunction::Always),
-            stencil: stencil_state(rule, cover),
+            stencil: match pass {
+                Pass::Triangles => stroke_stencil(),
+                _ => stencil_state(rule, cover),
+            },
             bias: Default::default(),
         }),
         multisample: wgpu::MultisampleState {
@@ -258,6 +290,43 @@ fn path_uniform(p: &super::FillPath) -> PathUniform {
     }
 }
 
+/// Whether the GPU expands a stroke: solid, no zero-length subpaths, a similarity transform.
+fn gpu_stroke(s: &super::outline::Stroke) -> bool {
+    s.similarity_scale().is_some()
+        && !s.style.dash.iter().any(|&d| d > 0.0)
+        && s.subpaths.iter().all(|sub| {
+            sub.segments.iter().any(|g| {
+                let c = g.control_points();
+                c.iter().any(|q| *q != c[0])
+            })
+        })
+}
+
+/// The cover box of a stroke in pixels: its centreline's control points, grown by the farthest a
+/// miter, square cap or round join reaches (r·max(miter limit, √2)), and a pixel.
+fn stroke_uniform(p: &super::FillPath, subpaths: &[Subpath], style: &StrokeStyle) -> PathUniform {
+    let (lo, hi) = subpaths
+        .iter()
+        .flat_map(|s| s.segments.iter().flat_map(|g| g.control_points()))
+        .map(|q| q.truncate())
+        .fold(
+            (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+            |(lo, hi), q| (lo.min(q), hi.max(q)),
+        );
+    let grow = 0.5 * style.width * style.miter_limit.max(std::f64::consts::SQRT_2) + 1.0;
+    PathUniform {
+        color: p.color.map(|c| c as f32),
+        bounds: [
+            (lo.x - grow) as f32,
+            (lo.y - grow) as f32,
+            (hi.x + grow) as f32,
+            (hi.y + grow) as f32,
+        ],
+        anchor: [0.0; 2],
+        _pad: [0.0; 2],
+    }
+}
+
 /// The path that holds segment `index` of `drawing.segments()`.
 fn path_of_segment(drawing: &Drawing, index: usize) -> Option<&super::FillPath> {
     let mut first = 0;
@@ -288,8 +357,9 @@ fn downsample(data: &[u8], row: usize, width: u32, height: u32, ss: u32) -> Vec<
 impl PathRenderer {
     /// Build the pipelines on `device`.
     pub fn new(device: &wgpu::Device) -> Result<Self> {
-        let adaptive = AdaptiveEngine::new(device)?;
+        let strokes = StrokeEngine::new(device)?;
         util::scoped(device, || {
+            let adaptive = strokes.adaptive();
             let fan_layout = util::compute_layout(device, "casteljau fan args", &[true, false]);
             let fan_args = util::compute_pipeline(
                 adaptive.counters(),
@@ -324,11 +394,25 @@ impl PathRenderer {
                 source: wgpu::ShaderSource::Wgsl(crate::gpu::shaders::FILL_PATHS.into()),
             });
             let make = |m, rule| {
-                [false, true].map(|cover| fill_pipeline(device, &layout, &module, m, rule, cover))
+                [Pass::Fan, Pass::Cover]
+                    .map(|pass| fill_pipeline(device, &layout, &module, m, rule, pass))
             };
             let pipelines = [1u32, 4]
                 .into_iter()
-                .map(|m| (m, [make(m, FillRule::NonZero), make(m, FillRule::EvenOdd)]))
+                .map(|m| {
+                    (
+                        m,
+                        [make(m, FillRule::NonZero), make(m, FillRule::EvenOdd)],
+                        fill_pipeline(
+                            device,
+                            &layout,
+                            &module,
+                            m,
+                            FillRule::NonZero,
+                            Pass::Triangles,
+                        ),
+                    )
+                })
                 .collect();
             let limits = device.limits();
             let align = u64::from(limits.min_uniform_buffer_offset_alignment).max(1);
@@ -340,9 +424,14 @@ impl PathRenderer {
                 pipelines,
                 uniform_align: PATH_UNIFORM.next_multiple_of(align),
                 max_dim: limits.max_texture_dimension_2d,
-                adaptive,
+                strokes,
             })
         })
+    }
+
+    /// The adaptive engine of the fills (the strokes' own).
+    fn adaptive(&self) -> &AdaptiveEngine {
+        self.strokes.adaptive()
     }
 
     /// Fan draw arguments of each chunk, computed on the GPU from its strip arguments, and the
@@ -355,7 +444,7 @@ impl PathRenderer {
         view: &wgpu::Buffer,
     ) -> Vec<(wgpu::Buffer, wgpu::BindGroup)> {
         let max_per_dim = device.limits().max_compute_workgroups_per_dimension;
-        let c = self.adaptive.counters();
+        let c = self.adaptive().counters();
         flat.chunks()
             .map(|chunk| {
                 let pieces = chunk.pieces.len() as u32;
@@ -398,7 +487,12 @@ impl PathRenderer {
     }
 
     /// The per-path uniforms at aligned offsets (dynamic offsets are u32) and their bind group.
-    fn path_uniforms(&self, device: &wgpu::Device, drawing: &Drawing) -> Result<wgpu::BindGroup> {
+    fn path_uniforms(
+        &self,
+        device: &wgpu::Device,
+        drawing: &Drawing,
+        strokes: &[(usize, Vec<Subpath>, StrokeStyle)],
+    ) -> Result<wgpu::BindGroup> {
         let stride = self.uniform_align;
         if (drawing.paths.len() as u64).saturating_mul(stride) > u64::from(u32::MAX) {
             return Err(Error::InvalidArgument {
@@ -410,10 +504,14 @@ impl PathRenderer {
             });
         }
         let mut bytes = vec![0u8; (stride as usize) * drawing.paths.len().max(1)];
+        let mut stroke = strokes.iter();
         for (i, p) in drawing.paths.iter().enumerate() {
             let at = i * stride as usize;
-            bytes[at..at + PATH_UNIFORM as usize]
-                .copy_from_slice(bytemuck::bytes_of(&path_uniform(p)));
+            let uniform = match (&p.stroke, p.stroke.as_ref().and_then(|_| stroke.next())) {
+                (Some(_), Some((_, subpaths, style))) => stroke_uniform(p, subpaths, style),
+                _ => path_uniform(p),
+            };
+            bytes[at..at + PATH_UNIFORM as usize].copy_from_slice(bytemuck::bytes_of(&uniform));
         }
         let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("casteljau fill paths"),
@@ -460,9 +558,38 @@ impl PathRenderer {
         options: &RasterOptions,
     ) -> Result<image::RgbaImage> {
         options.validate()?;
-        // Strokes become non-zero fills of their outlines (the f64 expansion).
-        let expanded = drawing.with_strokes_expanded(&flatten_options(options))?;
+        // Solid strokes under similarity transforms are expanded on the GPU; dashes, dots and
+        // non-uniform transforms by the f64 reference, into fills.
+        let expanded =
+            drawing.with_strokes_expanded_except(&flatten_options(options), gpu_stroke)?;
         let drawing = &*expanded;
+        let gpu_strokes: Vec<(usize, Vec<Subpath>, StrokeStyle)> = drawing
+            .paths
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| p.stroke.as_ref().map(|s| (i, s)))
+            .map(|(i, s)| {
+                let scale = s.similarity_scale().unwrap_or(1.0);
+                let subpaths = s
+                    .subpaths
+                    .iter()
+                    .map(|sub| {
+                        Ok(Subpath {
+                            start: s.transform.transform_point2(sub.start),
+                            segments: sub
+                                .segments
+                                .iter()
+                                .map(|g| super::outline::map_segment(g, s.transform))
+                                .collect::<Result<_>>()?,
+                            closed: sub.closed,
+                        })
+                    })
+                    .collect::<Result<Vec<_>>>()?;
+                let mut style = s.style.clone();
+                style.width *= scale;
+                Ok((i, subpaths, style))
+            })
+            .collect::<Result<_>>()?;
         let (device, queue) = (&ctx.device, &ctx.queue);
         let (msaa, ss) = self.sampling(options)?;
         let (staging, row) = util::scoped(device, || {
@@ -470,7 +597,7 @@ impl PathRenderer {
             // Tessellate every segment in one go; paths own consecutive ranges of segments.
             let segments: Vec<_> = drawing.segments().cloned().collect();
             let mut flat = AdaptiveFrame::new();
-            self.adaptive
+            self.adaptive()
                 .prepare(
                     device,
                     queue,
@@ -485,7 +612,32 @@ impl PathRenderer {
                     },
                     e => e,
                 })?;
-            self.adaptive.record(&mut encoder, &flat);
+            self.adaptive().record(&mut encoder, &flat);
+            let mut strokes = StrokeFrame::new();
+            let items: Vec<(&[Subpath], &StrokeStyle)> = gpu_strokes
+                .iter()
+                .map(|(_, s, style)| (s.as_slice(), style))
+                .collect();
+            self.strokes
+                .prepare(
+                    device,
+                    queue,
+                    &mut strokes,
+                    &items,
+                    &flatten_options(options),
+                )
+                .map_err(|e| match e {
+                    Error::Input { path, reason } => {
+                        let at = path
+                            .strip_prefix("stroke ")
+                            .and_then(|i| i.parse::<usize>().ok())
+                            .and_then(|i| gpu_strokes.get(i))
+                            .map_or(path, |g| drawing.paths[g.0].source.clone());
+                        Error::Input { path: at, reason }
+                    }
+                    e => e,
+                })?;
+            self.strokes.record(&mut encoder, &strokes);
             let view = View {
                 scale: [2.0 / options.width as f32, -2.0 / options.height as f32],
                 offset: [-1.0, 1.0],
@@ -496,14 +648,25 @@ impl PathRenderer {
                 usage: wgpu::BufferUsages::UNIFORM,
             });
             let fans = self.fans(device, &mut encoder, &flat, &view);
-            let paths = self.path_uniforms(device, drawing)?;
+            let stroke_groups: Vec<wgpu::BindGroup> = strokes
+                .chunks()
+                .map(|c| {
+                    self.adaptive().counters().bind_group(
+                        device,
+                        "casteljau stroke chunk",
+                        &self.group0,
+                        &[&view, c.triangles],
+                    )
+                })
+                .collect();
+            let paths = self.path_uniforms(device, drawing, &gpu_strokes)?;
             let targets = Targets::new(device, options.width * ss, options.height * ss, msaa);
             let bg = background(options).map(f64::from);
             self.draw(
                 &mut targets.pass(&mut encoder, bg),
                 drawing,
-                &flat,
-                &fans,
+                (&flat, &fans),
+                (&strokes, &stroke_groups),
                 &paths,
                 msaa,
             );
@@ -516,19 +679,21 @@ impl PathRenderer {
         Ok(to_image(options.width, options.height, &px))
     }
 
-    /// Stencil each path's fans, then cover it, in painter's order.
+    /// Stencil each path's fans (or a stroke's triangles), then cover it, in painter's order.
     fn draw(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
         drawing: &Drawing,
-        flat: &AdaptiveFrame,
-        fans: &[(wgpu::Buffer, wgpu::BindGroup)],
+        (flat, fans): (&AdaptiveFrame, &[(wgpu::Buffer, wgpu::BindGroup)]),
+        (strokes, stroke_groups): (&StrokeFrame, &[wgpu::BindGroup]),
         paths: &wgpu::BindGroup,
         msaa: u32,
     ) {
-        let Some((_, pipelines)) = self.pipelines.iter().find(|(m, _)| *m == msaa) else {
+        let Some((_, pipelines, triangles)) = self.pipelines.iter().find(|(m, _, _)| *m == msaa)
+        else {
             return;
         };
+        let mut stroke = 0usize;
         // Segment → its pieces → (chunk, local piece).
         let of_segment = flat.pieces_of_segment();
         let pieces = of_segment.iter().map(|r| r.end).max().unwrap_or(0);
@@ -541,6 +706,27 @@ impl PathRenderer {
         pass.set_stencil_reference(0);
         let mut segment = 0usize;
         for (i, p) in drawing.paths.iter().enumerate() {
+            if p.stroke.is_some() {
+                pass.set_bind_group(1, paths, &[(i as u64 * self.uniform_align) as u32]);
+                pass.set_pipeline(triangles);
+                let mut bound = usize::MAX;
+                for &(c, local) in strokes.pieces_of_stroke(stroke) {
+                    if c != bound {
+                        pass.set_bind_group(0, &stroke_groups[c], &[]);
+                        bound = c;
+                    }
+                    let at = u64::from(local) * std::mem::size_of::<DrawArgs>() as u64;
+                    if let Some(chunk) = strokes.chunks().nth(c) {
+                        pass.draw_indirect(chunk.draws, at);
+                    }
+                }
+                stroke += 1;
+                if bound != usize::MAX {
+                    pass.set_pipeline(&pipelines[0][1]);
+                    pass.draw(0..6, 0..1);
+                }
+                continue;
+            }
             let count: usize = p.contours.iter().map(Vec::len).sum();
             let rule = usize::from(p.rule == FillRule::EvenOdd);
             pass.set_bind_group(1, paths, &[(i as u64 * self.uniform_align) as u32]);

@@ -64,6 +64,18 @@ pub struct Stroke {
 }
 
 impl Stroke {
+    /// The scale of the transform when it is a similarity (rotation, uniform scale, reflection,
+    /// translation), else `None`.
+    pub(crate) fn similarity_scale(&self) -> Option<f64> {
+        let m = self.transform.matrix2;
+        let (a, b, c, d) = (m.x_axis.x, m.x_axis.y, m.y_axis.x, m.y_axis.y);
+        let s = (a * d - b * c).abs().sqrt();
+        let eps = 1e-9 * s;
+        let similar = ((a - d).abs() <= eps && (b + c).abs() <= eps)
+            || ((a + d).abs() <= eps && (b - c).abs() <= eps);
+        (similar && s.is_finite() && s > 0.0).then_some(s)
+    }
+
     /// The stroke's outline in drawing coordinates, within `tolerance` there: the expansion runs in
     /// user space to `tolerance`/σ, σ the transform's largest singular value (the most it
     /// stretches a distance), so that mapped errors stay within `tolerance`. Each ring becomes a
@@ -156,7 +168,20 @@ impl Drawing {
     /// The drawing with every stroke replaced by its outline as a non-zero fill (borrowed when it
     /// has none), to `options`' tolerance in drawing units. Errors name the element.
     pub fn with_strokes_expanded(&self, options: &FlattenOptions) -> Result<Cow<'_, Drawing>> {
-        if self.paths.iter().all(|p| p.stroke.is_none()) {
+        self.with_strokes_expanded_except(options, |_| false)
+    }
+
+    /// [`Drawing::with_strokes_expanded`] for the strokes that `keep` does not keep.
+    pub(crate) fn with_strokes_expanded_except(
+        &self,
+        options: &FlattenOptions,
+        keep: impl Fn(&Stroke) -> bool,
+    ) -> Result<Cow<'_, Drawing>> {
+        if self
+            .paths
+            .iter()
+            .all(|p| p.stroke.as_ref().is_none_or(&keep))
+        {
             return Ok(Cow::Borrowed(self));
         }
         let mut out = Drawing {
@@ -168,6 +193,7 @@ impl Drawing {
         for p in &self.paths {
             match &p.stroke {
                 None => out.paths.push(p.clone()),
+                Some(s) if keep(s) => out.paths.push(p.clone()),
                 Some(s) => {
                     let contours = s
                         .outline(options)

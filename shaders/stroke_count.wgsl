@@ -1,0 +1,25 @@
+// Count pass of the GPU stroke: the triangle vertices of each piece (see stroke_shared.wgsl), into
+// `counts` and `offsets` (which the scan then turns into each piece's first output vertex).
+// CPU twin: casteljau::gpu::twin::stroke_count.
+
+@compute @workgroup_size(64)
+fn stroke_count(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let p = gid.x + gid.y * sp.row_stride;
+    if (p >= sp.piece_count) {
+        return;
+    }
+    let piece = stroke_pieces[p];
+    let strip = strips[p];
+    let n = strip.vertex_count;
+    var total = 0u;
+    if (n >= 2u) {
+        var d = first_direction(piece, strip.first_vertex);
+        for (var k = 0u; k + 1u < n; k++) {
+            let u = make_unit(piece, strip.first_vertex, n, k, d);
+            total += u.len;
+            d = u.next_d;
+        }
+    }
+    counts[p] = 3u * total;
+    offsets[p] = 3u * total;
+}

@@ -1,0 +1,255 @@
+// Shared layout and geometry of the GPU stroke kernels (stroke_count.wgsl, stroke_write.wgsl):
+// one invocation per piece of a stroke's centreline, already flattened by the adaptive kernels
+// (its line strip in `positions`, its range in `strips`). A piece becomes triangles: per chord a
+// rectangle of half-width r, and fans of the joins, exact-tangent wedges and caps of
+// casteljau::stroke (the f64 reference, whose module docs prove the construction). Each chord's
+// triangles form a "unit": the first also holds the start cap and the wedge from the exact start
+// tangent, the last the wedge to the exact end tangent, the join to the next piece and the end
+// cap. Every triangle is counter-clockwise (y up); their union is the stroke.
+// CPU twins: casteljau::gpu::twin::{stroke_count, stroke_write}.
+
+const STROKE_START_CAP: u32 = 1u;
+const STROKE_END_CAP: u32 = 2u;
+const STROKE_JOIN_NEXT: u32 = 4u;
+const STROKE_STYLED: u32 = 8u;
+const STROKE_CAP_SHIFT: u32 = 4u;
+const STROKE_JOIN_SHIFT: u32 = 6u;
+
+const CAP_BUTT: u32 = 0u;
+const CAP_ROUND: u32 = 1u;
+const CAP_SQUARE: u32 = 2u;
+const JOIN_MITER: u32 = 0u;
+const JOIN_ROUND: u32 = 1u;
+const JOIN_BEVEL: u32 = 2u;
+
+const FAN_NONE: u32 = 0u;
+const FAN_ARC: u32 = 1u;
+const FAN_TIP: u32 = 2u;
+const FAN_BEVEL: u32 = 3u;
+const FAN_SQUARE: u32 = 4u;
+
+const STROKE_PI: f32 = 3.14159265358979;
+
+// Rust twin: casteljau::gpu::StrokeParams.
+struct StrokeParams {
+    piece_count: u32,
+    row_stride: u32,
+    arc_tolerance: f32,
+    sliver: f32,
+    capacity: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+// Rust twin: casteljau::gpu::StrokePiece (48 bytes).
+struct StrokePiece {
+    // Exact unit tangents at the piece's first and last vertex, and at the next piece's first.
+    t_start: vec2<f32>,
+    t_end: vec2<f32>,
+    t_next: vec2<f32>,
+    radius: f32,
+    miter_limit: f32,
+    flags: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+// Rust twin: casteljau::gpu::DrawArgs.
+struct DrawArgs {
+    vertex_count: u32,
+    instance_count: u32,
+    first_vertex: u32,
+    first_instance: u32,
+}
+
+@group(0) @binding(0) var<uniform> sp: StrokeParams;
+@group(0) @binding(1) var<storage, read> strips: array<DrawArgs>;
+@group(0) @binding(2) var<storage, read> positions: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> stroke_pieces: array<StrokePiece>;
+// Count pass: vertices per piece; the scan turns `offsets` (a copy) into exclusive offsets.
+@group(0) @binding(4) var<storage, read_write> counts: array<u32>;
+@group(0) @binding(5) var<storage, read_write> offsets: array<u32>;
+@group(0) @binding(6) var<storage, read_write> triangles: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read_write> draw: array<DrawArgs>;
+
+// A fan of m triangles (v, P_i, P_i+1) around v, from v + r·oa to v + r·ob turning by phi.
+struct Fan {
+    v: vec2<f32>,
+    oa: vec2<f32>,
+    ob: vec2<f32>,
+    phi: f32,
+    m: u32,
+    kind: u32,
+}
+
+fn no_fan() -> Fan {
+    return Fan(vec2<f32>(0.0), vec2<f32>(1.0, 0.0), vec2<f32>(1.0, 0.0), 0.0, 0u, FAN_NONE);
+}
+
+// Largest angle of one inscribed edge with sagitta r(1 − cos(φ/2)) ≤ the arc tolerance.
+fn arc_step(r: f32) -> f32 {
+    return select(max(2.0 * acos(1.0 - sp.arc_tolerance / r), 1.0e-6), STROKE_PI, sp.arc_tolerance >= r);
+}
+
+// The outer-side fan of the turn at v from unit direction a to b, as `join`.
+fn turn_fan(v: vec2<f32>, a: vec2<f32>, b: vec2<f32>, r: f32, join: u32, limit: f32) -> Fan {
+    let cr = a.x * b.y - a.y * b.x;
+    let dt = dot(a, b);
+    let straight = dt > 0.0 && r * abs(cr) <= sp.sliver;
+    let left = cr > 0.0 || (cr == 0.0 && dt < 0.0);
+    let theta = abs(atan2(cr, dt));
+    let oa = select(vec2<f32>(-a.y, a.x), vec2<f32>(a.y, -a.x), left);
+    let ob = select(vec2<f32>(-b.y, b.x), vec2<f32>(b.y, -b.x), left);
+    let phi = select(-theta, theta, left);
+    let ch = cos(0.5 * theta);
+    let round_tip = ch > 0.5 && r * (1.0 / ch - 1.0) <= sp.arc_tolerance;
+    let miter = ch > 0.0 && 1.0 / ch <= limit;
+    var kind = select(FAN_ARC, FAN_TIP, round_tip);
+    kind = select(kind, select(FAN_BEVEL, FAN_TIP, miter), join == JOIN_MITER);
+    kind = select(kind, FAN_BEVEL, join == JOIN_BEVEL);
+    let arcs = max(u32(ceil(theta / arc_step(r))), 1u);
+    var m = select(select(1u, 2u, kind == FAN_TIP), arcs, kind == FAN_ARC);
+    m = select(m, 0u, straight);
+    return Fan(v, oa, ob, phi, m, select(kind, FAN_NONE, straight));
+}
+
+// The cap at end point v of direction u: from v − r·n(u) to v + r·n(u) around v + r·u.
+fn cap_fan(v: vec2<f32>, u: vec2<f32>, r: f32, cap: u32) -> Fan {
+    let oa = vec2<f32>(u.y, -u.x);
+    let ob = -oa;
+    let arcs = max(u32(ceil(STROKE_PI / arc_step(r))), 2u);
+    let m = select(select(0u, 3u, cap == CAP_SQUARE), arcs, cap == CAP_ROUND);
+    let kind = select(select(FAN_NONE, FAN_SQUARE, cap == CAP_SQUARE), FAN_ARC, cap == CAP_ROUND);
+    return Fan(v, oa, ob, STROKE_PI, m, kind);
+}
+
+fn rotate(v: vec2<f32>, angle: f32) -> vec2<f32> {
+    let s = sin(angle);
+    let c = cos(angle);
+    return vec2<f32>(v.x * c - v.y * s, v.x * s + v.y * c);
+}
+
+// Point j (0 ≤ j ≤ m) of a fan's outer polygon.
+fn fan_point(f: Fan, j: u32, r: f32) -> vec2<f32> {
+    let arc = f.v + rotate(f.oa, f.phi * f32(j) / f32(max(f.m, 1u))) * r;
+    let tip = f.v + (f.oa + f.ob) * (r / (1.0 + dot(f.oa, f.ob)));
+    let ext = vec2<f32>(-f.oa.y, f.oa.x);
+    let square = f.v + (select(f.ob, f.oa, j == 1u) + ext) * r;
+    var p = arc;
+    p = select(p, tip, f.kind == FAN_TIP && j == 1u);
+    p = select(p, square, f.kind == FAN_SQUARE && (j == 1u || j == 2u));
+    p = select(p, f.v + f.oa * r, j == 0u);
+    p = select(p, f.v + f.ob * r, j == f.m);
+    return p;
+}
+
+struct Triangle {
+    a: vec2<f32>,
+    b: vec2<f32>,
+    c: vec2<f32>,
+}
+
+// Triangle i of a fan, counter-clockwise.
+fn fan_triangle(f: Fan, i: u32, r: f32) -> Triangle {
+    let p = fan_point(f, i, r);
+    let q = fan_point(f, i + 1u, r);
+    let ccw = f.phi >= 0.0;
+    return Triangle(f.v, select(q, p, ccw), select(p, q, ccw));
+}
+
+// The triangles of chord k of a piece: fans before (start cap and wedge, chord 0 only), the
+// rectangle, fans after (the join to the next chord, or at the last chord the wedge to the exact
+// end tangent, the join to the next piece and the end cap).
+struct Unit {
+    a: vec2<f32>,
+    b: vec2<f32>,
+    d: vec2<f32>,
+    next_d: vec2<f32>,
+    f0: Fan,
+    f1: Fan,
+    f2: Fan,
+    f3: Fan,
+    f4: Fan,
+    len: u32,
+}
+
+// Unit k of piece `piece` (its strip of n ≥ 2 vertices from `first`), whose chord direction
+// (after zero-length chords take the one before) is `d`.
+fn make_unit(piece: StrokePiece, first: u32, n: u32, k: u32, d: vec2<f32>) -> Unit {
+    let r = piece.radius;
+    let cap = (piece.flags >> STROKE_CAP_SHIFT) & 3u;
+    let join = (piece.flags >> STROKE_JOIN_SHIFT) & 3u;
+    let a = positions[first + k].xy;
+    let b = positions[first + k + 1u].xy;
+    let last = k + 2u >= n;
+    let c = positions[first + min(k + 2u, n - 1u)].xy;
+    let e = c - b;
+    let le = length(e);
+    let next_d = select(d, e / le, le > 0.0 && !last);
+    var f0 = no_fan();
+    var f1 = no_fan();
+    if (k == 0u) {
+        if ((piece.flags & STROKE_START_CAP) != 0u) {
+            f0 = cap_fan(a, -piece.t_start, r, cap);
+        }
+        f1 = turn_fan(a, piece.t_start, d, r, JOIN_ROUND, piece.miter_limit);
+    }
+    var f2 = turn_fan(b, d, next_d, r, JOIN_ROUND, piece.miter_limit);
+    var f3 = no_fan();
+    var f4 = no_fan();
+    if (last) {
+        f2 = turn_fan(b, d, piece.t_end, r, JOIN_ROUND, piece.miter_limit);
+        if ((piece.flags & STROKE_JOIN_NEXT) != 0u) {
+            let styled = (piece.flags & STROKE_STYLED) != 0u;
+            f3 = turn_fan(b, piece.t_end, piece.t_next, r, select(JOIN_ROUND, join, styled), piece.miter_limit);
+        }
+        if ((piece.flags & STROKE_END_CAP) != 0u) {
+            f4 = cap_fan(b, piece.t_end, r, cap);
+        }
+    }
+    let len = f0.m + f1.m + 2u + f2.m + f3.m + f4.m;
+    return Unit(a, b, d, next_d, f0, f1, f2, f3, f4, len);
+}
+
+// Triangle i of unit u.
+fn unit_triangle(u: Unit, i: u32, r: f32) -> Triangle {
+    let n = vec2<f32>(-u.d.y, u.d.x) * r;
+    let s0 = u.f0.m;
+    let s1 = s0 + u.f1.m;
+    let s2 = s1 + 2u;
+    let s3 = s2 + u.f2.m;
+    let s4 = s3 + u.f3.m;
+    var f = u.f0;
+    var local = i;
+    if (i >= s0) {
+        f = u.f1;
+        local = i - s0;
+    }
+    if (i >= s2) {
+        f = u.f2;
+        local = i - s2;
+    }
+    if (i >= s3) {
+        f = u.f3;
+        local = i - s3;
+    }
+    if (i >= s4) {
+        f = u.f4;
+        local = i - s4;
+    }
+    var t = fan_triangle(f, local, r);
+    if (i >= s1 && i < s2) {
+        let first = i == s1;
+        t = Triangle(u.a - n, select(u.b + n, u.b - n, first), select(u.a + n, u.b + n, first));
+    }
+    return t;
+}
+
+// The direction of a piece's first chord (its exact start tangent where that chord is empty).
+fn first_direction(piece: StrokePiece, first: u32) -> vec2<f32> {
+    let e = positions[first + 1u].xy - positions[first].xy;
+    let l = length(e);
+    return select(piece.t_start, e / l, l > 0.0);
+}

@@ -1,0 +1,677 @@
+//! GPU stroke expansion: the centreline flattened by the adaptive kernels, then per piece a count
+//! pass (`shaders/stroke_count.wgsl`), a scan, and a write pass (`shaders/stroke_write.wgsl`) of
+//! triangles into a buffer the host sized from a proved bound, so that nothing is dropped (Vello
+//! drops geometry when its buffers overflow). The output is a triangle list (`vec4<f32>` per
+//! vertex, counter-clockwise with y up) whose union is the stroke: draw it directly when opaque,
+//! or into a stencil (increment, saturating) and cover for translucent paint. The geometry is
+//! that of [`crate::stroke`] (the f64 reference, with the proofs); solid strokes only here
+//! (dashes and zero-length subpaths: [`crate::stroke::stroke_cpu`]).
+//!
+//! # Tolerance and the allocation bound
+//!
+//! The centreline takes 0.45 τ (the adaptive kernels' guarantee, f32 rounding included), the arcs
+//! 0.45 τ, and 0.1 τ is left for the f32 rounding of the offsets: `prepare` refuses coordinates
+//! where 8·2⁻²⁴·(|p| + r) exceeds it.
+//!
+//! A piece with C chords gets 2C rectangle triangles and C + 1 turn fans (from the exact start
+//! tangent, between chords, to the exact end tangent) of at most θᵢ/step + 2 triangles each,
+//! plus a join and two caps of at most π/step + 3 each. The turns of a polyline inscribed in a
+//! curve, between its exact end tangents, add up to at most the curve's total turning Θ, which
+//! for a polynomial Bézier is at most its control polygon's (variation diminishing applied to the
+//! hodograph: a direction is met by the tangent at most as often as by the polygon's edges), and
+//! for a rational one of degree n at most (2n − 2)π (the tangent is parallel to a direction at
+//! the roots of a polynomial of degree 2n − 2). So the write pass needs at most
+//! 3·(4C + 2 + (Θ + 3π)/step + 8) vertices per piece, with C bounded by the adaptive kernels'
+//! vertex capacity.
+
+use super::adaptive::AdaptiveEngine;
+use super::layout::{
+    DrawArgs, StrokeParams, StrokePiece, STROKE_CAP_SHIFT, STROKE_END_CAP, STROKE_JOIN_NEXT,
+    STROKE_JOIN_SHIFT, STROKE_START_CAP, STROKE_STYLED,
+};
+use super::resources::{Counters, GrowBuffer};
+use super::scan::{Scan, ScanBuffers};
+use super::util::{self, compute_layout};
+use super::{shaders, AdaptiveFrame, Kernel};
+use crate::cpu::curve::{Curve, Dim};
+use crate::cpu::segment::Segment;
+use crate::error::{Error, Result};
+use crate::stroke::{Cap, Join, StrokeStyle, Subpath};
+use crate::tolerance::FlattenOptions;
+use glam::DVec2;
+
+/// Share of the tolerance for the centreline.
+const CENTRELINE: f64 = 0.45;
+/// Share of the tolerance for the arcs.
+const ARCS: f64 = 0.45;
+/// Share of the tolerance left for the f32 rounding of the offsets.
+const ROUNDING: f64 = 0.1;
+
+/// The stroke pipelines on one device, with their own adaptive engine for the centrelines.
+pub struct StrokeEngine {
+    adaptive: AdaptiveEngine,
+    layout: wgpu::BindGroupLayout,
+    count: wgpu::ComputePipeline,
+    write: wgpu::ComputePipeline,
+    scan: Scan,
+    counters: Counters,
+    max_per_dim: u32,
+}
+
+/// One adaptive batch's stroke buffers.
+struct Slot {
+    params: GrowBuffer,
+    pieces: GrowBuffer,
+    counts: GrowBuffer,
+    offsets: GrowBuffer,
+    triangles: GrowBuffer,
+    draws: GrowBuffer,
+    scan: ScanBuffers,
+    bind: Option<wgpu::BindGroup>,
+    piece_count: u32,
+    capacity: u32,
+    groups: (u32, u32),
+}
+
+impl Slot {
+    fn new() -> Self {
+        use wgpu::BufferUsages as U;
+        let out = U::STORAGE | U::COPY_SRC;
+        Slot {
+            params: GrowBuffer::new("casteljau stroke params", U::UNIFORM | U::COPY_SRC),
+            pieces: GrowBuffer::new("casteljau stroke pieces", U::STORAGE | U::COPY_SRC),
+            counts: GrowBuffer::new("casteljau stroke counts", out),
+            offsets: GrowBuffer::new("casteljau stroke offsets", out),
+            triangles: GrowBuffer::new("casteljau stroke triangles", out | U::VERTEX),
+            draws: GrowBuffer::new("casteljau stroke draws", out | U::INDIRECT),
+            scan: ScanBuffers::new(),
+            bind: None,
+            piece_count: 0,
+            capacity: 0,
+            groups: (1, 1),
+        }
+    }
+}
+
+/// The caller-owned buffers of GPU strokes, reused and grown from frame to frame.
+#[derive(Default)]
+pub struct StrokeFrame {
+    centreline: AdaptiveFrame,
+    slots: Vec<Slot>,
+    used: usize,
+    /// For each stroke of the last prepared input, its (chunk, local piece) pairs.
+    of_stroke: Vec<Vec<(usize, u32)>>,
+}
+
+/// One batch of stroke triangles, resident on the GPU after submission.
+pub struct StrokeChunk<'a> {
+    /// Triangle vertices (`vec4<f32>`, z = 0, w = 1), `VERTEX | STORAGE`.
+    pub triangles: &'a wgpu::Buffer,
+    /// One `DrawIndirectArgs` per piece of the batch (its triangles), then one for the whole
+    /// batch. Usage `INDIRECT | STORAGE`.
+    pub draws: &'a wgpu::Buffer,
+    /// Pieces in the batch.
+    pub pieces: u32,
+    /// Vertex capacity of `triangles` (the proved bound).
+    pub capacity: u32,
+}
+
+impl StrokeFrame {
+    /// An empty frame.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The batches of the last prepared input.
+    pub fn chunks(&self) -> impl ExactSizeIterator<Item = StrokeChunk<'_>> + '_ {
+        self.slots[..self.used].iter().map(|s| StrokeChunk {
+            triangles: s.triangles.get(),
+            draws: s.draws.get(),
+            pieces: s.piece_count,
+            capacity: s.capacity,
+        })
+    }
+
+    /// For stroke `i` of the last prepared input, its pieces as (chunk, index of the piece's
+    /// draw arguments in that chunk's `draws`).
+    pub fn pieces_of_stroke(&self, i: usize) -> &[(usize, u32)] {
+        self.of_stroke.get(i).map_or(&[], Vec::as_slice)
+    }
+}
+
+/// The first or last control point direction of a piece's projected polygon.
+fn polygon_tangents(points: &[DVec2]) -> Option<(DVec2, DVec2)> {
+    let (p0, pn) = (points[0], points[points.len() - 1]);
+    let s = points.iter().find(|&&p| p != p0).map(|&p| p - p0)?;
+    let e = points.iter().rev().find(|&&p| p != pn).map(|&p| pn - p)?;
+    let (s, e) = (s.normalize_or_zero(), e.normalize_or_zero());
+    (s != DVec2::ZERO && e != DVec2::ZERO).then_some((s, e))
+}
+
+/// The total turning of a polygon's edge directions.
+fn polygon_turning(points: &[DVec2]) -> f64 {
+    let dirs: Vec<DVec2> = points
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d != DVec2::ZERO)
+        .collect();
+    dirs.windows(2)
+        .map(|w| w[0].perp_dot(w[1]).atan2(w[0].dot(w[1])).abs())
+        .sum()
+}
+
+/// What the count and write passes need of one flattened segment.
+struct SegmentInfo {
+    stroke: usize,
+    /// Index of the next segment of its subpath (wrapping for closed ones), if any.
+    next: Option<usize>,
+    /// First of an open subpath (start cap) / last of an open subpath (end cap).
+    first_open: bool,
+    last_open: bool,
+}
+
+impl StrokeEngine {
+    /// Build the pipelines on `device`.
+    pub fn new(device: &wgpu::Device) -> Result<Self> {
+        let adaptive = AdaptiveEngine::new(device)?;
+        util::scoped(device, || {
+            let counters = Counters::default();
+            let layout = compute_layout(
+                device,
+                "casteljau stroke",
+                &[true, true, true, false, false, false, false],
+            );
+            let build = |k: Kernel| {
+                util::compute_pipeline(&counters, device, k, shaders::source(k), &[&layout])
+            };
+            Ok(StrokeEngine {
+                count: build(Kernel::StrokeCount),
+                write: build(Kernel::StrokeWrite),
+                scan: Scan::new(&counters, device),
+                layout,
+                counters,
+                max_per_dim: device.limits().max_compute_workgroups_per_dimension,
+                adaptive,
+            })
+        })
+    }
+
+    /// The adaptive engine that flattens the centrelines (shared with fills by the rasterizer).
+    pub(crate) fn adaptive(&self) -> &AdaptiveEngine {
+        &self.adaptive
+    }
+
+    /// Upload `strokes` (each subpaths with a pen, all in one coordinate space) to `frame`, to
+    /// `options.tolerance` in those units. Errors name the stroke and segment; dashes and
+    /// zero-length subpaths are refused (the f64 [`crate::stroke::stroke_cpu`] draws them).
+    pub fn prepare(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &mut StrokeFrame,
+        strokes: &[(&[Subpath], &StrokeStyle)],
+        options: &FlattenOptions,
+    ) -> Result<()> {
+        frame.used = 0;
+        frame.of_stroke.clear();
+        options.validate()?;
+        let mut segs: Vec<Segment> = Vec::new();
+        let mut info: Vec<SegmentInfo> = Vec::new();
+        // Per flattened segment: its stroke and its index among that stroke's input segments.
+        let mut origin: Vec<(usize, usize)> = Vec::new();
+        let mut extent = 0.0f64;
+        for (si, (subpaths, style)) in strokes.iter().enumerate() {
+            let in_stroke = |e: Error| Error::Input {
+                path: format!("stroke {si}"),
+                reason: e.report(),
+            };
+            style.validate().map_err(in_stroke)?;
+            if style.dash.iter().any(|&d| d > 0.0) {
+                return Err(in_stroke(Error::InvalidArgument {
+                    name: "dash",
+                    reason: "the GPU stroke draws solid strokes; dash with stroke_cpu".into(),
+                }));
+            }
+            let mut index = 0;
+            for sub in subpaths.iter() {
+                let first = segs.len();
+                for s in &sub.segments {
+                    if s.dim() != Dim::Two {
+                        return Err(in_stroke(
+                            Error::InvalidArgument {
+                                name: "segment",
+                                reason: "strokes need 2D segments".into(),
+                            }
+                            .in_segment(index),
+                        ));
+                    }
+                    index += 1;
+                    let cps: Vec<DVec2> = s.control_points().iter().map(|p| p.truncate()).collect();
+                    if polygon_tangents(&cps).is_none() {
+                        continue;
+                    }
+                    extent = cps.iter().fold(extent, |m, p| m.max(p.abs().max_element()));
+                    segs.push(s.clone());
+                    origin.push((si, index - 1));
+                }
+                if sub.closed {
+                    if let (Some(a), Some(b)) = (segs.get(first), segs.last()) {
+                        let (start, end) = (
+                            a.eval(a.interval().0).truncate(),
+                            b.eval(b.interval().1).truncate(),
+                        );
+                        if start != end && segs.len() > first {
+                            segs.push(Segment::Polynomial(crate::BezierCurve::new_2d(&[
+                                end, start,
+                            ])?));
+                            origin.push((si, index.saturating_sub(1)));
+                        }
+                    }
+                }
+                let count = segs.len() - first;
+                if count == 0 {
+                    return Err(in_stroke(Error::InvalidArgument {
+                        name: "subpath",
+                        reason: "a zero-length subpath (a dot) needs stroke_cpu".into(),
+                    }));
+                }
+                for k in 0..count {
+                    let last = k + 1 == count;
+                    info.push(SegmentInfo {
+                        stroke: si,
+                        next: match (last, sub.closed) {
+                            (false, _) => Some(first + k + 1),
+                            (true, true) => Some(first),
+                            (true, false) => None,
+                        },
+                        first_open: k == 0 && !sub.closed,
+                        last_open: last && !sub.closed,
+                    });
+                }
+            }
+            extent = extent.max(style.width);
+        }
+        let rounding = 8.0 * f64::from(f32::EPSILON) * 0.5 * (extent + 1.0);
+        if rounding > ROUNDING * options.tolerance {
+            return Err(Error::InvalidArgument {
+                name: "tolerance",
+                reason: format!(
+                    "{} is too small for f32 offsets at coordinates up to {extent:e} (need at least {:e})",
+                    options.tolerance,
+                    rounding / ROUNDING
+                ),
+            });
+        }
+        let centreline = FlattenOptions::tolerance(options.tolerance * CENTRELINE)
+            .cap(options.cap)
+            .on_cap(options.on_cap);
+        self.adaptive
+            .prepare(device, queue, &mut frame.centreline, &segs, &centreline)
+            .map_err(|e| match e {
+                Error::Segment { index, source } => {
+                    let (si, k) = origin.get(index).copied().unwrap_or((0, index));
+                    Error::Input {
+                        path: format!("stroke {si}"),
+                        reason: Error::Segment { index: k, source }.report(),
+                    }
+                }
+                e => e,
+            })?;
+        // Per global piece: its metadata and the bound on its vertices.
+        let plan = &frame.centreline.plan;
+        let arc_tolerance = options.tolerance * ARCS;
+        let mut meta = vec![StrokePiece::default(); plan.pieces.len()];
+        let mut bound = vec![0u64; plan.pieces.len()];
+        let mut stroke_of_piece = vec![0usize; plan.pieces.len()];
+        let tangents: Vec<(DVec2, DVec2)> = plan
+            .pieces
+            .iter()
+            .map(|p| {
+                let pts: Vec<DVec2> = p
+                    .hom
+                    .iter()
+                    .map(|h| h.truncate().truncate() / h.w)
+                    .collect();
+                polygon_tangents(&pts).unwrap_or((DVec2::X, DVec2::X))
+            })
+            .collect();
+        for (s, range) in plan.of_segment.iter().enumerate() {
+            let si = &info[s];
+            let (_, style) = strokes[si.stroke];
+            let r = style.width * 0.5;
+            let step = if arc_tolerance >= r {
+                std::f64::consts::PI
+            } else {
+                (2.0 * (1.0 - arc_tolerance / r).acos()).max(1e-6)
+            } * 0.99;
+            let cap = match style.cap {
+                Cap::Butt => 0,
+                Cap::Round => 1,
+                Cap::Square => 2,
+            };
+            let join = match style.join {
+                Join::Miter => 0,
+                Join::Round => 1,
+                Join::Bevel => 2,
+            };
+            for g in range.clone() {
+                let p = &plan.pieces[g];
+                let last_piece = g + 1 == range.end;
+                let (t_next, styled) = if !last_piece {
+                    (Some(tangents[g + 1].0), false)
+                } else {
+                    (
+                        si.next
+                            .and_then(|n| plan.of_segment[n].clone().next())
+                            .map(|h| tangents[h].0),
+                        true,
+                    )
+                };
+                let mut flags = (cap << STROKE_CAP_SHIFT) | (join << STROKE_JOIN_SHIFT);
+                if g == range.start && si.first_open {
+                    flags |= STROKE_START_CAP;
+                }
+                if last_piece && si.last_open {
+                    flags |= STROKE_END_CAP;
+                }
+                if t_next.is_some() {
+                    flags |= STROKE_JOIN_NEXT;
+                }
+                if styled {
+                    flags |= STROKE_STYLED;
+                }
+                let f2 = |v: DVec2| [v.x as f32, v.y as f32];
+                meta[g] = StrokePiece {
+                    t_start: f2(tangents[g].0),
+                    t_end: f2(tangents[g].1),
+                    t_next: f2(t_next.unwrap_or(DVec2::X)),
+                    radius: r as f32,
+                    miter_limit: style.miter_limit as f32,
+                    flags,
+                    ..Default::default()
+                };
+                let pts: Vec<DVec2> = p
+                    .hom
+                    .iter()
+                    .map(|h| h.truncate().truncate() / h.w)
+                    .collect();
+                let polynomial = p.hom.iter().all(|h| h.w == p.hom[0].w);
+                let n = (p.hom.len() - 1) as f64;
+                let turning = if polynomial {
+                    polygon_turning(&pts)
+                } else {
+                    (2.0 * n - 2.0).max(1.0) * std::f64::consts::PI
+                };
+                let chords = u64::from(p.uniform_chords.saturating_add(1).min(options.cap)) + 1;
+                let fans = ((turning * 1.01 + 3.0 * std::f64::consts::PI) / step).ceil() as u64;
+                bound[g] = 3 * (4 * chords + 2 + fans + 8);
+                stroke_of_piece[g] = si.stroke;
+            }
+        }
+        let chunks: Vec<std::ops::Range<usize>> =
+            frame.centreline.chunks().map(|c| c.pieces).collect();
+        while frame.slots.len() < chunks.len() {
+            frame.slots.push(Slot::new());
+        }
+        frame.of_stroke = vec![Vec::new(); strokes.len()];
+        let limits = device.limits();
+        let max_vertices = limits.max_storage_buffer_binding_size / 16;
+        for (c, (range, slot)) in chunks.iter().zip(&mut frame.slots).enumerate() {
+            let n = range.len() as u32;
+            let capacity: u64 = bound[range.clone()].iter().sum::<u64>().max(3);
+            if capacity > max_vertices {
+                return Err(Error::InvalidArgument {
+                    name: "stroke",
+                    reason: format!(
+                        "a batch of strokes may need {capacity} vertices, over the {max_vertices} one buffer binds (a tolerance too small for the width?)"
+                    ),
+                });
+            }
+            let (gx, gy, row_stride) = super::batch::dispatch_size(n.max(1), self.max_per_dim);
+            let params = StrokeParams {
+                piece_count: n,
+                row_stride,
+                arc_tolerance: arc_tolerance as f32,
+                sliver: (options.tolerance * 1e-3) as f32,
+                capacity: capacity as u32,
+                ..Default::default()
+            };
+            let k = &self.counters;
+            // The centreline's buffers may have been recreated by this prepare: always rebind.
+            let rebind = true;
+            slot.params
+                .write(k, device, queue, bytemuck::bytes_of(&params));
+            slot.pieces
+                .write(k, device, queue, bytemuck::cast_slice(&meta[range.clone()]));
+            slot.counts.reserve(k, device, u64::from(n) * 4);
+            slot.offsets.reserve(k, device, u64::from(n) * 4);
+            slot.triangles.reserve(k, device, capacity * 16);
+            slot.draws.reserve(
+                k,
+                device,
+                (u64::from(n) + 1) * std::mem::size_of::<DrawArgs>() as u64,
+            );
+            let chunk = frame.centreline.chunks().nth(c).ok_or_else(|| {
+                Error::Gpu("the centreline's batches changed while preparing".into())
+            })?;
+            {
+                slot.bind = Some(k.bind_group(
+                    device,
+                    "casteljau stroke",
+                    &self.layout,
+                    &[
+                        slot.params.get(),
+                        chunk.draws,
+                        chunk.positions,
+                        slot.pieces.get(),
+                        slot.counts.get(),
+                        slot.offsets.get(),
+                        slot.triangles.get(),
+                        slot.draws.get(),
+                    ],
+                ));
+            }
+            self.scan.prepare(
+                (k, device, queue),
+                &mut slot.scan,
+                (slot.offsets.get(), n),
+                rebind,
+            );
+            slot.piece_count = n;
+            slot.capacity = capacity as u32;
+            slot.groups = (gx, gy);
+            for (local, g) in range.clone().enumerate() {
+                frame.of_stroke[stroke_of_piece[g]].push((c, local as u32));
+            }
+        }
+        frame.used = chunks.len();
+        Ok(())
+    }
+
+    /// Record the centreline and the stroke passes of `frame` into `encoder`.
+    pub fn record(&self, encoder: &mut wgpu::CommandEncoder, frame: &StrokeFrame) {
+        self.adaptive.record(encoder, &frame.centreline);
+        for s in &frame.slots[..frame.used] {
+            let Some(bind) = &s.bind else {
+                continue;
+            };
+            let (gx, gy) = s.groups;
+            {
+                let mut pass = util::compute_pass(encoder, "stroke_count");
+                pass.set_pipeline(&self.count);
+                pass.set_bind_group(0, bind, &[]);
+                pass.dispatch_workgroups(gx, gy, 1);
+            }
+            self.scan.record(encoder, &s.scan, self.max_per_dim);
+            let mut pass = util::compute_pass(encoder, "stroke_write");
+            pass.set_pipeline(&self.write);
+            pass.set_bind_group(0, bind, &[]);
+            pass.dispatch_workgroups(gx, gy, 1);
+        }
+    }
+
+    /// Block until `frame` is read back (after its work was submitted): every triangle vertex,
+    /// batch after batch. Errors when a batch's count exceeds its capacity (a broken bound).
+    pub fn read_back(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &StrokeFrame,
+    ) -> Result<Vec<[f32; 4]>> {
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let staged: Vec<_> = frame.slots[..frame.used]
+            .iter()
+            .map(|s| {
+                (
+                    util::staging_copy(device, &mut encoder, s.draws.get()),
+                    util::staging_copy(device, &mut encoder, s.triangles.get()),
+                    s,
+                )
+            })
+            .collect();
+        queue.submit([encoder.finish()]);
+        let mut out = Vec::new();
+        for (draws, triangles, s) in staged {
+            let draws: Vec<DrawArgs> =
+                bytemuck::cast_slice(&util::map_read(device, &draws)?).to_vec();
+            let total = draws
+                .get(s.piece_count as usize)
+                .map_or(0, |d| d.vertex_count);
+            if total > s.capacity {
+                return Err(Error::Gpu(format!(
+                    "a stroke batch wrote {total} vertices past its capacity {}",
+                    s.capacity
+                )));
+            }
+            let tri: Vec<[f32; 4]> =
+                bytemuck::cast_slice(&util::map_read(device, &triangles)?).to_vec();
+            out.extend_from_slice(&tri[..total as usize]);
+        }
+        Ok(out)
+    }
+
+    /// Prepare, record, submit and read back: the triangles of `subpaths` stroked with `style`.
+    pub fn stroke(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        subpaths: &[Subpath],
+        style: &StrokeStyle,
+        options: &FlattenOptions,
+    ) -> Result<Vec<[f32; 4]>> {
+        util::scoped(device, || {
+            let mut frame = StrokeFrame::new();
+            self.prepare(device, queue, &mut frame, &[(subpaths, style)], options)?;
+            let mut encoder = device.create_command_encoder(&Default::default());
+            self.record(&mut encoder, &frame);
+            queue.submit([encoder.finish()]);
+            self.read_back(device, queue, &frame)
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::context::test_gpu;
+    use crate::gpu::twin;
+    use crate::BezierCurve;
+
+    fn read<T: bytemuck::Pod>(ctx: &crate::gpu::GpuContext, b: &wgpu::Buffer) -> Vec<T> {
+        let mut e = ctx.device.create_command_encoder(&Default::default());
+        let s = util::staging_copy(&ctx.device, &mut e, b);
+        ctx.queue.submit([e.finish()]);
+        let bytes = util::map_read(&ctx.device, &s).unwrap();
+        let whole = bytes.len() / std::mem::size_of::<T>() * std::mem::size_of::<T>();
+        bytemuck::pod_collect_to_vec(&bytes[..whole])
+    }
+
+    /// The kernels against their twins, piece by piece, on the same flattened centreline.
+    #[test]
+    fn stroke_kernels_match_their_twins() {
+        let Some(ctx) = test_gpu("stroke_kernels_match_their_twins") else {
+            return;
+        };
+        let v = DVec2::new;
+        let poly = |p: &[DVec2]| Segment::Polynomial(BezierCurve::new_2d(p).unwrap());
+        let paths = [
+            Subpath::open(vec![
+                poly(&[v(0.0, 0.0), v(60.0, 90.0), v(40.0, -60.0), v(100.0, 20.0)]),
+                poly(&[v(100.0, 20.0), v(120.0, 80.0)]),
+            ]),
+            Subpath::closed(vec![
+                poly(&[v(0.0, 100.0), v(50.0, 200.0), v(100.0, 100.0)]),
+                poly(&[v(100.0, 100.0), v(0.0, 150.0)]),
+            ]),
+        ];
+        let engine = StrokeEngine::new(&ctx.device).unwrap();
+        for (join, cap) in [
+            (Join::Miter, Cap::Square),
+            (Join::Round, Cap::Round),
+            (Join::Bevel, Cap::Butt),
+        ] {
+            let style = StrokeStyle::width(12.0).join(join).cap(cap);
+            let mut frame = StrokeFrame::new();
+            engine
+                .prepare(
+                    &ctx.device,
+                    &ctx.queue,
+                    &mut frame,
+                    &[(&paths, &style)],
+                    &FlattenOptions::tolerance(0.05),
+                )
+                .unwrap();
+            let mut encoder = ctx.device.create_command_encoder(&Default::default());
+            engine.record(&mut encoder, &frame);
+            ctx.queue.submit([encoder.finish()]);
+            let (mut pieces, mut same) = (0, 0);
+            for (chunk, slot) in frame.centreline.chunks().zip(&frame.slots) {
+                let strips: Vec<DrawArgs> = read(&ctx, chunk.draws);
+                let positions: Vec<[f32; 4]> = read(&ctx, chunk.positions);
+                let meta: Vec<StrokePiece> = read(&ctx, slot.pieces.get());
+                let params: Vec<StrokeParams> = read(&ctx, slot.params.get());
+                let counts: Vec<u32> = read(&ctx, slot.counts.get());
+                let draws: Vec<DrawArgs> = read(&ctx, slot.draws.get());
+                let tris: Vec<[f32; 4]> = read(&ctx, slot.triangles.get());
+                let sp = params[0];
+                for p in 0..slot.piece_count as usize {
+                    pieces += 1;
+                    let count = twin::stroke_count(&sp, &strips, &positions, &meta, p);
+                    if count != counts[p] {
+                        // f32 acos/atan2 differ by an ulp between the GPU and the CPU: a fan
+                        // may get one more or one fewer edge.
+                        assert!(
+                            count.abs_diff(counts[p]) <= 6,
+                            "piece {p}: {count} vs {}",
+                            counts[p]
+                        );
+                        continue;
+                    }
+                    same += 1;
+                    let ours = twin::stroke_write(&sp, &strips, &positions, &meta, p, count);
+                    let d = draws[p];
+                    assert_eq!(d.vertex_count, count);
+                    let gpu = &tris[d.first_vertex as usize..(d.first_vertex + count) as usize];
+                    for (k, (a, b)) in ours.iter().zip(gpu).enumerate() {
+                        let e = (a[0] - b[0]).abs().max((a[1] - b[1]).abs());
+                        assert!(e <= 1e-3, "piece {p} vertex {k}: twin {a:?}, GPU {b:?}");
+                    }
+                }
+                let total = draws[slot.piece_count as usize].vertex_count;
+                assert_eq!(
+                    total,
+                    counts.iter().take(slot.piece_count as usize).sum::<u32>()
+                );
+                assert!(
+                    total <= slot.capacity,
+                    "{total} vertices over the bound {}",
+                    slot.capacity
+                );
+            }
+            assert!(
+                pieces >= 4 && same * 10 >= pieces * 9,
+                "{same} of {pieces} pieces agree"
+            );
+        }
+    }
+}
