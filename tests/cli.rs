@@ -457,7 +457,13 @@ fn check_png(path: &Path) {
         .pixels()
         .filter(|p| p[0] < 128 || p[1] < 128 || p[2] < 128)
         .count();
-    assert!(dark > 2000, "{}: only {dark} drawn pixels", path.display());
+    // Curves 3.5 px wide: far more than 1-pixel strips would cover; and anti-aliased edges.
+    assert!(dark > 10_000, "{}: only {dark} drawn pixels", path.display());
+    let partial = img
+        .pixels()
+        .filter(|p| p[0] > 40 && p[0] < 215 && p[1] > 40 && p[1] < 215)
+        .count();
+    assert!(partial > 2000, "{}: only {partial} partly covered pixels", path.display());
 }
 
 #[test]
@@ -494,6 +500,10 @@ fn demo_writes_png_and_svg() {
         "a successful GPU demo wrote to stderr:\n{stderr}"
     );
     check_png(&dir.join("demo.png"));
+    // The GPU strokes and the f64 strokes give the same picture.
+    let open = |d: &str| image::open(tmp(d).join("demo.png")).unwrap().to_rgba8();
+    let d = casteljau::raster::mean_gray_difference(&open("demo-gpu"), &open("demo-cpu")).unwrap();
+    assert!(d < 0.3, "GPU and CPU demo.png differ by {d}/255 on average");
 }
 
 #[test]

@@ -20,7 +20,7 @@ pub use cpu::raster_cpu;
 pub use fill::PathRenderer;
 pub use font::{check_font, text_drawing};
 pub use lines::{fit_transform, LineRenderer};
-pub use outline::{Drawing, FillPath, FillRule};
+pub use outline::{Drawing, FillPath, FillRule, Stroke};
 pub use svg::{parse_svg, MAX_DEPTH};
 
 use crate::error::{Error, Result};

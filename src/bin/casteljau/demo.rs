@@ -16,12 +16,13 @@ use crate::args::{Backend, DemoArgs};
 use crate::{io, stream, Outcome};
 use casteljau::arc::{arc, full_circle};
 use casteljau::gpu::{Engine, GpuContext, UniformFrame};
-use casteljau::raster::LineRenderer;
+use casteljau::raster::{Drawing, FillPath, FillRule, Stroke};
+use casteljau::stroke::{Cap, Join, StrokeStyle, Subpath};
 use casteljau::{
-    evaluate_cpu, BezierCurve, Curve, Dim, Error, GammaCubic, Request, Result, Segment,
-    Tessellation,
+    evaluate_cpu, BezierCurve, Curve, Dim, Error, GammaCubic, RationalBezier, Request, Result,
+    Segment, Tessellation,
 };
-use glam::{DVec2, DVec3};
+use glam::{DAffine2, DVec2, DVec3};
 use std::path::Path;
 
 /// A named layer of segments drawn in one colour.
@@ -150,6 +151,74 @@ pub(crate) fn scene() -> Result<Vec<Layer>> {
     ])
 }
 
+/// A segment's plane projection (a space curve seen from above: z dropped).
+fn flat(s: &Segment) -> Result<Segment> {
+    let pts: Vec<DVec2> = s.control_points().iter().map(|p| p.truncate()).collect();
+    Ok(match s {
+        Segment::Polynomial(_) => Segment::Polynomial(BezierCurve::new_2d(&pts)?),
+        Segment::Rational(r) => Segment::Rational(RationalBezier::new_2d(&pts, &r.weights())?),
+    })
+}
+
+/// The layers as strokes on a white `width` × `height` canvas: the scene's `bounds` fitted with
+/// a margin, y up; curves 3.5 px wide with round joins and caps, control polygons 1.5 px dashed.
+fn stroked_scene(layers: &[Layer], bounds: [f64; 4], width: u32, height: u32) -> Result<Drawing> {
+    let (w, h) = (f64::from(width), f64::from(height));
+    let margin = 40.0;
+    let size = DVec2::new(bounds[2] - bounds[0], bounds[3] - bounds[1]).max(DVec2::splat(1e-9));
+    let scale = ((w - 2.0 * margin) / size.x).min((h - 2.0 * margin) / size.y);
+    let centre = DVec2::new(bounds[0] + bounds[2], bounds[1] + bounds[3]) * 0.5;
+    // Scene → pixels: uniform scale, y flipped, centred.
+    let map = DAffine2::from_translation(DVec2::new(w, h) * 0.5)
+        * DAffine2::from_scale(DVec2::new(scale, -scale))
+        * DAffine2::from_translation(-centre);
+    let mut drawing = Drawing {
+        width: w,
+        height: h,
+        ..Default::default()
+    };
+    for l in layers {
+        // Segments that join continue one subpath.
+        let mut subpaths: Vec<Subpath> = Vec::new();
+        for s in &l.segments {
+            let s = flat(s)?;
+            let start = s.eval(s.interval().0).truncate();
+            match subpaths.last_mut() {
+                Some(sub)
+                    if sub.segments.last().is_some_and(|p| {
+                        (p.eval(p.interval().1).truncate() - start).length() < 1e-9
+                    }) =>
+                {
+                    sub.segments.push(s)
+                }
+                _ => subpaths.push(Subpath::open(vec![s])),
+            }
+        }
+        let polygon = l.name.contains("control");
+        let px = if polygon { 1.5 } else { 3.5 };
+        let style = StrokeStyle::width(px / scale)
+            .join(Join::Round)
+            .cap(Cap::Round);
+        let style = if polygon {
+            style.dash(&[6.0 / scale, 4.0 / scale], 0.0)
+        } else {
+            style
+        };
+        drawing.paths.push(FillPath {
+            contours: Vec::new(),
+            color: l.color.map(f64::from),
+            rule: FillRule::NonZero,
+            source: l.name.to_string(),
+            stroke: Some(Stroke {
+                subpaths,
+                style,
+                transform: map,
+            }),
+        });
+    }
+    Ok(drawing)
+}
+
 /// `casteljau demo`.
 pub(crate) fn run(args: DemoArgs) -> Result<Outcome> {
     render(&args.output, args.backend)?;
@@ -163,12 +232,18 @@ fn render(dir: &Path, backend: Backend) -> Result<(), Error> {
     std::fs::create_dir_all(dir).map_err(|e| io::io_error(dir, e))?;
     let (width, height) = (1200, 900);
     let all: Vec<Segment> = layers.iter().flat_map(|l| l.segments.clone()).collect();
-    let (png, tessellations) = match backend {
+    // demo.svg: the vertex buffers of the uniform kernels (or the f64 reference), as polylines.
+    let ctx = match backend {
         Backend::Gpu => {
             let ctx = GpuContext::headless()?;
             println!("adapter: {}", ctx.describe());
+            Some(ctx)
+        }
+        Backend::Cpu => None,
+    };
+    let tessellations: Vec<Tessellation> = match &ctx {
+        Some(ctx) => {
             let engine = Engine::new(&ctx.device)?;
-            let renderer = LineRenderer::new(&ctx.device);
             let (device, queue) = (&ctx.device, &ctx.queue);
             let mut encoder = device.create_command_encoder(&Default::default());
             let mut gpu: Vec<UniformFrame> = Vec::new();
@@ -179,35 +254,38 @@ fn render(dir: &Path, backend: Backend) -> Result<(), Error> {
                 gpu.push(frame);
             }
             queue.submit([encoder.finish()]);
-            let tess: Vec<Tessellation> = layers
+            layers
                 .iter()
                 .zip(&gpu)
                 .map(|(l, g)| engine.read_tessellation(device, queue, g, &l.segments, &request))
-                .collect::<Result<_, Error>>()?;
-            let bounds = stream::vertex_bounds(&Tessellation {
-                segments: tess.iter().flat_map(|t| t.segments.clone()).collect(),
-            });
-            let draw: Vec<_> = gpu.iter().zip(&layers).map(|(g, l)| (g, l.color)).collect();
-            (
-                renderer.draw(&ctx.device, &ctx.queue, &draw, bounds, width, height)?,
-                tess,
-            )
+                .collect::<Result<_, Error>>()?
         }
-        Backend::Cpu => {
-            let tess: Vec<Tessellation> = layers
-                .iter()
-                .map(|l| evaluate_cpu(&l.segments, &request))
-                .collect::<Result<_, _>>()?;
-            let bounds = stream::vertex_bounds(&Tessellation {
-                segments: tess.iter().flat_map(|t| t.segments.clone()).collect(),
-            });
-            let draw: Vec<_> = tess
-                .iter()
-                .zip(&layers)
-                .map(|(t, l)| (t, l.color))
-                .collect();
-            (io::draw_polylines_cpu(&draw, bounds, width, height), tess)
-        }
+        None => layers
+            .iter()
+            .map(|l| evaluate_cpu(&l.segments, &request))
+            .collect::<Result<_, _>>()?,
+    };
+    // demo.png: the curves stroked through the raster path (adaptive tessellation, strokes to
+    // the tolerance, anti-aliased), control polygons dashed.
+    let bounds = stream::vertex_bounds(&Tessellation {
+        segments: tessellations
+            .iter()
+            .flat_map(|t| t.segments.clone())
+            .collect(),
+    });
+    let drawing = stroked_scene(&layers, bounds, width, height)?;
+    // One set of fill pipelines for every image (building them dominates on lavapipe).
+    let renderer = ctx
+        .as_ref()
+        .map(|c| casteljau::raster::PathRenderer::new(&c.device))
+        .transpose()?;
+    let mut options = casteljau::raster::RasterOptions::default();
+    options.width = width;
+    options.height = height;
+    options.tolerance = 0.05;
+    let png = match (&ctx, &renderer) {
+        (Some(c), Some(r)) => r.render(c, &drawing, &options)?,
+        _ => casteljau::raster::raster_cpu(&drawing, &options)?,
     };
     let png_path = dir.join("demo.png");
     io::write_atomic(&png_path, &io::png_bytes(&png)?)?;
@@ -228,17 +306,8 @@ fn render(dir: &Path, backend: Backend) -> Result<(), Error> {
         println!("  {:>2} segments  {}", l.segments.len(), l.name);
     }
     // The raster assets: an SVG with arcs and cubics, and a line of text in the embedded font.
-    let ctx = match backend {
-        Backend::Gpu => Some(GpuContext::headless()?),
-        Backend::Cpu => None,
-    };
     let svg = casteljau::raster::parse_svg(SVG, "assets/demo.svg")?;
     let text = casteljau::raster::text_drawing(FONT, "Ubuntu Light (embedded)", TEXT, 64.0)?;
-    // One set of fill pipelines for both images (building them dominates on lavapipe).
-    let renderer = ctx
-        .as_ref()
-        .map(|c| casteljau::raster::PathRenderer::new(&c.device))
-        .transpose()?;
     for (drawing, name) in [(&svg, "svg.png"), (&text, "text.png")] {
         let t = std::time::Instant::now();
         let (w, h) =

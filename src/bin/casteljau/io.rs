@@ -3,9 +3,7 @@
 
 use casteljau::{
     points_from_coords, BezierCurve, Error, GammaCubic, RationalBezier, Result, Segment,
-    Tessellation,
 };
-use glam::DVec3;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -226,60 +224,6 @@ pub(crate) fn png_bytes(img: &image::RgbaImage) -> Result<Vec<u8>> {
     )
     .map_err(|e| Error::Gpu(format!("PNG encoding failed: {e}")))?;
     Ok(bytes)
-}
-
-/// CPU fallback of the line renderer: anti-aliased 1-pixel polylines on white, same framing as
-/// [`casteljau::raster::fit_transform`].
-pub(crate) fn draw_polylines_cpu(
-    layers: &[(&Tessellation, [f32; 4])],
-    bounds: [f64; 4],
-    width: u32,
-    height: u32,
-) -> image::RgbaImage {
-    let (scale, offset) = casteljau::raster::fit_transform(bounds, width, height);
-    let to_px = |p: DVec3| {
-        let cx = p.x * scale[0] as f64 + offset[0] as f64;
-        let cy = p.y * scale[1] as f64 + offset[1] as f64;
-        (
-            (cx + 1.0) * 0.5 * width as f64,
-            (1.0 - cy) * 0.5 * height as f64,
-        )
-    };
-    let mut img = image::RgbaImage::from_pixel(width, height, image::Rgba([255, 255, 255, 255]));
-    for (tess, color) in layers {
-        for s in &tess.segments {
-            for w in s.points.windows(2) {
-                let (a, b) = (to_px(w[0]), to_px(w[1]));
-                let (lx, hx) = (
-                    a.0.min(b.0).floor() as i64 - 1,
-                    a.0.max(b.0).ceil() as i64 + 1,
-                );
-                let (ly, hy) = (
-                    a.1.min(b.1).floor() as i64 - 1,
-                    a.1.max(b.1).ceil() as i64 + 1,
-                );
-                for y in ly.max(0)..=hy.min(height as i64 - 1) {
-                    for x in lx.max(0)..=hx.min(width as i64 - 1) {
-                        let q = glam::DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
-                        let d = casteljau::hull::segment_distance(
-                            glam::DVec2::new(a.0, a.1),
-                            glam::DVec2::new(b.0, b.1),
-                            q,
-                        );
-                        let cov = (1.0 - d).clamp(0.0, 1.0) * color[3] as f64;
-                        if cov > 0.0 {
-                            let px = img.get_pixel_mut(x as u32, y as u32);
-                            for c in 0..3 {
-                                let v = px[c] as f64 * (1.0 - cov) + color[c] as f64 * 255.0 * cov;
-                                px[c] = px[c].min(v.round() as u8);
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    }
-    img
 }
 
 #[cfg(test)]
