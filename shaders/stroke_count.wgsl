@@ -9,15 +9,18 @@ fn stroke_count(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let piece = stroke_pieces[p];
-    let strip = strips[p];
+    let strip = strips[p + sp.first_piece];
     let n = strip.vertex_count;
     var total = 0u;
     if (n >= 2u) {
+        let step = arc_step(piece.radius);
         var d = first_direction(piece, strip.first_vertex);
+        var m = vec2<f32>(-d.y, d.x) * piece.radius;
         for (var k = 0u; k + 1u < n; k++) {
-            let u = make_unit(piece, strip.first_vertex, n, k, d);
+            let u = make_unit(piece, strip.first_vertex, n, k, d, m, step);
             total += u.len;
             d = u.next_d;
+            m = u.next_m;
         }
     }
     counts[p] = 3u * total;

@@ -37,7 +37,8 @@ struct StrokeParams {
     arc_tolerance: f32,
     sliver: f32,
     capacity: u32,
-    _pad0: u32,
+    // Index in `strips` of the batch's first piece (a batch is part of an adaptive chunk).
+    first_piece: u32,
     _pad1: u32,
     _pad2: u32,
 }
@@ -94,7 +95,7 @@ fn arc_step(r: f32) -> f32 {
 }
 
 // The outer-side fan of the turn at v from unit direction a to b, as `join`.
-fn turn_fan(v: vec2<f32>, a: vec2<f32>, b: vec2<f32>, r: f32, join: u32, limit: f32) -> Fan {
+fn turn_fan(v: vec2<f32>, a: vec2<f32>, b: vec2<f32>, r: f32, join: u32, limit: f32, step: f32) -> Fan {
     let cr = a.x * b.y - a.y * b.x;
     let dt = dot(a, b);
     let straight = dt > 0.0 && r * abs(cr) <= sp.sliver;
@@ -104,22 +105,22 @@ fn turn_fan(v: vec2<f32>, a: vec2<f32>, b: vec2<f32>, r: f32, join: u32, limit: 
     let ob = select(vec2<f32>(-b.y, b.x), vec2<f32>(b.y, -b.x), left);
     let phi = select(-theta, theta, left);
     let ch = cos(0.5 * theta);
-    let round_tip = ch > 0.5 && r * (1.0 / ch - 1.0) <= sp.arc_tolerance;
     let miter = ch > 0.0 && 1.0 / ch <= limit;
-    var kind = select(FAN_ARC, FAN_TIP, round_tip);
+    // Round: inscribed arcs (a small turn takes one edge, its sagitta within the tolerance).
+    var kind = FAN_ARC;
     kind = select(kind, select(FAN_BEVEL, FAN_TIP, miter), join == JOIN_MITER);
     kind = select(kind, FAN_BEVEL, join == JOIN_BEVEL);
-    let arcs = max(u32(ceil(theta / arc_step(r))), 1u);
+    let arcs = max(u32(ceil(theta / step)), 1u);
     var m = select(select(1u, 2u, kind == FAN_TIP), arcs, kind == FAN_ARC);
     m = select(m, 0u, straight);
     return Fan(v, oa, ob, phi, m, select(kind, FAN_NONE, straight));
 }
 
 // The cap at end point v of direction u: from v − r·n(u) to v + r·n(u) around v + r·u.
-fn cap_fan(v: vec2<f32>, u: vec2<f32>, r: f32, cap: u32) -> Fan {
+fn cap_fan(v: vec2<f32>, u: vec2<f32>, r: f32, cap: u32, step: f32) -> Fan {
     let oa = vec2<f32>(u.y, -u.x);
     let ob = -oa;
-    let arcs = max(u32(ceil(STROKE_PI / arc_step(r))), 2u);
+    let arcs = max(u32(ceil(STROKE_PI / step)), 2u);
     let m = select(select(0u, 3u, cap == CAP_SQUARE), arcs, cap == CAP_ROUND);
     let kind = select(select(FAN_NONE, FAN_SQUARE, cap == CAP_SQUARE), FAN_ARC, cap == CAP_ROUND);
     return Fan(v, oa, ob, STROKE_PI, m, kind);
@@ -159,14 +160,33 @@ fn fan_triangle(f: Fan, i: u32, r: f32) -> Triangle {
     return Triangle(f.v, select(q, p, ccw), select(p, q, ccw));
 }
 
+// Whether the turn at a vertex from unit direction a to b (chords of lengths la, lb) is drawn
+// without a fan: the two chords' quadrilaterals meet on the bisector, at v ± r(n_a + n_b)/(1 +
+// n_a·n_b). On the outer side that point lies r(1/cos(θ/2) − 1) ≤ the arc tolerance beyond the
+// round join; on the inner side it is the offset lines' intersection, inside both rectangles
+// when r·tan(θ/2) and r·sin θ are at most both lengths (casteljau::stroke, module docs).
+fn smooth_turn(a: vec2<f32>, b: vec2<f32>, la: f32, lb: f32, r: f32) -> bool {
+    let cr = abs(a.x * b.y - a.y * b.x);
+    let dt = dot(a, b);
+    let shortest = min(la, lb);
+    let ch = sqrt(max(0.5 * (1.0 + dt), 0.0));
+    return dt > 0.0 && r * cr / (1.0 + dt) <= shortest && r * cr <= shortest
+        && r * (1.0 / ch - 1.0) <= sp.arc_tolerance;
+}
+
 // The triangles of chord k of a piece: fans before (start cap and wedge, chord 0 only), the
-// rectangle, fans after (the join to the next chord, or at the last chord the wedge to the exact
+// chord's quadrilateral (its rectangle, or cut on the bisector where a turn is smooth), fans
+// after (the join to the next chord unless smooth, or at the last chord the wedge to the exact
 // end tangent, the join to the next piece and the end cap).
 struct Unit {
     a: vec2<f32>,
     b: vec2<f32>,
-    d: vec2<f32>,
+    // Offsets of the quadrilateral's corners at a and at b.
+    ma: vec2<f32>,
+    mb: vec2<f32>,
     next_d: vec2<f32>,
+    // The next chord's offset at b (mb where the turn is smooth, else its own normal).
+    next_m: vec2<f32>,
     f0: Fan,
     f1: Fan,
     f2: Fan,
@@ -176,8 +196,9 @@ struct Unit {
 }
 
 // Unit k of piece `piece` (its strip of n ≥ 2 vertices from `first`), whose chord direction
-// (after zero-length chords take the one before) is `d`.
-fn make_unit(piece: StrokePiece, first: u32, n: u32, k: u32, d: vec2<f32>) -> Unit {
+// (after zero-length chords take the one before) is `d` and whose offset at its start is `ma`;
+// `step` is the arc step of the piece's radius.
+fn make_unit(piece: StrokePiece, first: u32, n: u32, k: u32, d: vec2<f32>, ma: vec2<f32>, step: f32) -> Unit {
     let r = piece.radius;
     let cap = (piece.flags >> STROKE_CAP_SHIFT) & 3u;
     let join = (piece.flags >> STROKE_JOIN_SHIFT) & 3u;
@@ -188,34 +209,42 @@ fn make_unit(piece: StrokePiece, first: u32, n: u32, k: u32, d: vec2<f32>) -> Un
     let e = c - b;
     let le = length(e);
     let next_d = select(d, e / le, le > 0.0 && !last);
+    let nd = vec2<f32>(-d.y, d.x);
+    let nn = vec2<f32>(-next_d.y, next_d.x);
+    let gentle = !last && smooth_turn(d, next_d, length(b - a), le, r);
+    let mb = select(nd * r, (nd + nn) * (r / (1.0 + dot(nd, nn))), gentle);
+    let next_m = select(nn * r, mb, gentle);
     var f0 = no_fan();
     var f1 = no_fan();
     if (k == 0u) {
         if ((piece.flags & STROKE_START_CAP) != 0u) {
-            f0 = cap_fan(a, -piece.t_start, r, cap);
+            f0 = cap_fan(a, -piece.t_start, r, cap, step);
         }
-        f1 = turn_fan(a, piece.t_start, d, r, JOIN_ROUND, piece.miter_limit);
+        f1 = turn_fan(a, piece.t_start, d, r, JOIN_ROUND, piece.miter_limit, step);
     }
-    var f2 = turn_fan(b, d, next_d, r, JOIN_ROUND, piece.miter_limit);
+    // The turn at b: to the next chord (none where gentle), or at the last chord to the exact
+    // end tangent.
+    var f2 = no_fan();
+    if (!gentle) {
+        f2 = turn_fan(b, d, select(next_d, piece.t_end, last), r, JOIN_ROUND, piece.miter_limit, step);
+    }
     var f3 = no_fan();
     var f4 = no_fan();
     if (last) {
-        f2 = turn_fan(b, d, piece.t_end, r, JOIN_ROUND, piece.miter_limit);
         if ((piece.flags & STROKE_JOIN_NEXT) != 0u) {
             let styled = (piece.flags & STROKE_STYLED) != 0u;
-            f3 = turn_fan(b, piece.t_end, piece.t_next, r, select(JOIN_ROUND, join, styled), piece.miter_limit);
+            f3 = turn_fan(b, piece.t_end, piece.t_next, r, select(JOIN_ROUND, join, styled), piece.miter_limit, step);
         }
         if ((piece.flags & STROKE_END_CAP) != 0u) {
-            f4 = cap_fan(b, piece.t_end, r, cap);
+            f4 = cap_fan(b, piece.t_end, r, cap, step);
         }
     }
     let len = f0.m + f1.m + 2u + f2.m + f3.m + f4.m;
-    return Unit(a, b, d, next_d, f0, f1, f2, f3, f4, len);
+    return Unit(a, b, ma, mb, next_d, next_m, f0, f1, f2, f3, f4, len);
 }
 
 // Triangle i of unit u.
 fn unit_triangle(u: Unit, i: u32, r: f32) -> Triangle {
-    let n = vec2<f32>(-u.d.y, u.d.x) * r;
     let s0 = u.f0.m;
     let s1 = s0 + u.f1.m;
     let s2 = s1 + 2u;
@@ -239,10 +268,12 @@ fn unit_triangle(u: Unit, i: u32, r: f32) -> Triangle {
         f = u.f4;
         local = i - s4;
     }
-    var t = fan_triangle(f, local, r);
+    var t: Triangle;
     if (i >= s1 && i < s2) {
         let first = i == s1;
-        t = Triangle(u.a - n, select(u.b + n, u.b - n, first), select(u.a + n, u.b + n, first));
+        t = Triangle(u.a - u.ma, select(u.b + u.mb, u.b - u.mb, first), select(u.a + u.ma, u.b + u.mb, first));
+    } else {
+        t = fan_triangle(f, local, r);
     }
     return t;
 }

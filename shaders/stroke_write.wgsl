@@ -10,7 +10,7 @@ fn stroke_write(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let piece = stroke_pieces[p];
-    let strip = strips[p];
+    let strip = strips[p + sp.first_piece];
     let n = strip.vertex_count;
     let base = offsets[p];
     let total = counts[p] / 3u;
@@ -22,16 +22,16 @@ fn stroke_write(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let r = piece.radius;
-    var d = first_direction(piece, strip.first_vertex);
+    let step = arc_step(r);
+    let d0 = first_direction(piece, strip.first_vertex);
     var k = 0u;
     var i = 0u;
-    var u = make_unit(piece, strip.first_vertex, n, 0u, d);
+    var u = make_unit(piece, strip.first_vertex, n, 0u, d0, vec2<f32>(-d0.y, d0.x) * r, step);
     for (var j = 0u; j < total; j++) {
         if (i >= u.len && k + 2u < n) {
-            d = u.next_d;
             k += 1u;
             i = 0u;
-            u = make_unit(piece, strip.first_vertex, n, k, d);
+            u = make_unit(piece, strip.first_vertex, n, k, u.next_d, u.next_m, step);
         }
         let t = unit_triangle(u, i, r);
         let at = min(base + 3u * j, max(sp.capacity, 3u) - 3u);

@@ -325,7 +325,7 @@ fn stroke_layouts_match_rust() {
                 arc_tolerance,
                 sliver,
                 capacity,
-                _pad0,
+                first_piece,
                 _pad1,
                 _pad2
             ]

@@ -458,12 +458,20 @@ fn check_png(path: &Path) {
         .filter(|p| p[0] < 128 || p[1] < 128 || p[2] < 128)
         .count();
     // Curves 3.5 px wide: far more than 1-pixel strips would cover; and anti-aliased edges.
-    assert!(dark > 10_000, "{}: only {dark} drawn pixels", path.display());
+    assert!(
+        dark > 10_000,
+        "{}: only {dark} drawn pixels",
+        path.display()
+    );
     let partial = img
         .pixels()
         .filter(|p| p[0] > 40 && p[0] < 215 && p[1] > 40 && p[1] < 215)
         .count();
-    assert!(partial > 2000, "{}: only {partial} partly covered pixels", path.display());
+    assert!(
+        partial > 2000,
+        "{}: only {partial} partly covered pixels",
+        path.display()
+    );
 }
 
 #[test]

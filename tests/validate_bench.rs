@@ -261,6 +261,14 @@ fn bench_json_has_every_row() {
         "adaptive cpu kurbo::flatten",
         "adaptive cpu lyon_geom",
     ]);
+    if gpu {
+        expected.push("stroke gpu casteljau stroke (triangles)");
+    }
+    expected.extend([
+        "stroke cpu casteljau stroke, f64 (lines)",
+        "stroke cpu lyon StrokeTessellator (triangles)",
+        "stroke cpu kurbo::stroke + flatten (lines)",
+    ]);
     assert_eq!(names, expected);
     if let Some(f) = rows.iter().find(|r| r["section"] == "frame") {
         assert_eq!(
@@ -290,6 +298,16 @@ fn bench_json_has_every_row() {
     let lyon = rows.iter().find(|r| r["name"] == "lyon_geom").unwrap();
     assert!(ours["worst_deviation_over_tolerance"].as_f64().unwrap() <= 1.0);
     assert!(lyon["lines_per_curve"].as_f64() > ours["lines_per_curve"].as_f64());
+    // So do our strokes (round joins and caps against the exact distance).
+    for r in rows.iter().filter(|r| {
+        r["section"] == "stroke" && r["name"].as_str().unwrap().starts_with("casteljau")
+    }) {
+        assert!(
+            r["worst_deviation_over_tolerance"].as_f64().unwrap() <= 1.0,
+            "{r}"
+        );
+        assert!(r["lines_per_curve"].as_f64().unwrap() > 2.0, "{r}");
+    }
 }
 
 #[test]

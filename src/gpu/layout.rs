@@ -177,8 +177,8 @@ pub struct StrokeParams {
     pub sliver: f32,
     /// Vertices the batch's triangle buffer holds.
     pub capacity: u32,
-    /// Padding.
-    pub _pad0: u32,
+    /// Index in the strips of the batch's first piece (a batch is part of an adaptive chunk).
+    pub first_piece: u32,
     /// Padding.
     pub _pad1: u32,
     /// Padding.

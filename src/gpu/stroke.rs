@@ -14,15 +14,15 @@
 //! where 8·2⁻²⁴·(|p| + r) exceeds it.
 //!
 //! A piece with C chords gets 2C rectangle triangles and C + 1 turn fans (from the exact start
-//! tangent, between chords, to the exact end tangent) of at most θᵢ/step + 2 triangles each,
-//! plus a join and two caps of at most π/step + 3 each. The turns of a polyline inscribed in a
+//! tangent, between chords, to the exact end tangent) of at most θᵢ/step + 1 triangles each
+//! (inscribed arcs), plus a join (π/step + 2) and two caps (π/step + 2 each). The turns of a polyline inscribed in a
 //! curve, between its exact end tangents, add up to at most the curve's total turning Θ, which
 //! for a polynomial Bézier is at most its control polygon's (variation diminishing applied to the
 //! hodograph: a direction is met by the tangent at most as often as by the polygon's edges), and
 //! for a rational one of degree n at most (2n − 2)π (the tangent is parallel to a direction at
 //! the roots of a polynomial of degree 2n − 2). So the write pass needs at most
-//! 3·(4C + 2 + (Θ + 3π)/step + 8) vertices per piece, with C bounded by the adaptive kernels'
-//! vertex capacity.
+//! 3·(3C + (Θ + 4π)/step + 12) vertices per piece, with C bounded by the adaptive kernels'
+//! vertex capacity; a batch holds the pieces whose bounds fit one storage binding.
 
 use super::adaptive::AdaptiveEngine;
 use super::layout::{
@@ -68,6 +68,8 @@ struct Slot {
     draws: GrowBuffer,
     scan: ScanBuffers,
     bind: Option<wgpu::BindGroup>,
+    /// The adaptive chunk whose pieces it strokes.
+    chunk: usize,
     piece_count: u32,
     capacity: u32,
     groups: (u32, u32),
@@ -86,6 +88,7 @@ impl Slot {
             draws: GrowBuffer::new("casteljau stroke draws", out | U::INDIRECT),
             scan: ScanBuffers::new(),
             bind: None,
+            chunk: 0,
             piece_count: 0,
             capacity: 0,
             groups: (1, 1),
@@ -403,30 +406,47 @@ impl StrokeEngine {
                     (2.0 * n - 2.0).max(1.0) * std::f64::consts::PI
                 };
                 let chords = u64::from(p.uniform_chords.saturating_add(1).min(options.cap)) + 1;
-                let fans = ((turning * 1.01 + 3.0 * std::f64::consts::PI) / step).ceil() as u64;
-                bound[g] = 3 * (4 * chords + 2 + fans + 8);
+                let fans = ((turning * 1.01 + 4.0 * std::f64::consts::PI) / step).ceil() as u64;
+                bound[g] = 3 * (3 * chords + fans + 12);
                 stroke_of_piece[g] = si.stroke;
             }
         }
         let chunks: Vec<std::ops::Range<usize>> =
             frame.centreline.chunks().map(|c| c.pieces).collect();
-        while frame.slots.len() < chunks.len() {
+        // Stroke batches: runs of a chunk's pieces whose bounds fit one binding.
+        let limits = device.limits();
+        let max_vertices = limits.max_storage_buffer_binding_size / 16;
+        let mut batches: Vec<(usize, std::ops::Range<usize>, u64)> = Vec::new();
+        for (c, range) in chunks.iter().enumerate() {
+            let mut start = range.start;
+            let mut sum = 0u64;
+            for g in range.clone() {
+                if bound[g] > max_vertices {
+                    return Err(Error::InvalidArgument {
+                        name: "stroke",
+                        reason: format!(
+                            "a piece of stroke {} may need {} vertices, over the {max_vertices} one buffer binds (a tolerance too small for the width?)",
+                            stroke_of_piece[g], bound[g]
+                        ),
+                    });
+                }
+                if sum + bound[g] > max_vertices {
+                    batches.push((c, start..g, sum));
+                    start = g;
+                    sum = 0;
+                }
+                sum += bound[g];
+            }
+            batches.push((c, start..range.end, sum));
+        }
+        while frame.slots.len() < batches.len() {
             frame.slots.push(Slot::new());
         }
         frame.of_stroke = vec![Vec::new(); strokes.len()];
-        let limits = device.limits();
-        let max_vertices = limits.max_storage_buffer_binding_size / 16;
-        for (c, (range, slot)) in chunks.iter().zip(&mut frame.slots).enumerate() {
+        for (b, ((c, range, capacity), slot)) in batches.iter().zip(&mut frame.slots).enumerate() {
             let n = range.len() as u32;
-            let capacity: u64 = bound[range.clone()].iter().sum::<u64>().max(3);
-            if capacity > max_vertices {
-                return Err(Error::InvalidArgument {
-                    name: "stroke",
-                    reason: format!(
-                        "a batch of strokes may need {capacity} vertices, over the {max_vertices} one buffer binds (a tolerance too small for the width?)"
-                    ),
-                });
-            }
+            let capacity = (*capacity).max(3);
+            let first_piece = (range.start - chunks[*c].start) as u32;
             let (gx, gy, row_stride) = super::batch::dispatch_size(n.max(1), self.max_per_dim);
             let params = StrokeParams {
                 piece_count: n,
@@ -434,6 +454,7 @@ impl StrokeEngine {
                 arc_tolerance: arc_tolerance as f32,
                 sliver: (options.tolerance * 1e-3) as f32,
                 capacity: capacity as u32,
+                first_piece,
                 ..Default::default()
             };
             let k = &self.counters;
@@ -451,40 +472,39 @@ impl StrokeEngine {
                 device,
                 (u64::from(n) + 1) * std::mem::size_of::<DrawArgs>() as u64,
             );
-            let chunk = frame.centreline.chunks().nth(c).ok_or_else(|| {
+            let chunk = frame.centreline.chunks().nth(*c).ok_or_else(|| {
                 Error::Gpu("the centreline's batches changed while preparing".into())
             })?;
-            {
-                slot.bind = Some(k.bind_group(
-                    device,
-                    "casteljau stroke",
-                    &self.layout,
-                    &[
-                        slot.params.get(),
-                        chunk.draws,
-                        chunk.positions,
-                        slot.pieces.get(),
-                        slot.counts.get(),
-                        slot.offsets.get(),
-                        slot.triangles.get(),
-                        slot.draws.get(),
-                    ],
-                ));
-            }
+            slot.bind = Some(k.bind_group(
+                device,
+                "casteljau stroke",
+                &self.layout,
+                &[
+                    slot.params.get(),
+                    chunk.draws,
+                    chunk.positions,
+                    slot.pieces.get(),
+                    slot.counts.get(),
+                    slot.offsets.get(),
+                    slot.triangles.get(),
+                    slot.draws.get(),
+                ],
+            ));
             self.scan.prepare(
                 (k, device, queue),
                 &mut slot.scan,
                 (slot.offsets.get(), n),
                 rebind,
             );
+            slot.chunk = *c;
             slot.piece_count = n;
             slot.capacity = capacity as u32;
             slot.groups = (gx, gy);
             for (local, g) in range.clone().enumerate() {
-                frame.of_stroke[stroke_of_piece[g]].push((c, local as u32));
+                frame.of_stroke[stroke_of_piece[g]].push((b, local as u32));
             }
         }
-        frame.used = chunks.len();
+        frame.used = batches.len();
         Ok(())
     }
 
@@ -625,7 +645,8 @@ mod tests {
             engine.record(&mut encoder, &frame);
             ctx.queue.submit([encoder.finish()]);
             let (mut pieces, mut same) = (0, 0);
-            for (chunk, slot) in frame.centreline.chunks().zip(&frame.slots) {
+            for slot in &frame.slots[..frame.used] {
+                let chunk = frame.centreline.chunks().nth(slot.chunk).unwrap();
                 let strips: Vec<DrawArgs> = read(&ctx, chunk.draws);
                 let positions: Vec<[f32; 4]> = read(&ctx, chunk.positions);
                 let meta: Vec<StrokePiece> = read(&ctx, slot.pieces.get());

@@ -1193,6 +1193,7 @@ fn turn_fan(
     r: f32,
     join: u32,
     limit: f32,
+    step: f32,
 ) -> Fan {
     use glam::Vec2;
     let cr = a.x * b.y - a.y * b.x;
@@ -1207,16 +1208,15 @@ fn turn_fan(
     };
     let phi = if left { theta } else { -theta };
     let ch = (0.5 * theta).cos();
-    let round_tip = ch > 0.5 && r * (1.0 / ch - 1.0) <= sp.arc_tolerance;
     let miter = ch > 0.0 && 1.0 / ch <= limit;
-    let mut kind = if round_tip { FAN_TIP } else { FAN_ARC };
+    let mut kind = FAN_ARC;
     if join == JOIN_MITER {
         kind = if miter { FAN_TIP } else { FAN_BEVEL };
     }
     if join == JOIN_BEVEL {
         kind = FAN_BEVEL;
     }
-    let arcs = ((theta / arc_step(sp, r)).ceil() as u32).max(1);
+    let arcs = ((theta / step).ceil() as u32).max(1);
     let m = match kind {
         FAN_ARC => arcs,
         FAN_TIP => 2,
@@ -1232,9 +1232,9 @@ fn turn_fan(
     }
 }
 
-fn cap_fan(sp: &StrokeParams, v: glam::Vec2, u: glam::Vec2, r: f32, cap: u32) -> Fan {
+fn cap_fan(v: glam::Vec2, u: glam::Vec2, cap: u32, step: f32) -> Fan {
     let oa = glam::Vec2::new(u.y, -u.x);
-    let arcs = ((STROKE_PI / arc_step(sp, r)).ceil() as u32).max(2);
+    let arcs = ((STROKE_PI / step).ceil() as u32).max(2);
     let (m, kind) = match cap {
         CAP_ROUND => (arcs, FAN_ARC),
         CAP_SQUARE => (3, FAN_SQUARE),
@@ -1279,12 +1279,26 @@ fn fan_triangle(f: &Fan, i: u32, r: f32) -> [glam::Vec2; 3] {
     }
 }
 
+/// `smooth_turn` of `shaders/stroke_shared.wgsl`.
+fn smooth_turn(sp: &StrokeParams, a: glam::Vec2, b: glam::Vec2, la: f32, lb: f32, r: f32) -> bool {
+    let cr = (a.x * b.y - a.y * b.x).abs();
+    let dt = a.dot(b);
+    let shortest = la.min(lb);
+    let ch = (0.5 * (1.0 + dt)).max(0.0).sqrt();
+    dt > 0.0
+        && r * cr / (1.0 + dt) <= shortest
+        && r * cr <= shortest
+        && r * (1.0 / ch - 1.0) <= sp.arc_tolerance
+}
+
 /// `Unit` of `shaders/stroke_shared.wgsl`: chord k's triangles.
 struct Unit {
     a: glam::Vec2,
     b: glam::Vec2,
-    d: glam::Vec2,
+    ma: glam::Vec2,
+    mb: glam::Vec2,
     next_d: glam::Vec2,
+    next_m: glam::Vec2,
     fans: [Fan; 5],
     len: u32,
 }
@@ -1296,7 +1310,8 @@ fn make_unit(
     first: u32,
     n: u32,
     k: u32,
-    d: glam::Vec2,
+    (d, ma): (glam::Vec2, glam::Vec2),
+    step: f32,
 ) -> Unit {
     use glam::Vec2;
     let at = |i: u32| Vec2::new(positions[i as usize][0], positions[i as usize][1]);
@@ -1315,38 +1330,50 @@ fn make_unit(
     let e = c - b;
     let le = e.length();
     let next_d = if le > 0.0 && !last { e / le } else { d };
+    let nd = Vec2::new(-d.y, d.x);
+    let nn = Vec2::new(-next_d.y, next_d.x);
+    let smooth = !last && smooth_turn(sp, d, next_d, (b - a).length(), le, r);
+    let mb = if smooth {
+        (nd + nn) * (r / (1.0 + nd.dot(nn)))
+    } else {
+        nd * r
+    };
+    let next_m = if smooth { mb } else { nn * r };
     let mut fans = [no_fan(); 5];
     if k == 0 {
         if piece.flags & STROKE_START_CAP != 0 {
-            fans[0] = cap_fan(sp, a, -t_start, r, cap);
+            fans[0] = cap_fan(a, -t_start, cap, step);
         }
-        fans[1] = turn_fan(sp, a, t_start, d, r, JOIN_ROUND, piece.miter_limit);
+        fans[1] = turn_fan(sp, a, t_start, d, r, JOIN_ROUND, piece.miter_limit, step);
     }
-    fans[2] = turn_fan(sp, b, d, next_d, r, JOIN_ROUND, piece.miter_limit);
+    if !smooth {
+        let to = if last { t_end } else { next_d };
+        fans[2] = turn_fan(sp, b, d, to, r, JOIN_ROUND, piece.miter_limit, step);
+    }
     if last {
-        fans[2] = turn_fan(sp, b, d, t_end, r, JOIN_ROUND, piece.miter_limit);
         if piece.flags & STROKE_JOIN_NEXT != 0 {
             let styled = piece.flags & STROKE_STYLED != 0;
             let j = if styled { join } else { JOIN_ROUND };
-            fans[3] = turn_fan(sp, b, t_end, t_next, r, j, piece.miter_limit);
+            fans[3] = turn_fan(sp, b, t_end, t_next, r, j, piece.miter_limit, step);
         }
         if piece.flags & STROKE_END_CAP != 0 {
-            fans[4] = cap_fan(sp, b, t_end, r, cap);
+            fans[4] = cap_fan(b, t_end, cap, step);
         }
     }
     let len = fans[0].m + fans[1].m + 2 + fans[2].m + fans[3].m + fans[4].m;
     Unit {
         a,
         b,
-        d,
+        ma,
+        mb,
         next_d,
+        next_m,
         fans,
         len,
     }
 }
 
 fn unit_triangle(u: &Unit, i: u32, r: f32) -> [glam::Vec2; 3] {
-    let n = glam::Vec2::new(-u.d.y, u.d.x) * r;
     let s0 = u.fans[0].m;
     let s1 = s0 + u.fans[1].m;
     let s2 = s1 + 2;
@@ -1357,9 +1384,9 @@ fn unit_triangle(u: &Unit, i: u32, r: f32) -> [glam::Vec2; 3] {
     } else if i < s1 {
         fan_triangle(&u.fans[1], i - s0, r)
     } else if i == s1 {
-        [u.a - n, u.b - n, u.b + n]
+        [u.a - u.ma, u.b - u.mb, u.b + u.mb]
     } else if i < s2 {
-        [u.a - n, u.b + n, u.a + n]
+        [u.a - u.ma, u.b + u.mb, u.a + u.ma]
     } else if i < s3 {
         fan_triangle(&u.fans[2], i - s2, r)
     } else if i < s4 {
@@ -1389,15 +1416,17 @@ pub fn stroke_count(
     pieces: &[StrokePiece],
     p: usize,
 ) -> u32 {
-    let (piece, strip) = (&pieces[p], strips[p]);
+    let (piece, strip) = (&pieces[p], strips[p + sp.first_piece as usize]);
     let n = strip.vertex_count;
     let mut total = 0;
     if n >= 2 {
-        let mut d = first_direction(positions, piece, strip.first_vertex);
+        let step = arc_step(sp, piece.radius);
+        let d = first_direction(positions, piece, strip.first_vertex);
+        let mut state = (d, glam::Vec2::new(-d.y, d.x) * piece.radius);
         for k in 0..n - 1 {
-            let u = make_unit(sp, positions, piece, strip.first_vertex, n, k, d);
+            let u = make_unit(sp, positions, piece, strip.first_vertex, n, k, state, step);
             total += u.len;
-            d = u.next_d;
+            state = (u.next_d, u.next_m);
         }
     }
     3 * total
@@ -1413,7 +1442,7 @@ pub fn stroke_write(
     p: usize,
     count: u32,
 ) -> Vec<[f32; 4]> {
-    let (piece, strip) = (&pieces[p], strips[p]);
+    let (piece, strip) = (&pieces[p], strips[p + sp.first_piece as usize]);
     let n = strip.vertex_count;
     let total = count / 3;
     let mut out = Vec::with_capacity(count as usize);
@@ -1421,15 +1450,17 @@ pub fn stroke_write(
         return out;
     }
     let r = piece.radius;
-    let mut d = first_direction(positions, piece, strip.first_vertex);
+    let step = arc_step(sp, r);
+    let d0 = first_direction(positions, piece, strip.first_vertex);
     let (mut k, mut i) = (0, 0);
-    let mut u = make_unit(sp, positions, piece, strip.first_vertex, n, 0, d);
+    let start = (d0, glam::Vec2::new(-d0.y, d0.x) * r);
+    let mut u = make_unit(sp, positions, piece, strip.first_vertex, n, 0, start, step);
     for _ in 0..total {
         if i >= u.len && k + 2 < n {
-            d = u.next_d;
             k += 1;
             i = 0;
-            u = make_unit(sp, positions, piece, strip.first_vertex, n, k, d);
+            let state = (u.next_d, u.next_m);
+            u = make_unit(sp, positions, piece, strip.first_vertex, n, k, state, step);
         }
         for q in unit_triangle(&u, i, r) {
             out.push([q.x, q.y, 0.0, 1.0]);
