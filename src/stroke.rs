@@ -620,14 +620,25 @@ impl Builder<'_> {
             Turn::Smooth => Join::Round,
         };
         let cos_half = (0.5 * theta).cos();
+        // The two offset lines' intersection: it lies on both offset edges, so the edge ends
+        // v + r·oa and v + r·ob between it and the edges' far ends are not needed.
+        let tip = |ring: &mut Vec<DVec2>| {
+            if a.len > 0.0 {
+                ring.pop();
+            }
+            ring.push(v + (oa + ob) * (r / (1.0 + oa.dot(ob))));
+            if b.len <= 0.0 {
+                ring.push(v + ob * r);
+            }
+        };
         match join {
             Join::Miter if cos_half > 0.0 && 1.0 / cos_half <= self.style.miter_limit => {
-                ring.push(v + (oa + ob) * (r / (1.0 + oa.dot(ob))));
+                return tip(ring);
             }
             Join::Miter | Join::Bevel => {}
             Join::Round => {
                 if cos_half > 0.5 && r * (1.0 / cos_half - 1.0) <= self.arc_tolerance {
-                    ring.push(v + (oa + ob) * (r / (1.0 + oa.dot(ob))));
+                    return tip(ring);
                 } else {
                     let k = (theta / self.arc_step).ceil().max(1.0) as usize;
                     for i in 1..k {
