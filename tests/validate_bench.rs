@@ -24,6 +24,8 @@ fn validate_passes_and_writes_a_report_and_a_plot() {
         "5",
         "--samples",
         "33",
+        "--threshold",
+        "forward-classic=bound",
         "--report",
         report.to_str().unwrap(),
         "--plot",
@@ -106,6 +108,8 @@ fn validate_exits_1_when_a_threshold_is_exceeded() {
         "17",
         "--threshold",
         "horner=1e-12",
+        "--threshold",
+        "forward-classic=bound",
         "--report",
         report.to_str().unwrap(),
     ]);
@@ -122,6 +126,33 @@ fn validate_exits_1_when_a_threshold_is_exceeded() {
     let listed = v["kernels"][1]["exceeding"].as_array().unwrap();
     assert!(!listed.is_empty() && listed.len() <= casteljau::validate::LISTED);
     assert_eq!(v["failures"].as_array().unwrap().len(), 1);
+}
+
+#[test]
+fn validate_default_thresholds_are_1e_5_and_fail_classic_forward_differencing() {
+    // The defaults hold every kernel to 1e-5 relative: classic forward differencing (one anchor
+    // per segment) cannot meet it above low degrees, and the run says so with exit 1; the table
+    // shows each range's documented bound beside the threshold.
+    if common::gpu("validate_defaults").is_none() {
+        return;
+    }
+    let out = casteljau(&["validate", "--random", "80", "--samples", "65"]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        table.contains("documented bound (rel) | threshold"),
+        "{table}"
+    );
+    let fail = table.split("FAIL:").nth(1).unwrap_or_default();
+    assert!(
+        fail.contains("forward_classic: ") && fail.contains("threshold 1e-5"),
+        "{table}"
+    );
+    for k in ["de_casteljau: ", "horner: ", "forward_chunked: "] {
+        assert!(!fail.contains(k), "{k} should meet 1e-5: {table}");
+    }
+    let bad = casteljau(&["validate", "--random", "5", "--threshold", "adaptive=bound"]);
+    assert_eq!(bad.status.code(), Some(2), "{}", stderr(&bad));
 }
 
 #[test]
@@ -530,7 +561,17 @@ fn validate_soak_runs_chunks_with_consecutive_seeds() {
     if common::gpu("validate_soak_runs_chunks_with_consecutive_seeds").is_none() {
         return;
     }
-    let out = casteljau(&["validate", "--random", "40", "--soak", "2", "--seed", "11"]);
+    let out = casteljau(&[
+        "validate",
+        "--random",
+        "40",
+        "--soak",
+        "2",
+        "--seed",
+        "11",
+        "--threshold",
+        "forward-classic=bound",
+    ]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(0), "{text}{}", stderr(&out));
     assert!(

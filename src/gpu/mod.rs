@@ -28,10 +28,12 @@ pub use context::{GpuContext, ENV_ADAPTER, ENV_BACKEND};
 pub use layout::{
     AdaptiveParams, Params, Piece, ScanParams, SegmentRecord, ATTR_CURVATURE, ATTR_NORMAL, ATTR_T,
     ATTR_TANGENT, FLAG_3D, FLAG_EXPLICIT_U, MAX_POINTS, STATUS_OVER_CAP, STATUS_SEARCHING,
-    STATUS_UNIFORM, STROKE_CAP_SHIFT, STROKE_END_CAP, STROKE_JOIN_NEXT, STROKE_JOIN_SHIFT,
-    STROKE_START_CAP, STROKE_STYLED, TABLE_STRIDE,
+    STATUS_UNIFORM, TABLE_STRIDE,
 };
-pub use layout::{DrawArgs, StrokeParams, StrokePiece, VertexAttributes};
+pub use layout::{
+    DrawArgs, StrokeParams, StrokePiece, VertexAttributes, STROKE_CAP_SHIFT, STROKE_END_CAP,
+    STROKE_JOIN_NEXT, STROKE_JOIN_SHIFT, STROKE_START_CAP, STROKE_STYLED,
+};
 pub use packed::PackedCurve;
 pub use resources::GpuStats;
 pub use stroke::{StrokeChunk, StrokeEngine, StrokeFrame};

@@ -199,8 +199,9 @@ impl StrokeEngine {
         })
     }
 
-    /// The adaptive engine that flattens the centrelines (shared with fills by the rasterizer).
-    pub(crate) fn adaptive(&self) -> &AdaptiveEngine {
+    /// The adaptive engine that flattens the centrelines: fills can share it (as the rasterizer
+    /// does) instead of building a second one.
+    pub fn adaptive(&self) -> &AdaptiveEngine {
         &self.adaptive
     }
 

@@ -37,6 +37,10 @@ pub const KERNELS: [(Method, &str); 4] = [
     (Method::ForwardChunked, "forward_chunked"),
 ];
 
+/// The default relative-error threshold of every uniform kernel: what a user of f32 positions at
+/// the segment's scale can expect (de Casteljau and Horner reach ~3e-7 on every degree).
+pub const DEFAULT_THRESHOLD: f64 = 1e-5;
+
 /// Report name of the adaptive path.
 pub const ADAPTIVE: &str = "adaptive";
 
@@ -51,8 +55,10 @@ pub struct ValidateOptions {
     /// Tolerance of the adaptive path, in the curves' units (`None`: 10⁻³ × the median segment
     /// size).
     pub tolerance: Option<f64>,
-    /// Relative-error threshold per uniform kernel (in [`KERNELS`] order); `None`: the documented
-    /// bound of each segment ([`documented_bound`]).
+    /// Relative-error threshold per uniform kernel (in [`KERNELS`] order), by default
+    /// [`DEFAULT_THRESHOLD`] for every kernel; `None`: the documented bound of each segment
+    /// ([`documented_bound`], which for classic forward differencing at high degree passes
+    /// anything, so it is never the default).
     pub thresholds: [Option<f64>; 4],
     /// Largest allowed adaptive deviation ÷ tolerance (default 1: the guarantee).
     pub adaptive_threshold: f64,
@@ -64,7 +70,7 @@ impl Default for ValidateOptions {
             samples: 129,
             chunk: crate::eval::AUTO_CHUNK,
             tolerance: None,
-            thresholds: [None; 4],
+            thresholds: [Some(DEFAULT_THRESHOLD); 4],
             adaptive_threshold: 1.0,
         }
     }
@@ -180,6 +186,9 @@ pub struct RangeStats {
     pub worst_segment: Option<usize>,
     /// Segments over the threshold.
     pub exceeding: usize,
+    /// Largest documented relative error bound ([`documented_bound`]) of the range's segments:
+    /// what the kernel's arithmetic allows, whatever the threshold.
+    pub documented_bound: f64,
 }
 
 /// A segment over its threshold.
@@ -387,7 +396,7 @@ fn in_range(range: [usize; 2], degree: usize) -> bool {
     degree >= range[0] && degree <= range[1]
 }
 
-fn range_stats(range: [usize; 2], errors: &[(usize, &SegmentError, bool)]) -> RangeStats {
+fn range_stats(range: [usize; 2], errors: &[(usize, &SegmentError, bool, f64)]) -> RangeStats {
     let mut abs: Vec<f64> = errors.iter().map(|e| e.1.abs).collect();
     let mut rel: Vec<f64> = errors.iter().map(|e| e.1.rel).collect();
     let mut ulps: Vec<f64> = errors.iter().map(|e| e.1.ulps).collect();
@@ -406,6 +415,7 @@ fn range_stats(range: [usize; 2], errors: &[(usize, &SegmentError, bool)]) -> Ra
             .max_by(|a, b| a.1.rel.total_cmp(&b.1.rel))
             .map(|e| e.0),
         exceeding: errors.iter().filter(|e| e.2).count(),
+        documented_bound: errors.iter().map(|e| e.3).fold(0.0, f64::max),
     }
 }
 
@@ -417,8 +427,8 @@ pub const CHUNK: usize = 2048;
 /// One uniform kernel's per-segment results, gathered chunk by chunk.
 #[derive(Default)]
 struct KernelAcc {
-    /// Per segment: its errors and the threshold it is held to.
-    per: Vec<(SegmentError, f64)>,
+    /// Per segment: its errors, the threshold it is held to, and its documented bound.
+    per: Vec<(SegmentError, f64, f64)>,
     /// The worst segment so far by relative error, with its errors along t.
     worst: Option<(usize, f64, Vec<f64>)>,
 }
@@ -445,19 +455,18 @@ impl KernelAcc {
         let gpu = engine
             .evaluate_unchecked_in(&ctx.device, &ctx.queue, frame, chunk, &request)
             .map_err(|e| renumber(e, offset))?;
-        let per: Vec<(SegmentError, f64, Vec<f64>)> = chunk
+        let per: Vec<(SegmentError, f64, f64, Vec<f64>)> = chunk
             .par_iter()
             .zip(&gpu.segments)
             .zip(&reference.segments)
             .map(|((seg, g), r)| {
                 let (e, along) = segment_error(seg, &g.points, &r.points);
-                let bound = options.thresholds[kernel].unwrap_or_else(|| {
-                    documented_bound(method, seg, options.samples, options.chunk)
-                });
-                (e, bound, along)
+                let documented = documented_bound(method, seg, options.samples, options.chunk);
+                let bound = options.thresholds[kernel].unwrap_or(documented);
+                (e, bound, documented, along)
             })
             .collect();
-        for (k, (e, bound, along)) in per.into_iter().enumerate() {
+        for (k, (e, bound, documented, along)) in per.into_iter().enumerate() {
             // The last of equal maxima, as `Iterator::max_by` picks.
             let better = self
                 .worst
@@ -466,7 +475,7 @@ impl KernelAcc {
             if better {
                 self.worst = Some((offset + k, e.rel, along));
             }
-            self.per.push((e, bound));
+            self.per.push((e, bound, documented));
         }
         Ok(())
     }
@@ -480,10 +489,10 @@ impl KernelAcc {
     ) -> KernelReport {
         let name = KERNELS[kernel].1;
         let per = self.per;
-        let flagged: Vec<(usize, &SegmentError, bool)> = per
+        let flagged: Vec<(usize, &SegmentError, bool, f64)> = per
             .iter()
             .enumerate()
-            .map(|(i, (e, bound))| (i, e, exceeds(e.rel, *bound)))
+            .map(|(i, (e, bound, documented))| (i, e, exceeds(e.rel, *bound), *documented))
             .collect();
         let ranges: Vec<RangeStats> = DEGREE_RANGES
             .iter()
@@ -501,7 +510,7 @@ impl KernelAcc {
         let hi = segments.iter().map(|s| s.degree()).max().unwrap_or(0);
         let overall = range_stats([lo, hi], &flagged);
         let mut by_degree = vec![0.0f64; crate::MAX_DEGREE + 1];
-        for (seg, (e, _)) in segments.iter().zip(&per) {
+        for (seg, (e, _, _)) in segments.iter().zip(&per) {
             let d = seg.degree().min(crate::MAX_DEGREE);
             by_degree[d] = by_degree[d].max(e.rel);
         }
@@ -897,15 +906,15 @@ impl ValidationReport {
         );
         let _ = writeln!(
             s,
-            "| kernel | degrees | segments | max abs | p99.9 abs | max rel | p99.9 rel | max ULPs | p99.9 ULPs | worst segment | over threshold |"
+            "| kernel | degrees | segments | max abs | p99.9 abs | max rel | p99.9 rel | max ULPs | p99.9 ULPs | documented bound (rel) | threshold | worst segment | over threshold |"
         );
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         for k in &self.kernels {
             for r in k.ranges.iter().chain(std::iter::once(&k.overall)) {
                 let _ =
                     writeln!(
                     s,
-                    "| {} | {}–{}{} | {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {} | {} | {} | {} |",
+                    "| {} | {}–{}{} | {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {} | {} | {:.2e} | {} | {} | {} |",
                     k.kernel,
                     r.degrees[0],
                     r.degrees[1],
@@ -917,6 +926,8 @@ impl ValidationReport {
                     r.p999_rel,
                     ulps(r.max_ulps),
                     ulps(r.p999_ulps),
+                    r.documented_bound,
+                    k.threshold,
                     r.worst_segment.map_or("–".into(), |w| w.to_string()),
                     r.exceeding
                 );

@@ -16,10 +16,14 @@ fn apply_thresholds(list: &[String], options: &mut ValidateOptions) -> Result<()
         let (kernel, value) = item
             .split_once('=')
             .ok_or_else(|| bad("expected KERNEL=VALUE".into()))?;
-        let value: f64 = value
-            .trim()
-            .parse()
-            .map_err(|_| bad("the value is not a number".into()))?;
+        // `bound`: each segment's documented error bound instead of a fixed threshold.
+        let value: Option<f64> = match value.trim() {
+            "bound" => None,
+            v => Some(
+                v.parse()
+                    .map_err(|_| bad("the value is not a number or `bound`".into()))?,
+            ),
+        };
         let key = kernel.trim().to_lowercase().replace('_', "-");
         let slot = match key.as_str() {
             "de-casteljau" | "decasteljau" => 0,
@@ -27,14 +31,15 @@ fn apply_thresholds(list: &[String], options: &mut ValidateOptions) -> Result<()
             "forward-classic" => 2,
             "forward-chunked" | "forward" => 3,
             "adaptive" => {
-                options.adaptive_threshold = value;
+                options.adaptive_threshold =
+                    value.ok_or_else(|| bad("the adaptive threshold is a number".into()))?;
                 continue;
             }
             _ => return Err(bad(
                 "unknown kernel; use de-casteljau, horner, forward-classic, forward-chunked or adaptive".into(),
             )),
         };
-        options.thresholds[slot] = Some(value);
+        options.thresholds[slot] = value;
     }
     options.validate()
 }
