@@ -309,7 +309,14 @@ pub fn stroke_cpu(
         style,
         out: StrokeOutline::default(),
         points: 0,
+        overflow: std::cell::Cell::new(false),
     };
+    // One arc of a round join or cap must fit the budget (a width of 1e300 at a tolerance of 1e-3
+    // would ask for 10¹⁵ points per cap).
+    if std::f64::consts::TAU / b.arc_step > MAX_STROKE_POINTS as f64 {
+        b.points = MAX_STROKE_POINTS + 1;
+        return b.check().map(|()| StrokeOutline::default());
+    }
     let pattern = style.pattern();
     let mut first_index = 0;
     for sub in subpaths {
@@ -399,6 +406,8 @@ struct Builder<'a> {
     style: &'a StrokeStyle,
     out: StrokeOutline,
     points: usize,
+    /// A ring outgrew [`MAX_STROKE_POINTS`] while being built.
+    overflow: std::cell::Cell<bool>,
 }
 
 impl Builder<'_> {
@@ -485,7 +494,7 @@ impl Builder<'_> {
     }
 
     fn check(&self) -> Result<()> {
-        if self.points > MAX_STROKE_POINTS {
+        if self.points > MAX_STROKE_POINTS || self.overflow.get() {
             return Err(Error::InvalidArgument {
                 name: "stroke",
                 reason: format!(
@@ -565,6 +574,10 @@ impl Builder<'_> {
         let r = self.r;
         ring.push(entries[0].q - normal(entries[0].u) * r);
         for (k, e) in entries.iter().enumerate() {
+            if ring.len() + self.points > MAX_STROKE_POINTS {
+                self.overflow.set(true);
+                return;
+            }
             let end = e.end();
             if e.len > 0.0 {
                 ring.push(end - normal(e.u) * r);
@@ -680,6 +693,13 @@ impl Builder<'_> {
         pattern: &[f64],
     ) -> Result<()> {
         let period: f64 = pattern.iter().sum();
+        // Refuse before cutting a pattern that would make more dashes than the budget allows.
+        let length: f64 = run.windows(2).map(|w| (w[1].p - w[0].p).length()).sum();
+        let dashes = (length / period + 1.0) * pattern.len() as f64;
+        if dashes.is_nan() || dashes > (MAX_STROKE_POINTS / 16) as f64 {
+            self.points = MAX_STROKE_POINTS + 1;
+            return self.check();
+        }
         let mut phase = self.style.dash_offset.rem_euclid(period);
         let mut i = 0;
         while phase >= pattern[i] && phase > 0.0 {

@@ -68,6 +68,11 @@ fn element() -> impl Strategy<Value = String> {
                 " style=\"fill:#0f0;display:none\"",
                 " fill=\"url(#missing)\"",
                 " transform=\"bogus\"",
+                " stroke=\"blue\" stroke-width=\"1e39\"",
+                " stroke=\"red\" stroke-dasharray=\"1e-9 1e-9\"",
+                " stroke=\"red\" stroke-width=\"3\" stroke-linejoin=\"round\" stroke-linecap=\"square\" stroke-dasharray=\"2,1,0\"",
+                " stroke=\"#000\" stroke-miterlimit=\"0.5\" vector-effect=\"non-scaling-stroke\"",
+                " stroke=\"green\" stroke-width=\"NaN\" stroke-dashoffset=\"-1e30\" paint-order=\"stroke\"",
             ]),
         )
             .prop_map(|(children, attr)| format!("<g{attr}>{}</g>", children.concat()))

@@ -574,3 +574,30 @@ fn gpu_strokes_cover_what_the_f64_strokes_cover() {
         }
     }
 }
+
+#[test]
+fn absurd_pens_are_errors_not_panics() {
+    let paths = vec![Subpath::open(vec![poly(&[
+        v(0.0, 0.0),
+        v(50.0, 80.0),
+        v(100.0, 0.0),
+    ])])];
+    let tol = FlattenOptions::tolerance(1e-3);
+    let huge = StrokeStyle::width(1e300).join(Join::Round).cap(Cap::Round);
+    let e = stroke_cpu(&paths, &huge, &tol).unwrap_err().to_string();
+    assert!(e.contains("more than"), "{e}");
+    if let Some(ctx) = common::gpu("absurd_pens") {
+        let engine = casteljau::gpu::StrokeEngine::new(&ctx.device).unwrap();
+        let e = engine
+            .stroke(&ctx.device, &ctx.queue, &paths, &huge, &tol)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("stroke") || e.contains("tolerance"), "{e}");
+        let dashed = StrokeStyle::width(2.0).dash(&[1.0, 1.0], 0.0);
+        let e = engine
+            .stroke(&ctx.device, &ctx.queue, &paths, &dashed, &tol)
+            .unwrap_err()
+            .report();
+        assert!(e.contains("dash"), "{e}");
+    }
+}

@@ -406,9 +406,11 @@ impl StrokeEngine {
                 } else {
                     (2.0 * n - 2.0).max(1.0) * std::f64::consts::PI
                 };
-                let chords = u64::from(p.uniform_chords.saturating_add(1).min(options.cap)) + 1;
-                let fans = ((turning * 1.01 + 4.0 * std::f64::consts::PI) / step).ceil() as u64;
-                bound[g] = 3 * (3 * chords + fans + 12);
+                let chords = f64::from(p.uniform_chords.saturating_add(1).min(options.cap)) + 1.0;
+                let fans = ((turning * 1.01 + 4.0 * std::f64::consts::PI) / step).ceil();
+                // In f64 and clamped: a huge width over a small tolerance is an error below,
+                // not an overflow.
+                bound[g] = (3.0 * (3.0 * chords + fans + 12.0)).min(1e18) as u64;
                 stroke_of_piece[g] = si.stroke;
             }
         }
@@ -431,7 +433,7 @@ impl StrokeEngine {
                         ),
                     });
                 }
-                if sum + bound[g] > max_vertices {
+                if sum.saturating_add(bound[g]) > max_vertices {
                     batches.push((c, start..g, sum));
                     start = g;
                     sum = 0;
