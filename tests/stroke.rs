@@ -544,15 +544,18 @@ fn gpu_strokes_cover_what_the_f64_strokes_cover() {
     };
     let engine = casteljau::gpu::StrokeEngine::new(&ctx.device).unwrap();
     for (name, paths) in centrelines() {
-        if paths.iter().any(|p| p.segments.is_empty()) {
-            continue;
-        }
-        for (join, cap) in [
-            (Join::Miter, Cap::Butt),
-            (Join::Bevel, Cap::Square),
-            (Join::Round, Cap::Round),
+        for (join, cap, dash) in [
+            (Join::Miter, Cap::Butt, vec![]),
+            (Join::Bevel, Cap::Square, vec![]),
+            (Join::Round, Cap::Round, vec![]),
+            (Join::Miter, Cap::Square, vec![17.0, 6.0, 0.0, 6.0]),
+            (Join::Round, Cap::Round, vec![11.0, 5.0, 3.0]),
         ] {
-            let style = StrokeStyle::width(9.0).join(join).cap(cap).miter_limit(6.0);
+            let style = StrokeStyle::width(9.0)
+                .join(join)
+                .cap(cap)
+                .miter_limit(6.0)
+                .dash(&dash, 2.5);
             let options = FlattenOptions::tolerance(0.05);
             let tris = engine
                 .stroke(&ctx.device, &ctx.queue, &paths, &style, &options)
@@ -569,7 +572,7 @@ fn gpu_strokes_cover_what_the_f64_strokes_cover() {
             }
             assert!(
                 covered > 300 && differ * 100 <= covered,
-                "{name}, {join:?}, {cap:?}: {differ} of {covered} grid points differ between the GPU and f64 strokes"
+                "{name}, {join:?}, {cap:?}, dash {dash:?}: {differ} of {covered} grid points differ between the GPU and f64 strokes"
             );
         }
     }
@@ -593,11 +596,54 @@ fn absurd_pens_are_errors_not_panics() {
             .unwrap_err()
             .to_string();
         assert!(e.contains("stroke") || e.contains("tolerance"), "{e}");
-        let dashed = StrokeStyle::width(2.0).dash(&[1.0, 1.0], 0.0);
+        let fine = StrokeStyle::width(2.0).dash(&[1e-9, 1e-9], 0.0);
         let e = engine
-            .stroke(&ctx.device, &ctx.queue, &paths, &dashed, &tol)
+            .stroke(&ctx.device, &ctx.queue, &paths, &fine, &tol)
             .unwrap_err()
             .report();
         assert!(e.contains("dash"), "{e}");
     }
+}
+
+#[test]
+fn dashes_for_the_gpu_are_cut_at_exact_arc_length() {
+    // A quarter circle of radius 10 (an exact conic, length 5π) and a line, dashed 2 on, 1 off:
+    // every whole dash is 2 long along the curve, and the dashes cover 2/3 of the path.
+    let quarter = conic(
+        &[v(10.0, 0.0), v(10.0, 10.0), v(0.0, 10.0)],
+        std::f64::consts::FRAC_1_SQRT_2,
+    );
+    let paths = vec![Subpath::open(vec![
+        quarter,
+        poly(&[v(0.0, 10.0), v(-20.0, 10.0)]),
+    ])];
+    let style = StrokeStyle::width(1.0)
+        .cap(Cap::Round)
+        .dash(&[2.0, 1.0], 0.0);
+    let dashes = casteljau::stroke::dash_subpaths(&paths, &style, 1e-6).unwrap();
+    let total = 5.0 * std::f64::consts::PI + 20.0;
+    let lengths: Vec<f64> = dashes
+        .iter()
+        .map(|d| {
+            d.segments
+                .iter()
+                .map(|s| casteljau::arclen::arc_length(s, 1e-9).unwrap())
+                .sum()
+        })
+        .collect();
+    let whole = (total / 3.0).floor() as usize;
+    assert!(dashes.len() >= whole, "{} dashes", dashes.len());
+    for (k, l) in lengths.iter().enumerate().take(whole) {
+        assert!((l - 2.0).abs() < 1e-6, "dash {k} is {l} long");
+    }
+    // A zero-length dash is a dot: round caps draw it, butt caps drop it.
+    let dots = StrokeStyle::width(1.0)
+        .cap(Cap::Round)
+        .dash(&[0.0, 3.0], 0.0);
+    let d = casteljau::stroke::dash_subpaths(&paths, &dots, 1e-6).unwrap();
+    assert!(d.len() as f64 >= (total / 3.0).floor(), "{} dots", d.len());
+    let butt = StrokeStyle::width(1.0).dash(&[0.0, 3.0], 0.0);
+    assert!(casteljau::stroke::dash_subpaths(&paths, &butt, 1e-6)
+        .unwrap()
+        .is_empty());
 }

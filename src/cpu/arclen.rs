@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 pub const DEFAULT_ACCURACY: f64 = 1e-10;
 
 /// Gauss–Legendre nodes and weights on [−1, 1], by Newton's method on Pₙ.
-fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+pub(crate) fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
     (0..n)
         .map(|i| {
             let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();

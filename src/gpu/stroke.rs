@@ -4,8 +4,9 @@
 //! drops geometry when its buffers overflow). The output is a triangle list (`vec4<f32>` per
 //! vertex, counter-clockwise with y up) whose union is the stroke: draw it directly when opaque,
 //! or into a stencil (increment, saturating) and cover for translucent paint. The geometry is
-//! that of [`crate::stroke`] (the f64 reference, with the proofs); solid strokes only here
-//! (dashes and zero-length subpaths: [`crate::stroke::stroke_cpu`]).
+//! that of [`crate::stroke`] (the f64 reference, with the proofs). Dashes are cut on the host at
+//! exact arc length by [`crate::stroke::dash_subpaths`] (zero-length dashes and subpaths become
+//! lines 10⁻³·tol long, so that their caps draw the dots), and the kernels stroke solid subpaths.
 //!
 //! # Tolerance and the allocation bound
 //!
@@ -206,8 +207,8 @@ impl StrokeEngine {
     }
 
     /// Upload `strokes` (each subpaths with a pen, all in one coordinate space) to `frame`, to
-    /// `options.tolerance` in those units. Errors name the stroke and segment; dashes and
-    /// zero-length subpaths are refused (the f64 [`crate::stroke::stroke_cpu`] draws them).
+    /// `options.tolerance` in those units. Errors name the stroke and segment (of its dashes, for
+    /// a dashed pen).
     pub fn prepare(
         &self,
         device: &wgpu::Device,
@@ -224,18 +225,25 @@ impl StrokeEngine {
         // Per flattened segment: its stroke and its index among that stroke's input segments.
         let mut origin: Vec<(usize, usize)> = Vec::new();
         let mut extent = 0.0f64;
+        // Dashes cut on the host at exact arc length; dots become lines ε long (see
+        // `stroke::dash_subpaths`), so the kernels see solid subpaths only.
+        let epsilon = options.tolerance * 1e-3;
+        let mut solid: Vec<(Vec<Subpath>, StrokeStyle)> = Vec::with_capacity(strokes.len());
         for (si, (subpaths, style)) in strokes.iter().enumerate() {
             let in_stroke = |e: Error| Error::Input {
                 path: format!("stroke {si}"),
                 reason: e.report(),
             };
-            style.validate().map_err(in_stroke)?;
-            if style.dash.iter().any(|&d| d > 0.0) {
-                return Err(in_stroke(Error::InvalidArgument {
-                    name: "dash",
-                    reason: "the GPU stroke draws solid strokes; dash with stroke_cpu".into(),
-                }));
-            }
+            let subs = crate::stroke::dash_subpaths(subpaths, style, epsilon).map_err(in_stroke)?;
+            let mut plain = (*style).clone();
+            plain.dash.clear();
+            solid.push((subs, plain));
+        }
+        for (si, (subpaths, style)) in solid.iter().enumerate() {
+            let in_stroke = |e: Error| Error::Input {
+                path: format!("stroke {si}"),
+                reason: e.report(),
+            };
             let mut index = 0;
             for sub in subpaths.iter() {
                 let first = segs.len();
@@ -273,12 +281,6 @@ impl StrokeEngine {
                     }
                 }
                 let count = segs.len() - first;
-                if count == 0 {
-                    return Err(in_stroke(Error::InvalidArgument {
-                        name: "subpath",
-                        reason: "a zero-length subpath (a dot) needs stroke_cpu".into(),
-                    }));
-                }
                 for k in 0..count {
                     let last = k + 1 == count;
                     info.push(SegmentInfo {
@@ -341,7 +343,7 @@ impl StrokeEngine {
             .collect();
         for (s, range) in plan.of_segment.iter().enumerate() {
             let si = &info[s];
-            let (_, style) = strokes[si.stroke];
+            let style = &solid[si.stroke].1;
             let r = style.width * 0.5;
             let step = if arc_tolerance >= r {
                 std::f64::consts::PI

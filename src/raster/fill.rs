@@ -290,16 +290,10 @@ fn path_uniform(p: &super::FillPath) -> PathUniform {
     }
 }
 
-/// Whether the GPU expands a stroke: solid, no zero-length subpaths, a similarity transform.
+/// Whether the GPU expands a stroke: under a similarity transform (stroking in pixels is then
+/// stroking in user space).
 fn gpu_stroke(s: &super::outline::Stroke) -> bool {
     s.similarity_scale().is_some()
-        && !s.style.dash.iter().any(|&d| d > 0.0)
-        && s.subpaths.iter().all(|sub| {
-            sub.segments.iter().any(|g| {
-                let c = g.control_points();
-                c.iter().any(|q| *q != c[0])
-            })
-        })
 }
 
 /// The cover box of a stroke in pixels: its centreline's control points, grown by the farthest a
@@ -558,8 +552,8 @@ impl PathRenderer {
         options: &RasterOptions,
     ) -> Result<image::RgbaImage> {
         options.validate()?;
-        // Solid strokes under similarity transforms are expanded on the GPU; dashes, dots and
-        // non-uniform transforms by the f64 reference, into fills.
+        // Strokes under similarity transforms are expanded on the GPU; under non-uniform
+        // transforms by the f64 reference, into fills.
         let expanded =
             drawing.with_strokes_expanded_except(&flatten_options(options), gpu_stroke)?;
         let drawing = &*expanded;
@@ -587,6 +581,8 @@ impl PathRenderer {
                     .collect::<Result<Vec<_>>>()?;
                 let mut style = s.style.clone();
                 style.width *= scale;
+                style.dash_offset *= scale;
+                style.dash.iter_mut().for_each(|d| *d *= scale);
                 Ok((i, subpaths, style))
             })
             .collect::<Result<_>>()?;
