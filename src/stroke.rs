@@ -268,21 +268,26 @@ impl StrokeOutline {
 
     /// Winding number of the rings at `p`.
     pub fn winding(&self, p: DVec2) -> i32 {
-        let mut w = 0;
-        for ring in &self.rings {
-            for (i, &a) in ring.iter().enumerate() {
-                let b = ring[(i + 1) % ring.len()];
-                if a.y <= p.y {
-                    if b.y > p.y && (b - a).perp_dot(p - a) > 0.0 {
-                        w += 1;
-                    }
-                } else if b.y <= p.y && (b - a).perp_dot(p - a) < 0.0 {
-                    w -= 1;
+        winding(&self.rings, p)
+    }
+}
+
+/// Winding number at `p` of closed rings (each ring's last point joins its first).
+pub fn winding(rings: &[Vec<DVec2>], p: DVec2) -> i32 {
+    let mut w = 0;
+    for ring in rings {
+        for (i, &a) in ring.iter().enumerate() {
+            let b = ring[(i + 1) % ring.len()];
+            if a.y <= p.y {
+                if b.y > p.y && (b - a).perp_dot(p - a) > 0.0 {
+                    w += 1;
                 }
+            } else if b.y <= p.y && (b - a).perp_dot(p - a) < 0.0 {
+                w -= 1;
             }
         }
-        w
     }
+    w
 }
 
 /// Expand the stroke of `subpaths` with `style`, to `options.tolerance` (split evenly between the
@@ -438,6 +443,28 @@ impl<'a> Measured<'a> {
     }
 }
 
+/// Most dashes one call cuts (before anything is allocated for them).
+const MAX_DASHES: usize = MAX_STROKE_POINTS / 16;
+
+/// About how many dash entries `pattern` runs through over `length` (NaN for a bad length).
+fn dash_count(pattern: &[f64], length: f64) -> f64 {
+    let period: f64 = pattern.iter().sum();
+    (length / period + 1.0) * pattern.len() as f64
+}
+
+/// Where a subpath starts in `pattern` (even count, positive sum) at `offset`: the entry, and
+/// the length left of it.
+fn dash_start(pattern: &[f64], offset: f64) -> (usize, f64) {
+    let period: f64 = pattern.iter().sum();
+    let mut phase = offset.rem_euclid(period);
+    let mut i = 0;
+    while phase >= pattern[i] && phase > 0.0 {
+        phase -= pattern[i];
+        i = (i + 1) % pattern.len();
+    }
+    (i, pattern[i] - phase)
+}
+
 /// A line `epsilon` long from `p` along `u`: a dot that round and square caps draw.
 fn dot_line(p: DVec2, u: DVec2, epsilon: f64) -> Result<Subpath> {
     let line = crate::BezierCurve::new_2d(&[p, p + u * epsilon])?;
@@ -495,25 +522,15 @@ pub fn dash_subpaths(
             }
         }
         let measured: Vec<Measured> = segs.iter().map(|s| Measured::new(s, &rule)).collect();
-        let period: f64 = pattern.iter().sum();
         let length: f64 = measured.iter().map(Measured::length).sum();
-        budget += (length / period + 1.0) * pattern.len() as f64;
-        if budget.is_nan() || budget > (MAX_STROKE_POINTS / 16) as f64 {
+        budget += dash_count(pattern, length);
+        if budget.is_nan() || budget > MAX_DASHES as f64 {
             return Err(Error::InvalidArgument {
                 name: "dash",
-                reason: format!(
-                    "the pattern makes more than {} dashes on these paths",
-                    MAX_STROKE_POINTS / 16
-                ),
+                reason: format!("the pattern makes more than {MAX_DASHES} dashes on these paths"),
             });
         }
-        let mut phase = style.dash_offset.rem_euclid(period);
-        let mut i = 0;
-        while phase >= pattern[i] && phase > 0.0 {
-            phase -= pattern[i];
-            i = (i + 1) % pattern.len();
-        }
-        let mut left = pattern[i] - phase;
+        let (mut i, mut left) = dash_start(pattern, style.dash_offset);
         let mut on = i % 2 == 0;
         let starts_on = on;
         let mut dashes: Vec<Subpath> = Vec::new();
@@ -932,21 +949,14 @@ impl Builder<'_> {
         closed: bool,
         pattern: &[f64],
     ) -> Result<()> {
-        let period: f64 = pattern.iter().sum();
         // Refuse before cutting a pattern that would make more dashes than the budget allows.
         let length: f64 = run.windows(2).map(|w| (w[1].p - w[0].p).length()).sum();
-        let dashes = (length / period + 1.0) * pattern.len() as f64;
-        if dashes.is_nan() || dashes > (MAX_STROKE_POINTS / 16) as f64 {
+        let dashes = dash_count(pattern, length);
+        if dashes.is_nan() || dashes > MAX_DASHES as f64 {
             self.points = MAX_STROKE_POINTS + 1;
             return self.check();
         }
-        let mut phase = self.style.dash_offset.rem_euclid(period);
-        let mut i = 0;
-        while phase >= pattern[i] && phase > 0.0 {
-            phase -= pattern[i];
-            i = (i + 1) % pattern.len();
-        }
-        let mut left = pattern[i] - phase;
+        let (mut i, mut left) = dash_start(pattern, self.style.dash_offset);
         let mut on = i % 2 == 0;
         let starts_on = on;
         let mut dashes: Vec<Vec<Vertex>> = Vec::new();

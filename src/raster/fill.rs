@@ -564,21 +564,7 @@ impl PathRenderer {
             .filter_map(|(i, p)| p.stroke.as_ref().map(|s| (i, s)))
             .map(|(i, s)| {
                 let scale = s.similarity_scale().unwrap_or(1.0);
-                let subpaths = s
-                    .subpaths
-                    .iter()
-                    .map(|sub| {
-                        Ok(Subpath {
-                            start: s.transform.transform_point2(sub.start),
-                            segments: sub
-                                .segments
-                                .iter()
-                                .map(|g| super::outline::map_segment(g, s.transform))
-                                .collect::<Result<_>>()?,
-                            closed: sub.closed,
-                        })
-                    })
-                    .collect::<Result<Vec<_>>>()?;
+                let subpaths = super::outline::map_subpaths(&s.subpaths, s.transform)?;
                 let mut style = s.style.clone();
                 style.width *= scale;
                 style.dash_offset *= scale;

@@ -226,6 +226,24 @@ pub(super) fn map_segment(s: &Segment, m: DAffine2) -> Result<Segment> {
     })
 }
 
+/// `subpaths` mapped by `m` (exact: Bézier curves are affine invariant).
+pub(crate) fn map_subpaths(subpaths: &[Subpath], m: DAffine2) -> Result<Vec<Subpath>> {
+    subpaths
+        .iter()
+        .map(|s| {
+            Ok(Subpath {
+                start: m.transform_point2(s.start),
+                segments: s
+                    .segments
+                    .iter()
+                    .map(|g| map_segment(g, m))
+                    .collect::<Result<_>>()?,
+                closed: s.closed,
+            })
+        })
+        .collect()
+}
+
 /// Builds closed contours from pen moves, in drawing coordinates after `m`, and the same moves as
 /// subpaths in local coordinates for strokes (open or closed, zero-length ones kept).
 pub(super) struct Pen {

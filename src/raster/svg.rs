@@ -455,21 +455,8 @@ fn walk(
         {
             let (subpaths, transform) = if style.non_scaling {
                 // Stroked in the viewport's units: the centreline mapped first.
-                let mapped = subpaths
-                    .iter()
-                    .map(|s| {
-                        Ok(crate::stroke::Subpath {
-                            start: style.transform.transform_point2(s.start),
-                            segments: s
-                                .segments
-                                .iter()
-                                .map(|g| super::outline::map_segment(g, style.transform))
-                                .collect::<Result<_>>()?,
-                            closed: s.closed,
-                        })
-                    })
-                    .collect::<Result<Vec<_>>>()
-                    .map_err(wrap)?;
+                let mapped =
+                    super::outline::map_subpaths(&subpaths, style.transform).map_err(wrap)?;
                 (mapped, DAffine2::IDENTITY)
             } else {
                 (subpaths, style.transform)

@@ -782,24 +782,6 @@ fn in_triangles(tris: &[DVec2], p: DVec2) -> bool {
     })
 }
 
-/// Non-zero winding of closed rings at `p`.
-fn ring_winding(rings: &[Vec<DVec2>], p: DVec2) -> i32 {
-    let mut w = 0;
-    for ring in rings {
-        for (i, &a) in ring.iter().enumerate() {
-            let b = ring[(i + 1) % ring.len()];
-            if a.y <= p.y {
-                if b.y > p.y && (b - a).perp_dot(p - a) > 0.0 {
-                    w += 1;
-                }
-            } else if b.y <= p.y && (b - a).perp_dot(p - a) < 0.0 {
-                w -= 1;
-            }
-        }
-    }
-    w
-}
-
 /// lyon's `StrokeTessellator` on one curve: triangle vertices (three per triangle).
 pub fn lyon_stroke(seg: &Segment, width: f64, tol: f64) -> Option<Vec<DVec2>> {
     use lyon_tessellation::math::point;
@@ -910,20 +892,6 @@ impl Runner<'_> {
         let options = FlattenOptions::tolerance(tol);
         let check = DEVIATION_CHECK.min(segments.len());
         let n = segments.len();
-        let push = |rows: &mut Vec<BenchRow>,
-                    name: &str,
-                    backend,
-                    threads,
-                    g,
-                    w,
-                    outputs: u64,
-                    per_curve: f64,
-                    dev: f64| {
-            let mut row = row("stroke", name, backend, threads, g, w, n, outputs);
-            row.lines_per_curve = Some(per_curve);
-            row.worst_deviation_over_tolerance = Some(dev);
-            rows.push(row);
-        };
         if let Some(ctx) = ctx {
             self.tick("GPU strokes");
             let (device, queue) = (&ctx.device, &ctx.queue);
@@ -958,17 +926,13 @@ impl Runner<'_> {
                 })
                 .reduce(|| 0.0, f64::max);
             let count = tris.len() as u64 / 3;
-            push(
-                &mut self.rows,
+            self.rows.push(stroke_row(
                 "casteljau stroke (triangles)",
                 "gpu",
-                1,
-                g,
-                w,
-                count,
-                count as f64 / n as f64,
+                (g, w),
+                (n, count),
                 dev,
-            );
+            ));
         }
         self.tick("CPU strokes");
         let (_, w, outline) = timed(self.options.repeats.min(3), || {
@@ -981,21 +945,17 @@ impl Runner<'_> {
             .map(|i| {
                 let ring = std::slice::from_ref(&outline.rings[i]);
                 stroke_deviation(&segments[i], r, tol, &outline.rings[i], &|p| {
-                    ring_winding(ring, p) != 0
+                    crate::stroke::winding(ring, p) != 0
                 })
             })
             .reduce(|| 0.0, f64::max);
-        push(
-            &mut self.rows,
+        self.rows.push(stroke_row(
             "casteljau stroke, f64 (lines)",
             "cpu",
-            1,
-            None,
-            w,
-            lines,
-            lines as f64 / n as f64,
+            (None, w),
+            (n, lines),
             dev,
-        );
+        ));
         let taken: Vec<Segment> = segments
             .iter()
             .filter(|s| peer_supported(s))
@@ -1025,19 +985,13 @@ impl Runner<'_> {
             .into_par_iter()
             .map(|i| stroke_deviation(&taken[i], r, tol, &out[i], &|p| in_triangles(&out[i], p)))
             .reduce(|| 0.0, f64::max);
-        let mut rw = row(
-            "stroke",
+        self.rows.push(stroke_row(
             "lyon StrokeTessellator (triangles)",
             "cpu",
-            1,
-            None,
-            w,
-            m,
-            count,
-        );
-        rw.lines_per_curve = Some(count as f64 / m as f64);
-        rw.worst_deviation_over_tolerance = Some(dev);
-        self.rows.push(rw);
+            (None, w),
+            (m, count),
+            dev,
+        ));
         self.tick("kurbo::stroke");
         let (_, w, out) = timed(self.options.repeats.min(3), || {
             Ok((
@@ -1057,25 +1011,33 @@ impl Runner<'_> {
             .map(|i| {
                 let verts: Vec<DVec2> = out[i].iter().flatten().copied().collect();
                 stroke_deviation(&taken[i], r, tol, &verts, &|p| {
-                    ring_winding(&out[i], p) != 0
+                    crate::stroke::winding(&out[i], p) != 0
                 })
             })
             .reduce(|| 0.0, f64::max);
-        let mut rw = row(
-            "stroke",
+        self.rows.push(stroke_row(
             "kurbo::stroke + flatten (lines)",
             "cpu",
-            1,
-            None,
-            w,
-            m,
-            count,
-        );
-        rw.lines_per_curve = Some(count as f64 / m as f64);
-        rw.worst_deviation_over_tolerance = Some(dev);
-        self.rows.push(rw);
+            (None, w),
+            (m, count),
+            dev,
+        ));
         Ok(())
     }
+}
+
+/// A stroke row: `outputs` (triangles or lines) over `curves` curves, one thread.
+fn stroke_row(
+    name: &str,
+    backend: &'static str,
+    (gpu, wall): (Option<f64>, f64),
+    (curves, outputs): (usize, u64),
+    deviation: f64,
+) -> BenchRow {
+    let mut r = row("stroke", name, backend, 1, gpu, wall, curves, outputs);
+    r.lines_per_curve = Some(outputs as f64 / curves.max(1) as f64);
+    r.worst_deviation_over_tolerance = Some(deviation);
+    r
 }
 
 /// The control points' bounding box of a 2D segment, grown by `by`.
