@@ -199,6 +199,11 @@ impl StrokeStyle {
         }
         Ok(())
     }
+    /// Whether the pen dashes (a pattern with a positive sum).
+    pub(crate) fn is_dashed(&self) -> bool {
+        self.dash.iter().sum::<f64>() > 0.0
+    }
+
     /// The dash pattern with an even count, or `None` for a solid stroke.
     fn pattern(&self) -> Option<Vec<f64>> {
         let sum: f64 = self.dash.iter().sum();
@@ -646,7 +651,7 @@ fn arc_step(r: f64, tolerance: f64) -> f64 {
 
 /// Exact unit tangents at a segment's start and end (direction to the first, from the last
 /// control point distinct from the end point), or `None` when all its control points coincide.
-fn end_tangents(seg: &Segment) -> Option<(DVec2, DVec2)> {
+pub(crate) fn end_tangents(seg: &Segment) -> Option<(DVec2, DVec2)> {
     let cps: Vec<DVec2> = seg.control_points().iter().map(|p| p.truncate()).collect();
     let (p0, pn) = (cps[0], cps[cps.len() - 1]);
     let start = cps.iter().find(|&&p| p != p0).map(|&p| p - p0)?;

@@ -40,6 +40,7 @@ use crate::error::{Error, Result};
 use crate::stroke::{Cap, Join, StrokeStyle, Subpath};
 use crate::tolerance::FlattenOptions;
 use glam::DVec2;
+use std::borrow::Cow;
 
 /// Share of the tolerance for the centreline.
 const CENTRELINE: f64 = 0.45;
@@ -154,14 +155,19 @@ fn polygon_tangents(points: &[DVec2]) -> Option<(DVec2, DVec2)> {
 
 /// The total turning of a polygon's edge directions.
 fn polygon_turning(points: &[DVec2]) -> f64 {
-    let dirs: Vec<DVec2> = points
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .filter(|d| *d != DVec2::ZERO)
-        .collect();
-    dirs.windows(2)
-        .map(|w| w[0].perp_dot(w[1]).atan2(w[0].dot(w[1])).abs())
-        .sum()
+    let mut total = 0.0;
+    let mut last: Option<DVec2> = None;
+    for w in points.windows(2) {
+        let d = w[1] - w[0];
+        if d == DVec2::ZERO {
+            continue;
+        }
+        if let Some(l) = last {
+            total += l.perp_dot(d).atan2(l.dot(d)).abs();
+        }
+        last = Some(d);
+    }
+    total
 }
 
 /// What the count and write passes need of one flattened segment.
@@ -228,16 +234,28 @@ impl StrokeEngine {
         // Dashes cut on the host at exact arc length; dots become lines ε long (see
         // `stroke::dash_subpaths`), so the kernels see solid subpaths only.
         let epsilon = options.tolerance * 1e-3;
-        let mut solid: Vec<(Vec<Subpath>, StrokeStyle)> = Vec::with_capacity(strokes.len());
+        let mut solid: Vec<(Cow<[Subpath]>, Cow<StrokeStyle>)> = Vec::with_capacity(strokes.len());
         for (si, (subpaths, style)) in strokes.iter().enumerate() {
             let in_stroke = |e: Error| Error::Input {
                 path: format!("stroke {si}"),
                 reason: e.report(),
             };
+            style.validate().map_err(in_stroke)?;
+            // A solid pen with nothing to dot strokes its subpaths as they are.
+            let dots = style.cap != Cap::Butt
+                && subpaths.iter().any(|sub| {
+                    sub.segments
+                        .iter()
+                        .all(|g| crate::stroke::end_tangents(g).is_none())
+                });
+            if !style.is_dashed() && !dots {
+                solid.push((Cow::Borrowed(*subpaths), Cow::Borrowed(*style)));
+                continue;
+            }
             let subs = crate::stroke::dash_subpaths(subpaths, style, epsilon).map_err(in_stroke)?;
             let mut plain = (*style).clone();
             plain.dash.clear();
-            solid.push((subs, plain));
+            solid.push((Cow::Owned(subs), Cow::Owned(plain)));
         }
         for (si, (subpaths, style)) in solid.iter().enumerate() {
             let in_stroke = |e: Error| Error::Input {
@@ -258,11 +276,20 @@ impl StrokeEngine {
                         ));
                     }
                     index += 1;
-                    let cps: Vec<DVec2> = s.control_points().iter().map(|p| p.truncate()).collect();
-                    if polygon_tangents(&cps).is_none() {
+                    // Skip zero-length segments (all control points equal); no allocation.
+                    let (mut first_point, mut distinct, mut big) = (None, false, 0.0f64);
+                    s.for_each_homogeneous(|h| {
+                        let q = h.truncate().truncate() / h.w;
+                        big = big.max(q.abs().max_element());
+                        match first_point {
+                            None => first_point = Some(q),
+                            Some(f) => distinct |= q != f,
+                        }
+                    });
+                    if !distinct {
                         continue;
                     }
-                    extent = cps.iter().fold(extent, |m, p| m.max(p.abs().max_element()));
+                    extent = extent.max(big);
                     segs.push(s.clone());
                     origin.push((si, index - 1));
                 }
@@ -329,16 +356,28 @@ impl StrokeEngine {
         let mut meta = vec![StrokePiece::default(); plan.pieces.len()];
         let mut bound = vec![0u64; plan.pieces.len()];
         let mut stroke_of_piece = vec![0usize; plan.pieces.len()];
-        let tangents: Vec<(DVec2, DVec2)> = plan
+        // Per piece: its exact end tangents and its control polygon's turning (no allocation:
+        // a piece has at most MAX_DEGREE + 1 points).
+        let shape: Vec<((DVec2, DVec2), f64)> = plan
             .pieces
             .iter()
             .map(|p| {
-                let pts: Vec<DVec2> = p
-                    .hom
-                    .iter()
-                    .map(|h| h.truncate().truncate() / h.w)
-                    .collect();
-                polygon_tangents(&pts).unwrap_or((DVec2::X, DVec2::X))
+                let mut pts = [DVec2::ZERO; crate::MAX_DEGREE + 1];
+                let n = p.hom.len().min(pts.len());
+                for (q, h) in pts.iter_mut().zip(&p.hom) {
+                    *q = h.truncate().truncate() / h.w;
+                }
+                let pts = &pts[..n];
+                let polynomial = p.hom.iter().all(|h| h.w == p.hom[0].w);
+                let turning = if polynomial {
+                    polygon_turning(pts)
+                } else {
+                    (2.0 * (n as f64 - 1.0) - 2.0).max(1.0) * std::f64::consts::PI
+                };
+                (
+                    polygon_tangents(pts).unwrap_or((DVec2::X, DVec2::X)),
+                    turning,
+                )
             })
             .collect();
         for (s, range) in plan.of_segment.iter().enumerate() {
@@ -364,12 +403,12 @@ impl StrokeEngine {
                 let p = &plan.pieces[g];
                 let last_piece = g + 1 == range.end;
                 let (t_next, styled) = if !last_piece {
-                    (Some(tangents[g + 1].0), false)
+                    (Some(shape[g + 1].0 .0), false)
                 } else {
                     (
                         si.next
                             .and_then(|n| plan.of_segment[n].clone().next())
-                            .map(|h| tangents[h].0),
+                            .map(|h| shape[h].0 .0),
                         true,
                     )
                 };
@@ -388,26 +427,15 @@ impl StrokeEngine {
                 }
                 let f2 = |v: DVec2| [v.x as f32, v.y as f32];
                 meta[g] = StrokePiece {
-                    t_start: f2(tangents[g].0),
-                    t_end: f2(tangents[g].1),
+                    t_start: f2(shape[g].0 .0),
+                    t_end: f2(shape[g].0 .1),
                     t_next: f2(t_next.unwrap_or(DVec2::X)),
                     radius: r as f32,
                     miter_limit: style.miter_limit as f32,
                     flags,
                     ..Default::default()
                 };
-                let pts: Vec<DVec2> = p
-                    .hom
-                    .iter()
-                    .map(|h| h.truncate().truncate() / h.w)
-                    .collect();
-                let polynomial = p.hom.iter().all(|h| h.w == p.hom[0].w);
-                let n = (p.hom.len() - 1) as f64;
-                let turning = if polynomial {
-                    polygon_turning(&pts)
-                } else {
-                    (2.0 * n - 2.0).max(1.0) * std::f64::consts::PI
-                };
+                let turning = shape[g].1;
                 let chords = f64::from(p.uniform_chords.saturating_add(1).min(options.cap)) + 1.0;
                 let fans = ((turning * 1.01 + 4.0 * std::f64::consts::PI) / step).ceil();
                 // In f64 and clamped: a huge width over a small tolerance is an error below,

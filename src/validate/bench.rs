@@ -898,8 +898,11 @@ impl Runner<'_> {
             let engine = crate::gpu::StrokeEngine::new(device)?;
             let timer = GpuTimer::new(device, queue);
             let mut frame = crate::gpu::StrokeFrame::new();
+            let mut prepare = Vec::new();
             let (g, w, ()) = timed(self.options.repeats, || {
+                let start = Instant::now();
                 engine.prepare(device, queue, &mut frame, &[(&subpaths, &style)], &options)?;
+                prepare.push(start.elapsed().as_secs_f64());
                 Ok((
                     run_gpu(ctx, timer.as_ref(), |e| engine.record(e, &frame))?,
                     (),
@@ -926,13 +929,18 @@ impl Runner<'_> {
                 })
                 .reduce(|| 0.0, f64::max);
             let count = tris.len() as u64 / 3;
-            self.rows.push(stroke_row(
+            let r = stroke_row(
                 "casteljau stroke (triangles)",
                 "gpu",
                 (g, w),
                 (n, count),
                 dev,
-            ));
+            );
+            // The host's part: centreline planning, piece metadata and the upload.
+            self.rows.push(BenchRow {
+                cpu_seconds: Some(median(prepare)),
+                ..r
+            });
         }
         self.tick("CPU strokes");
         let (_, w, outline) = timed(self.options.repeats.min(3), || {
