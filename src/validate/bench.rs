@@ -135,7 +135,8 @@ pub struct BenchRow {
     /// flattening ([`greedy_chords`], near-optimal) at the same tolerance.
     pub lines_vs_greedy: Option<f64>,
     /// Warm-frame rows: median CPU seconds of `prepare` + `record` + submit; the GPU adaptive
-    /// row: of `AdaptiveEngine::prepare` (piece planning and upload).
+    /// row: of `AdaptiveEngine::prepare` (piece planning and upload); the GPU stroke row: of
+    /// `StrokeEngine::prepare`.
     pub cpu_seconds: Option<f64>,
     /// Warm-frame rows: GPU objects the engine created over the timed frames (0 when reused).
     pub gpu_objects_created: Option<u64>,
