@@ -206,8 +206,7 @@ impl StrokeStyle {
 
     /// The dash pattern with an even count, or `None` for a solid stroke.
     fn pattern(&self) -> Option<Vec<f64>> {
-        let sum: f64 = self.dash.iter().sum();
-        if self.dash.is_empty() || sum <= 0.0 {
+        if !self.is_dashed() {
             return None;
         }
         let mut p = self.dash.clone();
