@@ -120,7 +120,7 @@ pub struct StrokeStyle {
     /// Cap of open subpaths and dashes.
     pub cap: Cap,
     /// Dash lengths, alternately drawn and skipped (each ≥ 0; an odd count is repeated once, as
-    /// SVG says). Empty, or all zero, draws solid.
+    /// SVG says). Empty, all zero, or with every gap 0, draws solid.
     pub dash: Vec<f64>,
     /// Distance into the dash pattern at each subpath's start (any sign).
     pub dash_offset: f64,
@@ -199,9 +199,15 @@ impl StrokeStyle {
         }
         Ok(())
     }
-    /// Whether the pen dashes (a pattern with a positive sum).
+    /// Whether the pen dashes: a pattern with a positive sum and some gap (a pattern whose gaps
+    /// are all 0, such as `40 0`, draws one continuous line, with its joins).
     pub(crate) fn is_dashed(&self) -> bool {
-        self.dash.iter().sum::<f64>() > 0.0
+        let n = self.dash.len();
+        // The gaps of the pattern repeated to an even count: odd positions of the repetition.
+        let gap = (0..2 * n)
+            .filter(|k| k % 2 == 1)
+            .any(|k| self.dash[k % n.max(1)] > 0.0);
+        n > 0 && self.dash.iter().sum::<f64>() > 0.0 && gap
     }
 
     /// The dash pattern with an even count, or `None` for a solid stroke.

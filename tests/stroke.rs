@@ -647,3 +647,26 @@ fn dashes_for_the_gpu_are_cut_at_exact_arc_length() {
         .unwrap()
         .is_empty());
 }
+
+#[test]
+fn a_pattern_without_gaps_draws_solid_with_joins() {
+    // "40 0": dashes that touch end to end are one continuous line, so the corners get their
+    // miter joins (as resvg draws `painting/stroke-dasharray/n-0.svg`).
+    let square = vec![Subpath::closed(vec![
+        poly(&[v(0.0, 0.0), v(100.0, 0.0)]),
+        poly(&[v(100.0, 0.0), v(100.0, 100.0)]),
+        poly(&[v(100.0, 100.0), v(0.0, 100.0)]),
+        poly(&[v(0.0, 100.0), v(0.0, 0.0)]),
+    ])];
+    let tol = FlattenOptions::tolerance(0.01);
+    let gapless = stroke_cpu(
+        &square,
+        &StrokeStyle::width(20.0).dash(&[40.0, 0.0], 0.0),
+        &tol,
+    )
+    .unwrap();
+    let solid = stroke_cpu(&square, &StrokeStyle::width(20.0), &tol).unwrap();
+    assert_eq!(gapless, solid);
+    // The outer corner of the miter is covered.
+    assert_ne!(gapless.winding(v(-9.0, -9.0)), 0);
+}
