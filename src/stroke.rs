@@ -658,9 +658,16 @@ fn arc_step(r: f64, tolerance: f64) -> f64 {
 /// control point distinct from the end point), or `None` when all its control points coincide.
 pub(crate) fn end_tangents(seg: &Segment) -> Option<(DVec2, DVec2)> {
     let cps: Vec<DVec2> = seg.control_points().iter().map(|p| p.truncate()).collect();
-    let (p0, pn) = (cps[0], cps[cps.len() - 1]);
-    let start = cps.iter().find(|&&p| p != p0).map(|&p| p - p0)?;
-    let end = cps.iter().rev().find(|&&p| p != pn).map(|&p| pn - p)?;
+    polygon_end_tangents(&cps)
+}
+
+/// The unit directions from a control polygon's first point to the first point distinct from
+/// it, and from the last point distinct from its end to the end (a Bézier curve's exact end
+/// tangents, rational ones with positive weights included); `None` when all points coincide.
+pub(crate) fn polygon_end_tangents(points: &[DVec2]) -> Option<(DVec2, DVec2)> {
+    let (&p0, &pn) = (points.first()?, points.last()?);
+    let start = points.iter().find(|&&p| p != p0).map(|&p| p - p0)?;
+    let end = points.iter().rev().find(|&&p| p != pn).map(|&p| pn - p)?;
     let (s, e) = (start.normalize_or_zero(), end.normalize_or_zero());
     (s != DVec2::ZERO && e != DVec2::ZERO).then_some((s, e))
 }

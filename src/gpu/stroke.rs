@@ -144,15 +144,6 @@ impl StrokeFrame {
     }
 }
 
-/// The first or last control point direction of a piece's projected polygon.
-fn polygon_tangents(points: &[DVec2]) -> Option<(DVec2, DVec2)> {
-    let (p0, pn) = (points[0], points[points.len() - 1]);
-    let s = points.iter().find(|&&p| p != p0).map(|&p| p - p0)?;
-    let e = points.iter().rev().find(|&&p| p != pn).map(|&p| pn - p)?;
-    let (s, e) = (s.normalize_or_zero(), e.normalize_or_zero());
-    (s != DVec2::ZERO && e != DVec2::ZERO).then_some((s, e))
-}
-
 /// The total turning of a polygon's edge directions.
 fn polygon_turning(points: &[DVec2]) -> f64 {
     let mut total = 0.0;
@@ -375,7 +366,7 @@ impl StrokeEngine {
                     (2.0 * (n as f64 - 1.0) - 2.0).max(1.0) * std::f64::consts::PI
                 };
                 (
-                    polygon_tangents(pts).unwrap_or((DVec2::X, DVec2::X)),
+                    crate::stroke::polygon_end_tangents(pts).unwrap_or((DVec2::X, DVec2::X)),
                     turning,
                 )
             })

@@ -676,6 +676,7 @@ impl PathRenderer {
             return;
         };
         let mut stroke = 0usize;
+        let stroke_chunks: Vec<_> = strokes.chunks().collect();
         // Segment → its pieces → (chunk, local piece).
         let of_segment = flat.pieces_of_segment();
         let pieces = of_segment.iter().map(|r| r.end).max().unwrap_or(0);
@@ -698,7 +699,7 @@ impl PathRenderer {
                         bound = c;
                     }
                     let at = u64::from(local) * std::mem::size_of::<DrawArgs>() as u64;
-                    if let Some(chunk) = strokes.chunks().nth(c) {
+                    if let Some(chunk) = stroke_chunks.get(c) {
                         pass.draw_indirect(chunk.draws, at);
                     }
                 }
