@@ -278,7 +278,7 @@ fn adaptive_and_scan_layouts_match_rust() {
 #[cfg(feature = "raster")]
 #[test]
 fn fill_shader_validates_and_its_layouts_match_rust() {
-    use crate::raster::fill::{PathUniform, View};
+    use crate::raster::fill::{CompositeUniform, PathUniform, StopUniform, View};
     let src = shaders::FILL_PATHS;
     let m = naga::front::wgsl::parse_str(src)
         .unwrap_or_else(|e| panic!("fill_paths: {}", e.emit_to_string(src)));
@@ -293,7 +293,42 @@ fn fill_shader_validates_and_its_layouts_match_rust() {
         &m,
         "PathUniform",
         PathUniform,
-        [color, bounds, anchor, _pad]
+        [
+            color, bounds, anchor, kind, spread, to_x, to_y, geometry, radii, first_stop,
+            stop_count, _pad
+        ]
+    );
+    check_layout!(
+        &m,
+        "StopUniform",
+        StopUniform,
+        [color, offset, _pad0, _pad1, _pad2]
+    );
+    for (name, value) in [
+        ("PAINT_SOLID", crate::raster::fill::PAINT_SOLID),
+        ("PAINT_LINEAR", crate::raster::fill::PAINT_LINEAR),
+        ("PAINT_RADIAL", crate::raster::fill::PAINT_RADIAL),
+    ] {
+        let line = format!("const {name}: u32 = {value}u;");
+        assert!(
+            src.contains(&line),
+            "fill_paths.wgsl should contain `{line}`"
+        );
+    }
+    let src = shaders::COMPOSITE;
+    let c = naga::front::wgsl::parse_str(src)
+        .unwrap_or_else(|e| panic!("composite: {}", e.emit_to_string(src)));
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all(),
+    )
+    .validate(&c)
+    .expect("composite validates");
+    check_layout!(
+        &c,
+        "CompositeUniform",
+        CompositeUniform,
+        [opacity, kind, _pad0, _pad1]
     );
     let fan = module(Kernel::FanArgs);
     check_layout!(

@@ -1368,3 +1368,64 @@ fn tessellate_strokes_to_outline_polygons() {
         "segment 0",
     );
 }
+
+/// Batch mode: files and a folder into one output folder, one PNG per SVG (a folder's files
+/// keep their relative paths); a broken file is reported and skipped, the others written, and
+/// the exit status says that one failed.
+#[test]
+fn raster_batch_renders_many_files_and_reports_each_failure() {
+    let square = r#"<svg xmlns="http://www.w3.org/2000/svg" width="20" height="10"><rect width="10" height="10" fill="red"/></svg>"#;
+    let a = write("batch-a.svg", square);
+    let folder = common::tmp("batch-in");
+    std::fs::create_dir_all(folder.join("sub")).unwrap();
+    std::fs::write(folder.join("b.svg"), square).unwrap();
+    std::fs::write(folder.join("sub/c.svg"), square).unwrap();
+    std::fs::write(folder.join("broken.svg"), "<svg").unwrap();
+    std::fs::write(folder.join("notes.txt"), "not an svg").unwrap();
+    let out = common::tmp("batch-out");
+    let o = common::casteljau(&[
+        "raster",
+        a.to_str().unwrap(),
+        folder.to_str().unwrap(),
+        "-o",
+        &format!("{}/", out.display()),
+        "--backend",
+        "cpu",
+        "--width",
+        "40",
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("broken.svg"), "{stderr}");
+    assert!(stderr.contains("rendered 3 of 4 files"), "{stderr}");
+    for name in ["batch-a.png", "b.png", "sub/c.png"] {
+        let img = image::open(out.join(name)).unwrap().to_rgba8();
+        assert_eq!(img.dimensions(), (40, 20), "{name}");
+        assert_eq!(img.get_pixel(5, 5).0, [255, 0, 0, 255], "{name}");
+        assert_eq!(img.get_pixel(30, 5).0, [255, 255, 255, 255], "{name}");
+    }
+    // Nothing written for the broken file, no temporary left behind.
+    let names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    let mut sorted = names.clone();
+    sorted.sort();
+    assert_eq!(sorted, ["b.png", "batch-a.png", "sub"], "{names:?}");
+    // Two inputs that would write the same file are refused before any work.
+    let twin = common::tmp("batch-twin");
+    std::fs::create_dir_all(&twin).unwrap();
+    std::fs::write(twin.join("batch-a.svg"), square).unwrap();
+    let o = common::casteljau(&[
+        "raster",
+        a.to_str().unwrap(),
+        twin.join("batch-a.svg").to_str().unwrap(),
+        "-o",
+        common::tmp("batch-twin-out").to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("would both be written"), "{stderr}");
+    assert!(!common::tmp("batch-twin-out").exists());
+}

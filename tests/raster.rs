@@ -7,6 +7,7 @@ use casteljau::raster::{
     fit, mean_gray_difference, output_size, raster_cpu, rasterize, PathRenderer, RasterOptions,
 };
 use casteljau::raster::{parse_svg, text_drawing, Drawing};
+use casteljau::Curve;
 use std::path::PathBuf;
 
 /// Mean gray difference allowed against resvg, in 1/255.
@@ -277,12 +278,8 @@ fn svg_errors_name_the_file_and_reason() {
         ("<svg", "bad.svg"),
         (r#"<html xmlns="http://www.w3.org/2000/svg"/>"#, "not <svg>"),
         (
-            r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 0 10"/>"#,
-            "viewBox",
-        ),
-        (
-            r#"<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><g transform="rotate(x)"/></svg>"#,
-            "transform",
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="0" height="10"/>"#,
+            "no valid size",
         ),
     ];
     for (text, needle) in cases {
@@ -290,16 +287,33 @@ fn svg_errors_name_the_file_and_reason() {
         assert!(e.starts_with("bad.svg"), "{e}");
         assert!(e.contains(needle), "{text}: {e}");
     }
-    // Unsupported elements are warnings, not errors.
+    // Unsupported elements and malformed attributes are warnings, not errors: one per kind,
+    // naming the element and its line.
     let d = parse_svg(
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><text>hi</text><rect width="5" height="5" stroke="red"/></svg>"#,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 0 10"/>"#,
+        "empty.svg",
+    )
+    .unwrap();
+    assert!(
+        d.paths.is_empty() && d.warnings[0].contains("viewBox"),
+        "{d:?}"
+    );
+    let d = parse_svg(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"10\" height=\"10\">\n<g transform=\"rotate(x)\"/><image href=\"a.png\"/>\n<image href=\"b.png\"/><filter id=\"f\"><feGaussianBlur stdDeviation=\"1\"/></filter><rect width=\"5\" height=\"5\" stroke=\"red\" filter=\"url(#f)\"/></svg>",
         "warn.svg",
     )
     .unwrap();
-    // The rect's fill and its stroke; one warning, for the text.
+    // The rect's fill and its stroke.
     assert_eq!(d.paths.len(), 2);
     assert!(d.paths[1].stroke.is_some());
-    assert_eq!(d.warnings.len(), 1, "{:?}", d.warnings);
+    assert_eq!(d.warnings.len(), 3, "{:?}", d.warnings);
+    for (w, needle) in d.warnings.iter().zip([
+        "warn.svg:2: <g>: transform",
+        "warn.svg:2: <image>",
+        "warn.svg:3: <rect>: filters",
+    ]) {
+        assert!(w.starts_with(needle), "{w}");
+    }
     // Bad path data draws up to the error (as SVG says), with a warning naming the line.
     let d = parse_svg(
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><path d="M 0 0 L 5 0 L 5 5 L 1"/></svg>"#,
@@ -418,4 +432,124 @@ fn huge_attribute_values_are_not_echoed_whole() {
         &message[..message.len().min(300)]
     );
     assert!(message.len() < 400, "message of {} bytes", message.len());
+}
+
+#[test]
+fn gradients_match_resvg() {
+    // Linear with pad, reflect and repeat, bounding-box and user-space units, gradientTransform,
+    // stop opacity; radial with a focal point and focal radius, coincident stops, a repeated
+    // elliptical ring; a gradient stroke.
+    check_svg("gradients", &corpus("gradients.svg"));
+}
+
+#[test]
+fn clips_masks_and_group_opacity_match_resvg() {
+    // Nested clip paths with evenodd and a transformed child, objectBoundingBox clip units, a
+    // luminance mask with content units, an alpha mask masked in turn, group opacity.
+    check_svg("layers", &corpus("layers.svg"));
+}
+
+/// A translucent group is composited as one layer: where its children overlap, the result is
+/// the group's colour at the group's opacity, not the children's darkened twice (closed form:
+/// crimson at 0.5 over white).
+#[test]
+fn group_opacity_composites_the_group_once() {
+    let svg = r#"<svg xmlns="http://www.w3.org/2000/svg" width="40" height="20"><g opacity="0.5"><rect width="30" height="20" fill="rgb(220,20,60)"/><rect x="10" width="30" height="20" fill="rgb(220,20,60)"/></g></svg>"#;
+    let d = parse_svg(svg, "opacity.svg").unwrap();
+    assert_eq!(d.groups.len(), 1);
+    let expect = [220u8, 20, 60].map(|c| (0.5 * f64::from(c) + 0.5 * 255.0).round() as i32);
+    let mut images = vec![rasterize(None, &d, &options(40, 20)).unwrap()];
+    if let Some(ctx) = common::gpu("group_opacity") {
+        images.push(rasterize(Some(&ctx), &d, &options(40, 20)).unwrap());
+    }
+    for img in &images {
+        for x in [5, 20, 35] {
+            let p = img.get_pixel(x, 10).0;
+            for c in 0..3 {
+                assert!(
+                    (i32::from(p[c]) - expect[c]).abs() <= 1,
+                    "pixel {x}: {p:?}, expected {expect:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn text_is_drawn_with_the_fonts_given() {
+    let svg = r#"<svg xmlns="http://www.w3.org/2000/svg" width="120" height="40"><text x="5" y="30" font-family="Ubuntu" font-size="24">Hello</text></svg>"#;
+    let mut loader = casteljau::raster::SvgLoader::new();
+    loader.add_font_data(epaint_default_fonts::UBUNTU_LIGHT.to_vec());
+    let d = loader.load(svg, "text.svg").unwrap();
+    assert!(!d.paths.is_empty(), "no glyphs drawn");
+    let img = rasterize(None, &d, &options(120, 40)).unwrap();
+    let ink = img.pixels().filter(|p| p.0[0] < 128).count();
+    assert!(ink > 100, "{ink} dark pixels");
+    // The glyphs come from the font given: compare with resvg using the same font alone.
+    let mut opt = resvg::usvg::Options::default();
+    opt.fontdb_mut()
+        .load_font_data(epaint_default_fonts::UBUNTU_LIGHT.to_vec());
+    let tree = resvg::usvg::Tree::from_str(svg, &opt).unwrap();
+    let mut pixmap = resvg::tiny_skia::Pixmap::new(120, 40).unwrap();
+    pixmap.fill(resvg::tiny_skia::Color::WHITE);
+    resvg::render(&tree, Default::default(), &mut pixmap.as_mut());
+    let reference = image::RgbaImage::from_raw(120, 40, pixmap.take()).unwrap();
+    compare("text", &img, &reference, GOLDEN);
+}
+
+/// usvg turns arcs into cubics (kurbo, accuracy 0.1 user units): the deviation stated in the
+/// SVG front end's docs, measured on circles from radius 1 to 1000.
+#[test]
+fn usvg_arcs_stay_within_their_stated_deviation() {
+    for r in [1.0, 10.0, 100.0, 370.0, 1000.0] {
+        let svg = format!(
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="2100" height="2100"><circle cx="1050" cy="1050" r="{r}"/></svg>"#
+        );
+        let d = parse_svg(&svg, "circle.svg").unwrap();
+        let mut worst = 0.0f64;
+        for s in d.segments() {
+            let (a, b) = s.interval();
+            for i in 0..=200 {
+                let p = s.eval(a + (b - a) * f64::from(i) / 200.0).truncate();
+                let e = ((p - glam::DVec2::splat(1050.0)).length() - r).abs();
+                worst = worst.max(e);
+            }
+        }
+        eprintln!(
+            "radius {r}: worst deviation {worst:.3e} ({:.2e} × r)",
+            worst / r
+        );
+        assert!(worst <= 2.8e-4 * r + 1e-4, "radius {r}: {worst}");
+        assert!(worst <= 0.1 + 1e-4, "radius {r}: {worst} over usvg's 0.1");
+    }
+}
+
+#[test]
+fn dtd_entities_are_expanded_within_limits() {
+    let ok = r#"<?xml version="1.0"?>
+<!DOCTYPE svg PUBLIC "-//W3C//DTD SVG 1.1//EN" "http://www.w3.org/Graphics/SVG/1.1/DTD/svg11.dtd" [
+  <!ENTITY shape "M 0 0 L 10 0 L 10 10 Z">
+]>
+<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><path d="&shape;"/></svg>"#;
+    let d = parse_svg(ok, "dtd.svg").unwrap();
+    assert_eq!(d.paths.len(), 1);
+    let laughs = format!(
+        "<?xml version=\"1.0\"?>\n<!DOCTYPE svg [\n<!ENTITY a \"lol\">\n{}]>\n<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"10\" height=\"10\"><desc>&j;</desc></svg>",
+        (b'b'..=b'j')
+            .map(|c| format!(
+                "<!ENTITY {} \"{}\">\n",
+                c as char,
+                format!("&{};", (c - 1) as char).repeat(10)
+            ))
+            .collect::<String>()
+    );
+    let e = parse_svg(&laughs, "laughs.svg").unwrap_err().to_string();
+    assert!(e.starts_with("laughs.svg"), "{e}");
+    let external = r#"<?xml version="1.0"?>
+<!DOCTYPE svg [<!ENTITY x SYSTEM "file:///etc/passwd">]>
+<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><desc>&x;</desc></svg>"#;
+    match parse_svg(external, "external.svg") {
+        Err(e) => assert!(e.to_string().starts_with("external.svg"), "{e}"),
+        Ok(d) => assert!(d.paths.is_empty()),
+    }
 }

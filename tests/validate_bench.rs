@@ -371,7 +371,7 @@ fn raster_writes_pngs_and_rejects_bad_input_with_exit_2() {
     let svg = tmp("in.svg");
     std::fs::write(
         &svg,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="40" height="20"><circle cx="10" cy="10" r="8" fill="red"/><text>skipped</text></svg>"#,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="40" height="20"><circle cx="10" cy="10" r="8" fill="red"/><text>drawn</text></svg>"#,
     )
     .unwrap();
     let empty = tmp("empty.svg");
@@ -402,7 +402,8 @@ fn raster_writes_pngs_and_rejects_bad_input_with_exit_2() {
             b,
         ]);
         assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-        assert!(stderr(&out).contains("warning: ") && stderr(&out).contains("<text>"));
+        // The text is drawn (with the fonts the binary embeds), above the canvas at y = 0.
+        assert!(!stderr(&out).contains("warning: "), "{}", stderr(&out));
         let img = image::open(&png).unwrap().to_rgba8();
         assert_eq!(img.dimensions(), (80, 40));
         assert_eq!(img.get_pixel(20, 20).0, [255, 0, 0, 255]);

@@ -45,6 +45,9 @@ pub(crate) fn source_with_points(kernel: Kernel, points: u32) -> String {
 /// The stencil-then-cover render shader of the path fill (vertex and fragment stages).
 #[cfg(feature = "raster")]
 pub(crate) const FILL_PATHS: &str = include_str!("../../shaders/fill_paths.wgsl");
+/// Group layers of the rasterizer: composite and mask passes.
+#[cfg(feature = "raster")]
+pub(crate) const COMPOSITE: &str = include_str!("../../shaders/composite.wgsl");
 
 /// The WGSL source of a kernel, shared parts included.
 pub(crate) fn source(kernel: Kernel) -> String {

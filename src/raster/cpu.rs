@@ -1,10 +1,10 @@
 //! The CPU rasterizer: the f64 reference tessellates, a scanline pass evaluates the winding rule
 //! at the same sample positions as the GPU fill.
 
-use super::outline::path_error;
+use super::outline::{path_error, Event};
 use super::{
-    background, flatten_options, premultiplied, sample_offsets, to_image, Drawing, FillRule,
-    RasterOptions,
+    background, flatten_options, premultiplied, sample_offsets, to_image, Drawing, FillPath,
+    FillRule, MaskKind, Paint, RasterOptions,
 };
 use crate::error::Result;
 use crate::tolerance::flatten_cpu;
@@ -17,16 +17,13 @@ struct Edge {
 }
 
 /// Rasterize on the CPU from the f64 reference (the `--backend cpu` path). `drawing` is in
-/// pixels (see [`fit`](super::fit)).
+/// pixels (see [`fit`](super::fit)). Groups are composited through layers: each is painted on
+/// a transparent layer, multiplied by its masks (each rendered on a layer of its own), then
+/// painted over the layer below with its opacity.
 pub fn raster_cpu(drawing: &Drawing, options: &RasterOptions) -> Result<image::RgbaImage> {
     options.validate()?;
     let expanded = drawing.with_strokes_expanded(&flatten_options(options))?;
-    let drawing = &*expanded;
-    let (w, h) = (options.width as usize, options.height as usize);
-    let bg = background(options);
-    let mut px = vec![bg; w * h];
     let offsets = sample_offsets(options);
-    let k = offsets.len() as f64;
     // Distinct sample rows within a pixel, each with its x offsets.
     let mut rows: Vec<(f64, Vec<f64>)> = Vec::new();
     for o in &offsets {
@@ -38,13 +35,83 @@ pub fn raster_cpu(drawing: &Drawing, options: &RasterOptions) -> Result<image::R
     for r in &mut rows {
         r.1.sort_by(f64::total_cmp);
     }
-    let flatten = flatten_options(options);
-    let mut coverage = vec![0u16; w * h];
-    for path in &drawing.paths {
+    let raster = Cpu {
+        w: options.width as usize,
+        h: options.height as usize,
+        k: offsets.len() as f64,
+        rows,
+        flatten: flatten_options(options),
+        tolerance: options.tolerance,
+        ss: options.sampling().1,
+    };
+    let mut px = vec![background(options); raster.w * raster.h];
+    raster.paint(&expanded, &mut px)?;
+    Ok(to_image(options.width, options.height, &px))
+}
+
+/// The CPU rasterizer's settings for one image.
+struct Cpu {
+    w: usize,
+    h: usize,
+    /// Samples per pixel.
+    k: f64,
+    /// Sample rows within a pixel: (y offset, x offsets).
+    rows: Vec<(f64, Vec<f64>)>,
+    flatten: crate::tolerance::FlattenOptions,
+    tolerance: f64,
+    /// Sub-pixel grid side: gradients are evaluated at each sub-pixel's centre and averaged, as
+    /// the GPU's fragment shader runs once per sub-pixel.
+    ss: u32,
+}
+
+/// Premultiplied RGBA pixels, row by row.
+type Layer = Vec<[f32; 4]>;
+
+impl Cpu {
+    /// Paint `drawing` over `target` in order, groups through layers.
+    fn paint(&self, drawing: &Drawing, target: &mut Layer) -> Result<()> {
+        let mut stack: Vec<Layer> = Vec::new();
+        for event in drawing.events()? {
+            match event {
+                Event::Path(i) => {
+                    let dst = stack.last_mut().unwrap_or(&mut *target);
+                    self.fill(&drawing.paths[i], dst)?;
+                }
+                Event::Push(_) => stack.push(vec![[0.0; 4]; self.w * self.h]),
+                Event::Pop(g) => {
+                    let group = &drawing.groups[g];
+                    let Some(mut layer) = stack.pop() else {
+                        continue;
+                    };
+                    for mask in &group.masks {
+                        let mut values = vec![[0.0; 4]; self.w * self.h];
+                        self.paint(&mask.content, &mut values)?;
+                        for (p, m) in layer.iter_mut().zip(&values) {
+                            let v = mask_value(mask.kind, *m);
+                            p.iter_mut().for_each(|c| *c *= v);
+                        }
+                    }
+                    let dst = stack.last_mut().unwrap_or(&mut *target);
+                    let a = group.opacity.clamp(0.0, 1.0) as f32;
+                    for (d, s) in dst.iter_mut().zip(&layer) {
+                        let keep = 1.0 - s[3] * a;
+                        for ch in 0..4 {
+                            d[ch] = s[ch] * a + d[ch] * keep;
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Fill one path over `px` with its paint, by per-sample winding numbers.
+    fn fill(&self, path: &FillPath, px: &mut Layer) -> Result<()> {
+        let (w, h, k) = (self.w, self.h, self.k);
         let mut edges = Vec::new();
         for contour in &path.contours {
-            let tess = flatten_cpu(contour, &flatten)
-                .map_err(|e| path_error(path, options.tolerance, "f64", e))?
+            let tess = flatten_cpu(contour, &self.flatten)
+                .map_err(|e| path_error(path, self.tolerance, "f64", e))?
                 .tessellation;
             for s in &tess.segments {
                 for pair in s.points.windows(2) {
@@ -55,8 +122,8 @@ pub fn raster_cpu(drawing: &Drawing, options: &RasterOptions) -> Result<image::R
                 }
             }
         }
-        if edges.is_empty() {
-            continue;
+        if edges.is_empty() || path.paint.is_invisible() {
+            return Ok(());
         }
         let (lo, hi) = edges.iter().fold(
             (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
@@ -67,8 +134,9 @@ pub fn raster_cpu(drawing: &Drawing, options: &RasterOptions) -> Result<image::R
         let x0 = (lo.x.floor().max(0.0) as usize).min(w);
         let x1 = ((hi.x.ceil() + 1.0).max(0.0) as usize).min(w);
         if x0 >= x1 || y0 >= y1 {
-            continue;
+            return Ok(());
         }
+        let bw = x1 - x0;
         // Edges by the pixel rows they span.
         let mut by_row: Vec<Vec<usize>> = vec![Vec::new(); y1 - y0];
         for (i, e) in edges.iter().enumerate() {
@@ -82,12 +150,11 @@ pub fn raster_cpu(drawing: &Drawing, options: &RasterOptions) -> Result<image::R
                 by_row[r - y0].push(i);
             }
         }
-        for c in coverage.iter_mut() {
-            *c = 0;
-        }
+        // Covered samples per pixel of the bounding box.
+        let mut coverage = vec![0u16; bw * (y1 - y0)];
         let mut crossings: Vec<(f64, i32)> = Vec::new();
         for py in y0..y1 {
-            for (oy, oxs) in &rows {
+            for (oy, oxs) in &self.rows {
                 let y = py as f64 + oy;
                 crossings.clear();
                 for &i in &by_row[py - y0] {
@@ -121,19 +188,41 @@ pub fn raster_cpu(drawing: &Drawing, options: &RasterOptions) -> Result<image::R
                             FillRule::EvenOdd => winding % 2 != 0,
                         };
                         if inside {
-                            coverage[py * w + px_x] += 1;
+                            coverage[(py - y0) * bw + px_x - x0] += 1;
                         }
                     }
                 }
             }
         }
-        let color = premultiplied(path.color);
+        let solid = match &path.paint {
+            Paint::Solid(c) => Some(premultiplied(*c)),
+            Paint::Gradient(_) => None,
+        };
         for py in y0..y1 {
             for x in x0..x1 {
-                let c = coverage[py * w + x];
+                let c = coverage[(py - y0) * bw + x - x0];
                 if c == 0 {
                     continue;
                 }
+                let color = match (&solid, &path.paint) {
+                    (Some(c), _) => *c,
+                    (None, Paint::Gradient(g)) => {
+                        let ss = f64::from(self.ss);
+                        let mut sum = [0f32; 4];
+                        for j in 0..self.ss {
+                            for i in 0..self.ss {
+                                let at = DVec2::new(
+                                    x as f64 + (f64::from(i) + 0.5) / ss,
+                                    py as f64 + (f64::from(j) + 0.5) / ss,
+                                );
+                                let c = premultiplied(g.color_at(at));
+                                (0..4).for_each(|ch| sum[ch] += c[ch]);
+                            }
+                        }
+                        sum.map(|v| v / (ss * ss) as f32)
+                    }
+                    (None, Paint::Solid(c)) => premultiplied(*c),
+                };
                 let cov = (f64::from(c) / k) as f32;
                 let d = &mut px[py * w + x];
                 let keep = 1.0 - color[3] * cov;
@@ -142,6 +231,16 @@ pub fn raster_cpu(drawing: &Drawing, options: &RasterOptions) -> Result<image::R
                 }
             }
         }
+        Ok(())
     }
-    Ok(to_image(options.width, options.height, &px))
+}
+
+/// A mask's value at a premultiplied pixel: its alpha, or its luminance × alpha (the sRGB
+/// coefficients that resvg uses; on premultiplied channels this is luminance × alpha).
+pub(crate) fn mask_value(kind: MaskKind, p: [f32; 4]) -> f32 {
+    match kind {
+        MaskKind::Alpha => p[3],
+        MaskKind::Luminance => 0.2125 * p[0] + 0.7154 * p[1] + 0.0721 * p[2],
+    }
+    .clamp(0.0, 1.0)
 }

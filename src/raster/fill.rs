@@ -1,9 +1,10 @@
 //! The GPU fill: adaptive tessellation kept in its vertex buffer, then stencil-then-cover with
 //! MSAA (`shaders/fill_paths.wgsl`).
 
-use super::outline::path_error;
+use super::outline::{path_error, Event};
 use super::{
-    background, copy_rgba, flatten_options, texture, to_image, Drawing, FillRule, RasterOptions,
+    background, copy_rgba, flatten_options, texture, to_image, Drawing, FillPath, FillRule,
+    GradientKind, MaskKind, Paint, RasterOptions, Spread,
 };
 use crate::error::{Error, Result};
 use crate::gpu::batch::dispatch_size;
@@ -30,14 +31,125 @@ pub(crate) struct View {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub(crate) struct PathUniform {
-    /// Straight RGBA.
+    /// Straight RGBA of a solid paint.
     pub color: [f32; 4],
     /// Bounding box (min x, min y, max x, max y) in pixels.
     pub bounds: [f32; 4],
     /// The fan's common vertex.
     pub anchor: [f32; 2],
+    /// `PAINT_SOLID`, `PAINT_LINEAR` or `PAINT_RADIAL`.
+    pub kind: u32,
+    /// `SPREAD_PAD`, `SPREAD_REFLECT` or `SPREAD_REPEAT`.
+    pub spread: u32,
+    /// Render-target pixel → gradient x: (a, b, c, unused) for a·x + b·y + c.
+    pub to_x: [f32; 4],
+    /// Render-target pixel → gradient y.
+    pub to_y: [f32; 4],
+    /// Linear: (x1, y1, x2, y2); radial: (focus, centre − focus).
+    pub geometry: [f32; 4],
+    /// Radial: (focal radius, radius − focal radius, unused, unused).
+    pub radii: [f32; 4],
+    /// The first of the gradient's stops in the stop buffer.
+    pub first_stop: u32,
+    /// How many stops.
+    pub stop_count: u32,
     /// Padding.
-    pub _pad: [f32; 2],
+    pub _pad: [u32; 2],
+}
+
+/// One gradient stop of the fill shader. WGSL twin: `StopUniform` in `shaders/fill_paths.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub(crate) struct StopUniform {
+    /// Straight RGBA.
+    pub color: [f32; 4],
+    /// Offset in [0, 1].
+    pub offset: f32,
+    /// Padding.
+    pub _pad0: f32,
+    /// Padding.
+    pub _pad1: f32,
+    /// Padding.
+    pub _pad2: f32,
+}
+
+/// Parameters of a composite or mask step. WGSL twin: `CompositeUniform` in
+/// `shaders/composite.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub(crate) struct CompositeUniform {
+    /// The group's opacity.
+    pub opacity: f32,
+    /// `MASK_ALPHA` or `MASK_LUMINANCE`.
+    pub kind: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+}
+
+/// Paint kinds of [`PathUniform::kind`].
+pub(crate) const PAINT_SOLID: u32 = 0;
+pub(crate) const PAINT_LINEAR: u32 = 1;
+pub(crate) const PAINT_RADIAL: u32 = 2;
+
+/// The paint fields of `uniform` for `paint`, its stops appended to `stops`; `ss` is the
+/// sub-pixel grid side (render-target pixels per drawing pixel).
+fn paint_uniform(uniform: &mut PathUniform, paint: &Paint, ss: u32, stops: &mut Vec<StopUniform>) {
+    match paint {
+        Paint::Solid(c) => {
+            uniform.color = c.map(|v| v as f32);
+            uniform.kind = PAINT_SOLID;
+        }
+        Paint::Gradient(g) => {
+            let det = g.transform.matrix2.determinant();
+            if !(det.is_finite() && det != 0.0) || g.stops.is_empty() {
+                uniform.color = [0.0; 4];
+                uniform.kind = PAINT_SOLID;
+                return;
+            }
+            // Target pixel → drawing pixel (÷ ss) → gradient coordinates.
+            let inv = g.transform.inverse()
+                * glam::DAffine2::from_scale(DVec2::splat(1.0 / f64::from(ss)));
+            let (m, t) = (inv.matrix2, inv.translation);
+            uniform.to_x = [m.x_axis.x as f32, m.y_axis.x as f32, t.x as f32, 0.0];
+            uniform.to_y = [m.x_axis.y as f32, m.y_axis.y as f32, t.y as f32, 0.0];
+            match g.kind {
+                GradientKind::Linear { start, end } => {
+                    uniform.kind = PAINT_LINEAR;
+                    uniform.geometry = [start.x, start.y, end.x, end.y].map(|v| v as f32);
+                }
+                GradientKind::Radial {
+                    center,
+                    radius,
+                    focus,
+                    focal_radius,
+                } => {
+                    uniform.kind = PAINT_RADIAL;
+                    let c = center - focus;
+                    uniform.geometry = [focus.x, focus.y, c.x, c.y].map(|v| v as f32);
+                    uniform.radii = [
+                        focal_radius as f32,
+                        (radius - focal_radius) as f32,
+                        0.0,
+                        0.0,
+                    ];
+                }
+            }
+            uniform.spread = match g.spread {
+                Spread::Pad => 0,
+                Spread::Reflect => 1,
+                Spread::Repeat => 2,
+            };
+            uniform.first_stop = stops.len() as u32;
+            uniform.stop_count = g.stops.len() as u32;
+            stops.extend(g.stops.iter().map(|s| StopUniform {
+                color: s.color.map(|v| v as f32),
+                offset: s.offset as f32,
+                ..Default::default()
+            }));
+        }
+    }
 }
 
 /// Pipelines of the GPU fill on one device.
@@ -50,6 +162,12 @@ pub struct PathRenderer {
     group1: wgpu::BindGroupLayout,
     /// [non-zero, even-odd] × [fan, cover], then the stroke triangles, per MSAA count (1 and 4).
     pipelines: Vec<(u32, [[wgpu::RenderPipeline; 2]; 2], wgpu::RenderPipeline)>,
+    /// Group layers: the texture and parameters of a composite or mask step.
+    composite_layout: wgpu::BindGroupLayout,
+    /// A layer painted over the one below, per MSAA count of the target (1 and 4).
+    composites: Vec<(u32, wgpu::RenderPipeline)>,
+    /// A layer multiplied by a mask (on the resolved, single-sample layer).
+    apply_mask: wgpu::RenderPipeline,
     uniform_align: u64,
     max_dim: u32,
 }
@@ -188,6 +306,108 @@ fn fill_pipeline(
     })
 }
 
+/// The pipelines of `shaders/composite.wgsl`: its bind group layout, `composite` per MSAA count
+/// (1 and 4, with the fill passes' stencil attachment, untouched) and `apply_mask`.
+fn composite_pipelines(
+    device: &wgpu::Device,
+) -> (
+    wgpu::BindGroupLayout,
+    Vec<(u32, wgpu::RenderPipeline)>,
+    wgpu::RenderPipeline,
+) {
+    let fragment = wgpu::ShaderStages::FRAGMENT;
+    let bind = util::layout(
+        device,
+        "casteljau layer",
+        &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: fragment,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
+            util::entry(1, fragment, wgpu::BufferBindingType::Uniform, false),
+        ],
+    );
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("casteljau layer"),
+        bind_group_layouts: &[Some(&bind)],
+        immediate_size: 0,
+    });
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("composite"),
+        source: wgpu::ShaderSource::Wgsl(crate::gpu::shaders::COMPOSITE.into()),
+    });
+    let make = |fs: &str, msaa: u32, blend: wgpu::BlendState, stencil: bool| {
+        use wgpu::{CompareFunction as C, StencilOperation as S};
+        let keep = stencil_face(C::Always, S::Keep, S::Keep);
+        device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(fs),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("full_screen"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: stencil.then(|| wgpu::DepthStencilState {
+                format: STENCIL,
+                depth_write_enabled: Some(false),
+                depth_compare: Some(wgpu::CompareFunction::Always),
+                stencil: wgpu::StencilState {
+                    front: keep,
+                    back: keep,
+                    read_mask: 0,
+                    write_mask: 0,
+                },
+                bias: Default::default(),
+            }),
+            multisample: wgpu::MultisampleState {
+                count: msaa,
+                ..Default::default()
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some(fs),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: COLOR,
+                    blend: Some(blend),
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        })
+    };
+    let over = wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING;
+    let composites = [1u32, 4]
+        .into_iter()
+        .map(|m| (m, make("composite", m, over, true)))
+        .collect();
+    // Destination × source alpha, in every channel.
+    let multiply = wgpu::BlendComponent {
+        src_factor: wgpu::BlendFactor::Zero,
+        dst_factor: wgpu::BlendFactor::SrcAlpha,
+        operation: wgpu::BlendOperation::Add,
+    };
+    let apply_mask = make(
+        "apply_mask",
+        1,
+        wgpu::BlendState {
+            color: multiply,
+            alpha: multiply,
+        },
+        false,
+    );
+    (bind, composites, apply_mask)
+}
+
 /// The render targets of one image: resolved colour (read back), MSAA colour, stencil.
 struct Targets {
     resolved: wgpu::Texture,
@@ -204,7 +424,7 @@ impl Targets {
             depth_or_array_layers: 1,
         };
         let target = wgpu::TextureUsages::RENDER_ATTACHMENT;
-        let copy = target | wgpu::TextureUsages::COPY_SRC;
+        let copy = target | wgpu::TextureUsages::COPY_SRC | wgpu::TextureUsages::TEXTURE_BINDING;
         let make =
             |label, format, samples, usage| texture(device, label, size, format, samples, usage);
         let resolved = make("casteljau fill resolved", COLOR, 1, copy);
@@ -219,13 +439,14 @@ impl Targets {
         }
     }
 
-    /// The fill pass: clear to `bg`, stencil cleared, MSAA resolved into `resolved`.
+    /// A fill pass: cleared to `clear` (or continuing what is there when `None`), stencil
+    /// cleared, MSAA resolved into `resolved` at its end.
     fn pass<'e>(
         &self,
         encoder: &'e mut wgpu::CommandEncoder,
-        bg: [f64; 4],
+        clear: Option<[f64; 4]>,
     ) -> wgpu::RenderPass<'e> {
-        let clear = |store| wgpu::Operations {
+        let clear_stencil = |store| wgpu::Operations {
             load: wgpu::LoadOp::Clear(0),
             store,
         };
@@ -236,12 +457,15 @@ impl Targets {
                 depth_slice: None,
                 resolve_target: self.color_view.as_ref().map(|_| &self.resolved_view),
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color {
-                        r: bg[0],
-                        g: bg[1],
-                        b: bg[2],
-                        a: bg[3],
-                    }),
+                    load: match clear {
+                        Some(bg) => wgpu::LoadOp::Clear(wgpu::Color {
+                            r: bg[0],
+                            g: bg[1],
+                            b: bg[2],
+                            a: bg[3],
+                        }),
+                        None => wgpu::LoadOp::Load,
+                    },
                     store: wgpu::StoreOp::Store,
                 },
             })],
@@ -251,7 +475,7 @@ impl Targets {
                     load: wgpu::LoadOp::Clear(1.0),
                     store: wgpu::StoreOp::Discard,
                 }),
-                stencil_ops: Some(clear(wgpu::StoreOp::Discard)),
+                stencil_ops: Some(clear_stencil(wgpu::StoreOp::Discard)),
             }),
             timestamp_writes: None,
             occlusion_query_set: None,
@@ -278,7 +502,6 @@ fn path_uniform(p: &super::FillPath) -> PathUniform {
         .and_then(|c| c.first())
         .map_or(DVec2::ZERO, |s| s.eval(s.interval().0).truncate());
     PathUniform {
-        color: p.color.map(|c| c as f32),
         bounds: [
             (lo.x - 1.0) as f32,
             (lo.y - 1.0) as f32,
@@ -286,7 +509,7 @@ fn path_uniform(p: &super::FillPath) -> PathUniform {
             (hi.y + 1.0) as f32,
         ],
         anchor: [anchor.x as f32, anchor.y as f32],
-        _pad: [0.0; 2],
+        ..Default::default()
     }
 }
 
@@ -298,7 +521,7 @@ fn gpu_stroke(s: &super::outline::Stroke) -> bool {
 
 /// The cover box of a stroke in pixels: its centreline's control points, grown by the farthest a
 /// miter, square cap or round join reaches (r·max(miter limit, √2)), and a pixel.
-fn stroke_uniform(p: &super::FillPath, subpaths: &[Subpath], style: &StrokeStyle) -> PathUniform {
+fn stroke_uniform(subpaths: &[Subpath], style: &StrokeStyle) -> PathUniform {
     let (lo, hi) = subpaths
         .iter()
         .flat_map(|s| s.segments.iter().flat_map(|g| g.control_points()))
@@ -309,22 +532,20 @@ fn stroke_uniform(p: &super::FillPath, subpaths: &[Subpath], style: &StrokeStyle
         );
     let grow = 0.5 * style.width * style.miter_limit.max(std::f64::consts::SQRT_2) + 1.0;
     PathUniform {
-        color: p.color.map(|c| c as f32),
         bounds: [
             (lo.x - grow) as f32,
             (lo.y - grow) as f32,
             (hi.x + grow) as f32,
             (hi.y + grow) as f32,
         ],
-        anchor: [0.0; 2],
-        _pad: [0.0; 2],
+        ..Default::default()
     }
 }
 
-/// The path that holds segment `index` of `drawing.segments()`.
-fn path_of_segment(drawing: &Drawing, index: usize) -> Option<&super::FillPath> {
+/// The path that holds segment `index` of the segments of `paths` in order.
+fn path_of_segment<'a>(paths: &[&'a FillPath], index: usize) -> Option<&'a FillPath> {
     let mut first = 0;
-    drawing.paths.iter().find(|p| {
+    paths.iter().copied().find(|p| {
         let count: usize = p.contours.iter().map(Vec::len).sum();
         first += count;
         index < first
@@ -376,7 +597,10 @@ impl PathRenderer {
             let group1 = util::layout(
                 device,
                 "casteljau fill path",
-                &[util::entry(0, vf, uniform, true)],
+                &[
+                    util::entry(0, vf, uniform, true),
+                    util::entry(1, wgpu::ShaderStages::FRAGMENT, storage, false),
+                ],
             );
             let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some("casteljau fill"),
@@ -408,6 +632,7 @@ impl PathRenderer {
                     )
                 })
                 .collect();
+            let (composite_layout, composites, apply_mask) = composite_pipelines(device);
             let limits = device.limits();
             let align = u64::from(limits.min_uniform_buffer_offset_alignment).max(1);
             Ok(PathRenderer {
@@ -416,6 +641,9 @@ impl PathRenderer {
                 group0,
                 group1,
                 pipelines,
+                composite_layout,
+                composites,
+                apply_mask,
                 uniform_align: PATH_UNIFORM.next_multiple_of(align),
                 max_dim: limits.max_texture_dimension_2d,
                 strokes,
@@ -480,49 +708,67 @@ impl PathRenderer {
             .collect()
     }
 
-    /// The per-path uniforms at aligned offsets (dynamic offsets are u32) and their bind group.
+    /// The per-path uniforms at aligned offsets (dynamic offsets are u32), the gradient stops,
+    /// and their bind group. `strokes` are the GPU strokes (index into `paths`, subpaths, pen).
     fn path_uniforms(
         &self,
         device: &wgpu::Device,
-        drawing: &Drawing,
+        paths: &[&FillPath],
         strokes: &[(usize, Vec<Subpath>, StrokeStyle)],
+        ss: u32,
     ) -> Result<wgpu::BindGroup> {
         let stride = self.uniform_align;
-        if (drawing.paths.len() as u64).saturating_mul(stride) > u64::from(u32::MAX) {
+        if (paths.len() as u64).saturating_mul(stride) > u64::from(u32::MAX) {
             return Err(Error::InvalidArgument {
                 name: "paths",
                 reason: format!(
                     "{} paths exceed what one fill pass can address ({stride} bytes of uniforms each)",
-                    drawing.paths.len(),
+                    paths.len(),
                 ),
             });
         }
-        let mut bytes = vec![0u8; (stride as usize) * drawing.paths.len().max(1)];
-        let mut stroke = strokes.iter();
-        for (i, p) in drawing.paths.iter().enumerate() {
+        let mut bytes = vec![0u8; (stride as usize) * paths.len().max(1)];
+        let mut stops = Vec::new();
+        let mut stroke = strokes.iter().peekable();
+        for (i, p) in paths.iter().enumerate() {
             let at = i * stride as usize;
-            let uniform = match (&p.stroke, p.stroke.as_ref().and_then(|_| stroke.next())) {
-                (Some(_), Some((_, subpaths, style))) => stroke_uniform(p, subpaths, style),
-                _ => path_uniform(p),
+            let mut uniform = match stroke.next_if(|s| s.0 == i) {
+                Some((_, subpaths, style)) => stroke_uniform(subpaths, style),
+                None => path_uniform(p),
             };
+            paint_uniform(&mut uniform, &p.paint, ss, &mut stops);
             bytes[at..at + PATH_UNIFORM as usize].copy_from_slice(bytemuck::bytes_of(&uniform));
+        }
+        if stops.is_empty() {
+            stops.push(StopUniform::default());
         }
         let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("casteljau fill paths"),
             contents: &bytes,
             usage: wgpu::BufferUsages::UNIFORM,
         });
+        let stops = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("casteljau gradient stops"),
+            contents: bytemuck::cast_slice(&stops),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
         Ok(device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("casteljau fill path"),
             layout: &self.group1,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                    buffer: &buf,
-                    offset: 0,
-                    size: wgpu::BufferSize::new(PATH_UNIFORM),
-                }),
-            }],
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                        buffer: &buf,
+                        offset: 0,
+                        size: wgpu::BufferSize::new(PATH_UNIFORM),
+                    }),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: stops.as_entire_binding(),
+                },
+            ],
         }))
     }
 
@@ -545,6 +791,8 @@ impl PathRenderer {
     }
 
     /// Tessellate and fill `drawing` (in pixels, see [`super::fit`]) and read the image back once.
+    /// Groups are composited through layers of the target's size (one set of textures per
+    /// nesting level, reused).
     pub fn render(
         &self,
         ctx: &GpuContext,
@@ -555,10 +803,11 @@ impl PathRenderer {
         // Strokes under similarity transforms are expanded on the GPU; under non-uniform
         // transforms by the f64 reference, into fills.
         let expanded =
-            drawing.with_strokes_expanded_except(&flatten_options(options), gpu_stroke)?;
+            drawing.with_strokes_expanded_except(&flatten_options(options), &gpu_stroke)?;
         let drawing = &*expanded;
-        let gpu_strokes: Vec<(usize, Vec<Subpath>, StrokeStyle)> = drawing
-            .paths
+        // Every path, masks' included, in the order of `Drawing::all_paths`.
+        let all = drawing.all_paths();
+        let gpu_strokes: Vec<(usize, Vec<Subpath>, StrokeStyle)> = all
             .iter()
             .enumerate()
             .filter_map(|(i, p)| p.stroke.as_ref().map(|s| (i, s)))
@@ -577,7 +826,11 @@ impl PathRenderer {
         let (staging, row) = util::scoped(device, || {
             let mut encoder = device.create_command_encoder(&Default::default());
             // Tessellate every segment in one go; paths own consecutive ranges of segments.
-            let segments: Vec<_> = drawing.segments().cloned().collect();
+            let segments: Vec<_> = all
+                .iter()
+                .flat_map(|p| p.contours.iter().flatten())
+                .cloned()
+                .collect();
             let mut flat = AdaptiveFrame::new();
             self.adaptive()
                 .prepare(
@@ -588,7 +841,7 @@ impl PathRenderer {
                     &flatten_options(options),
                 )
                 .map_err(|e| match e {
-                    Error::Segment { index, .. } => match path_of_segment(drawing, index) {
+                    Error::Segment { index, .. } => match path_of_segment(&all, index) {
                         Some(p) => path_error(p, options.tolerance, "the GPU's f32", e),
                         None => e,
                     },
@@ -614,7 +867,7 @@ impl PathRenderer {
                             .strip_prefix("stroke ")
                             .and_then(|i| i.parse::<usize>().ok())
                             .and_then(|i| gpu_strokes.get(i))
-                            .map_or(path, |g| drawing.paths[g.0].source.clone());
+                            .map_or(path, |g| all[g.0].source.clone());
                         Error::Input { path: at, reason }
                     }
                     e => e,
@@ -641,18 +894,62 @@ impl PathRenderer {
                     )
                 })
                 .collect();
-            let paths = self.path_uniforms(device, drawing, &gpu_strokes)?;
-            let targets = Targets::new(device, options.width * ss, options.height * ss, msaa);
-            let bg = background(options).map(f64::from);
-            self.draw(
-                &mut targets.pass(&mut encoder, bg),
-                drawing,
-                (&flat, &fans),
-                (&strokes, &stroke_groups),
-                &paths,
+            let paths = self.path_uniforms(device, &all, &gpu_strokes, ss)?;
+            // Segment → its pieces → (chunk, local piece); path → its first segment and stroke.
+            let of_segment = flat.pieces_of_segment();
+            let pieces = of_segment.iter().map(|r| r.end).max().unwrap_or(0);
+            let mut piece_chunk = vec![(0usize, 0u64); pieces];
+            for (c, chunk) in flat.chunks().enumerate() {
+                for (l, g) in chunk.pieces.clone().enumerate() {
+                    piece_chunk[g] = (c, l as u64);
+                }
+            }
+            let mut first_segment = Vec::with_capacity(all.len() + 1);
+            let mut stroke_of = vec![None; all.len()];
+            let mut at = 0;
+            for p in &all {
+                first_segment.push(at);
+                at += p.contours.iter().map(Vec::len).sum::<usize>();
+            }
+            first_segment.push(at);
+            for (k, g) in gpu_strokes.iter().enumerate() {
+                stroke_of[g.0] = Some(k);
+            }
+            let Some((_, fills, triangles)) = self.pipelines.iter().find(|(m, _, _)| *m == msaa)
+            else {
+                return Err(Error::InvalidArgument {
+                    name: "samples-per-pixel",
+                    reason: format!("no fill pipeline for {msaa} samples"),
+                });
+            };
+            let Some((_, composite)) = self.composites.iter().find(|(m, _)| *m == msaa) else {
+                return Err(Error::InvalidArgument {
+                    name: "samples-per-pixel",
+                    reason: format!("no composite pipeline for {msaa} samples"),
+                });
+            };
+            let frame = Frame {
+                device,
+                fills,
+                triangles,
+                composite,
+                fans: &fans,
+                strokes: &strokes,
+                stroke_chunks: strokes.chunks().collect(),
+                stroke_groups: &stroke_groups,
+                paths: &paths,
+                of_segment,
+                piece_chunk: &piece_chunk,
+                first_segment: &first_segment,
+                stroke_of: &stroke_of,
+                rules: all.iter().map(|p| p.rule).collect(),
+                size: (options.width * ss, options.height * ss),
                 msaa,
-            );
-            let out = copy_rgba(device, &mut encoder, &targets.resolved);
+            };
+            let mut pool = Vec::new();
+            let bg = background(options).map(f64::from);
+            self.drawing_layer(&frame, &mut encoder, drawing, 0, 0, &mut pool, bg)?;
+            let out = copy_rgba(device, &mut encoder, &pool[0].resolved);
             queue.submit([encoder.finish()]);
             Ok(out)
         })?;
@@ -661,75 +958,257 @@ impl PathRenderer {
         Ok(to_image(options.width, options.height, &px))
     }
 
-    /// Stencil each path's fans (or a stroke's triangles), then cover it, in painter's order.
-    fn draw(
+    /// Render `drawing` (whose paths are `base..` of the frame's paths, its masks' after them)
+    /// into the targets of nesting level `depth`, cleared to `clear`.
+    #[allow(clippy::too_many_arguments)]
+    fn drawing_layer(
         &self,
-        pass: &mut wgpu::RenderPass<'_>,
+        frame: &Frame<'_>,
+        encoder: &mut wgpu::CommandEncoder,
         drawing: &Drawing,
-        (flat, fans): (&AdaptiveFrame, &[(wgpu::Buffer, wgpu::BindGroup)]),
-        (strokes, stroke_groups): (&StrokeFrame, &[wgpu::BindGroup]),
-        paths: &wgpu::BindGroup,
-        msaa: u32,
-    ) {
-        let Some((_, pipelines, triangles)) = self.pipelines.iter().find(|(m, _, _)| *m == msaa)
-        else {
-            return;
+        base: usize,
+        depth: usize,
+        pool: &mut Vec<Targets>,
+        clear: [f64; 4],
+    ) -> Result<()> {
+        // Where each mask's paths start among the frame's paths (`Drawing::all_paths` order).
+        let mut next = base + drawing.paths.len();
+        let mask_base: Vec<Vec<usize>> = drawing
+            .groups
+            .iter()
+            .map(|g| {
+                g.masks
+                    .iter()
+                    .map(|m| {
+                        let b = next;
+                        next += m.content.all_paths().len();
+                        b
+                    })
+                    .collect()
+            })
+            .collect();
+        let events = drawing.events()?;
+        let level = Level {
+            drawing,
+            base,
+            mask_base: &mask_base,
         };
-        let mut stroke = 0usize;
-        let stroke_chunks: Vec<_> = strokes.chunks().collect();
-        // Segment → its pieces → (chunk, local piece).
-        let of_segment = flat.pieces_of_segment();
-        let pieces = of_segment.iter().map(|r| r.end).max().unwrap_or(0);
-        let mut piece_chunk = vec![(0usize, 0u64); pieces];
-        for (c, chunk) in flat.chunks().enumerate() {
-            for (l, g) in chunk.pieces.clone().enumerate() {
-                piece_chunk[g] = (c, l as u64);
-            }
+        self.layer(frame, encoder, &level, &events, depth, pool, clear)
+    }
+
+    /// Paint `events` of a drawing into the targets of nesting level `depth`, cleared to
+    /// `clear`: paths straight into the level; each group into level `depth + 1`, its masks into
+    /// `depth + 2`, then the group's layer multiplied by each mask and painted over level `depth`
+    /// with its opacity.
+    #[allow(clippy::too_many_arguments)]
+    fn layer(
+        &self,
+        frame: &Frame<'_>,
+        encoder: &mut wgpu::CommandEncoder,
+        level: &Level<'_>,
+        events: &[Event],
+        depth: usize,
+        pool: &mut Vec<Targets>,
+        clear: [f64; 4],
+    ) -> Result<()> {
+        while pool.len() <= depth {
+            let (w, h) = frame.size;
+            pool.push(Targets::new(frame.device, w, h, frame.msaa));
         }
-        pass.set_stencil_reference(0);
-        let mut segment = 0usize;
-        for (i, p) in drawing.paths.iter().enumerate() {
-            if p.stroke.is_some() {
-                pass.set_bind_group(1, paths, &[(i as u64 * self.uniform_align) as u32]);
-                pass.set_pipeline(triangles);
-                let mut bound = usize::MAX;
-                for &(c, local) in strokes.pieces_of_stroke(stroke) {
-                    if c != bound {
-                        pass.set_bind_group(0, &stroke_groups[c], &[]);
-                        bound = c;
+        let drawing = level.drawing;
+        let base = level.base;
+        let transparent = [0.0; 4];
+        let mut pass = pool[depth].pass(encoder, Some(clear));
+        let mut i = 0;
+        while i < events.len() {
+            match events[i] {
+                Event::Path(p) => self.draw_path(&mut pass, frame, base + p),
+                Event::Pop(_) => {}
+                Event::Push(g) => {
+                    // The group's events lie between its push and its pop.
+                    let mut open = 0usize;
+                    let mut end = i;
+                    for (j, e) in events.iter().enumerate().skip(i) {
+                        match e {
+                            Event::Push(_) => open += 1,
+                            Event::Pop(_) => {
+                                open -= 1;
+                                if open == 0 {
+                                    end = j;
+                                    break;
+                                }
+                            }
+                            Event::Path(_) => {}
+                        }
                     }
-                    let at = u64::from(local) * std::mem::size_of::<DrawArgs>() as u64;
-                    if let Some(chunk) = stroke_chunks.get(c) {
-                        pass.draw_indirect(chunk.draws, at);
+                    drop(pass);
+                    let group = &drawing.groups[g];
+                    let inner = &events[i + 1..end];
+                    self.layer(frame, encoder, level, inner, depth + 1, pool, transparent)?;
+                    for (m, mask) in group.masks.iter().enumerate() {
+                        self.drawing_layer(
+                            frame,
+                            encoder,
+                            &mask.content,
+                            level.mask_base[g][m],
+                            depth + 2,
+                            pool,
+                            transparent,
+                        )?;
+                        let kind = match mask.kind {
+                            MaskKind::Alpha => 0,
+                            MaskKind::Luminance => 1,
+                        };
+                        let bind = self.layer_bind(frame.device, &pool[depth + 2], 1.0, kind);
+                        let mut mp = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                            label: Some("casteljau mask"),
+                            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                                view: &pool[depth + 1].resolved_view,
+                                depth_slice: None,
+                                resolve_target: None,
+                                ops: wgpu::Operations {
+                                    load: wgpu::LoadOp::Load,
+                                    store: wgpu::StoreOp::Store,
+                                },
+                            })],
+                            depth_stencil_attachment: None,
+                            timestamp_writes: None,
+                            occlusion_query_set: None,
+                            multiview_mask: None,
+                        });
+                        mp.set_pipeline(&self.apply_mask);
+                        mp.set_bind_group(0, &bind, &[]);
+                        mp.draw(0..3, 0..1);
                     }
+                    let bind = self.layer_bind(
+                        frame.device,
+                        &pool[depth + 1],
+                        group.opacity.clamp(0.0, 1.0) as f32,
+                        0,
+                    );
+                    pass = pool[depth].pass(encoder, None);
+                    pass.set_pipeline(frame.composite);
+                    pass.set_bind_group(0, &bind, &[]);
+                    pass.draw(0..3, 0..1);
+                    i = end;
                 }
-                stroke += 1;
-                if bound != usize::MAX {
-                    pass.set_pipeline(&pipelines[0][1]);
-                    pass.draw(0..6, 0..1);
-                }
-                continue;
             }
-            let count: usize = p.contours.iter().map(Vec::len).sum();
-            let rule = usize::from(p.rule == FillRule::EvenOdd);
-            pass.set_bind_group(1, paths, &[(i as u64 * self.uniform_align) as u32]);
-            pass.set_pipeline(&pipelines[rule][0]);
+            i += 1;
+        }
+        drop(pass);
+        Ok(())
+    }
+
+    /// Stencil path `i` of the frame (its fans, or its stroke's triangles), then cover it.
+    fn draw_path(&self, pass: &mut wgpu::RenderPass<'_>, frame: &Frame<'_>, i: usize) {
+        let offset = (i as u64 * self.uniform_align) as u32;
+        if let Some(k) = frame.stroke_of[i] {
+            pass.set_bind_group(1, frame.paths, &[offset]);
+            pass.set_pipeline(frame.triangles);
             let mut bound = usize::MAX;
-            for pieces in &of_segment[segment..segment + count] {
-                for g in pieces.clone() {
-                    let (c, l) = piece_chunk[g];
-                    if c != bound {
-                        pass.set_bind_group(0, &fans[c].1, &[]);
-                        bound = c;
-                    }
-                    pass.draw_indirect(&fans[c].0, l * std::mem::size_of::<DrawArgs>() as u64);
+            for &(c, local) in frame.strokes.pieces_of_stroke(k) {
+                if c != bound {
+                    pass.set_bind_group(0, &frame.stroke_groups[c], &[]);
+                    bound = c;
+                }
+                let at = u64::from(local) * std::mem::size_of::<DrawArgs>() as u64;
+                if let Some(chunk) = frame.stroke_chunks.get(c) {
+                    pass.draw_indirect(chunk.draws, at);
                 }
             }
-            segment += count;
             if bound != usize::MAX {
-                pass.set_pipeline(&pipelines[rule][1]);
+                pass.set_pipeline(&frame.fills[0][1]);
                 pass.draw(0..6, 0..1);
             }
+            return;
+        }
+        let p = frame.first_segment;
+        let (first, last) = (p[i], p[i + 1]);
+        let rule = usize::from(frame.rules[i] == FillRule::EvenOdd);
+        pass.set_bind_group(1, frame.paths, &[offset]);
+        pass.set_pipeline(&frame.fills[rule][0]);
+        let mut bound = usize::MAX;
+        for pieces in &frame.of_segment[first..last] {
+            for g in pieces.clone() {
+                let (c, l) = frame.piece_chunk[g];
+                if c != bound {
+                    pass.set_bind_group(0, &frame.fans[c].1, &[]);
+                    bound = c;
+                }
+                pass.draw_indirect(&frame.fans[c].0, l * std::mem::size_of::<DrawArgs>() as u64);
+            }
+        }
+        if bound != usize::MAX {
+            pass.set_pipeline(&frame.fills[rule][1]);
+            pass.draw(0..6, 0..1);
         }
     }
+
+    /// The bind group of a composite or mask step reading `targets`' resolved layer.
+    fn layer_bind(
+        &self,
+        device: &wgpu::Device,
+        targets: &Targets,
+        opacity: f32,
+        kind: u32,
+    ) -> wgpu::BindGroup {
+        let params = CompositeUniform {
+            opacity,
+            kind,
+            ..Default::default()
+        };
+        let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("casteljau layer params"),
+            contents: bytemuck::bytes_of(&params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("casteljau layer"),
+            layout: &self.composite_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&targets.resolved_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: params.as_entire_binding(),
+                },
+            ],
+        })
+    }
+}
+
+/// What one render needs to draw any of its paths (indices are into `Drawing::all_paths`).
+struct Frame<'a> {
+    device: &'a wgpu::Device,
+    /// [non-zero, even-odd] × [fan, cover] at the frame's MSAA count.
+    fills: &'a [[wgpu::RenderPipeline; 2]; 2],
+    triangles: &'a wgpu::RenderPipeline,
+    composite: &'a wgpu::RenderPipeline,
+    fans: &'a [(wgpu::Buffer, wgpu::BindGroup)],
+    strokes: &'a StrokeFrame,
+    stroke_chunks: Vec<crate::gpu::StrokeChunk<'a>>,
+    stroke_groups: &'a [wgpu::BindGroup],
+    /// The path uniforms (dynamic offsets) and gradient stops.
+    paths: &'a wgpu::BindGroup,
+    of_segment: &'a [std::ops::Range<usize>],
+    piece_chunk: &'a [(usize, u64)],
+    /// Path i's segments are `first_segment[i]..first_segment[i + 1]`.
+    first_segment: &'a [usize],
+    /// Path i's GPU stroke, if it is one.
+    stroke_of: &'a [Option<usize>],
+    /// Path i's fill rule.
+    rules: Vec<FillRule>,
+    /// Render-target size (the image × the sub-pixel grid side).
+    size: (u32, u32),
+    msaa: u32,
+}
+
+/// A drawing being painted: its first path among the frame's, and where each of its groups'
+/// masks start.
+struct Level<'a> {
+    drawing: &'a Drawing,
+    base: usize,
+    mask_base: &'a [Vec<usize>],
 }

@@ -130,7 +130,7 @@ pub fn text_drawing(data: &[u8], path: &str, text: &str, size: f64) -> Result<Dr
     if !contours.is_empty() {
         drawing.paths.push(FillPath {
             contours,
-            color: [0.0, 0.0, 0.0, 1.0],
+            paint: super::Paint::Solid([0.0, 0.0, 0.0, 1.0]),
             rule: FillRule::NonZero,
             source: format!("{path}: {:?}", text.chars().take(40).collect::<String>()),
             stroke: None,

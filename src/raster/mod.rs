@@ -14,14 +14,16 @@ pub(crate) mod fill;
 mod font;
 pub(crate) mod lines;
 mod outline;
+mod paint;
 mod svg;
 
 pub use cpu::raster_cpu;
 pub use fill::PathRenderer;
 pub use font::{check_font, text_drawing};
 pub use lines::{fit_transform, LineRenderer};
-pub use outline::{Drawing, FillPath, FillRule, Stroke};
-pub use svg::{parse_svg, MAX_DEPTH};
+pub use outline::{Drawing, FillPath, FillRule, Group, Mask, MaskKind, Stroke};
+pub use paint::{Gradient, GradientKind, GradientStop, Paint, Spread};
+pub use svg::{parse_svg, SvgLoader, MAX_DEPTH};
 
 use crate::error::{Error, Result};
 use crate::gpu::GpuContext;

@@ -3,14 +3,9 @@
 //!
 //! (Front ends: `svg.rs` and `font.rs`.)
 //!
-//! SVG: parsed with `roxmltree`, path data, transforms, colours, lengths and view boxes with
-//! `svgtypes`. Elliptical arcs, circles, ellipses and rounded rectangle corners become exact
-//! rational quadratics (textbook §2.11: a conic arc of sweep δ ≤ 90° is the rational quadratic
-//! with middle weight cos(δ/2)), not cubic approximations. Supported: `svg`, `g`, `path`, `rect`,
-//! `circle`, `ellipse`, `polygon`, `polyline`; `transform`; solid `fill` colours with
-//! `fill-opacity` and `opacity` (group opacity is multiplied into each child's fill, which differs
-//! from SVG where children of a translucent group overlap); `fill-rule`; `display="none"`;
-//! presentation attributes and the `style` attribute. Everything else is skipped with a warning.
+//! SVG: resolved by `usvg` (see `svg.rs`) into paths with solid or gradient [`Paint`]s, strokes
+//! in their user space, and [`Group`]s: runs of paths composited as one layer with an opacity
+//! and masks (clip paths are alpha masks of their shapes), exactly as SVG composites groups.
 //!
 //! Fonts: `ttf-parser` (TrueType quadratics and CFF cubics), one line laid out left to right with
 //! horizontal advances and `kern` table pairs.
@@ -23,6 +18,9 @@ use crate::stroke::{stroke_cpu, StrokeStyle, Subpath};
 use crate::tolerance::FlattenOptions;
 use glam::{DAffine2, DVec2};
 use std::borrow::Cow;
+use std::ops::Range;
+
+pub(super) use super::paint::Paint;
 
 /// How a path's inside is decided.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -33,14 +31,14 @@ pub enum FillRule {
     EvenOdd,
 }
 
-/// One filled path: closed contours of segments, a colour and a rule; or, with `stroke` set, the
+/// One filled path: closed contours of segments, a paint and a rule; or, with `stroke` set, the
 /// stroke of a centreline.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FillPath {
     /// Closed contours (each ends where it starts), in drawing coordinates. Empty for a stroke.
     pub contours: Vec<Vec<Segment>>,
-    /// Straight (not premultiplied) RGBA in [0, 1], opacity included.
-    pub color: [f64; 4],
+    /// A solid colour or a gradient, opacity included.
+    pub paint: Paint,
     /// Fill rule.
     pub rule: FillRule,
     /// Where it came from, for messages: `file:line: <element>` or `font: text`.
@@ -113,7 +111,8 @@ impl Stroke {
     }
 }
 
-/// Filled paths in painter's order on a `width` × `height` canvas.
+/// Filled paths in painter's order on a `width` × `height` canvas, some of them composited in
+/// groups.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Drawing {
     /// Canvas width in drawing units.
@@ -122,11 +121,122 @@ pub struct Drawing {
     pub height: f64,
     /// The paths, back to front.
     pub paths: Vec<FillPath>,
+    /// Runs of `paths` composited as one layer each; their ranges nest or are disjoint.
+    pub groups: Vec<Group>,
     /// What was skipped, one line each.
     pub warnings: Vec<String>,
 }
 
+/// A run of paths composited as one layer, as SVG composites a group with `opacity`,
+/// `clip-path` or `mask`: the paths are painted onto a transparent layer, the layer is multiplied
+/// by each mask's value at every pixel, then painted over what lies below with `opacity`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Group {
+    /// Its paths: a range of [`Drawing::paths`].
+    pub paths: Range<usize>,
+    /// Multiplies the whole layer, in [0, 1].
+    pub opacity: f64,
+    /// Multiply the layer, one after the other (a clip path is an alpha mask of its shapes).
+    pub masks: Vec<Mask>,
+    /// Where it came from, for messages.
+    pub source: String,
+}
+
+/// How a mask's drawing turns into a value per pixel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MaskKind {
+    /// The drawing's alpha (clip paths, `mask-type="alpha"`).
+    Alpha,
+    /// Luminance × alpha, with the sRGB coefficients 0.2125, 0.7154, 0.0721 (SVG masks).
+    Luminance,
+}
+
+/// A mask: a drawing on the same canvas, rendered on its own transparent layer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mask {
+    /// Alpha or luminance.
+    pub kind: MaskKind,
+    /// What is drawn into the mask (its canvas size is the drawing's).
+    pub content: Drawing,
+}
+
+/// One step of painting a [`Drawing`] in order: a path, or the start or end of a group's layer.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Event {
+    /// Paint path `i`.
+    Path(usize),
+    /// Start a transparent layer for group `i`.
+    Push(usize),
+    /// Apply group `i`'s masks and opacity and paint its layer onto the one below.
+    Pop(usize),
+}
+
 impl Drawing {
+    /// The painting steps in order, with each group's layer opened before its first path and
+    /// closed after its last (empty groups paint nothing and are left out). Errors when group
+    /// ranges overlap without nesting or reach past the paths.
+    pub(crate) fn events(&self) -> Result<Vec<Event>> {
+        let n = self.paths.len();
+        let mut order: Vec<usize> = (0..self.groups.len())
+            .filter(|&i| !self.groups[i].paths.is_empty())
+            .collect();
+        let key = |i: &usize| {
+            let r = &self.groups[*i].paths;
+            (r.start, std::cmp::Reverse(r.end))
+        };
+        order.sort_by_key(key);
+        let bad = |g: &Group, why: String| Error::InvalidArgument {
+            name: "groups",
+            reason: format!("{} (paths {:?}): {why}", g.source, g.paths),
+        };
+        let mut out = Vec::with_capacity(n + 2 * order.len());
+        let mut stack: Vec<usize> = Vec::new();
+        let mut next = order.iter().copied().peekable();
+        for i in 0..n {
+            while let Some(&top) = stack.last() {
+                if self.groups[top].paths.end > i {
+                    break;
+                }
+                out.push(Event::Pop(top));
+                stack.pop();
+            }
+            while let Some(gi) = next.next_if(|&g| self.groups[g].paths.start == i) {
+                let g = &self.groups[gi];
+                if g.paths.end > n {
+                    return Err(bad(g, format!("the drawing has {n} paths")));
+                }
+                if let Some(&top) = stack.last() {
+                    let top = &self.groups[top];
+                    if g.paths.end > top.paths.end {
+                        return Err(bad(g, format!("overlaps {} without nesting", top.source)));
+                    }
+                }
+                out.push(Event::Push(gi));
+                stack.push(gi);
+            }
+            out.push(Event::Path(i));
+        }
+        if let Some(g) = next.next() {
+            return Err(bad(&self.groups[g], format!("the drawing has {n} paths")));
+        }
+        while let Some(top) = stack.pop() {
+            out.push(Event::Pop(top));
+        }
+        Ok(out)
+    }
+
+    /// This drawing's paths, then those of its masks' drawings (depth first, group by group):
+    /// the order in which the GPU tessellates them all in one go.
+    pub(crate) fn all_paths(&self) -> Vec<&FillPath> {
+        let mut out: Vec<&FillPath> = self.paths.iter().collect();
+        for g in &self.groups {
+            for m in &g.masks {
+                out.extend(m.content.all_paths());
+            }
+        }
+        out
+    }
+
     /// Every segment of every path, in order.
     pub fn segments(&self) -> impl Iterator<Item = &Segment> {
         self.paths.iter().flat_map(|p| p.contours.iter().flatten())
@@ -139,8 +249,24 @@ impl Drawing {
             width,
             height,
             paths: Vec::with_capacity(self.paths.len()),
+            groups: Vec::with_capacity(self.groups.len()),
             warnings: self.warnings.clone(),
         };
+        for g in &self.groups {
+            out.groups.push(Group {
+                masks: g
+                    .masks
+                    .iter()
+                    .map(|k| {
+                        Ok(Mask {
+                            kind: k.kind,
+                            content: k.content.transformed(m, width, height)?,
+                        })
+                    })
+                    .collect::<Result<_>>()?,
+                ..g.clone()
+            });
+        }
         for p in &self.paths {
             let contours = p
                 .contours
@@ -153,7 +279,7 @@ impl Drawing {
                 .collect::<Result<Vec<_>>>()?;
             out.paths.push(FillPath {
                 contours,
-                color: p.color,
+                paint: p.paint.transformed(m),
                 rule: p.rule,
                 source: p.source.clone(),
                 stroke: p.stroke.as_ref().map(|s| Stroke {
@@ -168,19 +294,19 @@ impl Drawing {
     /// The drawing with every stroke replaced by its outline as a non-zero fill (borrowed when it
     /// has none), to `options`' tolerance in drawing units. Errors name the element.
     pub fn with_strokes_expanded(&self, options: &FlattenOptions) -> Result<Cow<'_, Drawing>> {
-        self.with_strokes_expanded_except(options, |_| false)
+        self.with_strokes_expanded_except(options, &|_| false)
     }
 
     /// [`Drawing::with_strokes_expanded`] for the strokes that `keep` does not keep.
     pub(crate) fn with_strokes_expanded_except(
         &self,
         options: &FlattenOptions,
-        keep: impl Fn(&Stroke) -> bool,
+        keep: &dyn Fn(&Stroke) -> bool,
     ) -> Result<Cow<'_, Drawing>> {
         if self
-            .paths
+            .all_paths()
             .iter()
-            .all(|p| p.stroke.as_ref().is_none_or(&keep))
+            .all(|p| p.stroke.as_ref().is_none_or(keep))
         {
             return Ok(Cow::Borrowed(self));
         }
@@ -188,8 +314,27 @@ impl Drawing {
             width: self.width,
             height: self.height,
             paths: Vec::with_capacity(self.paths.len()),
+            groups: Vec::with_capacity(self.groups.len()),
             warnings: self.warnings.clone(),
         };
+        for g in &self.groups {
+            let masks = g
+                .masks
+                .iter()
+                .map(|m| {
+                    let content = m
+                        .content
+                        .with_strokes_expanded_except(options, keep)?
+                        .into_owned();
+                    Ok(Mask {
+                        kind: m.kind,
+                        content,
+                    })
+                })
+                .collect::<Result<_>>()?;
+            out.groups.push(Group { masks, ..g.clone() });
+        }
+        // One path for each (an empty outline stays, so that group ranges keep their meaning).
         for p in &self.paths {
             match &p.stroke {
                 None => out.paths.push(p.clone()),
@@ -198,15 +343,13 @@ impl Drawing {
                     let contours = s
                         .outline(options)
                         .map_err(|e| path_error(p, options.tolerance, "f64", e))?;
-                    if !contours.is_empty() {
-                        out.paths.push(FillPath {
-                            contours,
-                            color: p.color,
-                            rule: FillRule::NonZero,
-                            source: p.source.clone(),
-                            stroke: None,
-                        });
-                    }
+                    out.paths.push(FillPath {
+                        contours,
+                        paint: p.paint.clone(),
+                        rule: FillRule::NonZero,
+                        source: p.source.clone(),
+                        stroke: None,
+                    });
                 }
             }
         }
@@ -318,84 +461,6 @@ impl Pen {
     pub(super) fn cubic_to(&mut self, c1: DVec2, c2: DVec2, p: DVec2) -> Result<()> {
         self.push(&[self.at, c1, c2, p], None)?;
         self.at = p;
-        Ok(())
-    }
-    /// A rational quadratic given in local coordinates.
-    pub(super) fn conic_to(&mut self, c: DVec2, p: DVec2, w: f64) -> Result<()> {
-        self.push(&[self.at, c, p], Some(&[1.0, w, 1.0]))?;
-        self.at = p;
-        Ok(())
-    }
-    /// SVG elliptical arc from the current point to `p` (SVG 1.1 appendix F.6.5 and F.6.6:
-    /// endpoint to centre parameterization, radii scaled up when too small), as rational
-    /// quadratics of at most 90° each.
-    pub(super) fn arc_to(
-        &mut self,
-        radii: DVec2,
-        rotation_deg: f64,
-        large: bool,
-        sweep: bool,
-        p: DVec2,
-    ) -> Result<()> {
-        let p1 = self.at;
-        if p1 == p {
-            return Ok(());
-        }
-        let (mut rx, mut ry) = (radii.x.abs(), radii.y.abs());
-        if rx == 0.0 || ry == 0.0 {
-            return self.line_to(p);
-        }
-        let phi = rotation_deg.to_radians();
-        let (sin, cos) = phi.sin_cos();
-        let d = (p1 - p) * 0.5;
-        let x1 = DVec2::new(cos * d.x + sin * d.y, -sin * d.x + cos * d.y);
-        let lambda = (x1.x / rx).powi(2) + (x1.y / ry).powi(2);
-        if lambda > 1.0 {
-            rx *= lambda.sqrt();
-            ry *= lambda.sqrt();
-        }
-        let num = rx * rx * ry * ry - rx * rx * x1.y * x1.y - ry * ry * x1.x * x1.x;
-        let den = rx * rx * x1.y * x1.y + ry * ry * x1.x * x1.x;
-        let mut k = (num / den).max(0.0).sqrt();
-        if large == sweep {
-            k = -k;
-        }
-        let c1 = DVec2::new(k * rx * x1.y / ry, -k * ry * x1.x / rx);
-        let center = DVec2::new(cos * c1.x - sin * c1.y, sin * c1.x + cos * c1.y) + (p1 + p) * 0.5;
-        let angle = |v: DVec2| v.y.atan2(v.x);
-        let theta1 = angle(DVec2::new((x1.x - c1.x) / rx, (x1.y - c1.y) / ry));
-        let theta2 = angle(DVec2::new((-x1.x - c1.x) / rx, (-x1.y - c1.y) / ry));
-        let tau = std::f64::consts::TAU;
-        let mut delta = (theta2 - theta1).rem_euclid(tau);
-        if !sweep && delta > 0.0 {
-            delta -= tau;
-        }
-        if !delta.is_finite() || delta == 0.0 {
-            return self.line_to(p);
-        }
-        // The unit circle mapped onto the ellipse: x = centre + R·diag(rx, ry)·(cos θ, sin θ).
-        let ellipse = DAffine2::from_cols(
-            DVec2::new(rx * cos, rx * sin),
-            DVec2::new(-ry * sin, ry * cos),
-            center,
-        );
-        let pieces = (delta.abs() / std::f64::consts::FRAC_PI_2 - 1e-9)
-            .ceil()
-            .max(1.0) as usize;
-        let step = delta / pieces as f64;
-        for i in 0..pieces {
-            let a = theta1 + step * i as f64;
-            let mid = a + step * 0.5;
-            let half = (step * 0.5).cos();
-            let c = ellipse.transform_point2(DVec2::new(mid.cos(), mid.sin()) / half);
-            let end = if i + 1 == pieces {
-                p
-            } else {
-                let b = a + step;
-                ellipse.transform_point2(DVec2::new(b.cos(), b.sin()))
-            };
-            self.conic_to(c, end, half)?;
-        }
         Ok(())
     }
     /// Close the fill contour (a line back to its start when needed).

@@ -1,243 +1,160 @@
-//! The SVG front end: `roxmltree` for the tree, `svgtypes` for path data, transforms, colours,
-//! lengths and view boxes (see [`super::outline`] for what is supported).
+//! The SVG front end: `usvg` resolves the document (`use`, `symbol`, CSS, `switch`, units,
+//! inheritance, markers, text to glyph outlines, gradient units) into a tree of groups and paths,
+//! which becomes a [`Drawing`]: paths with their paints, and [`Group`]s for what SVG composites
+//! as a layer (opacity, `clip-path`, `mask`).
+//!
+//! Before usvg sees the document, `roxmltree` parses it once (DTDs with internal entities are
+//! accepted within roxmltree's limits; external entities are refused) and a scan names, once per
+//! file with its element and line, what is not drawn (filters, images, patterns, blend modes) and
+//! what is malformed (path data drawn up to its error, transforms ignored).
+//!
+//! Arcs: usvg turns elliptical arcs, circles, ellipses and rounded corners into cubics with
+//! kurbo's arc approximation at an accuracy of 0.1 user units (measured by
+//! `tests/raster.rs::usvg_arcs_stay_within_their_stated_deviation`: at most 2.7e-4 × the radius
+//! for a whole circle, four cubics). At the default rasterizer tolerance of 0.1 px, circles of
+//! radius under about 370 px on the output stay within it; bigger ones carry usvg's deviation.
 
-use super::outline::{clip, svg_error, Drawing, FillPath, FillRule, Pen, Stroke};
-use crate::error::{Error, Result};
+use super::outline::{clip, svg_error, Drawing, FillPath, FillRule, Group, Mask, MaskKind, Pen};
+use super::outline::{Paint, Stroke};
+use super::paint::{Gradient, GradientKind, GradientStop, Spread};
+use crate::error::Result;
 use crate::stroke::{Cap, Join, StrokeStyle};
+use crate::Curve;
 use glam::{DAffine2, DVec2};
-
-/// Inherited style while walking the tree.
-#[derive(Clone, Debug)]
-struct Style {
-    fill: Option<[f64; 3]>,
-    fill_opacity: f64,
-    opacity: f64,
-    rule: FillRule,
-    color: [f64; 3],
-    transform: DAffine2,
-    stroke: Option<[f64; 3]>,
-    stroke_opacity: f64,
-    pen: StrokeStyle,
-    /// `paint-order` puts the stroke below the fill.
-    stroke_first: bool,
-    /// `vector-effect="non-scaling-stroke"`: the width is in the viewport's units.
-    non_scaling: bool,
-    /// `font-size`, for `em` and `ex` lengths.
-    font_size: f64,
-    /// The viewport's size in user units, for percentages.
-    viewport: DVec2,
-}
-
-/// The value of a presentation property: `style` first, then the attribute.
-fn property<'a>(node: roxmltree::Node<'a, 'a>, name: &str) -> Option<&'a str> {
-    if let Some(style) = node.attribute("style") {
-        for decl in style.split(';') {
-            if let Some((k, v)) = decl.split_once(':') {
-                if k.trim() == name {
-                    return Some(v.trim());
-                }
-            }
-        }
-    }
-    node.attribute(name).map(str::trim)
-}
-
-/// Which viewport side a percentage refers to.
-#[derive(Clone, Copy)]
-enum Axis {
-    X,
-    Y,
-    /// √((w² + h²)/2), for lengths that are neither (widths of strokes, radii of circles).
-    Diagonal,
-}
-
-/// A length in user units: absolute units at 96 per inch, `em`/`ex` from the font size,
-/// percentages of the viewport (SVG 1.1 §7.10).
-fn user_length(l: svgtypes::Length, style: &Style, axis: Axis) -> f64 {
-    use svgtypes::LengthUnit as U;
-    let n = l.number;
-    match l.unit {
-        U::None | U::Px => n,
-        U::Em => n * style.font_size,
-        U::Ex => n * style.font_size / 2.0,
-        U::In => n * 96.0,
-        U::Cm => n * 96.0 / 2.54,
-        U::Mm => n * 96.0 / 25.4,
-        U::Pt => n * 4.0 / 3.0,
-        U::Pc => n * 16.0,
-        U::Percent => {
-            let v = style.viewport;
-            let base = match axis {
-                Axis::X => v.x,
-                Axis::Y => v.y,
-                Axis::Diagonal => ((v.x * v.x + v.y * v.y) / 2.0).sqrt(),
-            };
-            n / 100.0 * base
-        }
-    }
-}
-
-/// An attribute length in user units, or `None` when absent or invalid.
-fn length(node: roxmltree::Node, name: &str, style: &Style, axis: Axis) -> Option<f64> {
-    node.attribute(name)
-        .and_then(|v| v.parse::<svgtypes::Length>().ok())
-        .map(|l| user_length(l, style, axis))
-        .filter(|v| v.is_finite())
-}
-
-fn number(node: roxmltree::Node, name: &str, style: &Style, axis: Axis) -> f64 {
-    length(node, name, style, axis).unwrap_or(0.0)
-}
-
-/// An opacity: a number or a percentage, clamped to [0, 1].
-fn opacity(v: &str) -> Option<f64> {
-    let v = v.trim();
-    let a = match v.strip_suffix('%') {
-        Some(p) => p.trim().parse::<f64>().ok()? / 100.0,
-        None => v.parse::<svgtypes::Number>().ok()?.0,
-    };
-    a.is_finite().then(|| a.clamp(0.0, 1.0))
-}
-
-fn color_of(c: svgtypes::Color) -> ([f64; 3], f64) {
-    (
-        [
-            f64::from(c.red) / 255.0,
-            f64::from(c.green) / 255.0,
-            f64::from(c.blue) / 255.0,
-        ],
-        f64::from(c.alpha) / 255.0,
-    )
-}
-
-/// Parse an SVG document. `path` names it in errors and warnings.
-pub fn parse_svg(text: &str, path: &str) -> Result<Drawing> {
-    let doc = roxmltree::Document::parse(text).map_err(|e| svg_error(path, e))?;
-    let root = doc.root_element();
-    if root.tag_name().name() != "svg" {
-        return Err(svg_error(
-            path,
-            format!(
-                "the root element is <{}>, not <svg>",
-                root.tag_name().name()
-            ),
-        ));
-    }
-    let view_box = root
-        .attribute("viewBox")
-        .map(|v| {
-            v.parse::<svgtypes::ViewBox>()
-                .map_err(|e| svg_error(path, format!("viewBox: {e}")))
-        })
-        .transpose()?;
-    let length = |name: &str, fallback: Option<f64>| -> Result<f64> {
-        match root.attribute(name) {
-            Some(v) => {
-                let l = v
-                    .parse::<svgtypes::Length>()
-                    .map_err(|e| svg_error(path, format!("{name}: {e}")))?;
-                Ok(match l.unit {
-                    svgtypes::LengthUnit::Percent => fallback.unwrap_or(100.0) * l.number / 100.0,
-                    svgtypes::LengthUnit::In => l.number * 96.0,
-                    svgtypes::LengthUnit::Cm => l.number * 96.0 / 2.54,
-                    svgtypes::LengthUnit::Mm => l.number * 96.0 / 25.4,
-                    svgtypes::LengthUnit::Pt => l.number * 4.0 / 3.0,
-                    svgtypes::LengthUnit::Pc => l.number * 16.0,
-                    _ => l.number,
-                })
-            }
-            None => Ok(fallback.unwrap_or(100.0)),
-        }
-    };
-    let width = length("width", view_box.map(|v| v.w))?;
-    let height = length("height", view_box.map(|v| v.h))?;
-    if !(width.is_finite() && height.is_finite() && width > 0.0 && height > 0.0) {
-        return Err(svg_error(
-            path,
-            format!("the canvas size {width} × {height} is not positive"),
-        ));
-    }
-    let mut m = DAffine2::IDENTITY;
-    if let Some(vb) = view_box {
-        if !(vb.w > 0.0 && vb.h > 0.0) {
-            return Err(svg_error(
-                path,
-                "viewBox: width and height must be positive",
-            ));
-        }
-        let aspect = root
-            .attribute("preserveAspectRatio")
-            .and_then(|v| v.parse::<svgtypes::AspectRatio>().ok())
-            .unwrap_or_default();
-        m = view_box_transform(vb.x, vb.y, vb.w, vb.h, width, height, aspect);
-    }
-    let mut drawing = Drawing {
-        width,
-        height,
-        ..Default::default()
-    };
-    let style = Style {
-        fill: Some([0.0; 3]),
-        fill_opacity: 1.0,
-        opacity: 1.0,
-        rule: FillRule::NonZero,
-        color: [0.0; 3],
-        transform: m,
-        stroke: None,
-        stroke_opacity: 1.0,
-        pen: StrokeStyle::width(1.0),
-        stroke_first: false,
-        non_scaling: false,
-        // usvg's default, so that documents without a font size match resvg.
-        font_size: 12.0,
-        viewport: view_box.map_or(DVec2::new(width, height), |v| DVec2::new(v.w, v.h)),
-    };
-    walk(
-        root,
-        &style,
-        &Source::new(path, text),
-        &mut drawing,
-        (true, 0),
-    )?;
-    Ok(drawing)
-}
-
-/// SVG's viewBox to viewport mapping (SVG 1.1 §7.8).
-fn view_box_transform(
-    x: f64,
-    y: f64,
-    w: f64,
-    h: f64,
-    width: f64,
-    height: f64,
-    aspect: svgtypes::AspectRatio,
-) -> DAffine2 {
-    use svgtypes::Align;
-    let (mut sx, mut sy) = (width / w, height / h);
-    if aspect.align != Align::None {
-        let s = if aspect.slice { sx.max(sy) } else { sx.min(sy) };
-        sx = s;
-        sy = s;
-    }
-    let (fx, fy) = match aspect.align {
-        Align::None | Align::XMinYMin => (0.0, 0.0),
-        Align::XMidYMin => (0.5, 0.0),
-        Align::XMaxYMin => (1.0, 0.0),
-        Align::XMinYMid => (0.0, 0.5),
-        Align::XMidYMid => (0.5, 0.5),
-        Align::XMaxYMid => (1.0, 0.5),
-        Align::XMinYMax => (0.0, 1.0),
-        Align::XMidYMax => (0.5, 1.0),
-        Align::XMaxYMax => (1.0, 1.0),
-    };
-    let tx = (width - w * sx) * fx - x * sx;
-    let ty = (height - h * sy) * fy - y * sy;
-    DAffine2::from_cols(DVec2::new(sx, 0.0), DVec2::new(0.0, sy), DVec2::new(tx, ty))
-}
+use std::sync::{Arc, OnceLock};
+use usvg::tiny_skia_path::PathSegment;
 
 /// Deepest element nesting accepted: deeper documents are refused with an error rather than
 /// recursing without bound (10 000 nested groups overflowed the stack).
 pub const MAX_DEPTH: usize = 256;
+
+/// Parses SVG documents with one font database (system fonts, plus any font data added), so
+/// that many files share it. [`parse_svg`] uses a shared one with the system fonts.
+pub struct SvgLoader {
+    options: usvg::Options<'static>,
+}
+
+impl std::fmt::Debug for SvgLoader {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SvgLoader")
+            .field("fonts", &self.options.fontdb.len())
+            .finish()
+    }
+}
+
+impl Default for SvgLoader {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl SvgLoader {
+    /// A loader with the system's fonts. Images are not loaded (they are not drawn).
+    pub fn new() -> Self {
+        let mut db = usvg::fontdb::Database::new();
+        db.load_system_fonts();
+        let mut options = usvg::Options {
+            image_href_resolver: usvg::ImageHrefResolver {
+                resolve_data: Box::new(|_, _, _| None),
+                resolve_string: Box::new(|_, _| None),
+            },
+            ..Default::default()
+        };
+        options.fontdb = Arc::new(db);
+        let mut loader = SvgLoader { options };
+        loader.choose_generic_families();
+        loader
+    }
+
+    /// Add the fonts in `data` (TrueType, OpenType or a collection) for `<text>`.
+    pub fn add_font_data(&mut self, data: Vec<u8>) {
+        Arc::make_mut(&mut self.options.fontdb).load_font_data(data);
+        self.choose_generic_families();
+    }
+
+    /// How many font faces `<text>` can use.
+    pub fn font_count(&self) -> usize {
+        self.options.fontdb.len()
+    }
+
+    /// Point the generic families (`serif`, `sans-serif`, `monospace`) and the default family at
+    /// faces that exist, so that text without a known family still draws.
+    fn choose_generic_families(&mut self) {
+        let db = Arc::make_mut(&mut self.options.fontdb);
+        let families: Vec<String> = db
+            .faces()
+            .filter_map(|f| f.families.first().map(|(name, _)| name.clone()))
+            .collect();
+        let pick = |wanted: &[&str]| {
+            wanted
+                .iter()
+                .find_map(|w| families.iter().find(|f| f.contains(w)))
+                .or(families.first())
+                .cloned()
+        };
+        if let Some(serif) = pick(&["Times", "Termes", "DejaVu Serif", "Liberation Serif"]) {
+            db.set_serif_family(serif.clone());
+            self.options.font_family = serif;
+        }
+        if let Some(sans) = pick(&["Arial", "Heros", "DejaVu Sans", "Ubuntu", "Liberation Sans"]) {
+            db.set_sans_serif_family(sans);
+        }
+        if let Some(mono) = pick(&["Courier", "Cursor", "DejaVu Sans Mono", "Hack"]) {
+            db.set_monospace_family(mono);
+        }
+    }
+
+    /// Parse an SVG document. `path` names it in errors and warnings.
+    pub fn load(&self, text: &str, path: &str) -> Result<Drawing> {
+        let xml = roxmltree::ParsingOptions {
+            allow_dtd: true,
+            ..Default::default()
+        };
+        let doc =
+            roxmltree::Document::parse_with_options(text, xml).map_err(|e| svg_error(path, e))?;
+        let root = doc.root_element();
+        if root.tag_name().name() != "svg" {
+            return Err(svg_error(
+                path,
+                format!(
+                    "the root element is <{}>, not <svg>",
+                    root.tag_name().name()
+                ),
+            ));
+        }
+        let source = Source::new(path, text);
+        let warnings = scan(&doc, &source)?;
+        let tree = usvg::Tree::from_xmltree(&doc, &self.options).map_err(|e| match e {
+            usvg::Error::InvalidSize => svg_error(
+                path,
+                "the SVG has no valid size: width, height and viewBox are missing, zero or negative",
+            ),
+            e => svg_error(path, e),
+        })?;
+        let size = tree.size();
+        let mut out = Converter {
+            path,
+            drawing: Drawing {
+                width: f64::from(size.width()),
+                height: f64::from(size.height()),
+                warnings,
+                ..Default::default()
+            },
+            warned: Vec::new(),
+            clip: false,
+            count: 0,
+        };
+        out.group_children(tree.root(), DAffine2::IDENTITY)?;
+        Ok(out.drawing)
+    }
+}
+
+/// Parse an SVG document with the system's fonts (one [`SvgLoader`] shared by every call).
+/// `path` names it in errors and warnings.
+pub fn parse_svg(text: &str, path: &str) -> Result<Drawing> {
+    static LOADER: OnceLock<SvgLoader> = OnceLock::new();
+    LOADER.get_or_init(SvgLoader::new).load(text, path)
+}
 
 /// The document's name and where its lines start, for line numbers in O(log n) (roxmltree's
 /// `text_pos_at` scans from the start of the text: quadratic over a document's elements).
@@ -258,517 +175,600 @@ impl<'a> Source<'a> {
     fn line(&self, at: usize) -> usize {
         self.line_starts.partition_point(|&s| s <= at)
     }
+
+    /// `file:line: <name>` of an element.
+    fn at(&self, node: roxmltree::Node) -> String {
+        format!(
+            "{}:{}: <{}>",
+            self.path,
+            self.line(node.range().start),
+            node.tag_name().name()
+        )
+    }
 }
 
-fn walk(
-    node: roxmltree::Node,
-    parent: &Style,
-    src: &Source,
-    out: &mut Drawing,
-    (is_root, depth): (bool, usize),
-) -> Result<()> {
-    let path = src.path;
-    let name = node.tag_name().name();
-    let line = src.line(node.range().start);
-    if depth > MAX_DEPTH {
-        return Err(svg_error(
-            path,
-            format!("line {line}: <{name}> is nested deeper than {MAX_DEPTH} elements"),
-        ));
-    }
-    let at = || format!("{path}:{line}: <{name}>");
-    if property(node, "display") == Some("none") {
-        return Ok(());
-    }
-    let mut style = parent.clone();
-    style.opacity = parent.opacity;
-    if let Some(t) = node.attribute("transform") {
-        let t = t
-            .parse::<svgtypes::Transform>()
-            .map_err(|e| svg_error(path, format!("line {line}: transform: {e}")))?;
-        style.transform = parent.transform
-            * DAffine2::from_cols(
-                DVec2::new(t.a, t.b),
-                DVec2::new(t.c, t.d),
-                DVec2::new(t.e, t.f),
+/// The document checked before usvg resolves it: nesting depth (an error naming the line), and
+/// one warning per kind of thing that is not drawn or is malformed, naming its first element.
+fn scan(doc: &roxmltree::Document, source: &Source) -> Result<Vec<String>> {
+    let mut warnings = Vec::new();
+    let mut seen: Vec<&str> = Vec::new();
+    let mut warn = |kind: &'static str, message: String| {
+        if !seen.contains(&kind) {
+            seen.push(kind);
+            warnings.push(message);
+        }
+    };
+    // Depth first with an explicit stack: (node, depth).
+    let mut stack = vec![(doc.root_element(), 0usize)];
+    while let Some((node, depth)) = stack.pop() {
+        if depth > MAX_DEPTH {
+            return Err(svg_error(
+                source.path,
+                format!(
+                    "line {}: <{}> is nested deeper than {MAX_DEPTH} elements",
+                    source.line(node.range().start),
+                    node.tag_name().name()
+                ),
+            ));
+        }
+        let name = node.tag_name().name();
+        match name {
+            "image" => warn(
+                "image",
+                format!("{}: images are not drawn", source.at(node)),
+            ),
+            "foreignObject" => warn(
+                "foreignObject",
+                format!("{}: foreign objects are not drawn", source.at(node)),
+            ),
+            _ => {}
+        }
+        let style = node.attribute("style").unwrap_or("");
+        if node.attribute("filter").is_some_and(|v| v.trim() != "none") || style.contains("filter:")
+        {
+            warn(
+                "filter",
+                format!("{}: filters are not applied", source.at(node)),
             );
+        }
+        if let Some(v) = node.attribute("mix-blend-mode") {
+            if v.trim() != "normal" {
+                warn(
+                    "blend",
+                    format!(
+                        "{}: mix-blend-mode {} is drawn as normal",
+                        source.at(node),
+                        clip(v)
+                    ),
+                );
+            }
+        }
+        if let Some(v) = node.attribute("vector-effect") {
+            if v.trim() == "non-scaling-stroke" {
+                warn(
+                    "vector-effect",
+                    format!(
+                        "{}: vector-effect=\"non-scaling-stroke\" is ignored (the stroke scales)",
+                        source.at(node)
+                    ),
+                );
+            }
+        }
+        if let Some(v) = node.attribute("viewBox") {
+            if v.parse::<svgtypes::ViewBox>().is_err() {
+                warn(
+                    "viewBox",
+                    format!(
+                        "{}: viewBox {} is invalid or empty; the element is not drawn",
+                        source.at(node),
+                        clip(v)
+                    ),
+                );
+            }
+        }
+        if let Some(v) = node.attribute("transform") {
+            match v.parse::<svgtypes::Transform>() {
+                Err(_) => warn(
+                    "transform",
+                    format!(
+                        "{}: transform {} is invalid; ignored",
+                        source.at(node),
+                        clip(v)
+                    ),
+                ),
+                Ok(t)
+                    if [t.a, t.b, t.c, t.d, t.e, t.f]
+                        .iter()
+                        .any(|&x| !(x as f32).is_finite()) =>
+                {
+                    warn(
+                        "transform",
+                        format!(
+                            "{}: transform {} is outside f32; the element is not drawn",
+                            source.at(node),
+                            clip(v)
+                        ),
+                    )
+                }
+                Ok(_) => {}
+            }
+        }
+        for attr in ["fill", "stroke"] {
+            if let Some(v) = node.attribute(attr) {
+                if svgtypes::Paint::from_str(v).is_err() {
+                    warn(
+                        "paint",
+                        format!(
+                            "{}: {attr} {} is invalid; ignored",
+                            source.at(node),
+                            clip(v)
+                        ),
+                    );
+                }
+            }
+        }
+        if name == "path" {
+            if let Some(d) = node.attribute("d") {
+                if let Some(Err(e)) = svgtypes::PathParser::from(d).find(|s| s.is_err()) {
+                    warn(
+                        "path data",
+                        format!("{}: path data drawn up to its error: {e}", source.at(node)),
+                    );
+                }
+            }
+        }
+        for child in node
+            .children()
+            .filter(|c| c.is_element())
+            .collect::<Vec<_>>()
+            .into_iter()
+            .rev()
+        {
+            stack.push((child, depth + 1));
+        }
     }
-    if let Some(c) = property(node, "color").and_then(|v| v.parse::<svgtypes::Color>().ok()) {
-        style.color = color_of(c).0;
+    Ok(warnings)
+}
+
+/// Walks the usvg tree into a drawing.
+struct Converter<'a> {
+    path: &'a str,
+    drawing: Drawing,
+    /// Kinds of things warned about once.
+    warned: Vec<&'static str>,
+    /// Inside a clip path: shapes are painted opaque, strokes and paints ignored.
+    clip: bool,
+    /// Paths seen, for naming those without an id.
+    count: usize,
+}
+
+/// A usvg transform as an f64 affine map.
+fn affine(t: usvg::Transform) -> DAffine2 {
+    let f = |v: f32| f64::from(v);
+    DAffine2::from_cols(
+        DVec2::new(f(t.sx), f(t.ky)),
+        DVec2::new(f(t.kx), f(t.sy)),
+        DVec2::new(f(t.tx), f(t.ty)),
+    )
+}
+
+impl Converter<'_> {
+    fn warn_once(&mut self, kind: &'static str, message: String) {
+        if !self.warned.contains(&kind) {
+            self.warned.push(kind);
+            self.drawing.warnings.push(message);
+        }
     }
-    if let Some(v) = property(node, "font-size") {
-        style.font_size = match v.parse::<svgtypes::Length>() {
-            Ok(l) if l.unit == svgtypes::LengthUnit::Percent => parent.font_size * l.number / 100.0,
-            Ok(l) => user_length(l, parent, Axis::Diagonal),
-            Err(_) => match v {
-                "xx-small" => 12.0 / 1.2f64.powi(3),
-                "x-small" => 12.0 / 1.2f64.powi(2),
-                "small" | "smaller" => parent.font_size / 1.2,
-                "large" | "larger" => parent.font_size * 1.2,
-                "x-large" => 12.0 * 1.2f64.powi(2),
-                "xx-large" => 12.0 * 1.2f64.powi(3),
-                _ => 12.0,
+
+    /// A converter for a mask's or clip path's drawing on the same canvas.
+    fn nested(&self, clip: bool) -> Converter<'_> {
+        Converter {
+            path: self.path,
+            drawing: Drawing {
+                width: self.drawing.width,
+                height: self.drawing.height,
+                ..Default::default()
             },
+            warned: Vec::new(),
+            clip,
+            count: 0,
+        }
+    }
+
+    fn group_children(&mut self, group: &usvg::Group, m: DAffine2) -> Result<()> {
+        for node in group.children() {
+            match node {
+                usvg::Node::Group(g) => self.group(g, m)?,
+                usvg::Node::Path(p) => self.path(p, m)?,
+                usvg::Node::Text(t) => self.group(t.flattened(), m)?,
+                usvg::Node::Image(_) => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// A group: its children, in a layer when SVG composites it as one.
+    fn group(&mut self, g: &usvg::Group, parent: DAffine2) -> Result<()> {
+        let m = parent * affine(g.transform());
+        let start = self.drawing.paths.len();
+        self.group_children(g, m)?;
+        let opacity = if self.clip {
+            1.0
+        } else {
+            f64::from(g.opacity().get())
         };
-    }
-    if let Some(v) = property(node, "fill") {
-        let (paint, alpha) = paint(v, "fill", &style, style.fill, &at, line, path, out)?;
-        style.fill = paint;
-        if let Some(a) = alpha {
-            style.fill_opacity = parent.fill_opacity * a;
+        let mut masks = Vec::new();
+        let mut clip = g.clip_path();
+        while let Some(c) = clip {
+            masks.push(self.clip_mask(c, m)?);
+            clip = c.clip_path();
         }
-    }
-    if let Some(v) = property(node, "stroke") {
-        let (paint, alpha) = paint(v, "stroke", &style, style.stroke, &at, line, path, out)?;
-        style.stroke = paint;
-        if let Some(a) = alpha {
-            style.stroke_opacity = parent.stroke_opacity * a;
-        }
-    }
-    stroke_properties(node, &mut style, &at, line, path, out)?;
-    if let Some(v) = property(node, "fill-opacity") {
-        let a = opacity(v)
-            .ok_or_else(|| svg_error(path, format!("line {line}: fill-opacity: {}", clip(v))))?;
-        style.fill_opacity = a;
-    }
-    if let Some(v) = property(node, "opacity") {
-        let a = opacity(v)
-            .ok_or_else(|| svg_error(path, format!("line {line}: opacity: {}", clip(v))))?;
-        style.opacity = parent.opacity * a;
-    }
-    match property(node, "fill-rule") {
-        Some("evenodd") => style.rule = FillRule::EvenOdd,
-        Some("nonzero") => style.rule = FillRule::NonZero,
-        _ => {}
-    }
-    let mut pen = Pen::new(style.transform);
-    let wrap = |e: Error| svg_error(path, format!("line {line}: <{name}>: {e}"));
-    match name {
-        "svg" if is_root => {}
-        "g" | "a" | "svg" => {}
-        "path" => {
-            let d = node.attribute("d").unwrap_or("");
-            if let Err(e) = path_data(&mut pen, d) {
-                // SVG renders a path up to its first error.
-                out.warnings
-                    .push(format!("{}: {e}; drawn up to the error", at()));
+        if !self.clip {
+            let mut mask = g.mask();
+            while let Some(k) = mask {
+                masks.push(self.mask(k, m)?);
+                mask = k.mask();
             }
         }
-        "rect" => {
-            let (x, y) = (
-                number(node, "x", &style, Axis::X),
-                number(node, "y", &style, Axis::Y),
-            );
-            let (w, h) = (
-                number(node, "width", &style, Axis::X),
-                number(node, "height", &style, Axis::Y),
-            );
-            // SVG 2: a missing or negative radius takes the other one ("auto").
-            let rx = length(node, "rx", &style, Axis::X).filter(|r| *r >= 0.0);
-            let ry = length(node, "ry", &style, Axis::Y).filter(|r| *r >= 0.0);
-            let (rx, ry) = match (rx, ry) {
-                (None, None) => (0.0, 0.0),
-                (Some(r), None) | (None, Some(r)) => (r, r),
-                (Some(a), Some(b)) => (a, b),
-            };
-            if w > 0.0 && h > 0.0 {
-                rect(
-                    &mut pen,
-                    x,
-                    y,
-                    w,
-                    h,
-                    rx.clamp(0.0, w / 2.0),
-                    ry.clamp(0.0, h / 2.0),
-                )
-                .map_err(wrap)?;
-            }
+        if opacity < 1.0 || !masks.is_empty() {
+            let id = g.id();
+            self.drawing.groups.push(Group {
+                paths: start..self.drawing.paths.len(),
+                opacity,
+                masks,
+                source: if id.is_empty() {
+                    format!("{}: a group", self.path)
+                } else {
+                    format!("{}: group {id:?}", self.path)
+                },
+            });
         }
-        "circle" | "ellipse" => {
-            let c = DVec2::new(
-                number(node, "cx", &style, Axis::X),
-                number(node, "cy", &style, Axis::Y),
-            );
-            let r = if name == "circle" {
-                DVec2::splat(number(node, "r", &style, Axis::Diagonal))
-            } else {
-                let rx = length(node, "rx", &style, Axis::X).filter(|r| *r >= 0.0);
-                let ry = length(node, "ry", &style, Axis::Y).filter(|r| *r >= 0.0);
-                match (rx, ry) {
-                    (None, None) => DVec2::ZERO,
-                    (Some(r), None) | (None, Some(r)) => DVec2::splat(r),
-                    (Some(a), Some(b)) => DVec2::new(a, b),
-                }
-            };
-            if r.x > 0.0 && r.y > 0.0 {
-                ellipse(&mut pen, c, r).map_err(wrap)?;
-            }
-        }
-        "line" => {
-            let a = DVec2::new(
-                number(node, "x1", &style, Axis::X),
-                number(node, "y1", &style, Axis::Y),
-            );
-            let b = DVec2::new(
-                number(node, "x2", &style, Axis::X),
-                number(node, "y2", &style, Axis::Y),
-            );
-            pen.move_to(a).map_err(wrap)?;
-            pen.line_to(b).map_err(wrap)?;
-        }
-        "polygon" | "polyline" => {
-            let pts: Vec<DVec2> =
-                svgtypes::PointsParser::from(node.attribute("points").unwrap_or(""))
-                    .map(|(x, y)| DVec2::new(x, y))
-                    .collect();
-            if let Some((first, rest)) = pts.split_first() {
-                pen.move_to(*first).map_err(wrap)?;
-                for p in rest {
-                    pen.line_to(*p).map_err(wrap)?;
-                }
-                if name == "polygon" {
-                    pen.close().map_err(wrap)?;
-                }
-            }
-        }
-        "title" | "desc" | "metadata" | "defs" | "style" => {}
-        other => {
-            out.warnings
-                .push(format!("{}: <{other}> is not supported; skipped", at()));
+        Ok(())
+    }
+
+    /// A clip path as an alpha mask of its shapes, painted opaque with their clip rules, in the
+    /// user space of the element it clips (`m`) after its own transform.
+    fn clip_mask(&self, c: &usvg::ClipPath, m: DAffine2) -> Result<Mask> {
+        let mut inner = self.nested(true);
+        inner.group_children(c.root(), m * affine(c.transform()))?;
+        Ok(Mask {
+            kind: MaskKind::Alpha,
+            content: inner.drawing,
+        })
+    }
+
+    /// A mask: its content restricted to its rectangle (an alpha mask of the rectangle on a
+    /// group of everything in it).
+    fn mask(&self, k: &usvg::Mask, m: DAffine2) -> Result<Mask> {
+        let mut inner = self.nested(false);
+        inner.group_children(k.root(), m)?;
+        let r = k.rect();
+        let source = format!("{}: mask {:?}", self.path, k.id());
+        let lo = DVec2::new(f64::from(r.left()), f64::from(r.top()));
+        let hi = DVec2::new(f64::from(r.right()), f64::from(r.bottom()));
+        let n = inner.drawing.paths.len();
+        inner.drawing.groups.push(Group {
+            paths: 0..n,
+            opacity: 1.0,
+            masks: vec![self.rect_mask(m, lo, hi, &source)?],
+            source,
+        });
+        Ok(Mask {
+            kind: match k.kind() {
+                usvg::MaskType::Luminance => MaskKind::Luminance,
+                usvg::MaskType::Alpha => MaskKind::Alpha,
+            },
+            content: inner.drawing,
+        })
+    }
+
+    /// An alpha mask of the rectangle `lo`..`hi` in user space `m`.
+    fn rect_mask(&self, m: DAffine2, lo: DVec2, hi: DVec2, source: &str) -> Result<Mask> {
+        let mut rect = self.nested(true);
+        let mut pen = Pen::new(m);
+        pen.move_to(lo)?;
+        pen.line_to(DVec2::new(hi.x, lo.y))?;
+        pen.line_to(hi)?;
+        pen.line_to(DVec2::new(lo.x, hi.y))?;
+        pen.close()?;
+        let (contours, _) = pen.finish()?;
+        rect.drawing.paths.push(FillPath {
+            contours,
+            paint: Paint::Solid([0.0, 0.0, 0.0, 1.0]),
+            rule: FillRule::NonZero,
+            source: source.to_string(),
+            stroke: None,
+        });
+        Ok(Mask {
+            kind: MaskKind::Alpha,
+            content: rect.drawing,
+        })
+    }
+
+    /// A pattern paint on `shape` (painted opaque: it becomes the alpha mask of the tiles), as
+    /// geometry: the pattern's content drawn once per tile that meets `bounds` (the shape's box in
+    /// drawing coordinates), each tile clipped to its rectangle when the content overflows it,
+    /// all in one group masked by the shape, with the paint's opacity. `m` is the user space of
+    /// the element painted.
+    fn pattern(
+        &mut self,
+        pattern: &usvg::Pattern,
+        opacity: f64,
+        shape: FillPath,
+        bounds: (DVec2, DVec2),
+        m: DAffine2,
+    ) -> Result<()> {
+        let r = pattern.rect();
+        let (x, y) = (f64::from(r.x()), f64::from(r.y()));
+        let (w, h) = (f64::from(r.width()), f64::from(r.height()));
+        let space = m * affine(pattern.transform());
+        let det = space.matrix2.determinant();
+        let Some(content) = pattern.root().stroke_bounding_box() else {
+            return Ok(());
+        };
+        if !(det.is_finite() && det != 0.0 && w > 0.0 && h > 0.0) {
             return Ok(());
         }
-    }
-    let (contours, subpaths) = pen.finish().map_err(wrap)?;
-    let fill = match (contours.is_empty(), style.fill) {
-        (false, Some(rgb)) if style.fill_opacity * style.opacity > 0.0 => Some(FillPath {
-            contours,
-            color: [rgb[0], rgb[1], rgb[2], style.fill_opacity * style.opacity],
-            rule: style.rule,
-            source: at(),
-            stroke: None,
-        }),
-        _ => None,
-    };
-    let stroke = match (subpaths.is_empty(), style.stroke) {
-        (false, Some(rgb))
-            if style.stroke_opacity * style.opacity > 0.0 && style.pen.width > 0.0 =>
-        {
-            let (subpaths, transform) = if style.non_scaling {
-                // Stroked in the viewport's units: the centreline mapped first.
-                let mapped =
-                    super::outline::map_subpaths(&subpaths, style.transform).map_err(wrap)?;
-                (mapped, DAffine2::IDENTITY)
-            } else {
-                (subpaths, style.transform)
-            };
-            Some(FillPath {
-                contours: Vec::new(),
-                color: [rgb[0], rgb[1], rgb[2], style.stroke_opacity * style.opacity],
-                rule: FillRule::NonZero,
-                source: at(),
-                stroke: Some(Stroke {
-                    subpaths,
-                    style: style.pen.clone(),
-                    transform,
-                }),
-            })
+        // The tiles that meet the shape's box, in pattern space.
+        let inv = space.inverse();
+        let (lo, hi) = bounds;
+        let corners = [lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)]
+            .map(|c| inv.transform_point2(c));
+        let qlo = corners.iter().fold(DVec2::INFINITY, |a, &c| a.min(c));
+        let qhi = corners.iter().fold(DVec2::NEG_INFINITY, |a, &c| a.max(c));
+        let (i0, i1) = (((qlo.x - x) / w).floor(), ((qhi.x - x) / w).ceil());
+        let (j0, j1) = (((qlo.y - y) / h).floor(), ((qhi.y - y) / h).ceil());
+        let tiles = (i1 - i0) * (j1 - j0);
+        if !(tiles.is_finite() && tiles <= MAX_PATTERN_TILES as f64) {
+            self.warn_once(
+                "pattern tiles",
+                format!(
+                    "{}: a pattern needs {tiles} tiles (at most {MAX_PATTERN_TILES} are drawn); left unpainted",
+                    shape.source
+                ),
+            );
+            return Ok(());
         }
-        _ => None,
-    };
-    let order = if style.stroke_first {
-        [stroke, fill]
-    } else {
-        [fill, stroke]
-    };
-    out.paths.extend(order.into_iter().flatten());
-    if matches!(name, "svg" | "g" | "a") {
-        for child in node.children().filter(|c| c.is_element()) {
-            walk(child, &style, src, out, (false, depth + 1))?;
-        }
-    }
-    Ok(())
-}
-
-/// A `fill` or `stroke` paint: the colour (`None` for `none`) and the opacity it carries, or the
-/// current value where it is not supported (with a warning).
-#[allow(clippy::too_many_arguments)]
-fn paint(
-    v: &str,
-    name: &str,
-    style: &Style,
-    current: Option<[f64; 3]>,
-    at: &dyn Fn() -> String,
-    line: usize,
-    path: &str,
-    out: &mut Drawing,
-) -> Result<(Option<[f64; 3]>, Option<f64>)> {
-    Ok(match svgtypes::Paint::from_str(v) {
-        Ok(svgtypes::Paint::None) => (None, None),
-        Ok(svgtypes::Paint::Color(c)) => {
-            let (rgb, a) = color_of(c);
-            (Some(rgb), Some(a))
-        }
-        Ok(svgtypes::Paint::CurrentColor) => (Some(style.color), None),
-        Ok(svgtypes::Paint::Inherit) => (current, None),
-        Ok(svgtypes::Paint::FuncIRI(iri, fallback)) => {
-            out.warnings.push(format!(
-                "{}: {name} url(#{iri}) (gradients and patterns) is not supported; {}",
-                at(),
-                if fallback.is_some() {
-                    "using the fallback colour"
-                } else if name == "fill" {
-                    "filled black"
-                } else {
-                    "not stroked"
+        let eps = 1e-4 * w.max(h);
+        let overflows = f64::from(content.left()) < -eps
+            || f64::from(content.top()) < -eps
+            || f64::from(content.right()) > w + eps
+            || f64::from(content.bottom()) > h + eps;
+        let source = format!("{}: pattern {:?}", self.path, pattern.id());
+        let start = self.drawing.paths.len();
+        for j in (j0 as i64)..(j1 as i64) {
+            for i in (i0 as i64)..(i1 as i64) {
+                let origin = DVec2::new(x + i as f64 * w, y + j as f64 * h);
+                let tile = space * DAffine2::from_translation(origin);
+                let first = self.drawing.paths.len();
+                self.group_children(pattern.root(), tile)?;
+                if overflows && self.drawing.paths.len() > first {
+                    let clip = self.rect_mask(tile, DVec2::ZERO, DVec2::new(w, h), &source)?;
+                    self.drawing.groups.push(Group {
+                        paths: first..self.drawing.paths.len(),
+                        opacity: 1.0,
+                        masks: vec![clip],
+                        source: source.clone(),
+                    });
                 }
-            ));
-            let paint = match fallback {
-                Some(svgtypes::PaintFallback::Color(c)) => Some(color_of(c).0),
-                Some(svgtypes::PaintFallback::None) => None,
-                Some(svgtypes::PaintFallback::CurrentColor) => Some(style.color),
-                None if name == "fill" => Some([0.0; 3]),
-                None => None,
-            };
-            (paint, None)
-        }
-        Ok(_) => {
-            out.warnings.push(format!(
-                "{}: {name} {} is not supported; inherited",
-                at(),
-                clip(v)
-            ));
-            (current, None)
-        }
-        Err(e) => {
-            return Err(svg_error(
-                path,
-                format!("line {line}: {name} {}: {e}", clip(v)),
-            ));
-        }
-    })
-}
-
-/// The inherited stroke properties (`stroke-width`, `-linecap`, `-linejoin`, `-miterlimit`,
-/// `-dasharray`, `-dashoffset`, `-opacity`, `paint-order`, `vector-effect`). Invalid values are
-/// ignored with a warning, as SVG says (an invalid dash array draws solid).
-fn stroke_properties(
-    node: roxmltree::Node,
-    style: &mut Style,
-    at: &dyn Fn() -> String,
-    line: usize,
-    path: &str,
-    out: &mut Drawing,
-) -> Result<()> {
-    let mut warn = |what: String| {
-        out.warnings
-            .push(format!("{}: {what} is invalid; ignored", at()));
-    };
-    if let Some(v) = property(node, "stroke-opacity") {
-        let a = opacity(v)
-            .ok_or_else(|| svg_error(path, format!("line {line}: stroke-opacity: {}", clip(v))))?;
-        style.stroke_opacity = a;
-    }
-    if let Some(v) = property(node, "stroke-width") {
-        match v.parse::<svgtypes::Length>() {
-            Ok(l) if l.number.is_finite() => {
-                // A negative width draws nothing (as resvg).
-                style.pen.width = user_length(l, style, Axis::Diagonal).max(0.0);
             }
-            _ => warn(format!("stroke-width {}", clip(v))),
         }
+        let mut mask = self.nested(true);
+        mask.drawing.paths.push(shape);
+        self.drawing.groups.push(Group {
+            paths: start..self.drawing.paths.len(),
+            opacity,
+            masks: vec![Mask {
+                kind: MaskKind::Alpha,
+                content: mask.drawing,
+            }],
+            source,
+        });
+        Ok(())
     }
-    match property(node, "stroke-linecap") {
-        Some("butt") => style.pen.cap = Cap::Butt,
-        Some("round") => style.pen.cap = Cap::Round,
-        Some("square") => style.pen.cap = Cap::Square,
-        Some("inherit") | None => {}
-        Some(v) => warn(format!("stroke-linecap {}", clip(v))),
-    }
-    match property(node, "stroke-linejoin") {
-        Some("miter" | "miter-clip" | "arcs") => style.pen.join = Join::Miter,
-        Some("round") => style.pen.join = Join::Round,
-        Some("bevel") => style.pen.join = Join::Bevel,
-        Some("inherit") | None => {}
-        Some(v) => warn(format!("stroke-linejoin {}", clip(v))),
-    }
-    if let Some(v) = property(node, "stroke-miterlimit") {
-        match v.parse::<svgtypes::Number>() {
-            Ok(n) if n.0 >= 1.0 && n.0.is_finite() => style.pen.miter_limit = n.0,
-            _ => warn(format!("stroke-miterlimit {}", clip(v))),
-        }
-    }
-    if let Some(v) = property(node, "stroke-dasharray") {
-        if v == "none" {
-            style.pen.dash.clear();
-        } else if v != "inherit" {
-            let parsed: std::result::Result<Vec<f64>, _> = v
-                .split(|c: char| c == ',' || c.is_whitespace())
-                .filter(|t| !t.is_empty())
-                .map(|t| {
-                    t.parse::<svgtypes::Length>()
-                        .map(|l| user_length(l, style, Axis::Diagonal))
+
+    /// A usvg paint with an opacity, in the user space `m` (`None` for a pattern).
+    fn paint(&mut self, paint: &usvg::Paint, opacity: f32, m: DAffine2) -> Option<Paint> {
+        let opacity = f64::from(opacity);
+        let stops = |g: &usvg::BaseGradient| -> Vec<GradientStop> {
+            g.stops()
+                .iter()
+                .map(|s| {
+                    let c = s.color();
+                    GradientStop {
+                        offset: f64::from(s.offset().get()),
+                        color: [
+                            f64::from(c.red) / 255.0,
+                            f64::from(c.green) / 255.0,
+                            f64::from(c.blue) / 255.0,
+                            f64::from(s.opacity().get()) * opacity,
+                        ],
+                    }
                 })
-                .collect();
-            match parsed {
-                Ok(d) if d.iter().all(|x| x.is_finite() && *x >= 0.0) => style.pen.dash = d,
-                _ => {
-                    warn(format!("stroke-dasharray {}", clip(v)));
-                    style.pen.dash.clear();
+                .collect()
+        };
+        let spread = |g: &usvg::BaseGradient| match g.spread_method() {
+            usvg::SpreadMethod::Pad => Spread::Pad,
+            usvg::SpreadMethod::Reflect => Spread::Reflect,
+            usvg::SpreadMethod::Repeat => Spread::Repeat,
+        };
+        let f = |v: f32| f64::from(v);
+        Some(match paint {
+            usvg::Paint::Color(c) => Paint::Solid([
+                f(c.red.into()) / 255.0,
+                f(c.green.into()) / 255.0,
+                f(c.blue.into()) / 255.0,
+                opacity,
+            ]),
+            usvg::Paint::LinearGradient(g) => Paint::Gradient(Box::new(Gradient {
+                kind: GradientKind::Linear {
+                    start: DVec2::new(f(g.x1()), f(g.y1())),
+                    end: DVec2::new(f(g.x2()), f(g.y2())),
+                },
+                transform: m * affine(g.transform()),
+                spread: spread(g),
+                stops: stops(g),
+            })),
+            usvg::Paint::RadialGradient(g) => Paint::Gradient(Box::new(Gradient {
+                kind: GradientKind::Radial {
+                    center: DVec2::new(f(g.cx()), f(g.cy())),
+                    radius: f(g.r().get()),
+                    focus: DVec2::new(f(g.fx()), f(g.fy())),
+                    focal_radius: f(g.fr().get()),
+                },
+                transform: m * affine(g.transform()),
+                spread: spread(g),
+                stops: stops(g),
+            })),
+            usvg::Paint::Pattern(_) => return None,
+        })
+    }
+
+    fn path(&mut self, p: &usvg::Path, m: DAffine2) -> Result<()> {
+        self.count += 1;
+        if !p.is_visible() {
+            return Ok(());
+        }
+        let source = if p.id().is_empty() {
+            format!("{}: path {}", self.path, self.count)
+        } else {
+            format!("{}: path {:?}", self.path, p.id())
+        };
+        let mut pen = Pen::new(m);
+        for s in p.data().segments() {
+            let v = |q: usvg::tiny_skia_path::Point| DVec2::new(f64::from(q.x), f64::from(q.y));
+            match s {
+                PathSegment::MoveTo(q) => pen.move_to(v(q))?,
+                PathSegment::LineTo(q) => pen.line_to(v(q))?,
+                PathSegment::QuadTo(c, q) => pen.quad_to(v(c), v(q))?,
+                PathSegment::CubicTo(c1, c2, q) => pen.cubic_to(v(c1), v(c2), v(q))?,
+                PathSegment::Close => pen.close()?,
+            }
+        }
+        let (contours, subpaths) = pen.finish()?;
+        let black = Paint::Solid([0.0, 0.0, 0.0, 1.0]);
+        // (what to paint, and the pattern that paints it instead of its own paint).
+        type Item<'p> = (FillPath, Option<(&'p usvg::Pattern, f64)>);
+        let fill: Option<Item> = p.fill().and_then(|f| {
+            let rule = match f.rule() {
+                usvg::FillRule::NonZero => FillRule::NonZero,
+                usvg::FillRule::EvenOdd => FillRule::EvenOdd,
+            };
+            let (paint, pattern) = match (self.clip, f.paint()) {
+                (true, _) => (Some(black.clone()), None),
+                (false, usvg::Paint::Pattern(pat)) => (
+                    Some(black.clone()),
+                    Some((&**pat, f64::from(f.opacity().get()))),
+                ),
+                (false, paint) => (self.paint(paint, f.opacity().get(), m), None),
+            };
+            paint.map(|paint| {
+                let path = FillPath {
+                    contours,
+                    paint,
+                    rule,
+                    source: source.clone(),
+                    stroke: None,
+                };
+                (path, pattern)
+            })
+        });
+        let stroke: Option<Item> = match (p.stroke(), self.clip) {
+            (Some(s), false) => {
+                let (paint, pattern) = match s.paint() {
+                    usvg::Paint::Pattern(pat) => (
+                        Some(black.clone()),
+                        Some((&**pat, f64::from(s.opacity().get()))),
+                    ),
+                    paint => (self.paint(paint, s.opacity().get(), m), None),
+                };
+                paint.map(|paint| {
+                    let f = |v: f32| f64::from(v);
+                    let mut style = StrokeStyle::width(f(s.width().get()))
+                        .join(match s.linejoin() {
+                            usvg::LineJoin::Round => Join::Round,
+                            usvg::LineJoin::Bevel => Join::Bevel,
+                            _ => Join::Miter,
+                        })
+                        .miter_limit(f(s.miterlimit().get()).max(1.0))
+                        .cap(match s.linecap() {
+                            usvg::LineCap::Butt => Cap::Butt,
+                            usvg::LineCap::Round => Cap::Round,
+                            usvg::LineCap::Square => Cap::Square,
+                        });
+                    if let Some(d) = s.dasharray() {
+                        let d: Vec<f64> = d.iter().map(|&x| f(x)).collect();
+                        style = style.dash(&d, f(s.dashoffset()));
+                    }
+                    let path = FillPath {
+                        contours: Vec::new(),
+                        paint,
+                        rule: FillRule::NonZero,
+                        source: source.clone(),
+                        stroke: Some(Stroke {
+                            subpaths,
+                            style,
+                            transform: m,
+                        }),
+                    };
+                    (path, pattern)
+                })
+            }
+            _ => None,
+        };
+        let (first, second) = match p.paint_order() {
+            usvg::PaintOrder::FillAndStroke => (fill, stroke),
+            usvg::PaintOrder::StrokeAndFill => (stroke, fill),
+        };
+        for (path, pattern) in first.into_iter().chain(second) {
+            match pattern {
+                None => self.drawing.paths.push(path),
+                Some((pattern, opacity)) => {
+                    let bounds = drawing_bounds(&path, m);
+                    self.pattern(pattern, opacity, path, bounds, m)?;
                 }
             }
         }
+        Ok(())
     }
-    if let Some(v) = property(node, "stroke-dashoffset") {
-        match v.parse::<svgtypes::Length>() {
-            Ok(l) if l.number.is_finite() => {
-                style.pen.dash_offset = user_length(l, style, Axis::Diagonal)
-            }
-            _ => warn(format!("stroke-dashoffset {}", clip(v))),
+}
+
+/// Most tiles a pattern paint is drawn with.
+const MAX_PATTERN_TILES: usize = 10_000;
+
+/// A box around what `path` covers, in drawing coordinates: its control points (for a stroke, its
+/// centreline's, grown by the farthest a miter or square cap reaches, then mapped by `m`).
+fn drawing_bounds(path: &FillPath, m: DAffine2) -> (DVec2, DVec2) {
+    let fold = |pts: &mut dyn Iterator<Item = DVec2>| {
+        pts.fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(lo, hi), q| {
+            (lo.min(q), hi.max(q))
+        })
+    };
+    match &path.stroke {
+        None => fold(
+            &mut path
+                .contours
+                .iter()
+                .flatten()
+                .flat_map(|s| s.control_points())
+                .map(|q| q.truncate()),
+        ),
+        Some(s) => {
+            let (lo, hi) = fold(&mut s.subpaths.iter().flat_map(|sub| {
+                std::iter::once(sub.start).chain(
+                    sub.segments
+                        .iter()
+                        .flat_map(|g| g.control_points())
+                        .map(|q| q.truncate()),
+                )
+            }));
+            let grow = DVec2::splat(0.5 * s.style.width * s.style.miter_limit.max(2.0));
+            let (lo, hi) = (lo - grow, hi + grow);
+            fold(
+                &mut [lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)]
+                    .into_iter()
+                    .map(|c| m.transform_point2(c)),
+            )
         }
     }
-    if let Some(v) = property(node, "paint-order") {
-        let tokens: Vec<&str> = v.split_whitespace().collect();
-        let pos = |t: &str| tokens.iter().position(|&x| x == t);
-        style.stroke_first = match (pos("stroke"), pos("fill")) {
-            (Some(s), Some(f)) => s < f,
-            (Some(_), None) => true,
-            _ => false,
-        };
-    }
-    if let Some(v) = node.attribute("vector-effect") {
-        style.non_scaling = v.trim() == "non-scaling-stroke";
-    }
-    Ok(())
-}
-
-/// A rectangle with elliptical corners of radii (rx, ry), clockwise in SVG's y-down frame.
-fn rect(pen: &mut Pen, x: f64, y: f64, w: f64, h: f64, rx: f64, ry: f64) -> Result<()> {
-    let v = DVec2::new;
-    if rx <= 0.0 || ry <= 0.0 {
-        pen.move_to(v(x, y))?;
-        pen.line_to(v(x + w, y))?;
-        pen.line_to(v(x + w, y + h))?;
-        pen.line_to(v(x, y + h))?;
-        return pen.close();
-    }
-    let s = std::f64::consts::FRAC_1_SQRT_2;
-    pen.move_to(v(x + rx, y))?;
-    pen.line_to(v(x + w - rx, y))?;
-    pen.conic_to(v(x + w, y), v(x + w, y + ry), s)?;
-    pen.line_to(v(x + w, y + h - ry))?;
-    pen.conic_to(v(x + w, y + h), v(x + w - rx, y + h), s)?;
-    pen.line_to(v(x + rx, y + h))?;
-    pen.conic_to(v(x, y + h), v(x, y + h - ry), s)?;
-    pen.line_to(v(x, y + ry))?;
-    pen.conic_to(v(x, y), v(x + rx, y), s)?;
-    pen.close()
-}
-
-/// An axis-aligned ellipse as four exact quarter arcs (weights 1, √½, 1).
-fn ellipse(pen: &mut Pen, c: DVec2, r: DVec2) -> Result<()> {
-    let s = std::f64::consts::FRAC_1_SQRT_2;
-    let v = |x: f64, y: f64| c + DVec2::new(x * r.x, y * r.y);
-    pen.move_to(v(1.0, 0.0))?;
-    pen.conic_to(v(1.0, 1.0), v(0.0, 1.0), s)?;
-    pen.conic_to(v(-1.0, 1.0), v(-1.0, 0.0), s)?;
-    pen.conic_to(v(-1.0, -1.0), v(0.0, -1.0), s)?;
-    pen.conic_to(v(1.0, -1.0), v(1.0, 0.0), s)?;
-    pen.close()
-}
-
-/// SVG path data (absolute and relative commands, smooth curves, arcs).
-fn path_data(pen: &mut Pen, d: &str) -> Result<()> {
-    use svgtypes::PathSegment as S;
-    let mut last_ctrl: Option<(DVec2, bool)> = None; // (control point, was cubic)
-    for seg in svgtypes::PathParser::from(d) {
-        let seg = seg.map_err(|e| Error::InvalidArgument {
-            name: "d",
-            reason: e.to_string(),
-        })?;
-        let at = pen.at;
-        let abs = |abs: bool, x: f64, y: f64| {
-            if abs {
-                DVec2::new(x, y)
-            } else {
-                at + DVec2::new(x, y)
-            }
-        };
-        let mut ctrl = None;
-        match seg {
-            S::MoveTo { abs: a, x, y } => pen.move_to(abs(a, x, y))?,
-            S::LineTo { abs: a, x, y } => pen.line_to(abs(a, x, y))?,
-            S::HorizontalLineTo { abs: a, x } => {
-                pen.line_to(DVec2::new(if a { x } else { at.x + x }, at.y))?
-            }
-            S::VerticalLineTo { abs: a, y } => {
-                pen.line_to(DVec2::new(at.x, if a { y } else { at.y + y }))?
-            }
-            S::CurveTo {
-                abs: a,
-                x1,
-                y1,
-                x2,
-                y2,
-                x,
-                y,
-            } => {
-                let c2 = abs(a, x2, y2);
-                pen.cubic_to(abs(a, x1, y1), c2, abs(a, x, y))?;
-                ctrl = Some((c2, true));
-            }
-            S::SmoothCurveTo {
-                abs: a,
-                x2,
-                y2,
-                x,
-                y,
-            } => {
-                let c1 = match last_ctrl {
-                    Some((c, true)) => at * 2.0 - c,
-                    _ => at,
-                };
-                let c2 = abs(a, x2, y2);
-                pen.cubic_to(c1, c2, abs(a, x, y))?;
-                ctrl = Some((c2, true));
-            }
-            S::Quadratic {
-                abs: a,
-                x1,
-                y1,
-                x,
-                y,
-            } => {
-                let c = abs(a, x1, y1);
-                pen.quad_to(c, abs(a, x, y))?;
-                ctrl = Some((c, false));
-            }
-            S::SmoothQuadratic { abs: a, x, y } => {
-                let c = match last_ctrl {
-                    Some((c, false)) => at * 2.0 - c,
-                    _ => at,
-                };
-                pen.quad_to(c, abs(a, x, y))?;
-                ctrl = Some((c, false));
-            }
-            S::EllipticalArc {
-                abs: a,
-                rx,
-                ry,
-                x_axis_rotation,
-                large_arc,
-                sweep,
-                x,
-                y,
-            } => pen.arc_to(
-                DVec2::new(rx, ry),
-                x_axis_rotation,
-                large_arc,
-                sweep,
-                abs(a, x, y),
-            )?,
-            S::ClosePath { .. } => pen.close()?,
-        }
-        last_ctrl = ctrl;
-    }
-    Ok(())
 }

@@ -248,10 +248,11 @@ pub(crate) struct BenchArgs {
 /// Options of `casteljau raster`.
 #[derive(clap::Args)]
 pub(crate) struct RasterArgs {
-    /// SVG file (or use --font and --text).
+    /// SVG files or folders of them (or use --font and --text). Several inputs, a folder, or an
+    /// output ending in `/` render in batch into the output folder, one PNG per SVG.
     #[arg(required_unless_present = "font")]
-    pub(crate) input: Option<PathBuf>,
-    /// Output PNG.
+    pub(crate) input: Vec<PathBuf>,
+    /// Output PNG, or the output folder of a batch.
     #[arg(short, long)]
     pub(crate) output: PathBuf,
     /// Output width in pixels (default: the SVG's width; with only --height, keeps the aspect).

@@ -206,7 +206,7 @@ fn stroked_scene(layers: &[Layer], bounds: [f64; 4], width: u32, height: u32) ->
         };
         drawing.paths.push(FillPath {
             contours: Vec::new(),
-            color: l.color.map(f64::from),
+            paint: casteljau::raster::Paint::Solid(l.color.map(f64::from)),
             rule: FillRule::NonZero,
             source: l.name.to_string(),
             stroke: Some(Stroke {

@@ -1,9 +1,74 @@
-//! `casteljau raster`: an SVG file or a line of text to an anti-aliased PNG.
+//! `casteljau raster`: SVG files or a line of text to anti-aliased PNGs; many files in one
+//! process (batch mode) share one device, one set of pipelines and one font database.
 
 use crate::args::{Backend, RasterArgs};
-use crate::{io, require_extension, Outcome};
+use crate::{atomic, io, progress_bar, require_extension, Outcome};
 use casteljau::gpu::GpuContext;
+use casteljau::raster::{Drawing, PathRenderer, RasterOptions, SvgLoader};
 use casteljau::Error;
+use std::path::{Path, PathBuf};
+
+/// The SVG loader of the command line: system fonts plus the fonts the binary embeds (so that
+/// `<text>` draws on a machine without fonts).
+fn loader() -> SvgLoader {
+    let mut loader = SvgLoader::new();
+    loader.add_font_data(epaint_default_fonts::UBUNTU_LIGHT.to_vec());
+    loader.add_font_data(epaint_default_fonts::HACK_REGULAR.to_vec());
+    loader
+}
+
+/// Where to draw: the GPU (one context and one renderer for every file) or the CPU.
+enum Painter {
+    Gpu(Box<(GpuContext, PathRenderer)>),
+    Cpu,
+}
+
+impl Painter {
+    fn new(backend: Backend) -> Result<Self, Error> {
+        Ok(match backend {
+            Backend::Gpu => {
+                let ctx = GpuContext::headless()?;
+                let renderer = PathRenderer::new(&ctx.device)?;
+                Painter::Gpu(Box::new((ctx, renderer)))
+            }
+            Backend::Cpu => Painter::Cpu,
+        })
+    }
+
+    fn paint(&self, drawing: &Drawing, options: &RasterOptions) -> Result<image::RgbaImage, Error> {
+        options.validate()?;
+        let fitted = casteljau::raster::fit(drawing, options.width, options.height)?;
+        match self {
+            Painter::Gpu(gpu) => gpu.1.render(&gpu.0, &fitted, options),
+            Painter::Cpu => casteljau::raster::raster_cpu(&fitted, options),
+        }
+    }
+}
+
+/// The size and settings shared by every file of a run.
+struct Settings {
+    width: Option<u32>,
+    height: Option<u32>,
+    scale: Option<f64>,
+    options: RasterOptions,
+}
+
+impl Settings {
+    /// The options for `drawing`: its output size from the settings.
+    fn options(&self, drawing: &Drawing) -> Result<RasterOptions, Error> {
+        let (w, h) = casteljau::raster::output_size(
+            drawing.width,
+            drawing.height,
+            self.width,
+            self.height,
+            self.scale,
+        )?;
+        let mut options = self.options;
+        options.width = w;
+        options.height = h;
+        Ok(options)
+    }
+}
 
 /// `casteljau raster`.
 pub(crate) fn run(args: RasterArgs) -> Result<Outcome, Error> {
@@ -21,16 +86,32 @@ pub(crate) fn run(args: RasterArgs) -> Result<Outcome, Error> {
         text,
         size,
     } = args;
-    let inputs: Vec<&std::path::Path> = input.iter().chain(&font).map(|p| p.as_path()).collect();
+    let mut options = RasterOptions::default();
+    options.tolerance = tolerance;
+    options.samples_per_pixel = samples_per_pixel;
+    options.background = casteljau::raster::parse_color(&background)?;
+    // The size is checked per file; the rest before any work.
+    let mut check = options;
+    check.width = 1;
+    check.height = 1;
+    check.validate()?;
+    let settings = Settings {
+        width,
+        height,
+        scale,
+        options,
+    };
+    let batch = input.len() > 1
+        || input.iter().any(|p| p.is_dir())
+        || output.as_os_str().to_string_lossy().ends_with('/')
+        || output.is_dir();
+    if batch {
+        return run_batch(&input, &output, &settings, backend);
+    }
+    let inputs: Vec<&Path> = input.iter().chain(&font).map(|p| p.as_path()).collect();
     require_extension(&output, "png", "output", &inputs)?;
-    let background = casteljau::raster::parse_color(&background)?;
-    let drawing = match (&input, &font) {
-        (Some(svg), _) => {
-            let bytes = io::read_input(svg)?;
-            let text = std::str::from_utf8(&bytes)
-                .map_err(|e| io::io_error(svg, format!("not UTF-8 text: {e}")))?;
-            casteljau::raster::parse_svg(text, &svg.display().to_string())?
-        }
+    let drawing = match (input.first(), &font) {
+        (Some(svg), _) => load(&loader(), svg)?,
         (None, Some(f)) => {
             let data = io::read_input(f)?;
             casteljau::raster::text_drawing(
@@ -45,28 +126,144 @@ pub(crate) fn run(args: RasterArgs) -> Result<Outcome, Error> {
     for w in &drawing.warnings {
         eprintln!("warning: {w}");
     }
-    let (w, h) =
-        casteljau::raster::output_size(drawing.width, drawing.height, width, height, scale)?;
-    let mut options = casteljau::raster::RasterOptions::default();
-    options.width = w;
-    options.height = h;
-    options.tolerance = tolerance;
-    options.samples_per_pixel = samples_per_pixel;
-    options.background = background;
+    let options = settings.options(&drawing)?;
     options.validate()?;
     let start = std::time::Instant::now();
-    let ctx = match backend {
-        Backend::Gpu => Some(GpuContext::headless()?),
-        Backend::Cpu => None,
-    };
-    let img = casteljau::raster::rasterize(ctx.as_ref(), &drawing, &options)?;
+    let painter = Painter::new(backend)?;
+    let img = painter.paint(&drawing, &options)?;
     io::write_atomic(&output, &io::png_bytes(&img)?)?;
     eprintln!(
-        "wrote {} ({w}×{h}, {} paths, {} segments) in {:.2?}",
+        "wrote {} ({}×{}, {} paths, {} segments) in {:.2?}",
         output.display(),
+        options.width,
+        options.height,
         drawing.paths.len(),
         drawing.segments().count(),
         start.elapsed()
     );
     Ok(Outcome::Ok)
+}
+
+/// Read and parse one SVG file.
+fn load(loader: &SvgLoader, svg: &Path) -> Result<Drawing, Error> {
+    let bytes = io::read_input(svg)?;
+    let text = std::str::from_utf8(&bytes)
+        .map_err(|e| io::io_error(svg, format!("not UTF-8 text: {e}")))?;
+    loader.load(text, &svg.display().to_string())
+}
+
+/// The `.svg` files under `dir`, sorted, depth first.
+fn svg_files(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), Error> {
+    let entries = std::fs::read_dir(dir).map_err(|e| io::io_error(dir, e))?;
+    let mut paths: Vec<PathBuf> = entries
+        .map(|e| e.map(|e| e.path()))
+        .collect::<Result<_, _>>()
+        .map_err(|e| io::io_error(dir, e))?;
+    paths.sort();
+    for p in paths {
+        if p.is_dir() {
+            svg_files(&p, out)?;
+        } else if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg")) {
+            out.push(p);
+        }
+    }
+    Ok(())
+}
+
+/// Batch mode: every input SVG (folders searched for `.svg` files) to `out_dir`, as the file's
+/// name (or its path under the folder given) with `.png`. A file that fails is reported and the
+/// batch goes on; the summary counts them, and any failure makes the exit status 1.
+fn run_batch(
+    inputs: &[PathBuf],
+    out_dir: &Path,
+    settings: &Settings,
+    backend: Backend,
+) -> Result<Outcome, Error> {
+    // (input, output) pairs, checked before any work.
+    let mut jobs: Vec<(PathBuf, PathBuf)> = Vec::new();
+    for input in inputs {
+        if input.is_dir() {
+            let mut files = Vec::new();
+            svg_files(input, &mut files)?;
+            for f in files {
+                let rel = f.strip_prefix(input).unwrap_or(&f).with_extension("png");
+                jobs.push((f.clone(), out_dir.join(rel)));
+            }
+        } else {
+            let name = input
+                .file_name()
+                .map(|n| Path::new(n).with_extension("png"))
+                .ok_or_else(|| io::io_error(input, "not a file name"))?;
+            jobs.push((input.clone(), out_dir.join(name)));
+        }
+    }
+    if jobs.is_empty() {
+        return Err(Error::InvalidArgument {
+            name: "input",
+            reason: "no SVG files to render".into(),
+        });
+    }
+    for (i, (a, out)) in jobs.iter().enumerate() {
+        if let Some((b, _)) = jobs[..i].iter().find(|(_, o)| o == out) {
+            return Err(Error::InvalidArgument {
+                name: "output",
+                reason: format!(
+                    "{} and {} would both be written to {}",
+                    b.display(),
+                    a.display(),
+                    out.display()
+                ),
+            });
+        }
+    }
+    std::fs::create_dir_all(out_dir).map_err(|e| io::io_error(out_dir, e))?;
+    let all_inputs: Vec<&Path> = jobs.iter().map(|(i, _)| i.as_path()).collect();
+    let start = std::time::Instant::now();
+    let painter = Painter::new(backend)?;
+    let loader = loader();
+    let bar = progress_bar();
+    bar.set_length(jobs.len() as u64);
+    let mut failures = Vec::new();
+    let mut warned = 0usize;
+    for (input, out) in &jobs {
+        bar.set_message(input.display().to_string());
+        let result = (|| -> Result<usize, Error> {
+            if let Some(dir) = out.parent() {
+                std::fs::create_dir_all(dir).map_err(|e| io::io_error(dir, e))?;
+            }
+            atomic::check_output(out)?;
+            atomic::check_not_input(out, &all_inputs, "output")?;
+            let drawing = load(&loader, input)?;
+            for w in &drawing.warnings {
+                bar.suspend(|| eprintln!("warning: {w}"));
+            }
+            let options = settings.options(&drawing)?;
+            let img = painter.paint(&drawing, &options)?;
+            io::write_atomic(out, &io::png_bytes(&img)?)?;
+            Ok(drawing.warnings.len())
+        })();
+        match result {
+            Ok(w) => warned += usize::from(w > 0),
+            Err(e) => {
+                bar.suspend(|| eprintln!("error: {}", e.report()));
+                failures.push(input.clone());
+            }
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let seconds = start.elapsed().as_secs_f64();
+    let done = jobs.len() - failures.len();
+    eprintln!(
+        "rendered {done} of {} files into {} ({} failed, {warned} with warnings) in {seconds:.2} s: {:.1} files/s",
+        jobs.len(),
+        out_dir.display(),
+        failures.len(),
+        jobs.len() as f64 / seconds.max(1e-9)
+    );
+    Ok(if failures.is_empty() {
+        Outcome::Ok
+    } else {
+        Outcome::Failed
+    })
 }
