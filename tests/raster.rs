@@ -553,3 +553,25 @@ fn dtd_entities_are_expanded_within_limits() {
         Ok(d) => assert!(d.paths.is_empty()),
     }
 }
+
+/// One renderer draws many images: its cached frames and render targets carry nothing from one
+/// image into the next (sizes change, groups come and go).
+#[test]
+fn a_renderer_reused_across_images_draws_each_as_if_fresh() {
+    let Some(ctx) = common::gpu("renderer_reuse") else {
+        return;
+    };
+    let layers = parse_svg(&corpus("layers.svg"), "layers.svg").unwrap();
+    let gradients = parse_svg(&corpus("gradients.svg"), "gradients.svg").unwrap();
+    let shared = PathRenderer::new(&ctx.device).unwrap();
+    let draw = |r: &PathRenderer, d: &Drawing, w: u32, h: u32| {
+        r.render(&ctx, &fit(d, w, h).unwrap(), &options(w, h))
+            .unwrap()
+    };
+    let first = draw(&shared, &layers, 120, 100);
+    let other = draw(&shared, &gradients, 96, 80);
+    let again = draw(&shared, &layers, 120, 100);
+    assert_eq!(first, again);
+    let fresh = PathRenderer::new(&ctx.device).unwrap();
+    assert_eq!(other, draw(&fresh, &gradients, 96, 80));
+}

@@ -152,6 +152,17 @@ fn paint_uniform(uniform: &mut PathUniform, paint: &Paint, ss: u32, stops: &mut 
     }
 }
 
+/// The frames and render targets a [`PathRenderer`] reuses from one image to the next.
+#[derive(Default)]
+struct Cache {
+    flat: AdaptiveFrame,
+    strokes: StrokeFrame,
+    /// Render targets per nesting level, all of `size`.
+    pool: Vec<Targets>,
+    /// (width, height, MSAA count) of the targets in `pool`.
+    size: (u32, u32, u32),
+}
+
 /// Pipelines of the GPU fill on one device.
 pub struct PathRenderer {
     /// The GPU strokes, and the adaptive engine that fills share with them.
@@ -168,6 +179,9 @@ pub struct PathRenderer {
     composites: Vec<(u32, wgpu::RenderPipeline)>,
     /// A layer multiplied by a mask (on the resolved, single-sample layer).
     apply_mask: wgpu::RenderPipeline,
+    /// What one render leaves for the next: the tessellation frames and the render targets (for
+    /// the last size and MSAA count), so that rendering many images allocates little.
+    cache: std::sync::Mutex<Cache>,
     uniform_align: u64,
     max_dim: u32,
 }
@@ -644,6 +658,7 @@ impl PathRenderer {
                 composite_layout,
                 composites,
                 apply_mask,
+                cache: Default::default(),
                 uniform_align: PATH_UNIFORM.next_multiple_of(align),
                 max_dim: limits.max_texture_dimension_2d,
                 strokes,
@@ -831,15 +846,20 @@ impl PathRenderer {
                 .flat_map(|p| p.contours.iter().flatten())
                 .cloned()
                 .collect();
-            let mut flat = AdaptiveFrame::new();
+            let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
+            let Cache {
+                flat,
+                strokes,
+                pool,
+                size,
+            } = &mut *cache;
+            let target = (options.width * ss, options.height * ss, msaa);
+            if *size != target {
+                pool.clear();
+                *size = target;
+            }
             self.adaptive()
-                .prepare(
-                    device,
-                    queue,
-                    &mut flat,
-                    &segments,
-                    &flatten_options(options),
-                )
+                .prepare(device, queue, flat, &segments, &flatten_options(options))
                 .map_err(|e| match e {
                     Error::Segment { index, .. } => match path_of_segment(&all, index) {
                         Some(p) => path_error(p, options.tolerance, "the GPU's f32", e),
@@ -847,20 +867,13 @@ impl PathRenderer {
                     },
                     e => e,
                 })?;
-            self.adaptive().record(&mut encoder, &flat);
-            let mut strokes = StrokeFrame::new();
+            self.adaptive().record(&mut encoder, flat);
             let items: Vec<(&[Subpath], &StrokeStyle)> = gpu_strokes
                 .iter()
                 .map(|(_, s, style)| (s.as_slice(), style))
                 .collect();
             self.strokes
-                .prepare(
-                    device,
-                    queue,
-                    &mut strokes,
-                    &items,
-                    &flatten_options(options),
-                )
+                .prepare(device, queue, strokes, &items, &flatten_options(options))
                 .map_err(|e| match e {
                     Error::Input { path, reason } => {
                         let at = path
@@ -872,7 +885,7 @@ impl PathRenderer {
                     }
                     e => e,
                 })?;
-            self.strokes.record(&mut encoder, &strokes);
+            self.strokes.record(&mut encoder, strokes);
             let view = View {
                 scale: [2.0 / options.width as f32, -2.0 / options.height as f32],
                 offset: [-1.0, 1.0],
@@ -882,7 +895,7 @@ impl PathRenderer {
                 contents: bytemuck::bytes_of(&view),
                 usage: wgpu::BufferUsages::UNIFORM,
             });
-            let fans = self.fans(device, &mut encoder, &flat, &view);
+            let fans = self.fans(device, &mut encoder, flat, &view);
             let stroke_groups: Vec<wgpu::BindGroup> = strokes
                 .chunks()
                 .map(|c| {
@@ -934,7 +947,7 @@ impl PathRenderer {
                 triangles,
                 composite,
                 fans: &fans,
-                strokes: &strokes,
+                strokes,
                 stroke_chunks: strokes.chunks().collect(),
                 stroke_groups: &stroke_groups,
                 paths: &paths,
@@ -946,9 +959,8 @@ impl PathRenderer {
                 size: (options.width * ss, options.height * ss),
                 msaa,
             };
-            let mut pool = Vec::new();
             let bg = background(options).map(f64::from);
-            self.drawing_layer(&frame, &mut encoder, drawing, 0, 0, &mut pool, bg)?;
+            self.drawing_layer(&frame, &mut encoder, drawing, 0, 0, pool, bg)?;
             let out = copy_rgba(device, &mut encoder, &pool[0].resolved);
             queue.submit([encoder.finish()]);
             Ok(out)

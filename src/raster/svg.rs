@@ -296,10 +296,11 @@ fn scan(doc: &roxmltree::Document, source: &Source) -> Result<Vec<String>> {
         for attr in ["fill", "stroke"] {
             if let Some(v) = node.attribute(attr) {
                 if svgtypes::Paint::from_str(v).is_err() {
+                    let instead = if attr == "fill" { "black" } else { "none" };
                     warn(
                         "paint",
                         format!(
-                            "{}: {attr} {} is invalid; ignored",
+                            "{}: {attr} {} is invalid; drawn as {instead}",
                             source.at(node),
                             clip(v)
                         ),
