@@ -575,3 +575,27 @@ fn a_renderer_reused_across_images_draws_each_as_if_fresh() {
     let fresh = PathRenderer::new(&ctx.device).unwrap();
     assert_eq!(other, draw(&fresh, &gradients, 96, 80));
 }
+
+/// Nested patterns multiply their tiles: a document that would expand past `MAX_PATHS` is an
+/// error naming the file, found before the memory is spent.
+#[test]
+fn pattern_bombs_are_refused() {
+    let svg = r#"<svg xmlns="http://www.w3.org/2000/svg" width="1000" height="1000">
+<defs>
+<pattern id="a" width="1" height="1" patternUnits="userSpaceOnUse"><rect width="0.5" height="0.5"/></pattern>
+<pattern id="b" width="10" height="10" patternUnits="userSpaceOnUse"><rect width="10" height="10" fill="url(#a)"/></pattern>
+</defs>
+<rect width="1000" height="1000" fill="url(#b)"/></svg>"#;
+    let e = parse_svg(svg, "bomb.svg").unwrap_err().to_string();
+    assert!(
+        e.starts_with("bomb.svg") && e.contains(&casteljau::raster::MAX_PATHS.to_string()),
+        "{e}"
+    );
+    // A modest pattern draws, on both backends alike.
+    let ok = svg.replace(
+        "<rect width=\"1000\" height=\"1000\"",
+        "<rect width=\"30\" height=\"30\"",
+    );
+    let d = parse_svg(&ok, "ok.svg").unwrap();
+    assert!(d.paths.len() > 100, "{}", d.paths.len());
+}

@@ -23,7 +23,7 @@ pub use font::{check_font, text_drawing};
 pub use lines::{fit_transform, LineRenderer};
 pub use outline::{Drawing, FillPath, FillRule, Group, Mask, MaskKind, Stroke};
 pub use paint::{Gradient, GradientKind, GradientStop, Paint, Spread};
-pub use svg::{parse_svg, SvgLoader, MAX_DEPTH};
+pub use svg::{parse_svg, SvgLoader, MAX_DEPTH, MAX_PATHS};
 
 use crate::error::{Error, Result};
 use crate::gpu::GpuContext;

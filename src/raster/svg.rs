@@ -132,7 +132,9 @@ impl SvgLoader {
             e => svg_error(path, e),
         })?;
         let size = tree.size();
+        let budget = std::cell::Cell::new(MAX_PATHS);
         let mut out = Converter {
+            budget: &budget,
             path,
             drawing: Drawing {
                 width: f64::from(size.width()),
@@ -341,7 +343,13 @@ struct Converter<'a> {
     clip: bool,
     /// Paths seen, for naming those without an id.
     count: usize,
+    /// Paths the whole document may still produce (shared with the nested converters).
+    budget: &'a std::cell::Cell<usize>,
 }
+
+/// Most paths one document may expand to (`use`, markers, text and pattern tiles included),
+/// checked as they are made: nested patterns multiply their tiles.
+pub const MAX_PATHS: usize = 1_000_000;
 
 /// A usvg transform as an f64 affine map.
 fn affine(t: usvg::Transform) -> DAffine2 {
@@ -364,6 +372,7 @@ impl Converter<'_> {
     /// A converter for a mask's or clip path's drawing on the same canvas.
     fn nested(&self, clip: bool) -> Converter<'_> {
         Converter {
+            budget: self.budget,
             path: self.path,
             drawing: Drawing {
                 width: self.drawing.width,
@@ -513,6 +522,9 @@ impl Converter<'_> {
         // The tiles that meet the shape's box, in pattern space.
         let inv = space.inverse();
         let (lo, hi) = bounds;
+        if !(lo.is_finite() && hi.is_finite()) {
+            return Ok(());
+        }
         let corners = [lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)]
             .map(|c| inv.transform_point2(c));
         let qlo = corners.iter().fold(DVec2::INFINITY, |a, &c| a.min(c));
@@ -627,6 +639,15 @@ impl Converter<'_> {
 
     fn path(&mut self, p: &usvg::Path, m: DAffine2) -> Result<()> {
         self.count += 1;
+        match self.budget.get().checked_sub(1) {
+            Some(left) => self.budget.set(left),
+            None => {
+                return Err(svg_error(
+                    self.path,
+                    format!("the document expands to more than {MAX_PATHS} paths (use, markers, text or pattern tiles)"),
+                ))
+            }
+        }
         if !p.is_visible() {
             return Ok(());
         }
