@@ -8,6 +8,87 @@
 // w steps. Each step adds Δᵏ⁺¹ into Δᵏ. With fewer steps than the degree each vertex is
 // evaluated directly. Positions (and t) only.
 // CPU twin: casteljau::gpu::twin::forward_differencing.
+//
+// The small-degree builds (src/gpu/shaders.rs, degree ≤ 3) do the same in straight-line code
+// from control points loaded once, VERTICES_PER_INVOCATION consecutive vertices per invocation
+// (more than one only when every segment has the same vertex count, a multiple of it): an anchor
+// at the first vertex of the block and at every multiple of the chunk, steps in between.
+
+const VERTICES_PER_INVOCATION: u32 = 1u;
+const SMALL_DEGREE: bool = false;
+
+// Forward differences Δ⁰ … Δ³ at u0 with step h for degree n ≤ 3, as the general build computes
+// them: the de Casteljau triangle at u0 gives the polygon E over [u0, 1] (or the reversed one over
+// [0, u0] for u0 ≥ ½), aₘ = C(n,m) σᵐ ΔᵐE₀, and Δᵏ = Σₘ aₘ k! S(m,k).
+fn small_differences(cp: SmallPoints, n: u32, u0: f32, h: f32) -> SmallPoints {
+    let right = u0 < 0.5;
+    var e = SmallPoints(cp.p0, cp.p1, cp.p2, cp.p3);
+    if (n == 1u) {
+        let c = mix(cp.p0, cp.p1, u0);
+        e = SmallPoints(c, select(cp.p0, cp.p1, right), c, c);
+    } else if (n == 2u) {
+        let l1 = mix(cp.p0, cp.p1, u0);
+        let r1 = mix(cp.p1, cp.p2, u0);
+        let c = mix(l1, r1, u0);
+        e = SmallPoints(c, select(l1, r1, right), select(cp.p0, cp.p2, right), c);
+    } else {
+        let l1 = mix(cp.p0, cp.p1, u0);
+        let m1 = mix(cp.p1, cp.p2, u0);
+        let r1 = mix(cp.p2, cp.p3, u0);
+        let l2 = mix(l1, m1, u0);
+        let r2 = mix(m1, r1, u0);
+        let c = mix(l2, r2, u0);
+        e = SmallPoints(c, select(l2, r2, right), select(l1, r1, right), select(cp.p0, cp.p3, right));
+    }
+    let sigma = select(-h / u0, h / (1.0 - u0), right);
+    let nf = f32(n);
+    // Successive differences of E, in the general build's order.
+    let f0 = e.p1 - e.p0;
+    let f1 = e.p2 - e.p1;
+    let f2 = e.p3 - e.p2;
+    let g0 = f1 - f0;
+    let g1 = f2 - f1;
+    let k0 = g1 - g0;
+    let z = vec4<f32>(0.0);
+    let a1 = nf * sigma * f0;
+    var a2 = z;
+    var a3 = z;
+    if (n >= 2u) {
+        a2 = (nf * (nf - 1.0) * 0.5) * (sigma * sigma) * g0;
+    }
+    if (n >= 3u) {
+        a3 = (sigma * sigma * sigma) * k0;
+    }
+    return SmallPoints(e.p0, a1 + a2 + a3, 2.0 * a2 + 6.0 * a3, 6.0 * a3);
+}
+
+// The small-degree builds: VERTICES_PER_INVOCATION vertices of one segment of degree ≤ 3.
+fn forward_small(first: u32) {
+    let seg = segments[find_segment(first)];
+    let n = seg.degree;
+    let steps = max(seg.out_count, 2u) - 1u;
+    let h = 1.0 / f32(steps);
+    let cp = small_points(seg.first_point, n);
+    let chunk = max(select(params.chunk, seg.chunk, seg.chunk != 0u), 1u);
+    var d = SmallPoints(cp.p0, cp.p0, cp.p0, cp.p0);
+    for (var j = 0u; j < VERTICES_PER_INVOCATION; j++) {
+        let v = first + j;
+        let k = v - seg.out_offset;
+        let u = min(f32(k) * h, 1.0);
+        // One unconditional store per step (see adaptive_walk.wgsl on loops and stores).
+        var p = d.p0;
+        if (steps < n) {
+            p = jet_of(cp, n, u).h;
+        } else {
+            if (j == 0u || k % chunk == 0u) {
+                d = small_differences(cp, n, f32(k) * h, h);
+            }
+            p = d.p0;
+            d = SmallPoints(d.p0 + d.p1, d.p1 + d.p2, d.p2 + d.p3, d.p3);
+        }
+        write_position(v, seg, u, p);
+    }
+}
 
 fn direct(first: u32, n: u32, u: f32) -> vec4<f32> {
     var w: array<vec4<f32>, MAX_POINTS>;
@@ -31,10 +112,21 @@ fn write_position(v: u32, seg: Segment, u: f32, h: vec4<f32>) {
 
 @compute @workgroup_size(64)
 fn forward_differencing(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let v = vertex_index(gid);
+    let v = vertex_index(gid) * VERTICES_PER_INVOCATION;
     if (v >= params.vertex_count) {
         return;
     }
+    // In functions of their own, so that the general build's private arrays are not set up for
+    // the small one.
+    if (SMALL_DEGREE) {
+        forward_small(v);
+    } else {
+        forward_general(v);
+    }
+}
+
+// The general build: vertex v, an anchor when its index is a multiple of the chunk.
+fn forward_general(v: u32) {
     let seg = segments[find_segment(v)];
     let k = v - seg.out_offset;
     let n = seg.degree;

@@ -2,6 +2,13 @@
 // for u ≤ ½, (1 − u)ᵐ Σ C(m,i) cᵢ sⁱ with s = u/(1 − u); otherwise uᵐ Σ C(m,i) cᵢ sᵐ⁻ⁱ with
 // s = (1 − u)/u, so |s| ≤ 1. The derivatives use the same sum over the differences of the points.
 // CPU twin: casteljau::gpu::twin::horner.
+//
+// The small-degree builds (src/gpu/shaders.rs, degree ≤ 3) run the same sums as straight-line
+// code from control points loaded once, VERTICES_PER_INVOCATION consecutive vertices each (more
+// than one only when every segment has the same vertex count, a multiple of it).
+
+const VERTICES_PER_INVOCATION: u32 = 1u;
+const SMALL_DEGREE: bool = false;
 
 // The order-th forward difference of the control points at index i (order ≤ 2).
 fn difference(first: u32, i: u32, order: u32) -> vec4<f32> {
@@ -42,10 +49,67 @@ fn nested_sum(first: u32, m: u32, order: u32, u: f32) -> vec4<f32> {
     return acc * pow(u, mf);
 }
 
+// nested_sum for m ≤ 3 in straight-line code: Σ C(m,i) dᵢ Bᵢᵐ(u) for the m + 1 points of d
+// (the same operations as nested_sum, with (1 − u)ᵐ and uᵐ as products).
+fn nested_small(d: SmallPoints, m: u32, u: f32) -> vec4<f32> {
+    if (m == 0u) {
+        return d.p0;
+    }
+    if (u <= 0.5) {
+        let s = u / (1.0 - u);
+        let v = 1.0 - u;
+        if (m == 1u) {
+            return (d.p1 * s + d.p0) * v;
+        }
+        if (m == 2u) {
+            return ((d.p2 * s + 2.0 * d.p1) * s + d.p0) * (v * v);
+        }
+        return (((d.p3 * s + 3.0 * d.p2) * s + 3.0 * d.p1) * s + d.p0) * (v * v * v);
+    }
+    let s = (1.0 - u) / u;
+    if (m == 1u) {
+        return (d.p0 * s + d.p1) * u;
+    }
+    if (m == 2u) {
+        return ((d.p0 * s + 2.0 * d.p1) * s + d.p2) * (u * u);
+    }
+    return (((d.p0 * s + 3.0 * d.p1) * s + 3.0 * d.p2) * s + d.p3) * (u * u * u);
+}
+
+// The small-degree builds: VERTICES_PER_INVOCATION vertices of one segment of degree ≤ 3.
+fn horner_small(first: u32) {
+    let seg = segments[find_segment(first)];
+    let n = seg.degree;
+    let nf = f32(n);
+    let cp = small_points(seg.first_point, n);
+    let z = vec4<f32>(0.0);
+    // First and second differences of the control points.
+    let d1 = SmallPoints(cp.p1 - cp.p0, cp.p2 - cp.p1, cp.p3 - cp.p2, z);
+    let d2 = SmallPoints(cp.p2 - 2.0 * cp.p1 + cp.p0, cp.p3 - 2.0 * cp.p2 + cp.p1, z, z);
+    for (var k = 0u; k < VERTICES_PER_INVOCATION; k++) {
+        let v = first + k;
+        let u = vertex_u(v, v - seg.out_offset, seg.out_count);
+        let h = nested_small(cp, n, u);
+        var h1 = z;
+        var h2 = z;
+        if (params.attributes != 0u) {
+            h1 = nf * nested_small(d1, n - 1u, u);
+            if (n >= 2u) {
+                h2 = nf * (nf - 1.0) * nested_small(d2, n - 2u, u);
+            }
+        }
+        write_vertex(v, seg, u, h, h1, h2);
+    }
+}
+
 @compute @workgroup_size(64)
 fn horner(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let v = vertex_index(gid);
+    let v = vertex_index(gid) * VERTICES_PER_INVOCATION;
     if (v >= params.vertex_count) {
+        return;
+    }
+    if (SMALL_DEGREE) {
+        horner_small(v);
         return;
     }
     let seg = segments[find_segment(v)];

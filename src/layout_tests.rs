@@ -32,15 +32,18 @@ fn every_kernel_validates_with_naga() {
         ]
     })
     .concat();
-    // So do the two cubic builds of de Casteljau.
-    let cubic = [
-        (
-            Kernel::DeCasteljau,
-            shaders::source_with_points(Kernel::DeCasteljau, shaders::CUBIC_POINTS),
-        ),
-        (Kernel::DeCasteljau, shaders::cubic_block_source(16)),
-        (Kernel::DeCasteljau, shaders::cubic_block_source(4)),
-    ];
+    // So do the cubic builds of the uniform kernels.
+    let cubic = [(
+        Kernel::DeCasteljau,
+        shaders::source_with_points(Kernel::DeCasteljau, shaders::CUBIC_POINTS),
+    )]
+    .into_iter()
+    .chain(
+        shaders::CUBIC_KERNELS
+            .iter()
+            .flat_map(|&k| [1, 4, 16].map(|b| (k, shaders::cubic_source(k, b)))),
+    )
+    .collect::<Vec<_>>();
     for (kernel, src) in small.iter().chain(&cubic) {
         let m = naga::front::wgsl::parse_str(src)
             .unwrap_or_else(|e| panic!("{}: {}", kernel.entry_point(), e.emit_to_string(src)));

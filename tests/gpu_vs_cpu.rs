@@ -302,11 +302,11 @@ fn explicit_parameters_and_segment_errors() {
     );
 }
 
-/// Degrees 1–3 take the cubic builds of de Casteljau: 64 samples per segment the 16-vertex block
-/// build, 36 the 4-vertex one, 33 the one-vertex cubic build. All agree with the twin and the f64
-/// reference.
+/// Degrees 1–3 take the cubic builds of de Casteljau, Horner and forward differencing: 64 samples
+/// per segment the 16-vertex block build, 36 the 4-vertex one, 33 the one-vertex cubic build.
+/// All agree with the kernel's twin (the general build) and the f64 reference.
 #[test]
-fn cubic_builds_of_de_casteljau_match_twin_and_reference() {
+fn cubic_builds_match_twin_and_reference() {
     let Some(ctx) = common::gpu("cubic_builds") else {
         return;
     };
@@ -314,43 +314,70 @@ fn cubic_builds_of_de_casteljau_match_twin_and_reference() {
     let mut s = spec(2000, 23);
     s.max_degree = 3;
     let segs = random_segments(&s);
-    for (samples, attributes) in [
-        (64, AttributeSet::NONE),
-        (64, AttributeSet::ALL),
-        (36, AttributeSet::ALL),
-        (33, AttributeSet::ALL),
-    ] {
-        let request = Request::uniform(samples).attributes(attributes);
-        let gpu = engine
-            .evaluate(&ctx.device, &ctx.queue, &segs, &request)
-            .unwrap();
-        let reference = casteljau::evaluate_cpu(&segs, &request).unwrap();
-        let batches = plan(&segs, &request, engine.max_binding_bytes()).unwrap();
-        let mut worst_twin = 0.0f64;
-        let mut k = 0;
-        for b in &batches {
-            let t = twin::run(Kernel::DeCasteljau, b);
-            for (i, r) in b.records.iter().enumerate() {
-                let g = &gpu.segments[b.segments.start + i];
-                for (j, v) in (r.out_offset..r.out_offset + r.out_count).enumerate() {
-                    let c = t.positions[v as usize];
-                    let d = (0..3)
-                        .map(|q| (g.points[j][q] - f64::from(c[q])).abs())
-                        .fold(0.0, f64::max);
-                    worst_twin = worst_twin.max(d / error_scale(&segs[b.segments.start + i]));
+    for method in [Method::DeCasteljau, Method::Horner, Method::ForwardChunked] {
+        let kernel = Kernel::for_method(method);
+        let forward = method.is_forward();
+        for (samples, attributes) in [
+            (64, AttributeSet::NONE),
+            (64, AttributeSet::ALL),
+            (36, AttributeSet::ALL),
+            (33, AttributeSet::ALL),
+        ] {
+            let attributes = if forward {
+                AttributeSet::NONE
+            } else {
+                attributes
+            };
+            let request = Request::uniform(samples)
+                .method(method)
+                .attributes(attributes);
+            let gpu = engine
+                .evaluate(&ctx.device, &ctx.queue, &segs, &request)
+                .unwrap();
+            let reference = casteljau::evaluate_cpu(&segs, &request).unwrap();
+            let batches = plan(&segs, &request, engine.max_binding_bytes()).unwrap();
+            let mut worst_twin = 0.0f64;
+            let mut k = 0;
+            for b in &batches {
+                let t = twin::run(kernel, b);
+                for (i, r) in b.records.iter().enumerate() {
+                    let g = &gpu.segments[b.segments.start + i];
+                    for (j, v) in (r.out_offset..r.out_offset + r.out_count).enumerate() {
+                        let c = t.positions[v as usize];
+                        let d = (0..3)
+                            .map(|q| (g.points[j][q] - f64::from(c[q])).abs())
+                            .fold(0.0, f64::max);
+                        worst_twin = worst_twin.max(d / error_scale(&segs[b.segments.start + i]));
+                    }
+                    k += 1;
                 }
-                k += 1;
             }
+            assert_eq!(k, segs.len());
+            let errs = relative_errors(&segs, &gpu, &reference);
+            let worst = errs.iter().copied().fold(0.0, f64::max);
+            let name = method.name();
+            eprintln!("{name}, {samples} samples: vs twin {worst_twin:.3e}, vs f64 {worst:.3e}");
+            // The cubic builds compute the same sums as the twins, with products for powers
+            // (Horner) and anchors at block starts (forward differencing).
+            let twin_limit = if method == Method::DeCasteljau {
+                1e-6
+            } else {
+                2e-6
+            };
+            assert!(
+                worst_twin <= twin_limit,
+                "{name} {samples}: GPU vs twin {worst_twin:e}"
+            );
+            let limit = if forward {
+                casteljau::eval::FORWARD_TARGET
+            } else {
+                1e-5
+            };
+            assert!(
+                worst > 0.0 && worst <= limit,
+                "{name} {samples}: GPU vs f64 {worst:e}"
+            );
         }
-        assert_eq!(k, segs.len());
-        let errs = relative_errors(&segs, &gpu, &reference);
-        let worst = errs.iter().copied().fold(0.0, f64::max);
-        eprintln!("{samples} samples: vs twin {worst_twin:.3e}, vs f64 {worst:.3e}");
-        assert!(worst_twin <= 1e-6, "{samples}: GPU vs twin {worst_twin:e}");
-        assert!(
-            worst > 0.0 && worst <= 1e-5,
-            "{samples}: GPU vs f64 {worst:e}"
-        );
     }
 }
 

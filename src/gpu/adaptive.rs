@@ -260,7 +260,8 @@ impl AdaptiveEngine {
         // A failed prepare leaves an empty frame, not the last frame's pieces.
         frame.used = 0;
         frame.plan = PiecePlan::default();
-        let mut plan = tolerance::plan_pieces(segments, options, tolerance::GPU_EPS, true)?;
+        let mut plan =
+            tolerance::plan_pieces_parallel(segments, options, tolerance::GPU_EPS, true)?;
         sort_by_class(&mut plan);
         let batches = self.batches(&plan, options)?;
         frame.plan = plan;

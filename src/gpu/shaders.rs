@@ -20,17 +20,36 @@ pub(crate) const SMALL_POINTS: u32 = 8;
 /// straight-line code with no private array, about 3× faster on lavapipe (`casteljau bench`).
 pub(crate) const CUBIC_POINTS: u32 = 4;
 
-/// Vertices per invocation of the cubic block builds of the de Casteljau kernel, largest first.
+/// Vertices per invocation of the cubic block builds of the uniform kernels, largest first.
 pub(crate) const CUBIC_BLOCKS: [u32; 2] = [16, 4];
 
-/// A cubic block build of the de Casteljau kernel: degree ≤ 3, `block` consecutive vertices per
-/// invocation from control points loaded once (for dispatches whose segments all have the same
-/// vertex count, a multiple of `block`). On lavapipe 16 vertices per invocation run about twice
-/// as fast as one (`casteljau bench`).
-pub(crate) fn cubic_block_source(block: u32) -> String {
-    source_with_points(Kernel::DeCasteljau, CUBIC_POINTS).replace(
+/// The uniform kernels with builds for degree ≤ 3 ([`cubic_source`]).
+pub(crate) const CUBIC_KERNELS: [Kernel; 3] = [
+    Kernel::DeCasteljau,
+    Kernel::Horner,
+    Kernel::ForwardDifferencing,
+];
+
+/// A cubic build of a uniform kernel (de Casteljau, Horner or forward differencing): degree ≤ 3
+/// in straight-line code (`jet` folds with [`CUBIC_POINTS`]; Horner's and forward differencing's
+/// own small-degree paths), `block` consecutive vertices per invocation from control points loaded
+/// once (more than one only for dispatches whose segments all have the same vertex count, a
+/// multiple of `block`). On lavapipe 16 vertices per invocation run about twice as fast as one
+/// (`casteljau bench`).
+pub(crate) fn cubic_source(kernel: Kernel, block: u32) -> String {
+    let base = match kernel {
+        // `jet` folds to straight-line code with four points.
+        Kernel::DeCasteljau => source_with_points(kernel, CUBIC_POINTS),
+        // The others have small-degree paths of their own (the general paths keep their layout).
+        _ => source(kernel),
+    };
+    base.replace(
         "const VERTICES_PER_INVOCATION: u32 = 1u;",
         &format!("const VERTICES_PER_INVOCATION: u32 = {block}u;"),
+    )
+    .replace(
+        "const SMALL_DEGREE: bool = false;",
+        "const SMALL_DEGREE: bool = true;",
     )
 }
 

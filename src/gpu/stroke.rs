@@ -349,10 +349,8 @@ impl StrokeEngine {
         let mut stroke_of_piece = vec![0usize; plan.pieces.len()];
         // Per piece: its exact end tangents and its control polygon's turning (no allocation:
         // a piece has at most MAX_DEGREE + 1 points).
-        let shape: Vec<((DVec2, DVec2), f64)> = plan
-            .pieces
-            .iter()
-            .map(|p| {
+        let shape: Vec<((DVec2, DVec2), f64)> =
+            crate::gpu::util::par_map(&plan.pieces, 8192, |p| {
                 let mut pts = [DVec2::ZERO; crate::MAX_DEGREE + 1];
                 let n = p.hom.len().min(pts.len());
                 for (q, h) in pts.iter_mut().zip(&p.hom) {
@@ -369,8 +367,7 @@ impl StrokeEngine {
                     crate::stroke::polygon_end_tangents(pts).unwrap_or((DVec2::X, DVec2::X)),
                     turning,
                 )
-            })
-            .collect();
+            });
         for (s, range) in plan.of_segment.iter().enumerate() {
             let si = &info[s];
             let style = &solid[si.stroke].1;

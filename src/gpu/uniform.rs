@@ -20,10 +20,10 @@ use std::ops::Range;
 pub struct Engine {
     layout: wgpu::BindGroupLayout,
     pipelines: Vec<(Kernel, wgpu::ComputePipeline)>,
-    /// de Casteljau for batches of degree ≤ 3 ([`shaders::CUBIC_POINTS`]).
-    cubic: wgpu::ComputePipeline,
-    /// The cubic builds writing [`shaders::CUBIC_BLOCKS`] vertices per invocation.
-    cubic_blocks: Vec<(u32, wgpu::ComputePipeline)>,
+    /// The builds of de Casteljau, Horner and forward differencing for batches of degree ≤ 3
+    /// ([`shaders::cubic_source`]): (kernel, vertices per invocation: 1 or one of
+    /// [`shaders::CUBIC_BLOCKS`], pipeline).
+    cubic: Vec<(Kernel, u32, wgpu::ComputePipeline)>,
     stirling: wgpu::Buffer,
     dummy_read: wgpu::Buffer,
     dummy_write: wgpu::Buffer,
@@ -37,10 +37,8 @@ pub struct Engine {
 enum Build {
     /// The general build of the kernel.
     General(Kernel),
-    /// de Casteljau for degree ≤ 3.
-    Cubic,
-    /// de Casteljau for degree ≤ 3, this many vertices per invocation.
-    CubicBlock(u32),
+    /// The kernel's build for degree ≤ 3, this many vertices per invocation.
+    Cubic(Kernel, u32),
 }
 
 /// GPU buffers of one chunk, kept across frames.
@@ -168,18 +166,14 @@ impl Engine {
                 .iter()
                 .map(|&k| (k, build(k, shaders::source(k))))
                 .collect();
-            let cubic = build(
-                Kernel::DeCasteljau,
-                shaders::source_with_points(Kernel::DeCasteljau, shaders::CUBIC_POINTS),
-            );
-            let cubic_blocks = shaders::CUBIC_BLOCKS
+            let cubic = shaders::CUBIC_KERNELS
                 .iter()
-                .map(|&b| {
-                    (
-                        b,
-                        build(Kernel::DeCasteljau, shaders::cubic_block_source(b)),
-                    )
+                .flat_map(|&k| {
+                    std::iter::once(1)
+                        .chain(shaders::CUBIC_BLOCKS)
+                        .map(move |b| (k, b))
                 })
+                .map(|(k, b)| (k, b, build(k, shaders::cubic_source(k, b))))
                 .collect();
             let table = stirling_table();
             let flat: Vec<f32> = (0..MAX_POINTS as usize)
@@ -197,7 +191,6 @@ impl Engine {
                 layout,
                 pipelines,
                 cubic,
-                cubic_blocks,
                 stirling,
                 dummy_read,
                 dummy_write,
@@ -220,14 +213,13 @@ impl Engine {
 
     fn pipeline(&self, build: Build) -> &wgpu::ComputePipeline {
         match build {
-            Build::Cubic => &self.cubic,
-            Build::CubicBlock(size) => {
+            Build::Cubic(kernel, size) => {
                 &self
-                    .cubic_blocks
+                    .cubic
                     .iter()
-                    .find(|(s, _)| *s == size)
-                    .expect("block sizes come from cubic_blocks")
-                    .1
+                    .find(|(k, s, _)| *k == kernel && *s == size)
+                    .expect("every cubic build is built")
+                    .2
             }
             Build::General(kernel) => {
                 &self
@@ -548,13 +540,13 @@ impl Engine {
     }
 }
 
-/// The build a batch runs and its invocations: for de Casteljau at degree ≤ 3, the cubic block
-/// build when every segment has the same multiple of a block of vertices, else the cubic build;
-/// otherwise the general build of the kernel.
+/// The build a batch runs and its invocations: at degree ≤ 3, the kernel's cubic block build
+/// when every segment has the same multiple of a block of vertices, else its one-vertex cubic
+/// build; otherwise the general build of the kernel.
 fn build_for(kernel: Kernel, b: &Batch) -> (Build, u32) {
     let vertex_count = b.params.vertex_count;
-    let cubic =
-        kernel == Kernel::DeCasteljau && b.records.iter().all(|r| r.degree < shaders::CUBIC_POINTS);
+    let cubic = shaders::CUBIC_KERNELS.contains(&kernel)
+        && b.records.iter().all(|r| r.degree < shaders::CUBIC_POINTS);
     let block = shaders::CUBIC_BLOCKS.iter().copied().find(|size| {
         cubic
             && b.explicit_u.is_empty()
@@ -562,8 +554,8 @@ fn build_for(kernel: Kernel, b: &Batch) -> (Build, u32) {
             && b.params.equal_count % size == 0
     });
     match (block, cubic) {
-        (Some(size), _) => (Build::CubicBlock(size), vertex_count / size),
-        (None, true) => (Build::Cubic, vertex_count),
+        (Some(size), _) => (Build::Cubic(kernel, size), vertex_count / size),
+        (None, true) => (Build::Cubic(kernel, 1), vertex_count),
         _ => (Build::General(kernel), vertex_count),
     }
 }

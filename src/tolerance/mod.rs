@@ -246,11 +246,76 @@ pub(crate) fn plan_pieces(
     round_f32: bool,
 ) -> Result<PiecePlan> {
     options.validate()?;
+    plan_range(segments, 0, options, eps, round_f32)
+}
+
+/// Least segments per thread of [`plan_pieces_parallel`]: below it a thread costs more than it
+/// saves.
+#[cfg(feature = "gpu")]
+const PLAN_PER_THREAD: usize = 8192;
+
+/// [`plan_pieces`] on the host's threads (scoped, at most 8, each over a consecutive run of at
+/// least 8192 segments), for the GPU engines, whose planning is the host's share of a frame. The
+/// plan and the first error are the same as [`plan_pieces`]'s. (The f64 reference keeps to one
+/// thread: its benchmark row is a one-thread row.)
+#[cfg(feature = "gpu")]
+pub(crate) fn plan_pieces_parallel(
+    segments: &[Segment],
+    options: &FlattenOptions,
+    eps: f64,
+    round_f32: bool,
+) -> Result<PiecePlan> {
+    options.validate()?;
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(8)
+        .min(segments.len() / PLAN_PER_THREAD);
+    if threads <= 1 {
+        return plan_range(segments, 0, options, eps, round_f32);
+    }
+    let per = segments.len().div_ceil(threads);
+    let parts: Vec<Result<PiecePlan>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = segments
+            .chunks(per)
+            .enumerate()
+            .map(|(k, run)| scope.spawn(move || plan_range(run, k * per, options, eps, round_f32)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect()
+    });
     let mut plan = PiecePlan {
         pieces: Vec::with_capacity(segments.len()),
         of_segment: Vec::with_capacity(segments.len()),
     };
-    for (i, seg) in segments.iter().enumerate() {
+    for part in parts {
+        let part = part?;
+        let offset = plan.pieces.len();
+        plan.pieces.extend(part.pieces);
+        plan.of_segment.extend(
+            part.of_segment
+                .into_iter()
+                .map(|r| r.start + offset..r.end + offset),
+        );
+    }
+    Ok(plan)
+}
+
+/// The plan of `segments`, the first of which is input segment `base`.
+fn plan_range(
+    segments: &[Segment],
+    base: usize,
+    options: &FlattenOptions,
+    eps: f64,
+    round_f32: bool,
+) -> Result<PiecePlan> {
+    let mut plan = PiecePlan {
+        pieces: Vec::with_capacity(segments.len()),
+        of_segment: Vec::with_capacity(segments.len()),
+    };
+    for (local, seg) in segments.iter().enumerate() {
+        let i = base + local;
         let n = seg.degree();
         if n > crate::MAX_DEGREE {
             return Err(Error::DegreeTooHigh {
@@ -715,6 +780,44 @@ mod tests {
     use super::*;
     use crate::BezierCurve;
     use glam::DVec2;
+
+    /// The threaded plan is the serial plan, piece for piece, and fails on the same segment.
+    #[cfg(feature = "gpu")]
+    #[test]
+    fn parallel_planning_matches_serial_planning() {
+        let segs: Vec<Segment> = (0..40_000)
+            .map(|i| {
+                let x = f64::from(i % 997);
+                let y = f64::from(i % 101);
+                let pts = [
+                    DVec2::new(x, y),
+                    DVec2::new(x + 7.0, y + 13.0 * f64::from(i % 3)),
+                    DVec2::new(x + 11.0, y - 5.0),
+                    DVec2::new(x + 19.0, y + 2.0),
+                ];
+                let n = 2 + (i % 3) as usize;
+                BezierCurve::new_2d(&pts[..n]).unwrap().into()
+            })
+            .collect();
+        let options = FlattenOptions::tolerance(0.25);
+        let serial = plan_pieces(&segs, &options, GPU_EPS, true).unwrap();
+        let parallel = plan_pieces_parallel(&segs, &options, GPU_EPS, true).unwrap();
+        assert_eq!(serial, parallel);
+        // An unplannable segment late in the input: the same error, naming the same segment.
+        let mut bad = segs.clone();
+        bad[31_000] = BezierCurve::new_2d(&[DVec2::new(1e30, 0.0), DVec2::new(1e30, 1.0)])
+            .unwrap()
+            .into();
+        bad[35_000] = bad[31_000].clone();
+        let a = plan_pieces(&bad, &options, GPU_EPS, true)
+            .unwrap_err()
+            .to_string();
+        let b = plan_pieces_parallel(&bad, &options, GPU_EPS, true)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(a, b);
+        assert!(a.contains("segment 31000"), "{a}");
+    }
 
     #[test]
     fn tolerance_below_f32_resolution_is_rejected_by_index() {
