@@ -16,6 +16,9 @@
 
 const VERTICES_PER_INVOCATION: u32 = 1u;
 const SMALL_DEGREE: bool = false;
+// Row length of the `stirling` table in every build (Rust: layout::MAX_POINTS), whatever
+// MAX_POINTS this build holds.
+const STIRLING_STRIDE: u32 = 32u;
 
 // Forward differences Δ⁰ … Δ³ at u0 with step h for degree n ≤ 3, as the general build computes
 // them: the de Casteljau triangle at u0 gives the polygon E over [u0, 1] (or the reversed one over
@@ -190,7 +193,7 @@ fn forward_general(v: u32) {
     for (var q = 0u; q <= kmax; q++) {
         var acc = vec4<f32>(0.0);
         for (var m = q; m <= n; m++) {
-            acc += w[m] * stirling[m * MAX_POINTS + q];
+            acc += w[m] * stirling[m * STIRLING_STRIDE + q];
         }
         d[q] = acc;
     }

@@ -169,6 +169,12 @@ fn wgsl_constants_match_rust() {
         let line = format!("const {name}: u32 = {value}u;");
         assert!(src.contains(&line), "shared.wgsl should contain `{line}`");
     }
+    // The Stirling table's rows are MAX_POINTS long in every build of forward differencing.
+    let line = format!("const STIRLING_STRIDE: u32 = {}u;", layout::MAX_POINTS);
+    assert!(
+        shaders::source(Kernel::ForwardDifferencing).contains(&line),
+        "forward_differencing.wgsl should contain `{line}`"
+    );
 }
 
 #[cfg(feature = "raster")]

@@ -303,8 +303,9 @@ fn explicit_parameters_and_segment_errors() {
 }
 
 /// Degrees 1–3 take the cubic builds of de Casteljau, Horner and forward differencing: 64 samples
-/// per segment the 16-vertex block build, 36 the 4-vertex one, 33 the one-vertex cubic build.
-/// All agree with the kernel's twin (the general build) and the f64 reference.
+/// per segment the 16-vertex block build, 36 the 4-vertex one, 33 the one-vertex cubic build (the
+/// general build for forward differencing). All agree with the kernel's twin (the general build)
+/// and the f64 reference.
 #[test]
 fn cubic_builds_match_twin_and_reference() {
     let Some(ctx) = common::gpu("cubic_builds") else {
@@ -417,4 +418,54 @@ fn validation_in_chunks_numbers_segments_across_chunks() {
         r.adaptive.overall.worst_segment.map(|w| w >= 2 * CHUNK),
         Some(true)
     );
+}
+
+/// Degrees 4–7 take the small builds of de Casteljau and forward differencing (private arrays
+/// of 8 points): the same vertices as the twins, within the f64 reference's targets.
+#[test]
+fn small_builds_match_twin_and_reference() {
+    let Some(ctx) = common::gpu("small_builds") else {
+        return;
+    };
+    let engine = Engine::new(&ctx.device).unwrap();
+    let mut s = spec(1000, 29);
+    s.min_degree = 4;
+    s.max_degree = 7;
+    let segs = random_segments(&s);
+    for method in [Method::DeCasteljau, Method::ForwardChunked] {
+        let request = Request::uniform(33).method(method);
+        let gpu = engine
+            .evaluate(&ctx.device, &ctx.queue, &segs, &request)
+            .unwrap();
+        let reference = casteljau::evaluate_cpu(&segs, &request).unwrap();
+        let batches = plan(&segs, &request, engine.max_binding_bytes()).unwrap();
+        let mut worst_twin = 0.0f64;
+        for b in &batches {
+            let t = twin::run(Kernel::for_method(method), b);
+            for (i, r) in b.records.iter().enumerate() {
+                let g = &gpu.segments[b.segments.start + i];
+                for (j, v) in (r.out_offset..r.out_offset + r.out_count).enumerate() {
+                    let c = t.positions[v as usize];
+                    let d = (0..3)
+                        .map(|q| (g.points[j][q] - f64::from(c[q])).abs())
+                        .fold(0.0, f64::max);
+                    worst_twin = worst_twin.max(d / error_scale(&segs[b.segments.start + i]));
+                }
+            }
+        }
+        let errs = relative_errors(&segs, &gpu, &reference);
+        let worst = errs.iter().copied().fold(0.0, f64::max);
+        let name = method.name();
+        eprintln!("{name}: vs twin {worst_twin:.3e}, vs f64 {worst:.3e}");
+        assert!(worst_twin <= 1e-6, "{name}: GPU vs twin {worst_twin:e}");
+        let limit = if method.is_forward() {
+            casteljau::eval::FORWARD_TARGET
+        } else {
+            1e-5
+        };
+        assert!(
+            worst > 0.0 && worst <= limit,
+            "{name}: GPU vs f64 {worst:e}"
+        );
+    }
 }

@@ -30,6 +30,18 @@ pub(crate) const CUBIC_KERNELS: [Kernel; 3] = [
     Kernel::ForwardDifferencing,
 ];
 
+/// The cubic builds made: (kernel, vertices per invocation). Forward differencing has block
+/// builds only (a one-vertex build would anchor at every vertex: direct evaluation, not a walk).
+pub(crate) fn cubic_builds() -> Vec<(Kernel, u32)> {
+    CUBIC_KERNELS
+        .iter()
+        .flat_map(|&k| {
+            let one = (k != Kernel::ForwardDifferencing).then_some(1);
+            one.into_iter().chain(CUBIC_BLOCKS).map(move |b| (k, b))
+        })
+        .collect()
+}
+
 /// A cubic build of a uniform kernel (de Casteljau, Horner or forward differencing): degree ≤ 3
 /// in straight-line code (`jet` folds with [`CUBIC_POINTS`]; Horner's and forward differencing's
 /// own small-degree paths), `block` consecutive vertices per invocation from control points loaded

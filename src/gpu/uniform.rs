@@ -24,6 +24,9 @@ pub struct Engine {
     /// ([`shaders::cubic_source`]): (kernel, vertices per invocation: 1 or one of
     /// [`shaders::CUBIC_BLOCKS`], pipeline).
     cubic: Vec<(Kernel, u32, wgpu::ComputePipeline)>,
+    /// de Casteljau and forward differencing for batches of degree ≤ 7 (private arrays of
+    /// [`shaders::SMALL_POINTS`], a quarter of the general build's).
+    small: Vec<(Kernel, wgpu::ComputePipeline)>,
     stirling: wgpu::Buffer,
     dummy_read: wgpu::Buffer,
     dummy_write: wgpu::Buffer,
@@ -39,6 +42,8 @@ enum Build {
     General(Kernel),
     /// The kernel's build for degree ≤ 3, this many vertices per invocation.
     Cubic(Kernel, u32),
+    /// The kernel's build for degree ≤ 7.
+    Small(Kernel),
 }
 
 /// GPU buffers of one chunk, kept across frames.
@@ -166,14 +171,16 @@ impl Engine {
                 .iter()
                 .map(|&k| (k, build(k, shaders::source(k))))
                 .collect();
-            let cubic = shaders::CUBIC_KERNELS
-                .iter()
-                .flat_map(|&k| {
-                    std::iter::once(1)
-                        .chain(shaders::CUBIC_BLOCKS)
-                        .map(move |b| (k, b))
-                })
+            let cubic = shaders::cubic_builds()
+                .into_iter()
                 .map(|(k, b)| (k, b, build(k, shaders::cubic_source(k, b))))
+                .collect();
+            let small = SMALL_KERNELS
+                .iter()
+                .map(|&k| {
+                    let source = shaders::source_with_points(k, shaders::SMALL_POINTS);
+                    (k, build(k, source))
+                })
                 .collect();
             let table = stirling_table();
             let flat: Vec<f32> = (0..MAX_POINTS as usize)
@@ -191,6 +198,7 @@ impl Engine {
                 layout,
                 pipelines,
                 cubic,
+                small,
                 stirling,
                 dummy_read,
                 dummy_write,
@@ -220,6 +228,14 @@ impl Engine {
                     .find(|(k, s, _)| *k == kernel && *s == size)
                     .expect("every cubic build is built")
                     .2
+            }
+            Build::Small(kernel) => {
+                &self
+                    .small
+                    .iter()
+                    .find(|(k, _)| *k == kernel)
+                    .expect("every small build is built")
+                    .1
             }
             Build::General(kernel) => {
                 &self
@@ -542,23 +558,33 @@ impl Engine {
 
 /// The build a batch runs and its invocations: at degree ≤ 3, the kernel's cubic block build
 /// when every segment has the same multiple of a block of vertices, else its one-vertex cubic
-/// build; otherwise the general build of the kernel.
+/// build; at degree ≤ 7 its small build where it has one; otherwise its general build.
 fn build_for(kernel: Kernel, b: &Batch) -> (Build, u32) {
     let vertex_count = b.params.vertex_count;
+    let forward = kernel == Kernel::ForwardDifferencing;
+    // Forward differencing keeps its walk: its cubic builds run in blocks only (re-anchoring at
+    // least every block), and never for the classic single anchor.
     let cubic = shaders::CUBIC_KERNELS.contains(&kernel)
-        && b.records.iter().all(|r| r.degree < shaders::CUBIC_POINTS);
+        && b.records.iter().all(|r| r.degree < shaders::CUBIC_POINTS)
+        && !(forward && b.params.chunk == u32::MAX);
     let block = shaders::CUBIC_BLOCKS.iter().copied().find(|size| {
         cubic
             && b.explicit_u.is_empty()
             && b.params.equal_count != 0
             && b.params.equal_count % size == 0
     });
-    match (block, cubic) {
-        (Some(size), _) => (Build::Cubic(kernel, size), vertex_count / size),
-        (None, true) => (Build::Cubic(kernel, 1), vertex_count),
+    let small = SMALL_KERNELS.contains(&kernel)
+        && b.records.iter().all(|r| r.degree < shaders::SMALL_POINTS);
+    match (block, cubic, small) {
+        (Some(size), _, _) => (Build::Cubic(kernel, size), vertex_count / size),
+        (None, true, _) if !forward => (Build::Cubic(kernel, 1), vertex_count),
+        (None, _, true) => (Build::Small(kernel), vertex_count),
         _ => (Build::General(kernel), vertex_count),
     }
 }
+
+/// The kernels with a build for degree ≤ 7 (those with private arrays of control points).
+const SMALL_KERNELS: [Kernel; 2] = [Kernel::DeCasteljau, Kernel::ForwardDifferencing];
 
 /// Turn read-back chunks into per-segment samples (t values from the request, in f64).
 fn assemble(

@@ -151,9 +151,17 @@ impl Cpu {
             }
         }
         // Covered samples per pixel of the bounding box.
+        // Covered samples per pixel of the bounding box. Along each sample row the winding is
+        // constant between crossings, so each inside span adds its samples to a difference array
+        // (a sample at x counts the crossings left of it: x − ox in (a, b] for a span (a, b]),
+        // summed once per pixel row.
         let mut coverage = vec![0u16; bw * (y1 - y0)];
+        let mut diff = vec![0i32; bw + 1];
         let mut crossings: Vec<(f64, i32)> = Vec::new();
+        let (first, last) = (x0 as i64, x1 as i64 - 1);
         for py in y0..y1 {
+            diff.iter_mut().for_each(|d| *d = 0);
+            let mut any = false;
             for (oy, oxs) in &self.rows {
                 let y = py as f64 + oy;
                 crossings.clear();
@@ -173,24 +181,39 @@ impl Cpu {
                 if crossings.is_empty() {
                     continue;
                 }
+                any = true;
                 crossings.sort_by(|a, b| a.0.total_cmp(&b.0));
                 let mut winding = 0i32;
-                let mut next = 0;
-                for px_x in x0..x1 {
-                    for ox in oxs {
-                        let x = px_x as f64 + ox;
-                        while next < crossings.len() && crossings[next].0 < x {
-                            winding += crossings[next].1;
-                            next += 1;
-                        }
-                        let inside = match path.rule {
-                            FillRule::NonZero => winding != 0,
-                            FillRule::EvenOdd => winding % 2 != 0,
-                        };
-                        if inside {
-                            coverage[(py - y0) * bw + px_x - x0] += 1;
+                let mut a = f64::NEG_INFINITY;
+                for i in 0..=crossings.len() {
+                    let b = crossings.get(i).map_or(f64::INFINITY, |c| c.0);
+                    let inside = match path.rule {
+                        FillRule::NonZero => winding != 0,
+                        FillRule::EvenOdd => winding % 2 != 0,
+                    };
+                    if inside && b > a {
+                        for ox in oxs {
+                            let lo = (a - ox).floor() as i64 + 1;
+                            let hi = (b - ox).floor() as i64;
+                            let (lo, hi) = (lo.max(first), hi.min(last));
+                            if lo <= hi {
+                                diff[(lo - first) as usize] += 1;
+                                diff[(hi + 1 - first) as usize] -= 1;
+                            }
                         }
                     }
+                    if let Some(c) = crossings.get(i) {
+                        winding += c.1;
+                    }
+                    a = b;
+                }
+            }
+            if any {
+                let row = &mut coverage[(py - y0) * bw..(py - y0 + 1) * bw];
+                let mut acc = 0i32;
+                for (c, d) in row.iter_mut().zip(&diff) {
+                    acc += d;
+                    *c = acc as u16;
                 }
             }
         }
