@@ -302,6 +302,34 @@ fn explicit_parameters_and_segment_errors() {
     );
 }
 
+/// The largest difference between the GPU's vertices and those of `kernel`'s twin run over the
+/// same batches, relative to each segment's error scale (every segment checked once).
+fn worst_vs_twin(
+    kernel: Kernel,
+    batches: &[casteljau::gpu::Batch],
+    gpu: &casteljau::Tessellation,
+    segs: &[Segment],
+) -> f64 {
+    let mut worst = 0.0f64;
+    let mut checked = 0;
+    for b in batches {
+        let t = twin::run(kernel, b);
+        for (i, r) in b.records.iter().enumerate() {
+            let g = &gpu.segments[b.segments.start + i];
+            for (j, v) in (r.out_offset..r.out_offset + r.out_count).enumerate() {
+                let c = t.positions[v as usize];
+                let d = (0..3)
+                    .map(|q| (g.points[j][q] - f64::from(c[q])).abs())
+                    .fold(0.0, f64::max);
+                worst = worst.max(d / error_scale(&segs[b.segments.start + i]));
+            }
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, segs.len());
+    worst
+}
+
 /// Degrees 1–3 take the cubic builds of de Casteljau, Horner and forward differencing: 64 samples
 /// per segment the 16-vertex block build, 36 the 4-vertex one, 33 the one-vertex cubic build (the
 /// general build for forward differencing). All agree with the kernel's twin (the general build)
@@ -337,23 +365,7 @@ fn cubic_builds_match_twin_and_reference() {
                 .unwrap();
             let reference = casteljau::evaluate_cpu(&segs, &request).unwrap();
             let batches = plan(&segs, &request, engine.max_binding_bytes()).unwrap();
-            let mut worst_twin = 0.0f64;
-            let mut k = 0;
-            for b in &batches {
-                let t = twin::run(kernel, b);
-                for (i, r) in b.records.iter().enumerate() {
-                    let g = &gpu.segments[b.segments.start + i];
-                    for (j, v) in (r.out_offset..r.out_offset + r.out_count).enumerate() {
-                        let c = t.positions[v as usize];
-                        let d = (0..3)
-                            .map(|q| (g.points[j][q] - f64::from(c[q])).abs())
-                            .fold(0.0, f64::max);
-                        worst_twin = worst_twin.max(d / error_scale(&segs[b.segments.start + i]));
-                    }
-                    k += 1;
-                }
-            }
-            assert_eq!(k, segs.len());
+            let worst_twin = worst_vs_twin(kernel, &batches, &gpu, &segs);
             let errs = relative_errors(&segs, &gpu, &reference);
             let worst = errs.iter().copied().fold(0.0, f64::max);
             let name = method.name();
@@ -439,20 +451,7 @@ fn small_builds_match_twin_and_reference() {
             .unwrap();
         let reference = casteljau::evaluate_cpu(&segs, &request).unwrap();
         let batches = plan(&segs, &request, engine.max_binding_bytes()).unwrap();
-        let mut worst_twin = 0.0f64;
-        for b in &batches {
-            let t = twin::run(Kernel::for_method(method), b);
-            for (i, r) in b.records.iter().enumerate() {
-                let g = &gpu.segments[b.segments.start + i];
-                for (j, v) in (r.out_offset..r.out_offset + r.out_count).enumerate() {
-                    let c = t.positions[v as usize];
-                    let d = (0..3)
-                        .map(|q| (g.points[j][q] - f64::from(c[q])).abs())
-                        .fold(0.0, f64::max);
-                    worst_twin = worst_twin.max(d / error_scale(&segs[b.segments.start + i]));
-                }
-            }
-        }
+        let worst_twin = worst_vs_twin(Kernel::for_method(method), &batches, &gpu, &segs);
         let errs = relative_errors(&segs, &gpu, &reference);
         let worst = errs.iter().copied().fold(0.0, f64::max);
         let name = method.name();

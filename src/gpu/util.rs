@@ -191,31 +191,17 @@ pub(crate) fn scoped<T>(device: &wgpu::Device, f: impl FnOnce() -> Result<T>) ->
     out
 }
 
-/// `items` mapped by `f` on the host's threads (scoped, at most 8, each over a consecutive run
-/// of at least `per_thread` items), in order: the host's share of a GPU frame.
+/// `items` mapped by `f` on the host's threads (see [`crate::tolerance::par_runs`]), in order:
+/// the host's share of a GPU frame.
 pub(crate) fn par_map<T: Sync, U: Send>(
     items: &[T],
     per_thread: usize,
     f: impl Fn(&T) -> U + Sync,
 ) -> Vec<U> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(8)
-        .min(items.len() / per_thread.max(1));
-    if threads <= 1 {
-        return items.iter().map(f).collect();
-    }
-    let per = items.len().div_ceil(threads);
-    let f = &f;
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = items
-            .chunks(per)
-            .map(|run| scope.spawn(move || run.iter().map(f).collect::<Vec<U>>()))
-            .collect();
-        let mut out = Vec::with_capacity(items.len());
-        for h in handles {
-            out.extend(h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
-        }
-        out
+    crate::tolerance::par_runs(items, per_thread, |_, run| {
+        run.iter().map(&f).collect::<Vec<U>>()
     })
+    .into_iter()
+    .flatten()
+    .collect()
 }

@@ -254,6 +254,37 @@ pub(crate) fn plan_pieces(
 #[cfg(feature = "gpu")]
 const PLAN_PER_THREAD: usize = 8192;
 
+/// `f` over consecutive runs of `items` on the host's threads (scoped, at most 8, each run at
+/// least `per_thread` items; one run on the calling thread when there are fewer), in order. `f`
+/// gets the index of its run's first item.
+#[cfg(feature = "gpu")]
+pub(crate) fn par_runs<T: Sync, U: Send>(
+    items: &[T],
+    per_thread: usize,
+    f: impl Fn(usize, &[T]) -> U + Sync,
+) -> Vec<U> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(8)
+        .min(items.len() / per_thread.max(1));
+    if threads <= 1 {
+        return vec![f(0, items)];
+    }
+    let per = items.len().div_ceil(threads);
+    let f = &f;
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = items
+            .chunks(per)
+            .enumerate()
+            .map(|(k, run)| scope.spawn(move || f(k * per, run)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect()
+    })
+}
+
 /// [`plan_pieces`] on the host's threads (scoped, at most 8, each over a consecutive run of at
 /// least 8192 segments), for the GPU engines, whose planning is the host's share of a frame. The
 /// plan and the first error are the same as [`plan_pieces`]'s. (The f64 reference keeps to one
@@ -266,24 +297,8 @@ pub(crate) fn plan_pieces_parallel(
     round_f32: bool,
 ) -> Result<PiecePlan> {
     options.validate()?;
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(8)
-        .min(segments.len() / PLAN_PER_THREAD);
-    if threads <= 1 {
-        return plan_range(segments, 0, options, eps, round_f32);
-    }
-    let per = segments.len().div_ceil(threads);
-    let parts: Vec<Result<PiecePlan>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = segments
-            .chunks(per)
-            .enumerate()
-            .map(|(k, run)| scope.spawn(move || plan_range(run, k * per, options, eps, round_f32)))
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
-            .collect()
+    let parts = par_runs(segments, PLAN_PER_THREAD, |first, run| {
+        plan_range(run, first, options, eps, round_f32)
     });
     let mut plan = PiecePlan {
         pieces: Vec::with_capacity(segments.len()),
