@@ -217,9 +217,13 @@ impl Cpu {
                 }
             }
         }
-        let solid = match &path.paint {
-            Paint::Solid(c) => Some(premultiplied(*c)),
-            Paint::Gradient(_) => None,
+        // A solid colour, or a gradient with its inverse transform (found once per path).
+        let (solid, gradient) = match &path.paint {
+            Paint::Solid(c) => (premultiplied(*c), None),
+            Paint::Gradient(g) => match g.inverse() {
+                Some(inv) => ([0.0; 4], Some((&**g, inv))),
+                None => return Ok(()),
+            },
         };
         for py in y0..y1 {
             for x in x0..x1 {
@@ -227,9 +231,9 @@ impl Cpu {
                 if c == 0 {
                     continue;
                 }
-                let color = match (&solid, &path.paint) {
-                    (Some(c), _) => *c,
-                    (None, Paint::Gradient(g)) => {
+                let color = match gradient {
+                    None => solid,
+                    Some((g, inv)) => {
                         let ss = f64::from(self.ss);
                         let mut sum = [0f32; 4];
                         for j in 0..self.ss {
@@ -238,13 +242,14 @@ impl Cpu {
                                     x as f64 + (f64::from(i) + 0.5) / ss,
                                     py as f64 + (f64::from(j) + 0.5) / ss,
                                 );
-                                let c = premultiplied(g.color_at(at));
+                                let c = premultiplied(
+                                    g.color_at_gradient_point(inv.transform_point2(at)),
+                                );
                                 (0..4).for_each(|ch| sum[ch] += c[ch]);
                             }
                         }
                         sum.map(|v| v / (ss * ss) as f32)
                     }
-                    (None, Paint::Solid(c)) => premultiplied(*c),
                 };
                 let cov = (f64::from(c) / k) as f32;
                 let d = &mut px[py * w + x];

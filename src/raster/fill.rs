@@ -102,15 +102,13 @@ fn paint_uniform(uniform: &mut PathUniform, paint: &Paint, ss: u32, stops: &mut 
             uniform.kind = PAINT_SOLID;
         }
         Paint::Gradient(g) => {
-            let det = g.transform.matrix2.determinant();
-            if !(det.is_finite() && det != 0.0) || g.stops.is_empty() {
+            let Some(inv) = g.inverse().filter(|_| !g.stops.is_empty()) else {
                 uniform.color = [0.0; 4];
                 uniform.kind = PAINT_SOLID;
                 return;
-            }
+            };
             // Target pixel → drawing pixel (÷ ss) → gradient coordinates.
-            let inv = g.transform.inverse()
-                * glam::DAffine2::from_scale(DVec2::splat(1.0 / f64::from(ss)));
+            let inv = inv * glam::DAffine2::from_scale(DVec2::splat(1.0 / f64::from(ss)));
             let (m, t) = (inv.matrix2, inv.translation);
             uniform.to_x = [m.x_axis.x as f32, m.y_axis.x as f32, t.x as f32, 0.0];
             uniform.to_y = [m.x_axis.y as f32, m.y_axis.y as f32, t.y as f32, 0.0];
@@ -955,7 +953,7 @@ impl PathRenderer {
                 piece_chunk: &piece_chunk,
                 first_segment: &first_segment,
                 stroke_of: &stroke_of,
-                rules: all.iter().map(|p| p.rule).collect(),
+                all: &all,
                 size: (options.width * ss, options.height * ss),
                 msaa,
             };
@@ -1136,7 +1134,7 @@ impl PathRenderer {
         }
         let p = frame.first_segment;
         let (first, last) = (p[i], p[i + 1]);
-        let rule = usize::from(frame.rules[i] == FillRule::EvenOdd);
+        let rule = usize::from(frame.all[i].rule == FillRule::EvenOdd);
         pass.set_bind_group(1, frame.paths, &[offset]);
         pass.set_pipeline(&frame.fills[rule][0]);
         let mut bound = usize::MAX;
@@ -1210,8 +1208,8 @@ struct Frame<'a> {
     first_segment: &'a [usize],
     /// Path i's GPU stroke, if it is one.
     stroke_of: &'a [Option<usize>],
-    /// Path i's fill rule.
-    rules: Vec<FillRule>,
+    /// Every path, in the order of `Drawing::all_paths`.
+    all: &'a [&'a FillPath],
     /// Render-target size (the image × the sub-pixel grid side).
     size: (u32, u32),
     msaa: u32,

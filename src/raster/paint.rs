@@ -132,11 +132,20 @@ impl Gradient {
 
     /// The straight RGBA colour at drawing point `p` (transparent where nothing is painted).
     pub fn color_at(&self, p: DVec2) -> [f64; 4] {
-        let det = self.transform.matrix2.determinant();
-        if !(det.is_finite() && det != 0.0) {
-            return [0.0; 4];
+        match self.inverse() {
+            Some(inv) => self.color_at_gradient_point(inv.transform_point2(p)),
+            None => [0.0; 4],
         }
-        let q = self.transform.inverse().transform_point2(p);
+    }
+
+    /// Drawing → gradient coordinates, or `None` for a degenerate transform (nothing painted).
+    pub(crate) fn inverse(&self) -> Option<DAffine2> {
+        let det = self.transform.matrix2.determinant();
+        (det.is_finite() && det != 0.0).then(|| self.transform.inverse())
+    }
+
+    /// The straight RGBA colour at gradient-space point `q`.
+    pub(crate) fn color_at_gradient_point(&self, q: DVec2) -> [f64; 4] {
         match self.offset_at(q) {
             Some(t) => self.color_of_offset(spread(t, self.spread)),
             None => [0.0; 4],
