@@ -11,8 +11,9 @@
 // CPU twin: casteljau::gpu::twin::adaptive_walk; f64 reference: casteljau::tolerance::walk.
 
 const WALK_TRIES: u32 = 6u;
-const WALK_TARGET: f32 = 0.98;
-const WALK_LOW: f32 = 0.95;
+const WALK_TARGET: f32 = 0.985;
+const WALK_LOW: f32 = 0.8;
+const WALK_LOW_CONIC: f32 = 0.97;
 const WALK_MIN_STEP: f32 = 2.384185791015625e-7;
 const WALK_EPS: f32 = 5.9604645e-8;
 
@@ -64,10 +65,47 @@ fn walk_at(c: WalkCurve, u: f32) -> WalkPoint {
     return WalkPoint(u, vec4<f32>(x.xyz, 1.0), vec4<f32>(d.xyz, 0.0));
 }
 
-// max over r ∈ [0, 1] of (1 − r²)(A + B·r)/4.
+// max over r ∈ [0, 1] of (1 − r²)(A + B·r)/4, at r = B/(√(A² + 3B²) + A).
 fn cubic_peak(a: f32, b: f32) -> f32 {
-    let r = select(0.0, clamp((sqrt(a * a + 3.0 * b * b) - a) / (3.0 * b), 0.0, 1.0), b > 0.0);
+    let s = sqrt(a * a + 3.0 * b * b) + a;
+    let r = select(0.0, b / s, s > 0.0);
     return (1.0 - r * r) * (a + b * r) * 0.25;
+}
+
+// The real roots of a·x² + b·x + c without cancellation; 2 (outside [0, 1]) for each missing one.
+fn quadratic_roots(a: f32, b: f32, c: f32) -> vec2<f32> {
+    let disc = b * b - 4.0 * a * c;
+    let root = sqrt(max(disc, 0.0));
+    let q = -0.5 * (b + select(-root, root, b >= 0.0));
+    let two = vec2<f32>(q / a, select(2.0, c / q, q != 0.0));
+    let linear = vec2<f32>(select(2.0, -c / b, b != 0.0), 2.0);
+    return select(select(two, vec2<f32>(2.0), disc < 0.0), linear, a == 0.0);
+}
+
+// How far a cubic with projections 0, p1, p2, e2 of its control points goes beyond [0, e2].
+fn cubic_excess(s: f32, p1: f32, p2: f32, e2: f32) -> f32 {
+    let r = 1.0 - s;
+    let v = 3.0 * s * r * (p1 * r + p2 * s) + e2 * s * s * s;
+    return select(0.0, max(v - e2, -v), s >= 0.0 && s <= 1.0);
+}
+
+fn cubic_overhang(p1: f32, p2: f32, e2: f32) -> f32 {
+    let r = quadratic_roots(3.0 * (p1 - p2) + e2, 2.0 * p2 - 4.0 * p1, p1);
+    return max(0.0, max(cubic_excess(r.x, p1, p2, e2), cubic_excess(r.y, p1, p2, e2)));
+}
+
+// max(0, max over t in [0, 1] of (n1·t + n2·t²)/(1 + w1·t + w2·t²)), w1 = 2ω − 2, w2 = 2 − 2ω.
+fn conic_excess(t: f32, n1: f32, n2: f32, w1: f32, w2: f32) -> f32 {
+    let g = (n1 * t + n2 * t * t) / (1.0 + w1 * t + w2 * t * t);
+    return select(0.0, g, t >= 0.0 && t <= 1.0);
+}
+
+fn conic_overhang(n1: f32, n2: f32, omega: f32) -> f32 {
+    let w1 = 2.0 * omega - 2.0;
+    let w2 = 2.0 - 2.0 * omega;
+    let r = quadratic_roots(n2 * w1 - n1 * w2, 2.0 * n2, n1);
+    let ends = max(0.0, n1 + n2);
+    return max(ends, max(conic_excess(r.x, n1, n2, w1, w2), conic_excess(r.y, n1, n2, w1, w2)));
 }
 
 // Bound on the deviation of the chord from a to b (src/tolerance/walk.rs, module docs).
@@ -82,11 +120,16 @@ fn walk_bound(c: WalkCurve, a: WalkPoint, b: WalkPoint) -> f32 {
         let e = c2 - c0;
         let f = c1 - c0;
         let e2 = dot(e, e);
-        let monotone = dot(f, e) >= 0.0 && dot(c2 - c1, e) >= 0.0 && e2 > 0.0;
         let omega = k1.w / sqrt(a.h.w * b.h.w);
-        let line = omega / (1.0 + omega) * length(cross(f, e)) / sqrt(e2);
+        let line = omega / (1.0 + omega) * length(cross(f, e));
+        let p1 = dot(f, e);
+        let beyond = 2.0 * omega * (p1 - e2);
+        let before = -2.0 * omega * p1;
+        let outside = max(conic_overhang(beyond, -(beyond + e2), omega), conic_overhang(before, -before - e2, omega));
+        let over = select(outside, 0.0, p1 >= 0.0 && p1 <= e2);
+        let bound = sqrt(line * line + over * over) / sqrt(e2);
         let hull = segment_distance(c0, c2, c1);
-        return select(select(hull, line, monotone), 3.0e38, bad);
+        return select(select(hull, bound, e2 > 0.0), 3.0e38, bad);
     }
     let da = a.d.xyz * dt;
     let db = b.d.xyz * dt;
@@ -95,21 +138,33 @@ fn walk_bound(c: WalkCurve, a: WalkPoint, b: WalkPoint) -> f32 {
     let t = c.c3.xyz * (dt * dt * dt);
     let e2 = dot(e, e);
     let monotone = dot(da, e) >= 0.0 && dot(db, e) >= 0.0 && dot(e - (da + db) * (1.0 / 3.0), e) >= 0.0 && e2 > 0.0;
-    let inv = 1.0 / sqrt(e2);
-    let across = cubic_peak(length(cross(d, e)) * inv, 0.5 * length(cross(t, e)) * inv);
+    let sq = sqrt(e2);
+    let line = cubic_peak(length(cross(d, e)), 0.5 * length(cross(t, e)));
     let full = cubic_peak(length(d), 0.5 * length(t));
-    return select(full, across, monotone);
+    // The arc overhangs: the line distance and the overhang beyond the ends, or |x − L|.
+    let p1 = dot(da, e) * (1.0 / 3.0);
+    let p2 = e2 - dot(db, e) * (1.0 / 3.0);
+    let over = cubic_overhang(p1, p2, e2);
+    let overhang = min(full, sqrt(line * line + over * over) / sq);
+    return select(select(full, overhang, e2 > 0.0), line / sq, monotone);
 }
 
-// The chord length the curvature at u asks for (a first guess only).
+// The chord length the curvature at u asks for (a first guess only): √(8·T·tol′·|x′|/|x″ × x′|),
+// for conics of the projected curve x = X/w, x′ = (X′ − x·w′)/w, x″ = (X″ − 2x′·w′ − x·w″)/w.
 fn curvature_step(c: WalkCurve, u: f32, limit: f32) -> f32 {
+    var d1 = ((c.c3 * (3.0 * u) + 2.0 * c.c2) * u + c.c1).xyz;
+    var d2 = (c.c3 * (6.0 * u) + 2.0 * c.c2).xyz;
     if (c.conic) {
-        return 1.0;
+        let h = (c.c2 * u + c.c1) * u + c.c0;
+        let d = c.c2 * (2.0 * u) + c.c1;
+        let dd = c.c2 * 2.0;
+        let inv = 1.0 / h.w;
+        let x = h.xyz * inv;
+        d1 = (d.xyz - x * d.w) * inv;
+        d2 = (dd.xyz - d1 * (2.0 * d.w) - x * dd.w) * inv;
     }
-    let d1 = ((c.c3 * (3.0 * u) + 2.0 * c.c2) * u + c.c1).xyz;
-    let d2 = (c.c3 * (6.0 * u) + 2.0 * c.c2).xyz;
-    let k = length(cross(d2, d1)) / length(d1);
-    return select(1.0, sqrt(8.0 * WALK_TARGET * limit / k), k > 0.0);
+    let k = length(cross(d2, d1));
+    return select(1.0, sqrt(8.0 * WALK_TARGET * limit * length(d1) / k), k > 0.0);
 }
 
 fn walk_root(x: f32, p: f32) -> f32 {
@@ -160,7 +215,8 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
             best_ratio = ratio;
         }
         have_best = have_best || passed;
-        let accept = select(have_best, ub >= 1.0 || ratio >= WALK_LOW || tries >= WALK_TRIES, passed);
+        let low = select(WALK_LOW, WALK_LOW_CONIC, c.conic);
+        let accept = select(have_best, ub >= 1.0 || ratio >= low || tries >= WALK_TRIES, passed);
         step = select(h * select(1.0 / 16.0, min(f, 0.9), f >= 1.0 / 16.0), h * min(f, 4.0), passed);
         ok = ok && (have_best || step >= WALK_MIN_STEP);
         tries += 1u;

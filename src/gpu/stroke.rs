@@ -353,7 +353,7 @@ impl StrokeEngine {
             crate::gpu::util::par_map(&plan.pieces, 8192, |p| {
                 let mut pts = [DVec2::ZERO; crate::MAX_DEGREE + 1];
                 let n = p.hom.len().min(pts.len());
-                for (q, h) in pts.iter_mut().zip(&p.hom) {
+                for (q, h) in pts.iter_mut().zip(p.hom.iter()) {
                     *q = h.truncate().truncate() / h.w;
                 }
                 let pts = &pts[..n];

@@ -691,11 +691,8 @@ fn walk_at(c: &WalkCurve, u: f32) -> WalkPoint {
 }
 
 fn cubic_peak(a: f32, b: f32) -> f32 {
-    let r = if b > 0.0 {
-        (((a * a + 3.0 * b * b).sqrt() - a) / (3.0 * b)).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
+    let s = (a * a + 3.0 * b * b).sqrt() + a;
+    let r = if s > 0.0 { b / s } else { 0.0 };
     (1.0 - r * r) * (a + b * r) * 0.25
 }
 
@@ -710,16 +707,27 @@ fn walk_bound(c: &WalkCurve, a: &WalkPoint, b: &WalkPoint) -> f32 {
         let e = c2 - c0;
         let f = c1 - c0;
         let e2 = e.dot(e);
-        let monotone = f.dot(e) >= 0.0 && (c2 - c1).dot(e) >= 0.0 && e2 > 0.0;
         let omega = k1.w / (a.h.w * b.h.w).sqrt();
-        let line = omega / (1.0 + omega) * f.cross(e).length() / e2.sqrt();
-        let hull = segment_distance(c0, c2, c1);
+        let line = omega / (1.0 + omega) * f.cross(e).length();
+        let p1 = f.dot(e);
+        let beyond = 2.0 * omega * (p1 - e2);
+        let before = -2.0 * omega * p1;
+        let over = if p1 >= 0.0 && p1 <= e2 {
+            0.0
+        } else {
+            conic_overhang(beyond, -(beyond + e2), omega).max(conic_overhang(
+                before,
+                -before - e2,
+                omega,
+            ))
+        };
+        let bound = (line * line + over * over).sqrt() / e2.sqrt();
         return if bad {
             3.0e38
-        } else if monotone {
-            line
+        } else if e2 > 0.0 {
+            bound
         } else {
-            hull
+            segment_distance(c0, c2, c1)
         };
     }
     let da = a.d.xyz() * dt;
@@ -732,24 +740,81 @@ fn walk_bound(c: &WalkCurve, a: &WalkPoint, b: &WalkPoint) -> f32 {
         && db.dot(e) >= 0.0
         && (e - (da + db) * (1.0 / 3.0)).dot(e) >= 0.0
         && e2 > 0.0;
-    let inv = 1.0 / e2.sqrt();
+    let sq = e2.sqrt();
+    let line = cubic_peak(d.cross(e).length(), 0.5 * t.cross(e).length());
+    let full = cubic_peak(d.length(), 0.5 * t.length());
     if monotone {
-        cubic_peak(d.cross(e).length() * inv, 0.5 * t.cross(e).length() * inv)
+        line / sq
+    } else if e2 > 0.0 {
+        let p1 = da.dot(e) * (1.0 / 3.0);
+        let p2 = e2 - db.dot(e) * (1.0 / 3.0);
+        let over = cubic_overhang(p1, p2, e2);
+        full.min((line * line + over * over).sqrt() / sq)
     } else {
-        cubic_peak(d.length(), 0.5 * t.length())
+        full
     }
 }
 
-fn curvature_step(c: &WalkCurve, u: f32, limit: f32) -> f32 {
-    if c.conic {
-        return 1.0;
+/// `quadratic_roots` of `shaders/adaptive_walk.wgsl`: 2 for each missing root.
+fn quadratic_roots(a: f32, b: f32, c: f32) -> [f32; 2] {
+    let disc = b * b - 4.0 * a * c;
+    let root = disc.max(0.0).sqrt();
+    let q = -0.5 * (b + if b >= 0.0 { root } else { -root });
+    if a == 0.0 {
+        [if b != 0.0 { -c / b } else { 2.0 }, 2.0]
+    } else if disc < 0.0 {
+        [2.0; 2]
+    } else {
+        [q / a, if q != 0.0 { c / q } else { 2.0 }]
     }
-    let [_, c1, c2, c3] = c.c;
-    let d1 = ((c3 * (3.0 * u) + 2.0 * c2) * u + c1).xyz();
-    let d2 = (c3 * (6.0 * u) + 2.0 * c2).xyz();
-    let k = d2.cross(d1).length() / d1.length();
+}
+
+fn cubic_overhang(p1: f32, p2: f32, e2: f32) -> f32 {
+    let excess = |s: f32| {
+        let r = 1.0 - s;
+        let v = 3.0 * s * r * (p1 * r + p2 * s) + e2 * s * s * s;
+        if (0.0..=1.0).contains(&s) {
+            (v - e2).max(-v)
+        } else {
+            0.0
+        }
+    };
+    let [x, y] = quadratic_roots(3.0 * (p1 - p2) + e2, 2.0 * p2 - 4.0 * p1, p1);
+    0.0f32.max(excess(x).max(excess(y)))
+}
+
+fn conic_overhang(n1: f32, n2: f32, omega: f32) -> f32 {
+    let (w1, w2) = (2.0 * omega - 2.0, 2.0 - 2.0 * omega);
+    let excess = |t: f32| {
+        if (0.0..=1.0).contains(&t) {
+            (n1 * t + n2 * t * t) / (1.0 + w1 * t + w2 * t * t)
+        } else {
+            0.0
+        }
+    };
+    let [x, y] = quadratic_roots(n2 * w1 - n1 * w2, 2.0 * n2, n1);
+    0.0f32.max(n1 + n2).max(excess(x).max(excess(y)))
+}
+
+fn curvature_step(c: &WalkCurve, u: f32, limit: f32) -> f32 {
+    let [c0, c1, c2, c3] = c.c;
+    let (d1, d2) = if c.conic {
+        let h = (c2 * u + c1) * u + c0;
+        let d = c2 * (2.0 * u) + c1;
+        let dd = c2 * 2.0;
+        let inv = 1.0 / h.w;
+        let x = h.xyz() * inv;
+        let d1 = (d.xyz() - x * d.w) * inv;
+        (d1, (dd.xyz() - d1 * (2.0 * d.w) - x * dd.w) * inv)
+    } else {
+        (
+            ((c3 * (3.0 * u) + 2.0 * c2) * u + c1).xyz(),
+            (c3 * (6.0 * u) + 2.0 * c2).xyz(),
+        )
+    };
+    let k = d2.cross(d1).length();
     if k > 0.0 {
-        (8.0 * WALK_TARGET * limit / k).sqrt()
+        (8.0 * WALK_TARGET * limit * d1.length() / k).sqrt()
     } else {
         1.0
     }
@@ -765,8 +830,9 @@ fn walk_root(x: f32, p: f32) -> f32 {
 
 /// `WALK_*` of `shaders/adaptive_walk.wgsl`.
 const WALK_TRIES: u32 = 6;
-const WALK_TARGET: f32 = 0.98;
-const WALK_LOW: f32 = 0.95;
+const WALK_TARGET: f32 = 0.985;
+const WALK_LOW: f32 = 0.8;
+const WALK_LOW_CONIC: f32 = 0.97;
 const WALK_MIN_STEP: f32 = 2.384_185_8e-7;
 const WALK_EPS: f32 = 5.960_464_5e-8;
 
@@ -818,7 +884,8 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32) {
         }
         have_best = have_best || passed;
         let accept = if passed {
-            ub >= 1.0 || ratio >= WALK_LOW || tries >= WALK_TRIES
+            let low = if c.conic { WALK_LOW_CONIC } else { WALK_LOW };
+            ub >= 1.0 || ratio >= low || tries >= WALK_TRIES
         } else {
             have_best
         };

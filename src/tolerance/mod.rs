@@ -43,8 +43,8 @@ use crate::cpu::segment::Segment;
 use crate::error::{Error, Result};
 use crate::eval::{frame, AttributeSet, SegmentSamples, Tessellation, F32_EPS};
 use glam::{DVec3, DVec4};
-use std::ops::Range;
 
+pub(crate) mod lanes;
 pub(crate) mod walk;
 
 /// Default tolerance: a quarter of a pixel.
@@ -140,7 +140,7 @@ pub(crate) struct PieceSpec {
     /// Index of the input segment.
     pub(crate) input: usize,
     /// Homogeneous control points relative to `origin`, divided by `scale` (w > 0).
-    pub(crate) hom: Vec<DVec4>,
+    pub(crate) hom: PiecePoints,
     /// Translation back to the segment's coordinates.
     pub(crate) origin: DVec3,
     /// The power of two that brings the piece's extent to about 1: a point x of `hom` is
@@ -163,13 +163,73 @@ pub(crate) struct PieceSpec {
     pub(crate) walk: Option<walk::WalkCurve>,
 }
 
+/// The control points of a piece: inline up to four (degree ≤ 3, what fonts and SVG send), so
+/// that planning allocates nothing per piece; on the heap above.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum PiecePoints {
+    /// The first `.0` points of `.1`.
+    Inline(usize, [DVec4; 4]),
+    /// Five or more points.
+    Heap(Vec<DVec4>),
+}
+
+impl PiecePoints {
+    /// The homogeneous control points of a segment.
+    fn of_segment(seg: &Segment) -> PiecePoints {
+        if seg.degree() < 4 {
+            let mut points = [DVec4::ZERO; 4];
+            let mut len = 0;
+            seg.for_each_homogeneous(|h| {
+                points[len] = h;
+                len += 1;
+            });
+            PiecePoints::Inline(len, points)
+        } else {
+            PiecePoints::Heap(seg.homogeneous())
+        }
+    }
+}
+
+impl From<Vec<DVec4>> for PiecePoints {
+    fn from(v: Vec<DVec4>) -> PiecePoints {
+        match v.len() {
+            len @ 0..=4 => {
+                let mut points = [DVec4::ZERO; 4];
+                points[..len].copy_from_slice(&v);
+                PiecePoints::Inline(len, points)
+            }
+            _ => PiecePoints::Heap(v),
+        }
+    }
+}
+
+impl std::ops::Deref for PiecePoints {
+    type Target = [DVec4];
+    fn deref(&self) -> &[DVec4] {
+        match self {
+            PiecePoints::Inline(len, points) => &points[..*len],
+            PiecePoints::Heap(v) => v,
+        }
+    }
+}
+
+impl std::ops::DerefMut for PiecePoints {
+    fn deref_mut(&mut self) -> &mut [DVec4] {
+        match self {
+            PiecePoints::Inline(len, points) => &mut points[..*len],
+            PiecePoints::Heap(v) => v,
+        }
+    }
+}
+
 /// Pieces of all segments, and which pieces belong to each segment.
+#[cfg(any(test, feature = "gpu"))]
 #[derive(Clone, Debug, Default, PartialEq)]
 pub(crate) struct PiecePlan {
     /// The pieces, segment by segment.
     pub(crate) pieces: Vec<PieceSpec>,
     /// For each input segment, its pieces.
-    pub(crate) of_segment: Vec<Range<usize>>,
+    pub(crate) of_segment: Vec<std::ops::Range<usize>>,
 }
 
 /// Split a homogeneous polygon over [t0, t1] into pieces whose weights share one sign.
@@ -210,10 +270,22 @@ pub(crate) fn normalize_weights(hom: &mut [DVec4]) {
 /// The power of two that [`normalize_weights`] multiplies by, for a largest |wᵢ| of `max`.
 pub(crate) fn weight_scale(max: f64) -> f64 {
     if max > 0.0 && max.is_finite() {
-        2f64.powi(-(max.log2().round() as i32).clamp(-1000, 1000))
+        pow2(-nearest_exponent(max).clamp(-1000, 1000))
     } else {
         1.0
     }
+}
+
+/// The integer nearest to log₂ x for a positive finite x: the binary exponent, plus one where
+/// the significand is at least √2. From the bits for normal x, with no logarithm.
+pub(crate) fn nearest_exponent(x: f64) -> i32 {
+    if x < f64::MIN_POSITIVE {
+        return x.log2().round() as i32;
+    }
+    let bits = x.to_bits();
+    let exponent = ((bits >> 52) & 0x7ff) as i32 - 1023;
+    let significand = f64::from_bits((bits & ((1 << 52) - 1)) | (1023 << 52));
+    exponent + i32::from(significand >= std::f64::consts::SQRT_2)
 }
 
 /// Whether homogeneous control points survive the conversion to the GPU's f32: finite, and
@@ -239,6 +311,9 @@ pub(crate) fn check_f32(hom: &[DVec4]) -> Result<()> {
 /// Cut segments into pieces and compute their guaranteed uniform counts and rounding margins for
 /// arithmetic with unit roundoff `eps` (f32 for the GPU, f64 for the CPU reference). When
 /// `round_f32` is set, the control points are rounded to f32 first, as the GPU will see them.
+/// (The engines plan with [`plan_pieces_parallel`] and the f64 reference one segment at a time;
+/// the tests compare both with this serial plan.)
+#[cfg(test)]
 pub(crate) fn plan_pieces(
     segments: &[Segment],
     options: &FlattenOptions,
@@ -318,6 +393,7 @@ pub(crate) fn plan_pieces_parallel(
 }
 
 /// The plan of `segments`, the first of which is input segment `base`.
+#[cfg(any(test, feature = "gpu"))]
 fn plan_range(
     segments: &[Segment],
     base: usize,
@@ -330,49 +406,58 @@ fn plan_range(
         of_segment: Vec::with_capacity(segments.len()),
     };
     for (local, seg) in segments.iter().enumerate() {
-        let i = base + local;
-        let n = seg.degree();
-        if n > crate::MAX_DEGREE {
-            return Err(Error::DegreeTooHigh {
-                degree: n,
-                max: crate::MAX_DEGREE,
-            }
-            .in_segment(i));
-        }
-        let (t0, t1) = seg.interval();
-        let hom = seg.homogeneous();
-        let mut parts = Vec::new();
-        if hom.iter().all(|h| h.w > 0.0) {
-            // The common case, with no copy: one piece, the segment itself.
-            parts.push((hom, t0, t1));
-        } else if !same_sign_pieces(&hom, t0, t1, 24, &mut parts) {
-            return Err(Error::InvalidArgument {
-                name: "weights",
-                reason: "the denominator comes too close to zero to split into pieces of one sign"
-                    .into(),
-            }
-            .in_segment(i));
-        }
         let start = plan.pieces.len();
-        for (mut hom, pa, pb) in parts {
-            normalize_weights(&mut hom);
-            if round_f32 {
-                check_f32(&hom).map_err(|e| e.in_segment(i))?;
-            }
-            plan.pieces.push(make_piece(
-                i,
-                seg.dim(),
-                hom,
-                pa,
-                pb,
-                options.tolerance,
-                eps,
-                round_f32,
-            )?);
-        }
+        plan_segment(seg, base + local, options, eps, round_f32, &mut plan.pieces)?;
         plan.of_segment.push(start..plan.pieces.len());
     }
     Ok(plan)
+}
+
+/// Append the pieces of `seg`, input segment `i`, to `pieces`.
+pub(crate) fn plan_segment(
+    seg: &Segment,
+    i: usize,
+    options: &FlattenOptions,
+    eps: f64,
+    round_f32: bool,
+    pieces: &mut Vec<PieceSpec>,
+) -> Result<()> {
+    let n = seg.degree();
+    if n > crate::MAX_DEGREE {
+        return Err(Error::DegreeTooHigh {
+            degree: n,
+            max: crate::MAX_DEGREE,
+        }
+        .in_segment(i));
+    }
+    let (t0, t1) = seg.interval();
+    let mut piece = |mut hom: PiecePoints, pa: f64, pb: f64| -> Result<()> {
+        normalize_weights(&mut hom);
+        if round_f32 {
+            check_f32(&hom).map_err(|e| e.in_segment(i))?;
+        }
+        let tol = options.tolerance;
+        pieces.push(make_piece(i, seg.dim(), hom, pa, pb, tol, eps, round_f32)?);
+        Ok(())
+    };
+    let hom = PiecePoints::of_segment(seg);
+    if hom.iter().all(|h| h.w > 0.0) {
+        // The common case, with no copy: one piece, the segment itself.
+        return piece(hom, t0, t1);
+    }
+    let mut parts = Vec::new();
+    if !same_sign_pieces(&hom, t0, t1, 24, &mut parts) {
+        return Err(Error::InvalidArgument {
+            name: "weights",
+            reason: "the denominator comes too close to zero to split into pieces of one sign"
+                .into(),
+        }
+        .in_segment(i));
+    }
+    for (hom, pa, pb) in parts {
+        piece(hom.into(), pa, pb)?;
+    }
+    Ok(())
 }
 
 /// One piece: translate to its start, round if asked, and compute its margin and uniform count
@@ -381,7 +466,7 @@ fn plan_range(
 fn make_piece(
     input: usize,
     dim: Dim,
-    hom: Vec<DVec4>,
+    hom: PiecePoints,
     t0: f64,
     t1: f64,
     tolerance: f64,
@@ -389,7 +474,7 @@ fn make_piece(
     round_f32: bool,
 ) -> Result<PieceSpec> {
     let n = hom.len() - 1;
-    let mut origin = project(hom[0]);
+    let mut origin = affine(hom[0]);
     if round_f32 {
         origin = origin.as_vec3().as_dvec3();
     }
@@ -397,31 +482,35 @@ fn make_piece(
     local
         .iter_mut()
         .for_each(|h| *h = (h.truncate() - origin * h.w).extend(h.w));
+    // The largest |xᵢ| (one square root: it is monotone and correctly rounded, so the same).
     let r = local
         .iter()
-        .map(|h| (h.truncate() / h.w).length())
-        .fold(0.0, f64::max);
+        .map(|h| affine(*h).length_squared())
+        .fold(0.0, f64::max)
+        .sqrt();
     // Scale the piece to an extent of about 1 by a power of two (exact, the same curve): squares
     // and products in the density and hull tests neither underflow nor overflow f32, and every
     // bound below is in those units with the tolerance scaled alike — the guarantee holds at any
     // scale f32 can hold. The exponent stays where f32 scales are normal.
     let scale = if r > 0.0 && r.is_finite() {
-        2f64.powi((r.log2().round() as i32).clamp(-126, 126))
+        pow2(nearest_exponent(r).clamp(-126, 126))
     } else {
         1.0
     };
+    // Multiplying by 2⁻ᵏ rounds the same real number as dividing by 2ᵏ: the same result.
+    let inv_scale = 1.0 / scale;
     local
         .iter_mut()
-        .for_each(|h| *h = (h.truncate() / scale).extend(h.w));
+        .for_each(|h| *h = (h.truncate() * inv_scale).extend(h.w));
     if round_f32 {
         local.iter_mut().for_each(|h| *h = h.as_vec4().as_dvec4());
     }
     // Relative rounding as in the module docs, plus an absolute term for results that fall into
     // the subnormal range (the spacing there is the smallest subnormal, 2⁻¹⁴⁹ in f32).
     let tiny = if round_f32 {
-        2f64.powi(-149)
+        pow2(-149)
     } else {
-        2f64.powi(-1074)
+        f64::from_bits(1) // 2⁻¹⁰⁷⁴
     };
     let margin = eps * (8.0 * (n as f64 + 2.0) * r + 2.0 * (r + origin.length())) + 64.0 * tiny;
     let tol = tolerance - margin;
@@ -437,9 +526,10 @@ fn make_piece(
     let (mut a_bound, mut b_bound) = (0.0f64, 0.0f64);
     for w in local.windows(3) {
         let d = w[2] - w[1] * 2.0 + w[0];
-        a_bound = a_bound.max(d.truncate().length());
+        a_bound = a_bound.max(d.truncate().length_squared());
         b_bound = b_bound.max(d.w.abs());
     }
+    let a_bound = a_bound.sqrt();
     let w_min = local.iter().map(|h| h.w).fold(f64::INFINITY, f64::min);
     let nn = (n * n.saturating_sub(1)) as f64;
     let limit = tol / scale;
@@ -462,6 +552,23 @@ fn make_piece(
     };
     spec.walk = walk::WalkCurve::of_piece(&spec);
     Ok(spec)
+}
+
+/// The affine point of a homogeneous one, as [`project`] gives it, with no division where
+/// w = 1 (every polynomial).
+#[inline]
+pub(crate) fn affine(h: DVec4) -> DVec3 {
+    if h.w == 1.0 {
+        h.truncate()
+    } else {
+        h.truncate() / h.w
+    }
+}
+
+/// 2^k for a normal exponent k (−1022 ≤ k ≤ 1023), built from its bits: exact, as `powi` is,
+/// without its loop.
+fn pow2(k: i32) -> f64 {
+    f64::from_bits(((k + 1023) as u64) << 52)
 }
 
 /// Cumulative density table at u = j/K, normalized to [0, 1], with 2 % uniform density added
@@ -616,72 +723,7 @@ pub struct Flattening {
 /// Adaptive tessellation with the f64 reference (the `--backend cpu` path): the same pieces,
 /// density tables, verification and fallback as the GPU kernels, in f64.
 pub fn flatten_cpu(segments: &[Segment], options: &FlattenOptions) -> Result<Flattening> {
-    let plan = plan_pieces(segments, options, f64::EPSILON, false)?;
-    let mut over = Vec::new();
-    let mut out = Vec::with_capacity(segments.len());
-    for (i, range) in plan.of_segment.iter().enumerate() {
-        let mut s = SegmentSamples::default();
-        // About the walk's count (half the uniform one), so that the vectors rarely grow.
-        let expected: usize = plan.pieces[range.clone()]
-            .iter()
-            .map(|p| (p.uniform_chords as usize / 2 + 2).min(4096))
-            .sum();
-        s.t.reserve(expected);
-        s.points.reserve(expected);
-        let mut capped = false;
-        for (j, p) in plan.pieces[range.clone()].iter().enumerate() {
-            let first = if j == 0 { 0 } else { 1 };
-            if let Some(w) = &p.walk {
-                let start = s.points.len();
-                if first == 0 {
-                    s.t.push(p.t0);
-                    s.points.push(p.origin + project(p.hom[0]) * p.scale);
-                }
-                let limit = walk::walk_limit(p.limit, f64::EPSILON);
-                let walked = walk::walk(w, limit, p.uniform_chords, |q| {
-                    s.t.push(p.t0 + (p.t1 - p.t0) * q.u);
-                    s.points.push(p.origin + q.h.truncate() / q.h.w * p.scale);
-                });
-                match walked {
-                    Some(chords) if chords < options.cap => continue,
-                    _ => {
-                        // Uniform steps (or the cap) instead: drop what the walk emitted.
-                        s.t.truncate(start);
-                        s.points.truncate(start);
-                    }
-                }
-            }
-            let (table, c) = match &p.walk {
-                Some(_) => (
-                    [0.0; TABLE_K + 1],
-                    cap_count(p.uniform_chords, true, options.cap),
-                ),
-                None => {
-                    let (table, total) = density_table(&p.hom);
-                    (table, count_piece(p, &table, total, options))
-                }
-            };
-            capped |= c.over_cap;
-            for k in first..=c.chords {
-                let u = placement(&table, c.uniform, c.chords, k);
-                s.t.push(p.t0 + (p.t1 - p.t0) * u);
-                s.points
-                    .push(project(bz::de_casteljau(&p.hom, u)) * p.scale + p.origin);
-            }
-        }
-        if capped {
-            if options.on_cap == CapPolicy::Error {
-                return Err(over_cap_error(i, options.cap));
-            }
-            over.push(i);
-        }
-        add_attributes(&segments[i], &mut s, options.attributes);
-        out.push(s);
-    }
-    Ok(Flattening {
-        tessellation: Tessellation { segments: out },
-        capped: over,
-    })
+    lanes::flatten_lanes(segments, options, lanes::LANES)
 }
 
 /// The error for a segment over the vertex cap.

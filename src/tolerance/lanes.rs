@@ -1,0 +1,337 @@
+//! The f64 reference's driver ([`crate::tolerance::flatten_cpu`]): segments are planned one at a
+//! time and their walks run in [`LANES`] lanes that take turns, one try each, so that one core
+//! overlaps the walks' independent chains of square roots and divisions. Each lane's chords are
+//! exactly those of a lone walk (`lanes_give_the_chords_of_one_walk_at_a_time` checks it); the
+//! output is in input order and the error reported is the one of the first failing segment.
+
+use super::walk::{self, Advance, Conic, Form, Plane, Space, WalkCurve, Walker};
+use super::{
+    add_attributes, cap_count, count_piece, density_table, over_cap_error, placement, plan_segment,
+    CapPolicy, FlattenOptions, Flattening, PieceSpec, TABLE_K,
+};
+use crate::cpu::bernstein as bz;
+use crate::cpu::curve::project;
+use crate::cpu::segment::Segment;
+use crate::error::{Error, Result};
+use crate::eval::{SegmentSamples, Tessellation};
+use glam::DVec3;
+
+/// Walks in flight on one thread: enough to hide the latency of one walk's dependent square
+/// roots and divisions behind the others', few enough that their state stays in registers and
+/// the first level of cache.
+pub(crate) const LANES: usize = 4;
+
+/// A walk of any form.
+enum AnyWalker {
+    Plane(Walker<Plane>),
+    Space(Walker<Space>),
+    Conic(Walker<Conic>),
+}
+
+/// What [`AnyWalker::advance`] did: an [`Advance`] with the chord's end as (u, point).
+enum Step {
+    Tried,
+    Chord(f64, DVec3),
+    Done(u32),
+    GiveUp,
+}
+
+impl AnyWalker {
+    fn new(curve: &WalkCurve, limit: f64, max_chords: u32) -> AnyWalker {
+        match curve {
+            WalkCurve::Plane(c) => AnyWalker::Plane(Walker::new(c, limit, max_chords)),
+            WalkCurve::Space(c) => AnyWalker::Space(Walker::new(c, limit, max_chords)),
+            WalkCurve::Conic(c) => AnyWalker::Conic(Walker::new(c, limit, max_chords)),
+        }
+    }
+
+    #[inline]
+    fn advance(&mut self) -> Step {
+        fn step<F: Form>(a: Advance<F::V>) -> Step {
+            match a {
+                Advance::Tried => Step::Tried,
+                Advance::Chord(b) => Step::Chord(b.u, F::point(&b.x)),
+                Advance::Done(n) => Step::Done(n),
+                Advance::GiveUp => Step::GiveUp,
+            }
+        }
+        match self {
+            AnyWalker::Plane(w) => step::<Plane>(w.advance()),
+            AnyWalker::Space(w) => step::<Space>(w.advance()),
+            AnyWalker::Conic(w) => step::<Conic>(w.advance()),
+        }
+    }
+}
+
+/// One segment in flight.
+#[derive(Default)]
+struct Lane {
+    /// Its input index, while it has one.
+    index: Option<usize>,
+    pieces: Vec<PieceSpec>,
+    /// The piece being placed.
+    piece: usize,
+    /// Its walk, while it runs, and the length of the samples when it began.
+    walker: Option<(AnyWalker, usize)>,
+    samples: SegmentSamples,
+    capped: bool,
+}
+
+impl Lane {
+    /// Take segment `index`: plan it and start its first walk (or place all of it when none of
+    /// its pieces walks).
+    fn start(&mut self, seg: &Segment, index: usize, options: &FlattenOptions) -> Result<()> {
+        self.pieces.clear();
+        plan_segment(seg, index, options, f64::EPSILON, false, &mut self.pieces)?;
+        // About the walk's count (half the uniform one), so that the vectors rarely grow.
+        let expected: usize = self
+            .pieces
+            .iter()
+            .map(|p| (p.uniform_chords as usize / 2 + 2).min(4096))
+            .sum();
+        self.samples = SegmentSamples::default();
+        self.samples.t.reserve(expected);
+        self.samples.points.reserve(expected);
+        self.index = Some(index);
+        self.piece = 0;
+        self.walker = None;
+        self.capped = false;
+        self.settle(options);
+        Ok(())
+    }
+
+    /// Start the walk of the current piece, placing every piece before it that does not walk;
+    /// leaves no walker when the segment is done.
+    fn settle(&mut self, options: &FlattenOptions) {
+        while self.walker.is_none() && self.piece < self.pieces.len() {
+            let p = &self.pieces[self.piece];
+            match &p.walk {
+                Some(w) => {
+                    let start = self.samples.points.len();
+                    if self.piece == 0 {
+                        self.samples.t.push(p.t0);
+                        self.samples
+                            .points
+                            .push(p.origin + project(p.hom[0]) * p.scale);
+                    }
+                    let limit = walk::walk_limit(p.limit, f64::EPSILON);
+                    self.walker = Some((AnyWalker::new(w, limit, p.uniform_chords), start));
+                }
+                None => {
+                    self.capped |= place_uniform(p, self.piece > 0, options, &mut self.samples);
+                    self.piece += 1;
+                }
+            }
+        }
+    }
+
+    /// One try of the running walk.
+    fn advance(&mut self, options: &FlattenOptions) {
+        let Some((walker, start)) = &mut self.walker else {
+            return;
+        };
+        let p = &self.pieces[self.piece];
+        let walked = match walker.advance() {
+            Step::Tried => return,
+            Step::Chord(u, x) => {
+                self.samples.t.push(p.t0 + (p.t1 - p.t0) * u);
+                self.samples.points.push(p.origin + x * p.scale);
+                return;
+            }
+            Step::Done(chords) => chords < options.cap,
+            Step::GiveUp => false,
+        };
+        if !walked {
+            // Uniform steps (or the cap) instead: drop what the walk emitted.
+            self.samples.t.truncate(*start);
+            self.samples.points.truncate(*start);
+            self.capped |= place_uniform(p, self.piece > 0, options, &mut self.samples);
+        }
+        self.walker = None;
+        self.piece += 1;
+        self.settle(options);
+    }
+}
+
+/// Place a piece by its guaranteed counts (the density table, or the uniform steps of a walk
+/// that gave way), without its first point when `skip_first`; whether it hit the cap.
+fn place_uniform(
+    p: &PieceSpec,
+    skip_first: bool,
+    options: &FlattenOptions,
+    s: &mut SegmentSamples,
+) -> bool {
+    let (table, c) = match &p.walk {
+        Some(_) => (
+            [0.0; TABLE_K + 1],
+            cap_count(p.uniform_chords, true, options.cap),
+        ),
+        None => {
+            let (table, total) = density_table(&p.hom);
+            (table, count_piece(p, &table, total, options))
+        }
+    };
+    for k in u32::from(skip_first)..=c.chords {
+        let u = placement(&table, c.uniform, c.chords, k);
+        s.t.push(p.t0 + (p.t1 - p.t0) * u);
+        s.points
+            .push(project(bz::de_casteljau(&p.hom, u)) * p.scale + p.origin);
+    }
+    c.over_cap
+}
+
+/// [`crate::tolerance::flatten_cpu`] with `lanes` walks in flight (1 ..= [`LANES`]).
+pub(crate) fn flatten_lanes(
+    segments: &[Segment],
+    options: &FlattenOptions,
+    lanes: usize,
+) -> Result<Flattening> {
+    options.validate()?;
+    let mut out: Vec<SegmentSamples> = Vec::with_capacity(segments.len());
+    out.resize_with(segments.len(), SegmentSamples::default);
+    let mut over = Vec::new();
+    // The first error by input index: no segment starts after one fails, and the lanes in flight
+    // (all of lower index) finish, as they might fail first.
+    let mut failed: Option<(usize, Error)> = None;
+    let mut slots: [Lane; LANES] = Default::default();
+    let mut next = 0;
+    loop {
+        let mut running = 0;
+        for lane in slots.iter_mut().take(lanes.clamp(1, LANES)) {
+            while lane.walker.is_none() {
+                if let Some(i) = lane.index.take() {
+                    // Its last piece is placed.
+                    if lane.capped {
+                        if options.on_cap == CapPolicy::Error {
+                            if failed.as_ref().is_none_or(|(f, _)| i < *f) {
+                                failed = Some((i, over_cap_error(i, options.cap)));
+                            }
+                        } else {
+                            over.push(i);
+                        }
+                    }
+                    let mut samples = std::mem::take(&mut lane.samples);
+                    add_attributes(&segments[i], &mut samples, options.attributes);
+                    out[i] = samples;
+                }
+                if failed.is_some() || next >= segments.len() {
+                    break;
+                }
+                if let Err(e) = lane.start(&segments[next], next, options) {
+                    lane.index = None;
+                    failed = Some((next, e));
+                }
+                next += 1;
+            }
+            if lane.walker.is_some() {
+                lane.advance(options);
+                running += 1;
+            }
+        }
+        if running == 0 {
+            break;
+        }
+    }
+    if let Some((_, e)) = failed {
+        return Err(e);
+    }
+    over.sort_unstable();
+    Ok(Flattening {
+        tessellation: Tessellation { segments: out },
+        capped: over,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cpu::curve::{BezierCurve, RationalBezier};
+    use crate::validate::random::{random_segments, RandomSpec};
+    use glam::DVec2;
+
+    /// Lines to degree 7, 2D and 3D, rational (positive weights) and not, random intervals, and
+    /// a segment whose weights change sign (several pieces).
+    fn mixed() -> Vec<Segment> {
+        let mut segs = random_segments(&RandomSpec {
+            count: 300,
+            seed: 5,
+            max_degree: 7,
+            rational: 0.4,
+            three_d: 0.3,
+            ..Default::default()
+        });
+        let mixed_sign = RationalBezier::new_2d(
+            &[
+                DVec2::new(0.0, 0.0),
+                DVec2::new(5.0, -10.0),
+                DVec2::new(10.0, 0.0),
+            ],
+            &[1.0, -0.2, 1.0],
+        )
+        .unwrap();
+        segs.insert(17, Segment::Rational(mixed_sign));
+        segs
+    }
+
+    #[test]
+    fn lanes_give_the_chords_of_one_walk_at_a_time() {
+        let segs = mixed();
+        let options = FlattenOptions::tolerance(0.05);
+        let together = flatten_lanes(&segs, &options, LANES).unwrap();
+        // Each segment alone, in one lane: nothing to interleave with.
+        let alone: Vec<SegmentSamples> = segs
+            .iter()
+            .map(|s| {
+                flatten_lanes(std::slice::from_ref(s), &options, 1)
+                    .unwrap()
+                    .tessellation
+                    .segments
+                    .remove(0)
+            })
+            .collect();
+        assert_eq!(together.tessellation.segments, alone);
+        assert!(together.capped.is_empty());
+        let pieces = plan_pieces_of(&segs[17]);
+        assert!(pieces > 1, "{pieces}");
+    }
+
+    fn plan_pieces_of(seg: &Segment) -> usize {
+        let mut pieces = Vec::new();
+        let options = FlattenOptions::tolerance(0.05);
+        plan_segment(seg, 0, &options, f64::EPSILON, false, &mut pieces).unwrap();
+        pieces.len()
+    }
+
+    #[test]
+    fn the_first_failing_segment_is_reported_and_capped_ones_listed_in_order() {
+        // Small circles-like cubics that need few chords, and large ones that need many.
+        let cubic = |r: f64| {
+            Segment::Polynomial(
+                BezierCurve::new_2d(&[
+                    DVec2::ZERO,
+                    DVec2::new(r, r),
+                    DVec2::new(2.0 * r, -r),
+                    DVec2::new(3.0 * r, 0.0),
+                ])
+                .unwrap(),
+            )
+        };
+        let mut segs: Vec<Segment> = (0..40).map(|_| cubic(1.0)).collect();
+        for i in [9, 23, 31] {
+            segs[i] = cubic(1e4);
+        }
+        let options = FlattenOptions::tolerance(0.1).cap(16);
+        let e = flatten_lanes(&segs, &options, LANES).unwrap_err();
+        assert!(e.to_string().contains("segment 9"), "{e}");
+        let warn = options.on_cap(CapPolicy::Warn);
+        let f = flatten_lanes(&segs, &warn, LANES).unwrap();
+        assert_eq!(f.capped, vec![9, 23, 31]);
+        // A segment that fails planning (its rounding margin exceeds the tolerance) after a
+        // capped one: the capped one is first; alone, it is reported.
+        segs[35] = cubic(1e300);
+        let e = flatten_lanes(&segs, &options, LANES).unwrap_err();
+        assert!(e.to_string().contains("segment 9"), "{e}");
+        let e = flatten_lanes(&segs, &warn, LANES).unwrap_err();
+        assert!(e.to_string().contains("segment 35"), "{e}");
+    }
+}
