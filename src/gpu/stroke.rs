@@ -591,6 +591,51 @@ impl StrokeEngine {
         Ok(out)
     }
 
+    /// The triangle vertices of each stroke of the last prepared input (after submission), from
+    /// its pieces' draw arguments: what a renderer drawing stroke by stroke draws.
+    #[cfg(feature = "validate")]
+    pub(crate) fn read_back_strokes(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &StrokeFrame,
+    ) -> Result<Vec<Vec<[f32; 4]>>> {
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let staged: Vec<_> = frame.slots[..frame.used]
+            .iter()
+            .map(|s| {
+                (
+                    util::staging_copy(device, &mut encoder, s.draws.get()),
+                    util::staging_copy(device, &mut encoder, s.triangles.get()),
+                )
+            })
+            .collect();
+        queue.submit([encoder.finish()]);
+        let mut chunks = Vec::with_capacity(staged.len());
+        for (draws, triangles) in staged {
+            let draws: Vec<DrawArgs> =
+                bytemuck::pod_collect_to_vec(&util::map_read(device, &draws)?);
+            let tri: Vec<[f32; 4]> =
+                bytemuck::pod_collect_to_vec(&util::map_read(device, &triangles)?);
+            chunks.push((draws, tri));
+        }
+        (0..frame.of_stroke.len())
+            .map(|i| {
+                let mut out = Vec::new();
+                for &(chunk, piece) in frame.pieces_of_stroke(i) {
+                    let (draws, tri) = &chunks[chunk];
+                    let d = draws[piece as usize];
+                    let range = d.first_vertex as usize..(d.first_vertex + d.vertex_count) as usize;
+                    let got = tri.get(range).ok_or_else(|| {
+                        Error::Gpu(format!("stroke {i}: a piece's draw is outside its batch"))
+                    })?;
+                    out.extend_from_slice(got);
+                }
+                Ok(out)
+            })
+            .collect()
+    }
+
     /// Prepare, record, submit and read back: the triangles of `subpaths` stroked with `style`.
     pub fn stroke(
         &self,

@@ -168,22 +168,22 @@ impl WalkCurve {
         let n = h.len() - 1;
         let polynomial = h.iter().all(|q| q.w == h[0].w);
         if polynomial && n <= 3 {
-            let x = |i: usize| crate::tolerance::affine(h[i.min(n)]);
             // Pad lower degrees by repeating the last point: the same polynomial in the basis
             // of degree n, whose higher coefficients vanish.
+            let x: [DVec3; 4] = std::array::from_fn(|i| crate::tolerance::affine(h[i.min(n)]));
             let a = match n {
-                1 => [x(0), x(1) - x(0), DVec3::ZERO, DVec3::ZERO],
+                1 => [x[0], x[1] - x[0], DVec3::ZERO, DVec3::ZERO],
                 2 => [
-                    x(0),
-                    (x(1) - x(0)) * 2.0,
-                    x(0) - x(1) * 2.0 + x(2),
+                    x[0],
+                    (x[1] - x[0]) * 2.0,
+                    x[0] - x[1] * 2.0 + x[2],
                     DVec3::ZERO,
                 ],
                 _ => [
-                    x(0),
-                    (x(1) - x(0)) * 3.0,
-                    (x(0) - x(1) * 2.0 + x(2)) * 3.0,
-                    x(3) - x(2) * 3.0 + x(1) * 3.0 - x(0),
+                    x[0],
+                    (x[1] - x[0]) * 3.0,
+                    (x[0] - x[1] * 2.0 + x[2]) * 3.0,
+                    x[3] - x[2] * 3.0 + x[1] * 3.0 - x[0],
                 ],
             };
             return Some(if p.dim == Dim::Two {
@@ -623,6 +623,9 @@ impl<F: Form> Walker<F> {
         self.last = None;
         self.tries = 0;
         self.done = b.u >= 1.0;
+        if self.done {
+            return Advance::Chord(b);
+        }
         // The next chord's first try: the extrapolated density's step, or shorter where the
         // curvature at the middle of the curvature's own step asks for it.
         let guess = curve.curvature_step(b.u, self.limit);

@@ -914,19 +914,28 @@ impl Runner<'_> {
                 .iter()
                 .map(|v| DVec2::new(f64::from(v[0]), f64::from(v[1])))
                 .collect();
-            // Per-curve triangles for the check: a curve's triangles lie within r + tol of it.
-            let dev = (0..check)
-                .into_par_iter()
-                .map(|i| {
-                    let s = &segments[i];
-                    let (lo, hi) = bounds_2d(s, r + 2.0 * tol);
-                    let mine: Vec<DVec2> = tris
-                        .chunks_exact(3)
-                        .filter(|t| t.iter().all(|p| p.cmpge(lo).all() && p.cmple(hi).all()))
-                        .flatten()
-                        .copied()
+            // The check: the first curves again, each its own stroke, so that each curve's
+            // triangles are known (its pieces' draws): every vertex within r + tol of the curve
+            // and the band r − tol around it covered.
+            let strokes: Vec<(&[Subpath], &StrokeStyle)> = subpaths[..check]
+                .iter()
+                .map(|s| (std::slice::from_ref(s), &style))
+                .collect();
+            let mut checked = crate::gpu::StrokeFrame::new();
+            engine.prepare(device, queue, &mut checked, &strokes, &options)?;
+            let mut encoder = device.create_command_encoder(&Default::default());
+            engine.record(&mut encoder, &checked);
+            queue.submit([encoder.finish()]);
+            let per_curve = engine.read_back_strokes(device, queue, &checked)?;
+            let dev = per_curve
+                .par_iter()
+                .enumerate()
+                .map(|(i, v)| {
+                    let mine: Vec<DVec2> = v
+                        .iter()
+                        .map(|v| DVec2::new(f64::from(v[0]), f64::from(v[1])))
                         .collect();
-                    stroke_deviation(s, r, tol, &[], &|p| in_triangles(&mine, p))
+                    stroke_deviation(&segments[i], r, tol, &mine, &|p| in_triangles(&mine, p))
                 })
                 .reduce(|| 0.0, f64::max);
             let count = tris.len() as u64 / 3;
@@ -1047,15 +1056,6 @@ fn stroke_row(
     r.lines_per_curve = Some(outputs as f64 / curves.max(1) as f64);
     r.worst_deviation_over_tolerance = Some(deviation);
     r
-}
-
-/// The control points' bounding box of a 2D segment, grown by `by`.
-fn bounds_2d(s: &Segment, by: f64) -> (DVec2, DVec2) {
-    let (lo, hi) = s.control_points().iter().fold(
-        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(p.truncate()), hi.max(p.truncate())),
-    );
-    (lo - DVec2::splat(by), hi + DVec2::splat(by))
 }
 
 /// Measure every row on `segments`.
