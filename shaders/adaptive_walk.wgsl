@@ -127,7 +127,10 @@ fn walk_bound(c: WalkCurve, a: WalkPoint, b: WalkPoint) -> f32 {
         let before = -2.0 * omega * p1;
         let outside = max(conic_overhang(beyond, -(beyond + e2), omega), conic_overhang(before, -before - e2, omega));
         let over = select(outside, 0.0, p1 >= 0.0 && p1 <= e2);
-        let bound = sqrt(line * line + over * over) / sqrt(e2);
+        // Lengths before squaring: no underflow where the chord is short and the arc is not.
+        let l = line / sqrt(e2);
+        let o = over / sqrt(e2);
+        let bound = sqrt(l * l + o * o);
         let hull = segment_distance(c0, c2, c1);
         return select(select(hull, bound, e2 > 0.0), 3.0e38, bad);
     }
@@ -144,8 +147,9 @@ fn walk_bound(c: WalkCurve, a: WalkPoint, b: WalkPoint) -> f32 {
     // The arc overhangs: the line distance and the overhang beyond the ends, or |x − L|.
     let p1 = dot(da, e) * (1.0 / 3.0);
     let p2 = e2 - dot(db, e) * (1.0 / 3.0);
-    let over = cubic_overhang(p1, p2, e2);
-    let overhang = min(full, sqrt(line * line + over * over) / sq);
+    let l = line / sq;
+    let o = cubic_overhang(p1, p2, e2) / sq;
+    let overhang = min(full, sqrt(l * l + o * o));
     return select(select(full, overhang, e2 > 0.0), line / sq, monotone);
 }
 

@@ -721,7 +721,8 @@ fn walk_bound(c: &WalkCurve, a: &WalkPoint, b: &WalkPoint) -> f32 {
                 omega,
             ))
         };
-        let bound = (line * line + over * over).sqrt() / e2.sqrt();
+        let (l, o) = (line / e2.sqrt(), over / e2.sqrt());
+        let bound = (l * l + o * o).sqrt();
         return if bad {
             3.0e38
         } else if e2 > 0.0 {
@@ -748,8 +749,8 @@ fn walk_bound(c: &WalkCurve, a: &WalkPoint, b: &WalkPoint) -> f32 {
     } else if e2 > 0.0 {
         let p1 = da.dot(e) * (1.0 / 3.0);
         let p2 = e2 - db.dot(e) * (1.0 / 3.0);
-        let over = cubic_overhang(p1, p2, e2);
-        full.min((line * line + over * over).sqrt() / sq)
+        let (l, o) = (line / sq, cubic_overhang(p1, p2, e2) / sq);
+        full.min((l * l + o * o).sqrt())
     } else {
         full
     }

@@ -265,8 +265,10 @@ fn poly_bound<V: PolyVec>(c3: V, a: &WalkPoint<V>, b: &WalkPoint<V>) -> f64 {
     let line = cubic_peak(d.cross_len(e), 0.5 * t.cross_len(e));
     // (cᵢ − c₀)·e for the inner control points c₁ = c₀ + da/3, c₂ = c₃ − db/3.
     let (p1, p2) = (da.dot(e) * (1.0 / 3.0), e2 - db.dot(e) * (1.0 / 3.0));
-    let over = cubic_overhang(p1, p2, e2);
-    full.min((line * line + over * over).sqrt() / e2.sqrt())
+    let sq = e2.sqrt();
+    // Lengths before squaring: no underflow where the chord is short and the arc is not.
+    let (l, o) = (line / sq, cubic_overhang(p1, p2, e2) / sq);
+    full.min((l * l + o * o).sqrt())
 }
 
 /// How far the cubic with projections 0, p₁, p₂, e² of its control points on e (Bernstein
@@ -434,7 +436,9 @@ impl Form for Conic {
                 omega,
             ))
         };
-        (line * line + over * over).sqrt() / e2.sqrt()
+        let sq = e2.sqrt();
+        let (l, o) = (line / sq, over / sq);
+        (l * l + o * o).sqrt()
     }
 
     #[inline]

@@ -979,6 +979,13 @@ impl Runner<'_> {
             .filter(|s| peer_supported(s))
             .cloned()
             .collect();
+        if taken.is_empty() {
+            self.notes.push(
+                "lyon and kurbo stroke rows left out: they stroke polynomial quadratics and cubics only"
+                    .into(),
+            );
+            return Ok(());
+        }
         if taken.len() < segments.len() {
             self.notes.push(format!(
                 "lyon and kurbo stroke rows: the {} of {} curves they take (polynomial quadratics and cubics)",
