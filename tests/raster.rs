@@ -475,6 +475,64 @@ fn group_opacity_composites_the_group_once() {
     }
 }
 
+/// `mix-blend-mode` on both backends: closed forms on opaque colours for separable modes, and
+/// resvg for every mode (non-separable ones included) over a gradient backdrop.
+#[test]
+fn blend_modes_match_their_formulas_and_resvg() {
+    let svg = r#"<svg xmlns="http://www.w3.org/2000/svg" width="40" height="20"><rect width="40" height="20" fill="rgb(204,102,51)"/><g style="mix-blend-mode:multiply"><rect x="10" width="30" height="20" fill="rgb(128,128,255)"/></g></svg>"#;
+    let d = parse_svg(svg, "multiply.svg").unwrap();
+    assert!(d.warnings.is_empty(), "{:?}", d.warnings);
+    let expect = [204.0 * 128.0 / 255.0, 102.0 * 128.0 / 255.0, 51.0f64].map(|c| c.round() as i32);
+    let mut backends = vec![None];
+    let ctx = common::gpu("blend_modes");
+    if ctx.is_some() {
+        backends.push(ctx.as_ref());
+    }
+    for ctx in &backends {
+        let img = rasterize(*ctx, &d, &options(40, 20)).unwrap();
+        let (outside, inside) = (img.get_pixel(5, 10).0, img.get_pixel(25, 10).0);
+        assert_eq!(&outside[..3], &[204, 102, 51]);
+        for c in 0..3 {
+            assert!(
+                (i32::from(inside[c]) - expect[c]).abs() <= 1,
+                "{inside:?} vs {expect:?}"
+            );
+        }
+    }
+    let modes = [
+        "multiply",
+        "screen",
+        "overlay",
+        "darken",
+        "lighten",
+        "color-dodge",
+        "color-burn",
+        "hard-light",
+        "soft-light",
+        "difference",
+        "exclusion",
+        "hue",
+        "saturation",
+        "color",
+        "luminosity",
+    ];
+    for mode in modes {
+        let svg = format!(
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="60" height="30"><linearGradient id="g"><stop offset="0" stop-color="rgb(20,180,90)"/><stop offset="1" stop-color="rgb(250,40,200)"/></linearGradient><rect width="60" height="30" fill="url(#g)"/><g style="mix-blend-mode:{mode}"><rect x="5" y="5" width="50" height="20" fill="rgb(90,60,230)" fill-opacity="0.7"/></g></svg>"#
+        );
+        let d = parse_svg(&svg, "blend.svg").unwrap();
+        let tree = resvg::usvg::Tree::from_str(&svg, &Default::default()).unwrap();
+        let mut pixmap = resvg::tiny_skia::Pixmap::new(60, 30).unwrap();
+        pixmap.fill(resvg::tiny_skia::Color::WHITE);
+        resvg::render(&tree, Default::default(), &mut pixmap.as_mut());
+        let reference = image::RgbaImage::from_raw(60, 30, pixmap.take()).unwrap();
+        for ctx in &backends {
+            let img = rasterize(*ctx, &d, &options(60, 30)).unwrap();
+            compare(mode, &img, &reference, GOLDEN);
+        }
+    }
+}
+
 #[test]
 fn text_is_drawn_with_the_fonts_given() {
     let svg = r#"<svg xmlns="http://www.w3.org/2000/svg" width="120" height="40"><text x="5" y="30" font-family="Ubuntu" font-size="24">Hello</text></svg>"#;

@@ -1,6 +1,7 @@
 //! The CPU rasterizer: the f64 reference tessellates, a scanline pass evaluates the winding rule
 //! at the same sample positions as the GPU fill.
 
+use super::blend::{composite_blend, BlendMode};
 use super::outline::{path_error, Event};
 use super::{
     background, flatten_options, premultiplied, sample_offsets, to_image, Drawing, FillPath,
@@ -93,10 +94,16 @@ impl Cpu {
                     }
                     let dst = stack.last_mut().unwrap_or(&mut *target);
                     let a = group.opacity.clamp(0.0, 1.0) as f32;
-                    for (d, s) in dst.iter_mut().zip(&layer) {
-                        let keep = 1.0 - s[3] * a;
-                        for ch in 0..4 {
-                            d[ch] = s[ch] * a + d[ch] * keep;
+                    if group.blend == BlendMode::Normal {
+                        for (d, s) in dst.iter_mut().zip(&layer) {
+                            let keep = 1.0 - s[3] * a;
+                            for ch in 0..4 {
+                                d[ch] = s[ch] * a + d[ch] * keep;
+                            }
+                        }
+                    } else {
+                        for (d, s) in dst.iter_mut().zip(&layer) {
+                            *d = composite_blend(group.blend, *d, s.map(|c| c * a));
                         }
                     }
                 }

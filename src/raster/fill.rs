@@ -3,8 +3,8 @@
 
 use super::outline::{path_error, Event};
 use super::{
-    background, copy_rgba, flatten_options, texture, to_image, Drawing, FillPath, FillRule,
-    GradientKind, MaskKind, Paint, RasterOptions, Spread,
+    background, copy_rgba, flatten_options, texture, to_image, BlendMode, Drawing, FillPath,
+    FillRule, GradientKind, MaskKind, Paint, RasterOptions, Spread,
 };
 use crate::error::{Error, Result};
 use crate::gpu::batch::dispatch_size;
@@ -173,8 +173,9 @@ pub struct PathRenderer {
     pipelines: Vec<(u32, [[wgpu::RenderPipeline; 2]; 2], wgpu::RenderPipeline)>,
     /// Group layers: the texture and parameters of a composite or mask step.
     composite_layout: wgpu::BindGroupLayout,
-    /// A layer painted over the one below, per MSAA count of the target (1 and 4).
-    composites: Vec<(u32, wgpu::RenderPipeline)>,
+    /// A layer painted over the one below, per MSAA count of the target (1 and 4): "over", and
+    /// with a blend mode (`composite_blend`, no blend state).
+    composites: Vec<(u32, wgpu::RenderPipeline, wgpu::RenderPipeline)>,
     /// A layer multiplied by a mask (on the resolved, single-sample layer).
     apply_mask: wgpu::RenderPipeline,
     /// What one render leaves for the next: the tessellation frames and the render targets (for
@@ -318,13 +319,14 @@ fn fill_pipeline(
     })
 }
 
-/// The pipelines of `shaders/composite.wgsl`: its bind group layout, `composite` per MSAA count
-/// (1 and 4, with the fill passes' stencil attachment, untouched) and `apply_mask`.
+/// The pipelines of `shaders/composite.wgsl`: its bind group layout, `composite` and
+/// `composite_blend` per MSAA count (1 and 4, with the fill passes' stencil attachment,
+/// untouched) and `apply_mask`.
 fn composite_pipelines(
     device: &wgpu::Device,
 ) -> (
     wgpu::BindGroupLayout,
-    Vec<(u32, wgpu::RenderPipeline)>,
+    Vec<(u32, wgpu::RenderPipeline, wgpu::RenderPipeline)>,
     wgpu::RenderPipeline,
 ) {
     let fragment = wgpu::ShaderStages::FRAGMENT;
@@ -343,6 +345,17 @@ fn composite_pipelines(
                 count: None,
             },
             util::entry(1, fragment, wgpu::BufferBindingType::Uniform, false),
+            // The backdrop of `composite_blend` (the layer again for the other steps).
+            wgpu::BindGroupLayoutEntry {
+                binding: 2,
+                visibility: fragment,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
         ],
     );
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -400,7 +413,14 @@ fn composite_pipelines(
     let over = wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING;
     let composites = [1u32, 4]
         .into_iter()
-        .map(|m| (m, make("composite", m, over, true)))
+        .map(|m| {
+            let replace = wgpu::BlendState::REPLACE;
+            (
+                m,
+                make("composite", m, over, true),
+                make("composite_blend", m, replace, true),
+            )
+        })
         .collect();
     // Destination × source alpha, in every channel.
     let multiply = wgpu::BlendComponent {
@@ -933,7 +953,8 @@ impl PathRenderer {
                     reason: format!("no fill pipeline for {msaa} samples"),
                 });
             };
-            let Some((_, composite)) = self.composites.iter().find(|(m, _)| *m == msaa) else {
+            let Some((_, composite, blend)) = self.composites.iter().find(|(m, _, _)| *m == msaa)
+            else {
                 return Err(Error::InvalidArgument {
                     name: "samples-per-pixel",
                     reason: format!("no composite pipeline for {msaa} samples"),
@@ -944,6 +965,7 @@ impl PathRenderer {
                 fills,
                 triangles,
                 composite,
+                blend,
                 fans: &fans,
                 strokes,
                 stroke_chunks: strokes.chunks().collect(),
@@ -1069,7 +1091,7 @@ impl PathRenderer {
                             MaskKind::Alpha => 0,
                             MaskKind::Luminance => 1,
                         };
-                        let bind = self.layer_bind(frame.device, &pool[depth + 2], 1.0, kind);
+                        let bind = self.layer_bind(frame.device, &pool[depth + 2], 1.0, kind, None);
                         let mut mp = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                             label: Some("casteljau mask"),
                             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -1090,15 +1112,39 @@ impl PathRenderer {
                         mp.set_bind_group(0, &bind, &[]);
                         mp.draw(0..3, 0..1);
                     }
-                    let bind = self.layer_bind(
-                        frame.device,
-                        &pool[depth + 1],
-                        group.opacity.clamp(0.0, 1.0) as f32,
-                        0,
-                    );
-                    pass = pool[depth].pass(encoder, None);
-                    pass.set_pipeline(frame.composite);
-                    pass.set_bind_group(0, &bind, &[]);
+                    let opacity = group.opacity.clamp(0.0, 1.0) as f32;
+                    if group.blend == BlendMode::Normal {
+                        let bind =
+                            self.layer_bind(frame.device, &pool[depth + 1], opacity, 0, None);
+                        pass = pool[depth].pass(encoder, None);
+                        pass.set_pipeline(frame.composite);
+                        pass.set_bind_group(0, &bind, &[]);
+                    } else {
+                        // The blend reads what lies below: a copy of this level so far.
+                        let (w, h) = frame.size;
+                        let size = wgpu::Extent3d {
+                            width: w,
+                            height: h,
+                            depth_or_array_layers: 1,
+                        };
+                        let usage =
+                            wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::TEXTURE_BINDING;
+                        let copy =
+                            texture(frame.device, "casteljau backdrop", size, COLOR, 1, usage);
+                        encoder.copy_texture_to_texture(
+                            pool[depth].resolved.as_image_copy(),
+                            copy.as_image_copy(),
+                            size,
+                        );
+                        let view = copy.create_view(&Default::default());
+                        let mode = group.blend.index();
+                        let below = Some(&view);
+                        let bind =
+                            self.layer_bind(frame.device, &pool[depth + 1], opacity, mode, below);
+                        pass = pool[depth].pass(encoder, None);
+                        pass.set_pipeline(frame.blend);
+                        pass.set_bind_group(0, &bind, &[]);
+                    }
                     pass.draw(0..3, 0..1);
                     i = end;
                 }
@@ -1154,13 +1200,15 @@ impl PathRenderer {
         }
     }
 
-    /// The bind group of a composite or mask step reading `targets`' resolved layer.
+    /// The bind group of a composite or mask step reading `targets`' resolved layer (and
+    /// `backdrop` for `composite_blend`).
     fn layer_bind(
         &self,
         device: &wgpu::Device,
         targets: &Targets,
         opacity: f32,
         kind: u32,
+        backdrop: Option<&wgpu::TextureView>,
     ) -> wgpu::BindGroup {
         let params = CompositeUniform {
             opacity,
@@ -1184,6 +1232,12 @@ impl PathRenderer {
                     binding: 1,
                     resource: params.as_entire_binding(),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(
+                        backdrop.unwrap_or(&targets.resolved_view),
+                    ),
+                },
             ],
         })
     }
@@ -1196,6 +1250,8 @@ struct Frame<'a> {
     fills: &'a [[wgpu::RenderPipeline; 2]; 2],
     triangles: &'a wgpu::RenderPipeline,
     composite: &'a wgpu::RenderPipeline,
+    /// `composite_blend` at the frame's MSAA count.
+    blend: &'a wgpu::RenderPipeline,
     fans: &'a [(wgpu::Buffer, wgpu::BindGroup)],
     strokes: &'a StrokeFrame,
     stroke_chunks: Vec<crate::gpu::StrokeChunk<'a>>,

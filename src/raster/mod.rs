@@ -9,6 +9,7 @@
 //! K = 1) repeated on a √(K/4) × √(K/4) grid of sub-pixels (the GPU renders at that multiple of
 //! the size and averages).
 
+mod blend;
 mod cpu;
 pub(crate) mod fill;
 mod font;
@@ -17,6 +18,7 @@ mod outline;
 mod paint;
 mod svg;
 
+pub use blend::BlendMode;
 pub use cpu::raster_cpu;
 pub use fill::PathRenderer;
 pub use font::{check_font, text_drawing};

@@ -10,6 +10,7 @@
 //! Fonts: `ttf-parser` (TrueType quadratics and CFF cubics), one line laid out left to right with
 //! horizontal advances and `kern` table pairs.
 
+use super::blend::BlendMode;
 use crate::cpu::curve::Curve;
 use crate::cpu::curve::{BezierCurve, RationalBezier};
 use crate::cpu::segment::Segment;
@@ -121,15 +122,18 @@ pub struct Drawing {
     pub height: f64,
     /// The paths, back to front.
     pub paths: Vec<FillPath>,
-    /// Runs of `paths` composited as one layer each; their ranges nest or are disjoint.
+    /// Runs of `paths` composited as one layer each; their ranges nest or are disjoint, and of
+    /// groups with the same range the later one encloses the earlier (groups are listed as they
+    /// close).
     pub groups: Vec<Group>,
     /// What was skipped, one line each.
     pub warnings: Vec<String>,
 }
 
 /// A run of paths composited as one layer, as SVG composites a group with `opacity`,
-/// `clip-path` or `mask`: the paths are painted onto a transparent layer, the layer is multiplied
-/// by each mask's value at every pixel, then painted over what lies below with `opacity`.
+/// `clip-path`, `mask`, `mix-blend-mode` or `isolation`: the paths are painted onto a
+/// transparent layer, the layer is multiplied by each mask's value at every pixel, then painted
+/// over what lies below with `opacity` and its blend mode.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Group {
     /// Its paths: a range of [`Drawing::paths`].
@@ -138,6 +142,8 @@ pub struct Group {
     pub opacity: f64,
     /// Multiply the layer, one after the other (a clip path is an alpha mask of its shapes).
     pub masks: Vec<Mask>,
+    /// How the layer mixes with what lies below it (`mix-blend-mode`).
+    pub blend: BlendMode,
     /// Where it came from, for messages.
     pub source: String,
 }
@@ -180,9 +186,12 @@ impl Drawing {
         let mut order: Vec<usize> = (0..self.groups.len())
             .filter(|&i| !self.groups[i].paths.is_empty())
             .collect();
+        // Outer groups first; of groups with the same paths, the later one encloses the earlier
+        // (groups are listed as they close, inner before outer), which matters once a blend mode
+        // is among them.
         let key = |i: &usize| {
             let r = &self.groups[*i].paths;
-            (r.start, std::cmp::Reverse(r.end))
+            (r.start, std::cmp::Reverse(r.end), std::cmp::Reverse(*i))
         };
         order.sort_by_key(key);
         let bad = |g: &Group, why: String| Error::InvalidArgument {

@@ -5,7 +5,7 @@
 //!
 //! Before usvg sees the document, `roxmltree` parses it once (DTDs with internal entities are
 //! accepted within roxmltree's limits; external entities are refused) and a scan names, once per
-//! file with its element and line, what is not drawn (filters, images, patterns, blend modes) and
+//! file with its element and line, what is not drawn (filters, images, patterns) and
 //! what is malformed (path data drawn up to its error, transforms ignored).
 //!
 //! Arcs: usvg turns elliptical arcs, circles, ellipses and rounded corners into cubics with
@@ -14,6 +14,7 @@
 //! for a whole circle, four cubics). At the default rasterizer tolerance of 0.1 px, circles of
 //! radius under about 370 px on the output stay within it; bigger ones carry usvg's deviation.
 
+use super::blend::BlendMode;
 use super::outline::{clip, svg_error, Drawing, FillPath, FillRule, Group, Mask, MaskKind, Pen};
 use super::outline::{Paint, Stroke};
 use super::paint::{Gradient, GradientKind, GradientStop, Spread};
@@ -233,18 +234,6 @@ fn scan(doc: &roxmltree::Document, source: &Source) -> Result<Vec<String>> {
                 format!("{}: filters are not applied", source.at(node)),
             );
         }
-        if let Some(v) = node.attribute("mix-blend-mode") {
-            if v.trim() != "normal" {
-                warn(
-                    "blend",
-                    format!(
-                        "{}: mix-blend-mode {} is drawn as normal",
-                        source.at(node),
-                        clip(v)
-                    ),
-                );
-            }
-        }
         if let Some(v) = node.attribute("vector-effect") {
             if v.trim() == "non-scaling-stroke" {
                 warn(
@@ -420,12 +409,21 @@ impl Converter<'_> {
                 mask = k.mask();
             }
         }
-        if opacity < 1.0 || !masks.is_empty() {
+        let blend = if self.clip {
+            BlendMode::Normal
+        } else {
+            blend_mode(g.blend_mode())
+        };
+        // `isolation: isolate` (and any blend mode) makes the group a layer of its own, so that
+        // what blends inside it blends with its layer only.
+        let isolated = !self.clip && g.isolate();
+        if opacity < 1.0 || !masks.is_empty() || blend != BlendMode::Normal || isolated {
             let id = g.id();
             self.drawing.groups.push(Group {
                 paths: start..self.drawing.paths.len(),
                 opacity,
                 masks,
+                blend,
                 source: if id.is_empty() {
                     format!("{}: a group", self.path)
                 } else {
@@ -461,6 +459,7 @@ impl Converter<'_> {
             paths: 0..n,
             opacity: 1.0,
             masks: vec![self.rect_mask(m, lo, hi, &source)?],
+            blend: BlendMode::Normal,
             source,
         });
         Ok(Mask {
@@ -561,6 +560,7 @@ impl Converter<'_> {
                         paths: first..self.drawing.paths.len(),
                         opacity: 1.0,
                         masks: vec![clip],
+                        blend: BlendMode::Normal,
                         source: source.clone(),
                     });
                 }
@@ -575,6 +575,7 @@ impl Converter<'_> {
                 kind: MaskKind::Alpha,
                 content: mask.drawing,
             }],
+            blend: BlendMode::Normal,
             source,
         });
         Ok(())
@@ -792,5 +793,29 @@ fn drawing_bounds(path: &FillPath, m: DAffine2) -> (DVec2, DVec2) {
                     .map(|c| m.transform_point2(c)),
             )
         }
+    }
+}
+
+/// The crate's blend mode for usvg's.
+fn blend_mode(m: usvg::BlendMode) -> BlendMode {
+    use usvg::BlendMode as U;
+    match m {
+        U::Normal => BlendMode::Normal,
+        U::Multiply => BlendMode::Multiply,
+        U::Screen => BlendMode::Screen,
+        U::Overlay => BlendMode::Overlay,
+        U::Darken => BlendMode::Darken,
+        U::Lighten => BlendMode::Lighten,
+        U::ColorDodge => BlendMode::ColorDodge,
+        U::ColorBurn => BlendMode::ColorBurn,
+        U::HardLight => BlendMode::HardLight,
+        U::SoftLight => BlendMode::SoftLight,
+        U::Difference => BlendMode::Difference,
+        U::Exclusion => BlendMode::Exclusion,
+        U::Hue => BlendMode::Hue,
+        U::Saturation => BlendMode::Saturation,
+        U::Color => BlendMode::Color,
+        U::Luminosity => BlendMode::Luminosity,
+        U::PlusLighter => BlendMode::PlusLighter,
     }
 }
