@@ -144,6 +144,37 @@ impl StrokeFrame {
     }
 }
 
+/// A batch read back: its draw arguments and its triangle vertices.
+type Batch = (Vec<DrawArgs>, Vec<[f32; 4]>);
+
+/// Each batch of `frame`, read back (one submission).
+fn read_batches(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    frame: &StrokeFrame,
+) -> Result<Vec<Batch>> {
+    let mut encoder = device.create_command_encoder(&Default::default());
+    let staged: Vec<_> = frame.slots[..frame.used]
+        .iter()
+        .map(|s| {
+            (
+                util::staging_copy(device, &mut encoder, s.draws.get()),
+                util::staging_copy(device, &mut encoder, s.triangles.get()),
+            )
+        })
+        .collect();
+    queue.submit([encoder.finish()]);
+    staged
+        .iter()
+        .map(|(draws, triangles)| {
+            Ok((
+                bytemuck::pod_collect_to_vec(&util::map_read(device, draws)?),
+                bytemuck::pod_collect_to_vec(&util::map_read(device, triangles)?),
+            ))
+        })
+        .collect()
+}
+
 /// The total turning of a polygon's edge directions.
 fn polygon_turning(points: &[DVec2]) -> f64 {
     let mut total = 0.0;
@@ -559,22 +590,8 @@ impl StrokeEngine {
         queue: &wgpu::Queue,
         frame: &StrokeFrame,
     ) -> Result<Vec<[f32; 4]>> {
-        let mut encoder = device.create_command_encoder(&Default::default());
-        let staged: Vec<_> = frame.slots[..frame.used]
-            .iter()
-            .map(|s| {
-                (
-                    util::staging_copy(device, &mut encoder, s.draws.get()),
-                    util::staging_copy(device, &mut encoder, s.triangles.get()),
-                    s,
-                )
-            })
-            .collect();
-        queue.submit([encoder.finish()]);
         let mut out = Vec::new();
-        for (draws, triangles, s) in staged {
-            let draws: Vec<DrawArgs> =
-                bytemuck::cast_slice(&util::map_read(device, &draws)?).to_vec();
+        for (s, (draws, tri)) in frame.slots.iter().zip(read_batches(device, queue, frame)?) {
             let total = draws
                 .get(s.piece_count as usize)
                 .map_or(0, |d| d.vertex_count);
@@ -584,8 +601,6 @@ impl StrokeEngine {
                     s.capacity
                 )));
             }
-            let tri: Vec<[f32; 4]> =
-                bytemuck::cast_slice(&util::map_read(device, &triangles)?).to_vec();
             out.extend_from_slice(&tri[..total as usize]);
         }
         Ok(out)
@@ -600,30 +615,12 @@ impl StrokeEngine {
         queue: &wgpu::Queue,
         frame: &StrokeFrame,
     ) -> Result<Vec<Vec<[f32; 4]>>> {
-        let mut encoder = device.create_command_encoder(&Default::default());
-        let staged: Vec<_> = frame.slots[..frame.used]
-            .iter()
-            .map(|s| {
-                (
-                    util::staging_copy(device, &mut encoder, s.draws.get()),
-                    util::staging_copy(device, &mut encoder, s.triangles.get()),
-                )
-            })
-            .collect();
-        queue.submit([encoder.finish()]);
-        let mut chunks = Vec::with_capacity(staged.len());
-        for (draws, triangles) in staged {
-            let draws: Vec<DrawArgs> =
-                bytemuck::pod_collect_to_vec(&util::map_read(device, &draws)?);
-            let tri: Vec<[f32; 4]> =
-                bytemuck::pod_collect_to_vec(&util::map_read(device, &triangles)?);
-            chunks.push((draws, tri));
-        }
+        let batches = read_batches(device, queue, frame)?;
         (0..frame.of_stroke.len())
             .map(|i| {
                 let mut out = Vec::new();
                 for &(chunk, piece) in frame.pieces_of_stroke(i) {
-                    let (draws, tri) = &chunks[chunk];
+                    let (draws, tri) = &batches[chunk];
                     let d = draws[piece as usize];
                     let range = d.first_vertex as usize..(d.first_vertex + d.vertex_count) as usize;
                     let got = tri.get(range).ok_or_else(|| {

@@ -330,32 +330,24 @@ fn composite_pipelines(
     wgpu::RenderPipeline,
 ) {
     let fragment = wgpu::ShaderStages::FRAGMENT;
+    let texture_entry = |binding| wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: fragment,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
+        },
+        count: None,
+    };
     let bind = util::layout(
         device,
         "casteljau layer",
         &[
-            wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: fragment,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            },
+            texture_entry(0),
             util::entry(1, fragment, wgpu::BufferBindingType::Uniform, false),
             // The backdrop of `composite_blend` (the layer again for the other steps).
-            wgpu::BindGroupLayoutEntry {
-                binding: 2,
-                visibility: fragment,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            },
+            texture_entry(2),
         ],
     );
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {

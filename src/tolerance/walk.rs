@@ -115,14 +115,16 @@ pub(crate) enum WalkCurve {
     Conic(Conic),
 }
 
-/// x(u) = a₀ + a₁u + a₂u² + a₃u³ in the plane: the common case, with half the arithmetic of
-/// [`Space`] for the same chords.
+/// x(u) = a₀ + a₁u + a₂u² + a₃u³.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Plane(pub(crate) [DVec2; 4]);
+pub(crate) struct Poly<V>(pub(crate) [V; 4]);
 
-/// x(u) = a₀ + a₁u + a₂u² + a₃u³ in space.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Space(pub(crate) [DVec3; 4]);
+/// A polynomial in the plane: the common case, with two thirds of the arithmetic of [`Space`]
+/// for the same chords.
+pub(crate) type Plane = Poly<DVec2>;
+
+/// A polynomial in space.
+pub(crate) type Space = Poly<DVec3>;
 
 /// H(u) = b₀ + b₁u + b₂u², homogeneous.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -187,9 +189,9 @@ impl WalkCurve {
                 ],
             };
             return Some(if p.dim == Dim::Two {
-                WalkCurve::Plane(Plane(a.map(|c| c.truncate())))
+                WalkCurve::Plane(Poly(a.map(|c| c.truncate())))
             } else {
-                WalkCurve::Space(Space(a))
+                WalkCurve::Space(Poly(a))
             });
         }
         match n {
@@ -214,6 +216,8 @@ pub(crate) trait PolyVec:
     fn dot(self, other: Self) -> f64;
     /// |self × other|.
     fn cross_len(self, other: Self) -> f64;
+    /// The point in space (z = 0 in the plane).
+    fn point(self) -> DVec3;
 }
 
 impl PolyVec for DVec2 {
@@ -225,6 +229,10 @@ impl PolyVec for DVec2 {
     fn cross_len(self, other: Self) -> f64 {
         self.perp_dot(other).abs()
     }
+    #[inline]
+    fn point(self) -> DVec3 {
+        self.extend(0.0)
+    }
 }
 
 impl PolyVec for DVec3 {
@@ -235,6 +243,10 @@ impl PolyVec for DVec3 {
     #[inline]
     fn cross_len(self, other: Self) -> f64 {
         self.cross(other).length()
+    }
+    #[inline]
+    fn point(self) -> DVec3 {
+        self
     }
 }
 
@@ -329,11 +341,11 @@ fn poly_curvature_step<V: PolyVec>(d1: V, d2: V, limit: f64) -> f64 {
     (8.0 * TARGET * limit * d1.dot(d1).sqrt() / d2.cross_len(d1)).sqrt()
 }
 
-impl Form for Plane {
-    type V = DVec2;
+impl<V: PolyVec> Form for Poly<V> {
+    type V = V;
 
     #[inline]
-    fn at(&self, u: f64) -> WalkPoint<DVec2> {
+    fn at(&self, u: f64) -> WalkPoint<V> {
         let a = &self.0;
         WalkPoint {
             u,
@@ -343,7 +355,7 @@ impl Form for Plane {
     }
 
     #[inline]
-    fn bound(&self, a: &WalkPoint<DVec2>, b: &WalkPoint<DVec2>) -> f64 {
+    fn bound(&self, a: &WalkPoint<V>, b: &WalkPoint<V>) -> f64 {
         poly_bound(self.0[3], a, b)
     }
 
@@ -355,39 +367,8 @@ impl Form for Plane {
     }
 
     #[inline]
-    fn point(x: &DVec2) -> DVec3 {
-        x.extend(0.0)
-    }
-}
-
-impl Form for Space {
-    type V = DVec3;
-
-    #[inline]
-    fn at(&self, u: f64) -> WalkPoint<DVec3> {
-        let a = &self.0;
-        WalkPoint {
-            u,
-            x: ((a[3] * u + a[2]) * u + a[1]) * u + a[0],
-            d: (a[3] * (3.0 * u) + a[2] * 2.0) * u + a[1],
-        }
-    }
-
-    #[inline]
-    fn bound(&self, a: &WalkPoint<DVec3>, b: &WalkPoint<DVec3>) -> f64 {
-        poly_bound(self.0[3], a, b)
-    }
-
-    #[inline]
-    fn curvature_step(&self, u: f64, limit: f64) -> f64 {
-        let a = &self.0;
-        let d1 = (a[3] * (3.0 * u) + a[2] * 2.0) * u + a[1];
-        poly_curvature_step(d1, a[3] * (6.0 * u) + a[2] * 2.0, limit)
-    }
-
-    #[inline]
-    fn point(x: &DVec3) -> DVec3 {
-        *x
+    fn point(x: &V) -> DVec3 {
+        x.point()
     }
 }
 
@@ -657,7 +638,7 @@ mod tests {
 
     fn cubic(p: [[f64; 3]; 4]) -> Space {
         let x = p.map(DVec3::from_array);
-        Space([
+        Poly([
             x[0],
             (x[1] - x[0]) * 3.0,
             (x[0] - x[1] * 2.0 + x[2]) * 3.0,
@@ -666,7 +647,7 @@ mod tests {
     }
 
     fn plane(c: Space) -> Plane {
-        Plane(c.0.map(|v| v.truncate()))
+        Poly(c.0.map(|v| v.truncate()))
     }
 
     #[test]
