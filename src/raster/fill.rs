@@ -432,12 +432,14 @@ fn composite_pipelines(
     (bind, composites, apply_mask)
 }
 
-/// The render targets of one image: resolved colour (read back), MSAA colour, stencil.
+/// The render targets of one image: resolved colour (read back), MSAA colour, stencil, and the
+/// copy of the resolved colour that a blended group reads (made the first time one does).
 struct Targets {
     resolved: wgpu::Texture,
     resolved_view: wgpu::TextureView,
     color_view: Option<wgpu::TextureView>,
     stencil_view: wgpu::TextureView,
+    backdrop: Option<(wgpu::Texture, wgpu::TextureView)>,
 }
 
 impl Targets {
@@ -460,7 +462,25 @@ impl Targets {
             color_view: color.as_ref().map(view),
             stencil_view: view(&stencil),
             resolved,
+            backdrop: None,
         }
+    }
+
+    /// Copy the resolved colour into the backdrop texture (in `encoder`) and return its view.
+    fn copy_backdrop(
+        &mut self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+    ) -> &wgpu::TextureView {
+        let size = self.resolved.size();
+        let (copy, view) = self.backdrop.get_or_insert_with(|| {
+            let usage = wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::TEXTURE_BINDING;
+            let t = texture(device, "casteljau backdrop", size, COLOR, 1, usage);
+            let v = t.create_view(&Default::default());
+            (t, v)
+        });
+        encoder.copy_texture_to_texture(self.resolved.as_image_copy(), copy.as_image_copy(), size);
+        view
     }
 
     /// A fill pass: cleared to `clear` (or continuing what is there when `None`), stencil
@@ -1113,26 +1133,11 @@ impl PathRenderer {
                         pass.set_bind_group(0, &bind, &[]);
                     } else {
                         // The blend reads what lies below: a copy of this level so far.
-                        let (w, h) = frame.size;
-                        let size = wgpu::Extent3d {
-                            width: w,
-                            height: h,
-                            depth_or_array_layers: 1,
-                        };
-                        let usage =
-                            wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::TEXTURE_BINDING;
-                        let copy =
-                            texture(frame.device, "casteljau backdrop", size, COLOR, 1, usage);
-                        encoder.copy_texture_to_texture(
-                            pool[depth].resolved.as_image_copy(),
-                            copy.as_image_copy(),
-                            size,
-                        );
-                        let view = copy.create_view(&Default::default());
+                        let (lower, upper) = pool.split_at_mut(depth + 1);
+                        let below = lower[depth].copy_backdrop(frame.device, encoder);
                         let mode = group.blend.index();
-                        let below = Some(&view);
                         let bind =
-                            self.layer_bind(frame.device, &pool[depth + 1], opacity, mode, below);
+                            self.layer_bind(frame.device, &upper[0], opacity, mode, Some(below));
                         pass = pool[depth].pass(encoder, None);
                         pass.set_pipeline(frame.blend);
                         pass.set_bind_group(0, &bind, &[]);
