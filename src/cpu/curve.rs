@@ -606,9 +606,15 @@ impl RationalBezier {
     }
 }
 
-/// Cartesian point of a homogeneous one: (X, Y, Z)/W.
+/// Cartesian point of a homogeneous one: (X, Y, Z)/W (no division where W = 1, every
+/// polynomial: the same result).
+#[inline]
 pub fn project(h: DVec4) -> DVec3 {
-    h.truncate() / h.w
+    if h.w == 1.0 {
+        h.truncate()
+    } else {
+        h.truncate() / h.w
+    }
 }
 
 impl Curve for RationalBezier {

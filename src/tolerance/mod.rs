@@ -232,6 +232,17 @@ pub(crate) struct PiecePlan {
     pub(crate) of_segment: Vec<std::ops::Range<usize>>,
 }
 
+#[cfg(any(test, feature = "gpu"))]
+impl PiecePlan {
+    /// An empty plan with room for `n` segments of one piece each.
+    fn with_capacity(n: usize) -> PiecePlan {
+        PiecePlan {
+            pieces: Vec::with_capacity(n),
+            of_segment: Vec::with_capacity(n),
+        }
+    }
+}
+
 /// Split a homogeneous polygon over [t0, t1] into pieces whose weights share one sign.
 fn same_sign_pieces(
     hom: &[DVec4],
@@ -375,10 +386,7 @@ pub(crate) fn plan_pieces_parallel(
     let parts = par_runs(segments, PLAN_PER_THREAD, |first, run| {
         plan_range(run, first, options, eps, round_f32)
     });
-    let mut plan = PiecePlan {
-        pieces: Vec::with_capacity(segments.len()),
-        of_segment: Vec::with_capacity(segments.len()),
-    };
+    let mut plan = PiecePlan::with_capacity(segments.len());
     for part in parts {
         let part = part?;
         let offset = plan.pieces.len();
@@ -401,10 +409,7 @@ fn plan_range(
     eps: f64,
     round_f32: bool,
 ) -> Result<PiecePlan> {
-    let mut plan = PiecePlan {
-        pieces: Vec::with_capacity(segments.len()),
-        of_segment: Vec::with_capacity(segments.len()),
-    };
+    let mut plan = PiecePlan::with_capacity(segments.len());
     for (local, seg) in segments.iter().enumerate() {
         let start = plan.pieces.len();
         plan_segment(seg, base + local, options, eps, round_f32, &mut plan.pieces)?;
@@ -474,7 +479,7 @@ fn make_piece(
     round_f32: bool,
 ) -> Result<PieceSpec> {
     let n = hom.len() - 1;
-    let mut origin = affine(hom[0]);
+    let mut origin = project(hom[0]);
     if round_f32 {
         origin = origin.as_vec3().as_dvec3();
     }
@@ -485,7 +490,7 @@ fn make_piece(
     // The largest |xᵢ| (one square root: it is monotone and correctly rounded, so the same).
     let r = local
         .iter()
-        .map(|h| affine(*h).length_squared())
+        .map(|h| project(*h).length_squared())
         .fold(0.0, f64::max)
         .sqrt();
     // Scale the piece to an extent of about 1 by a power of two (exact, the same curve): squares
@@ -552,17 +557,6 @@ fn make_piece(
     };
     spec.walk = walk::WalkCurve::of_piece(&spec);
     Ok(spec)
-}
-
-/// The affine point of a homogeneous one, as [`project`] gives it, with no division where
-/// w = 1 (every polynomial).
-#[inline]
-pub(crate) fn affine(h: DVec4) -> DVec3 {
-    if h.w == 1.0 {
-        h.truncate()
-    } else {
-        h.truncate() / h.w
-    }
 }
 
 /// 2^k for a normal exponent k (−1022 ≤ k ≤ 1023), built from its bits: exact, as `powi` is,

@@ -83,7 +83,7 @@
 //! tolerances f32 can guarantee). So a chord is accepted when its computed bound is within
 //! [`walk_limit`] of the piece's limit, on both backends.
 
-use crate::cpu::curve::Dim;
+use crate::cpu::curve::{project, Dim};
 use crate::tolerance::PieceSpec;
 use glam::{DVec2, DVec3, DVec4};
 
@@ -172,7 +172,7 @@ impl WalkCurve {
         if polynomial && n <= 3 {
             // Pad lower degrees by repeating the last point: the same polynomial in the basis
             // of degree n, whose higher coefficients vanish.
-            let x: [DVec3; 4] = std::array::from_fn(|i| crate::tolerance::affine(h[i.min(n)]));
+            let x: [DVec3; 4] = std::array::from_fn(|i| project(h[i.min(n)]));
             let a = match n {
                 1 => [x[0], x[1] - x[0], DVec3::ZERO, DVec3::ZERO],
                 2 => [
