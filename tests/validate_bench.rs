@@ -367,6 +367,43 @@ fn bench_table_names_machine_and_leaves_out_peers_for_rational_input() {
 }
 
 #[test]
+fn bench_runs_only_the_sections_asked_for() {
+    let out = casteljau(&[
+        "bench",
+        "--random",
+        "50",
+        "--repeats",
+        "1",
+        "--no-gpu",
+        "--sections",
+        "stroke,adaptive",
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+    let sections: Vec<&str> = v["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["section"].as_str().unwrap())
+        .collect();
+    // In the table's order, whatever the order asked.
+    let first_stroke = sections.iter().position(|s| *s == "stroke").unwrap();
+    assert!(
+        sections[..first_stroke].iter().all(|s| *s == "adaptive"),
+        "{sections:?}"
+    );
+    assert!(
+        sections[first_stroke..].iter().all(|s| *s == "stroke"),
+        "{sections:?}"
+    );
+    assert!(first_stroke > 0, "{sections:?}");
+    let out = casteljau(&["bench", "--sections", "fills"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("fills"), "{}", stderr(&out));
+}
+
+#[test]
 fn raster_writes_pngs_and_rejects_bad_input_with_exit_2() {
     let svg = tmp("in.svg");
     std::fs::write(

@@ -41,6 +41,26 @@ pub struct BenchOptions {
     pub chunk: u32,
     /// Run the GPU rows.
     pub gpu: bool,
+    /// The sections of the table to run, in the table's order whatever the order here.
+    pub sections: Vec<Section>,
+}
+
+/// A section of the bench's table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Section {
+    /// Uniform kernels at a fixed sample count (and the warm-frame row), the CPU reference's
+    /// de Casteljau on one and all threads.
+    Uniform,
+    /// Adaptive flattening to the tolerance: casteljau on the GPU and in f64, kurbo, `lyon_geom`.
+    Adaptive,
+    /// Stroke expansion: casteljau on the GPU and in f64, lyon's `StrokeTessellator`,
+    /// `kurbo::stroke`.
+    Stroke,
+}
+
+impl Section {
+    /// Every section, in the table's order.
+    pub const ALL: [Section; 3] = [Section::Uniform, Section::Adaptive, Section::Stroke];
 }
 
 impl Default for BenchOptions {
@@ -51,6 +71,7 @@ impl Default for BenchOptions {
             repeats: 5,
             chunk: crate::eval::AUTO_CHUNK,
             gpu: true,
+            sections: Section::ALL.to_vec(),
         }
     }
 }
@@ -73,6 +94,9 @@ impl BenchOptions {
                 "repeats",
                 format!("need 1 to {MAX_REPEATS}, got {}", self.repeats),
             );
+        }
+        if self.sections.is_empty() {
+            return bad("sections", "need at least one section".into());
         }
         Ok(())
     }
@@ -1084,12 +1108,19 @@ pub fn run(
         rows: Vec::new(),
         notes: Vec::new(),
     };
-    if let Some(ctx) = ctx {
-        runner.gpu_uniform(ctx)?;
+    let run = |s| options.sections.contains(&s);
+    if run(Section::Uniform) {
+        if let Some(ctx) = ctx {
+            runner.gpu_uniform(ctx)?;
+        }
+        runner.cpu_uniform()?;
     }
-    runner.cpu_uniform()?;
-    runner.adaptive(ctx)?;
-    runner.strokes(ctx)?;
+    if run(Section::Adaptive) {
+        runner.adaptive(ctx)?;
+    }
+    if run(Section::Stroke) {
+        runner.strokes(ctx)?;
+    }
     runner.tick("done");
     Ok(BenchReport {
         versions: VERSIONS,

@@ -184,6 +184,27 @@ pub(crate) enum CapArg {
     Square,
 }
 
+/// Sections of `casteljau bench`.
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub(crate) enum SectionArg {
+    /// Uniform kernels, the warm frame and the CPU reference at a fixed sample count.
+    Uniform,
+    /// Adaptive flattening against the kurbo and lyon flatteners.
+    Adaptive,
+    /// Stroke expansion against lyon and kurbo.
+    Stroke,
+}
+
+impl std::fmt::Display for SectionArg {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            SectionArg::Uniform => "uniform",
+            SectionArg::Adaptive => "adaptive",
+            SectionArg::Stroke => "stroke",
+        })
+    }
+}
+
 /// Options of `casteljau validate`.
 #[derive(clap::Args)]
 pub(crate) struct ValidateArgs {
@@ -238,6 +259,9 @@ pub(crate) struct BenchArgs {
     /// Skip the GPU rows (CPU reference and peers only).
     #[arg(long)]
     pub(crate) no_gpu: bool,
+    /// The sections to run, comma-separated (default: all).
+    #[arg(long, value_delimiter = ',', default_values_t = [SectionArg::Uniform, SectionArg::Adaptive, SectionArg::Stroke])]
+    pub(crate) sections: Vec<SectionArg>,
     /// Real outlines instead of segments, comma-separated: fonts (.ttf, .otf: every glyph of
     /// the font's character map at 64 px per em), SVG files, folders of SVG files (recursively),
     /// or `embedded` (the font the binary embeds).

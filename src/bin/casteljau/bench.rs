@@ -1,9 +1,9 @@
 //! `casteljau bench`: throughput of every kernel against the CPU reference and the peers.
 
-use crate::args::{BenchArgs, GenDefaults};
+use crate::args::{BenchArgs, GenDefaults, SectionArg};
 use crate::{emit, io, progress_bar, Outcome};
 use casteljau::gpu::GpuContext;
-use casteljau::validate::bench::BenchOptions;
+use casteljau::validate::bench::{BenchOptions, Section};
 use casteljau::Error;
 use std::path::Path;
 
@@ -16,6 +16,7 @@ pub(crate) fn run(args: BenchArgs) -> Result<Outcome, Error> {
         repeats,
         json,
         no_gpu,
+        sections,
         outlines,
     } = args;
     let mut options = BenchOptions::default();
@@ -23,6 +24,14 @@ pub(crate) fn run(args: BenchArgs) -> Result<Outcome, Error> {
     options.tolerance = tolerance;
     options.repeats = repeats;
     options.gpu = !no_gpu;
+    options.sections = sections
+        .iter()
+        .map(|s| match s {
+            SectionArg::Uniform => Section::Uniform,
+            SectionArg::Adaptive => Section::Adaptive,
+            SectionArg::Stroke => Section::Stroke,
+        })
+        .collect();
     options.validate()?;
     let (segments, source) = if outlines.is_empty() {
         input.load(GenDefaults {
