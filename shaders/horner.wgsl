@@ -50,30 +50,28 @@ fn nested_sum(first: u32, m: u32, order: u32, u: f32) -> vec4<f32> {
 }
 
 // nested_sum for m ≤ 3 in straight-line code: Σ C(m,i) dᵢ Bᵢᵐ(u) for the m + 1 points of d
-// (the same operations as nested_sum, with (1 − u)ᵐ and uᵐ as products).
+// (the same operations as nested_sum, with (1 − u)ᵐ and uᵐ as products). The half of [0, 1]
+// that u lies in picks the ratio s, the factor and the order of the points by selects, not
+// branches: lanes on both halves run one sum instead of both.
 fn nested_small(d: SmallPoints, m: u32, u: f32) -> vec4<f32> {
     if (m == 0u) {
         return d.p0;
     }
-    if (u <= 0.5) {
-        let s = u / (1.0 - u);
-        let v = 1.0 - u;
-        if (m == 1u) {
-            return (d.p1 * s + d.p0) * v;
-        }
-        if (m == 2u) {
-            return ((d.p2 * s + 2.0 * d.p1) * s + d.p0) * (v * v);
-        }
-        return (((d.p3 * s + 3.0 * d.p2) * s + 3.0 * d.p1) * s + d.p0) * (v * v * v);
-    }
-    let s = (1.0 - u) / u;
+    let low = u <= 0.5;
+    let v = 1.0 - u;
+    let s = select(v, u, low) / select(u, v, low);
+    let e = select(u, v, low);
     if (m == 1u) {
-        return (d.p0 * s + d.p1) * u;
+        return (select(d.p0, d.p1, low) * s + select(d.p1, d.p0, low)) * e;
     }
     if (m == 2u) {
-        return ((d.p0 * s + 2.0 * d.p1) * s + d.p2) * (u * u);
+        return ((select(d.p0, d.p2, low) * s + 2.0 * d.p1) * s + select(d.p2, d.p0, low)) * (e * e);
     }
-    return (((d.p0 * s + 3.0 * d.p1) * s + 3.0 * d.p2) * s + d.p3) * (u * u * u);
+    let first = select(d.p0, d.p3, low);
+    let second = select(d.p1, d.p2, low);
+    let third = select(d.p2, d.p1, low);
+    let last = select(d.p3, d.p0, low);
+    return (((first * s + 3.0 * second) * s + 3.0 * third) * s + last) * (e * e * e);
 }
 
 // The small-degree builds: VERTICES_PER_INVOCATION vertices of one segment of degree ≤ 3.
