@@ -1,6 +1,10 @@
-// Evaluation pass of adaptive tessellation, one invocation per output vertex, dispatched
-// indirectly from the totals adaptive_ranges wrote. Vertex k of a piece sits at the parameter
-// `placement` gives; evaluated by de Casteljau and moved back by the piece's origin.
+// Evaluation pass of the hull builds' batches (pieces of more than four control points), one
+// invocation per output vertex, dispatched indirectly from the totals adaptive_ranges wrote:
+// vertex k of a piece at the parameter the walk wrote to `tables` (uniform steps for a piece that
+// fell back to them), evaluated by de Casteljau and moved back by the piece's origin. One vertex
+// per invocation, not a loop over a piece's vertices as in adaptive_walk_eval: lavapipe ends
+// every loop of an invocation once all its loops together have run 65 535 iterations, which a
+// piece of high degree reaches within a few hundred vertices.
 // CPU twin: casteljau::gpu::twin::adaptive_eval.
 
 // The piece whose output range holds vertex v: binary search on the scanned offsets.
@@ -26,16 +30,20 @@ fn adaptive_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let p = find_piece(v);
     let piece = pieces[p];
+    let count = counts[p];
+    let chords = count - 1u;
     let k = v - offsets[p];
-    let u = placement(p, counts[p] - 1u, k);
+    let walked = (status[p] & STATUS_WALK) != 0u;
+    let uniform_u = select(f32(k) / f32(max(chords, 1u)), 1.0, k >= chords);
+    let u = select(uniform_u, tables[chord_offsets[p] + min(k, chords)], walked);
     let jt = jet(piece.first_point, piece.degree, u);
     // write_vertex (shared.wgsl) writes the point in the piece's units: scale it and move it back
     // (the scale is a power of two, so the product is exact); tangents scale alike, curvature
     // inversely, normals not at all.
-    let seg = Segment(piece.first_point, piece.degree, offsets[p], counts[p], piece.t0, piece.t1, piece.flags, 0u);
+    let seg = Segment(piece.first_point, piece.degree, offsets[p], count, piece.t0, piece.t1, piece.flags, 0u);
     write_vertex(v, seg, u, jt.h, jt.h1, jt.h2);
     let scale = piece.origin.w;
-    positions[v] = vec4<f32>(positions[v].xyz * scale + piece.origin.xyz, 1.0);
+    positions[v] = vec4<f32>(jt.h.xyz / jt.h.w * scale + piece.origin.xyz, 1.0);
     if (params.attributes != 0u) {
         let a = attributes[v];
         attributes[v] = Attributes(

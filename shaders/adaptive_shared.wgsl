@@ -1,17 +1,11 @@
-// Shared layout of the adaptive (tolerance) kernels: adaptive_count, adaptive_ranges and
-// adaptive_eval. Prepended after shared.wgsl, whose group 0 holds the points and outputs
+// Shared layout of the adaptive (tolerance) kernels: adaptive_walk, adaptive_ranges and
+// adaptive_walk_eval. Prepended after shared.wgsl, whose group 0 holds the points and outputs
 // (the `segments`, `explicit_u` and `stirling` bindings are unused here). Rust twins in
 // src/gpu/layout.rs: Piece, AdaptiveParams, DrawArgs.
 
-// Density table nodes per piece: K + 1 cumulative values.
-const TABLE_K: u32 = 32u;
-const TABLE_STRIDE: u32 = 33u;
-// Sub-pieces per chord in the verification.
-const VERIFY_R: u32 = 4u;
 // Per-piece status bits.
 const STATUS_OVER_CAP: u32 = 1u;
 const STATUS_UNIFORM: u32 = 2u;
-const STATUS_SEARCHING: u32 = 4u;
 // Placed by the walk (adaptive_walk): parameters in tables[chord_offsets[p] + k].
 const STATUS_WALK: u32 = 8u;
 
@@ -35,11 +29,11 @@ struct AdaptiveParams {
     piece_count: u32,
     cap: u32,
     attributes: u32,
-    finalize: u32,
-    tolerance: f32,
-    verify_total: u32,
     _pad0: u32,
+    tolerance: f32,
     _pad1: u32,
+    _pad2: u32,
+    _pad3: u32,
 }
 
 // Rust twin: casteljau::gpu::DrawArgs (wgpu::util::DrawIndirectArgs layout).
@@ -55,41 +49,21 @@ struct DrawArgs {
 // Vertices per piece (chords + 1), then (after the scan) their exclusive prefix sums.
 @group(1) @binding(2) var<storage, read_write> counts: array<u32>;
 @group(1) @binding(3) var<storage, read_write> offsets: array<u32>;
+// Per piece from chord_offsets[p]: the parameters of its vertices, as the walk placed them.
 @group(1) @binding(4) var<storage, read_write> tables: array<f32>;
 @group(1) @binding(5) var<storage, read_write> status: array<u32>;
 // Per piece draw arguments, then one for all pieces at index piece_count.
 @group(1) @binding(6) var<storage, read_write> draws: array<DrawArgs>;
 // [total vertices, dispatch x, dispatch y, dispatch z] for adaptive_eval.
 @group(1) @binding(7) var<storage, read_write> dispatch: array<u32>;
-// Per piece: the largest chord bound of the current round (f32 bits; non-negative floats order
-// like their bits).
-@group(1) @binding(8) var<storage, read_write> bounds: array<atomic<u32>>;
-// Per piece: the first verification slot (exclusive prefix of uniform_chords, from the host).
-@group(1) @binding(9) var<storage, read> chord_offsets: array<u32>;
+// Per piece: its first parameter slot in `tables` (exclusive prefix of min(uniform_chords + 1,
+// cap), from the host).
+@group(1) @binding(8) var<storage, read> chord_offsets: array<u32>;
 
 // Cartesian point at u (relative to the piece's origin).
 fn point_at(first: u32, n: u32, u: f32) -> vec3<f32> {
     let h = jet(first, n, u).h;
     return h.xyz / h.w;
-}
-
-// The parameter of vertex k of `chords` chords: the inverse of the piecewise-linear cumulative
-// density table at k/chords (uniform steps when the piece fell back to uniform placement).
-// Written without early returns or conditional stores (select instead): naga's SPIR-V output of
-// those patterns inside loops was seen to lose stores on lavapipe.
-fn placement(piece: u32, chords: u32, k: u32) -> f32 {
-    let s = f32(k) / f32(max(chords, 1u));
-    let base = piece * TABLE_STRIDE;
-    // The table increases, so the number of interior nodes ≤ s is the interval index.
-    var j = 0u;
-    for (var q = 1u; q < TABLE_K; q++) {
-        j += select(0u, 1u, tables[base + q] <= s);
-    }
-    let a = tables[base + j];
-    let b = tables[base + j + 1u];
-    let table_u = (f32(j) + clamp((s - a) / (b - a), 0.0, 1.0)) / f32(TABLE_K);
-    let uniform = (status[piece] & STATUS_UNIFORM) != 0u;
-    return select(select(table_u, s, uniform), 1.0, k >= chords);
 }
 
 fn segment_distance(a: vec3<f32>, b: vec3<f32>, q: vec3<f32>) -> f32 {
@@ -99,22 +73,27 @@ fn segment_distance(a: vec3<f32>, b: vec3<f32>, q: vec3<f32>) -> f32 {
     return length(a + e * s - q);
 }
 
-// Largest distance from the control points of the curve over [sa, sb] to the segment a–b, or
-// 3e38 when one of them has a weight ≤ 0 (no hull property). The in-place triangle at sa leaves
-// w[i] = Pᵢⁿ⁻ⁱ, the polygon R over [sa, 1]; the same triangle run from the right at
-// τ = (sb − sa)/(1 − sa) leaves w[j] = R₀ʲ, the polygon over [sa, sb].
-fn part_bound(first: u32, n: u32, a: vec3<f32>, b: vec3<f32>, sa: f32, sb: f32) -> f32 {
-    // A 4-point build (src/gpu/shaders.rs) folds this to part_bound_small alone: no private array.
+// The walk's hull form (adaptive_walk.wgsl, WALK_HULL): for the chord from a (the point at sa)
+// to the point b at sb, b and the largest distance from the control points of the curve over
+// [sa, sb] to the segment a–b, or 3e38 when one of them has a weight ≤ 0 (no hull property).
+// b is the last of those control points: one set of triangles gives both.
+struct HullChord {
+    b: vec3<f32>,
+    bound: f32,
+}
+
+fn hull_chord(first: u32, n: u32, a: vec3<f32>, sa: f32, sb: f32) -> HullChord {
+    // A 4-point build (src/gpu/shaders.rs) folds this to hull_chord_small alone: no private array.
     if (MAX_POINTS <= 4u || n <= 3u) {
-        return part_bound_small(first, n, a, b, sa, sb);
+        return hull_chord_small(first, n, a, sa, sb);
     }
-    return part_bound_general(first, n, a, b, sa, sb);
+    return hull_chord_general(first, n, a, sa, sb);
 }
 
 // Degrees 1–3 in straight-line code: the control points of the curve over [sa, sb] are the
 // blossom values b(sa, …, sa, sb, …, sb) (i of the n arguments equal to sb for point i), each a
 // de Casteljau evaluation with those parameters level by level.
-fn part_bound_small(first: u32, n: u32, a: vec3<f32>, b: vec3<f32>, sa: f32, sb: f32) -> f32 {
+fn hull_chord_small(first: u32, n: u32, a: vec3<f32>, sa: f32, sb: f32) -> HullChord {
     let cp = small_points(first, n);
     var q0: vec4<f32>;
     var q1: vec4<f32>;
@@ -150,51 +129,62 @@ fn part_bound_small(first: u32, n: u32, a: vec3<f32>, b: vec3<f32>, sa: f32, sb:
         q2 = mix(bb0, bb1, sa);
         q3 = mix(bb0, bb1, sb);
     }
+    let b = q3.xyz / q3.w;
     let bad = q0.w <= 0.0 || q1.w <= 0.0 || q2.w <= 0.0 || q3.w <= 0.0;
     let worst = max(
         max(segment_distance(a, b, q0.xyz / q0.w), segment_distance(a, b, q1.xyz / q1.w)),
         max(segment_distance(a, b, q2.xyz / q2.w), segment_distance(a, b, q3.xyz / q3.w)),
     );
-    return select(worst, 3.0e38, bad);
+    return HullChord(b, select(worst, 3.0e38, bad));
 }
 
-fn part_bound_general(first: u32, n: u32, a: vec3<f32>, b: vec3<f32>, sa: f32, sb: f32) -> f32 {
+// The in-place triangle at sa leaves w[i] = Pᵢⁿ⁻ⁱ, the polygon over [sa, 1]; the same triangle
+// run from the right at τ = (sb − sa)/(1 − sa) leaves the polygon over [sa, sb]. The inner loops
+// take four points per iteration, in the same order: lavapipe ends every loop of an invocation
+// once all of them together have run 65 535 iterations, and a walk of degree 31 makes about 50
+// tries of two triangles each (it gives way to the uniform steps, still guaranteed, when cut).
+fn hull_chord_general(first: u32, n: u32, a: vec3<f32>, sa: f32, sb: f32) -> HullChord {
     var w: array<vec4<f32>, MAX_POINTS>;
     for (var i = 0u; i <= n; i++) {
         w[i] = points[first + i];
     }
     for (var j = 0u; j < n; j++) {
         let m = n - j;
-        for (var i = 0u; i < m; i++) {
+        for (var i = 0u; i < m; i += 4u) {
             w[i] = mix(w[i], w[i + 1u], sa);
+            if (i + 1u < m) {
+                w[i + 1u] = mix(w[i + 1u], w[i + 2u], sa);
+            }
+            if (i + 2u < m) {
+                w[i + 2u] = mix(w[i + 2u], w[i + 3u], sa);
+            }
+            if (i + 3u < m) {
+                w[i + 3u] = mix(w[i + 3u], w[i + 4u], sa);
+            }
         }
     }
     let tau = select(1.0, (sb - sa) / (1.0 - sa), sa < 1.0);
     for (var j = 1u; j <= n; j++) {
-        for (var i = n; i >= j; i--) {
+        // i = n, n − 1, …, j.
+        for (var i = n; i >= j; i -= min(4u, i)) {
             w[i] = mix(w[i - 1u], w[i], tau);
+            if (i >= j + 1u) {
+                w[i - 1u] = mix(w[i - 2u], w[i - 1u], tau);
+            }
+            if (i >= j + 2u) {
+                w[i - 2u] = mix(w[i - 3u], w[i - 2u], tau);
+            }
+            if (i >= j + 3u) {
+                w[i - 3u] = mix(w[i - 4u], w[i - 3u], tau);
+            }
         }
     }
+    let b = w[n].xyz / w[n].w;
     var worst = 0.0;
     var bad = false;
     for (var i = 0u; i <= n; i++) {
         bad = bad || w[i].w <= 0.0;
         worst = max(worst, segment_distance(a, b, w[i].xyz / w[i].w));
     }
-    return select(worst, 3.0e38, bad);
+    return HullChord(b, select(worst, 3.0e38, bad));
 }
-
-// Bound on the distance of the curve over [ua, ub] from the segment x(ua)–x(ub): the parts'
-// bounds, VERIFY_R = 4 of them (unrolled: naga's SPIR-V for loops around loops was seen to stop
-// early on lavapipe).
-fn chord_bound(first: u32, n: u32, ua: f32, ub: f32) -> f32 {
-    let a = point_at(first, n, ua);
-    let b = point_at(first, n, ub);
-    let d = ub - ua;
-    let b0 = part_bound(first, n, a, b, ua, ua + 0.25 * d);
-    let b1 = part_bound(first, n, a, b, ua + 0.25 * d, ua + 0.5 * d);
-    let b2 = part_bound(first, n, a, b, ua + 0.5 * d, ua + 0.75 * d);
-    let b3 = part_bound(first, n, a, b, ua + 0.75 * d, ub);
-    return max(max(b0, b1), max(b2, b3));
-}
-

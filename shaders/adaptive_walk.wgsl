@@ -1,15 +1,20 @@
-// Count pass of adaptive tessellation for lines, quadratics and cubics (polynomial) and conics
-// (rational quadratics), one invocation per piece: the walk of src/tolerance/walk.rs places every
-// chord with its closed-form bound (exact parabola and cubic chord deviations, the conic's
-// shoulder point) and writes each vertex's parameter to `tables` at chord_offsets[p] + k (in a
-// walk batch `tables` holds min(uniform_chords + 1, cap) slots per piece). No verification rounds
-// follow. A walk that needs more chords than the Wang-type uniform count, or than the cap, or whose
+// Count pass of adaptive tessellation, one invocation per piece: the walk of
+// src/tolerance/walk.rs places every chord with a bound on its own deviation and writes each
+// vertex's parameter to `tables` at chord_offsets[p] + k (`tables` holds min(uniform_chords + 1,
+// cap) slots per piece). The closed forms' build takes lines, quadratics and cubics (polynomial)
+// and conics (rational quadratics): exact parabola and cubic chord deviations, the conic's
+// shoulder point. The hull builds (WALK_HULL, src/gpu/shaders.rs) take every other piece, degree
+// ≥ 4 or rational of degree ≥ 3: the largest distance from the control points of the piece over
+// the chord's range to the chord (hull_chord), and no curvature guess. No verification
+// rounds follow. A walk that needs more chords than the Wang-type uniform count, or than the cap, or whose
 // chords shrink below WALK_MIN_STEP, takes the guaranteed uniform steps instead.
 // Written as one loop with one unconditional store per step (the value is unchanged unless a chord
 // was accepted): naga's SPIR-V for loops around loops and for conditional stores in loops was
 // seen to misbehave on lavapipe.
 // CPU twin: casteljau::gpu::twin::adaptive_walk; f64 reference: casteljau::tolerance::walk.
 
+// Set by the hull builds (src/gpu/shaders.rs).
+const WALK_HULL: bool = false;
 const WALK_TRIES: u32 = 6u;
 const WALK_TARGET: f32 = 0.985;
 const WALK_LOW: f32 = 0.8;
@@ -171,6 +176,38 @@ fn curvature_step(c: WalkCurve, u: f32, limit: f32) -> f32 {
     return select(1.0, sqrt(8.0 * WALK_TARGET * limit * length(d1) / k), k > 0.0);
 }
 
+// The hull form: the first point by de Casteljau, each chord's end and bound from the control
+// points over its range (hull_chord), no curvature guess.
+fn try_at(c: WalkCurve, piece: Piece, u: f32) -> WalkPoint {
+    if (WALK_HULL) {
+        return WalkPoint(u, vec4<f32>(point_at(piece.first_point, piece.degree, u), 1.0), vec4<f32>(0.0));
+    }
+    return walk_at(c, u);
+}
+
+// The chord from a to the point at ub: that point and the chord's bound.
+struct Tried {
+    b: WalkPoint,
+    bound: f32,
+}
+
+fn try_chord(c: WalkCurve, piece: Piece, a: WalkPoint, ub: f32) -> Tried {
+    if (WALK_HULL) {
+        let h = hull_chord(piece.first_point, piece.degree, a.h.xyz, a.u, ub);
+        return Tried(WalkPoint(ub, vec4<f32>(h.b, 1.0), vec4<f32>(0.0)), h.bound);
+    }
+    let b = walk_at(c, ub);
+    return Tried(b, walk_bound(c, a, b));
+}
+
+fn try_step(c: WalkCurve, piece: Piece, u: f32, limit: f32) -> f32 {
+    // The hull form makes no guess: the rest of the piece, rescaled from the bound.
+    if (WALK_HULL) {
+        return 1.0;
+    }
+    return curvature_step(c, u, limit);
+}
+
 fn walk_root(x: f32, p: f32) -> f32 {
     return select(pow(x, 1.0 / p), sqrt(x), p == 2.0);
 }
@@ -186,7 +223,7 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
     let limit = piece.limit * (1.0 - 1.0 / 1024.0) - 64.0 * WALK_EPS;
     let base = chord_offsets[p];
     let slots = min(piece.uniform_chords + 1u, ap.cap);
-    var a = walk_at(c, 0.0);
+    var a = try_at(c, piece, 0.0);
     var best = a;
     var best_ratio = 0.0;
     var have_best = false;
@@ -197,16 +234,17 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
     var chords = 0u;
     var ok = limit > 0.0;
     var done = !ok;
-    let g0 = curvature_step(c, 0.0, limit);
-    var step = min(1.0, curvature_step(c, 0.5 * min(g0, 1.0), limit));
+    let g0 = try_step(c, piece, 0.0, limit);
+    var step = min(1.0, try_step(c, piece, 0.5 * min(g0, 1.0), limit));
     let steps = (min(piece.uniform_chords, ap.cap) + 1u) * (WALK_TRIES + 2u);
     // Vertex 0 (the loop writes its slot only when the first try is not accepted; buffers are
     // reused from frame to frame).
     tables[base] = 0.0;
     for (var it = 0u; it < steps && !done; it++) {
         let ub = min(a.u + step, 1.0);
-        let b = walk_at(c, ub);
-        let ratio = min(walk_bound(c, a, b) / limit, 1.0e30);
+        let tried = try_chord(c, piece, a, ub);
+        let b = tried.b;
+        let ratio = min(tried.bound / limit, 1.0e30);
         let h = ub - a.u;
         let measured = last_r > 0.0 && ratio > 0.0 && last_h != h;
         let e = select(2.0, clamp(log(ratio / last_r) / log(h / last_h), 1.5, 4.0), measured);
@@ -219,7 +257,7 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
             best_ratio = ratio;
         }
         have_best = have_best || passed;
-        let low = select(WALK_LOW, WALK_LOW_CONIC, c.conic);
+        let low = select(WALK_LOW, WALK_LOW_CONIC, c.conic && !WALK_HULL);
         let accept = select(have_best, ub >= 1.0 || ratio >= low || tries >= WALK_TRIES, passed);
         step = select(h * select(1.0 / 16.0, min(f, 0.9), f >= 1.0 / 16.0), h * min(f, 4.0), passed);
         ok = ok && (have_best || step >= WALK_MIN_STEP);
@@ -239,8 +277,8 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
             have_best = false;
             tries = 0u;
             last_r = -1.0;
-            let g1 = curvature_step(c, a.u, limit);
-            step = min(extrapolated, curvature_step(c, a.u + 0.5 * min(g1, 1.0), limit));
+            let g1 = try_step(c, piece, a.u, limit);
+            step = min(extrapolated, try_step(c, piece, a.u + 0.5 * min(g1, 1.0), limit));
         }
         done = !ok || a.u >= 1.0;
     }
@@ -250,5 +288,4 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
     let fallback = select(STATUS_UNIFORM, STATUS_UNIFORM | STATUS_OVER_CAP, over);
     status[p] = select(fallback, STATUS_WALK, ok);
     counts[p] = select(select(uniform_count, ap.cap, over), chords + 1u, ok);
-    atomicStore(&bounds[p], 0u);
 }

@@ -15,15 +15,13 @@ fn module(kernel: Kernel) -> naga::Module {
 
 #[test]
 fn every_kernel_validates_with_naga() {
-    // The adaptive kernels also build with the small and cubic array sizes.
-    let small = [
-        Kernel::AdaptiveCount,
-        Kernel::AdaptiveVerify,
-        Kernel::AdaptiveUpdate,
+    // The adaptive kernels also build with the small and cubic array sizes, and the walk's hull
+    // builds with every size the engine makes.
+    let mut small = [
         Kernel::AdaptiveRanges,
-        Kernel::AdaptiveEval,
         Kernel::AdaptiveWalk,
         Kernel::AdaptiveWalkEval,
+        Kernel::AdaptiveEval,
     ]
     .map(|k| {
         [
@@ -32,6 +30,15 @@ fn every_kernel_validates_with_naga() {
         ]
     })
     .concat();
+    for points in [
+        shaders::CUBIC_POINTS,
+        shaders::SMALL_POINTS,
+        crate::gpu::MAX_POINTS,
+    ] {
+        let src = shaders::walk_source(points, true);
+        assert!(src.contains("const WALK_HULL: bool = true;"));
+        small.push((Kernel::AdaptiveWalk, src));
+    }
     // So do the cubic builds of the uniform kernels.
     let cubic = [(
         Kernel::DeCasteljau,
@@ -216,7 +223,7 @@ macro_rules! check_layout {
 
 #[test]
 fn adaptive_and_scan_layouts_match_rust() {
-    let m = module(Kernel::AdaptiveCount);
+    let m = module(Kernel::AdaptiveWalk);
     check_layout!(
         &m,
         "Piece",
@@ -241,11 +248,11 @@ fn adaptive_and_scan_layouts_match_rust() {
             piece_count,
             cap,
             attributes,
-            finalize,
-            tolerance,
-            verify_total,
             _pad0,
-            _pad1
+            tolerance,
+            _pad1,
+            _pad2,
+            _pad3
         ]
     );
     check_layout!(
@@ -268,12 +275,9 @@ fn adaptive_and_scan_layouts_match_rust() {
     }
     let src = shaders::ADAPTIVE_SHARED;
     for (name, value) in [
-        ("TABLE_K", crate::tolerance::TABLE_K as u32),
-        ("TABLE_STRIDE", layout::TABLE_STRIDE),
-        ("VERIFY_R", crate::tolerance::VERIFY_R as u32),
         ("STATUS_OVER_CAP", layout::STATUS_OVER_CAP),
         ("STATUS_UNIFORM", layout::STATUS_UNIFORM),
-        ("STATUS_SEARCHING", layout::STATUS_SEARCHING),
+        ("STATUS_WALK", layout::STATUS_WALK),
     ] {
         let line = format!("const {name}: u32 = {value}u;");
         assert!(
@@ -281,7 +285,6 @@ fn adaptive_and_scan_layouts_match_rust() {
             "adaptive_shared.wgsl should contain `{line}`"
         );
     }
-    assert_eq!(layout::TABLE_STRIDE as usize, crate::tolerance::TABLE_K + 1);
 }
 
 #[cfg(feature = "raster")]

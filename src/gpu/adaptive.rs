@@ -1,8 +1,9 @@
-//! Adaptive tessellation on the GPU in one submission: count pass, verification rounds, exclusive
-//! scan, ranges and indirect arguments, then an indirectly dispatched evaluation pass (see
-//! `crate::tolerance` for the bound). Vertex buffers are sized by the guaranteed uniform count of
-//! every piece, so nothing is ever dropped; the exact totals are in the draw arguments. The
-//! buffers live in the caller's [`AdaptiveFrame`] and are reused from frame to frame.
+//! Adaptive tessellation on the GPU in one submission: the walk (each piece's chords, certified
+//! as they are placed), an exclusive scan of the counts, the ranges and draw arguments, then the
+//! evaluation of each piece's vertices (see `crate::tolerance` for the bounds). Vertex buffers
+//! are sized by the guaranteed uniform count of every piece, so nothing is ever dropped; the
+//! exact totals are in the draw arguments. The buffers live in the caller's [`AdaptiveFrame`]
+//! and are reused from frame to frame.
 
 use super::layout::*;
 use super::packed::PackedCurve;
@@ -17,9 +18,7 @@ use crate::cpu::curve::Dim;
 use crate::cpu::segment::Segment;
 use crate::error::{Error, Result};
 use crate::eval::{SegmentSamples, Tessellation};
-use crate::tolerance::{
-    self, CapPolicy, FlattenOptions, Flattening, PiecePlan, ROUNDS, TABLE_K as K,
-};
+use crate::tolerance::{self, CapPolicy, FlattenOptions, Flattening, PiecePlan};
 use std::ops::Range;
 
 /// One piece read back: positions, attributes, parameters u, status.
@@ -29,13 +28,19 @@ type PieceData = (Vec<[f32; 4]>, Vec<VertexAttributes>, Vec<f64>, u32);
 pub struct AdaptiveEngine {
     group0: wgpu::BindGroupLayout,
     group1: wgpu::BindGroupLayout,
-    /// Count, verify, update, ranges, eval: for degree ≤ 3 ([`shaders::CUBIC_POINTS`]), degree
-    /// ≤ 7 ([`shaders::SMALL_POINTS`]) and any degree (by `size_class`).
-    variants: [[wgpu::ComputePipeline; 5]; 3],
-    /// The walk (`adaptive_walk`, degree ≤ 3 build): lines, quadratics, cubics, conics.
-    walk: wgpu::ComputePipeline,
-    /// `adaptive_walk_eval` (degree ≤ 3 build): the vertices of a walk batch.
+    /// The walk (`adaptive_walk`) by [`piece_class`]: the closed forms (lines, quadratics,
+    /// cubics, conics), then the hull builds for at most 4 ([`shaders::CUBIC_POINTS`]), 8
+    /// ([`shaders::SMALL_POINTS`]) and any number of control points.
+    walk: [wgpu::ComputePipeline; 4],
+    /// `adaptive_walk_eval` (degree ≤ 3 build): the vertices of the closed forms' batches and of
+    /// hull batches of at most 4 control points, one invocation per piece.
     walk_eval: wgpu::ComputePipeline,
+    /// `adaptive_eval` for at most 8 and any number of control points: the vertices of the other
+    /// hull batches, one invocation per vertex (lavapipe ends an invocation's loops after 65 535
+    /// iterations in all, which a loop over a high-degree piece's vertices would reach).
+    eval: [wgpu::ComputePipeline; 2],
+    /// `adaptive_ranges`.
+    ranges: wgpu::ComputePipeline,
     scan: Scan,
     dummy_read: wgpu::Buffer,
     dummy_write: wgpu::Buffer,
@@ -47,8 +52,7 @@ pub struct AdaptiveEngine {
 /// GPU buffers of one batch of pieces, kept across frames.
 struct Slot {
     params: GrowBuffer,
-    verify_params: GrowBuffer,
-    round_params: Vec<GrowBuffer>,
+    adaptive_params: GrowBuffer,
     points: GrowBuffer,
     pieces_buf: GrowBuffer,
     chord_offsets: GrowBuffer,
@@ -56,18 +60,16 @@ struct Slot {
     offsets: GrowBuffer,
     tables: GrowBuffer,
     status: GrowBuffer,
-    bounds: GrowBuffer,
     draws: GrowBuffer,
     dispatch: GrowBuffer,
     dispatch_copy: GrowBuffer,
     positions: GrowBuffer,
     attributes: GrowBuffer,
     scan: ScanBuffers,
-    /// bind0, bind0 for verify, one group 1 per round, group 1 of the eval pass; and whether
-    /// attributes were bound.
+    /// Groups 0 and 1, and whether attributes were bound.
     binds: Option<(Binds, bool)>,
     pieces: Range<usize>,
-    /// Walk batches: each piece's first slot in `tables` (exclusive prefix of its vertex bound).
+    /// Each piece's first slot in `tables` (exclusive prefix of its vertex bound).
     walk_offsets: Vec<u32>,
     count: u32,
     capacity: u32,
@@ -75,14 +77,14 @@ struct Slot {
     class: usize,
     has_attributes: bool,
     piece_groups: (u32, u32),
-    verify_groups: (u32, u32),
 }
 
 struct Binds {
     group0: wgpu::BindGroup,
-    group0_verify: wgpu::BindGroup,
-    rounds: Vec<wgpu::BindGroup>,
-    eval: wgpu::BindGroup,
+    group1: wgpu::BindGroup,
+    /// Group 1 of the indirect `adaptive_eval` pass: the totals from a copy, as the dispatch
+    /// buffer itself is that pass's indirect argument and cannot also be bound as storage.
+    group1_eval: wgpu::BindGroup,
 }
 
 impl Slot {
@@ -92,10 +94,7 @@ impl Slot {
         let g = GrowBuffer::new;
         Self {
             params: g("casteljau params", U::UNIFORM),
-            verify_params: g("casteljau verify params", U::UNIFORM),
-            round_params: (0..ROUNDS)
-                .map(|_| g("casteljau adaptive params", U::UNIFORM))
-                .collect(),
+            adaptive_params: g("casteljau adaptive params", U::UNIFORM),
             points: g("casteljau points", U::STORAGE),
             pieces_buf: g("casteljau pieces", U::STORAGE),
             chord_offsets: g("casteljau chord offsets", U::STORAGE),
@@ -103,7 +102,6 @@ impl Slot {
             offsets: g("casteljau offsets", out),
             tables: g("casteljau tables", out),
             status: g("casteljau status", out),
-            bounds: g("casteljau bounds", U::STORAGE),
             draws: g("casteljau draws", out | U::INDIRECT),
             dispatch: g("casteljau dispatch", out | U::INDIRECT),
             dispatch_copy: g("casteljau dispatch copy", U::STORAGE),
@@ -118,7 +116,6 @@ impl Slot {
             class: 0,
             has_attributes: false,
             piece_groups: (1, 1),
-            verify_groups: (1, 1),
         }
     }
 }
@@ -190,41 +187,41 @@ impl AdaptiveEngine {
             let group1 = compute_layout(
                 device,
                 "casteljau adaptive",
-                &[true, false, false, false, false, false, false, false, true],
+                &[true, false, false, false, false, false, false, true],
             );
-            let variant = |points| {
-                [
-                    Kernel::AdaptiveCount,
-                    Kernel::AdaptiveVerify,
-                    Kernel::AdaptiveUpdate,
-                    Kernel::AdaptiveRanges,
-                    Kernel::AdaptiveEval,
-                ]
-                .map(|k| {
-                    let source = shaders::source_with_points(k, points);
-                    util::compute_pipeline(&counters, device, k, source, &[&group0, &group1])
-                })
-            };
-            let variants = [
-                variant(shaders::CUBIC_POINTS),
-                variant(shaders::SMALL_POINTS),
-                variant(MAX_POINTS),
-            ];
-            let cubic_build = |k| {
-                let source = shaders::source_with_points(k, shaders::CUBIC_POINTS);
+            let pipeline = |k, source| {
                 util::compute_pipeline(&counters, device, k, source, &[&group0, &group1])
             };
-            let walk = cubic_build(Kernel::AdaptiveWalk);
-            let walk_eval = cubic_build(Kernel::AdaptiveWalkEval);
+            let sizes = [shaders::CUBIC_POINTS, shaders::SMALL_POINTS, MAX_POINTS];
+            let walk = [
+                shaders::walk_source(shaders::CUBIC_POINTS, false),
+                shaders::walk_source(sizes[0], true),
+                shaders::walk_source(sizes[1], true),
+                shaders::walk_source(sizes[2], true),
+            ]
+            .map(|source| pipeline(Kernel::AdaptiveWalk, source));
+            let walk_eval = pipeline(
+                Kernel::AdaptiveWalkEval,
+                shaders::source_with_points(Kernel::AdaptiveWalkEval, sizes[0]),
+            );
+            let eval = [sizes[1], sizes[2]].map(|points| {
+                let source = shaders::source_with_points(Kernel::AdaptiveEval, points);
+                pipeline(Kernel::AdaptiveEval, source)
+            });
+            let ranges = pipeline(
+                Kernel::AdaptiveRanges,
+                shaders::source(Kernel::AdaptiveRanges),
+            );
             let scan = Scan::new(&counters, device);
             let (dummy_read, dummy_write) = util::unused_buffers(&counters, device);
             let (max_binding, max_per_dim) = binding_limits(device, options.max_binding_bytes);
             Ok(Self {
                 group0,
                 group1,
-                variants,
                 walk,
                 walk_eval,
+                eval,
+                ranges,
                 scan,
                 dummy_read,
                 dummy_write,
@@ -310,7 +307,7 @@ impl AdaptiveEngine {
             let fits = same_class
                 && (verts + v) * per_vertex <= self.max_binding
                 && (pts + n) * 16 <= self.max_binding
-                && pieces * u64::from(TABLE_STRIDE) * 4 <= self.max_binding
+                && pieces * 4 <= self.max_binding
                 && verts + v <= u64::from(u32::MAX);
             if !fits {
                 if i == start {
@@ -361,47 +358,23 @@ impl AdaptiveEngine {
             ..Default::default()
         };
         let class = specs.first().map_or(0, piece_class);
-        let walk = class == WALK_CLASS;
-        let verify_total: u64 = specs.iter().map(|p| u64::from(p.uniform_chords)).sum();
-        let verify_total = verify_total.min(u64::from(u32::MAX)) as u32;
-        // Verification slots (uniform_chords per piece), or for a walk batch the parameter slots
-        // (vertex bound per piece) of `tables`.
+        // The parameter slots of `tables`: each piece's vertex bound.
         let mut chord_offsets = Vec::with_capacity(specs.len());
         let mut acc = 0u32;
         for p in specs {
             chord_offsets.push(acc);
-            let slots = if walk {
-                vertex_bound(p, options) as u32
-            } else {
-                p.uniform_chords
-            };
-            acc = acc.saturating_add(slots);
+            acc = acc.saturating_add(vertex_bound(p, options) as u32);
         }
-        let table_floats = if walk {
-            u64::from(acc).max(1)
-        } else {
-            n_table(specs.len())
-        };
-        let (vx, vy) = groups(verify_total, 64, self.max_per_dim);
-        let verify_params = Params {
-            row_stride: vx * 64,
-            ..params
-        };
+        let table_floats = u64::from(acc).max(1);
         let attributes = options.attributes.any();
         let n = u64::from(count);
         let mut grown = s
             .params
             .write(c, device, queue, bytemuck::bytes_of(&params));
+        let ap = adaptive_params(count, options);
         grown |= s
-            .verify_params
-            .write(c, device, queue, bytemuck::bytes_of(&verify_params));
-        // One parameter block per update round; the last one finalizes.
-        for (r, buf) in s.round_params.iter_mut().enumerate() {
-            let mut ap = adaptive_params(count, options);
-            ap.verify_total = verify_total;
-            ap.finalize = u32::from(r as u32 + 1 == ROUNDS);
-            grown |= buf.write(c, device, queue, bytemuck::bytes_of(&ap));
-        }
+            .adaptive_params
+            .write(c, device, queue, bytemuck::bytes_of(&ap));
         grown |= s
             .points
             .write(c, device, queue, bytemuck::cast_slice(&points));
@@ -416,7 +389,6 @@ impl AdaptiveEngine {
         grown |= offsets_grown;
         grown |= s.tables.reserve(c, device, table_floats * 4);
         grown |= s.status.reserve(c, device, n * 4);
-        grown |= s.bounds.reserve(c, device, n * 4);
         grown |= s.draws.reserve(c, device, (n + 1) * 16);
         grown |= s.dispatch.reserve(c, device, 16);
         grown |= s.dispatch_copy.reserve(c, device, 16);
@@ -435,67 +407,56 @@ impl AdaptiveEngine {
             s.binds = Some((self.bind(device, s, attributes), attributes));
         }
         s.pieces = range;
-        s.walk_offsets = if walk { chord_offsets } else { Vec::new() };
+        s.walk_offsets = chord_offsets;
         s.count = count;
         s.capacity = capacity as u32;
         s.class = class;
         s.has_attributes = attributes;
         s.piece_groups = (px, py);
-        s.verify_groups = (vx, vy);
     }
 
     fn bind(&self, device: &wgpu::Device, s: &Slot, attributes: bool) -> Binds {
         let c = &self.counters;
-        let group0 = |params: &wgpu::Buffer| {
-            c.bind_group(
-                device,
-                "casteljau adaptive 0",
-                &self.group0,
-                &[
-                    params,
-                    &self.dummy_read,
-                    s.points.get(),
-                    s.positions.get(),
-                    if attributes {
-                        s.attributes.get()
-                    } else {
-                        &self.dummy_write
-                    },
-                    &self.dummy_read,
-                    &self.dummy_read,
-                ],
-            )
-        };
-        let group1 = |ap: &wgpu::Buffer, last: &wgpu::Buffer| {
+        let group0 = c.bind_group(
+            device,
+            "casteljau adaptive 0",
+            &self.group0,
+            &[
+                s.params.get(),
+                &self.dummy_read,
+                s.points.get(),
+                s.positions.get(),
+                if attributes {
+                    s.attributes.get()
+                } else {
+                    &self.dummy_write
+                },
+                &self.dummy_read,
+                &self.dummy_read,
+            ],
+        );
+        let group1 = |totals: &wgpu::Buffer| {
             c.bind_group(
                 device,
                 "casteljau adaptive 1",
                 &self.group1,
                 &[
-                    ap,
+                    s.adaptive_params.get(),
                     s.pieces_buf.get(),
                     s.counts.get(),
                     s.offsets.get(),
                     s.tables.get(),
                     s.status.get(),
                     s.draws.get(),
-                    last,
-                    s.bounds.get(),
+                    totals,
                     s.chord_offsets.get(),
                 ],
             )
         };
         Binds {
-            group0: group0(s.params.get()),
-            group0_verify: group0(s.verify_params.get()),
-            rounds: s
-                .round_params
-                .iter()
-                .map(|b| group1(b.get(), s.dispatch.get()))
-                .collect(),
-            // The evaluation pass reads the totals from a copy: the dispatch buffer itself is its
-            // indirect argument and cannot also be bound as storage there.
-            eval: group1(s.round_params[0].get(), s.dispatch_copy.get()),
+            group0,
+            group1: group1(s.dispatch.get()),
+            group1_eval: group1(s.dispatch_copy.get()),
         }
     }
 
@@ -506,57 +467,28 @@ impl AdaptiveEngine {
             let Some((b, _)) = &s.binds else {
                 continue;
             };
-            let walk = s.class == WALK_CLASS;
-            let build = s.class.saturating_sub(1);
-            let [count_k, verify_k, update_k, ranges_k, eval_k] = &self.variants[build];
             let (px, py) = s.piece_groups;
-            let (vx, vy) = s.verify_groups;
-            let last = &b.rounds[ROUNDS as usize - 1];
-            if walk {
-                let mut pass = util::compute_pass(encoder, "adaptive_walk");
-                pass.set_pipeline(&self.walk);
+            let pass = |encoder: &mut wgpu::CommandEncoder, name, pipeline| {
+                let mut pass = util::compute_pass(encoder, name);
+                pass.set_pipeline(pipeline);
                 pass.set_bind_group(0, &b.group0, &[]);
-                pass.set_bind_group(1, last, &[]);
+                pass.set_bind_group(1, &b.group1, &[]);
                 pass.dispatch_workgroups(px, py, 1);
-            } else {
-                let mut pass = util::compute_pass(encoder, "adaptive_count");
-                pass.set_pipeline(count_k);
-                pass.set_bind_group(0, &b.group0, &[]);
-                pass.set_bind_group(1, last, &[]);
-                pass.dispatch_workgroups(px, py, 1);
-                for round in &b.rounds {
-                    pass.set_pipeline(verify_k);
-                    pass.set_bind_group(0, &b.group0_verify, &[]);
-                    pass.set_bind_group(1, round, &[]);
-                    pass.dispatch_workgroups(vx, vy, 1);
-                    pass.set_pipeline(update_k);
-                    pass.set_bind_group(0, &b.group0, &[]);
-                    pass.dispatch_workgroups(px, py, 1);
-                }
-            }
+            };
+            pass(encoder, "adaptive_walk", &self.walk[s.class]);
             let n = u64::from(s.count) * 4;
             encoder.copy_buffer_to_buffer(s.counts.get(), 0, s.offsets.get(), 0, n);
             self.scan.record(encoder, &s.scan, self.max_per_dim);
-            {
-                let mut pass = util::compute_pass(encoder, "adaptive_ranges");
-                pass.set_pipeline(ranges_k);
-                pass.set_bind_group(0, &b.group0, &[]);
-                pass.set_bind_group(1, last, &[]);
-                pass.dispatch_workgroups(px, py, 1);
-            }
-            if walk {
-                let mut pass = util::compute_pass(encoder, "adaptive_walk_eval");
-                pass.set_pipeline(&self.walk_eval);
-                pass.set_bind_group(0, &b.group0, &[]);
-                pass.set_bind_group(1, &b.eval, &[]);
-                pass.dispatch_workgroups(px, py, 1);
+            pass(encoder, "adaptive_ranges", &self.ranges);
+            let Some(eval) = s.class.checked_sub(2).and_then(|i| self.eval.get(i)) else {
+                pass(encoder, "adaptive_walk_eval", &self.walk_eval);
                 continue;
-            }
+            };
             encoder.copy_buffer_to_buffer(s.dispatch.get(), 0, s.dispatch_copy.get(), 0, 16);
             let mut pass = util::compute_pass(encoder, "adaptive_eval");
-            pass.set_pipeline(eval_k);
+            pass.set_pipeline(eval);
             pass.set_bind_group(0, &b.group0, &[]);
-            pass.set_bind_group(1, &b.eval, &[]);
+            pass.set_bind_group(1, &b.group1_eval, &[]);
             pass.dispatch_workgroups_indirect(s.dispatch.get(), 4);
         }
     }
@@ -666,16 +598,15 @@ fn read_pieces(
                 })?;
                 slots.iter().map(|&u| f64::from(u)).collect()
             } else {
-                let uniform = status[local] & STATUS_UNIFORM != 0;
-                let mut table = [0.0f64; K + 1];
-                if !uniform {
-                    let base = local * TABLE_STRIDE as usize;
-                    for (j, t) in table.iter_mut().enumerate() {
-                        *t = f64::from(tables[base + j]);
-                    }
-                }
+                // Uniform steps, as adaptive_walk_eval places them.
                 (0..n as u32)
-                    .map(|k| tolerance::placement(&table, uniform, chords, k))
+                    .map(|k| {
+                        if k >= chords {
+                            1.0
+                        } else {
+                            f64::from(k) / f64::from(chords)
+                        }
+                    })
                     .collect()
             };
             per_piece.push((
@@ -746,21 +677,16 @@ fn vertex_bound(p: &tolerance::PieceSpec, options: &FlattenOptions) -> u64 {
     u64::from(p.uniform_chords.saturating_add(1).min(options.cap))
 }
 
-/// The class of the walk: pieces with a [`tolerance::walk::WalkCurve`].
+/// The class of the closed walk forms: pieces with a [`tolerance::walk::WalkCurve`].
 pub(crate) const WALK_CLASS: usize = 0;
 
-/// The batch class of a piece: [`WALK_CLASS`], else 1 + [`size_class`].
+/// The batch class of a piece: [`WALK_CLASS`], else (the hull walk) 1 + [`size_class`].
 pub(crate) fn piece_class(p: &tolerance::PieceSpec) -> usize {
     if p.walk.is_some() {
         WALK_CLASS
     } else {
         1 + size_class(p)
     }
-}
-
-/// Floats of the density tables of `pieces` pieces.
-fn n_table(pieces: usize) -> u64 {
-    pieces as u64 * u64::from(TABLE_STRIDE)
 }
 
 /// Order the pieces by [`piece_class`] (stable), so that a few high-degree pieces do not put every
@@ -841,9 +767,7 @@ pub(crate) fn adaptive_params(count: u32, options: &FlattenOptions) -> AdaptiveP
             | (a.tangent as u32 * ATTR_TANGENT)
             | (a.normal as u32 * ATTR_NORMAL)
             | (a.curvature as u32 * ATTR_CURVATURE),
-        finalize: 0,
         tolerance: options.tolerance as f32,
-        verify_total: 0,
         ..Default::default()
     }
 }
@@ -877,16 +801,16 @@ mod tests {
             .unwrap()
             .tessellation;
         let plan = tolerance::plan_pieces(&segs, &options, tolerance::GPU_EPS, true).unwrap();
-        // Walk pieces run the walk batch's sequence, the others the verified search.
-        let (walked, searched): (Vec<_>, Vec<_>) =
+        // Pieces with a closed form run the closed forms' walk, the others the hull walk.
+        let (walked, hulls): (Vec<_>, Vec<_>) =
             plan.pieces.iter().cloned().partition(|p| p.walk.is_some());
-        assert!(!walked.is_empty() && !searched.is_empty());
+        assert!(!walked.is_empty() && !hulls.is_empty());
         let (pieces, points) = pack_pieces(&walked);
         let params = adaptive_params(pieces.len() as u32, &options);
-        let walk_twin = crate::gpu::twin::flatten_walk(params, pieces, points);
-        let (pieces, points) = pack_pieces(&searched);
+        let walk_twin = crate::gpu::twin::flatten_walk(params, pieces, points, false);
+        let (pieces, points) = pack_pieces(&hulls);
         let params = adaptive_params(pieces.len() as u32, &options);
-        let twin = crate::gpu::twin::flatten(params, pieces, points);
+        let twin = crate::gpu::twin::flatten_walk(params, pieces, points, true);
         let cpu = tolerance::flatten_cpu(&segs, &options)
             .unwrap()
             .tessellation;
@@ -914,5 +838,83 @@ mod tests {
             twin_lines + twin.counts.len() + walk_twin.counts.len()
         );
         assert!(walk_twin.status.iter().any(|s| s & STATUS_WALK != 0));
+        assert!(twin.status.iter().any(|s| s & STATUS_WALK != 0));
+    }
+
+    /// The hull walk to degree 31, one degree per batch and all degrees in one batch: the GPU
+    /// walks every piece as its twin does (lavapipe cuts the loops of an invocation after 65 535
+    /// iterations in all; the hull builds stay within that) and keeps the tolerance.
+    #[test]
+    fn the_hull_walk_matches_its_twin_and_keeps_the_tolerance_to_degree_31() {
+        let Some(ctx) =
+            test_gpu("the_hull_walk_matches_its_twin_and_keeps_the_tolerance_to_degree_31")
+        else {
+            return;
+        };
+        let engine = AdaptiveEngine::new(&ctx.device).unwrap();
+        let options = FlattenOptions::tolerance(0.25);
+        let degrees = |min_degree, max_degree| {
+            random_segments(&RandomSpec {
+                count: 40,
+                seed: 3,
+                min_degree,
+                max_degree,
+                rational: 0.3,
+                three_d: 0.3,
+                intervals: false,
+                ..Default::default()
+            })
+        };
+        for segs in [
+            degrees(8, 8),
+            degrees(16, 16),
+            degrees(31, 31),
+            degrees(4, 31),
+        ] {
+            let mut frame = AdaptiveFrame::new();
+            engine
+                .prepare(&ctx.device, &ctx.queue, &mut frame, &segs, &options)
+                .unwrap();
+            let mut encoder = ctx.device.create_command_encoder(&Default::default());
+            engine.record(&mut encoder, &frame);
+            ctx.queue.submit([encoder.finish()]);
+            let gpu = read_pieces(&ctx.device, &ctx.queue, &frame).unwrap();
+            let flat = engine.read_back(&ctx.device, &ctx.queue, &frame).unwrap();
+            let hulls: Vec<_> = frame
+                .plan
+                .pieces
+                .iter()
+                .filter(|p| p.walk.is_none())
+                .cloned()
+                .collect();
+            let (pieces, points) = pack_pieces(&hulls);
+            let params = adaptive_params(pieces.len() as u32, &options);
+            let twin = crate::gpu::twin::flatten_walk(params, pieces, points, true);
+            let gpu_walked = gpu.iter().filter(|p| p.3 & STATUS_WALK != 0).count();
+            let twin_walked = twin
+                .status
+                .iter()
+                .filter(|s| **s & STATUS_WALK != 0)
+                .count();
+            let gpu_vertices: usize = gpu.iter().map(|p| p.0.len()).sum();
+            let twin_vertices: usize = twin.counts.iter().map(|c| *c as usize).sum();
+            let worst = segs
+                .iter()
+                .zip(&flat.tessellation.segments)
+                .map(|(s, o)| tolerance::measured_deviation(s, o, 16))
+                .fold(0.0, f64::max);
+            let n = crate::cpu::curve::Curve::degree(&segs[0]);
+            eprintln!("from degree {n}: walked GPU {gpu_walked}, twin {twin_walked} of {}; vertices GPU {gpu_vertices}, twin {twin_vertices}; worst / tol {:.3}", gpu.len(), worst / 0.25);
+            assert_eq!(gpu.len(), hulls.len());
+            assert!(
+                gpu_walked + 1 >= twin_walked,
+                "from degree {n}: {gpu_walked} walked, twin {twin_walked}"
+            );
+            assert!(
+                gpu_vertices.abs_diff(twin_vertices) * 100 <= twin_vertices,
+                "from degree {n}"
+            );
+            assert!(worst <= 0.25, "from degree {n}: {worst}");
+        }
     }
 }

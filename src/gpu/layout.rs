@@ -76,16 +76,12 @@ pub struct VertexAttributes {
 /// Workgroup size of every kernel.
 pub const WORKGROUP_SIZE: u32 = 64;
 
-/// Floats per piece in the tables buffer. WGSL: `TABLE_STRIDE`.
-pub const TABLE_STRIDE: u32 = 33;
 /// Piece status bit: the vertex cap clipped the count (the tolerance may not hold).
 pub const STATUS_OVER_CAP: u32 = 1;
-/// Piece status bit: uniform steps with the guaranteed count were used.
-pub const STATUS_UNIFORM: u32 = 2;
-/// Piece status bit: still searching for a verified count.
-// Read by the twin and the layout test only (the kernels set it in WGSL).
+/// Piece status bit: the walk gave way to the uniform steps of the guaranteed count.
+// Read by the twin and the tests only (the kernels set it in WGSL).
 #[cfg_attr(not(any(test, feature = "twins")), allow(dead_code))]
-pub const STATUS_SEARCHING: u32 = 4;
+pub const STATUS_UNIFORM: u32 = 2;
 /// Per-piece status: placed by the walk (`adaptive_walk`); the parameters are in `tables`.
 pub const STATUS_WALK: u32 = 8;
 
@@ -124,16 +120,16 @@ pub struct AdaptiveParams {
     pub cap: u32,
     /// `ATTR_*` bits.
     pub attributes: u32,
-    /// Non-zero in the last update round (fallback and cap).
-    pub finalize: u32,
-    /// Tolerance in the curves' units.
-    pub tolerance: f32,
-    /// Verification slots in all (the sum of `uniform_chords`).
-    pub verify_total: u32,
     /// Padding.
     pub _pad0: u32,
+    /// Tolerance in the curves' units.
+    pub tolerance: f32,
     /// Padding.
     pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
+    /// Padding.
+    pub _pad3: u32,
 }
 
 /// Indirect draw arguments (the layout of `wgpu::util::DrawIndirectArgs`). WGSL twin: `DrawArgs`.

@@ -27,8 +27,7 @@ pub use context::{GpuContext, ENV_ADAPTER, ENV_BACKEND};
 #[cfg(any(test, feature = "twins"))]
 pub use layout::{
     AdaptiveParams, Params, Piece, ScanParams, SegmentRecord, ATTR_CURVATURE, ATTR_NORMAL, ATTR_T,
-    ATTR_TANGENT, FLAG_3D, FLAG_EXPLICIT_U, MAX_POINTS, STATUS_OVER_CAP, STATUS_SEARCHING,
-    STATUS_UNIFORM, TABLE_STRIDE,
+    ATTR_TANGENT, FLAG_3D, FLAG_EXPLICIT_U, MAX_POINTS, STATUS_OVER_CAP, STATUS_UNIFORM,
 };
 pub use layout::{
     DrawArgs, StrokeParams, StrokePiece, VertexAttributes, STROKE_CAP_SHIFT, STROKE_END_CAP,
@@ -69,21 +68,17 @@ pub enum Kernel {
     ForwardDifferencing,
     /// `shaders/fill.wgsl`: the trivial write kernel.
     Fill,
-    /// `shaders/adaptive_count.wgsl`: chords per piece.
-    AdaptiveCount,
-    /// `shaders/adaptive_verify.wgsl`: chord bounds of one search round.
-    AdaptiveVerify,
-    /// `shaders/adaptive_update.wgsl`: accept or grow each piece's count.
-    AdaptiveUpdate,
-    /// `shaders/adaptive_ranges.wgsl`: draw arguments and the indirect dispatch.
+    /// `shaders/adaptive_ranges.wgsl`: draw arguments and the batch's vertex total.
     AdaptiveRanges,
-    /// `shaders/adaptive_eval.wgsl`: vertices of adaptive tessellation.
-    AdaptiveEval,
-    /// `shaders/adaptive_walk.wgsl`: chords of lines, quadratics, cubics and conics placed with
-    /// closed-form bounds, in one pass.
+    /// `shaders/adaptive_walk.wgsl`: the chords of each piece, each certified by a bound on its
+    /// own deviation as it is placed, in one pass (closed forms for lines, quadratics, cubics and
+    /// conics; the control points' hull for any other degree).
     AdaptiveWalk,
-    /// `shaders/adaptive_walk_eval.wgsl`: vertices of a walk batch, one invocation per piece.
+    /// `shaders/adaptive_walk_eval.wgsl`: the vertices of each piece, one invocation per piece.
     AdaptiveWalkEval,
+    /// `shaders/adaptive_eval.wgsl`: the vertices of pieces of more than four control points,
+    /// one invocation per vertex.
+    AdaptiveEval,
     /// `shaders/scan_block.wgsl`: exclusive scan within blocks.
     ScanBlock,
     /// `shaders/scan_add.wgsl`: adds scanned block totals.
@@ -109,18 +104,15 @@ impl Kernel {
     }
 
     /// Every kernel.
-    pub const ALL: [Kernel; 16] = [
+    pub const ALL: [Kernel; 13] = [
         Kernel::DeCasteljau,
         Kernel::Horner,
         Kernel::ForwardDifferencing,
         Kernel::Fill,
-        Kernel::AdaptiveCount,
-        Kernel::AdaptiveVerify,
-        Kernel::AdaptiveUpdate,
         Kernel::AdaptiveRanges,
-        Kernel::AdaptiveEval,
         Kernel::AdaptiveWalk,
         Kernel::AdaptiveWalkEval,
+        Kernel::AdaptiveEval,
         Kernel::ScanBlock,
         Kernel::ScanAdd,
         Kernel::FanArgs,
@@ -150,13 +142,10 @@ impl Kernel {
             Kernel::Horner => "horner",
             Kernel::ForwardDifferencing => "forward_differencing",
             Kernel::Fill => "fill",
-            Kernel::AdaptiveCount => "adaptive_count",
-            Kernel::AdaptiveVerify => "adaptive_verify",
-            Kernel::AdaptiveUpdate => "adaptive_update",
             Kernel::AdaptiveRanges => "adaptive_ranges",
-            Kernel::AdaptiveEval => "adaptive_eval",
             Kernel::AdaptiveWalk => "adaptive_walk",
             Kernel::AdaptiveWalkEval => "adaptive_walk_eval",
+            Kernel::AdaptiveEval => "adaptive_eval",
             Kernel::ScanBlock => "scan_block",
             Kernel::ScanAdd => "scan_add",
             Kernel::FanArgs => "fan_args",

@@ -65,6 +65,21 @@ pub(crate) fn cubic_source(kernel: Kernel, block: u32) -> String {
     )
 }
 
+/// A build of the walk (`adaptive_walk`) for pieces of at most `points` control points: the
+/// closed forms' build (`hull` false: lines, quadratics, cubics and conics, [`CUBIC_POINTS`]),
+/// or a hull build for every other piece (`shaders/adaptive_walk.wgsl`, `WALK_HULL`).
+pub(crate) fn walk_source(points: u32, hull: bool) -> String {
+    let s = source_with_points(Kernel::AdaptiveWalk, points);
+    if hull {
+        s.replace(
+            "const WALK_HULL: bool = false;",
+            "const WALK_HULL: bool = true;",
+        )
+    } else {
+        s
+    }
+}
+
 /// The source of a kernel for segments or pieces of degree < `points` (4, 8 or 32).
 pub(crate) fn source_with_points(kernel: Kernel, points: u32) -> String {
     source(kernel).replace(
@@ -87,13 +102,10 @@ pub(crate) fn source(kernel: Kernel) -> String {
         Kernel::Horner => include_str!("../../shaders/horner.wgsl"),
         Kernel::ForwardDifferencing => include_str!("../../shaders/forward_differencing.wgsl"),
         Kernel::Fill => include_str!("../../shaders/fill.wgsl"),
-        Kernel::AdaptiveCount => include_str!("../../shaders/adaptive_count.wgsl"),
-        Kernel::AdaptiveVerify => include_str!("../../shaders/adaptive_verify.wgsl"),
-        Kernel::AdaptiveUpdate => include_str!("../../shaders/adaptive_update.wgsl"),
         Kernel::AdaptiveRanges => include_str!("../../shaders/adaptive_ranges.wgsl"),
-        Kernel::AdaptiveEval => include_str!("../../shaders/adaptive_eval.wgsl"),
         Kernel::AdaptiveWalk => include_str!("../../shaders/adaptive_walk.wgsl"),
         Kernel::AdaptiveWalkEval => include_str!("../../shaders/adaptive_walk_eval.wgsl"),
+        Kernel::AdaptiveEval => include_str!("../../shaders/adaptive_eval.wgsl"),
         // The scan kernels stand alone.
         Kernel::ScanBlock => return include_str!("../../shaders/scan_block.wgsl").to_string(),
         Kernel::ScanAdd => return include_str!("../../shaders/scan_add.wgsl").to_string(),
@@ -112,13 +124,10 @@ pub(crate) fn source(kernel: Kernel) -> String {
         }
     };
     match kernel {
-        Kernel::AdaptiveCount
-        | Kernel::AdaptiveVerify
-        | Kernel::AdaptiveUpdate
-        | Kernel::AdaptiveRanges
-        | Kernel::AdaptiveEval
+        Kernel::AdaptiveRanges
         | Kernel::AdaptiveWalk
-        | Kernel::AdaptiveWalkEval => {
+        | Kernel::AdaptiveWalkEval
+        | Kernel::AdaptiveEval => {
             format!("{SHARED}\n{ADAPTIVE_SHARED}\n{body}")
         }
         _ => format!("{SHARED}\n{body}"),

@@ -17,11 +17,6 @@ use super::Kernel;
 use crate::cpu::bernstein::stirling_table;
 use glam::{Vec3, Vec4, Vec4Swizzles};
 
-/// `TABLE_K` of `shaders/adaptive_shared.wgsl` ([`crate::tolerance::TABLE_K`]).
-const TABLE_K: u32 = crate::tolerance::TABLE_K as u32;
-/// `VERIFY_R` of `shaders/adaptive_shared.wgsl` ([`crate::tolerance::VERIFY_R`]).
-const VERIFY_R: u32 = crate::tolerance::VERIFY_R as u32;
-
 /// Buffers of one dispatch, as the kernels see them.
 pub struct Bindings<'a> {
     /// `params`.
@@ -431,8 +426,6 @@ pub struct AdaptiveBuffers {
     pub status: Vec<u32>,
     /// `draws`.
     pub draws: Vec<DrawArgs>,
-    /// `bounds` (f32 bits).
-    pub bounds: Vec<u32>,
     /// `chord_offsets`.
     pub chord_offsets: Vec<u32>,
     /// `dispatch`.
@@ -442,46 +435,28 @@ pub struct AdaptiveBuffers {
 }
 
 impl AdaptiveBuffers {
-    fn pt(&self, i: u32) -> Vec4 {
-        Vec4::from_array(self.points[i as usize])
-    }
-
     fn jet(&self, first: u32, n: u32, u: f32) -> (Vec4, Vec4, Vec4) {
         jet(&self.points, first, n, u)
     }
+}
 
+/// The `points` binding, for the helpers of `shaders/adaptive_shared.wgsl`.
+#[derive(Clone, Copy)]
+struct Points<'a>(&'a [[f32; 4]]);
+
+impl Points<'_> {
+    fn pt(&self, i: u32) -> Vec4 {
+        Vec4::from_array(self.0[i as usize])
+    }
+
+    /// Twin of `point_at` in `shaders/adaptive_shared.wgsl`.
     fn point_at(&self, first: u32, n: u32, u: f32) -> Vec3 {
-        let mut w = [Vec4::ZERO; MAX_POINTS as usize];
-        for i in 0..=n {
-            w[i as usize] = self.pt(first + i);
-        }
-        for j in 1..=n {
-            for i in 0..=(n - j) as usize {
-                w[i] = mix(w[i], w[i + 1], u);
-            }
-        }
-        w[0].xyz() / w[0].w
+        let (h, _, _) = jet(self.0, first, n, u);
+        h.xyz() / h.w
     }
 
-    fn placement(&self, piece: u32, chords: u32, k: u32) -> f32 {
-        if k >= chords {
-            return 1.0;
-        }
-        let s = k as f32 / chords as f32;
-        if self.status[piece as usize] & STATUS_UNIFORM != 0 {
-            return s;
-        }
-        let base = (piece * TABLE_STRIDE) as usize;
-        let mut j = 0usize;
-        while j + 1 < TABLE_K as usize && self.tables[base + j + 1] <= s {
-            j += 1;
-        }
-        let (a, b) = (self.tables[base + j], self.tables[base + j + 1]);
-        (j as f32 + ((s - a) / (b - a)).clamp(0.0, 1.0)) / TABLE_K as f32
-    }
-
-    /// Twin of `part_bound_small` in `shaders/adaptive_shared.wgsl`: the control points over
-    /// [sa, sb] of a piece of degree ≤ 3 as blossom values.
+    /// The control points over [sa, sb] of a piece of degree ≤ 3 as blossom values
+    /// (`hull_chord_small` in `shaders/adaptive_shared.wgsl`).
     fn part_points_small(&self, first: u32, n: u32, sa: f32, sb: f32) -> [Vec4; 4] {
         let p = |i: u32| self.pt(first + i.min(n));
         let (p0, p1, p2, p3) = (p(0), p(1), p(2), p(3));
@@ -511,35 +486,21 @@ impl AdaptiveBuffers {
         }
     }
 
-    fn chord_bound(&self, first: u32, n: u32, ua: f32, ub: f32) -> f32 {
-        let mut worst = 0.0f32;
-        let a = self.point_at(first, n, ua);
-        let b = self.point_at(first, n, ub);
-        for r in 0..VERIFY_R {
-            // As the WGSL's unrolled parts: ua + (r/4)·d, the last one ending exactly at ub.
-            let d = ub - ua;
-            let sa = ua + (r as f32 * 0.25) * d;
-            let sb = if r + 1 == VERIFY_R {
-                ub
-            } else {
-                ua + ((r + 1) as f32 * 0.25) * d
-            };
-            if n <= 3 {
-                let q = self.part_points_small(first, n, sa, sb);
-                if q.iter().any(|p| p.w <= 0.0) {
-                    return 3.0e38;
-                }
-                for p in q {
-                    worst = worst.max(segment_distance(a, b, p.xyz() / p.w));
-                }
-                continue;
-            }
-            let mut w = [Vec4::ZERO; MAX_POINTS as usize];
+    /// Twin of `hull_chord` in `shaders/adaptive_shared.wgsl`: for the chord from `a` (the point
+    /// at sa) to the point at sb, that point and the largest distance from the control points of
+    /// the piece over [sa, sb] to the chord, or 3e38 where one of them has a weight ≤ 0.
+    fn hull_chord(&self, first: u32, n: u32, a: Vec3, sa: f32, sb: f32) -> (Vec3, f32) {
+        let mut w = [Vec4::ZERO; MAX_POINTS as usize];
+        let points = if n <= 3 {
+            w[..4].copy_from_slice(&self.part_points_small(first, n, sa, sb));
+            3
+        } else {
             for i in 0..=n {
                 w[i as usize] = self.pt(first + i);
             }
-            for j in 1..=n {
-                for i in 0..=(n - j) as usize {
+            for j in 0..n {
+                let m = n - j;
+                for i in 0..m as usize {
                     w[i] = mix(w[i], w[i + 1], sa);
                 }
             }
@@ -548,22 +509,21 @@ impl AdaptiveBuffers {
             } else {
                 1.0
             };
-            let mut e = [Vec4::ZERO; MAX_POINTS as usize];
-            e[0] = w[0];
             for j in 1..=n as usize {
-                for i in 0..=n as usize - j {
-                    w[i] = mix(w[i], w[i + 1], tau);
+                for i in (j..=n as usize).rev() {
+                    w[i] = mix(w[i - 1], w[i], tau);
                 }
-                e[j] = w[0];
             }
-            for i in 0..=n as usize {
-                if e[i].w <= 0.0 {
-                    return 3.0e38;
-                }
-                worst = worst.max(segment_distance(a, b, e[i].xyz() / e[i].w));
-            }
+            n as usize
+        };
+        let b = w[points].xyz() / w[points].w;
+        let mut worst = 0.0f32;
+        let mut bad = false;
+        for q in &w[..=points] {
+            bad = bad || q.w <= 0.0;
+            worst = worst.max(segment_distance(a, b, q.xyz() / q.w));
         }
-        worst
+        (b, if bad { 3.0e38 } else { worst })
     }
 }
 
@@ -578,60 +538,6 @@ fn segment_distance(a: Vec3, b: Vec3, q: Vec3) -> f32 {
     (a + e * s - q).length()
 }
 
-/// Twin of `adaptive_count` in `shaders/adaptive_count.wgsl`.
-pub fn adaptive_count(b: &mut AdaptiveBuffers, p: u32) {
-    if p >= b.params.piece_count {
-        return;
-    }
-    let piece = b.pieces[p as usize];
-    let n = piece.degree;
-    let first = piece.first_point;
-    let limit = piece.limit;
-    let base = (p * TABLE_STRIDE) as usize;
-    let k = TABLE_K as usize;
-    let mut g_prev = 0.0f32;
-    let mut total = 0.0f32;
-    b.tables[base] = 0.0;
-    for j in 0..=k {
-        let (h, h1, h2) = b.jet(first, n, j as f32 / TABLE_K as f32);
-        let x = h.xyz() / h.w;
-        let d1 = (h1.xyz() - x * h1.w) / h.w;
-        let d2 = (h2.xyz() - 2.0 * d1 * h1.w - x * h2.w) / h.w;
-        let speed = d1.length();
-        let g = if speed > 0.0 {
-            (d1.cross(d2).length() / speed).sqrt()
-        } else {
-            0.0
-        };
-        if j > 0 {
-            total += 0.5 * (g_prev + g) / TABLE_K as f32;
-        }
-        b.tables[base + j] = total;
-        g_prev = g;
-    }
-    let uniform_part = 0.02 * total + 1e-30;
-    let norm = total + uniform_part;
-    for j in 0..=k {
-        b.tables[base + j] = (b.tables[base + j] + uniform_part * j as f32 / TABLE_K as f32) / norm;
-    }
-    b.tables[base + k] = 1.0;
-    let first_guess = 1u32.max((total / (8.0 * limit).sqrt()).ceil().clamp(0.0, 2.0e9) as u32);
-    let uniform = first_guess >= piece.uniform_chords;
-    b.status[p as usize] = if uniform {
-        STATUS_UNIFORM
-    } else {
-        STATUS_SEARCHING
-    };
-    b.counts[p as usize] = if uniform {
-        piece.uniform_chords
-    } else {
-        first_guess
-    } + 1;
-    b.bounds[p as usize] = 0;
-}
-
-/// Power form of a walk piece (`WalkCurve` in `shaders/adaptive_walk.wgsl`).
-#[derive(Clone, Copy)]
 struct WalkCurve {
     c: [Vec4; 4],
     conic: bool,
@@ -645,7 +551,7 @@ struct WalkPoint {
     d: Vec4,
 }
 
-fn walk_curve(b: &AdaptiveBuffers, first: u32, n: u32) -> WalkCurve {
+fn walk_curve(b: Points, first: u32, n: u32) -> WalkCurve {
     let p = |i: u32| b.pt(first + i.min(n));
     let (p0, p1, p2, p3) = (p(0), p(1), p(2), p(3));
     let z = Vec4::ZERO;
@@ -821,6 +727,54 @@ fn curvature_step(c: &WalkCurve, u: f32, limit: f32) -> f32 {
     }
 }
 
+/// `try_at`, `try_chord` and `try_step` of `shaders/adaptive_walk.wgsl`: the closed forms, or
+/// with `hull` (the hull builds' `WALK_HULL`) the control points of the piece.
+struct Tries<'a> {
+    b: Points<'a>,
+    c: WalkCurve,
+    piece: Piece,
+    hull: bool,
+}
+
+impl Tries<'_> {
+    fn at(&self, u: f32) -> WalkPoint {
+        if self.hull {
+            let x = self
+                .b
+                .point_at(self.piece.first_point, self.piece.degree, u);
+            return WalkPoint {
+                u,
+                h: x.extend(1.0),
+                d: Vec4::ZERO,
+            };
+        }
+        walk_at(&self.c, u)
+    }
+
+    fn chord(&self, a: &WalkPoint, ub: f32) -> (WalkPoint, f32) {
+        if self.hull {
+            let (first, n) = (self.piece.first_point, self.piece.degree);
+            let (b, bound) = self.b.hull_chord(first, n, a.h.xyz(), a.u, ub);
+            let b = WalkPoint {
+                u: ub,
+                h: b.extend(1.0),
+                d: Vec4::ZERO,
+            };
+            return (b, bound);
+        }
+        let b = walk_at(&self.c, ub);
+        let bound = walk_bound(&self.c, a, &b);
+        (b, bound)
+    }
+
+    fn step(&self, u: f32, limit: f32) -> f32 {
+        if self.hull {
+            return 1.0;
+        }
+        curvature_step(&self.c, u, limit)
+    }
+}
+
 fn walk_root(x: f32, p: f32) -> f32 {
     if p == 2.0 {
         x.sqrt()
@@ -837,18 +791,27 @@ const WALK_LOW_CONIC: f32 = 0.97;
 const WALK_MIN_STEP: f32 = 2.384_185_8e-7;
 const WALK_EPS: f32 = 5.960_464_5e-8;
 
-/// Twin of `adaptive_walk` in `shaders/adaptive_walk.wgsl`.
-pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32) {
+/// Twin of `adaptive_walk` in `shaders/adaptive_walk.wgsl`; `hull` for its hull builds.
+pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool) {
     if p >= b.params.piece_count {
         return;
     }
     let i = p as usize;
     let piece = b.pieces[i];
-    let c = walk_curve(b, piece.first_point, piece.degree);
+    // The points apart from the outputs, as the kernel's bindings are.
+    let points = std::mem::take(&mut b.points);
+    let c = walk_curve(Points(&points), piece.first_point, piece.degree);
+    let conic = c.conic && !hull;
+    let t = Tries {
+        b: Points(&points),
+        c,
+        piece,
+        hull,
+    };
     let limit = piece.limit * (1.0 - 1.0 / 1024.0) - 64.0 * WALK_EPS;
     let base = b.chord_offsets[i];
     let slots = (piece.uniform_chords + 1).min(b.params.cap);
-    let mut a = walk_at(&c, 0.0);
+    let mut a = t.at(0.0);
     let mut best = a;
     let mut best_ratio = 0.0f32;
     let mut have_best = false;
@@ -859,15 +822,15 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32) {
     let mut chords = 0u32;
     let mut ok = limit > 0.0;
     let mut done = !ok;
-    let g0 = curvature_step(&c, 0.0, limit);
-    let mut step = 1.0f32.min(curvature_step(&c, 0.5 * g0.min(1.0), limit));
+    let g0 = t.step(0.0, limit);
+    let mut step = 1.0f32.min(t.step(0.5 * g0.min(1.0), limit));
     let steps = (piece.uniform_chords.min(b.params.cap) + 1) * (WALK_TRIES + 2);
     b.tables[base as usize] = 0.0;
     let mut it = 0;
     while it < steps && !done {
         let ub = (a.u + step).min(1.0);
-        let bp = walk_at(&c, ub);
-        let ratio = (walk_bound(&c, &a, &bp) / limit).min(1.0e30);
+        let (bp, bound) = t.chord(&a, ub);
+        let ratio = (bound / limit).min(1.0e30);
         let h = ub - a.u;
         let measured = last_r > 0.0 && ratio > 0.0 && last_h != h;
         let e = if measured {
@@ -885,7 +848,7 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32) {
         }
         have_best = have_best || passed;
         let accept = if passed {
-            let low = if c.conic { WALK_LOW_CONIC } else { WALK_LOW };
+            let low = if conic { WALK_LOW_CONIC } else { WALK_LOW };
             ub >= 1.0 || ratio >= low || tries >= WALK_TRIES
         } else {
             have_best
@@ -919,8 +882,8 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32) {
             have_best = false;
             tries = 0;
             last_r = -1.0;
-            let g1 = curvature_step(&c, a.u, limit);
-            step = extrapolated.min(curvature_step(&c, a.u + 0.5 * g1.min(1.0), limit));
+            let g1 = t.step(a.u, limit);
+            step = extrapolated.min(t.step(a.u + 0.5 * g1.min(1.0), limit));
         }
         done = !ok || a.u >= 1.0;
         it += 1;
@@ -941,69 +904,7 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32) {
     } else {
         uniform_count
     };
-    b.bounds[i] = 0;
-}
-
-/// Twin of `adaptive_verify` in `shaders/adaptive_verify.wgsl`.
-pub fn adaptive_verify(b: &mut AdaptiveBuffers, v: u32) {
-    if v >= b.params.verify_total {
-        return;
-    }
-    let (mut lo, mut hi) = (0u32, b.params.piece_count);
-    while hi - lo > 1 {
-        let mid = (lo + hi) / 2;
-        if b.chord_offsets[mid as usize] <= v {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let p = lo as usize;
-    let chords = b.counts[p] - 1;
-    let k = v - b.chord_offsets[p];
-    if b.status[p] & STATUS_SEARCHING == 0 || k >= chords {
-        return;
-    }
-    let piece = b.pieces[p];
-    let bound = b.chord_bound(
-        piece.first_point,
-        piece.degree,
-        b.placement(lo, chords, k),
-        b.placement(lo, chords, k + 1),
-    );
-    b.bounds[p] = b.bounds[p].max(bound.clamp(0.0, 3.0e38).to_bits());
-}
-
-/// Twin of `adaptive_update` in `shaders/adaptive_update.wgsl`.
-pub fn adaptive_update(b: &mut AdaptiveBuffers, p: u32) {
-    if p >= b.params.piece_count {
-        return;
-    }
-    let i = p as usize;
-    let piece = b.pieces[i];
-    let chords = b.counts[i] - 1;
-    let searching = b.status[i] & STATUS_SEARCHING != 0;
-    let ratio = f32::from_bits(b.bounds[i]) / piece.limit;
-    b.bounds[i] = 0;
-    let found = searching && ratio <= 1.0;
-    let grown = (chords + 1).max(
-        (chords as f32 * (1.0 + 0.6 * (ratio.min(1.0e6).sqrt() - 1.0)))
-            .ceil()
-            .clamp(0.0, 2.0e9) as u32,
-    );
-    let give_up = searching && !found && (grown >= piece.uniform_chords || b.params.finalize != 0);
-    let keep = searching && !found && !give_up;
-    let mut next = if keep { grown } else { chords };
-    if give_up {
-        next = piece.uniform_chords;
-    }
-    let mut st = if found { 0 } else { b.status[i] };
-    if give_up {
-        st = STATUS_UNIFORM;
-    }
-    let over = b.params.finalize != 0 && next + 1 > b.params.cap;
-    b.status[i] = st | if over { STATUS_OVER_CAP } else { 0 };
-    b.counts[i] = if over { b.params.cap - 1 } else { next } + 1;
+    b.points = points;
 }
 
 /// Twin of `scan_block` and `scan_add` together: the exclusive prefix sum of `data`.
@@ -1056,10 +957,18 @@ pub fn adaptive_eval(b: &mut AdaptiveBuffers, v: u32) {
             hi = mid;
         }
     }
-    let p = lo;
-    let piece = b.pieces[p as usize];
-    let k = v - b.offsets[p as usize];
-    let u = b.placement(p, b.counts[p as usize] - 1, k);
+    let p = lo as usize;
+    let piece = b.pieces[p];
+    let chords = b.counts[p] - 1;
+    let k = v - b.offsets[p];
+    let walked = b.status[p] & STATUS_WALK != 0;
+    let u = if walked {
+        b.tables[(b.chord_offsets[p] + k.min(chords)) as usize]
+    } else if k >= chords {
+        1.0
+    } else {
+        k as f32 / chords.max(1) as f32
+    };
     let (h, _, _) = b.jet(piece.first_point, piece.degree, u);
     let x = h.xyz() / h.w;
     let origin = Vec4::from_array(piece.origin);
@@ -1084,7 +993,6 @@ fn batch_buffers(
         tables: vec![0.0; table_len],
         status: vec![0; n],
         draws: vec![DrawArgs::default(); n + 1],
-        bounds: vec![0; n],
         chord_offsets,
         dispatch: [0; 4],
         positions: Vec::new(),
@@ -1116,52 +1024,31 @@ fn scan_and_ranges(b: &mut AdaptiveBuffers) {
     b.positions = vec![[0.0; 4]; b.dispatch[0] as usize];
 }
 
-/// Run the adaptive twins over pieces already packed as for the GPU: count, verification rounds,
-/// scan, ranges, eval — the same sequence the engine records.
-pub fn flatten(
-    mut params: AdaptiveParams,
-    pieces: Vec<Piece>,
-    points: Vec<[f32; 4]>,
-) -> AdaptiveBuffers {
-    let n = pieces.len();
-    let (chord_offsets, acc) = exclusive_prefix(&pieces, |p| p.uniform_chords);
-    params.verify_total = acc;
-    let table_len = n * TABLE_STRIDE as usize;
-    let mut b = batch_buffers(params, pieces, points, chord_offsets, table_len);
-    for p in 0..n as u32 {
-        adaptive_count(&mut b, p);
-    }
-    for round in 0..crate::tolerance::ROUNDS {
-        b.params.finalize = u32::from(round + 1 == crate::tolerance::ROUNDS);
-        for v in 0..b.params.verify_total {
-            adaptive_verify(&mut b, v);
-        }
-        for p in 0..n as u32 {
-            adaptive_update(&mut b, p);
-        }
-    }
-    scan_and_ranges(&mut b);
-    for v in 0..b.dispatch[0] {
-        adaptive_eval(&mut b, v);
-    }
-    b
-}
-
-/// Run the adaptive twins over a walk batch (pieces with a walk form, packed as for the GPU):
-/// walk, scan, ranges, eval — the sequence the engine records for such a batch.
+/// Run the adaptive twins over a batch of pieces packed as for the GPU — walk, scan, ranges,
+/// eval, the sequence the engine records — with the closed forms' walk, or with `hull` the hull
+/// builds' (pieces with no closed form). A batch with a piece of more than four control points
+/// is evaluated vertex by vertex (`adaptive_eval`), the others piece by piece
+/// (`adaptive_walk_eval`); both give the same vertices.
 pub fn flatten_walk(
     params: AdaptiveParams,
     pieces: Vec<Piece>,
     points: Vec<[f32; 4]>,
+    hull: bool,
 ) -> AdaptiveBuffers {
     let n = pieces.len();
     let (chord_offsets, acc) =
         exclusive_prefix(&pieces, |p| (p.uniform_chords + 1).min(params.cap));
     let mut b = batch_buffers(params, pieces, points, chord_offsets, acc.max(1) as usize);
     for p in 0..n as u32 {
-        adaptive_walk(&mut b, p);
+        adaptive_walk(&mut b, p, hull);
     }
     scan_and_ranges(&mut b);
+    if b.pieces.iter().any(|p| p.degree > 3) {
+        for v in 0..b.dispatch[0] {
+            adaptive_eval(&mut b, v);
+        }
+        return b;
+    }
     for p in 0..n as u32 {
         adaptive_walk_eval(&mut b, p);
     }

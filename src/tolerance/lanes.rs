@@ -4,10 +4,13 @@
 //! exactly those of a lone walk (`lanes_give_the_chords_of_one_walk_at_a_time` checks it); the
 //! output is in input order and the error reported is the one of the first failing segment.
 
-use super::walk::{self, Advance, Conic, Form, Plane, Space, WalkCurve, Walker};
+use super::walk::{
+    self, Advance, Conic, Form, Hull, Plane, Space, WalkCurve, Walker, HULL_POINTS,
+    SMALL_HULL_POINTS,
+};
 use super::{
-    add_attributes, cap_count, count_piece, density_table, over_cap_error, placement, plan_segment,
-    CapPolicy, FlattenOptions, Flattening, PieceSpec, TABLE_K,
+    add_attributes, cap_count, over_cap_error, plan_segment, CapPolicy, FlattenOptions, Flattening,
+    PieceSpec,
 };
 use crate::cpu::bernstein as bz;
 use crate::cpu::curve::project;
@@ -26,6 +29,8 @@ enum AnyWalker {
     Plane(Walker<Plane>),
     Space(Walker<Space>),
     Conic(Walker<Conic>),
+    SmallHull(Box<Walker<Hull<SMALL_HULL_POINTS>>>),
+    Hull(Box<Walker<Hull<HULL_POINTS>>>),
 }
 
 /// What [`AnyWalker::advance`] did: an [`Advance`] with the chord's end as (u, point).
@@ -37,11 +42,17 @@ enum Step {
 }
 
 impl AnyWalker {
-    fn new(curve: &WalkCurve, limit: f64, max_chords: u32) -> AnyWalker {
-        match curve {
-            WalkCurve::Plane(c) => AnyWalker::Plane(Walker::new(c, limit, max_chords)),
-            WalkCurve::Space(c) => AnyWalker::Space(Walker::new(c, limit, max_chords)),
-            WalkCurve::Conic(c) => AnyWalker::Conic(Walker::new(c, limit, max_chords)),
+    /// The walk of piece `p`: its closed form, or its control points' hull.
+    fn new(p: &PieceSpec, limit: f64) -> AnyWalker {
+        let max_chords = p.uniform_chords;
+        match &p.walk {
+            Some(WalkCurve::Plane(c)) => AnyWalker::Plane(Walker::new(c, limit, max_chords)),
+            Some(WalkCurve::Space(c)) => AnyWalker::Space(Walker::new(c, limit, max_chords)),
+            Some(WalkCurve::Conic(c)) => AnyWalker::Conic(Walker::new(c, limit, max_chords)),
+            None if p.hom.len() <= SMALL_HULL_POINTS => {
+                AnyWalker::SmallHull(Box::new(Walker::new(&Hull::new(&p.hom), limit, max_chords)))
+            }
+            None => AnyWalker::Hull(Box::new(Walker::new(&Hull::new(&p.hom), limit, max_chords))),
         }
     }
 
@@ -59,6 +70,8 @@ impl AnyWalker {
             AnyWalker::Plane(w) => step::<Plane>(w.advance()),
             AnyWalker::Space(w) => step::<Space>(w.advance()),
             AnyWalker::Conic(w) => step::<Conic>(w.advance()),
+            AnyWalker::SmallHull(w) => step::<Hull<SMALL_HULL_POINTS>>(w.advance()),
+            AnyWalker::Hull(w) => step::<Hull<HULL_POINTS>>(w.advance()),
         }
     }
 }
@@ -96,32 +109,23 @@ impl Lane {
         self.piece = 0;
         self.walker = None;
         self.capped = false;
-        self.settle(options);
+        self.settle();
         Ok(())
     }
 
-    /// Start the walk of the current piece, placing every piece before it that does not walk;
-    /// leaves no walker when the segment is done.
-    fn settle(&mut self, options: &FlattenOptions) {
-        while self.walker.is_none() && self.piece < self.pieces.len() {
+    /// Start the walk of the current piece; leaves no walker when the segment is done.
+    fn settle(&mut self) {
+        if self.walker.is_none() && self.piece < self.pieces.len() {
             let p = &self.pieces[self.piece];
-            match &p.walk {
-                Some(w) => {
-                    let start = self.samples.points.len();
-                    if self.piece == 0 {
-                        self.samples.t.push(p.t0);
-                        self.samples
-                            .points
-                            .push(p.origin + project(p.hom[0]) * p.scale);
-                    }
-                    let limit = walk::walk_limit(p.limit, f64::EPSILON);
-                    self.walker = Some((AnyWalker::new(w, limit, p.uniform_chords), start));
-                }
-                None => {
-                    self.capped |= place_uniform(p, self.piece > 0, options, &mut self.samples);
-                    self.piece += 1;
-                }
+            let start = self.samples.points.len();
+            if self.piece == 0 {
+                self.samples.t.push(p.t0);
+                self.samples
+                    .points
+                    .push(p.origin + project(p.hom[0]) * p.scale);
             }
+            let limit = walk::walk_limit(p.limit, f64::EPSILON);
+            self.walker = Some((AnyWalker::new(p, limit), start));
         }
     }
 
@@ -149,30 +153,25 @@ impl Lane {
         }
         self.walker = None;
         self.piece += 1;
-        self.settle(options);
+        self.settle();
     }
 }
 
-/// Place a piece by its guaranteed counts (the density table, or the uniform steps of a walk
-/// that gave way), without its first point when `skip_first`; whether it hit the cap.
+/// Place a piece whose walk gave way by its guaranteed uniform steps, without its first point
+/// when `skip_first`; whether it hit the cap.
 fn place_uniform(
     p: &PieceSpec,
     skip_first: bool,
     options: &FlattenOptions,
     s: &mut SegmentSamples,
 ) -> bool {
-    let (table, c) = match &p.walk {
-        Some(_) => (
-            [0.0; TABLE_K + 1],
-            cap_count(p.uniform_chords, true, options.cap),
-        ),
-        None => {
-            let (table, total) = density_table(&p.hom);
-            (table, count_piece(p, &table, total, options))
-        }
-    };
+    let c = cap_count(p.uniform_chords, options.cap);
     for k in u32::from(skip_first)..=c.chords {
-        let u = placement(&table, c.uniform, c.chords, k);
+        let u = if k >= c.chords {
+            1.0
+        } else {
+            f64::from(k) / f64::from(c.chords)
+        };
         s.t.push(p.t0 + (p.t1 - p.t0) * u);
         s.points
             .push(project(bz::de_casteljau(&p.hom, u)) * p.scale + p.origin);

@@ -7,31 +7,29 @@
 //! segments are subdivided until they do; all-negative weights are negated, the same curve), each
 //! translated so that its start is the origin and divided by the power of two nearest its extent
 //! (exact; the tolerance is divided alike, so every test below is scale-free and the f32 kernels
-//! neither underflow nor overflow on curves of size 1e-30 or 1e30). For a piece, chords are
-//! accepted in one of two ways:
+//! neither underflow nor overflow on curves of size 1e-30 or 1e30). Every piece's chords are
+//! placed by **the walk** (the private module `walk`, proofs in its docs): from u = 0, each chord
+//! is certified by a bound on its own deviation as it is placed, in one pass, with no
+//! verification rounds. Lines, quadratics, cubics and conics take closed-form bounds (exact
+//! parabola and cubic chord deviations, the conic's shoulder point); every other piece — degree
+//! ≥ 4, rational of degree ≥ 3, in the plane or in space — the largest distance from the control
+//! points of its part over the chord's range (de Casteljau, textbook §2.3) to the chord: those
+//! points span a convex hull that contains the part (§2.5; positive weights for rational parts,
+//! §2.9), and the distance to a segment is a convex function.
 //!
-//! 1. **Verified placement.** N chords are placed at equal steps of the density
-//!    C(u) = ∫ √(|x′ × x″| / |x′|) du (so that their number follows ∫ √(κ / 8·tol) ds, the count of a
-//!    near-optimal flattening). Each chord's parameter range is cut into R = 4 parts; the control
-//!    points of each part (de Casteljau, textbook §2.3) span a convex hull that contains it (§2.5,
-//!    positive weights for rational parts, §2.9), and the distance to a segment is a convex function,
-//!    so the largest distance from those control points to the chord bounds the deviation of the
-//!    chord. N grows from ⌈C(1)/√(8·tol)⌉ until every chord passes.
-//! 0. **The walk** (the private module `walk`): lines, quadratics, cubics and conics. Every
-//!    chord is certified by a closed-form bound on its own deviation as it is placed, in one pass
-//!    (proofs in that module's docs). Pieces of higher degree, and rational cubics, take 1 and 2.
-//! 2. **Uniform fallback (Wang-type bound).** If the search reaches `uniform_chords`, the piece
-//!    uses that many uniform steps h = 1/N. For the homogeneous polynomial H = (X, W) of degree n,
-//!    linear interpolation between step ends errs by E with |E| ≤ h²/8·max|H″| ≤ h²/8·n(n − 1)·
-//!    max|Δ²Hᵢ| per component. The interpolated homogeneous point projects onto the chord, and
-//!    x − proj(Hₗ) = (Eₓ − xₗ·Eᵥ)/W with xₗ on the chord, so the deviation is at most
-//!    h²/8·n(n − 1)·(A + R·B)/wₘᵢₙ with A = maxᵢ|Δ²(wᵢPᵢ)|, B = maxᵢ|Δ²wᵢ|, R = maxᵢ|Pᵢ| (points
-//!    relative to the origin; xₗ lies in their hull) and wₘᵢₙ = minᵢ wᵢ ≤ W. For a polynomial
-//!    (w ≡ 1) this is Wang's formula. N = ⌈√(n(n − 1)(A + R·B)/(8·wₘᵢₙ·tol′))⌉.
+//! **Uniform fallback (Wang-type bound).** A walk that needs more than `uniform_chords` chords,
+//! or whose chords shrink below the walk's smallest step, gives way to that many uniform steps
+//! h = 1/N. For the homogeneous polynomial H = (X, W) of degree n, linear interpolation between
+//! step ends errs by E with |E| ≤ h²/8·max|H″| ≤ h²/8·n(n − 1)·max|Δ²Hᵢ| per component. The
+//! interpolated homogeneous point projects onto the chord, and x − proj(Hₗ) = (Eₓ − xₗ·Eᵥ)/W
+//! with xₗ on the chord, so the deviation is at most h²/8·n(n − 1)·(A + R·B)/wₘᵢₙ with
+//! A = maxᵢ|Δ²(wᵢPᵢ)|, B = maxᵢ|Δ²wᵢ|, R = maxᵢ|Pᵢ| (points relative to the origin; xₗ lies in
+//! their hull) and wₘᵢₙ = minᵢ wᵢ ≤ W. For a polynomial (w ≡ 1) this is Wang's formula.
+//! N = ⌈√(n(n − 1)(A + R·B)/(8·wₘᵢₙ·tol′))⌉.
 //!
 //! **Rounding.** On the GPU every evaluation is f32. With positive weights each de Casteljau level
 //! is a convex combination, so a computed point (or control point) is within 2n·ε·R of the exact
-//! one, ε = 2⁻²⁴; the final f32 position adds ε·|x|. Both tests use tol′ = tol − margin with
+//! one, ε = 2⁻²⁴; the final f32 position adds ε·|x|. Every bound uses tol′ = tol − margin with
 //! margin = ε·(8(n + 2)·R + 2(R + |origin|)) + 64·2⁻¹⁴⁹ (R in the segment's units; the last term
 //! covers results in f32's subnormal range), and a segment whose margin reaches the tolerance is
 //! rejected by index (its coordinates are too large for f32 at that tolerance). Translating each
@@ -51,12 +49,6 @@ pub(crate) mod walk;
 pub const DEFAULT_TOLERANCE: f64 = 0.25;
 /// Default most vertices per segment piece.
 pub const DEFAULT_CAP: u32 = 1 << 16;
-/// Density-table intervals (matches `TABLE_K` in WGSL).
-pub(crate) const TABLE_K: usize = 32;
-/// Parts per chord in the verification (matches `VERIFY_R`).
-pub(crate) const VERIFY_R: usize = 4;
-/// Verification rounds before the uniform fallback.
-pub(crate) const ROUNDS: u32 = 8;
 
 /// What to do when a piece needs more vertices than the cap.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -158,8 +150,8 @@ pub(crate) struct PieceSpec {
     pub(crate) uniform_chords: u32,
     /// Tolerance reserved for rounding.
     pub(crate) margin: f64,
-    /// The walk form (degree ≤ 3 polynomial or rational degree ≤ 2): its chords are placed by
-    /// [`walk::walk`] with closed-form bounds instead of the verified search.
+    /// The closed walk form (degree ≤ 3 polynomial or rational degree ≤ 2); `None`: the piece
+    /// walks by its control points' hull ([`walk::Hull`]).
     pub(crate) walk: Option<walk::WalkCurve>,
 }
 
@@ -565,143 +557,22 @@ fn pow2(k: i32) -> f64 {
     f64::from_bits(((k + 1023) as u64) << 52)
 }
 
-/// Cumulative density table at u = j/K, normalized to [0, 1], with 2 % uniform density added
-/// (see the module docs); also returns the unnormalized total ∫ √(|x′ × x″| / |x′|) du.
-pub(crate) fn density_table(hom: &[DVec4]) -> ([f64; TABLE_K + 1], f64) {
-    let mut t = [0.0; TABLE_K + 1];
-    let mut total = 0.0;
-    let mut g_prev = 0.0;
-    for (j, tj) in t.iter_mut().enumerate() {
-        let u = j as f64 / TABLE_K as f64;
-        let h = bz::de_casteljau(hom, u);
-        let h1 = bz::derivative_at(hom, u, 1);
-        let h2 = bz::derivative_at(hom, u, 2);
-        let x = h.truncate() / h.w;
-        let d1 = (h1.truncate() - x * h1.w) / h.w;
-        let d2 = (h2.truncate() - d1 * 2.0 * h1.w - x * h2.w) / h.w;
-        let speed = d1.length();
-        let g = if speed > 0.0 {
-            (d1.cross(d2).length() / speed).sqrt()
-        } else {
-            0.0
-        };
-        if j > 0 {
-            total += 0.5 * (g_prev + g) / TABLE_K as f64;
-            *tj = total;
-        }
-        g_prev = g;
+/// The uniform count of a piece within the vertex cap.
+pub(crate) fn cap_count(chords: u32, cap: u32) -> PieceCount {
+    let over_cap = chords + 1 > cap;
+    PieceCount {
+        chords: if over_cap { cap - 1 } else { chords },
+        over_cap,
     }
-    let uniform = 0.02 * total + 1e-300;
-    let norm = total + uniform;
-    for (j, tj) in t.iter_mut().enumerate() {
-        *tj = (*tj + uniform * j as f64 / TABLE_K as f64) / norm;
-    }
-    t[TABLE_K] = 1.0;
-    (t, total)
 }
 
-/// Parameter of vertex k of `chords` chords: the inverse of the piecewise-linear table at k/chords.
-pub(crate) fn placement(table: &[f64; TABLE_K + 1], uniform: bool, chords: u32, k: u32) -> f64 {
-    if k >= chords {
-        return 1.0;
-    }
-    let s = f64::from(k) / f64::from(chords);
-    if uniform {
-        return s;
-    }
-    let mut j = 0;
-    while j + 1 < TABLE_K && table[j + 1] <= s {
-        j += 1;
-    }
-    let (a, b) = (table[j], table[j + 1]);
-    (j as f64 + ((s - a) / (b - a)).clamp(0.0, 1.0)) / TABLE_K as f64
-}
-
-/// Bound on the deviation of the piece over [ua, ub] from its chord: the largest distance from the
-/// control points of its R parts (whose hulls contain them) to the chord; infinite when a part has
-/// a weight ≤ 0 (no hull property).
-pub(crate) fn chord_bound(hom: &[DVec4], ua: f64, ub: f64) -> f64 {
-    let a = project(bz::de_casteljau(hom, ua));
-    let b = project(bz::de_casteljau(hom, ub));
-    let mut worst = 0.0f64;
-    for r in 0..VERIFY_R {
-        let sa = ua + (ub - ua) * r as f64 / VERIFY_R as f64;
-        let sb = ua + (ub - ua) * (r + 1) as f64 / VERIFY_R as f64;
-        for q in bz::subsegment(hom, sa, sb) {
-            if q.w <= 0.0 {
-                return f64::INFINITY;
-            }
-            worst = worst.max(crate::hull::segment_distance_3d(a, b, project(q)));
-        }
-    }
-    worst
-}
-
-/// The outcome for one piece: chords, whether uniform, whether capped.
+/// A piece's uniform count: chords, whether capped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct PieceCount {
     /// Number of chords (vertices − 1).
     pub(crate) chords: u32,
-    /// Uniform fallback used.
-    pub(crate) uniform: bool,
     /// Clipped by the cap.
     pub(crate) over_cap: bool,
-}
-
-/// The count decision for one piece (the f64 reference of `adaptive_count`, `adaptive_verify` and
-/// `adaptive_update`): start at ⌈C(1)/√(8·tol′)⌉; each round computes the largest chord bound,
-/// accepts when it is within tol′, else grows N to max(N + 1, ⌈N·(1 + 0.6(√(bound/tol′) − 1))⌉); reaching
-/// `uniform_chords`, or failing the last of [`ROUNDS`] rounds, falls back to uniform steps.
-pub(crate) fn count_piece(
-    p: &PieceSpec,
-    table: &[f64; TABLE_K + 1],
-    total: f64,
-    options: &FlattenOptions,
-) -> PieceCount {
-    let limit = p.limit;
-    let first = ((total / (8.0 * limit).sqrt()).ceil().clamp(0.0, 2.0e9) as u32).max(1);
-    let mut uniform = first >= p.uniform_chords;
-    let mut chords = if uniform { p.uniform_chords } else { first };
-    let mut searching = !uniform;
-    for round in 0..ROUNDS {
-        if !searching {
-            break;
-        }
-        let ratio = (0..chords)
-            .map(|k| {
-                chord_bound(
-                    &p.hom,
-                    placement(table, false, chords, k),
-                    placement(table, false, chords, k + 1),
-                )
-            })
-            .fold(0.0, f64::max)
-            / limit;
-        let grown = (f64::from(chords) * (1.0 + 0.6 * (ratio.min(1e6).sqrt() - 1.0)))
-            .ceil()
-            .clamp(0.0, 2.0e9) as u32;
-        let grown = grown.max(chords + 1);
-        if ratio <= 1.0 {
-            searching = false;
-        } else if grown >= p.uniform_chords || round + 1 == ROUNDS {
-            chords = p.uniform_chords;
-            uniform = true;
-            searching = false;
-        } else {
-            chords = grown;
-        }
-    }
-    cap_count(chords, uniform, options.cap)
-}
-
-/// A count within the vertex cap.
-pub(crate) fn cap_count(chords: u32, uniform: bool, cap: u32) -> PieceCount {
-    let over_cap = chords + 1 > cap;
-    PieceCount {
-        chords: if over_cap { cap - 1 } else { chords },
-        uniform,
-        over_cap,
-    }
 }
 
 /// An adaptive tessellation, with the input segments the vertex cap clipped.
@@ -715,7 +586,7 @@ pub struct Flattening {
 }
 
 /// Adaptive tessellation with the f64 reference (the `--backend cpu` path): the same pieces,
-/// density tables, verification and fallback as the GPU kernels, in f64.
+/// walks and fallback as the GPU kernels, in f64.
 pub fn flatten_cpu(segments: &[Segment], options: &FlattenOptions) -> Result<Flattening> {
     lanes::flatten_lanes(segments, options, lanes::LANES)
 }

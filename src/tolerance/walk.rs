@@ -1,8 +1,8 @@
-//! Closed-form chord bounds for lines, quadratics and cubics (polynomial, 2D or 3D) and conics
-//! (rational quadratics with positive weights), and the walk that places chords with them: one
-//! pass per piece, every chord certified by its own bound when it is placed, no verification
-//! rounds. The f64 reference of `shaders/adaptive_walk.wgsl` (f32 twin:
-//! `casteljau::gpu::twin::adaptive_walk`).
+//! Chord bounds — closed forms for lines, quadratics and cubics (polynomial, 2D or 3D) and conics
+//! (rational quadratics with positive weights), the control points' hull for every other piece —
+//! and the walk that places chords with them: one pass per piece, every chord certified by its
+//! own bound when it is placed, no verification rounds. The f64 reference of
+//! `shaders/adaptive_walk.wgsl` (f32 twin: `casteljau::gpu::twin::adaptive_walk`).
 //!
 //! # The bounds
 //! Let the piece be x(u) and a chord join x(a) and x(b), Δ = b − a. The deviation is the largest
@@ -57,6 +57,19 @@
 //! ℓ = ω/(1 + ω)·|(c₁ − c₀) × e|/|e|. A near-straight conic whose middle point lies beyond an end (small
 //! ω) gets a bound close to its small true excursion instead of the middle point's distance.
 //!
+//! **Any degree.** A polynomial of degree ≥ 4 or a rational piece of degree ≥ 3 (positive
+//! weights), in the plane or in space, is bounded by its control points over [a, b] (de
+//! Casteljau, textbook §2.3: the triangle at a leaves the polygon over [a, 1], the same triangle
+//! run from the right at τ = (b − a)/(1 − a) the polygon over [a, b]). Their projections span a
+//! convex hull that contains x([a, b]) (§2.5; the sub-piece's weights are convex combinations of
+//! positive weights, §2.9), and the distance to the segment [x(a), x(b)] is a convex function,
+//! so its largest value over those points bounds the deviation ([`Hull`]). The last of them is
+//! x(b): one set of triangles gives the chord and its bound. For a short chord the curve is
+//! nearly a parabola, whose Bernstein coefficients of degree n give the bound n/(n − 1) times
+//! the true deviation, so the count grows by at most about √(n/(n − 1)) over the closed forms'.
+//! There is no curvature guess for this form: on random pieces of degrees 5–7 it cost more than
+//! the tries it saved.
+//!
 //! # The walk
 //! From u = 0, each chord first tries the shorter of two guesses: the step of the chord density
 //! (√(bound ÷ tol′) per unit of parameter) extrapolated linearly from the last two chords, and
@@ -71,9 +84,9 @@
 //! more chords than the piece's Wang-type uniform count, or whose chords shrink below
 //! [`MIN_STEP`], takes the uniform steps instead (guaranteed, module [`crate::tolerance`]).
 //!
-//! The walk is a state machine ([`Walker`], one try per step) in three forms ([`Plane`],
-//! [`Space`], [`Conic`]), so that the f64 reference keeps several walks in flight on one core
-//! (`tolerance::lanes`) and plane curves pay for two coordinates, not three.
+//! The walk is a state machine ([`Walker`], one try per step) in four forms ([`Plane`],
+//! [`Space`], [`Conic`], [`Hull`]), so that the f64 reference keeps several walks in flight on
+//! one core (`tolerance::lanes`) and plane curves pay for two coordinates, not three.
 //!
 //! # Rounding
 //! The GPU evaluates the bounds in f32 on pieces scaled to an extent of about 1. Every term is a
@@ -154,6 +167,13 @@ pub(crate) trait Form: Copy {
     /// Bound on the deviation of the chord from `a` to `b` (module docs); infinite when a
     /// conic's sub-piece has a weight ≤ 0.
     fn bound(&self, a: &WalkPoint<Self::V>, b: &WalkPoint<Self::V>) -> f64;
+    /// The chord from `a` to the point at `ub`: that point and the chord's bound.
+    #[inline]
+    fn chord(&self, a: &WalkPoint<Self::V>, ub: f64) -> (WalkPoint<Self::V>, f64) {
+        let b = self.at(ub);
+        let bound = self.bound(a, &b);
+        (b, bound)
+    }
     /// The chord length the curvature at u asks for, Δ = √(8·0.985·tol′/κ⊥) with
     /// κ⊥ = |x″ × x′|/|x′| (the bound's leading term is κ⊥Δ²/8); infinite where
     /// κ⊥ vanishes (for conics, of the projected curve x = X/w). Only a first guess: every chord is still certified by [`Form::bound`].
@@ -442,6 +462,134 @@ impl Form for Conic {
     }
 }
 
+/// Control points a [`Hull`] of any degree the crate takes holds.
+pub(crate) const HULL_POINTS: usize = crate::MAX_DEGREE + 1;
+
+/// Control points of the small [`Hull`] (degree ≤ 7), whose triangles copy a quarter of the
+/// points.
+pub(crate) const SMALL_HULL_POINTS: usize = 8;
+
+/// A piece the closed forms do not take — a polynomial of degree ≥ 4 or a rational piece of
+/// degree ≥ 3 (positive weights), in the plane or in space — by its homogeneous control points
+/// (module docs, "Any degree"), at most `N` of them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Hull<const N: usize> {
+    /// The degree.
+    n: usize,
+    /// The first n + 1 are the piece's homogeneous control points.
+    p: [DVec4; N],
+}
+
+impl<const N: usize> Hull<N> {
+    /// The hull form of homogeneous control points (at most `N`; more are cut).
+    pub(crate) fn new(hom: &[DVec4]) -> Hull<N> {
+        let len = hom.len().clamp(1, N);
+        let mut p = [DVec4::ZERO; N];
+        p[..len].copy_from_slice(&hom[..len]);
+        Hull { n: len - 1, p }
+    }
+
+    /// The control points, copied for an in-place triangle.
+    #[inline]
+    fn work(&self) -> [DVec4; N] {
+        self.p
+    }
+
+    /// One level of the in-place de Casteljau triangle at u over the first m + 1 points.
+    #[inline]
+    fn level(w: &mut [DVec4; N], m: usize, u: f64) {
+        for i in 0..m {
+            w[i] = w[i] * (1.0 - u) + w[i + 1] * u;
+        }
+    }
+
+    /// The control points of the piece over [ua, ub] (the first n + 1): the triangle at ua
+    /// leaves wᵢ = Pᵢⁿ⁻ⁱ, the polygon over [ua, 1]; the same triangle run from the right at
+    /// τ = (ub − ua)/(1 − ua) leaves the polygon over [ua, ub].
+    #[inline]
+    fn part(&self, ua: f64, ub: f64) -> [DVec4; N] {
+        let n = self.n;
+        let mut w = self.work();
+        for m in (1..=n).rev() {
+            Self::level(&mut w, m, ua);
+        }
+        let tau = if ua < 1.0 {
+            (ub - ua) / (1.0 - ua)
+        } else {
+            1.0
+        };
+        for j in 1..=n {
+            for i in (j..=n).rev() {
+                w[i] = w[i - 1] * (1.0 - tau) + w[i] * tau;
+            }
+        }
+        w
+    }
+
+    /// The largest distance from homogeneous control points to the segment a–b (module docs,
+    /// "Any degree"); infinite where a weight is ≤ 0 (no hull property).
+    #[inline]
+    fn hull_distance(w: &[DVec4], a: DVec3, b: DVec3) -> f64 {
+        let mut worst = 0.0f64;
+        for q in w {
+            if q.w <= 0.0 || q.w.is_nan() {
+                return f64::INFINITY;
+            }
+            worst = worst.max(crate::hull::segment_distance_3d(a, b, project(*q)));
+        }
+        worst
+    }
+}
+
+impl<const N: usize> Form for Hull<N> {
+    type V = DVec3;
+
+    #[inline]
+    fn at(&self, u: f64) -> WalkPoint<DVec3> {
+        let mut w = self.work();
+        for m in (1..=self.n).rev() {
+            Self::level(&mut w, m, u);
+        }
+        WalkPoint {
+            u,
+            x: project(w[0]),
+            d: DVec3::ZERO,
+        }
+    }
+
+    fn bound(&self, a: &WalkPoint<DVec3>, b: &WalkPoint<DVec3>) -> f64 {
+        let w = self.part(a.u, b.u);
+        Self::hull_distance(&w[..=self.n], a.x, b.x)
+    }
+
+    /// The point at ub is the last control point of the part over [a.u, ub]: one set of
+    /// triangles gives both.
+    #[inline]
+    fn chord(&self, a: &WalkPoint<DVec3>, ub: f64) -> (WalkPoint<DVec3>, f64) {
+        let w = self.part(a.u, ub);
+        let b = WalkPoint {
+            u: ub,
+            x: project(w[self.n]),
+            d: DVec3::ZERO,
+        };
+        let bound = Self::hull_distance(&w[..=self.n], a.x, b.x);
+        (b, bound)
+    }
+
+    /// No guess: the rest of the piece, and the walk rescales from the bound. On random pieces
+    /// of degrees 5–7 a curvature guess (from the jet, two triangles per chord) cost more than
+    /// the tries it saved: 224 against 197 ms for 20 000 segments, with 0.3 % more chords.
+    #[inline]
+    fn curvature_step(&self, _u: f64, _limit: f64) -> f64 {
+        1.0
+    }
+
+    #[inline]
+    fn point(x: &DVec3) -> DVec3 {
+        *x
+    }
+}
+
 /// max over r ∈ [0, 1] of (1 − r²)(A + B·r)/4: the largest of s(1 − s)·(A + B·|1 − 2s|), at
 /// r = (√(A² + 3B²) − A)/(3B) (module docs, cubics).
 #[inline]
@@ -551,8 +699,8 @@ impl<F: Form> Walker<F> {
         }
         let (curve, a) = (&self.curve, self.a);
         let ub = (a.u + self.step).min(1.0);
-        let b = curve.at(ub);
-        let ratio = curve.bound(&a, &b) * self.inv_limit;
+        let (b, bound) = curve.chord(&a, ub);
+        let ratio = bound * self.inv_limit;
         let h = ub - a.u;
         // The bound grows like Δ^p: p = 2 for the first rescaling, then the exponent the last
         // two tries show (3 near inflections, where the cubic term leads).
@@ -867,6 +1015,67 @@ mod tests {
         assert_eq!(na, nb);
         assert!(a.len() > 10);
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn hull_bounds_hold_and_are_tight_on_short_chords_at_every_degree() {
+        use crate::validate::random::{random_segments, RandomSpec};
+        let segs = random_segments(&RandomSpec {
+            count: 120,
+            seed: 9,
+            min_degree: 4,
+            max_degree: 31,
+            rational: 0.5,
+            three_d: 0.4,
+            intervals: false,
+            ..Default::default()
+        });
+        let mut rng = 0x2545_f491_4f6c_dd1du64;
+        let mut unit = move || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for (i, seg) in segs.iter().enumerate() {
+            let hom = seg.homogeneous();
+            let (small, large) = (
+                Hull::<SMALL_HULL_POINTS>::new(&hom),
+                Hull::<HULL_POINTS>::new(&hom),
+            );
+            for _ in 0..20 {
+                let ua = unit();
+                let len = if unit() < 0.5 { 0.01 } else { unit() };
+                let ub = (ua + len).min(1.0);
+                let (a, b) = (large.at(ua), large.at(ub));
+                let bound = large.bound(&a, &b);
+                let (b2, chord) = large.chord(&a, ub);
+                // The chord's end from the part's last control point is the point at ub.
+                assert!((b2.x - b.x).length() <= 1e-9 * (1.0 + b.x.length()), "{i}");
+                assert!((chord - bound).abs() <= 1e-9 * (1.0 + bound), "{i}");
+                if hom.len() <= SMALL_HULL_POINTS {
+                    assert_eq!(small.bound(&small.at(ua), &small.at(ub)), bound, "{i}");
+                }
+                let m = measured(&large, ua, ub);
+                assert!(
+                    bound >= m * (1.0 - 1e-9),
+                    "segment {i} [{ua}, {ub}]: {bound} < {m}"
+                );
+                // Short chords: nearly a parabola, whose hull bound is n/(n − 1) of its deviation.
+                if ub - ua <= 0.01 && m > 1e-9 * (1.0 + a.x.length()) {
+                    assert!(bound <= 2.5 * m, "segment {i} [{ua}, {ub}]: {bound} vs {m}");
+                }
+            }
+            // The walk certifies every chord.
+            let limit = 0.25;
+            let mut ends = vec![0.0];
+            if walk(&large, limit, 100_000, |p| ends.push(p.u)).is_some() {
+                for w in ends.windows(2) {
+                    let d = measured(&large, w[0], w[1]);
+                    assert!(d <= limit, "segment {i} [{}, {}]: {d}", w[0], w[1]);
+                }
+            }
+        }
     }
 
     #[test]
