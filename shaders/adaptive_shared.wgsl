@@ -138,11 +138,17 @@ fn hull_chord_small(first: u32, n: u32, a: vec3<f32>, sa: f32, sb: f32) -> HullC
     return HullChord(b, select(worst, 3.0e38, bad));
 }
 
+// Points per inner-loop iteration of hull_chord_general: 4 in the build for any degree
+// (src/gpu/shaders.rs), 1 otherwise. lavapipe ends every loop of an invocation once all of them
+// together have run 65 535 iterations, and a walk of degree 31 makes about 50 tries of two
+// triangles each; four points per iteration keep it within that (a walk cut short gives way to
+// the uniform steps, still guaranteed). The build for degree ≤ 7 stays within it with one, and
+// runs 1.7× faster on lavapipe without the guards.
+const HULL_STRIDE: u32 = 1u;
+
 // The in-place triangle at sa leaves w[i] = Pᵢⁿ⁻ⁱ, the polygon over [sa, 1]; the same triangle
-// run from the right at τ = (sb − sa)/(1 − sa) leaves the polygon over [sa, sb]. The inner loops
-// take four points per iteration, in the same order: lavapipe ends every loop of an invocation
-// once all of them together have run 65 535 iterations, and a walk of degree 31 makes about 50
-// tries of two triangles each (it gives way to the uniform steps, still guaranteed, when cut).
+// run from the right at τ = (sb − sa)/(1 − sa) leaves the polygon over [sa, sb], HULL_STRIDE
+// points per inner iteration in the same order.
 fn hull_chord_general(first: u32, n: u32, a: vec3<f32>, sa: f32, sb: f32) -> HullChord {
     var w: array<vec4<f32>, MAX_POINTS>;
     for (var i = 0u; i <= n; i++) {
@@ -150,15 +156,15 @@ fn hull_chord_general(first: u32, n: u32, a: vec3<f32>, sa: f32, sb: f32) -> Hul
     }
     for (var j = 0u; j < n; j++) {
         let m = n - j;
-        for (var i = 0u; i < m; i += 4u) {
+        for (var i = 0u; i < m; i += HULL_STRIDE) {
             w[i] = mix(w[i], w[i + 1u], sa);
-            if (i + 1u < m) {
+            if (HULL_STRIDE > 1u && i + 1u < m) {
                 w[i + 1u] = mix(w[i + 1u], w[i + 2u], sa);
             }
-            if (i + 2u < m) {
+            if (HULL_STRIDE > 1u && i + 2u < m) {
                 w[i + 2u] = mix(w[i + 2u], w[i + 3u], sa);
             }
-            if (i + 3u < m) {
+            if (HULL_STRIDE > 1u && i + 3u < m) {
                 w[i + 3u] = mix(w[i + 3u], w[i + 4u], sa);
             }
         }
@@ -166,15 +172,15 @@ fn hull_chord_general(first: u32, n: u32, a: vec3<f32>, sa: f32, sb: f32) -> Hul
     let tau = select(1.0, (sb - sa) / (1.0 - sa), sa < 1.0);
     for (var j = 1u; j <= n; j++) {
         // i = n, n − 1, …, j.
-        for (var i = n; i >= j; i -= min(4u, i)) {
+        for (var i = n; i >= j; i -= min(HULL_STRIDE, i)) {
             w[i] = mix(w[i - 1u], w[i], tau);
-            if (i >= j + 1u) {
+            if (HULL_STRIDE > 1u && i >= j + 1u) {
                 w[i - 1u] = mix(w[i - 2u], w[i - 1u], tau);
             }
-            if (i >= j + 2u) {
+            if (HULL_STRIDE > 1u && i >= j + 2u) {
                 w[i - 2u] = mix(w[i - 3u], w[i - 2u], tau);
             }
-            if (i >= j + 3u) {
+            if (HULL_STRIDE > 1u && i >= j + 3u) {
                 w[i - 3u] = mix(w[i - 4u], w[i - 3u], tau);
             }
         }

@@ -37,6 +37,8 @@ fn every_kernel_validates_with_naga() {
     ] {
         let src = shaders::walk_source(points, true);
         assert!(src.contains("const WALK_HULL: bool = true;"));
+        let stride = if points > shaders::SMALL_POINTS { 4 } else { 1 };
+        assert!(src.contains(&format!("const HULL_STRIDE: u32 = {stride}u;")));
         small.push((Kernel::AdaptiveWalk, src));
     }
     // So do the cubic builds of the uniform kernels.

@@ -70,10 +70,18 @@ pub(crate) fn cubic_source(kernel: Kernel, block: u32) -> String {
 /// or a hull build for every other piece (`shaders/adaptive_walk.wgsl`, `WALK_HULL`).
 pub(crate) fn walk_source(points: u32, hull: bool) -> String {
     let s = source_with_points(Kernel::AdaptiveWalk, points);
-    if hull {
+    if !hull {
+        return s;
+    }
+    let s = s.replace(
+        "const WALK_HULL: bool = false;",
+        "const WALK_HULL: bool = true;",
+    );
+    // Within lavapipe's loop budget at degree 31 (`HULL_STRIDE` in adaptive_shared.wgsl).
+    if points > SMALL_POINTS {
         s.replace(
-            "const WALK_HULL: bool = false;",
-            "const WALK_HULL: bool = true;",
+            "const HULL_STRIDE: u32 = 1u;",
+            "const HULL_STRIDE: u32 = 4u;",
         )
     } else {
         s
