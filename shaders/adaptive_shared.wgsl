@@ -74,12 +74,56 @@ fn segment_distance(a: vec3<f32>, b: vec3<f32>, q: vec3<f32>) -> f32 {
 }
 
 // The walk's hull form (adaptive_walk.wgsl, WALK_HULL): for the chord from a (the point at sa)
-// to the point b at sb, b and the largest distance from the control points of the curve over
-// [sa, sb] to the segment a–b, or 3e38 when one of them has a weight ≤ 0 (no hull property).
-// b is the last of those control points: one set of triangles gives both.
+// to the point b at sb, b and the chord's bound from the control points of the curve over
+// [sa, sb] (src/tolerance/walk.rs, "Any degree": the smaller of their largest distance to the
+// segment and the line bound with the hull's overhang), or 3e38 when one of them has a weight
+// ≤ 0 (no hull property). b is the last of those control points: one set of triangles gives both.
 struct HullChord {
     b: vec3<f32>,
     bound: f32,
+}
+
+// The running terms of a hull chord's bound, squared where they are lengths: the distance to
+// the segment, the line bound's largest term, the end points' distances across e (summed), how
+// far a projection goes beyond an end (times |e|), the smallest weight.
+struct HullTerms {
+    segment2: f32,
+    line2: f32,
+    ends: f32,
+    beyond: f32,
+    w_min: f32,
+    bad: bool,
+}
+
+fn hull_terms() -> HullTerms {
+    return HullTerms(0.0, 0.0, 0.0, 0.0, 3.0e38, false);
+}
+
+// Control point h of the polygon over the chord from a along e (e2 = |e|², inv_e2 = 1/e2, or 0
+// for an empty chord); f = n(n − 1)/(i(n − i)) for point i of the interior, 0 at the ends.
+fn hull_add(t: HullTerms, h: vec4<f32>, f: f32, a: vec3<f32>, e: vec3<f32>, e2: f32, inv_e2: f32) -> HullTerms {
+    let q = h.xyz / h.w - a;
+    let along = dot(q, e);
+    let r = q - e * (along * inv_e2);
+    let r2 = dot(r, r);
+    let past = max(max(along - e2, -along), 0.0);
+    let g = f * h.w;
+    var out = t;
+    out.segment2 = max(t.segment2, r2 + past * past * inv_e2);
+    out.beyond = max(t.beyond, past);
+    out.ends = t.ends + select(0.0, sqrt(r2), f == 0.0);
+    out.line2 = max(t.line2, g * g * r2);
+    out.w_min = min(t.w_min, h.w);
+    out.bad = t.bad || h.w <= 0.0;
+    return out;
+}
+
+fn hull_bound(t: HullTerms, e2: f32, inv_e2: f32) -> f32 {
+    let segment = sqrt(t.segment2);
+    let l = t.ends + 0.25 * sqrt(t.line2) / t.w_min;
+    let o = t.beyond * sqrt(inv_e2);
+    let tight = sqrt(l * l + o * o);
+    return select(select(segment, tight, e2 > 0.0 && tight < segment), 3.0e38, t.bad);
 }
 
 fn hull_chord(first: u32, n: u32, a: vec3<f32>, sa: f32, sb: f32) -> HullChord {
@@ -130,12 +174,17 @@ fn hull_chord_small(first: u32, n: u32, a: vec3<f32>, sa: f32, sb: f32) -> HullC
         q3 = mix(bb0, bb1, sb);
     }
     let b = q3.xyz / q3.w;
-    let bad = q0.w <= 0.0 || q1.w <= 0.0 || q2.w <= 0.0 || q3.w <= 0.0;
-    let worst = max(
-        max(segment_distance(a, b, q0.xyz / q0.w), segment_distance(a, b, q1.xyz / q1.w)),
-        max(segment_distance(a, b, q2.xyz / q2.w), segment_distance(a, b, q3.xyz / q3.w)),
-    );
-    return HullChord(b, select(worst, 3.0e38, bad));
+    let e = b - a;
+    let e2 = dot(e, e);
+    let inv_e2 = select(0.0, 1.0 / e2, e2 > 0.0);
+    // The line bound's factors of a cubic's inner points (lower degrees repeat points: every
+    // point counts as an end, a looser line bound that still holds).
+    let f = select(0.0, 3.0, n == 3u);
+    var t = hull_add(hull_terms(), q0, 0.0, a, e, e2, inv_e2);
+    t = hull_add(t, q1, f, a, e, e2, inv_e2);
+    t = hull_add(t, q2, f, a, e, e2, inv_e2);
+    t = hull_add(t, q3, 0.0, a, e, e2, inv_e2);
+    return HullChord(b, hull_bound(t, e2, inv_e2));
 }
 
 // Points per inner-loop iteration of hull_chord_general: 4 in the build for any degree
@@ -186,11 +235,14 @@ fn hull_chord_general(first: u32, n: u32, a: vec3<f32>, sa: f32, sb: f32) -> Hul
         }
     }
     let b = w[n].xyz / w[n].w;
-    var worst = 0.0;
-    var bad = false;
+    let e = b - a;
+    let e2 = dot(e, e);
+    let inv_e2 = select(0.0, 1.0 / e2, e2 > 0.0);
+    let nn = f32(n * (n - 1u));
+    var t = hull_terms();
     for (var i = 0u; i <= n; i++) {
-        bad = bad || w[i].w <= 0.0;
-        worst = max(worst, segment_distance(a, b, w[i].xyz / w[i].w));
+        let f = select(nn / f32(max(i * (n - i), 1u)), 0.0, i == 0u || i == n);
+        t = hull_add(t, w[i], f, a, e, e2, inv_e2);
     }
-    return HullChord(b, select(worst, 3.0e38, bad));
+    return HullChord(b, hull_bound(t, e2, inv_e2));
 }

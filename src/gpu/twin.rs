@@ -517,13 +517,80 @@ impl Points<'_> {
             n as usize
         };
         let b = w[points].xyz() / w[points].w;
-        let mut worst = 0.0f32;
-        let mut bad = false;
-        for q in &w[..=points] {
-            bad = bad || q.w <= 0.0;
-            worst = worst.max(segment_distance(a, b, q.xyz() / q.w));
+        let e = b - a;
+        let e2 = e.dot(e);
+        let inv_e2 = if e2 > 0.0 { 1.0 / e2 } else { 0.0 };
+        let mut t = HullTerms::default();
+        for (i, &h) in w[..=points].iter().enumerate() {
+            let f = if i == 0 || i == points {
+                0.0
+            } else if n <= 3 {
+                // `hull_chord_small`: a cubic's inner points; lower degrees count as ends.
+                if n == 3 {
+                    3.0
+                } else {
+                    0.0
+                }
+            } else {
+                (n * (n - 1)) as f32 / (i as u32 * (n - i as u32)).max(1) as f32
+            };
+            t.add(h, f, a, e, e2, inv_e2);
         }
-        (b, if bad { 3.0e38 } else { worst })
+        (b, t.bound(e2, inv_e2))
+    }
+}
+
+/// Twin of `HullTerms`, `hull_add` and `hull_bound` in `shaders/adaptive_shared.wgsl`.
+struct HullTerms {
+    segment2: f32,
+    line2: f32,
+    ends: f32,
+    beyond: f32,
+    w_min: f32,
+    bad: bool,
+}
+
+impl Default for HullTerms {
+    fn default() -> Self {
+        HullTerms {
+            segment2: 0.0,
+            line2: 0.0,
+            ends: 0.0,
+            beyond: 0.0,
+            w_min: 3.0e38,
+            bad: false,
+        }
+    }
+}
+
+impl HullTerms {
+    fn add(&mut self, h: Vec4, f: f32, a: Vec3, e: Vec3, e2: f32, inv_e2: f32) {
+        let q = h.xyz() / h.w - a;
+        let along = q.dot(e);
+        let r = q - e * (along * inv_e2);
+        let r2 = r.dot(r);
+        let past = (along - e2).max(-along).max(0.0);
+        let g = f * h.w;
+        self.segment2 = self.segment2.max(r2 + past * past * inv_e2);
+        self.beyond = self.beyond.max(past);
+        self.ends += if f == 0.0 { r2.sqrt() } else { 0.0 };
+        self.line2 = self.line2.max(g * g * r2);
+        self.w_min = self.w_min.min(h.w);
+        self.bad = self.bad || h.w <= 0.0;
+    }
+
+    fn bound(&self, e2: f32, inv_e2: f32) -> f32 {
+        let segment = self.segment2.sqrt();
+        let l = self.ends + 0.25 * self.line2.sqrt() / self.w_min;
+        let o = self.beyond * inv_e2.sqrt();
+        let tight = (l * l + o * o).sqrt();
+        if self.bad {
+            3.0e38
+        } else if e2 > 0.0 && tight < segment {
+            tight
+        } else {
+            segment
+        }
     }
 }
 

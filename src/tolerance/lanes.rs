@@ -29,6 +29,7 @@ enum AnyWalker {
     Plane(Walker<Plane>),
     Space(Walker<Space>),
     Conic(Walker<Conic>),
+    CubicHull(Box<Walker<Hull<4>>>),
     SmallHull(Box<Walker<Hull<SMALL_HULL_POINTS>>>),
     Hull(Box<Walker<Hull<HULL_POINTS>>>),
 }
@@ -49,6 +50,9 @@ impl AnyWalker {
             Some(WalkCurve::Plane(c)) => AnyWalker::Plane(Walker::new(c, limit, max_chords)),
             Some(WalkCurve::Space(c)) => AnyWalker::Space(Walker::new(c, limit, max_chords)),
             Some(WalkCurve::Conic(c)) => AnyWalker::Conic(Walker::new(c, limit, max_chords)),
+            None if p.hom.len() <= 4 => {
+                AnyWalker::CubicHull(Box::new(Walker::new(&Hull::new(&p.hom), limit, max_chords)))
+            }
             None if p.hom.len() <= SMALL_HULL_POINTS => {
                 AnyWalker::SmallHull(Box::new(Walker::new(&Hull::new(&p.hom), limit, max_chords)))
             }
@@ -70,6 +74,7 @@ impl AnyWalker {
             AnyWalker::Plane(w) => step::<Plane>(w.advance()),
             AnyWalker::Space(w) => step::<Space>(w.advance()),
             AnyWalker::Conic(w) => step::<Conic>(w.advance()),
+            AnyWalker::CubicHull(w) => step::<Hull<4>>(w.advance()),
             AnyWalker::SmallHull(w) => step::<Hull<SMALL_HULL_POINTS>>(w.advance()),
             AnyWalker::Hull(w) => step::<Hull<HULL_POINTS>>(w.advance()),
         }

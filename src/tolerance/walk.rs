@@ -64,11 +64,19 @@
 //! convex hull that contains x([a, b]) (§2.5; the sub-piece's weights are convex combinations of
 //! positive weights, §2.9), and the distance to the segment [x(a), x(b)] is a convex function,
 //! so its largest value over those points bounds the deviation ([`Hull`]). The last of them is
-//! x(b): one set of triangles gives the chord and its bound. For a short chord the curve is
-//! nearly a parabola, whose Bernstein coefficients of degree n give the bound n/(n − 1) times
-//! the true deviation, so the count grows by at most about √(n/(n − 1)) over the closed forms'.
-//! There is no curvature guess for this form: on random pieces of degrees 5–7 it cost more than
-//! the tries it saved.
+//! x(b): one set of triangles gives the chord and its bound. That bound is n/(n − 1) times the
+//! deviation of a parabola (the Bernstein coefficients of t(1 − t) at degree n), so a tighter
+//! one is taken where it is smaller. With e = x(b) − x(a), let rᵢ be the component across e of
+//! the control point qᵢ − x(a) and wᵢ its weight. The component across e of x(t) − x(a) is
+//! Σ Bᵢⁿ(t)·wᵢrᵢ / W(t) with W = Σ Bᵢⁿwᵢ ≥ min wᵢ, and Bᵢⁿ(t) = t(1 − t)·n(n − 1)/(i(n − i))·
+//! Bᵢ₋₁ⁿ⁻²(t) for 0 < i < n, so it is at most
+//! ℓ = |r₀| + |rₙ| + ¼·maxᵢ n(n − 1)/(i(n − i))·wᵢ|rᵢ| / min wᵢ
+//! (r₀ and rₙ vanish up to rounding: the chord joins the polygon's ends). The position along e
+//! is a convex combination of the control points', so the arc goes beyond an end by at most
+//! o, the farthest a control point's projection lies beyond it, and the deviation is at most
+//! √(ℓ² + o²), as for cubics. For a parabola ℓ is its exact deviation, so short chords of any
+//! degree get bounds nearly as tight as the closed forms'. There is no curvature guess for
+//! this form: on random pieces of degrees 5–7 it cost more than the tries it saved.
 //!
 //! # The walk
 //! From u = 0, each chord first tries the shorter of two guesses: the step of the chord density
@@ -526,18 +534,62 @@ impl<const N: usize> Hull<N> {
         w
     }
 
-    /// The largest distance from homogeneous control points to the segment a–b (module docs,
-    /// "Any degree"); infinite where a weight is ≤ 0 (no hull property).
+    /// The bound of the chord a–b from the homogeneous control points `w` of the piece over its
+    /// range (module docs, "Any degree"): the smaller of their largest distance to the segment
+    /// and the line bound with the hull's overhang; infinite where a weight is ≤ 0 (no hull
+    /// property).
     #[inline]
     fn hull_distance(w: &[DVec4], a: DVec3, b: DVec3) -> f64 {
-        let mut worst = 0.0f64;
-        for q in w {
-            if q.w <= 0.0 || q.w.is_nan() {
+        let n = w.len() - 1;
+        let e = b - a;
+        let e2 = e.length_squared();
+        if e2.is_nan() || e2 <= 0.0 {
+            // An empty chord: the distance to its point.
+            let mut worst = 0.0f64;
+            for h in w {
+                if h.w <= 0.0 || h.w.is_nan() {
+                    return f64::INFINITY;
+                }
+                worst = worst.max((project(*h) - a).length());
+            }
+            return worst;
+        }
+        let inv_e2 = 1.0 / e2;
+        let nn = (n * (n - 1)) as f64;
+        // Squared lengths, one square root each at the end: the distance to the segment, the
+        // line bound's largest term, how far a projection goes beyond an end (times |e|).
+        let (mut segment2, mut line2, mut ends, mut beyond) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let mut w_min = f64::INFINITY;
+        for (i, h) in w.iter().enumerate() {
+            if h.w <= 0.0 || h.w.is_nan() {
                 return f64::INFINITY;
             }
-            worst = worst.max(crate::hull::segment_distance_3d(a, b, project(*q)));
+            w_min = w_min.min(h.w);
+            let q = project(*h) - a;
+            let along = q.dot(e);
+            let r = q - e * (along * inv_e2);
+            let r2 = r.dot(r);
+            let past = (along - e2).max(-along).max(0.0);
+            segment2 = segment2.max(r2 + past * past * inv_e2);
+            beyond = beyond.max(past);
+            if i == 0 || i == n {
+                ends += r2.sqrt();
+            } else {
+                let f = nn / (i * (n - i)) as f64 * h.w;
+                line2 = line2.max(f * f * r2);
+            }
         }
-        worst
+        // The line bound and the overhang (module docs), where smaller than the distance to the
+        // segment (and a number).
+        let segment = segment2.sqrt();
+        let l = ends + 0.25 * line2.sqrt() / w_min;
+        let o = beyond * inv_e2.sqrt();
+        let tight = (l * l + o * o).sqrt();
+        if tight < segment {
+            tight
+        } else {
+            segment
+        }
     }
 }
 
@@ -1061,9 +1113,12 @@ mod tests {
                     bound >= m * (1.0 - 1e-9),
                     "segment {i} [{ua}, {ub}]: {bound} < {m}"
                 );
-                // Short chords: nearly a parabola, whose hull bound is n/(n − 1) of its deviation.
+                // Short chords: nearly a parabola, whose line bound is its deviation.
                 if ub - ua <= 0.01 && m > 1e-9 * (1.0 + a.x.length()) {
-                    assert!(bound <= 2.5 * m, "segment {i} [{ua}, {ub}]: {bound} vs {m}");
+                    assert!(
+                        bound <= 1.25 * m,
+                        "segment {i} [{ua}, {ub}]: {bound} vs {m}"
+                    );
                 }
             }
             // The walk certifies every chord.
