@@ -630,7 +630,8 @@ impl<const N: usize> Form for Hull<N> {
 
     /// No guess: the rest of the piece, and the walk rescales from the bound. On random pieces
     /// of degrees 5–7 a curvature guess (from the jet, two triangles per chord) cost more than
-    /// the tries it saved: 224 against 197 ms for 20 000 segments, with 0.3 % more chords.
+    /// the tries it saved: 224 against 197 ms for 20 000 segments in f64 (measured with the
+    /// hull's distance alone as the bound), and 0.3 % more chords.
     #[inline]
     fn curvature_step(&self, _u: f64, _limit: f64) -> f64 {
         1.0
@@ -1124,11 +1125,11 @@ mod tests {
             // The walk certifies every chord.
             let limit = 0.25;
             let mut ends = vec![0.0];
-            if walk(&large, limit, 100_000, |p| ends.push(p.u)).is_some() {
-                for w in ends.windows(2) {
-                    let d = measured(&large, w[0], w[1]);
-                    assert!(d <= limit, "segment {i} [{}, {}]: {d}", w[0], w[1]);
-                }
+            let chords = walk(&large, limit, 100_000, |p| ends.push(p.u));
+            assert_eq!(chords, Some(ends.len() as u32 - 1), "segment {i} walks");
+            for w in ends.windows(2) {
+                let d = measured(&large, w[0], w[1]);
+                assert!(d <= limit, "segment {i} [{}, {}]: {d}", w[0], w[1]);
             }
         }
     }
