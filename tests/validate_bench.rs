@@ -10,6 +10,16 @@ fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
+/// `casteljau bench ARGS --repeats 1 --json`: exit 0 and the report.
+fn bench_json(args: &[&str]) -> serde_json::Value {
+    let mut all = vec!["bench"];
+    all.extend_from_slice(args);
+    all.extend(["--repeats", "1", "--json"]);
+    let out = casteljau(&all);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+}
+
 #[test]
 fn validate_passes_and_writes_a_report_and_a_plot() {
     if common::gpu("validate_passes").is_none() {
@@ -255,13 +265,11 @@ fn validate_and_bench_reject_bad_input_with_exit_2() {
 #[test]
 fn bench_json_has_every_row() {
     let gpu = common::gpu("bench_json").is_some();
-    let mut args = vec!["bench", "--random", "400", "--repeats", "1", "--json"];
+    let mut args = vec!["--random", "400"];
     if !gpu {
         args.push("--no-gpu");
     }
-    let out = casteljau(&args);
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+    let v = bench_json(&args);
     assert!(v["machine"]["threads"].as_u64().unwrap() >= 1);
     let rows = v["rows"].as_array().unwrap();
     let names: Vec<String> = rows
@@ -368,19 +376,13 @@ fn bench_table_names_machine_and_leaves_out_peers_for_rational_input() {
 
 #[test]
 fn bench_runs_only_the_sections_asked_for() {
-    let out = casteljau(&[
-        "bench",
+    let v = bench_json(&[
         "--random",
         "50",
-        "--repeats",
-        "1",
         "--no-gpu",
         "--sections",
         "stroke,adaptive",
-        "--json",
     ]);
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
     let sections: Vec<&str> = v["rows"]
         .as_array()
         .unwrap()
@@ -652,17 +654,7 @@ fn bench_takes_real_outlines() {
     )
     .unwrap();
     let arg = format!("embedded,{}", svg.display());
-    let out = casteljau(&[
-        "bench",
-        "--outlines",
-        &arg,
-        "--repeats",
-        "1",
-        "--no-gpu",
-        "--json",
-    ]);
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+    let v = bench_json(&["--outlines", &arg, "--no-gpu"]);
     let input = v["input"].as_str().unwrap();
     assert!(
         input.contains("embedded font") && input.contains("a.svg"),
