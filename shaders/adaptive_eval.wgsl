@@ -37,18 +37,20 @@ fn adaptive_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     let uniform_u = select(f32(k) / f32(max(chords, 1u)), 1.0, k >= chords);
     let u = select(uniform_u, tables[chord_offsets[p] + min(k, chords)], walked);
     let jt = jet(piece.first_point, piece.degree, u);
-    // write_vertex (shared.wgsl) writes the point in the piece's units: scale it and move it back
+    // write_vertex (shared.wgsl) writes the attributes in the piece's units: scale them back
     // (the scale is a power of two, so the product is exact); tangents scale alike, curvature
-    // inversely, normals not at all.
+    // inversely, normals not at all. The point is scaled and moved back by the origin.
     let seg = Segment(piece.first_point, piece.degree, offsets[p], count, piece.t0, piece.t1, piece.flags, 0u);
-    write_vertex(v, seg, u, jt.h, jt.h1, jt.h2);
     let scale = piece.origin.w;
-    positions[v] = vec4<f32>(jt.h.xyz / jt.h.w * scale + piece.origin.xyz, 1.0);
+    // One store of the position; write_vertex only for the attributes, whose position it
+    // writes is overwritten below.
     if (params.attributes != 0u) {
+        write_vertex(v, seg, u, jt.h, jt.h1, jt.h2);
         let a = attributes[v];
         attributes[v] = Attributes(
             vec4<f32>(a.tangent_t.xyz * scale, a.tangent_t.w),
             vec4<f32>(a.normal_curvature.xyz, a.normal_curvature.w / scale),
         );
     }
+    positions[v] = vec4<f32>(jt.h.xyz / jt.h.w * scale + piece.origin.xyz, 1.0);
 }

@@ -24,14 +24,16 @@ fn adaptive_walk_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
         let u = select(uniform_u, tables[base + min(k, chords)], walked);
         let jt = jet(piece.first_point, piece.degree, u);
         let v = first + k;
-        write_vertex(v, seg, u, jt.h, jt.h1, jt.h2);
-        positions[v] = vec4<f32>(jt.h.xyz / jt.h.w * scale + piece.origin.xyz, 1.0);
+        // One store of the position (stores bound this pass on lavapipe); write_vertex only
+        // for the attributes, whose position it writes is overwritten below.
         if (params.attributes != 0u) {
+            write_vertex(v, seg, u, jt.h, jt.h1, jt.h2);
             let a = attributes[v];
             attributes[v] = Attributes(
                 vec4<f32>(a.tangent_t.xyz * scale, a.tangent_t.w),
                 vec4<f32>(a.normal_curvature.xyz, a.normal_curvature.w / scale),
             );
         }
+        positions[v] = vec4<f32>(jt.h.xyz / jt.h.w * scale + piece.origin.xyz, 1.0);
     }
 }
