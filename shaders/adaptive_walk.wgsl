@@ -277,8 +277,9 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
             have_best = false;
             tries = 0u;
             last_r = -1.0;
-            let g1 = try_step(c, piece, a.u, limit);
-            step = min(extrapolated, try_step(c, piece, a.u + 0.5 * min(g1, 1.0), limit));
+            // The curvature half a chord ahead: the chord just placed's length, so that this
+            // guess does not wait on another.
+            step = min(extrapolated, try_step(c, piece, a.u + 0.5 * hb, limit));
         }
         done = !ok || a.u >= 1.0;
     }

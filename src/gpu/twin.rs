@@ -949,8 +949,7 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool) {
             have_best = false;
             tries = 0;
             last_r = -1.0;
-            let g1 = t.step(a.u, limit);
-            step = extrapolated.min(t.step(a.u + 0.5 * g1.min(1.0), limit));
+            step = extrapolated.min(t.step(a.u + 0.5 * hb, limit));
         }
         done = !ok || a.u >= 1.0;
         it += 1;

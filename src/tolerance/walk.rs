@@ -81,7 +81,8 @@
 //! # The walk
 //! From u = 0, each chord first tries the shorter of two guesses: the step of the chord density
 //! (√(bound ÷ tol′) per unit of parameter) extrapolated linearly from the last two chords, and
-//! the step the curvature asks for at the middle of its own step, √(8·0.985·tol′/κ⊥) with
+//! the step the curvature asks for half the last chord's length ahead (for the first chord: at
+//! the middle of the curvature's own step at 0), √(8·0.985·tol′/κ⊥) with
 //! κ⊥ = |x″ × x′|/|x′| (of the projected curve for conics; the bounds' leading term is κ⊥Δ²/8).
 //! It evaluates the bound and rescales the length by (0.985·tol′/bound)^(1/p), p = 2 or the
 //! exponent the last two tries show, at most [`MAX_TRIES`] times; it accepts the longest tried
@@ -813,9 +814,9 @@ impl<F: Form> Walker<F> {
             return Advance::Chord(b);
         }
         // The next chord's first try: the extrapolated density's step, or shorter where the
-        // curvature at the middle of the curvature's own step asks for it.
-        let guess = curve.curvature_step(b.u, self.limit);
-        self.step = step.min(curve.curvature_step(b.u + 0.5 * guess.min(1.0), self.limit));
+        // curvature half a chord ahead (the one just placed) asks for it. Not at the middle of
+        // the curvature's own step: that guess would wait on another (10 % slower in f64).
+        self.step = step.min(curve.curvature_step(b.u + 0.5 * (b.u - a.u), self.limit));
         Advance::Chord(b)
     }
 }
