@@ -29,12 +29,19 @@ pub fn casteljau(args: &[&str]) -> std::process::Output {
         .expect("runs")
 }
 
-/// A path in this test binary's own scratch folder.
+thread_local! {
+    /// The running test's scratch folder: libtest runs each test on its own thread, so the
+    /// folder is the test's alone and is removed when the test ends (pass or fail).
+    static SCRATCH: tempfile::TempDir = tempfile::Builder::new()
+        .prefix("casteljau-test-")
+        .tempdir()
+        .expect("a scratch folder in the system's temporary folder");
+}
+
+/// A path in the running test's own scratch folder (the same path for the same name within a
+/// test; removed with the folder when the test ends).
 pub fn tmp(name: &str) -> std::path::PathBuf {
-    let crate_name = module_path!().split("::").next().unwrap_or("tests");
-    let dir = std::env::temp_dir().join(format!("casteljau-{crate_name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    SCRATCH.with(|d| d.path().join(name))
 }
 
 /// Run the binary; return its status, stderr and peak resident memory in bytes: the kernel's
