@@ -610,6 +610,70 @@ fn tessellate_to_a_tolerance() {
     }
 }
 
+/// The unfinished temporary files (`.NAME.PID.RANDOM.tmp`) in `dir`.
+fn temporaries(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.') && n.ends_with(".tmp"))
+        .collect()
+}
+
+#[test]
+fn an_interrupted_output_leaves_no_temporary_file_and_the_target_as_it_was() {
+    let input = write(
+        "interrupt-in.json",
+        r#"{"segments": [{"points": [[0, 0], [1, 1], [2, 0]]}]}"#,
+    );
+    let out = write("interrupt-out.json", "kept");
+    let dir = out.parent().unwrap().to_path_buf();
+    // About 100 GB of JSON: still being written when the signal comes.
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_casteljau"))
+        .args([
+            "tessellate",
+            input.to_str().unwrap(),
+            "--samples",
+            "4000000000",
+        ])
+        .args(["--backend", "cpu", "-o", out.to_str().unwrap()])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while temporaries(&dir).is_empty() {
+        assert!(
+            started.elapsed().as_secs() < 60 && child.try_wait().unwrap().is_none(),
+            "no temporary file appeared"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let signalled = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if signalled.elapsed().as_secs() > 30 {
+            let _ = child.kill();
+            panic!("still running 30 s after SIGTERM");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("interrupted: 1 unfinished output file(s) removed"),
+        "{err}"
+    );
+    assert_eq!(temporaries(&dir), Vec::<String>::new());
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "kept");
+}
+
 #[test]
 fn outputs_are_safe_and_checked_before_any_work() {
     let input = write("safe-in.json", SEGMENTS);

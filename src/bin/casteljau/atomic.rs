@@ -4,7 +4,9 @@
 //! file's permissions, and are renamed over the target. A symlinked target is written through: the
 //! file it points to is replaced and the link is kept. A target that is not a regular file (a
 //! device such as `/dev/null`, a FIFO) is written directly and never replaced; a folder is an error.
-//! On any failure the temporary file is removed and the target is untouched.
+//! On any failure the temporary file is removed and the target is untouched; so it is when the
+//! process is interrupted (Ctrl-C, SIGTERM, SIGHUP: [`remove_pending`], called by the handler
+//! `main` installs). Only a kill that cannot be caught (SIGKILL, power loss) leaves one behind.
 
 use crate::io::io_error;
 use casteljau::{Error, Result};
@@ -15,6 +17,24 @@ use std::path::{Path, PathBuf};
 
 /// How many temporary names to try before giving up (each collision is an existing file).
 const NAME_TRIES: usize = 16;
+
+/// The temporary files being written, for [`remove_pending`].
+static PENDING: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+fn pending() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    // A panic while the list was held leaves it as it was: still the files to remove.
+    PENDING.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Remove every temporary file still being written (the interrupt handler's work before the
+/// process exits); returns how many there were. Their targets are untouched.
+pub(crate) fn remove_pending() -> usize {
+    let files = std::mem::take(&mut *pending());
+    for f in &files {
+        let _ = std::fs::remove_file(f);
+    }
+    files.len()
+}
 
 /// Write `bytes` to `path` as described in the module docs.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
@@ -97,8 +117,14 @@ fn create_temp(path: &Path, target: &Path) -> Result<(File, PathBuf)> {
         .to_string_lossy();
     for _ in 0..NAME_TRIES {
         let tmp = dir.join(temp_name(&file));
+        // Created and listed under the list's lock: an interrupt finds every file this process
+        // made, and never one it did not.
+        let mut list = pending();
         match OpenOptions::new().write(true).create_new(true).open(&tmp) {
-            Ok(f) => return Ok((f, tmp)),
+            Ok(f) => {
+                list.push(tmp.clone());
+                return Ok((f, tmp));
+            }
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
             Err(e) => {
                 return Err(io_error(
@@ -107,7 +133,7 @@ fn create_temp(path: &Path, target: &Path) -> Result<(File, PathBuf)> {
                         "cannot create the temporary file for the atomic write in {}: {e}",
                         dir.display()
                     ),
-                ))
+                ));
             }
         }
     }
@@ -115,6 +141,13 @@ fn create_temp(path: &Path, target: &Path) -> Result<(File, PathBuf)> {
         path,
         "could not create a temporary file beside it",
     ))
+}
+
+/// Take a temporary file off the pending list (renamed or removed).
+fn unlist(list: &mut Vec<PathBuf>, tmp: &Path) {
+    if let Some(i) = list.iter().position(|p| p == tmp) {
+        list.swap_remove(i);
+    }
 }
 
 /// Regular files: temporary file, permissions of the old file, rename.
@@ -134,12 +167,18 @@ fn replace(
             }
             f.sync_all()?;
             drop(f);
-            std::fs::rename(&tmp, target)
+            // Renamed and taken off the list under its lock (see `create_temp`).
+            let mut list = pending();
+            std::fs::rename(&tmp, target)?;
+            unlist(&mut list, &tmp);
+            Ok::<(), std::io::Error>(())
         })()
         .map_err(|e| io_error(path, e))
     });
     if result.is_err() {
+        let mut list = pending();
         let _ = std::fs::remove_file(&tmp);
+        unlist(&mut list, &tmp);
     }
     result
 }

@@ -23,7 +23,17 @@ pub(crate) enum Outcome {
     Failed,
 }
 
+/// Exit status after an interrupt (128 + SIGINT, as shells report it).
+const INTERRUPTED: i32 = 130;
+
 fn main() -> ExitCode {
+    // Ctrl-C, SIGTERM or SIGHUP part-way through an output: its temporary file goes, the target
+    // stays as it was (module `atomic`). Installing fails only where a handler is already set.
+    let _ = ctrlc::set_handler(|| {
+        let n = atomic::remove_pending();
+        eprintln!("interrupted: {n} unfinished output file(s) removed, targets left as they were");
+        std::process::exit(INTERRUPTED);
+    });
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Eval(a) => tessellate::eval(a),
