@@ -232,3 +232,36 @@ impl From<wgpu::MapRangeError> for Error {
 
 /// Result alias with [`enum@Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// A number as error messages show it: as Rust prints it where that is short, in exponent form
+/// (`1e-310`, not 310 zeros; `1e300`, not 301 digits) where it is not.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Num(pub(crate) f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a == 0.0 || !a.is_finite() || (1e-4..1e7).contains(&a) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Num;
+
+    #[test]
+    fn numbers_in_messages_are_short() {
+        assert_eq!(Num(0.25).to_string(), "0.25");
+        assert_eq!(Num(-3.0).to_string(), "-3");
+        assert_eq!(Num(0.0).to_string(), "0");
+        assert_eq!(Num(f64::NAN).to_string(), "NaN");
+        assert_eq!(Num(f64::INFINITY).to_string(), "inf");
+        assert_eq!(Num(1e-310).to_string(), "1e-310");
+        assert_eq!(Num(1e-30).to_string(), "1e-30");
+        assert_eq!(Num(-2.5e300).to_string(), "-2.5e300");
+    }
+}

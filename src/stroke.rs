@@ -71,6 +71,7 @@
 
 use crate::cpu::curve::{Curve, Dim};
 use crate::cpu::segment::Segment;
+use crate::error::Num;
 use crate::error::{Error, Result};
 use crate::tolerance::{flatten_cpu, FlattenOptions};
 use glam::DVec2;
@@ -174,13 +175,13 @@ impl StrokeStyle {
         if !(self.width.is_finite() && self.width > 0.0) {
             return bad(
                 "stroke-width",
-                format!("need a finite width > 0, got {}", self.width),
+                format!("need a finite width > 0, got {}", Num(self.width)),
             );
         }
         if !(self.miter_limit.is_finite() && self.miter_limit >= 1.0) {
             return bad(
                 "miter-limit",
-                format!("need a finite limit ≥ 1, got {}", self.miter_limit),
+                format!("need a finite limit ≥ 1, got {}", Num(self.miter_limit)),
             );
         }
         if let Some((i, d)) = self
@@ -189,12 +190,15 @@ impl StrokeStyle {
             .enumerate()
             .find(|(_, d)| !(d.is_finite() && **d >= 0.0))
         {
-            return bad("dash", format!("entry {i} is {d}: need finite lengths ≥ 0"));
+            return bad(
+                "dash",
+                format!("entry {i} is {}: need finite lengths ≥ 0", Num(*d)),
+            );
         }
         if !self.dash_offset.is_finite() {
             return bad(
                 "dash-offset",
-                format!("need a finite offset, got {}", self.dash_offset),
+                format!("need a finite offset, got {}", Num(self.dash_offset)),
             );
         }
         Ok(())

@@ -1,6 +1,7 @@
 //! Exact circular arcs as rational Bézier curves (textbook §2.11).
 
 use super::curve::{Dim, RationalBezier};
+use crate::error::Num;
 use crate::error::{Error, Result};
 use glam::{DVec2, DVec3};
 use std::f64::consts::PI;
@@ -9,7 +10,7 @@ fn check_circle(center: DVec2, radius: f64) -> Result<()> {
     if !(radius.is_finite() && radius > 0.0) {
         return Err(Error::InvalidArgument {
             name: "radius",
-            reason: format!("need a finite radius > 0, got {radius}"),
+            reason: format!("need a finite radius > 0, got {}", Num(radius)),
         });
     }
     if !center.is_finite() {

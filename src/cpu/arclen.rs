@@ -1,6 +1,7 @@
 //! Arc length to a requested accuracy.
 
 use super::curve::Curve;
+use crate::error::Num;
 use crate::error::{Error, Result};
 
 /// Default accuracy of [`arc_length`], absolute, in the curve's units.
@@ -41,7 +42,7 @@ pub fn arc_length(curve: &impl Curve, accuracy: f64) -> Result<f64> {
     if !(accuracy.is_finite() && accuracy > 0.0) {
         return Err(Error::InvalidArgument {
             name: "accuracy",
-            reason: format!("need a finite accuracy > 0, got {accuracy}"),
+            reason: format!("need a finite accuracy > 0, got {}", Num(accuracy)),
         });
     }
     let rule = gauss_legendre(16);

@@ -2,6 +2,7 @@
 //! interval [t0, t1] (textbook §2.2, eq. 2.3).
 
 use super::bernstein as bz;
+use crate::error::Num;
 use crate::error::{Error, Result};
 use glam::{DVec2, DVec3, DVec4};
 
@@ -522,7 +523,10 @@ impl RationalBezier {
         if !b.is_finite() || b == 0.0 {
             return Err(Error::InvalidArgument {
                 name: "b",
-                reason: format!("rational-linear reparametrization needs finite b ≠ 0, got {b}"),
+                reason: format!(
+                    "rational-linear reparametrization needs finite b ≠ 0, got {}",
+                    Num(b)
+                ),
             });
         }
         let hom = self

@@ -3,6 +3,7 @@
 
 use super::curve::{BezierCurve, Curve};
 use super::hull::segment_distance_3d as segment_distance;
+use crate::error::Num;
 use crate::error::{Error, Result};
 use glam::DVec3;
 use std::cmp::Ordering;
@@ -53,7 +54,7 @@ fn check_accuracy(accuracy: f64) -> Result<()> {
     } else {
         Err(Error::InvalidArgument {
             name: "accuracy",
-            reason: format!("need a finite accuracy > 0, got {accuracy}"),
+            reason: format!("need a finite accuracy > 0, got {}", Num(accuracy)),
         })
     }
 }

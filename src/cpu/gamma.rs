@@ -3,6 +3,7 @@
 //! γ₁ = γ₂ = 3 is the ordinary cubic Bézier curve (their eqs. 7–8).
 
 use super::curve::{BezierCurve, Dim};
+use crate::error::Num;
 use crate::error::{Error, Result};
 use glam::{DVec3, DVec4};
 
@@ -29,7 +30,7 @@ impl GammaCubic {
             if !g.is_finite() {
                 return Err(Error::InvalidArgument {
                     name,
-                    reason: format!("shape parameter must be finite, got {g}"),
+                    reason: format!("shape parameter must be finite, got {}", Num(g)),
                 });
             }
         }

@@ -27,6 +27,7 @@ pub use outline::{Drawing, FillPath, FillRule, Group, Mask, MaskKind, Stroke};
 pub use paint::{Gradient, GradientKind, GradientStop, Paint, Spread};
 pub use svg::{parse_svg, SvgLoader, MAX_DEPTH, MAX_PATHS};
 
+use crate::error::Num;
 use crate::error::{Error, Result};
 use crate::gpu::GpuContext;
 use crate::tolerance::{CapPolicy, FlattenOptions};
@@ -90,7 +91,10 @@ impl RasterOptions {
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
             return bad(
                 "tolerance",
-                format!("need a finite tolerance > 0 pixels, got {}", self.tolerance),
+                format!(
+                    "need a finite tolerance > 0 pixels, got {}",
+                    Num(self.tolerance)
+                ),
             );
         }
         Ok(())
@@ -265,7 +269,7 @@ pub fn output_size(
         if !(s.is_finite() && s > 0.0) {
             return Err(Error::InvalidArgument {
                 name: "scale",
-                reason: format!("need a finite scale > 0, got {s}"),
+                reason: format!("need a finite scale > 0, got {}", Num(s)),
             });
         }
     }

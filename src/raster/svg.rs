@@ -535,8 +535,9 @@ impl Converter<'_> {
             self.warn_once(
                 "pattern tiles",
                 format!(
-                    "{}: a pattern needs {tiles} tiles (at most {MAX_PATTERN_TILES} are drawn); left unpainted",
-                    shape.source
+                    "{}: a pattern needs {} tiles (at most {MAX_PATTERN_TILES} are drawn); left unpainted",
+                    shape.source,
+                    crate::error::Num(tiles)
                 ),
             );
             return Ok(());

@@ -38,6 +38,7 @@
 use crate::cpu::bernstein as bz;
 use crate::cpu::curve::{project, Curve, Dim};
 use crate::cpu::segment::Segment;
+use crate::error::Num;
 use crate::error::{Error, Result};
 use crate::eval::{frame, AttributeSet, SegmentSamples, Tessellation, F32_EPS};
 use glam::{DVec3, DVec4};
@@ -113,7 +114,7 @@ impl FlattenOptions {
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
             return Err(Error::InvalidArgument {
                 name: "tolerance",
-                reason: format!("need a finite tolerance > 0, got {}", self.tolerance),
+                reason: format!("need a finite tolerance > 0, got {}", Num(self.tolerance)),
             });
         }
         if self.cap < 2 {
@@ -515,7 +516,9 @@ fn make_piece(
         return Err(Error::InvalidArgument {
             name: "tolerance",
             reason: format!(
-                "{tolerance} is below what f32 arithmetic can guarantee for this segment (its rounding margin is {margin:.3e}); scale the drawing or raise the tolerance"
+                "{} is below what {} arithmetic can guarantee for this segment (its rounding margin is {margin:.3e}); scale the drawing or raise the tolerance",
+                Num(tolerance),
+                if round_f32 { "f32" } else { "f64" }
             ),
         }
         .in_segment(input));

@@ -8,6 +8,7 @@
 
 use super::random::{random_segments, RandomSpec};
 use crate::cpu::segment::{Method, Segment};
+use crate::error::Num;
 use crate::error::{Error, Result};
 use crate::eval::{evaluate_cpu, Request};
 use crate::gpu::{
@@ -86,7 +87,7 @@ impl BenchOptions {
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
             return bad(
                 "tolerance",
-                format!("need a finite value > 0, got {}", self.tolerance),
+                format!("need a finite value > 0, got {}", Num(self.tolerance)),
             );
         }
         if !(1..=MAX_REPEATS).contains(&self.repeats) {

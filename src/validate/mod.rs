@@ -11,6 +11,7 @@ pub mod plot;
 pub mod random;
 
 use crate::cpu::segment::{Method, Segment};
+use crate::error::Num;
 use crate::error::{Error, Result};
 use crate::eval::{documented_bound, error_scale, evaluate_cpu, Request, Tessellation};
 use crate::gpu::{AdaptiveEngine, AdaptiveFrame, Engine, GpuContext, UniformFrame};
@@ -88,7 +89,7 @@ impl ValidateOptions {
                 if !(t.is_finite() && *t > 0.0) {
                     return bad(
                         "threshold",
-                        format!("{name}: need a finite value > 0, got {t}"),
+                        format!("{name}: need a finite value > 0, got {}", Num(*t)),
                     );
                 }
             }
@@ -104,7 +105,10 @@ impl ValidateOptions {
         }
         if let Some(t) = self.tolerance {
             if !(t.is_finite() && t > 0.0) {
-                return bad("tolerance", format!("need a finite value > 0, got {t}"));
+                return bad(
+                    "tolerance",
+                    format!("need a finite value > 0, got {}", Num(t)),
+                );
             }
         }
         Ok(())
