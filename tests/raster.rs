@@ -210,6 +210,36 @@ fn hack_glyphs_match_resvg() {
     check_font("hack-regular", epaint_default_fonts::HACK_REGULAR);
 }
 
+/// A CFF (OpenType, cubic) font: `CASTELJAU_CFF_FONT`, which `.ci/run` sets to a TeX Gyre font
+/// it installs (Debian's `fonts-texgyre`); the two fonts above are TrueType (quadratics).
+#[test]
+fn cff_glyphs_match_resvg() {
+    let Some(path) = std::env::var_os("CASTELJAU_CFF_FONT") else {
+        eprintln!(
+            "cff_glyphs_match_resvg: skipped: CASTELJAU_CFF_FONT is not set (.ci/run sets it to a TeX Gyre OpenType font)"
+        );
+        return;
+    };
+    let font = std::fs::read(&path)
+        .unwrap_or_else(|e| panic!("CASTELJAU_CFF_FONT={}: {e}", path.to_string_lossy()));
+    let face = ttf_parser::Face::parse(&font, 0).expect("parses");
+    assert!(
+        face.tables().cff.is_some(),
+        "{}: not a CFF font",
+        path.to_string_lossy()
+    );
+    // Its outlines reach the fill as cubics.
+    let drawing = text_drawing(&font, "cff", "Quartz", 40.0).expect("lays out");
+    let cubics = drawing
+        .paths
+        .iter()
+        .flat_map(|p| p.contours.iter().flatten())
+        .filter(|s| s.control_points().len() == 4)
+        .count();
+    assert!(cubics > 20, "{cubics} cubic segments");
+    check_font("cff", &font);
+}
+
 /// The centre pixel of the pentagrams: inside under non-zero, outside under even-odd.
 #[test]
 fn fill_rules_differ_at_the_pentagram_centre() {
