@@ -1446,6 +1446,15 @@ fn raster_batch_renders_many_files_and_reports_each_failure() {
     std::fs::write(folder.join("sub/c.svg"), square).unwrap();
     std::fs::write(folder.join("broken.svg"), "<svg").unwrap();
     std::fs::write(folder.join("notes.txt"), "not an svg").unwrap();
+    // Too large to draw at 40 px wide: the error names the file, which the size check does not
+    // know.
+    std::fs::write(
+        folder.join("huge.svg"),
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="1" height="100000"/>"#,
+    )
+    .unwrap();
+    // A link back up the tree: each real folder is searched once.
+    std::os::unix::fs::symlink("..", folder.join("sub/up")).unwrap();
     let out = common::tmp("batch-out");
     let o = common::casteljau(&[
         "raster",
@@ -1461,7 +1470,8 @@ fn raster_batch_renders_many_files_and_reports_each_failure() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("broken.svg"), "{stderr}");
-    assert!(stderr.contains("rendered 3 of 4 files"), "{stderr}");
+    assert!(stderr.contains("huge.svg: invalid size"), "{stderr}");
+    assert!(stderr.contains("rendered 3 of 5 files"), "{stderr}");
     for name in ["batch-a.png", "b.png", "sub/c.png"] {
         let img = image::open(out.join(name)).unwrap().to_rgba8();
         assert_eq!(img.dimensions(), (40, 20), "{name}");

@@ -152,8 +152,17 @@ fn load(loader: &SvgLoader, svg: &Path) -> Result<Drawing, Error> {
     loader.load(text, &svg.display().to_string())
 }
 
-/// The `.svg` files under `dir`, sorted, depth first.
-fn svg_files(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), Error> {
+/// The `.svg` files under `dir`, sorted, depth first. Symlinked folders are followed, each real
+/// folder once (`seen`, by canonical path), so a link back up the tree cannot loop.
+fn svg_files(
+    dir: &Path,
+    seen: &mut std::collections::HashSet<PathBuf>,
+    out: &mut Vec<PathBuf>,
+) -> Result<(), Error> {
+    let real = std::fs::canonicalize(dir).map_err(|e| io::io_error(dir, e))?;
+    if !seen.insert(real) {
+        return Ok(());
+    }
     let entries = std::fs::read_dir(dir).map_err(|e| io::io_error(dir, e))?;
     let mut paths: Vec<PathBuf> = entries
         .map(|e| e.map(|e| e.path()))
@@ -162,7 +171,7 @@ fn svg_files(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), Error> {
     paths.sort();
     for p in paths {
         if p.is_dir() {
-            svg_files(&p, out)?;
+            svg_files(&p, seen, out)?;
         } else if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg")) {
             out.push(p);
         }
@@ -184,7 +193,7 @@ fn run_batch(
     for input in inputs {
         if input.is_dir() {
             let mut files = Vec::new();
-            svg_files(input, &mut files)?;
+            svg_files(input, &mut Default::default(), &mut files)?;
             for f in files {
                 let rel = f.strip_prefix(input).unwrap_or(&f).with_extension("png");
                 jobs.push((f.clone(), out_dir.join(rel)));
@@ -245,7 +254,14 @@ fn run_batch(
         match result {
             Ok(w) => warned += usize::from(w > 0),
             Err(e) => {
-                bar.suspend(|| eprintln!("error: {}", e.report()));
+                // Every line names its file (a size or GPU error does not by itself).
+                let (name, report) = (input.display().to_string(), e.report());
+                let line = if report.starts_with(&name) {
+                    report
+                } else {
+                    format!("{name}: {report}")
+                };
+                bar.suspend(|| eprintln!("error: {line}"));
                 failures.push(input.clone());
             }
         }
