@@ -1455,6 +1455,9 @@ fn raster_batch_renders_many_files_and_reports_each_failure() {
     .unwrap();
     // A link back up the tree: each real folder is searched once.
     std::os::unix::fs::symlink("..", folder.join("sub/up")).unwrap();
+    // A subfolder whose only file fails: no empty folder in the output.
+    std::fs::create_dir_all(folder.join("bad")).unwrap();
+    std::fs::write(folder.join("bad/broken.svg"), "<svg").unwrap();
     let out = common::tmp("batch-out");
     let o = common::casteljau(&[
         "raster",
@@ -1471,7 +1474,7 @@ fn raster_batch_renders_many_files_and_reports_each_failure() {
     assert_eq!(o.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("broken.svg"), "{stderr}");
     assert!(stderr.contains("huge.svg: invalid size"), "{stderr}");
-    assert!(stderr.contains("rendered 3 of 5 files"), "{stderr}");
+    assert!(stderr.contains("rendered 3 of 6 files"), "{stderr}");
     for name in ["batch-a.png", "b.png", "sub/c.png"] {
         let img = image::open(out.join(name)).unwrap().to_rgba8();
         assert_eq!(img.dimensions(), (40, 20), "{name}");

@@ -237,10 +237,6 @@ fn run_batch(
     for (input, out) in &jobs {
         bar.set_message(input.display().to_string());
         let result = (|| -> Result<usize, Error> {
-            if let Some(dir) = out.parent() {
-                std::fs::create_dir_all(dir).map_err(|e| io::io_error(dir, e))?;
-            }
-            atomic::check_output(out)?;
             atomic::check_not_input(out, &all_inputs, "output")?;
             let drawing = load(&loader, input)?;
             for w in &drawing.warnings {
@@ -248,7 +244,14 @@ fn run_batch(
             }
             let options = settings.options(&drawing)?;
             let img = painter.paint(&drawing, &options)?;
-            io::write_atomic(out, &io::png_bytes(&img)?)?;
+            let png = io::png_bytes(&img)?;
+            // The output's subfolder only once there is something to put in it: a file that
+            // fails leaves no empty folder behind.
+            if let Some(dir) = out.parent() {
+                std::fs::create_dir_all(dir).map_err(|e| io::io_error(dir, e))?;
+            }
+            atomic::check_output(out)?;
+            io::write_atomic(out, &png)?;
             Ok(drawing.warnings.len())
         })();
         match result {
