@@ -238,6 +238,11 @@ fn cff_glyphs_match_resvg() {
         .count();
     assert!(cubics > 20, "{cubics} cubic segments");
     check_font("cff", &font);
+    // Text the font does not cover (its .notdef is empty) is an error that says so.
+    let e = text_drawing(&font, "cff.otf", "日本", 40.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("a glyph for none of its characters"), "{e}");
 }
 
 /// The centre pixel of the pentagrams: inside under non-zero, outside under even-odd.

@@ -80,9 +80,15 @@ pub fn text_drawing(data: &[u8], path: &str, text: &str, size: f64) -> Result<Dr
     let mut x = margin;
     let mut prev: Option<ttf_parser::GlyphId> = None;
     let mut contours = Vec::new();
+    // Characters the font maps to a glyph (whitespace aside): none means a font that does not
+    // cover the text, not a broken one.
+    let mut covered = 0usize;
     for ch in text.chars() {
         let id = match face.glyph_index(ch) {
-            Some(id) => id,
+            Some(id) => {
+                covered += usize::from(!ch.is_whitespace());
+                id
+            }
             None => {
                 drawing
                     .warnings
@@ -117,12 +123,15 @@ pub fn text_drawing(data: &[u8], path: &str, text: &str, size: f64) -> Result<Dr
         prev = Some(id);
     }
     if contours.is_empty() && text.chars().any(|c| !c.is_whitespace()) {
+        let shown = text.chars().take(40).collect::<String>();
+        let why = if covered == 0 {
+            "the font has a glyph for none of its characters (and an empty .notdef): use a font that covers them"
+        } else {
+            "the font's outlines are missing or corrupt"
+        };
         return Err(svg_error(
             path,
-            format!(
-                "none of the glyphs of {:?} could be drawn: the font's outlines are missing or corrupt",
-                text.chars().take(40).collect::<String>()
-            ),
+            format!("none of the glyphs of {shown:?} could be drawn: {why}"),
         ));
     }
     drawing.width = (x + margin).ceil().max(1.0);
