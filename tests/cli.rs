@@ -240,6 +240,13 @@ fn fails(args: &[&str], needle: &str) {
 
 #[test]
 fn bad_inputs_name_the_problem_and_write_nothing() {
+    // demo writes into a folder: an existing file there is refused, and left as it was.
+    let file = write("demo-is-a-file", "kept");
+    fails(
+        &["demo", "-o", file.to_str().unwrap()],
+        "is a file: demo writes",
+    );
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "kept");
     let bad_json = write(
         "bad.json",
         "{\"segments\": [\n  {\"points\": [[0, 0], [1, 1]],}\n]}",

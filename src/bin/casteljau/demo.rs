@@ -226,6 +226,12 @@ pub(crate) fn run(args: DemoArgs) -> Result<Outcome> {
 }
 
 fn render(dir: &Path, backend: Backend) -> Result<(), Error> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(io::io_error(
+            dir,
+            "is a file: demo writes several images into a folder, give a folder (new or existing)",
+        ));
+    }
     let start = std::time::Instant::now();
     let layers = scene()?;
     let request = Request::uniform(129);
