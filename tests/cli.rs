@@ -247,6 +247,24 @@ fn bad_inputs_name_the_problem_and_write_nothing() {
         "is a file: demo writes",
     );
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "kept");
+    // An SVG and --text at once: which to draw is not guessed (the text was ignored).
+    let svg = write(
+        "text-and-svg.svg",
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="4" height="4"/>"#,
+    );
+    let png = tmp("text-and-svg.png");
+    fails(
+        &[
+            "raster",
+            svg.to_str().unwrap(),
+            "--text",
+            "hi",
+            "-o",
+            png.to_str().unwrap(),
+        ],
+        "cannot be used with",
+    );
+    assert!(!png.exists());
     let bad_json = write(
         "bad.json",
         "{\"segments\": [\n  {\"points\": [[0, 0], [1, 1]],}\n]}",

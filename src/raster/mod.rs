@@ -286,7 +286,9 @@ pub fn output_size(
         return Err(Error::InvalidArgument {
             name: "size",
             reason: format!(
-                "{fw} × {fh} pixels: need 1 to {MAX_SIDE} per side and at most {MAX_PIXELS} pixels"
+                "{} × {} pixels: need 1 to {MAX_SIDE} per side and at most {MAX_PIXELS} pixels",
+                Num(fw),
+                Num(fh)
             ),
         });
     }

@@ -304,7 +304,7 @@ pub(crate) struct RasterArgs {
     #[arg(long, conflicts_with = "input", requires = "text")]
     pub(crate) font: Option<PathBuf>,
     /// Text to draw in one line.
-    #[arg(long, requires = "font")]
+    #[arg(long, requires = "font", conflicts_with = "input")]
     pub(crate) text: Option<String>,
     /// Font size in pixels per em.
     #[arg(long, default_value_t = 48.0, allow_hyphen_values = true)]
