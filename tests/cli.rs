@@ -247,6 +247,18 @@ fn bad_inputs_name_the_problem_and_write_nothing() {
         "is a file: demo writes",
     );
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "kept");
+    // The flag is named as the user wrote it (the library calls it the cap).
+    fails(
+        &[
+            "tessellate",
+            write("cap-in.json", SEGMENTS).to_str().unwrap(),
+            "--tolerance",
+            "0.1",
+            "--max-vertices",
+            "1",
+        ],
+        "invalid max-vertices: need at least 2",
+    );
     // An SVG and --text at once: which to draw is not guessed (the text was ignored).
     let svg = write(
         "text-and-svg.svg",

@@ -148,6 +148,12 @@ pub(crate) fn run(args: TessellateArgs) -> Result<Outcome, Error> {
         dash,
         dash_offset,
     } = args;
+    if let Some(m) = max_vertices.filter(|&m| m < 2) {
+        return Err(Error::InvalidArgument {
+            name: "max-vertices",
+            reason: format!("need at least 2 (both ends of a piece), got {m}"),
+        });
+    }
     if tolerance.is_none() && (max_vertices.is_some() || allow_capped) {
         return Err(Error::InvalidArgument {
             name: if allow_capped { "allow-capped" } else { "max-vertices" },
