@@ -426,11 +426,25 @@ impl InputArgs {
         };
         let scale = self.scale.unwrap_or(100.0);
         let offset = self.offset.unwrap_or(d.offset);
+        // Out-of-range values in exponent form where long (1e308, not 309 digits).
+        let short = |x: f64| {
+            if x.abs() < 1e7 {
+                x.to_string()
+            } else {
+                format!("{x:e}")
+            }
+        };
         if !(scale.is_finite() && scale > 0.0 && scale <= 1e30) {
-            return bad("scale", format!("need 0 < scale ≤ 1e30, got {scale}"));
+            return bad(
+                "scale",
+                format!("need 0 < scale ≤ 1e30, got {}", short(scale)),
+            );
         }
         if !(offset.is_finite() && offset.abs() <= 1e30) {
-            return bad("offset", format!("need |offset| ≤ 1e30, got {offset}"));
+            return bad(
+                "offset",
+                format!("need |offset| ≤ 1e30, got {}", short(offset)),
+            );
         }
         let mut spec = casteljau::validate::random::RandomSpec::default();
         spec.count = count;
