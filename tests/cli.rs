@@ -259,6 +259,18 @@ fn bad_inputs_name_the_problem_and_write_nothing() {
         ],
         "invalid max-vertices: need at least 2",
     );
+    // Stroke options without --stroke-width are refused (they were ignored).
+    fails(
+        &[
+            "tessellate",
+            write("dash-in.json", SEGMENTS).to_str().unwrap(),
+            "--samples",
+            "3",
+            "--dash",
+            "1,1",
+        ],
+        "invalid dash: applies to strokes",
+    );
     // An SVG and --text at once: which to draw is not guessed (the text was ignored).
     let svg = write(
         "text-and-svg.svg",
@@ -275,6 +287,19 @@ fn bad_inputs_name_the_problem_and_write_nothing() {
             png.to_str().unwrap(),
         ],
         "cannot be used with",
+    );
+    assert!(!png.exists());
+    // --size is the font size of --text: with an SVG it is refused (it was ignored).
+    fails(
+        &[
+            "raster",
+            svg.to_str().unwrap(),
+            "--size",
+            "10",
+            "-o",
+            png.to_str().unwrap(),
+        ],
+        "invalid size: is the font size of --text",
     );
     assert!(!png.exists());
     let bad_json = write(

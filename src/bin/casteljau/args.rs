@@ -140,26 +140,25 @@ pub(crate) struct TessellateArgs {
         allow_hyphen_values = true
     )]
     pub(crate) stroke_width: Option<f64>,
-    /// With --stroke-width: the join between segments.
-    #[arg(long, value_enum, default_value = "miter", requires = "stroke_width")]
-    pub(crate) join: JoinArg,
-    /// With --stroke-width: miter length ÷ width beyond which a miter becomes a bevel (≥ 1).
-    #[arg(long, default_value_t = casteljau::stroke::DEFAULT_MITER_LIMIT, requires = "stroke_width")]
-    pub(crate) miter_limit: f64,
-    /// With --stroke-width: the cap of open ends and dashes.
-    #[arg(long, value_enum, default_value = "butt", requires = "stroke_width")]
-    pub(crate) cap: CapArg,
+    // The stroke options below are checked against --stroke-width in `tessellate::run`: clap
+    // drops a `requires` whose target conflicts with an argument given (--samples here), so
+    // `--samples 3 --dash 1,1` passed and the dashes were ignored.
+    /// With --stroke-width: the join between segments [default: miter].
+    #[arg(long, value_enum)]
+    pub(crate) join: Option<JoinArg>,
+    /// With --stroke-width: miter length ÷ width beyond which a miter becomes a bevel (≥ 1)
+    /// [default: 4].
+    #[arg(long)]
+    pub(crate) miter_limit: Option<f64>,
+    /// With --stroke-width: the cap of open ends and dashes [default: butt].
+    #[arg(long, value_enum)]
+    pub(crate) cap: Option<CapArg>,
     /// With --stroke-width: dash lengths, alternately drawn and skipped (comma-separated).
-    #[arg(long, value_delimiter = ',', requires = "stroke_width")]
+    #[arg(long, value_delimiter = ',')]
     pub(crate) dash: Vec<f64>,
-    /// With --stroke-width: distance into the dash pattern at each subpath's start.
-    #[arg(
-        long,
-        default_value_t = 0.0,
-        allow_hyphen_values = true,
-        requires = "stroke_width"
-    )]
-    pub(crate) dash_offset: f64,
+    /// With --stroke-width: distance into the dash pattern at each subpath's start [default: 0].
+    #[arg(long, allow_hyphen_values = true)]
+    pub(crate) dash_offset: Option<f64>,
 }
 
 /// Stroke joins.
@@ -306,9 +305,9 @@ pub(crate) struct RasterArgs {
     /// Text to draw in one line.
     #[arg(long, requires = "font", conflicts_with = "input")]
     pub(crate) text: Option<String>,
-    /// Font size in pixels per em.
-    #[arg(long, default_value_t = 48.0, allow_hyphen_values = true)]
-    pub(crate) size: f64,
+    /// Font size in pixels per em, for --text [default: 48].
+    #[arg(long, allow_hyphen_values = true)]
+    pub(crate) size: Option<f64>,
 }
 
 /// Options of `casteljau demo`.

@@ -86,6 +86,13 @@ pub(crate) fn run(args: RasterArgs) -> Result<Outcome, Error> {
         text,
         size,
     } = args;
+    if size.is_some() && text.is_none() {
+        return Err(Error::InvalidArgument {
+            name: "size",
+            reason: "is the font size of --text; an SVG's size is --width, --height or --scale"
+                .into(),
+        });
+    }
     let mut options = RasterOptions::default();
     options.tolerance = tolerance;
     options.samples_per_pixel = samples_per_pixel;
@@ -118,7 +125,7 @@ pub(crate) fn run(args: RasterArgs) -> Result<Outcome, Error> {
                 &data,
                 &f.display().to_string(),
                 text.as_deref().unwrap_or(""),
-                size,
+                size.unwrap_or(48.0),
             )?
         }
         (None, None) => unreachable!("clap requires an input or --font"),

@@ -154,6 +154,22 @@ pub(crate) fn run(args: TessellateArgs) -> Result<Outcome, Error> {
             reason: format!("need at least 2 (both ends of a piece), got {m}"),
         });
     }
+    let stroke_options = [
+        ("join", join.is_some()),
+        ("miter-limit", miter_limit.is_some()),
+        ("cap", cap.is_some()),
+        ("dash", !dash.is_empty()),
+        ("dash-offset", dash_offset.is_some()),
+    ];
+    if let (None, Some((name, _))) = (
+        stroke_width,
+        stroke_options.iter().find(|(_, given)| *given),
+    ) {
+        return Err(Error::InvalidArgument {
+            name,
+            reason: "applies to strokes: give --stroke-width (and --tolerance)".into(),
+        });
+    }
     if tolerance.is_none() && (max_vertices.is_some() || allow_capped) {
         return Err(Error::InvalidArgument {
             name: if allow_capped { "allow-capped" } else { "max-vertices" },
@@ -174,18 +190,18 @@ pub(crate) fn run(args: TessellateArgs) -> Result<Outcome, Error> {
         }
         let segments = io::read_segments(&common.file)?;
         let style = StrokeStyle::width(width)
-            .join(match join {
+            .join(match join.unwrap_or(JoinArg::Miter) {
                 JoinArg::Miter => Join::Miter,
                 JoinArg::Round => Join::Round,
                 JoinArg::Bevel => Join::Bevel,
             })
-            .cap(match cap {
+            .cap(match cap.unwrap_or(CapArg::Butt) {
                 CapArg::Butt => Cap::Butt,
                 CapArg::Round => Cap::Round,
                 CapArg::Square => Cap::Square,
             })
-            .miter_limit(miter_limit)
-            .dash(&dash, dash_offset);
+            .miter_limit(miter_limit.unwrap_or(casteljau::stroke::DEFAULT_MITER_LIMIT))
+            .dash(&dash, dash_offset.unwrap_or(0.0));
         let options = FlattenOptions::tolerance(tolerance.unwrap_or(f64::NAN))
             .cap(max_vertices.unwrap_or(casteljau::tolerance::DEFAULT_CAP))
             .on_cap(if allow_capped {
