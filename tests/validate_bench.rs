@@ -677,3 +677,27 @@ fn bench_takes_real_outlines() {
     assert!(notes.contains("segments they take"), "{notes}");
     std::fs::remove_file(svg).unwrap();
 }
+
+#[test]
+fn bench_outline_folders_are_searched_once_through_symlinks() {
+    // Two links back up the tree: followed naively, 2^40 paths before the kernel refuses one.
+    let dir = tmp("outline-folder");
+    for sub in ["a", "b"] {
+        std::fs::create_dir_all(dir.join(sub)).unwrap();
+        std::os::unix::fs::symlink("..", dir.join(sub).join("up")).unwrap();
+    }
+    std::fs::write(
+        dir.join("a/c.svg"),
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="20" height="20"><circle cx="10" cy="10" r="8"/></svg>"#,
+    )
+    .unwrap();
+    let v = bench_json(&[
+        "--outlines",
+        dir.to_str().unwrap(),
+        "--no-gpu",
+        "--sections",
+        "adaptive",
+    ]);
+    let input = v["input"].as_str().unwrap();
+    assert!(input.contains("1 SVG files under"), "{input}");
+}

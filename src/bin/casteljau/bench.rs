@@ -141,20 +141,9 @@ fn glyph_segments(data: &[u8], name: &str, out: &mut Vec<casteljau::Segment>) ->
 
 /// The segments of every SVG file under `dir` that parses: (files read, files left out).
 fn svg_folder(dir: &Path, out: &mut Vec<casteljau::Segment>) -> Result<(usize, usize), Error> {
-    let mut stack = vec![dir.to_path_buf()];
+    // The batch rasterizer's search: sorted, each real folder once (symlinks cannot loop).
     let mut files = Vec::new();
-    while let Some(d) = stack.pop() {
-        let entries = std::fs::read_dir(&d).map_err(|e| io::io_error(&d, e))?;
-        for entry in entries {
-            let p = entry.map_err(|e| io::io_error(&d, e))?.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.extension().is_some_and(|e| e == "svg") {
-                files.push(p);
-            }
-        }
-    }
-    files.sort();
+    crate::raster::svg_files(dir, &mut Default::default(), &mut files)?;
     let (mut read, mut failed) = (0, 0);
     for f in &files {
         let parsed = io::read_input(f)

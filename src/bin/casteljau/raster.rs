@@ -161,7 +161,7 @@ fn load(loader: &SvgLoader, svg: &Path) -> Result<Drawing, Error> {
 
 /// The `.svg` files under `dir`, sorted, depth first. Symlinked folders are followed, each real
 /// folder once (`seen`, by canonical path), so a link back up the tree cannot loop.
-fn svg_files(
+pub(crate) fn svg_files(
     dir: &Path,
     seen: &mut std::collections::HashSet<PathBuf>,
     out: &mut Vec<PathBuf>,
