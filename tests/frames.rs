@@ -240,3 +240,59 @@ fn packed_curves_are_checked_and_convert_from_peers() {
         .unwrap_err();
     assert!(e.to_string().starts_with("segment 2:"), "{e}");
 }
+
+/// A renderer's frame may have nothing to draw: every engine takes an empty input, gives an
+/// empty result, and the next frame with curves is right.
+#[test]
+fn empty_frames_are_empty_and_the_next_frame_is_right() {
+    let Some(ctx) = common::gpu("empty_frames_are_empty_and_the_next_frame_is_right") else {
+        return;
+    };
+    let (device, queue) = (&ctx.device, &ctx.queue);
+    let request = Request::uniform(16);
+    let options = FlattenOptions::tolerance(0.1);
+    let uniform = Engine::new(device).unwrap();
+    let adaptive = AdaptiveEngine::new(device).unwrap();
+    let stroke = casteljau::gpu::StrokeEngine::new(device).unwrap();
+    let none: &[Segment] = &[];
+    let t = uniform.evaluate(device, queue, none, &request).unwrap();
+    assert!(t.segments.is_empty());
+    let f = adaptive.flatten(device, queue, none, &options).unwrap();
+    assert!(f.tessellation.segments.is_empty() && f.capped.is_empty());
+    let style = casteljau::stroke::StrokeStyle::width(2.0);
+    let tris = stroke.stroke(device, queue, &[], &style, &options).unwrap();
+    assert!(tris.is_empty());
+    // Empty frames in reused frames, then a frame with curves.
+    let mut uf = UniformFrame::new();
+    let mut af = AdaptiveFrame::new();
+    uniform
+        .prepare(device, queue, &mut uf, none, &request)
+        .unwrap();
+    submit(&ctx, |e| uniform.record(e, &uf));
+    adaptive
+        .prepare(device, queue, &mut af, none, &options)
+        .unwrap();
+    submit(&ctx, |e| adaptive.record(e, &af));
+    let segs = segments(&animated(300, 1));
+    uniform
+        .prepare(device, queue, &mut uf, &segs, &request)
+        .unwrap();
+    submit(&ctx, |e| uniform.record(e, &uf));
+    let reused = uniform
+        .read_tessellation(device, queue, &uf, &segs, &request)
+        .unwrap();
+    assert_eq!(
+        reused,
+        uniform.evaluate(device, queue, &segs, &request).unwrap()
+    );
+    adaptive
+        .prepare(device, queue, &mut af, &segs, &options)
+        .unwrap();
+    submit(&ctx, |e| adaptive.record(e, &af));
+    let walked = adaptive.read_back(device, queue, &af).unwrap();
+    assert_eq!(
+        walked,
+        adaptive.flatten(device, queue, &segs, &options).unwrap()
+    );
+    assert_eq!(walked.tessellation.segments.len(), 300);
+}
