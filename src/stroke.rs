@@ -458,12 +458,55 @@ impl<'a> Measured<'a> {
 }
 
 /// Most dashes one call cuts (before anything is allocated for them).
-const MAX_DASHES: usize = MAX_STROKE_POINTS / 16;
+pub(crate) const MAX_DASHES: usize = MAX_STROKE_POINTS / 16;
 
 /// About how many dash entries `pattern` runs through over `length` (NaN for a bad length).
 fn dash_count(pattern: &[f64], length: f64) -> f64 {
     let period: f64 = pattern.iter().sum();
     (length / period + 1.0) * pattern.len() as f64
+}
+
+/// The segments a subpath is dashed along: those with a direction, and the closing line of a
+/// closed subpath whose ends differ.
+fn dash_segments(sub: &Subpath) -> Result<Vec<Segment>> {
+    let mut segs: Vec<Segment> = sub
+        .segments
+        .iter()
+        .filter(|s| end_tangents(s).is_some())
+        .cloned()
+        .collect();
+    if sub.closed && !segs.is_empty() {
+        let (a, b) = (&segs[0], &segs[segs.len() - 1]);
+        let (start, end) = (
+            a.eval(a.interval().0).truncate(),
+            b.eval(b.interval().1).truncate(),
+        );
+        if start != end {
+            segs.push(Segment::Polynomial(crate::BezierCurve::new_2d(&[
+                end, start,
+            ])?));
+        }
+    }
+    Ok(segs)
+}
+
+/// Whether dashing `subpaths` with `style` would cut more than the dash limit
+/// ([`dash_subpaths`] refuses such a pattern): the rasterizer leaves such a stroke out with a
+/// warning, as resvg does, instead of failing the whole file.
+pub(crate) fn too_many_dashes(subpaths: &[Subpath], style: &StrokeStyle) -> bool {
+    let Some(pattern) = style.pattern() else {
+        return false;
+    };
+    let rule = crate::cpu::arclen::gauss_legendre(16);
+    let mut budget = 0.0f64;
+    for sub in subpaths {
+        let Ok(segs) = dash_segments(sub) else {
+            return false;
+        };
+        let length: f64 = segs.iter().map(|s| Measured::new(s, &rule).length()).sum();
+        budget += dash_count(&pattern, length);
+    }
+    budget.is_nan() || budget > MAX_DASHES as f64
 }
 
 /// Where a subpath starts in `pattern` (even count, positive sum) at `offset`: the entry, and
@@ -504,36 +547,31 @@ pub fn dash_subpaths(
     let mut out = Vec::new();
     let mut budget = 0.0f64;
     for sub in subpaths {
-        let mut segs: Vec<Segment> = sub
-            .segments
-            .iter()
-            .filter(|s| end_tangents(s).is_some())
-            .cloned()
-            .collect();
+        let Some(pattern) = &pattern else {
+            let segments: Vec<Segment> = sub
+                .segments
+                .iter()
+                .filter(|s| end_tangents(s).is_some())
+                .cloned()
+                .collect();
+            if segments.is_empty() {
+                if dots {
+                    out.push(dot_line(sub.start, DVec2::X, epsilon)?);
+                }
+            } else {
+                out.push(Subpath {
+                    segments,
+                    ..sub.clone()
+                });
+            }
+            continue;
+        };
+        let segs = dash_segments(sub)?;
         if segs.is_empty() {
             if dots {
                 out.push(dot_line(sub.start, DVec2::X, epsilon)?);
             }
             continue;
-        }
-        let Some(pattern) = &pattern else {
-            out.push(Subpath {
-                segments: segs,
-                ..sub.clone()
-            });
-            continue;
-        };
-        if sub.closed {
-            let (a, b) = (&segs[0], &segs[segs.len() - 1]);
-            let (start, end) = (
-                a.eval(a.interval().0).truncate(),
-                b.eval(b.interval().1).truncate(),
-            );
-            if start != end {
-                segs.push(Segment::Polynomial(crate::BezierCurve::new_2d(&[
-                    end, start,
-                ])?));
-            }
         }
         let measured: Vec<Measured> = segs.iter().map(|s| Measured::new(s, &rule)).collect();
         let length: f64 = measured.iter().map(Measured::length).sum();

@@ -692,3 +692,43 @@ fn pattern_bombs_are_refused() {
     let d = parse_svg(&ok, "ok.svg").unwrap();
     assert!(d.paths.len() > 100, "{}", d.paths.len());
 }
+
+/// A dash pattern too fine to cut within the dash limit leaves that stroke out with one warning
+/// (as resvg does) and the rest of the file drawn; the library's dashing still refuses it.
+#[test]
+fn a_stroke_with_too_many_dashes_is_left_out_with_a_warning() {
+    let d = parse_svg(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="30" height="20">
+  <rect width="10" height="20" fill="red"/>
+  <path d="M0 10 C 10 0 20 20 30 10" fill="none" stroke="blue" stroke-width="4" stroke-dasharray="0.00001"/>
+</svg>"#,
+        "dashes.svg",
+    )
+    .unwrap();
+    assert_eq!(d.warnings.len(), 1, "{:?}", d.warnings);
+    assert!(
+        d.warnings[0].contains("dashes.svg") && d.warnings[0].contains("left unpainted"),
+        "{:?}",
+        d.warnings
+    );
+    assert!(d.paths.iter().all(|p| p.stroke.is_none()));
+    let o = options(30, 20);
+    let img = raster_cpu(&fit(&d, 30, 20).unwrap(), &o).unwrap();
+    assert_eq!(img.get_pixel(5, 10).0, [255, 0, 0, 255]);
+    assert_eq!(img.get_pixel(20, 10).0, [255, 255, 255, 255]);
+    if let Some(ctx) = common::gpu("too_many_dashes") {
+        let r = PathRenderer::new(&ctx.device).unwrap();
+        let gpu = r.render(&ctx, &fit(&d, 30, 20).unwrap(), &o).unwrap();
+        assert_eq!(gpu.get_pixel(5, 10).0, [255, 0, 0, 255]);
+        assert_eq!(gpu.get_pixel(20, 10).0, [255, 255, 255, 255]);
+    }
+    // The same pattern through the library is an error naming the dash.
+    let line = casteljau::stroke::Subpath::open(vec![casteljau::Segment::Polynomial(
+        casteljau::BezierCurve::new_2d(&[glam::DVec2::ZERO, glam::DVec2::new(30.0, 0.0)]).unwrap(),
+    )]);
+    let style = casteljau::stroke::StrokeStyle::width(4.0).dash(&[0.00001], 0.0);
+    let e = casteljau::stroke::dash_subpaths(&[line], &style, 1e-9)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("dash") && e.contains("more than"), "{e}");
+}

@@ -740,6 +740,27 @@ impl Converter<'_> {
             }
             _ => None,
         };
+        // A dash pattern too fine to cut within the dash limit: that stroke is left out with a
+        // warning (as resvg does), the rest of the file is drawn.
+        let stroke = match stroke {
+            Some((path, _))
+                if path
+                    .stroke
+                    .as_ref()
+                    .is_some_and(|st| crate::stroke::too_many_dashes(&st.subpaths, &st.style)) =>
+            {
+                self.warn_once(
+                    "dash limit",
+                    format!(
+                        "{}: the dash pattern makes more than {} dashes; the stroke is left unpainted",
+                        path.source,
+                        crate::stroke::MAX_DASHES
+                    ),
+                );
+                None
+            }
+            stroke => stroke,
+        };
         let (first, second) = match p.paint_order() {
             usvg::PaintOrder::FillAndStroke => (fill, stroke),
             usvg::PaintOrder::StrokeAndFill => (stroke, fill),
