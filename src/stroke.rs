@@ -493,6 +493,7 @@ fn dash_segments(sub: &Subpath) -> Result<Vec<Segment>> {
 /// Whether dashing `subpaths` with `style` would cut more than the dash limit
 /// ([`dash_subpaths`] refuses such a pattern): the rasterizer leaves such a stroke out with a
 /// warning, as resvg does, instead of failing the whole file.
+#[cfg(feature = "raster")]
 pub(crate) fn too_many_dashes(subpaths: &[Subpath], style: &StrokeStyle) -> bool {
     let Some(pattern) = style.pattern() else {
         return false;
