@@ -466,15 +466,17 @@ fn dash_count(pattern: &[f64], length: f64) -> f64 {
     (length / period + 1.0) * pattern.len() as f64
 }
 
-/// The segments a subpath is dashed along: those with a direction, and the closing line of a
-/// closed subpath whose ends differ.
-fn dash_segments(sub: &Subpath) -> Result<Vec<Segment>> {
-    let mut segs: Vec<Segment> = sub
-        .segments
+/// The segments of a subpath that have a direction (the others stroke to nothing).
+fn directed_segments(sub: &Subpath) -> Vec<Segment> {
+    sub.segments
         .iter()
         .filter(|s| end_tangents(s).is_some())
         .cloned()
-        .collect();
+        .collect()
+}
+
+/// Append the closing line of a closed subpath whose ends differ to its directed segments.
+fn close_dash_line(sub: &Subpath, segs: &mut Vec<Segment>) -> Result<()> {
     if sub.closed && !segs.is_empty() {
         let (a, b) = (&segs[0], &segs[segs.len() - 1]);
         let (start, end) = (
@@ -487,7 +489,7 @@ fn dash_segments(sub: &Subpath) -> Result<Vec<Segment>> {
             ])?));
         }
     }
-    Ok(segs)
+    Ok(())
 }
 
 /// Whether dashing `subpaths` with `style` would cut more than the dash limit
@@ -501,9 +503,10 @@ pub(crate) fn too_many_dashes(subpaths: &[Subpath], style: &StrokeStyle) -> bool
     let rule = crate::cpu::arclen::gauss_legendre(16);
     let mut budget = 0.0f64;
     for sub in subpaths {
-        let Ok(segs) = dash_segments(sub) else {
+        let mut segs = directed_segments(sub);
+        if close_dash_line(sub, &mut segs).is_err() {
             return false;
-        };
+        }
         let length: f64 = segs.iter().map(|s| Measured::new(s, &rule).length()).sum();
         budget += dash_count(&pattern, length);
     }
@@ -548,32 +551,21 @@ pub fn dash_subpaths(
     let mut out = Vec::new();
     let mut budget = 0.0f64;
     for sub in subpaths {
-        let Some(pattern) = &pattern else {
-            let segments: Vec<Segment> = sub
-                .segments
-                .iter()
-                .filter(|s| end_tangents(s).is_some())
-                .cloned()
-                .collect();
-            if segments.is_empty() {
-                if dots {
-                    out.push(dot_line(sub.start, DVec2::X, epsilon)?);
-                }
-            } else {
-                out.push(Subpath {
-                    segments,
-                    ..sub.clone()
-                });
-            }
-            continue;
-        };
-        let segs = dash_segments(sub)?;
+        let mut segs = directed_segments(sub);
         if segs.is_empty() {
             if dots {
                 out.push(dot_line(sub.start, DVec2::X, epsilon)?);
             }
             continue;
         }
+        let Some(pattern) = &pattern else {
+            out.push(Subpath {
+                segments: segs,
+                ..sub.clone()
+            });
+            continue;
+        };
+        close_dash_line(sub, &mut segs)?;
         let measured: Vec<Measured> = segs.iter().map(|s| Measured::new(s, &rule)).collect();
         let length: f64 = measured.iter().map(Measured::length).sum();
         budget += dash_count(pattern, length);
