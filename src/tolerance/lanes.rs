@@ -1,6 +1,11 @@
 //! The f64 reference's driver ([`crate::tolerance::flatten_cpu`]): segments are planned one at a
 //! time and their walks run in [`LANES`] lanes that take turns, one try each, so that one core
-//! overlaps the walks' independent chains of square roots and divisions. Each lane's chords are
+//! overlaps the walks' independent chains of square roots and divisions. Each round makes every
+//! lane's arithmetic first ([`Walker::propose`]: the chord and its bound) and then every lane's
+//! decisions ([`Walker::decide`]), so that no lane's branches on its bound, mispredicted or
+//! not, stand between the others' arithmetic (1.1× faster than one whole try per lane in
+//! turn). The samples of each segment go to buffers the lane keeps and are copied out with
+//! their exact length. Each lane's chords are
 //! exactly those of a lone walk (`lanes_give_the_chords_of_one_walk_at_a_time` checks it); the
 //! output is in input order and the error reported is the one of the first failing segment.
 
@@ -34,7 +39,7 @@ enum AnyWalker {
     Hull(Box<Walker<Hull<HULL_POINTS>>>),
 }
 
-/// What [`AnyWalker::advance`] did: an [`Advance`] with the chord's end as (u, point).
+/// What [`AnyWalker::decide`] did: an [`Advance`] with the chord's end as (u, point).
 enum Step {
     Tried,
     Chord(f64, DVec3),
@@ -60,8 +65,22 @@ impl AnyWalker {
         }
     }
 
+    /// The arithmetic of the next try ([`Walker::propose`]).
     #[inline]
-    fn advance(&mut self) -> Step {
+    fn propose(&mut self) {
+        match self {
+            AnyWalker::Plane(w) => w.propose(),
+            AnyWalker::Space(w) => w.propose(),
+            AnyWalker::Conic(w) => w.propose(),
+            AnyWalker::CubicHull(w) => w.propose(),
+            AnyWalker::SmallHull(w) => w.propose(),
+            AnyWalker::Hull(w) => w.propose(),
+        }
+    }
+
+    /// The decision of the try proposed last ([`Walker::decide`]).
+    #[inline]
+    fn decide(&mut self) -> Step {
         fn step<F: Form>(a: Advance<F::V>) -> Step {
             match a {
                 Advance::Tried => Step::Tried,
@@ -71,12 +90,12 @@ impl AnyWalker {
             }
         }
         match self {
-            AnyWalker::Plane(w) => step::<Plane>(w.advance()),
-            AnyWalker::Space(w) => step::<Space>(w.advance()),
-            AnyWalker::Conic(w) => step::<Conic>(w.advance()),
-            AnyWalker::CubicHull(w) => step::<Hull<4>>(w.advance()),
-            AnyWalker::SmallHull(w) => step::<Hull<SMALL_HULL_POINTS>>(w.advance()),
-            AnyWalker::Hull(w) => step::<Hull<HULL_POINTS>>(w.advance()),
+            AnyWalker::Plane(w) => step::<Plane>(w.decide()),
+            AnyWalker::Space(w) => step::<Space>(w.decide()),
+            AnyWalker::Conic(w) => step::<Conic>(w.decide()),
+            AnyWalker::CubicHull(w) => step::<Hull<4>>(w.decide()),
+            AnyWalker::SmallHull(w) => step::<Hull<SMALL_HULL_POINTS>>(w.decide()),
+            AnyWalker::Hull(w) => step::<Hull<HULL_POINTS>>(w.decide()),
         }
     }
 }
@@ -91,6 +110,7 @@ struct Lane {
     piece: usize,
     /// Its walk, while it runs, and the length of the samples when it began.
     walker: Option<(AnyWalker, usize)>,
+    /// The samples of the segment in flight, in buffers kept from segment to segment.
     samples: SegmentSamples,
     capped: bool,
 }
@@ -101,15 +121,11 @@ impl Lane {
     fn start(&mut self, seg: &Segment, index: usize, options: &FlattenOptions) -> Result<()> {
         self.pieces.clear();
         plan_segment(seg, index, options, f64::EPSILON, false, &mut self.pieces)?;
-        // About the walk's count (half the uniform one), so that the vectors rarely grow.
-        let expected: usize = self
-            .pieces
-            .iter()
-            .map(|p| (p.uniform_chords as usize / 2 + 2).min(4096))
-            .sum();
-        self.samples = SegmentSamples::default();
-        self.samples.t.reserve(expected);
-        self.samples.points.reserve(expected);
+        // The samples go to buffers the lane keeps, copied out at the end with their exact
+        // length: two allocations per segment, none that grows (a guess of the count made two
+        // in five segments grow once).
+        self.samples.t.clear();
+        self.samples.points.clear();
         self.index = Some(index);
         self.piece = 0;
         self.walker = None;
@@ -140,7 +156,7 @@ impl Lane {
             return;
         };
         let p = &self.pieces[self.piece];
-        let walked = match walker.advance() {
+        let walked = match walker.decide() {
             Step::Tried => return,
             Step::Chord(u, x) => {
                 self.samples.t.push(p.t0 + (p.t1 - p.t0) * u);
@@ -199,9 +215,10 @@ pub(crate) fn flatten_lanes(
     let mut failed: Option<(usize, Error)> = None;
     let mut slots: [Lane; LANES] = Default::default();
     let mut next = 0;
+    let slots = &mut slots[..lanes.clamp(1, LANES)];
     loop {
         let mut running = 0;
-        for lane in slots.iter_mut().take(lanes.clamp(1, LANES)) {
+        for lane in slots.iter_mut() {
             while lane.walker.is_none() {
                 if let Some(i) = lane.index.take() {
                     // Its last piece is placed.
@@ -214,7 +231,11 @@ pub(crate) fn flatten_lanes(
                             over.push(i);
                         }
                     }
-                    let mut samples = std::mem::take(&mut lane.samples);
+                    let mut samples = SegmentSamples {
+                        t: lane.samples.t.as_slice().into(),
+                        points: lane.samples.points.as_slice().into(),
+                        ..Default::default()
+                    };
                     add_attributes(&segments[i], &mut samples, options.attributes);
                     out[i] = samples;
                 }
@@ -227,13 +248,17 @@ pub(crate) fn flatten_lanes(
                 }
                 next += 1;
             }
-            if lane.walker.is_some() {
-                lane.advance(options);
+            if let Some((w, _)) = &mut lane.walker {
+                w.propose();
                 running += 1;
             }
         }
         if running == 0 {
             break;
+        }
+        // Every lane's arithmetic first, then every lane's decisions (see `Walker::propose`).
+        for lane in slots.iter_mut() {
+            lane.advance(options);
         }
     }
     if let Some((_, e)) = failed {

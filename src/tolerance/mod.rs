@@ -438,6 +438,23 @@ pub(crate) fn plan_segment(
         pieces.push(make_piece(i, seg.dim(), hom, pa, pb, tol, eps, round_f32)?);
         Ok(())
     };
+    if let Segment::Polynomial(c) = seg {
+        let points = c.points();
+        if (2..=4).contains(&points.len()) {
+            if round_f32 {
+                let mut hom = [DVec4::ZERO; 4];
+                for (h, p) in hom.iter_mut().zip(points) {
+                    *h = p.extend(1.0);
+                }
+                check_f32(&hom[..points.len()]).map_err(|e| e.in_segment(i))?;
+            }
+            let (tol, dim) = (options.tolerance, seg.dim());
+            pieces.push(small_polynomial_piece(
+                i, dim, points, t0, t1, tol, eps, round_f32,
+            )?);
+            return Ok(());
+        }
+    }
     let hom = PiecePoints::of_segment(seg);
     if hom.iter().all(|h| h.w > 0.0) {
         // The common case, with no copy: one piece, the segment itself.
@@ -486,15 +503,7 @@ fn make_piece(
         .map(|h| project(*h).length_squared())
         .fold(0.0, f64::max)
         .sqrt();
-    // Scale the piece to an extent of about 1 by a power of two (exact, the same curve): squares
-    // and products in the density and hull tests neither underflow nor overflow f32, and every
-    // bound below is in those units with the tolerance scaled alike — the guarantee holds at any
-    // scale f32 can hold. The exponent stays where f32 scales are normal.
-    let scale = if r > 0.0 && r.is_finite() {
-        pow2(nearest_exponent(r).clamp(-126, 126))
-    } else {
-        1.0
-    };
+    let scale = piece_scale(r);
     // Multiplying by 2⁻ᵏ rounds the same real number as dividing by 2ᵏ: the same result.
     let inv_scale = 1.0 / scale;
     local
@@ -503,6 +512,122 @@ fn make_piece(
     if round_f32 {
         local.iter_mut().for_each(|h| *h = h.as_vec4().as_dvec4());
     }
+    let (margin, tol) = piece_margin(input, n, r, origin, tolerance, eps, round_f32)?;
+    let (mut a_bound, mut b_bound) = (0.0f64, 0.0f64);
+    for w in local.windows(3) {
+        let d = w[2] - w[1] * 2.0 + w[0];
+        a_bound = a_bound.max(d.truncate().length_squared());
+        b_bound = b_bound.max(d.w.abs());
+    }
+    let w_min = local.iter().map(|h| h.w).fold(f64::INFINITY, f64::min);
+    let limit = tol / scale;
+    let mut spec = PieceSpec {
+        input,
+        hom: local,
+        origin,
+        scale,
+        limit,
+        dim,
+        t0,
+        t1,
+        uniform_chords: uniform_chords(n, a_bound.sqrt(), r / scale * b_bound, w_min, limit),
+        margin,
+        walk: None,
+    };
+    spec.walk = walk::WalkCurve::of_piece(&spec);
+    Ok(spec)
+}
+
+/// [`make_piece`] for a polynomial of degree 1 ..= 3 (weights 1) from its control points: the
+/// same piece (`small_polynomials_are_planned_as_any_piece` checks it, bit for bit), without
+/// the passes over weights that are all 1. Lines, quadratics and cubics are what fonts and SVG
+/// send, and planning was a fifth of the f64 walk's instructions.
+#[allow(clippy::too_many_arguments)]
+fn small_polynomial_piece(
+    input: usize,
+    dim: Dim,
+    points: &[DVec3],
+    t0: f64,
+    t1: f64,
+    tolerance: f64,
+    eps: f64,
+    round_f32: bool,
+) -> Result<PieceSpec> {
+    let n = points.len() - 1;
+    let mut origin = points[0];
+    if round_f32 {
+        origin = origin.as_vec3().as_dvec3();
+    }
+    let mut x = [DVec3::ZERO; 4];
+    let mut r2 = 0.0f64;
+    for (xi, p) in x.iter_mut().zip(points) {
+        *xi = *p - origin;
+        r2 = r2.max(xi.length_squared());
+    }
+    let r = r2.sqrt();
+    let scale = piece_scale(r);
+    let inv_scale = 1.0 / scale;
+    for xi in &mut x[..=n] {
+        *xi *= inv_scale;
+        if round_f32 {
+            *xi = xi.as_vec3().as_dvec3();
+        }
+    }
+    let (margin, tol) = piece_margin(input, n, r, origin, tolerance, eps, round_f32)?;
+    let mut a_bound = 0.0f64;
+    for j in 0..n.saturating_sub(1) {
+        a_bound = a_bound.max((x[j + 2] - x[j + 1] * 2.0 + x[j]).length_squared());
+    }
+    let limit = tol / scale;
+    let mut hom = [DVec4::ZERO; 4];
+    for (h, xi) in hom.iter_mut().zip(&x[..=n]) {
+        *h = xi.extend(1.0);
+    }
+    let a = walk::power_form(std::array::from_fn(|i| x[i.min(n)]), n);
+    Ok(PieceSpec {
+        input,
+        hom: PiecePoints::Inline(n + 1, hom),
+        origin,
+        scale,
+        limit,
+        dim,
+        t0,
+        t1,
+        // The weights' second differences vanish: b_bound = 0, w_min = 1.
+        uniform_chords: uniform_chords(n, a_bound.sqrt(), r / scale * 0.0, 1.0, limit),
+        margin,
+        walk: Some(if dim == Dim::Two {
+            walk::WalkCurve::Plane(walk::Poly(a.map(|c| c.truncate())))
+        } else {
+            walk::WalkCurve::Space(walk::Poly(a))
+        }),
+    })
+}
+
+/// The power of two that brings a piece of extent `r` to an extent of about 1 (exact, the same
+/// curve): squares and products in the density and hull tests neither underflow nor overflow
+/// f32, and every bound is in those units with the tolerance scaled alike — the guarantee holds
+/// at any scale f32 can hold. The exponent stays where f32 scales are normal.
+fn piece_scale(r: f64) -> f64 {
+    if r > 0.0 && r.is_finite() {
+        pow2(nearest_exponent(r).clamp(-126, 126))
+    } else {
+        1.0
+    }
+}
+
+/// The rounding margin of a piece of degree `n`, extent `r` and origin `origin`, and the
+/// tolerance left after it; an error naming segment `input` where nothing is left.
+#[allow(clippy::too_many_arguments)]
+fn piece_margin(
+    input: usize,
+    n: usize,
+    r: f64,
+    origin: DVec3,
+    tolerance: f64,
+    eps: f64,
+    round_f32: bool,
+) -> Result<(f64, f64)> {
     // Relative rounding as in the module docs, plus an absolute term for results that fall into
     // the subnormal range (the spacing there is the smallest subnormal, 2⁻¹⁴⁹ in f32).
     let tiny = if round_f32 {
@@ -523,35 +648,19 @@ fn make_piece(
         }
         .in_segment(input));
     }
-    let (mut a_bound, mut b_bound) = (0.0f64, 0.0f64);
-    for w in local.windows(3) {
-        let d = w[2] - w[1] * 2.0 + w[0];
-        a_bound = a_bound.max(d.truncate().length_squared());
-        b_bound = b_bound.max(d.w.abs());
-    }
-    let a_bound = a_bound.sqrt();
-    let w_min = local.iter().map(|h| h.w).fold(f64::INFINITY, f64::min);
+    Ok((margin, tol))
+}
+
+/// The uniform count of a piece of degree `n` (module docs): `a_bound` the largest second
+/// difference of its points, `b_term` that of its weights times its extent, `w_min` its least
+/// weight, `limit` its tolerance (all in the piece's units).
+fn uniform_chords(n: usize, a_bound: f64, b_term: f64, w_min: f64, limit: f64) -> u32 {
     let nn = (n * n.saturating_sub(1)) as f64;
-    let limit = tol / scale;
-    let chords = (nn * (a_bound + r / scale * b_bound) / (8.0 * w_min * limit))
+    let chords = (nn * (a_bound + b_term) / (8.0 * w_min * limit))
         .sqrt()
         .ceil()
         .max(1.0);
-    let mut spec = PieceSpec {
-        input,
-        hom: local,
-        origin,
-        scale,
-        limit,
-        dim,
-        t0,
-        t1,
-        uniform_chords: chords.min(f64::from(u32::MAX / 2)) as u32,
-        margin,
-        walk: None,
-    };
-    spec.walk = walk::WalkCurve::of_piece(&spec);
-    Ok(spec)
+    chords.min(f64::from(u32::MAX / 2)) as u32
 }
 
 /// 2^k for a normal exponent k (−1022 ≤ k ≤ 1023), built from its bits: exact, as `powi` is,
@@ -705,6 +814,64 @@ mod tests {
     use super::*;
     use crate::BezierCurve;
     use glam::DVec2;
+
+    /// Lines, quadratics and cubics take `small_polynomial_piece`: the same pieces as the
+    /// general planner (`make_piece`), bit for bit, in f64 and rounded for f32, in the plane and in
+    /// space, on random intervals and at scales from 1e-30 to 1e30, and the same errors.
+    #[test]
+    fn small_polynomials_are_planned_as_any_piece() {
+        use crate::validate::random::{random_segments, RandomSpec};
+        let mut checked = 0;
+        for (seed, (scale, offset)) in [(1.0, 0.0), (1e-30, 3e-30), (1e30, -1e30), (500.0, 500.0)]
+            .into_iter()
+            .enumerate()
+        {
+            let segs = random_segments(&RandomSpec {
+                count: 400,
+                seed: seed as u64 + 11,
+                min_degree: 1,
+                max_degree: 3,
+                rational: 0.0,
+                three_d: 0.5,
+                scale,
+                offset,
+                intervals: true,
+                ..Default::default()
+            });
+            for (i, seg) in segs.iter().enumerate() {
+                assert!(matches!(seg, Segment::Polynomial(_)));
+                let (t0, t1) = seg.interval();
+                for round_f32 in [false, true] {
+                    let eps = if round_f32 { GPU_EPS } else { f64::EPSILON };
+                    // A tolerance some pieces cannot keep (error) and one they can.
+                    for tol in [scale * 1e-14, scale * 0.25] {
+                        let mut fast = Vec::new();
+                        let options = FlattenOptions::tolerance(tol);
+                        let fast_result = plan_segment(seg, i, &options, eps, round_f32, &mut fast);
+                        let general = make_piece(
+                            i,
+                            seg.dim(),
+                            PiecePoints::of_segment(seg),
+                            t0,
+                            t1,
+                            tol,
+                            eps,
+                            round_f32,
+                        );
+                        match (fast_result, general) {
+                            (Ok(()), Ok(g)) => {
+                                assert_eq!(fast, vec![g], "segment {i}");
+                                checked += 1;
+                            }
+                            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+                            (a, b) => panic!("segment {i}: {a:?} against {b:?}"),
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked > 3000, "{checked}");
+    }
 
     /// The threaded plan is the serial plan, piece for piece, and fails on the same segment.
     #[cfg(feature = "gpu")]

@@ -201,22 +201,7 @@ impl WalkCurve {
         if polynomial && n <= 3 {
             // Pad lower degrees by repeating the last point: the same polynomial in the basis
             // of degree n, whose higher coefficients vanish.
-            let x: [DVec3; 4] = std::array::from_fn(|i| project(h[i.min(n)]));
-            let a = match n {
-                1 => [x[0], x[1] - x[0], DVec3::ZERO, DVec3::ZERO],
-                2 => [
-                    x[0],
-                    (x[1] - x[0]) * 2.0,
-                    x[0] - x[1] * 2.0 + x[2],
-                    DVec3::ZERO,
-                ],
-                _ => [
-                    x[0],
-                    (x[1] - x[0]) * 3.0,
-                    (x[0] - x[1] * 2.0 + x[2]) * 3.0,
-                    x[3] - x[2] * 3.0 + x[1] * 3.0 - x[0],
-                ],
-            };
+            let a = power_form(std::array::from_fn(|i| project(h[i.min(n)])), n);
             return Some(if p.dim == Dim::Two {
                 WalkCurve::Plane(Poly(a.map(|c| c.truncate())))
             } else {
@@ -232,6 +217,28 @@ impl WalkCurve {
             ]))),
             _ => None,
         }
+    }
+}
+
+/// The power form a₀ + a₁u + a₂u² + a₃u³ of the Bézier polynomial of degree `n` ≤ 3 with
+/// control points `x` (the last repeated up to four: the same polynomial, whose higher
+/// coefficients vanish).
+#[inline]
+pub(crate) fn power_form(x: [DVec3; 4], n: usize) -> [DVec3; 4] {
+    match n {
+        1 => [x[0], x[1] - x[0], DVec3::ZERO, DVec3::ZERO],
+        2 => [
+            x[0],
+            (x[1] - x[0]) * 2.0,
+            x[0] - x[1] * 2.0 + x[2],
+            DVec3::ZERO,
+        ],
+        _ => [
+            x[0],
+            (x[1] - x[0]) * 3.0,
+            (x[0] - x[1] * 2.0 + x[2]) * 3.0,
+            x[3] - x[2] * 3.0 + x[1] * 3.0 - x[0],
+        ],
     }
 }
 
@@ -295,7 +302,7 @@ fn poly_bound<V: PolyVec>(c3: V, a: &WalkPoint<V>, b: &WalkPoint<V>) -> f64 {
         && e2 > 0.0;
     if monotone {
         // The peak is homogeneous of degree 1: divide once, at the end.
-        return cubic_peak(d.cross_len(e), 0.5 * t.cross_len(e)) / e2.sqrt();
+        return cubic_peak_over(d.cross_len(e), 0.5 * t.cross_len(e), e2.sqrt());
     }
     // The arc overhangs: |x(s) − L(s)| with L(s) on the segment, or the line distance and the
     // hull's overhang beyond the ends (module docs), whichever is smaller.
@@ -648,11 +655,25 @@ impl<const N: usize> Form for Hull<N> {
 /// r = (√(A² + 3B²) − A)/(3B) (module docs, cubics).
 #[inline]
 pub(crate) fn cubic_peak(a: f64, b: f64) -> f64 {
-    // (√(A² + 3B²) − A)/(3B) = B/(√(A² + 3B²) + A): no cancellation, no division by B, and
-    // r ≤ 1/√3 with no clamp; 0 when A = B = 0.
-    let s = (a * a + 3.0 * b * b).sqrt() + a;
-    let r = if s > 0.0 { b / s } else { 0.0 };
-    (1.0 - r * r) * (a + b * r) * 0.25
+    cubic_peak_over(a, b, 1.0)
+}
+
+/// [`cubic_peak`]`(a, b) / c` for c > 0, with one division. With q = √(A² + 3B²) and
+/// S = q + A, the peak's r is (q − A)/(3B) = B/S (no cancellation, no division by B), so
+/// 1 − r² = (S² − B²)/S² and A + B·r = (A·S + B²)/S; both numerators are multiples of
+/// K = A² + B² + A·q (S² − B² = 2K, A·S + B² = K), and the peak is K²/(2S³). 0 when A = B = 0.
+#[inline]
+pub(crate) fn cubic_peak_over(a: f64, b: f64, c: f64) -> f64 {
+    let (a2, b2) = (a * a, b * b);
+    let q = (a2 + 3.0 * b2).sqrt();
+    let s = q + a;
+    let k = a2 + b2 + a * q;
+    let den = 2.0 * s * s * s * c;
+    if den > 0.0 {
+        k * k / den
+    } else {
+        0.0
+    }
 }
 
 /// x^(1/p), a square root in the common case.
@@ -698,7 +719,8 @@ pub(crate) enum Advance<V> {
     GiveUp,
 }
 
-/// The walk of one piece as a state machine, one try per [`Walker::advance`]: the same chords
+/// The walk of one piece as a state machine, one try per [`Walker::propose`] and
+/// [`Walker::decide`]: the same chords
 /// as a loop, but several walkers can take turns, so that a core overlaps their independent
 /// chains of square roots and divisions.
 #[derive(Clone, Debug)]
@@ -721,6 +743,8 @@ pub(crate) struct Walker<F: Form> {
     last: Option<(f64, f64)>,
     tries: u32,
     done: bool,
+    /// The try made by [`Walker::propose`]: the end's parameter, the end and the bound.
+    trial: (f64, WalkPoint<F::V>, f64),
 }
 
 impl<F: Form> Walker<F> {
@@ -729,12 +753,13 @@ impl<F: Form> Walker<F> {
     pub(crate) fn new(curve: &F, limit: f64, max_chords: u32) -> Walker<F> {
         let guess = curve.curvature_step(0.0, limit);
         let step = curve.curvature_step(0.5 * guess.min(1.0), limit).min(1.0);
+        let a = curve.at(0.0);
         Walker {
             curve: *curve,
             limit,
             inv_limit: 1.0 / limit,
             max_chords,
-            a: curve.at(0.0),
+            a,
             step,
             density: -1.0,
             chords: 0,
@@ -742,18 +767,37 @@ impl<F: Form> Walker<F> {
             last: None,
             tries: 0,
             done: false,
+            trial: (0.0, a, 0.0),
         }
     }
 
-    /// One try.
-    #[inline]
+    /// One try (the drivers make it in two halves, [`Walker::propose`] and [`Walker::decide`]).
+    #[cfg(test)]
     pub(crate) fn advance(&mut self) -> Advance<F::V> {
+        self.propose();
+        self.decide()
+    }
+
+    /// The arithmetic of one try: the chord of the next length to try and its bound, kept for
+    /// [`Walker::decide`]. Several walkers' proposals made before any of them decides overlap
+    /// on one core: no walker's branches on its bound stand between them.
+    #[inline]
+    pub(crate) fn propose(&mut self) {
+        if !self.done {
+            let ub = (self.a.u + self.step).min(1.0);
+            let (b, bound) = self.curve.chord(&self.a, ub);
+            self.trial = (ub, b, bound);
+        }
+    }
+
+    /// The rest of the try proposed last: place the chord or choose the next length.
+    #[inline]
+    pub(crate) fn decide(&mut self) -> Advance<F::V> {
         if self.done {
             return Advance::Done(self.chords);
         }
         let (curve, a) = (&self.curve, self.a);
-        let ub = (a.u + self.step).min(1.0);
-        let (b, bound) = curve.chord(&a, ub);
+        let (ub, b, bound) = self.trial;
         let ratio = bound * self.inv_limit;
         let h = ub - a.u;
         // The bound grows like Δ^p: p = 2 for the first rescaling, then the exponent the last
