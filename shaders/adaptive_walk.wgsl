@@ -19,6 +19,9 @@ const WALK_TRIES: u32 = 6u;
 const WALK_TARGET: f32 = 0.985;
 const WALK_LOW: f32 = 0.8;
 const WALK_LOW_CONIC: f32 = 0.97;
+// The next chord's first try: the curvature's step, capped at this many times the density's
+// extrapolated step (the hull form, which makes no curvature guess, takes the density's own).
+const WALK_DENSITY_CAP: f32 = 2.0;
 const WALK_MIN_STEP: f32 = 2.384185791015625e-7;
 const WALK_EPS: f32 = 5.9604645e-8;
 
@@ -279,7 +282,8 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
             last_r = -1.0;
             // The curvature half a chord ahead: the chord just placed's length, so that this
             // guess does not wait on another.
-            step = min(extrapolated, try_step(c, piece, a.u + 0.5 * hb, limit));
+            let cap = select(WALK_DENSITY_CAP, 1.0, WALK_HULL);
+            step = min(extrapolated * cap, try_step(c, piece, a.u + 0.5 * hb, limit));
         }
         done = !ok || a.u >= 1.0;
     }

@@ -855,6 +855,7 @@ const WALK_TRIES: u32 = 6;
 const WALK_TARGET: f32 = 0.985;
 const WALK_LOW: f32 = 0.8;
 const WALK_LOW_CONIC: f32 = 0.97;
+const WALK_DENSITY_CAP: f32 = 2.0;
 const WALK_MIN_STEP: f32 = 2.384_185_8e-7;
 const WALK_EPS: f32 = 5.960_464_5e-8;
 
@@ -949,7 +950,8 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool) {
             have_best = false;
             tries = 0;
             last_r = -1.0;
-            step = extrapolated.min(t.step(a.u + 0.5 * hb, limit));
+            let cap = if t.hull { 1.0 } else { WALK_DENSITY_CAP };
+            step = (extrapolated * cap).min(t.step(a.u + 0.5 * hb, limit));
         }
         done = !ok || a.u >= 1.0;
         it += 1;

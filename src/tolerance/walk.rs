@@ -79,17 +79,21 @@
 //! this form: on random pieces of degrees 5–7 it cost more than the tries it saved.
 //!
 //! # The walk
-//! From u = 0, each chord first tries the shorter of two guesses: the step of the chord density
-//! (√(bound ÷ tol′) per unit of parameter) extrapolated linearly from the last two chords, and
-//! the step the curvature asks for half the last chord's length ahead (for the first chord: at
-//! the middle of the curvature's own step at 0), √(8·0.985·tol′/κ⊥) with
-//! κ⊥ = |x″ × x′|/|x′| (of the projected curve for conics; the bounds' leading term is κ⊥Δ²/8).
-//! It evaluates the bound and rescales the length by (0.985·tol′/bound)^(1/p), p = 2 or the
-//! exponent the last two tries show, at most [`MAX_TRIES`] times; it accepts the longest tried
-//! chord whose bound is within tol′, as soon as one lies within [0.8, 1]·tol′ ([0.97, 1] for
-//! conics, which have few chords per piece) or reaches the piece's end. So every chord is
-//! certified; about 1.25 bounds are evaluated per chord, and the count of random cubics is about
-//! 1.06× the greedy one (quadratics 1.03×, conics 1.05×). A walk that needs
+//! From u = 0, each chord first tries the step the curvature asks for half the last chord's
+//! length ahead (for the first chord: at the middle of the curvature's own step at 0),
+//! √(8·0.985·tol′/κ⊥) with κ⊥ = |x″ × x′|/|x′| (of the projected curve for conics; the bounds'
+//! leading term is κ⊥Δ²/8), capped at [`DENSITY_CAP`] times the step of the chord density
+//! (√(bound ÷ tol′) per unit of parameter) extrapolated linearly from the last two chords — the
+//! cap guards inflections, where κ⊥ vanishes. (Taking the shorter of the two, as before, put
+//! the first try below 0.8·tol′ for 27 % of the chords where the density's step was the
+//! shorter: the least of two estimates is biased short.) It evaluates the bound and rescales
+//! the length by (0.985·tol′/bound)^(1/p), p = 2 or the exponent the last two tries show, at
+//! most [`MAX_TRIES`] times; it accepts the longest tried chord whose bound is within tol′, as
+//! soon as one lies within [0.8, 1]·tol′ ([0.97, 1] for conics, which have few chords per piece)
+//! or reaches the piece's end. So every chord is certified; about 1.23 bounds are evaluated per
+//! chord, and the count of random cubics is about 1.05× the greedy one (quadratics 1.03×, conics
+//! 1.04×, cubics in space 1.02×). The hull form makes no curvature guess and takes the
+//! density's step itself. A walk that needs
 //! more chords than the piece's Wang-type uniform count, or whose chords shrink below
 //! [`MIN_STEP`], takes the uniform steps instead (guaranteed, module [`crate::tolerance`]).
 //!
@@ -119,6 +123,9 @@ pub(crate) const TARGET: f64 = 0.985;
 pub(crate) const LOW: f64 = 0.8;
 /// [`LOW`] for conics: their few chords per piece make each chord's shortfall count.
 pub(crate) const LOW_CONIC: f64 = 0.97;
+/// The next chord's first try is the curvature's step, capped at this many times the density's
+/// extrapolated step (module docs, "The walk").
+pub(crate) const DENSITY_CAP: f64 = 2.0;
 
 /// The limit a computed bound is compared with, for a piece limit `limit` and unit roundoff
 /// `eps` (see "Rounding" in the module docs).
@@ -170,6 +177,9 @@ pub(crate) trait Form: Copy {
     type V: Copy;
     /// A chord whose bound ÷ tol′ is at least this is accepted at once.
     const LOW: f64 = LOW;
+    /// The next chord's first try is at most this many times the density's extrapolated step
+    /// ([`DENSITY_CAP`]; 1 for a form without a curvature guess).
+    const DENSITY_CAP: f64 = DENSITY_CAP;
 
     /// The point and derivative at u.
     fn at(&self, u: f64) -> WalkPoint<Self::V>;
@@ -603,6 +613,8 @@ impl<const N: usize> Hull<N> {
 
 impl<const N: usize> Form for Hull<N> {
     type V = DVec3;
+    /// No curvature guess: the density's step itself.
+    const DENSITY_CAP: f64 = 1.0;
 
     #[inline]
     fn at(&self, u: f64) -> WalkPoint<DVec3> {
@@ -801,27 +813,28 @@ impl<F: Form> Walker<F> {
         let ratio = bound * self.inv_limit;
         let h = ub - a.u;
         // The bound grows like Δ^p: p = 2 for the first rescaling, then the exponent the last
-        // two tries show (3 near inflections, where the cubic term leads).
-        let p = match self.last {
+        // two tries show (3 near inflections, where the cubic term leads). Only a rescaling
+        // takes it: no logarithms for a try that places its chord.
+        let last = self.last.replace((h, ratio));
+        let p = || match last {
             Some((h0, r0)) if r0 > 0.0 && ratio > 0.0 && h0 != h => {
                 ((ratio / r0).ln() / (h / h0).ln()).clamp(1.5, 4.0)
             }
             _ => 2.0,
         };
-        self.last = Some((h, ratio));
         let placed = if ratio <= 1.0 {
             self.best = Some((b, ratio));
             if ub == 1.0 || ratio >= F::LOW || self.tries >= MAX_TRIES {
                 true
             } else {
-                self.step = h * root(TARGET / ratio, p).min(4.0);
+                self.step = h * root(TARGET / ratio, p()).min(4.0);
                 false
             }
         } else if self.best.is_some() {
             true
         } else {
             // Infinite or NaN ratios shrink by the most.
-            let f = root(TARGET / ratio, p);
+            let f = root(TARGET / ratio, p());
             self.step = h * if f >= 1.0 / 16.0 {
                 f.min(0.9)
             } else {
@@ -857,10 +870,12 @@ impl<F: Form> Walker<F> {
         if self.done {
             return Advance::Chord(b);
         }
-        // The next chord's first try: the extrapolated density's step, or shorter where the
-        // curvature half a chord ahead (the one just placed) asks for it. Not at the middle of
-        // the curvature's own step: that guess would wait on another (10 % slower in f64).
-        self.step = step.min(curve.curvature_step(b.u + 0.5 * (b.u - a.u), self.limit));
+        // The next chord's first try: the step the curvature half a chord ahead (the one just
+        // placed) asks for, capped at twice the extrapolated density's step (module docs). Not
+        // at the middle of the curvature's own step: that guess would wait on another (10 %
+        // slower in f64).
+        self.step =
+            (step * F::DENSITY_CAP).min(curve.curvature_step(b.u + 0.5 * (b.u - a.u), self.limit));
         Advance::Chord(b)
     }
 }
