@@ -1,8 +1,10 @@
 // Evaluation pass of a walk batch (after adaptive_walk, the scan and adaptive_ranges), one
 // invocation per piece: its vertices in a loop, at the parameters the walk wrote to `tables`
 // (uniform steps for a piece that fell back to them). No search for the piece of each vertex.
-// Evaluated by de Casteljau (the degree ≤ 3 build folds `jet` to straight-line code) and moved
-// back by the piece's origin, as adaptive_eval does.
+// Evaluated by de Casteljau in straight-line code (jet_of: this pass is built for degree ≤ 3
+// only) from control points loaded once per piece, and moved back by the piece's origin, as
+// adaptive_eval does. (Loaded for every vertex, as `jet` does, the points took more than half of
+// this pass's time on lavapipe: the stores to `positions` keep the loads in the loop.)
 // CPU twin: casteljau::gpu::twin::adaptive_walk_eval.
 
 @compute @workgroup_size(64)
@@ -19,10 +21,11 @@ fn adaptive_walk_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     let walked = (status[p] & STATUS_WALK) != 0u;
     let scale = piece.origin.w;
     let seg = Segment(piece.first_point, piece.degree, first, count, piece.t0, piece.t1, piece.flags, 0u);
+    let cp = small_points(piece.first_point, piece.degree);
     for (var k = 0u; k < count; k++) {
         let uniform_u = select(f32(k) / f32(max(chords, 1u)), 1.0, k >= chords);
         let u = select(uniform_u, tables[base + min(k, chords)], walked);
-        let jt = jet(piece.first_point, piece.degree, u);
+        let jt = jet_of(cp, piece.degree, u);
         let v = first + k;
         // One store of the position (stores bound this pass on lavapipe); write_vertex only
         // for the attributes, whose position it writes is overwritten below.
