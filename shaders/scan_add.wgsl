@@ -1,5 +1,6 @@
 // Exclusive prefix sum, second phase: adds the scanned total of all earlier blocks to every
-// element of a block (see scan_block.wgsl). CPU twin: casteljau::gpu::twin::scan_add.
+// element of a block of 1024 (see scan_block.wgsl), four per invocation.
+// CPU twin: casteljau::gpu::twin::scan_add.
 
 struct ScanParams {
     len: u32,
@@ -15,8 +16,11 @@ struct ScanParams {
 @compute @workgroup_size(256)
 fn scan_add(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let block = wid.x + wid.y * nwg.x;
-    let i = block * 256u + lid.x;
-    if (i < sp.len) {
-        data[i] += sums[block];
+    let add = sums[block];
+    for (var j = 0u; j < 4u; j++) {
+        let i = block * 1024u + lid.x * 4u + j;
+        if (i < sp.len) {
+            data[i] += add;
+        }
     }
 }

@@ -1,14 +1,14 @@
 //! Exclusive prefix sum of u32 on the GPU, in place (`shaders/scan_block.wgsl`,
-//! `shaders/scan_add.wgsl`): blocks of 256 are scanned, their totals scanned recursively, and
-//! added back. The level buffers and bind groups are kept in [`ScanBuffers`] and reused.
+//! `shaders/scan_add.wgsl`): blocks of 1024 (four per invocation) are scanned, their totals
+//! scanned recursively, and added back. The level buffers and bind groups are kept in [`ScanBuffers`] and reused.
 
 use super::layout::ScanParams;
 use super::resources::{Counters, GrowBuffer};
 use super::util::{self, compute_layout, groups};
 use super::{shaders, Kernel};
 
-/// Elements each scan workgroup handles.
-const BLOCK: u32 = 256;
+/// Elements each scan workgroup handles (`BLOCK` in `shaders/scan_block.wgsl`).
+const BLOCK: u32 = 1024;
 
 /// The scan pipelines.
 pub(crate) struct Scan {
@@ -170,10 +170,18 @@ mod tests {
             511,
             512,
             513,
+            1023,
+            1024,
+            1025,
+            4095,
+            4096,
+            4097,
             65_535,
             65_536,
             65_537,
             256 * 256 + 1,
+            1024 * 1024 - 1,
+            1024 * 1024 + 1,
             3_000_000,
         ] {
             let values: Vec<u32> = (0..len).map(|_| next()).collect();
