@@ -184,6 +184,8 @@ struct Unit {
     // Offsets of the quadrilateral's corners at a and at b.
     ma: vec2<f32>,
     mb: vec2<f32>,
+    // The point after b (the next unit's b; b itself at the last chord).
+    c: vec2<f32>,
     next_d: vec2<f32>,
     // The next chord's offset at b (mb where the turn is smooth, else its own normal).
     next_m: vec2<f32>,
@@ -195,15 +197,14 @@ struct Unit {
     len: u32,
 }
 
-// Unit k of piece `piece` (its strip of n ≥ 2 vertices from `first`), whose chord direction
-// (after zero-length chords take the one before) is `d` and whose offset at its start is `ma`;
-// `step` is the arc step of the piece's radius.
-fn make_unit(piece: StrokePiece, first: u32, n: u32, k: u32, d: vec2<f32>, ma: vec2<f32>, step: f32) -> Unit {
+// Unit k of piece `piece` (its strip of n ≥ 2 vertices from `first`), whose chord runs from a
+// to b (the strip's vertices k and k + 1, carried from the unit before: only the point after b is
+// loaded, a third of the loads), whose direction (after zero-length chords take the one before)
+// is `d` and whose offset at its start is `ma`; `step` is the arc step of the piece's radius.
+fn make_unit(piece: StrokePiece, first: u32, n: u32, k: u32, a: vec2<f32>, b: vec2<f32>, d: vec2<f32>, ma: vec2<f32>, step: f32) -> Unit {
     let r = piece.radius;
     let cap = (piece.flags >> STROKE_CAP_SHIFT) & 3u;
     let join = (piece.flags >> STROKE_JOIN_SHIFT) & 3u;
-    let a = positions[first + k].xy;
-    let b = positions[first + k + 1u].xy;
     let last = k + 2u >= n;
     let c = positions[first + min(k + 2u, n - 1u)].xy;
     let e = c - b;
@@ -240,7 +241,7 @@ fn make_unit(piece: StrokePiece, first: u32, n: u32, k: u32, d: vec2<f32>, ma: v
         }
     }
     let len = f0.m + f1.m + 2u + f2.m + f3.m + f4.m;
-    return Unit(a, b, ma, mb, next_d, next_m, f0, f1, f2, f3, f4, len);
+    return Unit(a, b, ma, mb, c, next_d, next_m, f0, f1, f2, f3, f4, len);
 }
 
 // Triangle i of unit u.
@@ -279,8 +280,8 @@ fn unit_triangle(u: Unit, i: u32, r: f32) -> Triangle {
 }
 
 // The direction of a piece's first chord (its exact start tangent where that chord is empty).
-fn first_direction(piece: StrokePiece, first: u32) -> vec2<f32> {
-    let e = positions[first + 1u].xy - positions[first].xy;
+fn first_direction(piece: StrokePiece, a: vec2<f32>, b: vec2<f32>) -> vec2<f32> {
+    let e = b - a;
     let l = length(e);
     return select(piece.t_start, e / l, l > 0.0);
 }

@@ -23,15 +23,17 @@ fn stroke_write(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let r = piece.radius;
     let step = arc_step(r);
-    let d0 = first_direction(piece, strip.first_vertex);
+    let a0 = positions[strip.first_vertex].xy;
+    let b0 = positions[strip.first_vertex + 1u].xy;
+    let d0 = first_direction(piece, a0, b0);
     var k = 0u;
     var i = 0u;
-    var u = make_unit(piece, strip.first_vertex, n, 0u, d0, vec2<f32>(-d0.y, d0.x) * r, step);
+    var u = make_unit(piece, strip.first_vertex, n, 0u, a0, b0, d0, vec2<f32>(-d0.y, d0.x) * r, step);
     for (var j = 0u; j < total; j++) {
         if (i >= u.len && k + 2u < n) {
             k += 1u;
             i = 0u;
-            u = make_unit(piece, strip.first_vertex, n, k, u.next_d, u.next_m, step);
+            u = make_unit(piece, strip.first_vertex, n, k, u.b, u.c, u.next_d, u.next_m, step);
         }
         let t = unit_triangle(u, i, r);
         let at = min(base + 3u * j, max(sp.capacity, 3u) - 3u);
