@@ -90,7 +90,7 @@
 //! the length by (0.985·tol′/bound)^(1/p), p = 2 or the exponent the last two tries show, at
 //! most [`MAX_TRIES`] times; it accepts the longest tried chord whose bound is within tol′, as
 //! soon as one lies within [0.8, 1]·tol′ ([0.97, 1] for conics, which have few chords per piece)
-//! or reaches the piece's end. So every chord is certified; about 1.23 bounds are evaluated per
+//! or reaches the piece's end. So every chord is certified; about 1.17 bounds are evaluated per
 //! chord, and the count of random cubics is about 1.05× the greedy one (quadratics 1.03×, conics
 //! 1.04×, cubics in space 1.02×). The hull form makes no curvature guess and takes the
 //! density's step itself. A walk that needs
