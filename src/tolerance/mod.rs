@@ -429,17 +429,23 @@ pub(crate) fn plan_segment(
         .in_segment(i));
     }
     let (t0, t1) = seg.interval();
+    let c = PieceContext {
+        input: i,
+        dim: seg.dim(),
+        tolerance: options.tolerance,
+        eps,
+        round_f32,
+    };
     let mut piece = |mut hom: PiecePoints, pa: f64, pb: f64| -> Result<()> {
         normalize_weights(&mut hom);
         if round_f32 {
             check_f32(&hom).map_err(|e| e.in_segment(i))?;
         }
-        let tol = options.tolerance;
-        pieces.push(make_piece(i, seg.dim(), hom, pa, pb, tol, eps, round_f32)?);
+        pieces.push(make_piece(&c, hom, pa, pb)?);
         Ok(())
     };
-    if let Segment::Polynomial(c) = seg {
-        let points = c.points();
+    if let Segment::Polynomial(curve) = seg {
+        let points = curve.points();
         if (2..=4).contains(&points.len()) {
             if round_f32 {
                 let mut hom = [DVec4::ZERO; 4];
@@ -448,10 +454,7 @@ pub(crate) fn plan_segment(
                 }
                 check_f32(&hom[..points.len()]).map_err(|e| e.in_segment(i))?;
             }
-            let (tol, dim) = (options.tolerance, seg.dim());
-            pieces.push(small_polynomial_piece(
-                i, dim, points, t0, t1, tol, eps, round_f32,
-            )?);
+            pieces.push(small_polynomial_piece(&c, points, t0, t1)?);
             return Ok(());
         }
     }
@@ -475,24 +478,32 @@ pub(crate) fn plan_segment(
     Ok(())
 }
 
-/// One piece: translate to its start, round if asked, and compute its margin and uniform count
-/// (see the module docs for the bound).
-#[allow(clippy::too_many_arguments)]
-fn make_piece(
+/// What the pieces of one segment share: its index, dimension and tolerance, and the arithmetic
+/// (unit roundoff `eps`; `round_f32` for the GPU).
+struct PieceContext {
     input: usize,
     dim: Dim,
-    hom: PiecePoints,
-    t0: f64,
-    t1: f64,
     tolerance: f64,
     eps: f64,
     round_f32: bool,
-) -> Result<PieceSpec> {
-    let n = hom.len() - 1;
-    let mut origin = project(hom[0]);
-    if round_f32 {
-        origin = origin.as_vec3().as_dvec3();
+}
+
+impl PieceContext {
+    /// A piece's origin: its first point, rounded to f32 for the GPU.
+    fn origin(&self, first: DVec3) -> DVec3 {
+        if self.round_f32 {
+            first.as_vec3().as_dvec3()
+        } else {
+            first
+        }
     }
+}
+
+/// One piece over [t0, t1]: translate to its start, round if asked, and compute its margin and
+/// uniform count (see the module docs for the bound).
+fn make_piece(c: &PieceContext, hom: PiecePoints, t0: f64, t1: f64) -> Result<PieceSpec> {
+    let n = hom.len() - 1;
+    let origin = c.origin(project(hom[0]));
     let mut local = hom;
     local
         .iter_mut()
@@ -509,10 +520,10 @@ fn make_piece(
     local
         .iter_mut()
         .for_each(|h| *h = (h.truncate() * inv_scale).extend(h.w));
-    if round_f32 {
+    if c.round_f32 {
         local.iter_mut().for_each(|h| *h = h.as_vec4().as_dvec4());
     }
-    let (margin, tol) = piece_margin(input, n, r, origin, tolerance, eps, round_f32)?;
+    let (margin, tol) = piece_margin(c, n, r, origin)?;
     let (mut a_bound, mut b_bound) = (0.0f64, 0.0f64);
     for w in local.windows(3) {
         let d = w[2] - w[1] * 2.0 + w[0];
@@ -522,12 +533,12 @@ fn make_piece(
     let w_min = local.iter().map(|h| h.w).fold(f64::INFINITY, f64::min);
     let limit = tol / scale;
     let mut spec = PieceSpec {
-        input,
+        input: c.input,
         hom: local,
         origin,
         scale,
         limit,
-        dim,
+        dim: c.dim,
         t0,
         t1,
         uniform_chords: uniform_chords(n, a_bound.sqrt(), r / scale * b_bound, w_min, limit),
@@ -542,22 +553,14 @@ fn make_piece(
 /// same piece (`small_polynomials_are_planned_as_any_piece` checks it, bit for bit), without
 /// the passes over weights that are all 1. Lines, quadratics and cubics are what fonts and SVG
 /// send, and planning was a fifth of the f64 walk's instructions.
-#[allow(clippy::too_many_arguments)]
 fn small_polynomial_piece(
-    input: usize,
-    dim: Dim,
+    c: &PieceContext,
     points: &[DVec3],
     t0: f64,
     t1: f64,
-    tolerance: f64,
-    eps: f64,
-    round_f32: bool,
 ) -> Result<PieceSpec> {
     let n = points.len() - 1;
-    let mut origin = points[0];
-    if round_f32 {
-        origin = origin.as_vec3().as_dvec3();
-    }
+    let origin = c.origin(points[0]);
     let mut x = [DVec3::ZERO; 4];
     let mut r2 = 0.0f64;
     for (xi, p) in x.iter_mut().zip(points) {
@@ -569,11 +572,11 @@ fn small_polynomial_piece(
     let inv_scale = 1.0 / scale;
     for xi in &mut x[..=n] {
         *xi *= inv_scale;
-        if round_f32 {
+        if c.round_f32 {
             *xi = xi.as_vec3().as_dvec3();
         }
     }
-    let (margin, tol) = piece_margin(input, n, r, origin, tolerance, eps, round_f32)?;
+    let (margin, tol) = piece_margin(c, n, r, origin)?;
     let mut a_bound = 0.0f64;
     for j in 0..n.saturating_sub(1) {
         a_bound = a_bound.max((x[j + 2] - x[j + 1] * 2.0 + x[j]).length_squared());
@@ -584,8 +587,9 @@ fn small_polynomial_piece(
         *h = xi.extend(1.0);
     }
     let a = walk::power_form(std::array::from_fn(|i| x[i.min(n)]), n);
+    let dim = c.dim;
     Ok(PieceSpec {
-        input,
+        input: c.input,
         hom: PiecePoints::Inline(n + 1, hom),
         origin,
         scale,
@@ -617,17 +621,9 @@ fn piece_scale(r: f64) -> f64 {
 }
 
 /// The rounding margin of a piece of degree `n`, extent `r` and origin `origin`, and the
-/// tolerance left after it; an error naming segment `input` where nothing is left.
-#[allow(clippy::too_many_arguments)]
-fn piece_margin(
-    input: usize,
-    n: usize,
-    r: f64,
-    origin: DVec3,
-    tolerance: f64,
-    eps: f64,
-    round_f32: bool,
-) -> Result<(f64, f64)> {
+/// tolerance left after it; an error naming the segment where nothing is left.
+fn piece_margin(c: &PieceContext, n: usize, r: f64, origin: DVec3) -> Result<(f64, f64)> {
+    let (tolerance, eps, round_f32) = (c.tolerance, c.eps, c.round_f32);
     // Relative rounding as in the module docs, plus an absolute term for results that fall into
     // the subnormal range (the spacing there is the smallest subnormal, 2⁻¹⁴⁹ in f32).
     let tiny = if round_f32 {
@@ -646,7 +642,7 @@ fn piece_margin(
                 if round_f32 { "f32" } else { "f64" }
             ),
         }
-        .in_segment(input));
+        .in_segment(c.input));
     }
     Ok((margin, tol))
 }
@@ -848,16 +844,14 @@ mod tests {
                         let mut fast = Vec::new();
                         let options = FlattenOptions::tolerance(tol);
                         let fast_result = plan_segment(seg, i, &options, eps, round_f32, &mut fast);
-                        let general = make_piece(
-                            i,
-                            seg.dim(),
-                            PiecePoints::of_segment(seg),
-                            t0,
-                            t1,
-                            tol,
+                        let c = PieceContext {
+                            input: i,
+                            dim: seg.dim(),
+                            tolerance: tol,
                             eps,
                             round_f32,
-                        );
+                        };
+                        let general = make_piece(&c, PiecePoints::of_segment(seg), t0, t1);
                         match (fast_result, general) {
                             (Ok(()), Ok(g)) => {
                                 assert_eq!(fast, vec![g], "segment {i}");
