@@ -732,9 +732,8 @@ pub(crate) enum Advance<V> {
 }
 
 /// The walk of one piece as a state machine, one try per [`Walker::propose`] and
-/// [`Walker::decide`]: the same chords
-/// as a loop, but several walkers can take turns, so that a core overlaps their independent
-/// chains of square roots and divisions.
+/// [`Walker::decide`]: the same chords as a loop, but several walkers can take turns, so that a
+/// core overlaps their independent chains of square roots and divisions.
 #[derive(Clone, Debug)]
 pub(crate) struct Walker<F: Form> {
     curve: F,
