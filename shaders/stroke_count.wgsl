@@ -14,17 +14,15 @@ fn stroke_count(@builtin(global_invocation_id) gid: vec3<u32>) {
     var total = 0u;
     if (n >= 2u) {
         let step = arc_step(piece.radius);
-        var a = positions[strip.first_vertex].xy;
-        var b = positions[strip.first_vertex + 1u].xy;
-        var d = first_direction(piece, a, b);
-        var m = vec2<f32>(-d.y, d.x) * piece.radius;
-        for (var k = 0u; k + 1u < n; k++) {
-            let u = make_unit(piece, strip.first_vertex, n, k, a, b, d, m, step);
+        let arcs = cap_arcs(step);
+        let a = positions[strip.first_vertex].xy;
+        let b = positions[strip.first_vertex + 1u].xy;
+        let d = first_direction(piece, a, b);
+        var u = make_unit(piece, strip.first_vertex, n, 0u, a, b, d, vec2<f32>(-d.y, d.x) * piece.radius, step, arcs);
+        total = u.len;
+        for (var ui = 1u; ui <= n; ui++) {
+            u = next_unit(piece, strip.first_vertex, n, ui, u, step, arcs);
             total += u.len;
-            a = u.b;
-            b = u.c;
-            d = u.next_d;
-            m = u.next_m;
         }
     }
     counts[p] = 3u * total;

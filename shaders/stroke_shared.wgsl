@@ -116,14 +116,19 @@ fn turn_fan(v: vec2<f32>, a: vec2<f32>, b: vec2<f32>, r: f32, join: u32, limit: 
     return Fan(v, oa, ob, phi, m, select(kind, FAN_NONE, straight));
 }
 
-// The cap at end point v of direction u: from v − r·n(u) to v + r·n(u) around v + r·u.
-fn cap_fan(v: vec2<f32>, u: vec2<f32>, r: f32, cap: u32, step: f32) -> Fan {
+// The cap at end point v of direction u: from v − r·n(u) to v + r·n(u) around v + r·u, in `arcs`
+// edges where round (cap_arcs: the same for every cap of a piece).
+fn cap_fan(v: vec2<f32>, u: vec2<f32>, cap: u32, arcs: u32) -> Fan {
     let oa = vec2<f32>(u.y, -u.x);
     let ob = -oa;
-    let arcs = max(u32(ceil(STROKE_PI / step)), 2u);
     let m = select(select(0u, 3u, cap == CAP_SQUARE), arcs, cap == CAP_ROUND);
     let kind = select(select(FAN_NONE, FAN_SQUARE, cap == CAP_SQUARE), FAN_ARC, cap == CAP_ROUND);
     return Fan(v, oa, ob, STROKE_PI, m, kind);
+}
+
+// Edges of a round cap (a half turn) at arc step `step`.
+fn cap_arcs(step: f32) -> u32 {
+    return max(u32(ceil(STROKE_PI / step)), 2u);
 }
 
 fn rotate(v: vec2<f32>, angle: f32) -> vec2<f32> {
@@ -152,14 +157,6 @@ struct Triangle {
     c: vec2<f32>,
 }
 
-// Triangle i of a fan, counter-clockwise.
-fn fan_triangle(f: Fan, i: u32, r: f32) -> Triangle {
-    let p = fan_point(f, i, r);
-    let q = fan_point(f, i + 1u, r);
-    let ccw = f.phi >= 0.0;
-    return Triangle(f.v, select(q, p, ccw), select(p, q, ccw));
-}
-
 // Whether the turn at a vertex from unit direction a to b (chords of lengths la, lb) is drawn
 // without a fan: the two chords' quadrilaterals meet on the bisector, at v ± r(n_a + n_b)/(1 +
 // n_a·n_b). On the outer side that point lies r(1/cos(θ/2) − 1) ≤ the arc tolerance beyond the
@@ -174,37 +171,45 @@ fn smooth_turn(a: vec2<f32>, b: vec2<f32>, la: f32, lb: f32, r: f32) -> bool {
         && r * (1.0 / ch - 1.0) <= sp.arc_tolerance;
 }
 
-// The triangles of chord k of a piece: fans before (start cap and wedge, chord 0 only), the
-// chord's quadrilateral (its rectangle, or cut on the bisector where a turn is smooth), fans
-// after (the join to the next chord unless smooth, or at the last chord the wedge to the exact
-// end tangent, the join to the next piece and the end cap).
+// A piece's triangles come in units, each with at most one turn and one cap, so that building a
+// unit (once per loop step, on SIMD hardware whatever the unit) builds one fan of each:
+// - unit 0: the start cap, then the wedge from the exact start tangent to the first chord;
+// - unit k, 1 ≤ k ≤ n − 1: chord k − 1's quadrilateral (its rectangle, or cut on the bisector
+//   where a turn is smooth), then the turn at its end (to the next chord unless smooth; at the last
+//   chord, the wedge to the exact end tangent);
+// - unit n: the join to the next piece, then the end cap.
+// A unit's triangles are fan x's, the quadrilateral's (`quad` of them), fan y's.
 struct Unit {
     a: vec2<f32>,
     b: vec2<f32>,
     // Offsets of the quadrilateral's corners at a and at b.
     ma: vec2<f32>,
     mb: vec2<f32>,
-    // The point after b (the next unit's b; b itself at the last chord).
-    c: vec2<f32>,
-    next_d: vec2<f32>,
-    // The next chord's offset at b (mb where the turn is smooth, else its own normal).
-    next_m: vec2<f32>,
-    f0: Fan,
-    f1: Fan,
-    f2: Fan,
-    f3: Fan,
-    f4: Fan,
+    x: Fan,
+    y: Fan,
+    quad: u32,
     len: u32,
+    // The state the next unit starts from: its chord's ends (after the last chord: the piece's
+    // end twice), direction (after zero-length chords, the one before) and offset at its start
+    // (mb where the turn is smooth, else its own normal).
+    next_a: vec2<f32>,
+    next_b: vec2<f32>,
+    next_d: vec2<f32>,
+    next_m: vec2<f32>,
 }
 
-// Unit k of piece `piece` (its strip of n ≥ 2 vertices from `first`), whose chord runs from a
-// to b (the strip's vertices k and k + 1, carried from the unit before: only the point after b is
-// loaded, a third of the loads), whose direction (after zero-length chords take the one before)
-// is `d` and whose offset at its start is `ma`; `step` is the arc step of the piece's radius.
-fn make_unit(piece: StrokePiece, first: u32, n: u32, k: u32, a: vec2<f32>, b: vec2<f32>, d: vec2<f32>, ma: vec2<f32>, step: f32) -> Unit {
+// Unit `ui` of piece `piece` (its strip of n ≥ 2 vertices from `first`) from the state the unit
+// before left (a, b, d, ma; unit 0 takes the first chord's): a chord unit loads only the point
+// after b, a third of the loads. `step` and `arcs` are the piece's arc step and cap edges.
+fn make_unit(piece: StrokePiece, first: u32, n: u32, ui: u32, a: vec2<f32>, b: vec2<f32>, d: vec2<f32>, ma: vec2<f32>, step: f32, arcs: u32) -> Unit {
     let r = piece.radius;
     let cap = (piece.flags >> STROKE_CAP_SHIFT) & 3u;
     let join = (piece.flags >> STROKE_JOIN_SHIFT) & 3u;
+    let start = ui == 0u;
+    let end = ui >= n;
+    let chord = !start && !end;
+    // The chord's index, and whether it is the last.
+    let k = max(ui, 1u) - 1u;
     let last = k + 2u >= n;
     let c = positions[first + min(k + 2u, n - 1u)].xy;
     let e = c - b;
@@ -212,71 +217,91 @@ fn make_unit(piece: StrokePiece, first: u32, n: u32, k: u32, a: vec2<f32>, b: ve
     let next_d = select(d, e / le, le > 0.0 && !last);
     let nd = vec2<f32>(-d.y, d.x);
     let nn = vec2<f32>(-next_d.y, next_d.x);
-    let gentle = !last && smooth_turn(d, next_d, length(b - a), le, r);
+    let gentle = chord && !last && smooth_turn(d, next_d, length(b - a), le, r);
     let mb = select(nd * r, (nd + nn) * (r / (1.0 + dot(nd, nn))), gentle);
     let next_m = select(nn * r, mb, gentle);
-    var f0 = no_fan();
-    var f1 = no_fan();
-    if (k == 0u) {
-        if ((piece.flags & STROKE_START_CAP) != 0u) {
-            f0 = cap_fan(a, -piece.t_start, r, cap, step);
-        }
-        f1 = turn_fan(a, piece.t_start, d, r, JOIN_ROUND, piece.miter_limit, step);
+    // The unit's turn: at a chord's end b, from its direction to the next chord's or to the exact
+    // end tangent; at the piece's ends (a, as carried), the start wedge or the styled join.
+    var tv = b;
+    var ta = d;
+    var tb = select(next_d, piece.t_end, last);
+    var tj = JOIN_ROUND;
+    var turns = !gentle;
+    if (start) {
+        tv = a;
+        ta = piece.t_start;
+        tb = d;
+        turns = true;
     }
-    // The turn at b: to the next chord (none where gentle), or at the last chord to the exact
-    // end tangent.
-    var f2 = no_fan();
-    if (!gentle) {
-        f2 = turn_fan(b, d, select(next_d, piece.t_end, last), r, JOIN_ROUND, piece.miter_limit, step);
+    if (end) {
+        tv = a;
+        ta = piece.t_end;
+        tb = piece.t_next;
+        tj = select(JOIN_ROUND, join, (piece.flags & STROKE_STYLED) != 0u);
+        turns = (piece.flags & STROKE_JOIN_NEXT) != 0u;
     }
-    var f3 = no_fan();
-    var f4 = no_fan();
-    if (last) {
-        if ((piece.flags & STROKE_JOIN_NEXT) != 0u) {
-            let styled = (piece.flags & STROKE_STYLED) != 0u;
-            f3 = turn_fan(b, piece.t_end, piece.t_next, r, select(JOIN_ROUND, join, styled), piece.miter_limit, step);
-        }
-        if ((piece.flags & STROKE_END_CAP) != 0u) {
-            f4 = cap_fan(b, piece.t_end, r, cap, step);
-        }
+    var turn = no_fan();
+    if (turns) {
+        turn = turn_fan(tv, ta, tb, r, tj, piece.miter_limit, step);
     }
-    let len = f0.m + f1.m + 2u + f2.m + f3.m + f4.m;
-    return Unit(a, b, ma, mb, c, next_d, next_m, f0, f1, f2, f3, f4, len);
+    var end_cap = no_fan();
+    let capped = (start && (piece.flags & STROKE_START_CAP) != 0u) || (end && (piece.flags & STROKE_END_CAP) != 0u);
+    if (capped) {
+        end_cap = cap_fan(a, select(piece.t_end, -piece.t_start, start), cap, arcs);
+    }
+    var x = no_fan();
+    var y = turn;
+    if (start) {
+        x = end_cap;
+    }
+    if (end) {
+        x = turn;
+        y = end_cap;
+    }
+    let quad = select(0u, 2u, chord);
+    var next = Unit(a, b, ma, mb, x, y, quad, x.m + quad + y.m, b, c, next_d, next_m);
+    if (!chord) {
+        next.next_a = a;
+        next.next_b = b;
+        next.next_d = d;
+        next.next_m = ma;
+    }
+    return next;
 }
 
-// Triangle i of unit u.
-fn unit_triangle(u: Unit, i: u32, r: f32) -> Triangle {
-    let s0 = u.f0.m;
-    let s1 = s0 + u.f1.m;
-    let s2 = s1 + 2u;
-    let s3 = s2 + u.f2.m;
-    let s4 = s3 + u.f3.m;
-    var f = u.f0;
+// The unit after u, from the state u left.
+fn next_unit(piece: StrokePiece, first: u32, n: u32, ui: u32, u: Unit, step: f32, arcs: u32) -> Unit {
+    return make_unit(piece, first, n, ui, u.next_a, u.next_b, u.next_d, u.next_m, step, arcs);
+}
+
+// Triangle `local` of fan f, and its last fan point, which the fan's next triangle starts from
+// (`prev`: that point of triangle local − 1), so that each triangle computes one fan point.
+struct FanTriangle {
+    t: Triangle,
+    q: vec2<f32>,
+}
+
+fn fan_triangle(f: Fan, local: u32, r: f32, prev: vec2<f32>) -> FanTriangle {
+    let p = select(prev, f.v + f.oa * r, local == 0u);
+    let q = fan_point(f, local + 1u, r);
+    let ccw = f.phi >= 0.0;
+    return FanTriangle(Triangle(f.v, select(q, p, ccw), select(p, q, ccw)), q);
+}
+
+// Triangle i of an end unit (0 or n: fan x's triangles, then fan y's).
+fn end_triangle(u: Unit, i: u32, r: f32, prev: vec2<f32>) -> FanTriangle {
+    var f = u.x;
     var local = i;
-    if (i >= s0) {
-        f = u.f1;
-        local = i - s0;
+    if (i >= u.x.m) {
+        f = u.y;
+        local = i - u.x.m;
     }
-    if (i >= s2) {
-        f = u.f2;
-        local = i - s2;
-    }
-    if (i >= s3) {
-        f = u.f3;
-        local = i - s3;
-    }
-    if (i >= s4) {
-        f = u.f4;
-        local = i - s4;
-    }
-    var t: Triangle;
-    if (i >= s1 && i < s2) {
-        let first = i == s1;
-        t = Triangle(u.a - u.ma, select(u.b + u.mb, u.b - u.mb, first), select(u.a + u.ma, u.b + u.mb, first));
-    } else {
-        t = fan_triangle(f, local, r);
-    }
-    return t;
+    return fan_triangle(f, local, r, prev);
+}
+
+// Triangle 0 or 1 of a chord unit's quadrilateral.
+fn quad_triangle(u: Unit, first: bool) -> Triangle {
+    return Triangle(u.a - u.ma, select(u.b + u.mb, u.b - u.mb, first), select(u.a + u.ma, u.b + u.mb, first));
 }
 
 // The direction of a piece's first chord (its exact start tangent where that chord is empty).

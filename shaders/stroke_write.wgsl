@@ -1,7 +1,10 @@
-// Write pass of the GPU stroke: each piece's triangles at its scanned offset, one triangle per
-// loop step with unconditional stores (see adaptive_walk.wgsl on loops and stores), its draw
-// arguments, and those of the whole batch from its last piece. Writes stay within `capacity` (the host's
-// proved bound on the batch's vertices). CPU twin: casteljau::gpu::twin::stroke_write.
+// Write pass of the GPU stroke: each piece's triangles at its scanned offset, unit by unit (see
+// stroke_shared.wgsl), its draw arguments, and those of the whole batch from its last piece.
+// Writes stay within `capacity` (the host's proved bound on the batch's vertices). A loop over
+// the chord units holds a loop over each turn's triangles: the two triangles of every chord's
+// quadrilateral take no fan point, and a unit is built once, not once per triangle (on lavapipe
+// the write pass took 210–240 ms with one loop over the triangles, 175–185 ms so, on the bench's
+// 100 000 strokes). CPU twin: casteljau::gpu::twin::stroke_write.
 
 @compute @workgroup_size(64)
 fn stroke_write(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -23,23 +26,46 @@ fn stroke_write(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let r = piece.radius;
     let step = arc_step(r);
+    let arcs = cap_arcs(step);
     let a0 = positions[strip.first_vertex].xy;
     let b0 = positions[strip.first_vertex + 1u].xy;
     let d0 = first_direction(piece, a0, b0);
-    var k = 0u;
-    var i = 0u;
-    var u = make_unit(piece, strip.first_vertex, n, 0u, a0, b0, d0, vec2<f32>(-d0.y, d0.x) * r, step);
-    for (var j = 0u; j < total; j++) {
-        if (i >= u.len && k + 2u < n) {
-            k += 1u;
-            i = 0u;
-            u = make_unit(piece, strip.first_vertex, n, k, u.b, u.c, u.next_d, u.next_m, step);
-        }
-        let t = unit_triangle(u, i, r);
-        let at = min(base + 3u * j, max(sp.capacity, 3u) - 3u);
-        triangles[at] = vec4<f32>(t.a, 0.0, 1.0);
-        triangles[at + 1u] = vec4<f32>(t.b, 0.0, 1.0);
-        triangles[at + 2u] = vec4<f32>(t.c, 0.0, 1.0);
-        i += 1u;
+    var u = make_unit(piece, strip.first_vertex, n, 0u, a0, b0, d0, vec2<f32>(-d0.y, d0.x) * r, step, arcs);
+    var j = base;
+    var prev = vec2<f32>(0.0);
+    for (var i = 0u; i < u.len; i++) {
+        let ft = end_triangle(u, i, r, prev);
+        prev = ft.q;
+        store_triangle(j, ft.t);
+        j += 3u;
     }
+    // The chord units: the quadrilateral's two triangles, then the turn's (none where gentle),
+    // so that only turns compute fan points.
+    for (var ui = 1u; ui < n; ui++) {
+        u = next_unit(piece, strip.first_vertex, n, ui, u, step, arcs);
+        store_triangle(j, quad_triangle(u, true));
+        store_triangle(j + 3u, quad_triangle(u, false));
+        j += 6u;
+        for (var i = 0u; i < u.y.m; i++) {
+            let ft = fan_triangle(u.y, i, r, prev);
+            prev = ft.q;
+            store_triangle(j, ft.t);
+            j += 3u;
+        }
+    }
+    u = next_unit(piece, strip.first_vertex, n, n, u, step, arcs);
+    for (var i = 0u; i < u.len; i++) {
+        let ft = end_triangle(u, i, r, prev);
+        prev = ft.q;
+        store_triangle(j, ft.t);
+        j += 3u;
+    }
+}
+
+// Triangle t at vertex j, within the capacity (the host's proved bound on the batch's vertices).
+fn store_triangle(j: u32, t: Triangle) {
+    let at = min(j, max(sp.capacity, 3u) - 3u);
+    triangles[at] = vec4<f32>(t.a, 0.0, 1.0);
+    triangles[at + 1u] = vec4<f32>(t.b, 0.0, 1.0);
+    triangles[at + 2u] = vec4<f32>(t.c, 0.0, 1.0);
 }

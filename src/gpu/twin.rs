@@ -1255,9 +1255,8 @@ fn turn_fan(
     }
 }
 
-fn cap_fan(v: glam::Vec2, u: glam::Vec2, cap: u32, step: f32) -> Fan {
+fn cap_fan(v: glam::Vec2, u: glam::Vec2, cap: u32, arcs: u32) -> Fan {
     let oa = glam::Vec2::new(u.y, -u.x);
-    let arcs = ((STROKE_PI / step).ceil() as u32).max(2);
     let (m, kind) = match cap {
         CAP_ROUND => (arcs, FAN_ARC),
         CAP_SQUARE => (3, FAN_SQUARE),
@@ -1271,6 +1270,10 @@ fn cap_fan(v: glam::Vec2, u: glam::Vec2, cap: u32, step: f32) -> Fan {
         m,
         kind,
     }
+}
+
+fn cap_arcs(step: f32) -> u32 {
+    ((STROKE_PI / step).ceil() as u32).max(2)
 }
 
 fn rotate2(v: glam::Vec2, angle: f32) -> glam::Vec2 {
@@ -1314,30 +1317,85 @@ fn smooth_turn(sp: &StrokeParams, a: glam::Vec2, b: glam::Vec2, la: f32, lb: f32
         && r * (1.0 / ch - 1.0) <= sp.arc_tolerance
 }
 
-/// `Unit` of `shaders/stroke_shared.wgsl`: chord k's triangles.
+/// `Unit` of `shaders/stroke_shared.wgsl`: unit 0 (start cap, start wedge), chord `ui − 1`'s
+/// quadrilateral and turn, or unit n (join to the next piece, end cap).
 struct Unit {
     a: glam::Vec2,
     b: glam::Vec2,
     ma: glam::Vec2,
     mb: glam::Vec2,
-    next_d: glam::Vec2,
-    next_m: glam::Vec2,
-    fans: [Fan; 5],
+    x: Fan,
+    y: Fan,
+    quad: u32,
     len: u32,
+    /// The state the next unit starts from: its chord's ends, direction and offset at its start.
+    next: UnitState,
 }
 
-fn make_unit(
-    sp: &StrokeParams,
-    positions: &[[f32; 4]],
-    piece: &StrokePiece,
+/// The state a unit starts from (see [`Unit`]).
+#[derive(Clone, Copy, Debug)]
+struct UnitState {
+    a: glam::Vec2,
+    b: glam::Vec2,
+    d: glam::Vec2,
+    m: glam::Vec2,
+}
+
+/// The stroke kernels' per-piece constants: the strip, the arc step and a cap's edges.
+struct PieceStrip<'a> {
+    positions: &'a [[f32; 4]],
+    piece: &'a StrokePiece,
     first: u32,
     n: u32,
-    k: u32,
-    (d, ma): (glam::Vec2, glam::Vec2),
     step: f32,
-) -> Unit {
+    arcs: u32,
+}
+
+impl<'a> PieceStrip<'a> {
+    fn new(
+        sp: &StrokeParams,
+        positions: &'a [[f32; 4]],
+        piece: &'a StrokePiece,
+        strip: DrawArgs,
+    ) -> Self {
+        let step = arc_step(sp, piece.radius);
+        PieceStrip {
+            positions,
+            piece,
+            first: strip.first_vertex,
+            n: strip.vertex_count,
+            step,
+            arcs: cap_arcs(step),
+        }
+    }
+
+    fn at(&self, i: u32) -> glam::Vec2 {
+        let p = self.positions[(self.first + i) as usize];
+        glam::Vec2::new(p[0], p[1])
+    }
+
+    /// Unit 0's state: the first chord, its direction and its offset.
+    fn start(&self) -> UnitState {
+        let (a, b) = (self.at(0), self.at(1));
+        let e = b - a;
+        let l = e.length();
+        let d = if l > 0.0 {
+            e / l
+        } else {
+            glam::Vec2::from(self.piece.t_start)
+        };
+        UnitState {
+            a,
+            b,
+            d,
+            m: glam::Vec2::new(-d.y, d.x) * self.piece.radius,
+        }
+    }
+}
+
+fn make_unit(sp: &StrokeParams, s: &PieceStrip, ui: u32, st: UnitState) -> Unit {
     use glam::Vec2;
-    let at = |i: u32| Vec2::new(positions[i as usize][0], positions[i as usize][1]);
+    let (piece, n) = (s.piece, s.n);
     let r = piece.radius;
     let cap = (piece.flags >> STROKE_CAP_SHIFT) & 3;
     let join = (piece.flags >> STROKE_JOIN_SHIFT) & 3;
@@ -1346,87 +1404,85 @@ fn make_unit(
         Vec2::from(piece.t_end),
         Vec2::from(piece.t_next),
     );
-    let a = at(first + k);
-    let b = at(first + k + 1);
+    let UnitState { a, b, d, m: ma } = st;
+    let (start, end) = (ui == 0, ui >= n);
+    let chord = !start && !end;
+    let k = ui.max(1) - 1;
     let last = k + 2 >= n;
-    let c = at(first + (k + 2).min(n - 1));
+    let c = s.at((k + 2).min(n - 1));
     let e = c - b;
     let le = e.length();
     let next_d = if le > 0.0 && !last { e / le } else { d };
     let nd = Vec2::new(-d.y, d.x);
     let nn = Vec2::new(-next_d.y, next_d.x);
-    let smooth = !last && smooth_turn(sp, d, next_d, (b - a).length(), le, r);
-    let mb = if smooth {
+    let gentle = chord && !last && smooth_turn(sp, d, next_d, (b - a).length(), le, r);
+    let mb = if gentle {
         (nd + nn) * (r / (1.0 + nd.dot(nn)))
     } else {
         nd * r
     };
-    let next_m = if smooth { mb } else { nn * r };
-    let mut fans = [no_fan(); 5];
-    if k == 0 {
-        if piece.flags & STROKE_START_CAP != 0 {
-            fans[0] = cap_fan(a, -t_start, cap, step);
-        }
-        fans[1] = turn_fan(sp, a, t_start, d, r, JOIN_ROUND, piece.miter_limit, step);
-    }
-    if !smooth {
+    let next_m = if gentle { mb } else { nn * r };
+    let turn = |v, from, to, j| turn_fan(sp, v, from, to, r, j, piece.miter_limit, s.step);
+    let styled = piece.flags & STROKE_STYLED != 0;
+    let (x, y) = if start {
+        let cap_fan = if piece.flags & STROKE_START_CAP != 0 {
+            cap_fan(a, -t_start, cap, s.arcs)
+        } else {
+            no_fan()
+        };
+        (cap_fan, turn(a, t_start, d, JOIN_ROUND))
+    } else if end {
+        let join_fan = if piece.flags & STROKE_JOIN_NEXT != 0 {
+            turn(a, t_end, t_next, if styled { join } else { JOIN_ROUND })
+        } else {
+            no_fan()
+        };
+        let cap_fan = if piece.flags & STROKE_END_CAP != 0 {
+            cap_fan(a, t_end, cap, s.arcs)
+        } else {
+            no_fan()
+        };
+        (join_fan, cap_fan)
+    } else if gentle {
+        (no_fan(), no_fan())
+    } else {
         let to = if last { t_end } else { next_d };
-        fans[2] = turn_fan(sp, b, d, to, r, JOIN_ROUND, piece.miter_limit, step);
-    }
-    if last {
-        if piece.flags & STROKE_JOIN_NEXT != 0 {
-            let styled = piece.flags & STROKE_STYLED != 0;
-            let j = if styled { join } else { JOIN_ROUND };
-            fans[3] = turn_fan(sp, b, t_end, t_next, r, j, piece.miter_limit, step);
+        (no_fan(), turn(b, d, to, JOIN_ROUND))
+    };
+    let quad = if chord { 2 } else { 0 };
+    let next = if chord {
+        UnitState {
+            a: b,
+            b: c,
+            d: next_d,
+            m: next_m,
         }
-        if piece.flags & STROKE_END_CAP != 0 {
-            fans[4] = cap_fan(b, t_end, cap, step);
-        }
-    }
-    let len = fans[0].m + fans[1].m + 2 + fans[2].m + fans[3].m + fans[4].m;
+    } else {
+        st
+    };
     Unit {
         a,
         b,
         ma,
         mb,
-        next_d,
-        next_m,
-        fans,
-        len,
+        x,
+        y,
+        quad,
+        len: x.m + quad + y.m,
+        next,
     }
 }
 
 fn unit_triangle(u: &Unit, i: u32, r: f32) -> [glam::Vec2; 3] {
-    let s0 = u.fans[0].m;
-    let s1 = s0 + u.fans[1].m;
-    let s2 = s1 + 2;
-    let s3 = s2 + u.fans[2].m;
-    let s4 = s3 + u.fans[3].m;
-    if i < s0 {
-        fan_triangle(&u.fans[0], i, r)
-    } else if i < s1 {
-        fan_triangle(&u.fans[1], i - s0, r)
-    } else if i == s1 {
+    let (qa, qb) = (u.x.m, u.x.m + u.quad);
+    if i < qa {
+        fan_triangle(&u.x, i, r)
+    } else if i == qa && u.quad > 0 {
         [u.a - u.ma, u.b - u.mb, u.b + u.mb]
-    } else if i < s2 {
+    } else if i < qb {
         [u.a - u.ma, u.b + u.mb, u.a + u.ma]
-    } else if i < s3 {
-        fan_triangle(&u.fans[2], i - s2, r)
-    } else if i < s4 {
-        fan_triangle(&u.fans[3], i - s3, r)
     } else {
-        fan_triangle(&u.fans[4], i - s4, r)
-    }
-}
-
-fn first_direction(positions: &[[f32; 4]], piece: &StrokePiece, first: u32) -> glam::Vec2 {
-    let p = |i: u32| glam::Vec2::new(positions[i as usize][0], positions[i as usize][1]);
-    let e = p(first + 1) - p(first);
-    let l = e.length();
-    if l > 0.0 {
-        e / l
-    } else {
-        glam::Vec2::from(piece.t_start)
+        fan_triangle(&u.y, i - qb, r)
     }
 }
 
@@ -1440,17 +1496,15 @@ pub fn stroke_count(
     p: usize,
 ) -> u32 {
     let (piece, strip) = (&pieces[p], strips[p + sp.first_piece as usize]);
-    let n = strip.vertex_count;
-    let mut total = 0;
-    if n >= 2 {
-        let step = arc_step(sp, piece.radius);
-        let d = first_direction(positions, piece, strip.first_vertex);
-        let mut state = (d, glam::Vec2::new(-d.y, d.x) * piece.radius);
-        for k in 0..n - 1 {
-            let u = make_unit(sp, positions, piece, strip.first_vertex, n, k, state, step);
-            total += u.len;
-            state = (u.next_d, u.next_m);
-        }
+    if strip.vertex_count < 2 {
+        return 0;
+    }
+    let s = PieceStrip::new(sp, positions, piece, strip);
+    let mut u = make_unit(sp, &s, 0, s.start());
+    let mut total = u.len;
+    for ui in 1..=s.n {
+        u = make_unit(sp, &s, ui, u.next);
+        total += u.len;
     }
     3 * total
 }
@@ -1466,29 +1520,28 @@ pub fn stroke_write(
     count: u32,
 ) -> Vec<[f32; 4]> {
     let (piece, strip) = (&pieces[p], strips[p + sp.first_piece as usize]);
-    let n = strip.vertex_count;
     let total = count / 3;
     let mut out = Vec::with_capacity(count as usize);
-    if n < 2 || total == 0 {
+    if strip.vertex_count < 2 || total == 0 {
         return out;
     }
+    let s = PieceStrip::new(sp, positions, piece, strip);
     let r = piece.radius;
-    let step = arc_step(sp, r);
-    let d0 = first_direction(positions, piece, strip.first_vertex);
-    let (mut k, mut i) = (0, 0);
-    let start = (d0, glam::Vec2::new(-d0.y, d0.x) * r);
-    let mut u = make_unit(sp, positions, piece, strip.first_vertex, n, 0, start, step);
-    for _ in 0..total {
-        if i >= u.len && k + 2 < n {
-            k += 1;
-            i = 0;
-            let state = (u.next_d, u.next_m);
-            u = make_unit(sp, positions, piece, strip.first_vertex, n, k, state, step);
-        }
-        for q in unit_triangle(&u, i, r) {
+    let mut push = |t: [glam::Vec2; 3]| {
+        for q in t {
             out.push([q.x, q.y, 0.0, 1.0]);
         }
-        i += 1;
+    };
+    // Unit by unit, as the kernel's three loops (unit 0, the chord units, unit n).
+    let mut u = make_unit(sp, &s, 0, s.start());
+    for ui in 0..=s.n {
+        if ui > 0 {
+            u = make_unit(sp, &s, ui, u.next);
+        }
+        for i in 0..u.len {
+            push(unit_triangle(&u, i, r));
+        }
     }
+    out.truncate(count as usize);
     out
 }
