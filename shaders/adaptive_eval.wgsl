@@ -44,7 +44,7 @@ fn adaptive_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     let scale = piece.origin.w;
     // One store of the position; write_vertex only for the attributes, whose position it
     // writes is overwritten below.
-    if (params.attributes != 0u) {
+    if (wants_attributes()) {
         write_vertex(v, seg, u, jt.h, jt.h1, jt.h2);
         let a = attributes[v];
         attributes[v] = Attributes(

@@ -29,7 +29,7 @@ fn adaptive_walk_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
         let v = first + k;
         // One store of the position (stores bound this pass on lavapipe); write_vertex only
         // for the attributes, whose position it writes is overwritten below.
-        if (params.attributes != 0u) {
+        if (wants_attributes()) {
             write_vertex(v, seg, u, jt.h, jt.h1, jt.h2);
             let a = attributes[v];
             attributes[v] = Attributes(

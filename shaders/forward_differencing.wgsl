@@ -108,7 +108,7 @@ fn direct(first: u32, n: u32, u: f32) -> vec4<f32> {
 
 fn write_position(v: u32, seg: Segment, u: f32, h: vec4<f32>) {
     positions[v] = vec4<f32>(h.xyz / h.w, 1.0);
-    if ((params.attributes & ATTR_T) != 0u) {
+    if (ATTRIBUTES && (params.attributes & ATTR_T) != 0u) {
         attributes[v] = Attributes(vec4<f32>(0.0, 0.0, 0.0, mix(seg.t0, seg.t1, u)), vec4<f32>(0.0));
     }
 }

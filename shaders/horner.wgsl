@@ -90,7 +90,7 @@ fn horner_small(first: u32) {
         let h = nested_small(cp, n, u);
         var h1 = z;
         var h2 = z;
-        if (params.attributes != 0u) {
+        if (wants_attributes()) {
             h1 = nf * nested_small(d1, n - 1u, u);
             if (n >= 2u) {
                 h2 = nf * (nf - 1.0) * nested_small(d2, n - 2u, u);
@@ -117,7 +117,7 @@ fn horner(@builtin(global_invocation_id) gid: vec3<u32>) {
     let h = nested_sum(seg.first_point, n, 0u, u);
     var h1 = vec4<f32>(0.0);
     var h2 = vec4<f32>(0.0);
-    if (params.attributes != 0u) {
+    if (wants_attributes()) {
         h1 = nf * nested_sum(seg.first_point, n - 1u, 1u, u);
         if (n >= 2u) {
             h2 = nf * (nf - 1.0) * nested_sum(seg.first_point, n - 2u, 2u, u);

@@ -2,6 +2,10 @@
 // (src/gpu/shaders.rs); `tests/shaders.rs` checks these structs against their Rust twins.
 
 const MAX_POINTS: u32 = 32u;
+// Whether this build writes vertex attributes (src/gpu/shaders.rs: the position-only builds set
+// it false). Software rasterizers run both sides of a branch on a uniform value, so a build that
+// never writes attributes must not compute them behind one.
+const ATTRIBUTES: bool = true;
 
 const ATTR_T: u32 = 1u;
 const ATTR_TANGENT: u32 = 2u;
@@ -53,6 +57,11 @@ struct Attributes {
 @group(0) @binding(5) var<storage, read> explicit_u: array<f32>;
 // k!·S(m, k) (Stirling numbers of the second kind), row m, column k: forward differencing.
 @group(0) @binding(6) var<storage, read> stirling: array<f32>;
+
+// Whether this dispatch writes attributes: never in a position-only build.
+fn wants_attributes() -> bool {
+    return ATTRIBUTES && params.attributes != 0u;
+}
 
 fn vertex_index(gid: vec3<u32>) -> u32 {
     return gid.x + gid.y * params.row_stride;
@@ -178,7 +187,7 @@ fn jet_general(first: u32, n: u32, u: f32) -> Jet {
 fn write_vertex(v: u32, seg: Segment, u: f32, h: vec4<f32>, h1: vec4<f32>, h2: vec4<f32>) {
     let x = h.xyz / h.w;
     positions[v] = vec4<f32>(x, 1.0);
-    if (params.attributes == 0u) {
+    if (!wants_attributes()) {
         return;
     }
     // Quotient rule: x′ = (H′ − x w′)/w, x″ = (H″ − 2x′w′ − x w″)/w; then d/dt = d/du / (t1 − t0).

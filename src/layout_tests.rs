@@ -53,7 +53,23 @@ fn every_kernel_validates_with_naga() {
             .flat_map(|&k| [1, 4, 16].map(|b| (k, shaders::cubic_source(k, b)))),
     )
     .collect::<Vec<_>>();
-    for (kernel, src) in small.iter().chain(&cubic) {
+    // And every one of them as a position-only build, which the engines make by default.
+    let everything: Vec<(Kernel, String)> = small
+        .iter()
+        .chain(&cubic)
+        .cloned()
+        .chain(Kernel::ALL.iter().map(|&k| (k, shaders::source(k))))
+        .collect();
+    let positions_only: Vec<(Kernel, String)> = everything
+        .iter()
+        .filter(|(_, src)| src.contains("const ATTRIBUTES: bool = true;"))
+        .map(|(k, src)| (*k, shaders::positions_only(src.clone())))
+        .collect();
+    assert!(positions_only
+        .iter()
+        .all(|(_, src)| src.contains("const ATTRIBUTES: bool = false;")));
+    assert!(positions_only.len() > cubic.len());
+    for (kernel, src) in small.iter().chain(&cubic).chain(&positions_only) {
         let m = naga::front::wgsl::parse_str(src)
             .unwrap_or_else(|e| panic!("{}: {}", kernel.entry_point(), e.emit_to_string(src)));
         naga::valid::Validator::new(

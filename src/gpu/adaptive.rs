@@ -20,6 +20,7 @@ use crate::error::{Error, Result};
 use crate::eval::{SegmentSamples, Tessellation};
 use crate::tolerance::{self, CapPolicy, FlattenOptions, Flattening, PiecePlan};
 use std::ops::Range;
+use std::sync::OnceLock;
 
 /// One piece read back: positions, attributes, parameters u, status.
 type PieceData = (Vec<[f32; 4]>, Vec<VertexAttributes>, Vec<f64>, u32);
@@ -32,13 +33,15 @@ pub struct AdaptiveEngine {
     /// cubics, conics), then the hull builds for at most 4 ([`shaders::CUBIC_POINTS`]), 8
     /// ([`shaders::SMALL_POINTS`]) and any number of control points.
     walk: [wgpu::ComputePipeline; 4],
-    /// `adaptive_walk_eval` (degree ≤ 3 build): the vertices of the closed forms' batches and of
-    /// hull batches of at most 4 control points, one invocation per piece.
-    walk_eval: wgpu::ComputePipeline,
-    /// `adaptive_eval` for at most 8 and any number of control points: the vertices of the other
-    /// hull batches, one invocation per vertex (lavapipe ends an invocation's loops after 65 535
+    /// The evaluation passes, position-only builds ([`shaders::positions_only`]), by
+    /// [`eval_build`]: `adaptive_walk_eval` (degree ≤ 3 build) for the vertices of the closed
+    /// forms' batches and of hull batches of at most 4 control points, one invocation per piece;
+    /// `adaptive_eval` for at most 8 and any number of control points, for the other hull
+    /// batches, one invocation per vertex (lavapipe ends an invocation's loops after 65 535
     /// iterations in all, which a loop over a high-degree piece's vertices would reach).
-    eval: [wgpu::ComputePipeline; 2],
+    eval: [wgpu::ComputePipeline; 3],
+    /// The same builds writing attributes, each made on the first frame that asks for them.
+    eval_attributes: [OnceLock<wgpu::ComputePipeline>; 3],
     /// `adaptive_ranges`.
     ranges: wgpu::ComputePipeline,
     scan: Scan,
@@ -200,13 +203,9 @@ impl AdaptiveEngine {
                 shaders::walk_source(sizes[2], true),
             ]
             .map(|source| pipeline(Kernel::AdaptiveWalk, source));
-            let walk_eval = pipeline(
-                Kernel::AdaptiveWalkEval,
-                shaders::source_with_points(Kernel::AdaptiveWalkEval, sizes[0]),
-            );
-            let eval = [sizes[1], sizes[2]].map(|points| {
-                let source = shaders::source_with_points(Kernel::AdaptiveEval, points);
-                pipeline(Kernel::AdaptiveEval, source)
+            let eval = [0, 1, 2].map(|b| {
+                let (kernel, source) = eval_source(b);
+                pipeline(kernel, shaders::positions_only(source))
             });
             let ranges = pipeline(
                 Kernel::AdaptiveRanges,
@@ -219,8 +218,8 @@ impl AdaptiveEngine {
                 group0,
                 group1,
                 walk,
-                walk_eval,
                 eval,
+                eval_attributes: Default::default(),
                 ranges,
                 scan,
                 dummy_read,
@@ -267,10 +266,36 @@ impl AdaptiveEngine {
             frame.slots.push(Slot::new());
         }
         let used = batches.len();
+        if options.attributes.any() {
+            for range in &batches {
+                let class = piece_class(&frame.plan.pieces[range.start]);
+                self.attribute_build(device, eval_build(class))?;
+            }
+        }
         for (range, slot) in batches.into_iter().zip(&mut frame.slots) {
             self.upload(device, queue, slot, &frame.plan, range, options);
         }
         frame.used = used;
+        Ok(())
+    }
+
+    /// Make evaluation build `b` (see [`eval_build`]) that writes attributes, unless made before.
+    fn attribute_build(&self, device: &wgpu::Device, b: usize) -> Result<()> {
+        if self.eval_attributes[b].get().is_none() {
+            let layouts = [&self.group0, &self.group1];
+            let (kernel, source) = eval_source(b);
+            let made = util::scoped(device, || {
+                Ok(util::compute_pipeline(
+                    &self.counters,
+                    device,
+                    kernel,
+                    source,
+                    &layouts,
+                ))
+            })?;
+            // Another thread's build of the same source may have landed first: either serves.
+            let _ = self.eval_attributes[b].set(made);
+        }
         Ok(())
     }
 
@@ -480,10 +505,18 @@ impl AdaptiveEngine {
             encoder.copy_buffer_to_buffer(s.counts.get(), 0, s.offsets.get(), 0, n);
             self.scan.record(encoder, &s.scan, self.max_per_dim);
             pass(encoder, "adaptive_ranges", &self.ranges);
-            let Some(eval) = s.class.checked_sub(2).and_then(|i| self.eval.get(i)) else {
-                pass(encoder, "adaptive_walk_eval", &self.walk_eval);
-                continue;
+            let build = eval_build(s.class);
+            let eval = match s.has_attributes {
+                // Made by `prepare` for every batch that asks for attributes.
+                true => self.eval_attributes[build]
+                    .get()
+                    .expect("prepare made this build"),
+                false => &self.eval[build],
             };
+            if build == 0 {
+                pass(encoder, "adaptive_walk_eval", eval);
+                continue;
+            }
             encoder.copy_buffer_to_buffer(s.dispatch.get(), 0, s.dispatch_copy.get(), 0, 16);
             let mut pass = util::compute_pass(encoder, "adaptive_eval");
             pass.set_pipeline(eval);
@@ -686,6 +719,31 @@ pub(crate) fn piece_class(p: &tolerance::PieceSpec) -> usize {
         WALK_CLASS
     } else {
         1 + size_class(p)
+    }
+}
+
+/// The evaluation build of a batch of [`piece_class`] `class`: 0 `adaptive_walk_eval` (the
+/// closed forms and hull pieces of at most 4 control points), 1 and 2 `adaptive_eval` for at
+/// most 8 and any number of control points.
+fn eval_build(class: usize) -> usize {
+    class.saturating_sub(1)
+}
+
+/// The kernel and source of evaluation build `b` (see [`eval_build`]), attributes included.
+fn eval_source(b: usize) -> (Kernel, String) {
+    match b {
+        0 => (
+            Kernel::AdaptiveWalkEval,
+            shaders::source_with_points(Kernel::AdaptiveWalkEval, shaders::CUBIC_POINTS),
+        ),
+        1 => (
+            Kernel::AdaptiveEval,
+            shaders::source_with_points(Kernel::AdaptiveEval, shaders::SMALL_POINTS),
+        ),
+        _ => (
+            Kernel::AdaptiveEval,
+            shaders::source_with_points(Kernel::AdaptiveEval, MAX_POINTS),
+        ),
     }
 }
 

@@ -88,6 +88,18 @@ pub(crate) fn walk_source(points: u32, hull: bool) -> String {
     }
 }
 
+/// `source` as a position-only build: `ATTRIBUTES` false in `shaders/shared.wgsl`, so the
+/// attribute code is compiled out rather than skipped by a branch on `params.attributes`.
+/// Software rasterizers run both sides of such a branch: on lavapipe the attribute code cost the
+/// adaptive frame a fifth of its time and de Casteljau's cubic build 40 % with no attribute
+/// requested (`casteljau bench`).
+pub(crate) fn positions_only(source: String) -> String {
+    source.replace(
+        "const ATTRIBUTES: bool = true;",
+        "const ATTRIBUTES: bool = false;",
+    )
+}
+
 /// The source of a kernel for segments or pieces of degree < `points` (4, 8 or 32).
 pub(crate) fn source_with_points(kernel: Kernel, points: u32) -> String {
     source(kernel).replace(

@@ -15,6 +15,7 @@ use crate::error::Result;
 use crate::eval::{Request, SegmentSamples, Tessellation};
 use glam::DVec3;
 use std::ops::Range;
+use std::sync::OnceLock;
 
 /// Compute pipelines of uniform sampling on one device (every method of [`crate::Method`]).
 pub struct Engine {
@@ -27,6 +28,9 @@ pub struct Engine {
     /// de Casteljau and forward differencing for batches of degree ≤ 7 (private arrays of
     /// [`shaders::SMALL_POINTS`], a quarter of the general build's).
     small: Vec<(Kernel, wgpu::ComputePipeline)>,
+    /// Every build above writing attributes (those are position-only builds,
+    /// [`shaders::positions_only`]), each made on the first frame that asks for attributes.
+    with_attributes: Vec<(Build, OnceLock<wgpu::ComputePipeline>)>,
     stirling: wgpu::Buffer,
     dummy_read: wgpu::Buffer,
     dummy_write: wgpu::Buffer,
@@ -165,22 +169,25 @@ impl Engine {
         util::scoped(device, || {
             let counters = Counters::default();
             let layout = kernel_layout(device);
-            let build =
-                |k, source| util::compute_pipeline(&counters, device, k, source, &[&layout]);
+            let build = |b: Build| {
+                let source = shaders::positions_only(build_source(b));
+                util::compute_pipeline(&counters, device, b.kernel(), source, &[&layout])
+            };
             let pipelines = Kernel::UNIFORM
                 .iter()
-                .map(|&k| (k, build(k, shaders::source(k))))
+                .map(|&k| (k, build(Build::General(k))))
                 .collect();
             let cubic = shaders::cubic_builds()
                 .into_iter()
-                .map(|(k, b)| (k, b, build(k, shaders::cubic_source(k, b))))
+                .map(|(k, b)| (k, b, build(Build::Cubic(k, b))))
                 .collect();
             let small = SMALL_KERNELS
                 .iter()
-                .map(|&k| {
-                    let source = shaders::source_with_points(k, shaders::SMALL_POINTS);
-                    (k, build(k, source))
-                })
+                .map(|&k| (k, build(Build::Small(k))))
+                .collect();
+            let with_attributes = all_builds()
+                .into_iter()
+                .map(|b| (b, OnceLock::new()))
                 .collect();
             let table = stirling_table();
             let flat: Vec<f32> = (0..MAX_POINTS as usize)
@@ -199,6 +206,7 @@ impl Engine {
                 pipelines,
                 cubic,
                 small,
+                with_attributes,
                 stirling,
                 dummy_read,
                 dummy_write,
@@ -219,7 +227,14 @@ impl Engine {
         self.max_binding
     }
 
-    fn pipeline(&self, build: Build) -> &wgpu::ComputePipeline {
+    /// The pipeline of `build`, writing attributes or not (those made by [`Engine::upload`]).
+    fn pipeline(&self, build: Build, attributes: bool) -> &wgpu::ComputePipeline {
+        if attributes {
+            return self
+                .attribute_cell(build)
+                .get()
+                .expect("upload made this build");
+        }
         match build {
             Build::Cubic(kernel, size) => {
                 &self
@@ -246,6 +261,34 @@ impl Engine {
                     .1
             }
         }
+    }
+
+    fn attribute_cell(&self, build: Build) -> &OnceLock<wgpu::ComputePipeline> {
+        &self
+            .with_attributes
+            .iter()
+            .find(|(b, _)| *b == build)
+            .expect("every build is listed")
+            .1
+    }
+
+    /// Make `build` writing attributes, unless made before.
+    fn attribute_build(&self, device: &wgpu::Device, build: Build) -> Result<()> {
+        let cell = self.attribute_cell(build);
+        if cell.get().is_none() {
+            let made = util::scoped(device, || {
+                Ok(util::compute_pipeline(
+                    &self.counters,
+                    device,
+                    build.kernel(),
+                    build_source(build),
+                    &[&self.layout],
+                ))
+            })?;
+            // Another thread's build of the same source may have landed first: either serves.
+            let _ = cell.set(made);
+        }
+        Ok(())
     }
 
     /// Check `segments` against `request`, pack them and upload them into `frame` with
@@ -303,7 +346,8 @@ impl Engine {
             points: vec![[0.0; 4]],
             explicit_u: Vec::new(),
         };
-        self.upload(device, queue, frame, Kernel::Fill, 1);
+        // The fill kernel writes no attributes: nothing to build.
+        let _ = self.upload(device, queue, frame, Kernel::Fill, 1);
     }
 
     fn prepare_items<T: BatchItem>(
@@ -322,8 +366,7 @@ impl Engine {
             frame,
             Kernel::for_method(request.method),
             used,
-        );
-        Ok(())
+        )
     }
 
     /// Upload the first `used` batches of `frame` into its slots.
@@ -334,7 +377,7 @@ impl Engine {
         frame: &mut UniformFrame,
         kernel: Kernel,
         used: usize,
-    ) {
+    ) -> Result<()> {
         while frame.slots.len() < used {
             frame.slots.push(Slot::new());
         }
@@ -348,6 +391,9 @@ impl Engine {
                 ..b.params
             };
             let attributes = b.params.attributes != 0;
+            if attributes {
+                self.attribute_build(device, build)?;
+            }
             let explicit = !b.explicit_u.is_empty();
             s.draw_args.clear();
             s.ranges.clear();
@@ -397,6 +443,7 @@ impl Engine {
             s.has_attributes = attributes;
         }
         frame.used = used;
+        Ok(())
     }
 
     /// The bind group of a slot (attributes and explicit u bound, or the unused buffers).
@@ -438,7 +485,7 @@ impl Engine {
                 continue;
             };
             let mut pass = util::compute_pass(encoder, "casteljau uniform");
-            pass.set_pipeline(self.pipeline(s.build));
+            pass.set_pipeline(self.pipeline(s.build, s.has_attributes));
             pass.set_bind_group(0, bind, &[]);
             pass.dispatch_workgroups(s.groups.0, s.groups.1, 1);
         }
@@ -580,6 +627,34 @@ fn build_for(kernel: Kernel, b: &Batch) -> (Build, u32) {
         (None, true, _) if !forward => (Build::Cubic(kernel, 1), vertex_count),
         (None, _, true) => (Build::Small(kernel), vertex_count),
         _ => (Build::General(kernel), vertex_count),
+    }
+}
+
+impl Build {
+    fn kernel(self) -> Kernel {
+        match self {
+            Build::General(k) | Build::Cubic(k, _) | Build::Small(k) => k,
+        }
+    }
+}
+
+/// Every build the engine makes: the general build of every uniform kernel, the cubic builds,
+/// the small builds.
+fn all_builds() -> Vec<Build> {
+    let general = Kernel::UNIFORM.iter().map(|&k| Build::General(k));
+    let cubic = shaders::cubic_builds()
+        .into_iter()
+        .map(|(k, b)| Build::Cubic(k, b));
+    let small = SMALL_KERNELS.iter().map(|&k| Build::Small(k));
+    general.chain(cubic).chain(small).collect()
+}
+
+/// The WGSL source of a build, attributes included.
+fn build_source(build: Build) -> String {
+    match build {
+        Build::General(k) => shaders::source(k),
+        Build::Cubic(k, b) => shaders::cubic_source(k, b),
+        Build::Small(k) => shaders::source_with_points(k, shaders::SMALL_POINTS),
     }
 }
 
