@@ -73,23 +73,28 @@ fn forward_small(first: u32) {
     let h = 1.0 / f32(steps);
     let cp = small_points(seg.first_point, n);
     let chunk = max(select(params.chunk, seg.chunk, seg.chunk != 0u), 1u);
-    var d = SmallPoints(cp.p0, cp.p0, cp.p0, cp.p0);
-    for (var j = 0u; j < VERTICES_PER_INVOCATION; j++) {
-        let v = first + j;
-        let k = v - seg.out_offset;
-        let u = min(f32(k) * h, 1.0);
-        // One unconditional store per step (see adaptive_walk.wgsl on loops and stores).
-        var p = d.p0;
-        if (steps < n) {
-            p = jet_of(cp, n, u).h;
-        } else {
-            if (j == 0u || k % chunk == 0u) {
-                d = small_differences(cp, n, f32(k) * h, h);
-            }
-            p = d.p0;
-            d = SmallPoints(d.p0 + d.p1, d.p1 + d.p2, d.p2 + d.p3, d.p3);
+    let k0 = first - seg.out_offset;
+    if (steps < n) {
+        for (var j = 0u; j < VERTICES_PER_INVOCATION; j++) {
+            let u = min(f32(k0 + j) * h, 1.0);
+            write_position(first + j, seg, u, jet_of(cp, n, u).h);
         }
-        write_position(v, seg, u, p);
+        return;
+    }
+    // A loop over the block's anchors (its first vertex and every multiple of the chunk) holding
+    // a loop over the steps up to the next: the differences are computed once per anchor, not on
+    // every step behind a branch, which software rasterizers run whatever its value.
+    var j = 0u;
+    for (var anchors = 0u; anchors < VERTICES_PER_INVOCATION && j < VERTICES_PER_INVOCATION; anchors++) {
+        let k = k0 + j;
+        var d = small_differences(cp, n, f32(k) * h, h);
+        let run = min(VERTICES_PER_INVOCATION - j, chunk - k % chunk);
+        for (var i = 0u; i < run; i++) {
+            let u = min(f32(k0 + j) * h, 1.0);
+            write_position(first + j, seg, u, d.p0);
+            d = SmallPoints(d.p0 + d.p1, d.p1 + d.p2, d.p2 + d.p3, d.p3);
+            j += 1u;
+        }
     }
 }
 
