@@ -15,6 +15,10 @@
 
 // Set by the hull builds (src/gpu/shaders.rs).
 const WALK_HULL: bool = false;
+// Set by the polynomial build of the closed forms (src/gpu/shaders.rs), which takes only pieces
+// with equal weights: the conics' code is compiled out, not skipped behind a branch on the piece
+// (software rasterizers run both sides of such a branch on every try).
+const WALK_POLYNOMIAL: bool = false;
 const WALK_TRIES: u32 = 6u;
 const WALK_TARGET: f32 = 0.985;
 const WALK_LOW: f32 = 0.8;
@@ -44,7 +48,7 @@ struct WalkPoint {
 fn walk_curve(first: u32, n: u32) -> WalkCurve {
     let cp = small_points(first, n);
     let polynomial = cp.p0.w == cp.p1.w && cp.p0.w == cp.p2.w && cp.p0.w == cp.p3.w;
-    if (polynomial) {
+    if (WALK_POLYNOMIAL || polynomial) {
         let x0 = vec4<f32>(cp.p0.xyz / cp.p0.w, 1.0);
         let x1 = vec4<f32>(cp.p1.xyz / cp.p1.w, 1.0);
         let x2 = vec4<f32>(cp.p2.xyz / cp.p2.w, 1.0);
@@ -65,7 +69,7 @@ fn walk_curve(first: u32, n: u32) -> WalkCurve {
 }
 
 fn walk_at(c: WalkCurve, u: f32) -> WalkPoint {
-    if (c.conic) {
+    if (!WALK_POLYNOMIAL && c.conic) {
         return WalkPoint(u, (c.c2 * u + c.c1) * u + c.c0, c.c2 * (2.0 * u) + c.c1);
     }
     let x = ((c.c3 * u + c.c2) * u + c.c1) * u + c.c0;
@@ -119,7 +123,7 @@ fn conic_overhang(n1: f32, n2: f32, omega: f32) -> f32 {
 // Bound on the deviation of the chord from a to b (src/tolerance/walk.rs, module docs).
 fn walk_bound(c: WalkCurve, a: WalkPoint, b: WalkPoint) -> f32 {
     let dt = b.u - a.u;
-    if (c.conic) {
+    if (!WALK_POLYNOMIAL && c.conic) {
         let k1 = a.h + a.d * (0.5 * dt);
         let bad = !(a.h.w > 0.0 && k1.w > 0.0 && b.h.w > 0.0);
         let c0 = a.h.xyz / a.h.w;
@@ -166,7 +170,7 @@ fn walk_bound(c: WalkCurve, a: WalkPoint, b: WalkPoint) -> f32 {
 fn curvature_step(c: WalkCurve, u: f32, limit: f32) -> f32 {
     var d1 = ((c.c3 * (3.0 * u) + 2.0 * c.c2) * u + c.c1).xyz;
     var d2 = (c.c3 * (6.0 * u) + 2.0 * c.c2).xyz;
-    if (c.conic) {
+    if (!WALK_POLYNOMIAL && c.conic) {
         let h = (c.c2 * u + c.c1) * u + c.c0;
         let d = c.c2 * (2.0 * u) + c.c1;
         let dd = c.c2 * 2.0;
@@ -260,7 +264,7 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
             best_ratio = ratio;
         }
         have_best = have_best || passed;
-        let low = select(WALK_LOW, WALK_LOW_CONIC, c.conic && !WALK_HULL);
+        let low = select(WALK_LOW, WALK_LOW_CONIC, c.conic && !WALK_HULL && !WALK_POLYNOMIAL);
         let accept = select(have_best, ub >= 1.0 || ratio >= low || tries >= WALK_TRIES, passed);
         step = select(h * select(1.0 / 16.0, min(f, 0.9), f >= 1.0 / 16.0), h * min(f, 4.0), passed);
         ok = ok && (have_best || step >= WALK_MIN_STEP);

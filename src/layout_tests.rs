@@ -41,6 +41,9 @@ fn every_kernel_validates_with_naga() {
         assert!(src.contains(&format!("const HULL_STRIDE: u32 = {stride}u;")));
         small.push((Kernel::AdaptiveWalk, src));
     }
+    let polynomial = shaders::polynomial_walk_source();
+    assert!(polynomial.contains("const WALK_POLYNOMIAL: bool = true;"));
+    small.push((Kernel::AdaptiveWalk, polynomial));
     // So do the cubic builds of the uniform kernels.
     let cubic = [(
         Kernel::DeCasteljau,

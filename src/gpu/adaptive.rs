@@ -29,10 +29,11 @@ type PieceData = (Vec<[f32; 4]>, Vec<VertexAttributes>, Vec<f64>, u32);
 pub struct AdaptiveEngine {
     group0: wgpu::BindGroupLayout,
     group1: wgpu::BindGroupLayout,
-    /// The walk (`adaptive_walk`) by [`piece_class`]: the closed forms (lines, quadratics,
-    /// cubics, conics), then the hull builds for at most 4 ([`shaders::CUBIC_POINTS`]), 8
-    /// ([`shaders::SMALL_POINTS`]) and any number of control points.
-    walk: [wgpu::ComputePipeline; 4],
+    /// The walk (`adaptive_walk`) by [`piece_class`]: the closed forms for polynomials (lines,
+    /// quadratics, cubics) and for conics, then the hull builds for at most 4
+    /// ([`shaders::CUBIC_POINTS`]), 8 ([`shaders::SMALL_POINTS`]) and any number of control
+    /// points.
+    walk: [wgpu::ComputePipeline; 5],
     /// The evaluation passes, position-only builds ([`shaders::positions_only`]), by
     /// [`eval_build`]: `adaptive_walk_eval` (degree ≤ 3 build) for the vertices of the closed
     /// forms' batches and of hull batches of at most 4 control points, one invocation per piece;
@@ -197,6 +198,7 @@ impl AdaptiveEngine {
             };
             let sizes = [shaders::CUBIC_POINTS, shaders::SMALL_POINTS, MAX_POINTS];
             let walk = [
+                shaders::polynomial_walk_source(),
                 shaders::walk_source(shaders::CUBIC_POINTS, false),
                 shaders::walk_source(sizes[0], true),
                 shaders::walk_source(sizes[1], true),
@@ -710,15 +712,14 @@ fn vertex_bound(p: &tolerance::PieceSpec, options: &FlattenOptions) -> u64 {
     u64::from(p.uniform_chords.saturating_add(1).min(options.cap))
 }
 
-/// The class of the closed walk forms: pieces with a [`tolerance::walk::WalkCurve`].
-pub(crate) const WALK_CLASS: usize = 0;
-
-/// The batch class of a piece: [`WALK_CLASS`], else (the hull walk) 1 + [`size_class`].
+/// The batch class of a piece: 0 for the closed walk forms of polynomials, 1 for those of conics
+/// (pieces with a [`tolerance::walk::WalkCurve`]), else (the hull walk) 2 + [`size_class`].
 pub(crate) fn piece_class(p: &tolerance::PieceSpec) -> usize {
-    if p.walk.is_some() {
-        WALK_CLASS
-    } else {
-        1 + size_class(p)
+    use tolerance::walk::WalkCurve;
+    match p.walk {
+        Some(WalkCurve::Plane(_) | WalkCurve::Space(_)) => 0,
+        Some(WalkCurve::Conic(_)) => 1,
+        None => 2 + size_class(p),
     }
 }
 
@@ -726,7 +727,7 @@ pub(crate) fn piece_class(p: &tolerance::PieceSpec) -> usize {
 /// closed forms and hull pieces of at most 4 control points), 1 and 2 `adaptive_eval` for at
 /// most 8 and any number of control points.
 fn eval_build(class: usize) -> usize {
-    class.saturating_sub(1)
+    class.saturating_sub(2)
 }
 
 /// The kernel and source of evaluation build `b` (see [`eval_build`]), attributes included.

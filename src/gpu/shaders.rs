@@ -100,6 +100,16 @@ pub(crate) fn positions_only(source: String) -> String {
     )
 }
 
+/// The closed forms' walk for polynomial pieces only (lines, quadratics and cubics with equal
+/// weights): `WALK_POLYNOMIAL` true, the conics' code compiled out. On lavapipe, where both sides
+/// of a branch on the piece run, this took the walk pass on the bench's cubics from ~45 to ~30 ms.
+pub(crate) fn polynomial_walk_source() -> String {
+    walk_source(CUBIC_POINTS, false).replace(
+        "const WALK_POLYNOMIAL: bool = false;",
+        "const WALK_POLYNOMIAL: bool = true;",
+    )
+}
+
 /// The source of a kernel for segments or pieces of degree < `points` (4, 8 or 32).
 pub(crate) fn source_with_points(kernel: Kernel, points: u32) -> String {
     source(kernel).replace(
