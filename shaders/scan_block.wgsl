@@ -1,10 +1,11 @@
 // Exclusive prefix sum, first phase: each workgroup scans BLOCK = 1024 consecutive u32 of `data`
-// in place — each invocation its four in registers, then the 256 invocations' totals
+// in place — each of its 64 invocations its sixteen in registers, then the invocations' totals
 // (Hillis–Steele in workgroup memory) — and writes the block's total to `sums`. `scan_add` then
 // adds the scanned block totals back. The host applies the two phases recursively to the block
-// sums, so any length up to 2³² − 1 is scanned without leaving the GPU. Four elements per
-// invocation take a quarter of the workgroups and of their barrier rounds (on lavapipe the
-// adaptive frame of the bench's 100 000 cubics took 72–74 ms instead of 80 at best).
+// sums, so any length up to 2³² − 1 is scanned without leaving the GPU. Few invocations with many
+// elements each keep the barrier rounds few and cheap: software rasterizers run a workgroup as
+// SIMD chunks that take turns at every barrier (on lavapipe, alternated, the scan of the bench's
+// 100 000 counts took 3–6 ms with 64 × 16 against 7–10 ms with 256 × 4).
 // CPU twin: casteljau::gpu::twin::scan_block.
 
 struct ScanParams {
@@ -18,10 +19,11 @@ struct ScanParams {
 @group(0) @binding(1) var<storage, read_write> data: array<u32>;
 @group(0) @binding(2) var<storage, read_write> sums: array<u32>;
 
-const PER_INVOCATION: u32 = 4u;
+const PER_INVOCATION: u32 = 16u;
 const BLOCK: u32 = 1024u;
+const LANES: u32 = 64u;
 
-var<workgroup> tile: array<u32, 256>;
+var<workgroup> tile: array<u32, LANES>;
 
 // Element i of `data`, 0 past the end.
 fn load(i: u32) -> u32 {
@@ -31,6 +33,10 @@ fn load(i: u32) -> u32 {
     return 0u;
 }
 
+fn load4(i: u32) -> vec4<u32> {
+    return vec4<u32>(load(i), load(i + 1u), load(i + 2u), load(i + 3u));
+}
+
 // Store v as element i of `data` unless past the end.
 fn store(i: u32, v: u32) {
     if (i < sp.len) {
@@ -38,17 +44,33 @@ fn store(i: u32, v: u32) {
     }
 }
 
-@compute @workgroup_size(256)
+// Store the exclusive prefix sums of x, plus `before`, as elements i … i + 3.
+fn store4(i: u32, x: vec4<u32>, before: u32) {
+    store(i, before);
+    store(i + 1u, before + x.x);
+    store(i + 2u, before + x.x + x.y);
+    store(i + 3u, before + x.x + x.y + x.z);
+}
+
+fn sum4(x: vec4<u32>) -> u32 {
+    return x.x + x.y + x.z + x.w;
+}
+
+@compute @workgroup_size(64)
 fn scan_block(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let block = wid.x + wid.y * nwg.x;
     let i = block * BLOCK + lid.x * PER_INVOCATION;
-    let x = vec4<u32>(load(i), load(i + 1u), load(i + 2u), load(i + 3u));
-    let s1 = x.x + x.y;
-    let s2 = s1 + x.z;
-    let total = s2 + x.w;
+    let a = load4(i);
+    let b = load4(i + 4u);
+    let c = load4(i + 8u);
+    let d = load4(i + 12u);
+    let ta = sum4(a);
+    let tab = ta + sum4(b);
+    let tabc = tab + sum4(c);
+    let total = tabc + sum4(d);
     tile[lid.x] = total;
     workgroupBarrier();
-    for (var offset = 1u; offset < 256u; offset *= 2u) {
+    for (var offset = 1u; offset < LANES; offset *= 2u) {
         var add = 0u;
         if (lid.x >= offset) {
             add = tile[lid.x - offset];
@@ -58,11 +80,11 @@ fn scan_block(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_i
         workgroupBarrier();
     }
     let before = tile[lid.x] - total;
-    store(i, before);
-    store(i + 1u, before + x.x);
-    store(i + 2u, before + s1);
-    store(i + 3u, before + s2);
-    if (lid.x == 255u) {
-        sums[block] = tile[255];
+    store4(i, a, before);
+    store4(i + 4u, b, before + ta);
+    store4(i + 8u, c, before + tab);
+    store4(i + 12u, d, before + tabc);
+    if (lid.x == LANES - 1u) {
+        sums[block] = tile[LANES - 1u];
     }
 }

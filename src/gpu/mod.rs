@@ -127,12 +127,9 @@ impl Kernel {
         Kernel::Fill,
     ];
 
-    /// Invocations per workgroup.
+    /// Invocations per workgroup (64 for every kernel).
     pub fn workgroup_size(self) -> u32 {
-        match self {
-            Kernel::ScanBlock | Kernel::ScanAdd => 256,
-            _ => 64,
-        }
+        64
     }
 
     /// The WGSL entry point, also the name of the shader file and of the CPU twin.

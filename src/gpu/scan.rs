@@ -1,5 +1,5 @@
 //! Exclusive prefix sum of u32 on the GPU, in place (`shaders/scan_block.wgsl`,
-//! `shaders/scan_add.wgsl`): blocks of 1024 (four per invocation) are scanned, their totals
+//! `shaders/scan_add.wgsl`): blocks of 1024 (sixteen per invocation) are scanned, their totals
 //! scanned recursively, and added back. The level buffers and bind groups are kept in [`ScanBuffers`] and reused.
 
 use super::layout::ScanParams;
@@ -164,6 +164,12 @@ mod tests {
         for len in [
             1usize,
             2,
+            15,
+            16,
+            17,
+            63,
+            64,
+            65,
             255,
             256,
             257,
