@@ -6,6 +6,9 @@ const MAX_POINTS: u32 = 32u;
 // it false). Software rasterizers run both sides of a branch on a uniform value, so a build that
 // never writes attributes must not compute them behind one.
 const ATTRIBUTES: bool = true;
+// Whether this build reads explicit parameters (`explicit_u`); false in the uniform engine's
+// builds for evenly spaced vertices, for the same reason.
+const EXPLICIT_U: bool = true;
 
 const ATTR_T: u32 = 1u;
 const ATTR_TANGENT: u32 = 2u;
@@ -88,7 +91,7 @@ fn find_segment(v: u32) -> u32 {
 
 // Unit parameter of vertex k of a segment: k/(count − 1), or the explicit value.
 fn vertex_u(v: u32, k: u32, count: u32) -> f32 {
-    if ((params.flags & FLAG_EXPLICIT_U) != 0u) {
+    if (EXPLICIT_U && (params.flags & FLAG_EXPLICIT_U) != 0u) {
         return explicit_u[v];
     }
     if (k + 1u >= count) {

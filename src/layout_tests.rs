@@ -56,7 +56,8 @@ fn every_kernel_validates_with_naga() {
             .flat_map(|&k| [1, 4, 16].map(|b| (k, shaders::cubic_source(k, b)))),
     )
     .collect::<Vec<_>>();
-    // And every one of them as a position-only build, which the engines make by default.
+    // And every one of them in the variants the engines make (position-only by default; the
+    // uniform engine's without explicit parameters, alone and with positions only).
     let everything: Vec<(Kernel, String)> = small
         .iter()
         .chain(&cubic)
@@ -66,11 +67,19 @@ fn every_kernel_validates_with_naga() {
     let positions_only: Vec<(Kernel, String)> = everything
         .iter()
         .filter(|(_, src)| src.contains("const ATTRIBUTES: bool = true;"))
-        .map(|(k, src)| (*k, shaders::positions_only(src.clone())))
+        .flat_map(|(k, src)| {
+            let p = shaders::positions_only(src.clone());
+            [
+                (*k, shaders::evenly_spaced(p.clone())),
+                (*k, shaders::evenly_spaced(src.clone())),
+                (*k, p),
+            ]
+        })
         .collect();
-    assert!(positions_only
-        .iter()
-        .all(|(_, src)| src.contains("const ATTRIBUTES: bool = false;")));
+    assert!(positions_only.iter().all(|(_, src)| {
+        src.contains("const ATTRIBUTES: bool = false;")
+            || src.contains("const EXPLICIT_U: bool = false;")
+    }));
     assert!(positions_only.len() > cubic.len());
     for (kernel, src) in small.iter().chain(&cubic).chain(&positions_only) {
         let m = naga::front::wgsl::parse_str(src)

@@ -100,6 +100,16 @@ pub(crate) fn positions_only(source: String) -> String {
     )
 }
 
+/// `source` without explicit parameters: `EXPLICIT_U` false in `shaders/shared.wgsl`, so every
+/// vertex takes its evenly spaced u without a branch on `params.flags` (on lavapipe the branch
+/// and its masked load cost de Casteljau's cubic build about a tenth of its time).
+pub(crate) fn evenly_spaced(source: String) -> String {
+    source.replace(
+        "const EXPLICIT_U: bool = true;",
+        "const EXPLICIT_U: bool = false;",
+    )
+}
+
 /// The closed forms' walk for polynomial pieces only (lines, quadratics and cubics with equal
 /// weights): `WALK_POLYNOMIAL` true, the conics' code compiled out. On lavapipe, where both sides
 /// of a branch on the piece run, this took the walk pass on the bench's cubics from ~45 to ~30 ms.

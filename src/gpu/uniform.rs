@@ -28,9 +28,9 @@ pub struct Engine {
     /// de Casteljau and forward differencing for batches of degree ≤ 7 (private arrays of
     /// [`shaders::SMALL_POINTS`], a quarter of the general build's).
     small: Vec<(Kernel, wgpu::ComputePipeline)>,
-    /// Every build above writing attributes (those are position-only builds,
-    /// [`shaders::positions_only`]), each made on the first frame that asks for attributes.
-    with_attributes: Vec<(Build, OnceLock<wgpu::ComputePipeline>)>,
+    /// Every build above in its other [`Variant`]s, by [`Variant::index`] − 1 (those above write
+    /// positions only, at evenly spaced u): each made on the first frame that asks for it.
+    variants: Vec<(Build, [OnceLock<wgpu::ComputePipeline>; 3])>,
     stirling: wgpu::Buffer,
     dummy_read: wgpu::Buffer,
     dummy_write: wgpu::Buffer,
@@ -66,6 +66,7 @@ struct Slot {
     build: Build,
     groups: (u32, u32),
     has_attributes: bool,
+    variant: Variant,
     ranges: Vec<(u32, u32)>,
     draw_args: Vec<DrawArgs>,
 }
@@ -88,6 +89,7 @@ impl Slot {
             build: Build::General(Kernel::DeCasteljau),
             groups: (1, 1),
             has_attributes: false,
+            variant: Variant::default(),
             ranges: Vec::new(),
             draw_args: Vec::new(),
         }
@@ -170,7 +172,7 @@ impl Engine {
             let counters = Counters::default();
             let layout = kernel_layout(device);
             let build = |b: Build| {
-                let source = shaders::positions_only(build_source(b));
+                let source = build_source(b, Variant::default());
                 util::compute_pipeline(&counters, device, b.kernel(), source, &[&layout])
             };
             let pipelines = Kernel::UNIFORM
@@ -185,9 +187,9 @@ impl Engine {
                 .iter()
                 .map(|&k| (k, build(Build::Small(k))))
                 .collect();
-            let with_attributes = all_builds()
+            let variants = all_builds()
                 .into_iter()
-                .map(|b| (b, OnceLock::new()))
+                .map(|b| (b, Default::default()))
                 .collect();
             let table = stirling_table();
             let flat: Vec<f32> = (0..MAX_POINTS as usize)
@@ -206,7 +208,7 @@ impl Engine {
                 pipelines,
                 cubic,
                 small,
-                with_attributes,
+                variants,
                 stirling,
                 dummy_read,
                 dummy_write,
@@ -227,13 +229,10 @@ impl Engine {
         self.max_binding
     }
 
-    /// The pipeline of `build`, writing attributes or not (those made by [`Engine::upload`]).
-    fn pipeline(&self, build: Build, attributes: bool) -> &wgpu::ComputePipeline {
-        if attributes {
-            return self
-                .attribute_cell(build)
-                .get()
-                .expect("upload made this build");
+    /// The pipeline of `build` in `variant` (the other variants made by [`Engine::upload`]).
+    fn pipeline(&self, build: Build, variant: Variant) -> &wgpu::ComputePipeline {
+        if let Some(cell) = self.variant_cell(build, variant) {
+            return cell.get().expect("upload made this build");
         }
         match build {
             Build::Cubic(kernel, size) => {
@@ -263,25 +262,33 @@ impl Engine {
         }
     }
 
-    fn attribute_cell(&self, build: Build) -> &OnceLock<wgpu::ComputePipeline> {
-        &self
-            .with_attributes
+    /// The cell of `build` in `variant`; `None` for the default variant, built with the engine.
+    fn variant_cell(
+        &self,
+        build: Build,
+        variant: Variant,
+    ) -> Option<&OnceLock<wgpu::ComputePipeline>> {
+        let i = variant.index().checked_sub(1)?;
+        let (_, cells) = self
+            .variants
             .iter()
             .find(|(b, _)| *b == build)
-            .expect("every build is listed")
-            .1
+            .expect("every build is listed");
+        Some(&cells[i])
     }
 
-    /// Make `build` writing attributes, unless made before.
-    fn attribute_build(&self, device: &wgpu::Device, build: Build) -> Result<()> {
-        let cell = self.attribute_cell(build);
+    /// Make `build` in `variant`, unless made before.
+    fn variant_build(&self, device: &wgpu::Device, build: Build, variant: Variant) -> Result<()> {
+        let Some(cell) = self.variant_cell(build, variant) else {
+            return Ok(());
+        };
         if cell.get().is_none() {
             let made = util::scoped(device, || {
                 Ok(util::compute_pipeline(
                     &self.counters,
                     device,
                     build.kernel(),
-                    build_source(build),
+                    build_source(build, variant),
                     &[&self.layout],
                 ))
             })?;
@@ -346,7 +353,7 @@ impl Engine {
             points: vec![[0.0; 4]],
             explicit_u: Vec::new(),
         };
-        // The fill kernel writes no attributes: nothing to build.
+        // The fill kernel's batch is the default variant: nothing to build, nothing to fail.
         let _ = self.upload(device, queue, frame, Kernel::Fill, 1);
     }
 
@@ -391,10 +398,12 @@ impl Engine {
                 ..b.params
             };
             let attributes = b.params.attributes != 0;
-            if attributes {
-                self.attribute_build(device, build)?;
-            }
             let explicit = !b.explicit_u.is_empty();
+            let variant = Variant {
+                attributes,
+                explicit,
+            };
+            self.variant_build(device, build, variant)?;
             s.draw_args.clear();
             s.ranges.clear();
             for r in &b.records {
@@ -441,6 +450,7 @@ impl Engine {
             s.build = build;
             s.groups = (gx, gy);
             s.has_attributes = attributes;
+            s.variant = variant;
         }
         frame.used = used;
         Ok(())
@@ -485,7 +495,7 @@ impl Engine {
                 continue;
             };
             let mut pass = util::compute_pass(encoder, "casteljau uniform");
-            pass.set_pipeline(self.pipeline(s.build, s.has_attributes));
+            pass.set_pipeline(self.pipeline(s.build, s.variant));
             pass.set_bind_group(0, bind, &[]);
             pass.dispatch_workgroups(s.groups.0, s.groups.1, 1);
         }
@@ -649,12 +659,40 @@ fn all_builds() -> Vec<Build> {
     general.chain(cubic).chain(small).collect()
 }
 
-/// The WGSL source of a build, attributes included.
-fn build_source(build: Build) -> String {
-    match build {
+/// What a build reads and writes beyond positions at evenly spaced u. Software rasterizers run
+/// both sides of a branch, so each combination is a build of its own, the code it does not need
+/// compiled out ([`shaders::positions_only`], [`shaders::evenly_spaced`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct Variant {
+    /// Writes the requested attributes.
+    attributes: bool,
+    /// Reads explicit parameters.
+    explicit: bool,
+}
+
+impl Variant {
+    /// 0 for the default (positions at evenly spaced u), 1 … 3 for the others.
+    fn index(self) -> usize {
+        usize::from(self.attributes) + 2 * usize::from(self.explicit)
+    }
+}
+
+/// The WGSL source of a build in a variant.
+fn build_source(build: Build, variant: Variant) -> String {
+    let source = match build {
         Build::General(k) => shaders::source(k),
         Build::Cubic(k, b) => shaders::cubic_source(k, b),
         Build::Small(k) => shaders::source_with_points(k, shaders::SMALL_POINTS),
+    };
+    let source = if variant.attributes {
+        source
+    } else {
+        shaders::positions_only(source)
+    };
+    if variant.explicit {
+        source
+    } else {
+        shaders::evenly_spaced(source)
     }
 }
 
