@@ -2,10 +2,10 @@
 // one invocation per piece of a stroke's centreline, already flattened by the adaptive kernels
 // (its line strip in `positions`, its range in `strips`). A piece becomes triangles: per chord a
 // rectangle of half-width r, and fans of the joins, exact-tangent wedges and caps of
-// casteljau::stroke (the f64 reference, whose module docs prove the construction). Each chord's
-// triangles form a "unit": the first also holds the start cap and the wedge from the exact start
-// tangent, the last the wedge to the exact end tangent, the join to the next piece and the end
-// cap. Every triangle is counter-clockwise (y up); their union is the stroke.
+// casteljau::stroke (the f64 reference, whose module docs prove the construction), in "units"
+// (see `Unit` below: the start cap and wedge, each chord with the turn at its end, the join to
+// the next piece and the end cap). Every triangle is counter-clockwise (y up); their union is
+// the stroke.
 // CPU twins: casteljau::gpu::twin::{stroke_count, stroke_write}.
 
 const STROKE_START_CAP: u32 = 1u;
