@@ -32,24 +32,27 @@ fn stroke_write(@builtin(global_invocation_id) gid: vec3<u32>) {
     let d0 = first_direction(piece, a0, b0);
     var u = make_unit(piece, strip.first_vertex, n, 0u, a0, b0, d0, vec2<f32>(-d0.y, d0.x) * r, step, arcs);
     var j = base;
+    // The last triangle's first vertex this piece may write: its own range (the count pass's
+    // total, which the units here repeat) within the capacity.
+    let last = min(base + 3u * total, max(sp.capacity, 3u)) - 3u;
     var prev = vec2<f32>(0.0);
     for (var i = 0u; i < u.len; i++) {
         let ft = end_triangle(u, i, r, prev);
         prev = ft.q;
-        store_triangle(j, ft.t);
+        store_triangle(j, last, ft.t);
         j += 3u;
     }
     // The chord units: the quadrilateral's two triangles, then the turn's (none where gentle),
     // so that only turns compute fan points.
     for (var ui = 1u; ui < n; ui++) {
         u = next_unit(piece, strip.first_vertex, n, ui, u, step, arcs);
-        store_triangle(j, quad_triangle(u, true));
-        store_triangle(j + 3u, quad_triangle(u, false));
+        store_triangle(j, last, quad_triangle(u, true));
+        store_triangle(j + 3u, last, quad_triangle(u, false));
         j += 6u;
         for (var i = 0u; i < u.y.m; i++) {
             let ft = fan_triangle(u.y, i, r, prev);
             prev = ft.q;
-            store_triangle(j, ft.t);
+            store_triangle(j, last, ft.t);
             j += 3u;
         }
     }
@@ -57,14 +60,16 @@ fn stroke_write(@builtin(global_invocation_id) gid: vec3<u32>) {
     for (var i = 0u; i < u.len; i++) {
         let ft = end_triangle(u, i, r, prev);
         prev = ft.q;
-        store_triangle(j, ft.t);
+        store_triangle(j, last, ft.t);
         j += 3u;
     }
 }
 
-// Triangle t at vertex j, within the capacity (the host's proved bound on the batch's vertices).
-fn store_triangle(j: u32, t: Triangle) {
-    let at = min(j, max(sp.capacity, 3u) - 3u);
+// Triangle t at vertex j, at most `last`: within the piece's counted range, so that no
+// difference between the two passes' arithmetic can write over the next piece, and within the
+// capacity (the host's proved bound on the batch's vertices).
+fn store_triangle(j: u32, last: u32, t: Triangle) {
+    let at = min(j, last);
     triangles[at] = vec4<f32>(t.a, 0.0, 1.0);
     triangles[at + 1u] = vec4<f32>(t.b, 0.0, 1.0);
     triangles[at + 2u] = vec4<f32>(t.c, 0.0, 1.0);
