@@ -4,7 +4,8 @@
 //! GPU rows are timed with timestamp queries where the device has them (the work between two
 //! marks; uploads and read-backs excluded) and always by wall clock (record, submit, wait). The
 //! bandwidth ratio η compares a kernel's output bandwidth with that of the trivial write kernel
-//! (`shaders/fill.wgsl`) writing the same number of vertices in the same run.
+//! (`shaders/fill.wgsl`) writing the same number of vertices, timed in alternation with the
+//! kernel, repeat by repeat: a shared machine whose load drifts during the run slows both alike.
 
 use super::random::{random_segments, RandomSpec};
 use crate::cpu::segment::{Method, Segment};
@@ -150,7 +151,8 @@ pub struct BenchRow {
     pub vertices_per_s: f64,
     /// Output bandwidth, GB/s, counting [`VERTEX_BYTES`] per vertex (by `seconds`).
     pub output_gb_per_s: f64,
-    /// Output bandwidth ÷ the trivial write kernel's (GPU uniform rows).
+    /// Output bandwidth ÷ the trivial write kernel's, timed in alternation with this row's
+    /// kernel (GPU uniform and frame rows).
     pub eta: Option<f64>,
     /// Lines per curve (adaptive rows).
     pub lines_per_curve: Option<f64>,
@@ -250,6 +252,35 @@ fn timed<T>(
     }
     let gpu = (!gpu.is_empty()).then(|| median(gpu));
     Ok((gpu, median(wall), last.expect("repeats ≥ 1")))
+}
+
+/// Median GPU seconds (where timed) and median wall seconds.
+type Times = (Option<f64>, f64);
+
+/// [`timed`] for a GPU run `f`, with `reference` run before each of its runs: the medians of
+/// both, from the same minutes of the run, the reference's first.
+fn timed_against(
+    repeats: usize,
+    reference: &mut dyn FnMut() -> Result<Option<f64>>,
+    mut f: impl FnMut() -> Result<Option<f64>>,
+) -> Result<(Times, Times)> {
+    reference()?;
+    f()?;
+    let (mut ref_gpu, mut ref_wall) = (Vec::new(), Vec::new());
+    let (mut gpu, mut wall) = (Vec::new(), Vec::new());
+    for _ in 0..repeats {
+        let t = Instant::now();
+        ref_gpu.extend(reference()?);
+        ref_wall.push(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        gpu.extend(f()?);
+        wall.push(t.elapsed().as_secs_f64());
+    }
+    let median_of = |v: Vec<f64>| (!v.is_empty()).then(|| median(v));
+    Ok((
+        (median_of(ref_gpu), median(ref_wall)),
+        (median_of(gpu), median(wall)),
+    ))
 }
 
 fn wait(device: &wgpu::Device) -> Result<()> {
@@ -402,6 +433,8 @@ struct Runner<'a> {
     threads: usize,
     rows: Vec<BenchRow>,
     notes: Vec<String>,
+    /// The trivial write kernel's seconds timed in alternation with each η row, by row.
+    references: Vec<(String, f64)>,
 }
 
 /// Record `record` between the timer's marks, submit and wait; GPU seconds when timed.
@@ -477,11 +510,11 @@ impl Runner<'_> {
             name: "count",
             reason: format!("{vertices} vertices exceed one buffer of the fill kernel"),
         })?;
-        let mut frame = UniformFrame::new();
+        let mut fill_frame = UniformFrame::new();
         let (g, w, ()) = timed(repeats, || {
-            engine.prepare_fill(device, queue, &mut frame, fill_vertices);
+            engine.prepare_fill(device, queue, &mut fill_frame, fill_vertices);
             Ok((
-                run_gpu(ctx, timer.as_ref(), |e| engine.record(e, &frame))?,
+                run_gpu(ctx, timer.as_ref(), |e| engine.record(e, &fill_frame))?,
                 (),
             ))
         })?;
@@ -493,28 +526,51 @@ impl Runner<'_> {
             (g, w),
             vertices,
         );
-        let fill_bw = fill.output_gb_per_s;
+        let fill_seconds = fill.seconds;
         self.rows.push(BenchRow {
             eta: Some(1.0),
             ..fill
         });
+        // η: each kernel against the trivial kernel run before each of its repeats, in a frame
+        // of its own (the same buffers every time).
+        let mut frame = UniformFrame::new();
+        let mut trivial = || {
+            engine.prepare_fill(device, queue, &mut fill_frame, fill_vertices);
+            run_gpu(ctx, timer.as_ref(), |e| engine.record(e, &fill_frame))
+        };
         for (m, name) in UNIFORM_METHODS {
             self.tick(name);
             let req = self.request(m);
-            let (g, w, ()) = timed(repeats, || {
+            let (reference, (g, w)) = timed_against(repeats, &mut trivial, || {
                 engine.prepare(device, queue, &mut frame, self.segments, &req)?;
-                Ok((
-                    run_gpu(ctx, timer.as_ref(), |e| engine.record(e, &frame))?,
-                    (),
-                ))
+                run_gpu(ctx, timer.as_ref(), |e| engine.record(e, &frame))
             })?;
             let r = self.row("uniform", name, "gpu", 1, (g, w), vertices);
+            let fill = self.reference(name, reference, vertices);
             self.rows.push(BenchRow {
-                eta: Some(r.output_gb_per_s / fill_bw),
+                eta: Some(r.output_gb_per_s / fill.output_gb_per_s),
                 ..r
             });
         }
-        self.warm_frame(ctx, (&engine, &mut frame), timer.as_ref(), fill_bw)
+        self.warm_frame(ctx, (&engine, &mut frame), timer.as_ref(), &mut trivial)?;
+        let times: Vec<String> = std::mem::take(&mut self.references)
+            .into_iter()
+            .map(|(name, s)| format!("{name} {:.1} ms", s * 1e3))
+            .collect();
+        self.notes.push(format!(
+            "η: the trivial write kernel timed before each repeat of each row took {} (its own row: {:.1} ms)",
+            times.join(", "),
+            fill_seconds * 1e3
+        ));
+        Ok(())
+    }
+
+    /// The trivial write kernel's row for `vertices` written in `times`, timed in alternation
+    /// with the kernel of row `name` (kept for the notes).
+    fn reference(&mut self, name: &str, times: Times, vertices: u64) -> BenchRow {
+        let r = self.row("uniform", "trivial write kernel", "gpu", 1, times, vertices);
+        self.references.push((name.to_string(), r.seconds));
+        r
     }
 
     /// A renderer's warm frame: packed input into reused buffers, then de Casteljau; the CPU
@@ -524,7 +580,7 @@ impl Runner<'_> {
         ctx: &GpuContext,
         (engine, frame): (&Engine, &mut UniformFrame),
         timer: Option<&GpuTimer>,
-        fill_bw: f64,
+        trivial: &mut dyn FnMut() -> Result<Option<f64>>,
     ) -> Result<()> {
         let (device, queue) = (&ctx.device, &ctx.queue);
         let curves = match self
@@ -546,7 +602,7 @@ impl Runner<'_> {
         engine.prepare_packed(device, queue, frame, &curves, &req)?;
         let before = engine.stats();
         let mut cpu = Vec::new();
-        let (g, w, ()) = timed(self.options.repeats, || {
+        let (reference, (g, w)) = timed_against(self.options.repeats, trivial, || {
             let start = Instant::now();
             engine.prepare_packed(device, queue, frame, &curves, &req)?;
             let mut encoder = device.create_command_encoder(&Default::default());
@@ -560,13 +616,14 @@ impl Runner<'_> {
             queue.submit([encoder.finish()]);
             cpu.push(start.elapsed().as_secs_f64());
             wait(device)?;
-            Ok((timer.map(|t| t.seconds(device)).transpose()?, ()))
+            timer.map(|t| t.seconds(device)).transpose()
         })?;
         let created = (engine.stats() - before).total();
         let name = "warm frame: prepare_packed + record, de Casteljau";
         let r = self.row("frame", name, "gpu", 1, (g, w), self.vertices());
+        let fill = self.reference("warm frame", reference, self.vertices());
         self.rows.push(BenchRow {
-            eta: Some(r.output_gb_per_s / fill_bw),
+            eta: Some(r.output_gb_per_s / fill.output_gb_per_s),
             cpu_seconds: Some(median(cpu)),
             gpu_objects_created: Some(created),
             ..r
@@ -1108,6 +1165,7 @@ pub fn run(
         threads: rayon::current_num_threads(),
         rows: Vec::new(),
         notes: Vec::new(),
+        references: Vec::new(),
     };
     let run = |s| options.sections.contains(&s);
     if run(Section::Uniform) {
@@ -1196,5 +1254,39 @@ impl BenchReport {
             let _ = writeln!(s, "\nnote: {n}");
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::cell::RefCell;
+
+    #[test]
+    fn timed_against_alternates_and_keeps_each_runs_own_medians() {
+        let calls = RefCell::new(Vec::new());
+        let mut reference = || {
+            calls.borrow_mut().push('r');
+            Ok(Some(0.5))
+        };
+        let mut n = 0.0;
+        let ((rg, rw), (g, w)) = timed_against(5, &mut reference, || {
+            calls.borrow_mut().push('f');
+            n += 1.0;
+            Ok(Some(n))
+        })
+        .unwrap();
+        // One warm-up of each, then the reference before each of the five timed runs.
+        assert_eq!(
+            calls.into_inner().iter().collect::<String>(),
+            "rfrfrfrfrfrf"
+        );
+        assert_eq!(rg, Some(0.5));
+        // The timed runs returned 2 … 6 (1 was the warm-up): their median is 4.
+        assert_eq!(g, Some(4.0));
+        assert!(rw >= 0.0 && w >= 0.0);
+        // Without timestamps the GPU medians are absent and the wall ones remain.
+        let (r, k) = timed_against(3, &mut || Ok(None), || Ok(None)).unwrap();
+        assert_eq!((r.0, k.0), (None, None));
     }
 }
