@@ -283,22 +283,13 @@ impl AdaptiveEngine {
 
     /// Make evaluation build `b` (see [`eval_build`]) that writes attributes, unless made before.
     fn attribute_build(&self, device: &wgpu::Device, b: usize) -> Result<()> {
-        if self.eval_attributes[b].get().is_none() {
-            let layouts = [&self.group0, &self.group1];
-            let (kernel, source) = eval_source(b);
-            let made = util::scoped(device, || {
-                Ok(util::compute_pipeline(
-                    &self.counters,
-                    device,
-                    kernel,
-                    source,
-                    &layouts,
-                ))
-            })?;
-            // Another thread's build of the same source may have landed first: either serves.
-            let _ = self.eval_attributes[b].set(made);
-        }
-        Ok(())
+        util::lazy_pipeline(
+            &self.eval_attributes[b],
+            &self.counters,
+            device,
+            || eval_source(b),
+            &[&self.group0, &self.group1],
+        )
     }
 
     /// [`AdaptiveEngine::prepare`] for packed 2D quadratics and cubics.

@@ -282,20 +282,13 @@ impl Engine {
         let Some(cell) = self.variant_cell(build, variant) else {
             return Ok(());
         };
-        if cell.get().is_none() {
-            let made = util::scoped(device, || {
-                Ok(util::compute_pipeline(
-                    &self.counters,
-                    device,
-                    build.kernel(),
-                    build_source(build, variant),
-                    &[&self.layout],
-                ))
-            })?;
-            // Another thread's build of the same source may have landed first: either serves.
-            let _ = cell.set(made);
-        }
-        Ok(())
+        util::lazy_pipeline(
+            cell,
+            &self.counters,
+            device,
+            || (build.kernel(), build_source(build, variant)),
+            &[&self.layout],
+        )
     }
 
     /// Check `segments` against `request`, pack them and upload them into `frame` with

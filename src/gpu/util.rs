@@ -177,6 +177,27 @@ pub(crate) fn staging_copy(
     dst
 }
 
+/// Make the pipeline of the kernel and source `build` gives into `cell`, unless it holds one:
+/// the builds an engine makes on the first frame that asks for them (the source is made only
+/// then). Errors are those of [`scoped`].
+pub(crate) fn lazy_pipeline(
+    cell: &std::sync::OnceLock<wgpu::ComputePipeline>,
+    counters: &Counters,
+    device: &wgpu::Device,
+    build: impl FnOnce() -> (Kernel, String),
+    layouts: &[&wgpu::BindGroupLayout],
+) -> Result<()> {
+    if cell.get().is_none() {
+        let (kernel, source) = build();
+        let made = scoped(device, || {
+            Ok(compute_pipeline(counters, device, kernel, source, layouts))
+        })?;
+        // Another thread's build of the same source may have landed first: either serves.
+        let _ = cell.set(made);
+    }
+    Ok(())
+}
+
 /// Run `f` inside a validation and out-of-memory error scope and block for the result: for the
 /// blocking calls (pipeline builds, `evaluate`, `flatten`), never inside `record`.
 pub(crate) fn scoped<T>(device: &wgpu::Device, f: impl FnOnce() -> Result<T>) -> Result<T> {
