@@ -12,10 +12,12 @@
 // The small-degree builds (src/gpu/shaders.rs, degree ≤ 3) do the same in straight-line code
 // from control points loaded once, VERTICES_PER_INVOCATION consecutive vertices per invocation
 // (more than one only when every segment has the same vertex count, a multiple of it): an anchor
-// at the first vertex of the block and at every multiple of the chunk, steps in between.
+// at every ANCHOR_EVERY-th vertex (at most every segment's chunk), steps in between.
 
 const VERTICES_PER_INVOCATION: u32 = 1u;
 const SMALL_DEGREE: bool = false;
+// Anchor spacing of the small-degree builds (src/gpu/shaders.rs).
+const ANCHOR_EVERY: u32 = 1u;
 // Row length of the `stirling` table in every build (Rust: layout::MAX_POINTS), whatever
 // MAX_POINTS this build holds.
 const STIRLING_STRIDE: u32 = 32u;
@@ -65,35 +67,25 @@ fn small_differences(cp: SmallPoints, n: u32, u0: f32, h: f32) -> SmallPoints {
     return SmallPoints(e.p0, a1 + a2 + a3, 2.0 * a2 + 6.0 * a3, 6.0 * a3);
 }
 
-// The small-degree builds: VERTICES_PER_INVOCATION vertices of one segment of degree ≤ 3.
+// The small-degree builds: VERTICES_PER_INVOCATION vertices of one segment of degree ≤ 3, an
+// anchor at every ANCHOR_EVERY-th vertex (a divisor of VERTICES_PER_INVOCATION, at most the
+// segment's chunk: src/gpu/uniform.rs picks the build). Both loops have constant trip counts, so
+// they unroll to straight-line code, and every lane anchors at the same steps. A block build's
+// segments have at least 4 vertices, so never fewer steps than the degree.
 fn forward_small(first: u32) {
     let seg = segments[find_segment(first)];
     let n = seg.degree;
     let steps = max(seg.out_count, 2u) - 1u;
     let h = 1.0 / f32(steps);
     let cp = small_points(seg.first_point, n);
-    let chunk = max(select(params.chunk, seg.chunk, seg.chunk != 0u), 1u);
     let k0 = first - seg.out_offset;
-    if (steps < n) {
-        for (var j = 0u; j < VERTICES_PER_INVOCATION; j++) {
-            let u = min(f32(k0 + j) * h, 1.0);
-            write_position(first + j, seg, u, jet_of(cp, n, u).h);
-        }
-        return;
-    }
-    // A loop over the block's anchors (its first vertex and every multiple of the chunk) holding
-    // a loop over the steps up to the next: the differences are computed once per anchor, not on
-    // every step behind a branch, which software rasterizers run whatever its value.
-    var j = 0u;
-    for (var anchors = 0u; anchors < VERTICES_PER_INVOCATION && j < VERTICES_PER_INVOCATION; anchors++) {
-        let k = k0 + j;
-        var d = small_differences(cp, n, f32(k) * h, h);
-        let run = min(VERTICES_PER_INVOCATION - j, chunk - k % chunk);
-        for (var i = 0u; i < run; i++) {
-            let u = min(f32(k0 + j) * h, 1.0);
-            write_position(first + j, seg, u, d.p0);
+    for (var a = 0u; a < VERTICES_PER_INVOCATION / ANCHOR_EVERY; a++) {
+        let j0 = a * ANCHOR_EVERY;
+        var d = small_differences(cp, n, f32(k0 + j0) * h, h);
+        for (var i = 0u; i < ANCHOR_EVERY; i++) {
+            let j = j0 + i;
+            write_position(first + j, seg, min(f32(k0 + j) * h, 1.0), d.p0);
             d = SmallPoints(d.p0 + d.p1, d.p1 + d.p2, d.p2 + d.p3, d.p3);
-            j += 1u;
         }
     }
 }
@@ -112,7 +104,7 @@ fn direct(first: u32, n: u32, u: f32) -> vec4<f32> {
 }
 
 fn write_position(v: u32, seg: Segment, u: f32, h: vec4<f32>) {
-    positions[v] = vec4<f32>(h.xyz / h.w, 1.0);
+    positions[v] = vec4<f32>(cartesian(h), 1.0);
     if (ATTRIBUTES && (params.attributes & ATTR_T) != 0u) {
         attributes[v] = Attributes(vec4<f32>(0.0, 0.0, 0.0, mix(seg.t0, seg.t1, u)), vec4<f32>(0.0));
     }

@@ -9,6 +9,12 @@ const ATTRIBUTES: bool = true;
 // Whether this build reads explicit parameters (`explicit_u`); false in the uniform engine's
 // builds for evenly spaced vertices, for the same reason.
 const EXPLICIT_U: bool = true;
+// Whether every control point of the dispatch has weight 1 (POLYNOMIAL) or z = 0 (PLANE), set
+// true by the uniform engine's builds for such batches (src/gpu/shaders.rs): the weight and z of
+// every value are then known, so their arithmetic, their loads and the homogeneous division are
+// compiled out (`known_point`, `known_derivative`).
+const POLYNOMIAL: bool = false;
+const PLANE: bool = false;
 
 const ATTR_T: u32 = 1u;
 const ATTR_TANGENT: u32 = 2u;
@@ -186,9 +192,32 @@ fn jet_general(first: u32, n: u32, u: f32) -> Jet {
     return Jet(w[0], h1, h2);
 }
 
+// A homogeneous value with what the build knows of it set exactly: w = 1 in a POLYNOMIAL build,
+// z = 0 in a PLANE build (the computed ones can differ from those by rounding, in w).
+fn known_point(h: vec4<f32>) -> vec4<f32> {
+    return vec4<f32>(h.x, h.y, select(h.z, 0.0, PLANE), select(h.w, 1.0, POLYNOMIAL));
+}
+
+// The same for a u-derivative of one: w′ = 0 in a POLYNOMIAL build, z′ = 0 in a PLANE build.
+fn known_derivative(d: vec4<f32>) -> vec4<f32> {
+    return vec4<f32>(d.x, d.y, select(d.z, 0.0, PLANE), select(d.w, 0.0, POLYNOMIAL));
+}
+
+// The Cartesian point of homogeneous value h: no division in a POLYNOMIAL build.
+fn cartesian(h: vec4<f32>) -> vec3<f32> {
+    let k = known_point(h);
+    if (POLYNOMIAL) {
+        return k.xyz;
+    }
+    return k.xyz / k.w;
+}
+
 // Write vertex v from the homogeneous value h and its u-derivatives h1, h2.
-fn write_vertex(v: u32, seg: Segment, u: f32, h: vec4<f32>, h1: vec4<f32>, h2: vec4<f32>) {
-    let x = h.xyz / h.w;
+fn write_vertex(v: u32, seg: Segment, u: f32, hv: vec4<f32>, h1v: vec4<f32>, h2v: vec4<f32>) {
+    let h = known_point(hv);
+    let h1 = known_derivative(h1v);
+    let h2 = known_derivative(h2v);
+    let x = cartesian(h);
     positions[v] = vec4<f32>(x, 1.0);
     if (!wants_attributes()) {
         return;

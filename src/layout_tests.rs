@@ -51,37 +51,44 @@ fn every_kernel_validates_with_naga() {
     )]
     .into_iter()
     .chain(
-        shaders::CUBIC_KERNELS
-            .iter()
-            .flat_map(|&k| [1, 4, 16].map(|b| (k, shaders::cubic_source(k, b)))),
+        shaders::cubic_builds()
+            .into_iter()
+            .map(|(k, b, a)| (k, shaders::cubic_source(k, b, a))),
     )
     .collect::<Vec<_>>();
     // And every one of them in the variants the engines make (position-only by default; the
-    // uniform engine's without explicit parameters, alone and with positions only).
+    // uniform engine's without explicit parameters, alone and with positions only, and for
+    // weights of 1 and z = 0).
     let everything: Vec<(Kernel, String)> = small
         .iter()
         .chain(&cubic)
         .cloned()
         .chain(Kernel::ALL.iter().map(|&k| (k, shaders::source(k))))
         .collect();
-    let positions_only: Vec<(Kernel, String)> = everything
+    let variants: Vec<(Kernel, String)> = everything
         .iter()
         .filter(|(_, src)| src.contains("const ATTRIBUTES: bool = true;"))
         .flat_map(|(k, src)| {
             let p = shaders::positions_only(src.clone());
+            let even = shaders::evenly_spaced(p.clone());
             [
-                (*k, shaders::evenly_spaced(p.clone())),
+                (*k, shaders::planar(shaders::polynomial(even.clone()))),
+                (*k, shaders::polynomial(src.clone())),
+                (*k, shaders::planar(src.clone())),
+                (*k, even),
                 (*k, shaders::evenly_spaced(src.clone())),
                 (*k, p),
             ]
         })
         .collect();
-    assert!(positions_only.iter().all(|(_, src)| {
+    assert!(variants.iter().all(|(_, src)| {
         src.contains("const ATTRIBUTES: bool = false;")
             || src.contains("const EXPLICIT_U: bool = false;")
+            || src.contains("const POLYNOMIAL: bool = true;")
+            || src.contains("const PLANE: bool = true;")
     }));
-    assert!(positions_only.len() > cubic.len());
-    for (kernel, src) in small.iter().chain(&cubic).chain(&positions_only) {
+    assert!(variants.len() > cubic.len());
+    for (kernel, src) in small.iter().chain(&cubic).chain(&variants) {
         let m = naga::front::wgsl::parse_str(src)
             .unwrap_or_else(|e| panic!("{}: {}", kernel.entry_point(), e.emit_to_string(src)));
         naga::valid::Validator::new(

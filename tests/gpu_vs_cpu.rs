@@ -333,16 +333,42 @@ fn worst_vs_twin(
 /// Degrees 1–3 take the cubic builds of de Casteljau, Horner and forward differencing: 64 samples
 /// per segment the 16-vertex block build, 36 the 4-vertex one, 33 the one-vertex cubic build (the
 /// general build for forward differencing). All agree with the kernel's twin (the general build)
-/// and the f64 reference.
+/// and the f64 reference: on mixed input, and on the inputs that take the builds for weights of 1
+/// and z = 0 (2D polynomial, 3D polynomial, 2D rational), each of which makes builds of its own.
 #[test]
 fn cubic_builds_match_twin_and_reference() {
     let Some(ctx) = common::gpu("cubic_builds") else {
         return;
     };
     let engine = Engine::new(&ctx.device).unwrap();
-    let mut s = spec(2000, 23);
-    s.max_degree = 3;
-    let segs = random_segments(&s);
+    for (input, rational, three_d) in [
+        ("mixed", 0.5, 0.5),
+        ("2D polynomial", 0.0, 0.0),
+        ("3D polynomial", 0.0, 1.0),
+        ("2D rational", 1.0, 0.0),
+    ] {
+        let mut s = spec(2000, 23);
+        s.max_degree = 3;
+        s.rational = rational;
+        s.three_d = three_d;
+        let segs = random_segments(&s);
+        let before = engine.stats().pipelines;
+        cubic_builds_on(&ctx, &engine, &segs, input);
+        if input != "mixed" {
+            assert!(
+                engine.stats().pipelines > before,
+                "{input}: no build of its own"
+            );
+        }
+    }
+}
+
+fn cubic_builds_on(
+    ctx: &casteljau::gpu::GpuContext,
+    engine: &Engine,
+    segs: &[Segment],
+    input: &str,
+) {
     for method in [Method::DeCasteljau, Method::Horner, Method::ForwardChunked] {
         let kernel = Kernel::for_method(method);
         let forward = method.is_forward();
@@ -361,17 +387,19 @@ fn cubic_builds_match_twin_and_reference() {
                 .method(method)
                 .attributes(attributes);
             let gpu = engine
-                .evaluate(&ctx.device, &ctx.queue, &segs, &request)
+                .evaluate(&ctx.device, &ctx.queue, segs, &request)
                 .unwrap();
-            let reference = casteljau::evaluate_cpu(&segs, &request).unwrap();
-            let batches = plan(&segs, &request, engine.max_binding_bytes()).unwrap();
-            let worst_twin = worst_vs_twin(kernel, &batches, &gpu, &segs);
-            let errs = relative_errors(&segs, &gpu, &reference);
+            let reference = casteljau::evaluate_cpu(segs, &request).unwrap();
+            let batches = plan(segs, &request, engine.max_binding_bytes()).unwrap();
+            let worst_twin = worst_vs_twin(kernel, &batches, &gpu, segs);
+            let errs = relative_errors(segs, &gpu, &reference);
             let worst = errs.iter().copied().fold(0.0, f64::max);
             let name = method.name();
-            eprintln!("{name}, {samples} samples: vs twin {worst_twin:.3e}, vs f64 {worst:.3e}");
+            eprintln!(
+                "{input}, {name}, {samples} samples: vs twin {worst_twin:.3e}, vs f64 {worst:.3e}"
+            );
             // The cubic builds compute the same sums as the twins, with products for powers
-            // (Horner) and anchors at block starts (forward differencing).
+            // (Horner) and anchors every 4, 8 or 16 vertices (forward differencing).
             let twin_limit = if method == Method::DeCasteljau {
                 1e-6
             } else {
@@ -379,7 +407,7 @@ fn cubic_builds_match_twin_and_reference() {
             };
             assert!(
                 worst_twin <= twin_limit,
-                "{name} {samples}: GPU vs twin {worst_twin:e}"
+                "{input}, {name} {samples}: GPU vs twin {worst_twin:e}"
             );
             let limit = if forward {
                 casteljau::eval::FORWARD_TARGET
@@ -388,7 +416,7 @@ fn cubic_builds_match_twin_and_reference() {
             };
             assert!(
                 worst > 0.0 && worst <= limit,
-                "{name} {samples}: GPU vs f64 {worst:e}"
+                "{input}, {name} {samples}: GPU vs f64 {worst:e}"
             );
         }
     }

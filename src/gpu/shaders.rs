@@ -30,14 +30,29 @@ pub(crate) const CUBIC_KERNELS: [Kernel; 3] = [
     Kernel::ForwardDifferencing,
 ];
 
-/// The cubic builds made: (kernel, vertices per invocation). Forward differencing has block
-/// builds only (a one-vertex build would anchor at every vertex: direct evaluation, not a walk).
-pub(crate) fn cubic_builds() -> Vec<(Kernel, u32)> {
+/// The anchor spacings of forward differencing's cubic builds for each block, largest first: a
+/// batch takes the largest that divides its block and is at most every segment's chunk.
+pub(crate) const FORWARD_ANCHORS: [(u32, &[u32]); 2] = [(16, &[16, 8, 4]), (4, &[4])];
+
+/// The cubic builds made: (kernel, vertices per invocation, anchor spacing). Forward
+/// differencing has block builds only (a one-vertex build would anchor at every vertex: direct
+/// evaluation, not a walk), one per anchor spacing of [`FORWARD_ANCHORS`]; the others anchor
+/// nothing (spacing 1).
+pub(crate) fn cubic_builds() -> Vec<(Kernel, u32, u32)> {
     CUBIC_KERNELS
         .iter()
-        .flat_map(|&k| {
-            let one = (k != Kernel::ForwardDifferencing).then_some(1);
-            one.into_iter().chain(CUBIC_BLOCKS).map(move |b| (k, b))
+        .flat_map(|&k| -> Vec<(Kernel, u32, u32)> {
+            if k == Kernel::ForwardDifferencing {
+                FORWARD_ANCHORS
+                    .iter()
+                    .flat_map(|&(b, anchors)| anchors.iter().map(move |&a| (k, b, a)))
+                    .collect()
+            } else {
+                [1].into_iter()
+                    .chain(CUBIC_BLOCKS)
+                    .map(|b| (k, b, 1))
+                    .collect()
+            }
         })
         .collect()
 }
@@ -47,8 +62,10 @@ pub(crate) fn cubic_builds() -> Vec<(Kernel, u32)> {
 /// own small-degree paths), `block` consecutive vertices per invocation from control points loaded
 /// once (more than one only for dispatches whose segments all have the same vertex count, a
 /// multiple of `block`). On lavapipe 16 vertices per invocation run about twice as fast as one
-/// (`casteljau bench`).
-pub(crate) fn cubic_source(kernel: Kernel, block: u32) -> String {
+/// (`casteljau bench`). Forward differencing anchors at every `anchor`-th vertex (a divisor of
+/// `block`), so that its loops have constant trip counts: on the bench's cubics (chunk 6) anchors
+/// every 4 took it from 1.5× to about 1× de Casteljau's time.
+pub(crate) fn cubic_source(kernel: Kernel, block: u32, anchor: u32) -> String {
     let base = match kernel {
         // `jet` folds to straight-line code with four points.
         Kernel::DeCasteljau => source_with_points(kernel, CUBIC_POINTS),
@@ -62,6 +79,10 @@ pub(crate) fn cubic_source(kernel: Kernel, block: u32) -> String {
     .replace(
         "const SMALL_DEGREE: bool = false;",
         "const SMALL_DEGREE: bool = true;",
+    )
+    .replace(
+        "const ANCHOR_EVERY: u32 = 1u;",
+        &format!("const ANCHOR_EVERY: u32 = {anchor}u;"),
     )
 }
 
@@ -108,6 +129,23 @@ pub(crate) fn evenly_spaced(source: String) -> String {
         "const EXPLICIT_U: bool = true;",
         "const EXPLICIT_U: bool = false;",
     )
+}
+
+/// `source` for batches whose control points all have weight 1: `POLYNOMIAL` true in
+/// `shaders/shared.wgsl`, so the weights' arithmetic and the homogeneous division are compiled
+/// out. With [`planar`], on lavapipe this took de Casteljau's cubic build on the bench's cubics
+/// about a sixth faster (`casteljau bench`).
+pub(crate) fn polynomial(source: String) -> String {
+    source.replace(
+        "const POLYNOMIAL: bool = false;",
+        "const POLYNOMIAL: bool = true;",
+    )
+}
+
+/// `source` for batches whose control points all have z = 0: `PLANE` true in
+/// `shaders/shared.wgsl`, so z is neither loaded nor computed.
+pub(crate) fn planar(source: String) -> String {
+    source.replace("const PLANE: bool = false;", "const PLANE: bool = true;")
 }
 
 /// The closed forms' walk for polynomial pieces only (lines, quadratics and cubics with equal

@@ -23,14 +23,14 @@ pub struct Engine {
     pipelines: Vec<(Kernel, wgpu::ComputePipeline)>,
     /// The builds of de Casteljau, Horner and forward differencing for batches of degree ≤ 3
     /// ([`shaders::cubic_source`]): (kernel, vertices per invocation: 1 or one of
-    /// [`shaders::CUBIC_BLOCKS`], pipeline).
-    cubic: Vec<(Kernel, u32, wgpu::ComputePipeline)>,
+    /// [`shaders::CUBIC_BLOCKS`], anchor spacing, pipeline).
+    cubic: Vec<(Kernel, u32, u32, wgpu::ComputePipeline)>,
     /// de Casteljau and forward differencing for batches of degree ≤ 7 (private arrays of
     /// [`shaders::SMALL_POINTS`], a quarter of the general build's).
     small: Vec<(Kernel, wgpu::ComputePipeline)>,
     /// Every build above in its other [`Variant`]s, by [`Variant::index`] − 1 (those above write
     /// positions only, at evenly spaced u): each made on the first frame that asks for it.
-    variants: Vec<(Build, [OnceLock<wgpu::ComputePipeline>; 3])>,
+    variants: Vec<(Build, [OnceLock<wgpu::ComputePipeline>; Variant::COUNT - 1])>,
     stirling: wgpu::Buffer,
     dummy_read: wgpu::Buffer,
     dummy_write: wgpu::Buffer,
@@ -44,8 +44,9 @@ pub struct Engine {
 enum Build {
     /// The general build of the kernel.
     General(Kernel),
-    /// The kernel's build for degree ≤ 3, this many vertices per invocation.
-    Cubic(Kernel, u32),
+    /// The kernel's build for degree ≤ 3: this many vertices per invocation, an anchor every
+    /// so many vertices (forward differencing; 1 for the others).
+    Cubic(Kernel, u32, u32),
     /// The kernel's build for degree ≤ 7.
     Small(Kernel),
 }
@@ -181,7 +182,7 @@ impl Engine {
                 .collect();
             let cubic = shaders::cubic_builds()
                 .into_iter()
-                .map(|(k, b)| (k, b, build(Build::Cubic(k, b))))
+                .map(|(k, b, a)| (k, b, a, build(Build::Cubic(k, b, a))))
                 .collect();
             let small = SMALL_KERNELS
                 .iter()
@@ -235,13 +236,13 @@ impl Engine {
             return cell.get().expect("upload made this build");
         }
         match build {
-            Build::Cubic(kernel, size) => {
+            Build::Cubic(kernel, size, anchor) => {
                 &self
                     .cubic
                     .iter()
-                    .find(|(k, s, _)| *k == kernel && *s == size)
+                    .find(|(k, s, a, _)| *k == kernel && *s == size && *a == anchor)
                     .expect("every cubic build is built")
-                    .2
+                    .3
             }
             Build::Small(kernel) => {
                 &self
@@ -395,6 +396,8 @@ impl Engine {
             let variant = Variant {
                 attributes,
                 explicit,
+                polynomial: b.points.iter().all(|p| p[3] == 1.0),
+                planar: b.points.iter().all(|p| p[2] == 0.0),
             };
             self.variant_build(device, build, variant)?;
             s.draw_args.clear();
@@ -608,7 +611,10 @@ impl Engine {
 
 /// The build a batch runs and its invocations: at degree ≤ 3, the kernel's cubic block build
 /// when every segment has the same multiple of a block of vertices, else its one-vertex cubic
-/// build; at degree ≤ 7 its small build where it has one; otherwise its general build.
+/// build; at degree ≤ 7 its small build where it has one; otherwise its general build. Forward
+/// differencing's block builds anchor every 16, 8 or 4 vertices
+/// ([`shaders::FORWARD_ANCHORS`]): a batch takes one only if that is at most every segment's
+/// chunk, so that no walk is longer than its error bound allows.
 fn build_for(kernel: Kernel, b: &Batch) -> (Build, u32) {
     let vertex_count = b.params.vertex_count;
     let forward = kernel == Kernel::ForwardDifferencing;
@@ -617,17 +623,44 @@ fn build_for(kernel: Kernel, b: &Batch) -> (Build, u32) {
     let cubic = shaders::CUBIC_KERNELS.contains(&kernel)
         && b.records.iter().all(|r| r.degree < shaders::CUBIC_POINTS)
         && !(forward && b.params.chunk == u32::MAX);
-    let block = shaders::CUBIC_BLOCKS.iter().copied().find(|size| {
+    let fits = |size: u32| {
         cubic
             && b.explicit_u.is_empty()
             && b.params.equal_count != 0
             && b.params.equal_count % size == 0
-    });
+    };
+    let block = if forward {
+        let shortest = b
+            .records
+            .iter()
+            .map(|r| {
+                if r.chunk != 0 {
+                    r.chunk
+                } else {
+                    b.params.chunk
+                }
+            })
+            .min()
+            .unwrap_or(b.params.chunk);
+        shaders::FORWARD_ANCHORS
+            .iter()
+            .filter(|(size, _)| fits(*size))
+            .find_map(|&(size, anchors)| {
+                let anchor = anchors.iter().copied().find(|&a| a <= shortest)?;
+                Some((size, anchor))
+            })
+    } else {
+        shaders::CUBIC_BLOCKS
+            .iter()
+            .copied()
+            .find(|&size| fits(size))
+            .map(|size| (size, 1))
+    };
     let small = SMALL_KERNELS.contains(&kernel)
         && b.records.iter().all(|r| r.degree < shaders::SMALL_POINTS);
     match (block, cubic, small) {
-        (Some(size), _, _) => (Build::Cubic(kernel, size), vertex_count / size),
-        (None, true, _) if !forward => (Build::Cubic(kernel, 1), vertex_count),
+        (Some((size, anchor)), _, _) => (Build::Cubic(kernel, size, anchor), vertex_count / size),
+        (None, true, _) if !forward => (Build::Cubic(kernel, 1, 1), vertex_count),
         (None, _, true) => (Build::Small(kernel), vertex_count),
         _ => (Build::General(kernel), vertex_count),
     }
@@ -636,7 +669,7 @@ fn build_for(kernel: Kernel, b: &Batch) -> (Build, u32) {
 impl Build {
     fn kernel(self) -> Kernel {
         match self {
-            Build::General(k) | Build::Cubic(k, _) | Build::Small(k) => k,
+            Build::General(k) | Build::Cubic(k, _, _) | Build::Small(k) => k,
         }
     }
 }
@@ -647,7 +680,7 @@ fn all_builds() -> Vec<Build> {
     let general = Kernel::UNIFORM.iter().map(|&k| Build::General(k));
     let cubic = shaders::cubic_builds()
         .into_iter()
-        .map(|(k, b)| Build::Cubic(k, b));
+        .map(|(k, b, a)| Build::Cubic(k, b, a));
     let small = SMALL_KERNELS.iter().map(|&k| Build::Small(k));
     general.chain(cubic).chain(small).collect()
 }
@@ -661,12 +694,23 @@ struct Variant {
     attributes: bool,
     /// Reads explicit parameters.
     explicit: bool,
+    /// Every control point has weight 1 ([`shaders::polynomial`]).
+    polynomial: bool,
+    /// Every control point has z = 0 ([`shaders::planar`]).
+    planar: bool,
 }
 
 impl Variant {
-    /// 0 for the default (positions at evenly spaced u), 1 … 3 for the others.
+    /// How many variants there are.
+    const COUNT: usize = 16;
+
+    /// 0 for the default (positions at evenly spaced u, any weights and z), 1 … 15 for the
+    /// others.
     fn index(self) -> usize {
-        usize::from(self.attributes) + 2 * usize::from(self.explicit)
+        usize::from(self.attributes)
+            + 2 * usize::from(self.explicit)
+            + 4 * usize::from(self.polynomial)
+            + 8 * usize::from(self.planar)
     }
 }
 
@@ -674,7 +718,7 @@ impl Variant {
 fn build_source(build: Build, variant: Variant) -> String {
     let source = match build {
         Build::General(k) => shaders::source(k),
-        Build::Cubic(k, b) => shaders::cubic_source(k, b),
+        Build::Cubic(k, b, a) => shaders::cubic_source(k, b, a),
         Build::Small(k) => shaders::source_with_points(k, shaders::SMALL_POINTS),
     };
     let source = if variant.attributes {
@@ -682,10 +726,20 @@ fn build_source(build: Build, variant: Variant) -> String {
     } else {
         shaders::positions_only(source)
     };
-    if variant.explicit {
+    let source = if variant.explicit {
         source
     } else {
         shaders::evenly_spaced(source)
+    };
+    let source = if variant.polynomial {
+        shaders::polynomial(source)
+    } else {
+        source
+    };
+    if variant.planar {
+        shaders::planar(source)
+    } else {
+        source
     }
 }
 
@@ -757,4 +811,67 @@ pub(crate) fn check_finite(tess: &Tessellation) -> Result<()> {
 /// xyz of a GPU `vec4<f32>` in f64.
 pub(crate) fn vec3(p: [f32; 4]) -> DVec3 {
     DVec3::new(p[0].into(), p[1].into(), p[2].into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{BezierCurve, Method, Segment};
+    use glam::DVec2;
+
+    /// Forward differencing's cubic builds anchor no farther apart than the shortest chunk of
+    /// the batch, and batches with a chunk under 4 take the small build.
+    #[test]
+    fn forward_blocks_anchor_within_every_chunk() {
+        // Three cubics (their chunks are set below, whatever the error bound would choose).
+        let segs: Vec<Segment> = (0..3)
+            .map(|i| {
+                let p: Vec<DVec2> = (0..4)
+                    .map(|k| DVec2::new(k as f64, f64::from((k * 5 + i) % 3)))
+                    .collect();
+                Segment::Polynomial(BezierCurve::new_2d(&p).unwrap())
+            })
+            .collect();
+        let fd = Kernel::ForwardDifferencing;
+        for (samples, cases) in [
+            (
+                64,
+                &[
+                    (64, Some((16, 16))),
+                    (16, Some((16, 16))),
+                    (15, Some((16, 8))),
+                    (8, Some((16, 8))),
+                    (7, Some((16, 4))),
+                    (4, Some((16, 4))),
+                    (3, None),
+                    (1, None),
+                ][..],
+            ),
+            (36, &[(64, Some((4, 4))), (4, Some((4, 4))), (3, None)][..]),
+        ] {
+            let request = Request::uniform(samples).method(Method::ForwardChunked);
+            let mut batches = crate::gpu::plan(&segs, &request, 1 << 27).unwrap();
+            let b = &mut batches[0];
+            for r in &mut b.records {
+                r.chunk = 64;
+            }
+            for &(chunk, want) in cases {
+                b.records[1].chunk = chunk;
+                let (build, invocations) = build_for(fd, b);
+                let want = match want {
+                    Some((size, anchor)) => (Build::Cubic(fd, size, anchor), 3 * samples / size),
+                    None => (Build::Small(fd), 3 * samples),
+                };
+                assert_eq!(
+                    (build, invocations),
+                    want,
+                    "{samples} samples, chunk {chunk}"
+                );
+            }
+        }
+        // The classic single anchor never takes a block build.
+        let request = Request::uniform(64).method(Method::ForwardClassic);
+        let batches = crate::gpu::plan(&segs, &request, 1 << 27).unwrap();
+        assert_eq!(build_for(fd, &batches[0]).0, Build::Small(fd));
+    }
 }
