@@ -6,7 +6,10 @@
 // (σ = h/(1 − u₀)) or, for u₀ ≥ ½, the reversed polygon over [0, u₀] (σ = −h/u₀), both from one
 // de Casteljau triangle at u₀; then Δᵏg(0) = Σₘ aₘ·k!·S(m,k). Only Δ⁰ … Δ^w matter for a walk of
 // w steps. Each step adds Δᵏ⁺¹ into Δᵏ. With fewer steps than the degree each vertex is
-// evaluated directly. Positions (and t) only.
+// evaluated directly. Positions (and t) only. The walk runs on the curve moved by its first
+// control point c (Hᵢ − wᵢ·(c, 0), `translated`), and c is added back to every vertex: the
+// walk's error then grows with the curve's extent, not with its distance from the origin
+// (src/cpu/eval.rs, `forward_factor`).
 // CPU twin: casteljau::gpu::twin::forward_differencing.
 //
 // The small-degree builds (src/gpu/shaders.rs, degree ≤ 3) do the same in straight-line code
@@ -77,23 +80,26 @@ fn forward_small(first: u32) {
     let n = seg.degree;
     let steps = max(seg.out_count, 2u) - 1u;
     let h = 1.0 / f32(steps);
-    let cp = small_points(seg.first_point, n);
+    let raw = small_points(seg.first_point, n);
+    let c = cartesian(raw.p0);
+    let cp = SmallPoints(translated(raw.p0, c), translated(raw.p1, c), translated(raw.p2, c), translated(raw.p3, c));
     let k0 = first - seg.out_offset;
     for (var a = 0u; a < VERTICES_PER_INVOCATION / ANCHOR_EVERY; a++) {
         let j0 = a * ANCHOR_EVERY;
         var d = small_differences(cp, n, f32(k0 + j0) * h, h);
         for (var i = 0u; i < ANCHOR_EVERY; i++) {
             let j = j0 + i;
-            write_position(first + j, seg, min(f32(k0 + j) * h, 1.0), d.p0);
+            write_position(first + j, seg, min(f32(k0 + j) * h, 1.0), d.p0, c);
             d = SmallPoints(d.p0 + d.p1, d.p1 + d.p2, d.p2 + d.p3, d.p3);
         }
     }
 }
 
-fn direct(first: u32, n: u32, u: f32) -> vec4<f32> {
+// The point at u of the curve moved by −c, by de Casteljau.
+fn direct(first: u32, n: u32, u: f32, c: vec3<f32>) -> vec4<f32> {
     var w: array<vec4<f32>, MAX_POINTS>;
     for (var i = 0u; i <= n; i++) {
-        w[i] = points[first + i];
+        w[i] = translated(points[first + i], c);
     }
     for (var j = 1u; j <= n; j++) {
         for (var i = 0u; i <= n - j; i++) {
@@ -103,8 +109,17 @@ fn direct(first: u32, n: u32, u: f32) -> vec4<f32> {
     return w[0];
 }
 
-fn write_position(v: u32, seg: Segment, u: f32, h: vec4<f32>) {
-    positions[v] = vec4<f32>(cartesian(h), 1.0);
+// Homogeneous point p moved by −c: (p.xyz − p.w·c, p.w).
+fn translated(p: vec4<f32>, c: vec3<f32>) -> vec4<f32> {
+    let k = known_point(p);
+    return vec4<f32>(k.xyz - k.w * c, k.w);
+}
+
+// Write vertex v: the Cartesian point of h (the curve moved by −c), moved back by c; with
+// w = 1 for a segment whose weights are all 1 (its walked w errs).
+fn write_position(v: u32, seg: Segment, u: f32, h: vec4<f32>, c: vec3<f32>) {
+    let x = select(cartesian(h), known_point(h).xyz, (seg.flags & FLAG_UNIT_WEIGHTS) != 0u);
+    positions[v] = vec4<f32>(x + c, 1.0);
     if (ATTRIBUTES && (params.attributes & ATTR_T) != 0u) {
         attributes[v] = Attributes(vec4<f32>(0.0, 0.0, 0.0, mix(seg.t0, seg.t1, u)), vec4<f32>(0.0));
     }
@@ -132,9 +147,10 @@ fn forward_general(v: u32) {
     let n = seg.degree;
     let steps = max(seg.out_count, 2u) - 1u;
     let h = 1.0 / f32(steps);
+    let c = cartesian(points[seg.first_point]);
     if (steps < n) {
         let u = min(f32(k) * h, 1.0);
-        write_position(v, seg, u, direct(seg.first_point, n, u));
+        write_position(v, seg, u, direct(seg.first_point, n, u, c), c);
         return;
     }
     let chunk = select(params.chunk, seg.chunk, seg.chunk != 0u);
@@ -147,7 +163,7 @@ fn forward_general(v: u32) {
     var w: array<vec4<f32>, MAX_POINTS>;
     var e: array<vec4<f32>, MAX_POINTS>;
     for (var i = 0u; i <= n; i++) {
-        w[i] = points[seg.first_point + i];
+        w[i] = translated(points[seg.first_point + i], c);
     }
     let use_right = u0 < 0.5;
     for (var j = 0u; j <= n; j++) {
@@ -195,7 +211,7 @@ fn forward_general(v: u32) {
         d[q] = acc;
     }
     for (var s = 0u; s <= walk; s++) {
-        write_position(v + s, seg, min(f32(k + s) * h, 1.0), d[0]);
+        write_position(v + s, seg, min(f32(k + s) * h, 1.0), d[0], c);
         for (var q = 0u; q < kmax; q++) {
             d[q] += d[q + 1u];
         }

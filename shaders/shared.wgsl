@@ -22,6 +22,8 @@ const ATTR_NORMAL: u32 = 4u;
 const ATTR_CURVATURE: u32 = 8u;
 
 const FLAG_3D: u32 = 1u;
+// Every weight of the segment is 1: forward differencing takes w = 1, not the walked w.
+const FLAG_UNIT_WEIGHTS: u32 = 2u;
 const FLAG_EXPLICIT_U: u32 = 1u;
 
 // Rust twin: casteljau::gpu::SegmentRecord (32 bytes).

@@ -418,7 +418,9 @@ pub(crate) const F32_EPS: f64 = 1.0 / 16_777_216.0;
 /// - Horner: 16(n + 1)·ε (the nested sums have positive-weighted terms bounded by M/(1 − u)ⁿ that
 ///   the final (1 − u)ⁿ cancels, plus the rounding of that power);
 /// - forward differencing: [`crate::bernstein::forward_error_bound`] in f32 for the walk length,
-///   times max|wᵢ(Pᵢ, 1)| / (min wᵢ · scale), the cost of the homogeneous division.
+///   times max|wᵢ(Pᵢ − c, 1)| / (min wᵢ · scale) for the curve moved by its first control point
+///   c, which the kernels walk (the cost of the homogeneous division), plus the rounding of that
+///   move (both derived at `forward_terms` in this module's source).
 pub fn documented_bound(method: Method, seg: &Segment, samples: u32, chunk: u32) -> f64 {
     let n = seg.degree();
     match method {
@@ -436,26 +438,62 @@ pub fn documented_bound(method: Method, seg: &Segment, samples: u32, chunk: u32)
                 chunk,
                 F32_EPS,
             );
-            (fb * forward_factor(seg)).max(1e-5)
+            let (factor, moved) = forward_terms(seg);
+            (fb * factor + moved).max(1e-5)
         }
     }
 }
 
-/// M / (`w_min` · [`error_scale`]): what turns the forward-differencing bound, relative to the
-/// largest homogeneous control point M, into an error relative to the segment's scale.
-fn forward_factor(seg: &Segment) -> f64 {
-    let (mut m, mut wmin) = (0.0f64, f64::INFINITY);
+/// The two terms of forward differencing's error relative to [`error_scale`]:
+///
+/// - **The factor** that turns [`crate::bernstein::forward_error_bound`], relative to the
+///   largest magnitude of the walked values, into an error relative to the segment's scale. The
+///   kernels walk the curve moved by its first control point c, Hᵢ′ = Hᵢ − wᵢ(c, 0), and add c
+///   back to every vertex. Each homogeneous coordinate walks on its own, so the walk leaves the
+///   moved x·w within the bound times M′ = max|wᵢ(Pᵢ − c)| and w within the bound times
+///   W = max|wᵢ|; the division by w ≥ `w_min` turns that into (M′ + E·W)/`w_min`, E = max|Pᵢ − c| (the
+///   convex hull bounds |x − c|). With every weight 1 the kernels take w = 1 exactly
+///   (`FLAG_UNIT_WEIGHTS`) and the factor is E alone. Either way it grows with the curve's extent,
+///   not with its distance from the origin: on the bench's cubics (coordinates 500 ± 100) it is
+///   about a third of the unmoved M/`w_min` (M the largest |Hᵢ|), and their automatic chunk at
+///   64 samples 15 or more instead of 6. (The hull arguments take positive weights, as `w_min`
+///   does throughout.)
+/// - **The rounding of that move** in f32. Moving Hᵢ by −wᵢ(c, 0) rounds the product and the
+///   difference: each moved point is off by at most ε(|wᵢPᵢ| + 2|wᵢ||c|), which moves the curve
+///   (Σ Bᵢδᵢ / Σ Bᵢwᵢ) by at most that over `w_min`. Adding c back to a vertex x − c rounds once
+///   more, by at most ε|x| ≤ ε·max|Pᵢ| (the convex hull). Twice their sum covers the rounding of c
+///   itself and of these bounds.
+fn forward_terms(seg: &Segment) -> (f64, f64) {
+    let mut c = None;
+    let (mut m, mut extent, mut moved, mut hull) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let (mut wmin, mut wmax, mut unit) = (f64::INFINITY, 0.0f64, true);
     seg.for_each_homogeneous(|h| {
-        m = m.max(h.length());
+        let x = h.truncate() / h.w;
+        let c = *c.get_or_insert(x);
+        m = m.max((h.truncate() - h.w * c).length());
+        extent = extent.max((x - c).length());
+        moved = moved.max(h.truncate().length() + 2.0 * h.w.abs() * c.length());
+        hull = hull.max(x.length());
         wmin = wmin.min(h.w.abs());
+        wmax = wmax.max(h.w.abs());
+        unit &= h.w == 1.0;
     });
-    m / (wmin * error_scale(seg))
+    let scale = error_scale(seg);
+    // With every weight 1 the kernels take w = 1 (FLAG_UNIT_WEIGHTS), so only the walk of x − c
+    // errs; otherwise the walked w errs too, by the bound times max|wᵢ|, and the division turns
+    // that into |x − c|·δw/w.
+    let factor = if unit { extent } else { m + extent * wmax };
+    (
+        factor / (wmin * scale),
+        2.0 * F32_EPS * (moved / wmin + hull) / scale,
+    )
 }
 
 /// The re-anchoring distance of chunked forward differencing for `seg` at `samples` uniform
 /// samples: the longest chunk c ≤ [`MAX_AUTO_CHUNK`] whose f32 error bound
-/// ([`crate::bernstein::forward_error_bound`], relative to [`error_scale`]) is within
-/// [`FORWARD_TARGET`]; 1 (every vertex an exact anchor) when none is. The bound grows with c, so
+/// ([`crate::bernstein::forward_error_bound`] times the factor of the moved curve, relative to
+/// [`error_scale`]) plus the rounding of the move ([`documented_bound`]) is within [`FORWARD_TARGET`]; 1 (every vertex an
+/// exact anchor) when none is. The bound grows with c, so
 /// this is the fastest chunk that keeps the de Casteljau kernel's accuracy. Bounds are cached per
 /// degree and step count.
 pub fn auto_chunk(seg: &Segment, samples: u32) -> u32 {
@@ -466,7 +504,9 @@ pub fn auto_chunk(seg: &Segment, samples: u32) -> u32 {
     }
     let steps = samples.max(2) as usize - 1;
     let n = seg.degree();
-    let limit = FORWARD_TARGET / forward_factor(seg);
+    // What the move's rounding leaves of the target (nothing: every vertex an anchor).
+    let (factor, moved) = forward_terms(seg);
+    let limit = (FORWARD_TARGET - moved) / factor;
     BOUNDS.with(|cache| {
         let mut cache = cache.borrow_mut();
         let bounds = cache.entry((n, steps)).or_insert_with(|| {
@@ -510,13 +550,15 @@ mod tests {
         assert!(auto_chunk(&high, 9) >= 1);
         for (seg, samples) in [(&cubic, 9), (&cubic, 33), (&cubic, 1025), (&high, 129)] {
             let c = auto_chunk(seg, samples);
+            let (factor, moved) = forward_terms(seg);
             let fb = |c: u32| {
                 crate::cpu::bernstein::forward_error_bound(
                     seg.degree(),
                     samples as usize - 1,
                     c as usize,
                     F32_EPS,
-                ) * forward_factor(seg)
+                ) * factor
+                    + moved
             };
             // The chosen chunk meets the target (unless nothing does), the next one would not.
             assert!(c == 1 || fb(c) <= FORWARD_TARGET, "{samples}: chunk {c}");

@@ -1,7 +1,9 @@
 //! Packing segments into the GPU layout, split into chunks that fit the binding limits. The
 //! batches live in the caller's frame and keep their vectors' capacity from frame to frame.
 
-use super::layout::{Params, SegmentRecord, FLAG_3D, FLAG_EXPLICIT_U, WORKGROUP_SIZE};
+use super::layout::{
+    Params, SegmentRecord, FLAG_3D, FLAG_EXPLICIT_U, FLAG_UNIT_WEIGHTS, WORKGROUP_SIZE,
+};
 use super::packed::PackedCurve;
 use crate::cpu::curve::{Curve, Dim};
 use crate::cpu::segment::Segment;
@@ -197,8 +199,14 @@ pub(crate) fn plan_into<T: BatchItem>(
                 0
             },
         });
+        let first_point = current.points.len();
         item.push_points(&mut current.points)
             .map_err(|e| e.in_segment(i))?;
+        if current.points[first_point..].iter().all(|p| p[3] == 1.0) {
+            if let Some(r) = current.records.last_mut() {
+                r.flags |= FLAG_UNIT_WEIGHTS;
+            }
+        }
         if let Sampling::Params(ts) = &request.sampling {
             current
                 .explicit_u

@@ -13,6 +13,9 @@ pub const ATTR_NORMAL: u32 = 4;
 pub const ATTR_CURVATURE: u32 = 8;
 /// Bit of [`SegmentRecord::flags`]: a space curve.
 pub const FLAG_3D: u32 = 1;
+/// Segment flag: every weight is 1, so forward differencing takes w = 1 instead of the walked w
+/// (`crate::eval::documented_bound` counts on it).
+pub const FLAG_UNIT_WEIGHTS: u32 = 2;
 /// Bit of [`Params::flags`]: read per-vertex unit parameters instead of uniform steps.
 pub const FLAG_EXPLICIT_U: u32 = 1;
 /// Control points one kernel invocation holds (degree ≤ 31).
@@ -34,7 +37,7 @@ pub struct SegmentRecord {
     pub t0: f32,
     /// Interval end.
     pub t1: f32,
-    /// [`FLAG_3D`].
+    /// [`FLAG_3D`], [`FLAG_UNIT_WEIGHTS`].
     pub flags: u32,
     /// Chunked forward differencing: this segment's re-anchoring distance (0: `Params::chunk`).
     pub chunk: u32,

@@ -253,10 +253,11 @@ pub fn horner(b: &Bindings, out: &mut Outputs, v: u32) {
     write_vertex(b, out, v, &seg, u, h, h1, h2);
 }
 
-fn direct(b: &Bindings, first: u32, n: u32, u: f32) -> Vec4 {
+/// The point at u of the curve moved by −c, by de Casteljau.
+fn direct(b: &Bindings, first: u32, n: u32, u: f32, c: Vec3) -> Vec4 {
     let mut w = [Vec4::ZERO; MAX_POINTS as usize];
     for i in 0..=n {
-        w[i as usize] = b.point(first + i);
+        w[i as usize] = translated(b.point(first + i), c);
     }
     for j in 1..=n {
         for i in 0..=(n - j) as usize {
@@ -266,8 +267,25 @@ fn direct(b: &Bindings, first: u32, n: u32, u: f32) -> Vec4 {
     w[0]
 }
 
-fn write_position(b: &Bindings, out: &mut Outputs, v: u32, seg: &SegmentRecord, u: f32, h: Vec4) {
-    out.positions[v as usize] = (h.xyz() / h.w).extend(1.0).to_array();
+/// Homogeneous point p moved by −c: (p.xyz − p.w·c, p.w).
+fn translated(p: Vec4, c: Vec3) -> Vec4 {
+    (p.xyz() - p.w * c).extend(p.w)
+}
+
+/// The Cartesian point of h (the curve moved by −c), moved back by c; w = 1 for a segment whose
+/// weights are all 1.
+fn moved_back(seg: &SegmentRecord, h: Vec4, c: Vec3) -> Vec3 {
+    let x = if seg.flags & FLAG_UNIT_WEIGHTS != 0 {
+        h.xyz()
+    } else {
+        h.xyz() / h.w
+    };
+    x + c
+}
+
+/// Vertex v at x.
+fn write_position(b: &Bindings, out: &mut Outputs, v: u32, seg: &SegmentRecord, u: f32, x: Vec3) {
+    out.positions[v as usize] = x.extend(1.0).to_array();
     if b.params.attributes & ATTR_T != 0 {
         out.attributes[v as usize] = VertexAttributes {
             tangent_t: [0.0, 0.0, 0.0, seg.t0 * (1.0 - u) + seg.t1 * u],
@@ -286,10 +304,13 @@ pub fn forward_differencing(b: &Bindings, out: &mut Outputs, v: u32) {
     let n = seg.degree;
     let steps = seg.out_count.max(2) - 1;
     let h = 1.0 / steps as f32;
+    // The walk runs on the curve moved by its first control point c.
+    let first = b.point(seg.first_point);
+    let c = first.xyz() / first.w;
     if steps < n {
         let u = (k as f32 * h).min(1.0);
-        let p = direct(b, seg.first_point, n, u);
-        write_position(b, out, v, &seg, u, p);
+        let p = direct(b, seg.first_point, n, u, c);
+        write_position(b, out, v, &seg, u, moved_back(&seg, p, c));
         return;
     }
     let chunk = if seg.chunk != 0 {
@@ -306,7 +327,7 @@ pub fn forward_differencing(b: &Bindings, out: &mut Outputs, v: u32) {
     let mut w = [Vec4::ZERO; MAX_POINTS as usize];
     let mut e = [Vec4::ZERO; MAX_POINTS as usize];
     for i in 0..=nu {
-        w[i] = b.point(seg.first_point + i as u32);
+        w[i] = translated(b.point(seg.first_point + i as u32), c);
     }
     let use_right = u0 < 0.5;
     for j in 0..=nu {
@@ -345,7 +366,8 @@ pub fn forward_differencing(b: &Bindings, out: &mut Outputs, v: u32) {
         d[q] = acc;
     }
     for s in 0..=walk {
-        write_position(b, out, v + s, &seg, ((k + s) as f32 * h).min(1.0), d[0]);
+        let u = ((k + s) as f32 * h).min(1.0);
+        write_position(b, out, v + s, &seg, u, moved_back(&seg, d[0], c));
         for q in 0..kmax {
             d[q] += d[q + 1];
         }
