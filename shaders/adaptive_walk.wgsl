@@ -17,7 +17,9 @@
 const WALK_HULL: bool = false;
 // Set by the polynomial build of the closed forms (src/gpu/shaders.rs), which takes only pieces
 // with equal weights: the conics' code is compiled out, not skipped behind a branch on the piece
-// (software rasterizers run both sides of such a branch on every try).
+// (software rasterizers run both sides of such a branch on every try). Its plane build (PLANE and
+// POLYNOMIAL in shared.wgsl, src/gpu/adaptive.rs) takes batches whose points all have z = 0 and
+// w = 1, and computes neither.
 const WALK_POLYNOMIAL: bool = false;
 const WALK_TRIES: u32 = 6u;
 const WALK_TARGET: f32 = 0.985;
@@ -46,7 +48,9 @@ struct WalkPoint {
 }
 
 fn walk_curve(first: u32, n: u32) -> WalkCurve {
-    let cp = small_points(first, n);
+    // What the build knows of the points (z = 0, w = 1 in the plane build) set exactly.
+    let raw = small_points(first, n);
+    let cp = SmallPoints(known_point(raw.p0), known_point(raw.p1), known_point(raw.p2), known_point(raw.p3));
     let polynomial = cp.p0.w == cp.p1.w && cp.p0.w == cp.p2.w && cp.p0.w == cp.p3.w;
     if (WALK_POLYNOMIAL || polynomial) {
         let x0 = vec4<f32>(cp.p0.xyz / cp.p0.w, 1.0);

@@ -37,6 +37,6 @@ fn adaptive_walk_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
                 vec4<f32>(a.normal_curvature.xyz, a.normal_curvature.w / scale),
             );
         }
-        positions[v] = vec4<f32>(jt.h.xyz / jt.h.w * scale + piece.origin.xyz, 1.0);
+        positions[v] = vec4<f32>(cartesian(jt.h) * scale + piece.origin.xyz, 1.0);
     }
 }

@@ -10,9 +10,10 @@ const ATTRIBUTES: bool = true;
 // builds for evenly spaced vertices, for the same reason.
 const EXPLICIT_U: bool = true;
 // Whether every control point of the dispatch has weight 1 (POLYNOMIAL) or z = 0 (PLANE), set
-// true by the uniform engine's builds for such batches (src/gpu/shaders.rs): the weight and z of
-// every value are then known, so their arithmetic, their loads and the homogeneous division are
-// compiled out (`known_point`, `known_derivative`).
+// true by the uniform engine's builds for such batches and by the adaptive engine's plane builds
+// (src/gpu/shaders.rs, src/gpu/adaptive.rs): the weight and z of every value are then known, so
+// their arithmetic, their loads and the homogeneous division are compiled out (`known_point`,
+// `known_derivative`).
 const POLYNOMIAL: bool = false;
 const PLANE: bool = false;
 

@@ -43,6 +43,10 @@ pub struct AdaptiveEngine {
     eval: [wgpu::ComputePipeline; 3],
     /// The same builds writing attributes, each made on the first frame that asks for them.
     eval_attributes: [OnceLock<wgpu::ComputePipeline>; 3],
+    /// The polynomial walk and `adaptive_walk_eval` (positions only) for batches of plane
+    /// pieces with weights of 1 (`Slot::plane`), weight and z compiled out
+    /// ([`shaders::planar`], [`shaders::polynomial`]): made on the first frame that has one.
+    plane: [OnceLock<wgpu::ComputePipeline>; 2],
     /// `adaptive_ranges`.
     ranges: wgpu::ComputePipeline,
     scan: Scan,
@@ -79,6 +83,8 @@ struct Slot {
     capacity: u32,
     /// [`piece_class`] of every piece in the batch.
     class: usize,
+    /// Every piece is polynomial (class 0) with z = 0 and weights of 1: the plane builds.
+    plane: bool,
     has_attributes: bool,
     piece_groups: (u32, u32),
 }
@@ -118,6 +124,7 @@ impl Slot {
             count: 0,
             capacity: 0,
             class: 0,
+            plane: false,
             has_attributes: false,
             piece_groups: (1, 1),
         }
@@ -222,6 +229,7 @@ impl AdaptiveEngine {
                 walk,
                 eval,
                 eval_attributes: Default::default(),
+                plane: Default::default(),
                 ranges,
                 scan,
                 dummy_read,
@@ -274,6 +282,12 @@ impl AdaptiveEngine {
                 self.attribute_build(device, eval_build(class))?;
             }
         }
+        if batches
+            .iter()
+            .any(|r| plane_batch(&frame.plan.pieces[r.clone()]))
+        {
+            self.plane_builds(device)?;
+        }
         for (range, slot) in batches.into_iter().zip(&mut frame.slots) {
             self.upload(device, queue, slot, &frame.plan, range, options);
         }
@@ -289,6 +303,34 @@ impl AdaptiveEngine {
             device,
             || eval_source(b),
             &[&self.group0, &self.group1],
+        )
+    }
+
+    /// Make the plane builds (see [`AdaptiveEngine`]'s `plane`), unless made before.
+    fn plane_builds(&self, device: &wgpu::Device) -> Result<()> {
+        let known = |source| shaders::planar(shaders::polynomial(source));
+        let layouts = [&self.group0, &self.group1];
+        util::lazy_pipeline(
+            &self.plane[0],
+            &self.counters,
+            device,
+            || {
+                (
+                    Kernel::AdaptiveWalk,
+                    known(shaders::polynomial_walk_source()),
+                )
+            },
+            &layouts,
+        )?;
+        util::lazy_pipeline(
+            &self.plane[1],
+            &self.counters,
+            device,
+            || {
+                let (kernel, source) = eval_source(0);
+                (kernel, known(shaders::positions_only(source)))
+            },
+            &layouts,
         )
     }
 
@@ -429,6 +471,7 @@ impl AdaptiveEngine {
         s.count = count;
         s.capacity = capacity as u32;
         s.class = class;
+        s.plane = plane_batch(specs);
         s.has_attributes = attributes;
         s.piece_groups = (px, py);
     }
@@ -493,7 +536,16 @@ impl AdaptiveEngine {
                 pass.set_bind_group(1, &b.group1, &[]);
                 pass.dispatch_workgroups(px, py, 1);
             };
-            pass(encoder, "adaptive_walk", &self.walk[s.class]);
+            // Made by `prepare` for every batch of plane pieces.
+            let plane = |i: usize| {
+                s.plane
+                    .then(|| self.plane[i].get().expect("prepare made the plane builds"))
+            };
+            pass(
+                encoder,
+                "adaptive_walk",
+                plane(0).unwrap_or(&self.walk[s.class]),
+            );
             let n = u64::from(s.count) * 4;
             encoder.copy_buffer_to_buffer(s.counts.get(), 0, s.offsets.get(), 0, n);
             self.scan.record(encoder, &s.scan, self.max_per_dim);
@@ -504,7 +556,7 @@ impl AdaptiveEngine {
                 true => self.eval_attributes[build]
                     .get()
                     .expect("prepare made this build"),
-                false => &self.eval[build],
+                false => plane(1).unwrap_or(&self.eval[build]),
             };
             if build == 0 {
                 pass(encoder, "adaptive_walk_eval", eval);
@@ -714,6 +766,14 @@ pub(crate) fn piece_class(p: &tolerance::PieceSpec) -> usize {
     }
 }
 
+/// Whether a batch of pieces takes the plane builds: every piece polynomial (class 0), every
+/// control point with z = 0 and weight 1 (in f64, so also in f32).
+fn plane_batch(specs: &[tolerance::PieceSpec]) -> bool {
+    specs
+        .iter()
+        .all(|p| piece_class(p) == 0 && p.hom.iter().all(|h| h.z == 0.0 && h.w == 1.0))
+}
+
 /// The evaluation build of a batch of [`piece_class`] `class`: 0 `adaptive_walk_eval` (the
 /// closed forms and hull pieces of at most 4 control points), 1 and 2 `adaptive_eval` for at
 /// most 8 and any number of control points.
@@ -889,6 +949,58 @@ mod tests {
         );
         assert!(walk_twin.status.iter().any(|s| s & STATUS_WALK != 0));
         assert!(twin.status.iter().any(|s| s & STATUS_WALK != 0));
+    }
+
+    /// Plane polynomial input (z = 0, weights 1: lines, quadratics and cubics in 2D) takes the
+    /// plane builds, made on its first frame; the GPU walks as its twin does and keeps the
+    /// tolerance.
+    #[test]
+    fn plane_batches_take_the_plane_builds_and_match_the_twin() {
+        let Some(ctx) = test_gpu("plane_batches_take_the_plane_builds_and_match_the_twin") else {
+            return;
+        };
+        let engine = AdaptiveEngine::new(&ctx.device).unwrap();
+        let segs = random_segments(&RandomSpec {
+            count: 400,
+            seed: 5,
+            min_degree: 1,
+            max_degree: 3,
+            offset: 500.0,
+            rational: 0.0,
+            three_d: 0.0,
+            intervals: false,
+            ..Default::default()
+        });
+        let options = FlattenOptions::tolerance(0.25);
+        let before = engine.stats().pipelines;
+        let gpu = engine
+            .flatten(&ctx.device, &ctx.queue, &segs, &options)
+            .unwrap()
+            .tessellation;
+        assert_eq!(engine.stats().pipelines, before + 2, "the plane builds");
+        let plan = tolerance::plan_pieces(&segs, &options, tolerance::GPU_EPS, true).unwrap();
+        assert!(plane_batch(&plan.pieces));
+        let (pieces, points) = pack_pieces(&plan.pieces);
+        let params = adaptive_params(pieces.len() as u32, &options);
+        let twin = crate::gpu::twin::flatten_walk(params, pieces, points, false);
+        let gpu_lines: usize = gpu.segments.iter().map(|s| s.points.len() - 1).sum();
+        let twin_lines: usize = twin.counts.iter().map(|c| *c as usize - 1).sum();
+        eprintln!("plane lines: GPU {gpu_lines}, f32 twin {twin_lines}");
+        assert!(
+            gpu_lines.abs_diff(twin_lines) * 100 <= twin_lines,
+            "GPU {gpu_lines} vs twin {twin_lines}"
+        );
+        let worst = segs
+            .iter()
+            .zip(&gpu.segments)
+            .map(|(s, o)| tolerance::measured_deviation(s, o, 16))
+            .fold(0.0, f64::max);
+        assert!(worst <= 0.25, "worst deviation {worst}");
+        // A second frame makes nothing.
+        engine
+            .flatten(&ctx.device, &ctx.queue, &segs, &options)
+            .unwrap();
+        assert_eq!(engine.stats().pipelines, before + 2);
     }
 
     /// The hull walk to degree 31, one degree per batch and all degrees in one batch: the GPU
