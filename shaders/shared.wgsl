@@ -162,11 +162,85 @@ fn jet_of(cp: SmallPoints, n: u32, u: f32) -> Jet {
 }
 
 fn jet(first: u32, n: u32, u: f32) -> Jet {
-    // A 4-point build (src/gpu/shaders.rs) folds this to jet_small alone: no private array.
-    if (MAX_POINTS <= 4u || n <= 3u) {
+    // A 4-point build (src/gpu/shaders.rs) folds this to jet_small alone, an 8-point build to
+    // jet_eight alone: no private array.
+    if (MAX_POINTS <= 4u) {
+        return jet_small(first, n, u);
+    }
+    if (MAX_POINTS <= 8u) {
+        return jet_eight(first, n, u);
+    }
+    if (n <= 3u) {
         return jet_small(first, n, u);
     }
     return jet_general(first, n, u);
+}
+
+// The general loop's value and derivatives at the level boundary before level j (see
+// jet_general): taken where the degree n calls for them, kept otherwise.
+fn jet_capture(jt: Jet, j: u32, n: u32, p0: vec4<f32>, p1: vec4<f32>, p2: vec4<f32>) -> Jet {
+    let nf = f32(n);
+    return Jet(
+        select(jt.h, p0, n == j),
+        select(jt.h1, nf * (p1 - p0), n == j + 1u),
+        select(jt.h2, nf * (nf - 1.0) * (p0 - 2.0 * p1 + p2), n == j + 2u),
+    );
+}
+
+// Degrees ≤ 7 in straight-line code (the 8-point builds): the general loop's operations in its
+// order, every level over all eight points (those past n repeat the last), and the value and
+// derivatives taken at the levels the degree calls for. A level's combinations past the degree
+// only change points that no later combination of the degree's own reads, so the result is the
+// general loop's, without its private array (which software rasterizers keep in memory and
+// zero-fill on every call: on lavapipe this took de Casteljau at degree 7, 64 samples, from
+// about 480 to 190 ms on 20 000 segments).
+fn jet_eight(first: u32, n: u32, u: f32) -> Jet {
+    var e = EightPoints(
+        points[first],
+        points[first + min(1u, n)],
+        points[first + min(2u, n)],
+        points[first + min(3u, n)],
+        points[first + min(4u, n)],
+        points[first + min(5u, n)],
+        points[first + min(6u, n)],
+        points[first + min(7u, n)],
+    );
+    let z = vec4<f32>(0.0);
+    var jt = Jet(z, z, z);
+    // A constant trip count: unrolled, and the combinations no later level reads are dropped
+    // (the triangle's 28 remain). On lavapipe the loop ran within a few percent of the same
+    // levels written out.
+    for (var j = 0u; j <= 7u; j++) {
+        jt = jet_capture(jt, j, n, e.p0, e.p1, e.p2);
+        e = eight_level(e, u);
+    }
+    return jt;
+}
+
+// Eight control points (of a degree ≤ 7 segment, the last repeated past its degree).
+struct EightPoints {
+    p0: vec4<f32>,
+    p1: vec4<f32>,
+    p2: vec4<f32>,
+    p3: vec4<f32>,
+    p4: vec4<f32>,
+    p5: vec4<f32>,
+    p6: vec4<f32>,
+    p7: vec4<f32>,
+}
+
+// One de Casteljau level over all eight points (the last kept).
+fn eight_level(e: EightPoints, u: f32) -> EightPoints {
+    return EightPoints(
+        mix(e.p0, e.p1, u),
+        mix(e.p1, e.p2, u),
+        mix(e.p2, e.p3, u),
+        mix(e.p3, e.p4, u),
+        mix(e.p4, e.p5, u),
+        mix(e.p5, e.p6, u),
+        mix(e.p6, e.p7, u),
+        e.p7,
+    );
 }
 
 fn jet_general(first: u32, n: u32, u: f32) -> Jet {
