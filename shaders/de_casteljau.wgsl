@@ -2,9 +2,9 @@
 // CPU twin: casteljau::gpu::twin::de_casteljau.
 //
 // Each invocation writes VERTICES_PER_INVOCATION consecutive vertices. The default build writes
-// one; the cubic block build (src/gpu/shaders.rs) writes 4 with the segment record and control
-// points loaded once, and is used only when every segment has the same vertex count, a multiple
-// of 4, so a block never straddles two segments.
+// one; the block builds for degree ≤ 3 and ≤ 7 (src/gpu/shaders.rs) write 4 or 16 with the
+// segment record and control points loaded once, and are used only when every segment has the
+// same vertex count, a multiple of the block, so a block never straddles two segments.
 
 const VERTICES_PER_INVOCATION: u32 = 1u;
 
@@ -21,11 +21,18 @@ fn de_casteljau(@builtin(global_invocation_id) gid: vec3<u32>) {
         write_vertex(first, seg, u, jt.h, jt.h1, jt.h2);
         return;
     }
+    // The build's points (4 or 8) loaded once; the other set is compiled out with its branch.
     let cp = small_points(seg.first_point, seg.degree);
+    let e = eight_points(seg.first_point, seg.degree);
     for (var k = 0u; k < VERTICES_PER_INVOCATION; k++) {
         let v = first + k;
         let u = vertex_u(v, v - seg.out_offset, seg.out_count);
-        let jt = jet_of(cp, seg.degree, u);
+        var jt: Jet;
+        if (MAX_POINTS <= 4u) {
+            jt = jet_of(cp, seg.degree, u);
+        } else {
+            jt = jet_eight_of(e, seg.degree, u);
+        }
         write_vertex(v, seg, u, jt.h, jt.h1, jt.h2);
     }
 }

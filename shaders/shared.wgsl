@@ -195,7 +195,12 @@ fn jet_capture(jt: Jet, j: u32, n: u32, p0: vec4<f32>, p1: vec4<f32>, p2: vec4<f
 // zero-fill on every call: on lavapipe this took de Casteljau at degree 7, 64 samples, from
 // about 480 to 190 ms on 20 000 segments).
 fn jet_eight(first: u32, n: u32, u: f32) -> Jet {
-    var e = EightPoints(
+    return jet_eight_of(eight_points(first, n), n, u);
+}
+
+// The control points of a segment of degree ≤ 7 (those past its degree repeat the last).
+fn eight_points(first: u32, n: u32) -> EightPoints {
+    return EightPoints(
         points[first],
         points[first + min(1u, n)],
         points[first + min(2u, n)],
@@ -205,6 +210,10 @@ fn jet_eight(first: u32, n: u32, u: f32) -> Jet {
         points[first + min(6u, n)],
         points[first + min(7u, n)],
     );
+}
+
+fn jet_eight_of(points8: EightPoints, n: u32, u: f32) -> Jet {
+    var e = points8;
     let z = vec4<f32>(0.0);
     var jt = Jet(z, z, z);
     // A constant trip count: unrolled, and the combinations no later level reads are dropped

@@ -55,6 +55,10 @@ fn every_kernel_validates_with_naga() {
             .into_iter()
             .map(|(k, b, a)| (k, shaders::cubic_source(k, b, a))),
     )
+    .chain([1, 4, 16].map(|b| {
+        let k = Kernel::DeCasteljau;
+        (k, shaders::small_source(k, b))
+    }))
     .collect::<Vec<_>>();
     // And every one of them in the variants the engines make (position-only by default; the
     // uniform engine's without explicit parameters, alone and with positions only, and for

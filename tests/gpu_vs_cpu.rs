@@ -460,8 +460,9 @@ fn validation_in_chunks_numbers_segments_across_chunks() {
     );
 }
 
-/// Degrees 4–7 take the small builds of de Casteljau and forward differencing (private arrays
-/// of 8 points): the same vertices as the twins, within the f64 reference's targets.
+/// Degrees 4–7 take the small builds of de Casteljau (straight-line code, in blocks where the
+/// vertex counts allow) and forward differencing (private arrays of 8 points): the same vertices
+/// as the twins, within the f64 reference's targets.
 #[test]
 fn small_builds_match_twin_and_reference() {
     let Some(ctx) = common::gpu("small_builds") else {
@@ -472,8 +473,14 @@ fn small_builds_match_twin_and_reference() {
     s.min_degree = 4;
     s.max_degree = 7;
     let segs = random_segments(&s);
-    for method in [Method::DeCasteljau, Method::ForwardChunked] {
-        let request = Request::uniform(33).method(method);
+    // 33 samples: one vertex per invocation; 36 and 64: de Casteljau's blocks of 4 and 16.
+    for (method, samples) in [
+        (Method::DeCasteljau, 33),
+        (Method::DeCasteljau, 36),
+        (Method::DeCasteljau, 64),
+        (Method::ForwardChunked, 33),
+    ] {
+        let request = Request::uniform(samples).method(method);
         let gpu = engine
             .evaluate(&ctx.device, &ctx.queue, &segs, &request)
             .unwrap();
@@ -483,7 +490,7 @@ fn small_builds_match_twin_and_reference() {
         let errs = relative_errors(&segs, &gpu, &reference);
         let worst = errs.iter().copied().fold(0.0, f64::max);
         let name = method.name();
-        eprintln!("{name}: vs twin {worst_twin:.3e}, vs f64 {worst:.3e}");
+        eprintln!("{name}, {samples} samples: vs twin {worst_twin:.3e}, vs f64 {worst:.3e}");
         assert!(worst_twin <= 1e-6, "{name}: GPU vs twin {worst_twin:e}");
         let limit = if method.is_forward() {
             casteljau::eval::FORWARD_TARGET

@@ -86,6 +86,16 @@ pub(crate) fn cubic_source(kernel: Kernel, block: u32, anchor: u32) -> String {
     )
 }
 
+/// A build of a uniform kernel for degree ≤ 7 ([`SMALL_POINTS`]), `block` consecutive vertices
+/// per invocation (more than one for de Casteljau only, whose block loop then loads the points
+/// once: `shaders/de_casteljau.wgsl`).
+pub(crate) fn small_source(kernel: Kernel, block: u32) -> String {
+    source_with_points(kernel, SMALL_POINTS).replace(
+        "const VERTICES_PER_INVOCATION: u32 = 1u;",
+        &format!("const VERTICES_PER_INVOCATION: u32 = {block}u;"),
+    )
+}
+
 /// A build of the walk (`adaptive_walk`) for pieces of at most `points` control points: the
 /// closed forms' build (`hull` false: lines, quadratics, cubics and conics, [`CUBIC_POINTS`]),
 /// or a hull build for every other piece (`shaders/adaptive_walk.wgsl`, `WALK_HULL`).

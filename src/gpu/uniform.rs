@@ -25,9 +25,11 @@ pub struct Engine {
     /// ([`shaders::cubic_source`]): (kernel, vertices per invocation: 1 or one of
     /// [`shaders::CUBIC_BLOCKS`], anchor spacing, pipeline).
     cubic: Vec<(Kernel, u32, u32, wgpu::ComputePipeline)>,
-    /// de Casteljau and forward differencing for batches of degree ≤ 7 (private arrays of
-    /// [`shaders::SMALL_POINTS`], a quarter of the general build's).
-    small: Vec<(Kernel, wgpu::ComputePipeline)>,
+    /// de Casteljau and forward differencing for batches of degree ≤ 7 ([`small_builds`]:
+    /// de Casteljau's in straight-line code, also in blocks of vertices; forward differencing's
+    /// with private arrays of [`shaders::SMALL_POINTS`], a quarter of the general build's):
+    /// (kernel, vertices per invocation, pipeline).
+    small: Vec<(Kernel, u32, wgpu::ComputePipeline)>,
     /// Every build above in its other [`Variant`]s, by [`Variant::index`] − 1 (those above write
     /// positions only, at evenly spaced u): each made on the first frame that asks for it.
     variants: Vec<(Build, [OnceLock<wgpu::ComputePipeline>; Variant::COUNT - 1])>,
@@ -47,8 +49,8 @@ enum Build {
     /// The kernel's build for degree ≤ 3: this many vertices per invocation, an anchor every
     /// so many vertices (forward differencing; 1 for the others).
     Cubic(Kernel, u32, u32),
-    /// The kernel's build for degree ≤ 7.
-    Small(Kernel),
+    /// The kernel's build for degree ≤ 7, this many vertices per invocation.
+    Small(Kernel, u32),
 }
 
 /// GPU buffers of one chunk, kept across frames.
@@ -184,9 +186,9 @@ impl Engine {
                 .into_iter()
                 .map(|(k, b, a)| (k, b, a, build(Build::Cubic(k, b, a))))
                 .collect();
-            let small = SMALL_KERNELS
-                .iter()
-                .map(|&k| (k, build(Build::Small(k))))
+            let small = small_builds()
+                .into_iter()
+                .map(|(k, b)| (k, b, build(Build::Small(k, b))))
                 .collect();
             let variants = all_builds()
                 .into_iter()
@@ -244,13 +246,13 @@ impl Engine {
                     .expect("every cubic build is built")
                     .3
             }
-            Build::Small(kernel) => {
+            Build::Small(kernel, size) => {
                 &self
                     .small
                     .iter()
-                    .find(|(k, _)| *k == kernel)
+                    .find(|(k, s, _)| *k == kernel && *s == size)
                     .expect("every small build is built")
-                    .1
+                    .2
             }
             Build::General(kernel) => {
                 &self
@@ -658,10 +660,21 @@ fn build_for(kernel: Kernel, b: &Batch) -> (Build, u32) {
     };
     let small = SMALL_KERNELS.contains(&kernel)
         && b.records.iter().all(|r| r.degree < shaders::SMALL_POINTS);
+    // de Casteljau's small builds run in blocks too.
+    let small_block = shaders::CUBIC_BLOCKS.iter().copied().find(|&size| {
+        small
+            && kernel == Kernel::DeCasteljau
+            && b.explicit_u.is_empty()
+            && b.params.equal_count != 0
+            && b.params.equal_count % size == 0
+    });
     match (block, cubic, small) {
         (Some((size, anchor)), _, _) => (Build::Cubic(kernel, size, anchor), vertex_count / size),
         (None, true, _) if !forward => (Build::Cubic(kernel, 1, 1), vertex_count),
-        (None, _, true) => (Build::Small(kernel), vertex_count),
+        (None, _, true) => {
+            let size = small_block.unwrap_or(1);
+            (Build::Small(kernel, size), vertex_count / size)
+        }
         _ => (Build::General(kernel), vertex_count),
     }
 }
@@ -669,7 +682,7 @@ fn build_for(kernel: Kernel, b: &Batch) -> (Build, u32) {
 impl Build {
     fn kernel(self) -> Kernel {
         match self {
-            Build::General(k) | Build::Cubic(k, _, _) | Build::Small(k) => k,
+            Build::General(k) | Build::Cubic(k, _, _) | Build::Small(k, _) => k,
         }
     }
 }
@@ -681,8 +694,25 @@ fn all_builds() -> Vec<Build> {
     let cubic = shaders::cubic_builds()
         .into_iter()
         .map(|(k, b, a)| Build::Cubic(k, b, a));
-    let small = SMALL_KERNELS.iter().map(|&k| Build::Small(k));
+    let small = small_builds().into_iter().map(|(k, b)| Build::Small(k, b));
     general.chain(cubic).chain(small).collect()
+}
+
+/// The builds for degree ≤ 7 made: (kernel, vertices per invocation). de Casteljau's also in
+/// blocks of [`shaders::CUBIC_BLOCKS`] vertices (for dispatches whose segments all have the same
+/// vertex count, a multiple of the block).
+fn small_builds() -> Vec<(Kernel, u32)> {
+    SMALL_KERNELS
+        .iter()
+        .flat_map(|&k| {
+            let blocks: &[u32] = if k == Kernel::DeCasteljau {
+                &shaders::CUBIC_BLOCKS
+            } else {
+                &[]
+            };
+            std::iter::once((k, 1)).chain(blocks.iter().map(move |&b| (k, b)))
+        })
+        .collect()
 }
 
 /// What a build reads and writes beyond positions at evenly spaced u. Software rasterizers run
@@ -719,7 +749,7 @@ fn build_source(build: Build, variant: Variant) -> String {
     let source = match build {
         Build::General(k) => shaders::source(k),
         Build::Cubic(k, b, a) => shaders::cubic_source(k, b, a),
-        Build::Small(k) => shaders::source_with_points(k, shaders::SMALL_POINTS),
+        Build::Small(k, b) => shaders::small_source(k, b),
     };
     let source = if variant.attributes {
         source
@@ -860,7 +890,7 @@ mod tests {
                 let (build, invocations) = build_for(fd, b);
                 let want = match want {
                     Some((size, anchor)) => (Build::Cubic(fd, size, anchor), 3 * samples / size),
-                    None => (Build::Small(fd), 3 * samples),
+                    None => (Build::Small(fd, 1), 3 * samples),
                 };
                 assert_eq!(
                     (build, invocations),
@@ -872,6 +902,6 @@ mod tests {
         // The classic single anchor never takes a block build.
         let request = Request::uniform(64).method(Method::ForwardClassic);
         let batches = crate::gpu::plan(&segs, &request, 1 << 27).unwrap();
-        assert_eq!(build_for(fd, &batches[0]).0, Build::Small(fd));
+        assert_eq!(build_for(fd, &batches[0]).0, Build::Small(fd, 1));
     }
 }
