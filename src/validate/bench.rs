@@ -692,6 +692,10 @@ impl Runner<'_> {
         let (segments, tol) = (self.segments, self.options.tolerance);
         let flatten = FlattenOptions::tolerance(tol);
         let check = DEVIATION_CHECK.min(segments.len());
+        // A segment over the vertex cap fails the casteljau rows: fail before the greedy
+        // reference, which would place such a segment's chords one by one (`bench --scale
+        // 4294967296` took minutes before its error).
+        flatten_cpu(&segments[..check], &flatten)?;
         let greedy: usize = segments[..check]
             .par_iter()
             .map(|s| greedy_chords(s, tol))
