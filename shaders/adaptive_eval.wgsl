@@ -1,6 +1,7 @@
 // Evaluation pass of the hull builds' batches (pieces of more than four control points), one
-// invocation per output vertex, dispatched indirectly from the totals adaptive_ranges wrote:
-// vertex k of a piece at the parameter the walk wrote to `tables` (uniform steps for a piece that
+// invocation per output vertex, dispatched indirectly from the totals adaptive_ranges wrote
+// (after the scan of the counts, which this pass's search needs): vertex k of a piece, written
+// at its slot chord_offsets[p] + k, at the parameter the walk wrote to `tables` (uniform steps for a piece that
 // fell back to them), evaluated by de Casteljau and moved back by the piece's origin. One vertex
 // per invocation, not a loop over a piece's vertices as in adaptive_walk_eval: lavapipe ends
 // every loop of an invocation once all its loops together have run 65 535 iterations, which a
@@ -33,6 +34,8 @@ fn adaptive_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     let count = counts[p];
     let chords = count - 1u;
     let k = v - offsets[p];
+    // The piece's vertices start at its slots (chord_offsets), as the walk's draw arguments say.
+    let out = chord_offsets[p] + k;
     let walked = (status[p] & STATUS_WALK) != 0u;
     let uniform_u = select(f32(k) / f32(max(chords, 1u)), 1.0, k >= chords);
     let u = select(uniform_u, tables[chord_offsets[p] + min(k, chords)], walked);
@@ -40,17 +43,17 @@ fn adaptive_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     // write_vertex (shared.wgsl) writes the attributes in the piece's units: scale them back
     // (the scale is a power of two, so the product is exact); tangents scale alike, curvature
     // inversely, normals not at all. The point is scaled and moved back by the origin.
-    let seg = Segment(piece.first_point, piece.degree, offsets[p], count, piece.t0, piece.t1, piece.flags, 0u);
+    let seg = Segment(piece.first_point, piece.degree, chord_offsets[p], count, piece.t0, piece.t1, piece.flags, 0u);
     let scale = piece.origin.w;
     // One store of the position; write_vertex only for the attributes, whose position it
     // writes is overwritten below.
     if (wants_attributes()) {
-        write_vertex(v, seg, u, jt.h, jt.h1, jt.h2);
-        let a = attributes[v];
-        attributes[v] = Attributes(
+        write_vertex(out, seg, u, jt.h, jt.h1, jt.h2);
+        let a = attributes[out];
+        attributes[out] = Attributes(
             vec4<f32>(a.tangent_t.xyz * scale, a.tangent_t.w),
             vec4<f32>(a.normal_curvature.xyz, a.normal_curvature.w / scale),
         );
     }
-    positions[v] = vec4<f32>(jt.h.xyz / jt.h.w * scale + piece.origin.xyz, 1.0);
+    positions[out] = vec4<f32>(jt.h.xyz / jt.h.w * scale + piece.origin.xyz, 1.0);
 }

@@ -1,22 +1,19 @@
-// After the scan of the counts: per-piece draw arguments (a line strip per piece), the
-// arguments of one draw over all vertices, the total and the indirect dispatch of adaptive_eval.
-// One invocation per piece. CPU twin: casteljau::gpu::twin::adaptive_ranges.
+// After the scan of the counts, in the hull builds' batches of more than four control points:
+// the total vertex count and the indirect dispatch of adaptive_eval, one invocation per vertex.
+// (The walk wrote each piece's draw arguments.) One invocation per piece; the last one writes.
+// CPU twin: casteljau::gpu::twin::adaptive_ranges.
 
 @compute @workgroup_size(64)
 fn adaptive_ranges(@builtin(global_invocation_id) gid: vec3<u32>) {
     let p = vertex_index(gid);
-    if (p >= ap.piece_count) {
+    if (p + 1u != ap.piece_count) {
         return;
     }
-    draws[p] = DrawArgs(counts[p], 1u, offsets[p], 0u);
-    if (p + 1u == ap.piece_count) {
-        let total = offsets[p] + counts[p];
-        draws[ap.piece_count] = DrawArgs(total, 1u, 0u, 0u);
-        let groups = max(1u, (total + 63u) / 64u);
-        let x = min(groups, 65535u);
-        dispatch[0] = total;
-        dispatch[1] = x;
-        dispatch[2] = (groups + x - 1u) / x;
-        dispatch[3] = 1u;
-    }
+    let total = offsets[p] + counts[p];
+    let groups = max(1u, (total + 63u) / 64u);
+    let x = min(groups, 65535u);
+    dispatch[0] = total;
+    dispatch[1] = x;
+    dispatch[2] = (groups + x - 1u) / x;
+    dispatch[3] = 1u;
 }

@@ -8,6 +8,9 @@ const STATUS_OVER_CAP: u32 = 1u;
 const STATUS_UNIFORM: u32 = 2u;
 // Placed by the walk (adaptive_walk): parameters in tables[chord_offsets[p] + k].
 const STATUS_WALK: u32 = 8u;
+// The walk also wrote the vertices (the closed forms' builds): an evaluation pass that writes no
+// attributes skips the piece.
+const STATUS_PLACED: u32 = 16u;
 
 // Rust twin: casteljau::gpu::Piece (48 bytes). Control points are translated by -origin and
 // divided by origin.w (a power of two that brings the piece to an extent of about 1); `limit` is
@@ -52,12 +55,13 @@ struct DrawArgs {
 // Per piece from chord_offsets[p]: the parameters of its vertices, as the walk placed them.
 @group(1) @binding(4) var<storage, read_write> tables: array<f32>;
 @group(1) @binding(5) var<storage, read_write> status: array<u32>;
-// Per piece draw arguments, then one for all pieces at index piece_count.
+// Per piece draw arguments: its line strip, at positions[chord_offsets[p]].
 @group(1) @binding(6) var<storage, read_write> draws: array<DrawArgs>;
 // [total vertices, dispatch x, dispatch y, dispatch z] for adaptive_eval.
 @group(1) @binding(7) var<storage, read_write> dispatch: array<u32>;
-// Per piece: its first parameter slot in `tables` (exclusive prefix of min(uniform_chords + 1,
-// cap), from the host).
+// Per piece: its first slot in `tables` and in `positions` (exclusive prefix of
+// min(uniform_chords + 1, cap), from the host). A piece's vertices start there; the slots past
+// its count are left as they were.
 @group(1) @binding(8) var<storage, read> chord_offsets: array<u32>;
 
 // Cartesian point at u (relative to the piece's origin).

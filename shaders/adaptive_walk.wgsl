@@ -1,7 +1,9 @@
 // Count pass of adaptive tessellation, one invocation per piece: the walk of
 // src/tolerance/walk.rs places every chord with a bound on its own deviation and writes each
 // vertex's parameter to `tables` at chord_offsets[p] + k (`tables` holds min(uniform_chords + 1,
-// cap) slots per piece). The closed forms' build takes lines, quadratics and cubics (polynomial)
+// cap) slots per piece), its draw arguments, and in the closed forms' builds the vertex itself
+// to `positions` at the same slot: there is no scan, and the evaluation pass only takes the
+// pieces that fell back to uniform steps (or all pieces, where attributes are asked for). The closed forms' build takes lines, quadratics and cubics (polynomial)
 // and conics (rational quadratics): exact parabola and cubic chord deviations, the conic's
 // shoulder point. The hull builds (WALK_HULL, src/gpu/shaders.rs) take every other piece, degree
 // ≥ 4 or rational of degree ≥ 3: the largest distance from the control points of the piece over
@@ -47,9 +49,8 @@ struct WalkPoint {
     d: vec4<f32>,
 }
 
-fn walk_curve(first: u32, n: u32) -> WalkCurve {
+fn walk_curve(raw: SmallPoints, n: u32) -> WalkCurve {
     // What the build knows of the points (z = 0, w = 1 in the plane build) set exactly.
-    let raw = small_points(first, n);
     let cp = SmallPoints(known_point(raw.p0), known_point(raw.p1), known_point(raw.p2), known_point(raw.p3));
     let polynomial = cp.p0.w == cp.p1.w && cp.p0.w == cp.p2.w && cp.p0.w == cp.p3.w;
     if (WALK_POLYNOMIAL || polynomial) {
@@ -219,6 +220,13 @@ fn try_step(c: WalkCurve, piece: Piece, u: f32, limit: f32) -> f32 {
     return curvature_step(c, u, limit);
 }
 
+// The output vertex at u of a closed form's piece: by de Casteljau from its control points, as
+// adaptive_walk_eval writes it (the rounding margin of src/tolerance/mod.rs holds for it).
+fn walk_vertex(cp: SmallPoints, piece: Piece, u: f32) -> vec4<f32> {
+    let h = jet_of(cp, piece.degree, u).h;
+    return vec4<f32>(cartesian(h) * piece.origin.w + piece.origin.xyz, 1.0);
+}
+
 fn walk_root(x: f32, p: f32) -> f32 {
     return select(pow(x, 1.0 / p), sqrt(x), p == 2.0);
 }
@@ -230,7 +238,8 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let piece = pieces[p];
-    let c = walk_curve(piece.first_point, piece.degree);
+    let cp = small_points(piece.first_point, piece.degree);
+    let c = walk_curve(cp, piece.degree);
     let limit = piece.limit * (1.0 - 1.0 / 1024.0) - 64.0 * WALK_EPS;
     let base = chord_offsets[p];
     let slots = min(piece.uniform_chords + 1u, ap.cap);
@@ -249,8 +258,14 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
     var step = min(1.0, try_step(c, piece, 0.5 * min(g0, 1.0), limit));
     let steps = (min(piece.uniform_chords, ap.cap) + 1u) * (WALK_TRIES + 2u);
     // Vertex 0 (the loop writes its slot only when the first try is not accepted; buffers are
-    // reused from frame to frame).
+    // reused from frame to frame). The closed forms' builds write the vertices too, so that a
+    // walked piece needs no evaluation pass; the hull builds leave them to adaptive_eval.
     tables[base] = 0.0;
+    var vertex = vec4<f32>(0.0);
+    if (!WALK_HULL) {
+        vertex = walk_vertex(cp, piece, 0.0);
+        positions[base] = vertex;
+    }
     for (var it = 0u; it < steps && !done; it++) {
         let ub = min(a.u + step, 1.0);
         let tried = try_chord(c, piece, a, ub);
@@ -273,9 +288,6 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
         step = select(h * select(1.0 / 16.0, min(f, 0.9), f >= 1.0 / 16.0), h * min(f, 4.0), passed);
         ok = ok && (have_best || step >= WALK_MIN_STEP);
         tries += 1u;
-        // The slot of the last accepted vertex holds a.u: rewriting it changes nothing.
-        let slot = base + min(chords + select(0u, 1u, accept), slots - 1u);
-        tables[slot] = select(a.u, best.u, accept);
         if (accept) {
             chords += 1u;
             ok = ok && chords <= piece.uniform_chords && chords < slots;
@@ -292,6 +304,16 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
             // guess does not wait on another.
             let cap = select(WALK_DENSITY_CAP, 1.0, WALK_HULL);
             step = min(extrapolated * cap, try_step(c, piece, a.u + 0.5 * hb, limit));
+            if (!WALK_HULL) {
+                vertex = walk_vertex(cp, piece, a.u);
+            }
+        }
+        // The slot of the last accepted vertex, rewritten with the same values where no chord
+        // was accepted.
+        let slot = base + min(chords, slots - 1u);
+        tables[slot] = a.u;
+        if (!WALK_HULL) {
+            positions[slot] = vertex;
         }
         done = !ok || a.u >= 1.0;
     }
@@ -299,6 +321,9 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
     let uniform_count = piece.uniform_chords + 1u;
     let over = uniform_count > ap.cap;
     let fallback = select(STATUS_UNIFORM, STATUS_UNIFORM | STATUS_OVER_CAP, over);
-    status[p] = select(fallback, STATUS_WALK, ok);
-    counts[p] = select(select(uniform_count, ap.cap, over), chords + 1u, ok);
+    let walked = select(STATUS_WALK | STATUS_PLACED, STATUS_WALK, WALK_HULL);
+    status[p] = select(fallback, walked, ok);
+    let count = select(select(uniform_count, ap.cap, over), chords + 1u, ok);
+    counts[p] = count;
+    draws[p] = DrawArgs(count, 1u, base, 0u);
 }

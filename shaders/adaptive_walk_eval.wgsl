@@ -1,6 +1,8 @@
-// Evaluation pass of a walk batch (after adaptive_walk, the scan and adaptive_ranges), one
-// invocation per piece: its vertices in a loop, at the parameters the walk wrote to `tables`
-// (uniform steps for a piece that fell back to them). No search for the piece of each vertex.
+// Evaluation pass of a walk batch (after adaptive_walk), one invocation per piece: its vertices in
+// a loop from positions[chord_offsets[p]], at the parameters the walk wrote to `tables` (uniform
+// steps for a piece that fell back to them), for the pieces whose vertices the walk did not
+// write (STATUS_PLACED), or for every piece in the attribute builds. No search for the piece of
+// each vertex.
 // Evaluated by de Casteljau in straight-line code (jet_of: this pass is built for degree ≤ 3
 // only) from control points loaded once per piece, and moved back by the piece's origin, as
 // adaptive_eval does. (Loaded for every vertex, as `jet` does, the points took more than half of
@@ -13,16 +15,23 @@ fn adaptive_walk_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (p >= ap.piece_count) {
         return;
     }
+    // The walk wrote the vertices of a placed piece; the attribute builds write them again (the
+    // same values) with their attributes. Nothing else is loaded for a skipped piece.
+    let placed = (status[p] & STATUS_PLACED) != 0u;
+    if (placed && !wants_attributes()) {
+        return;
+    }
     let piece = pieces[p];
     let count = counts[p];
     let chords = count - 1u;
-    let first = offsets[p];
     let base = chord_offsets[p];
+    let first = base;
     let walked = (status[p] & STATUS_WALK) != 0u;
+    let todo = count;
     let scale = piece.origin.w;
     let seg = Segment(piece.first_point, piece.degree, first, count, piece.t0, piece.t1, piece.flags, 0u);
     let cp = small_points(piece.first_point, piece.degree);
-    for (var k = 0u; k < count; k++) {
+    for (var k = 0u; k < todo; k++) {
         let uniform_u = select(f32(k) / f32(max(chords, 1u)), 1.0, k >= chords);
         let u = select(uniform_u, tables[base + min(k, chords)], walked);
         let jt = jet_of(cp, piece.degree, u);

@@ -319,6 +319,7 @@ fn adaptive_and_scan_layouts_match_rust() {
         ("STATUS_OVER_CAP", layout::STATUS_OVER_CAP),
         ("STATUS_UNIFORM", layout::STATUS_UNIFORM),
         ("STATUS_WALK", layout::STATUS_WALK),
+        ("STATUS_PLACED", layout::STATUS_PLACED),
     ] {
         let line = format!("const {name}: u32 = {value}u;");
         assert!(

@@ -1,9 +1,11 @@
 //! Adaptive tessellation on the GPU in one submission: the walk (each piece's chords, certified
-//! as they are placed), an exclusive scan of the counts, the ranges and draw arguments, then the
-//! evaluation of each piece's vertices (see `crate::tolerance` for the bounds). Vertex buffers
-//! are sized by the guaranteed uniform count of every piece, so nothing is ever dropped; the
-//! exact totals are in the draw arguments. The buffers live in the caller's [`AdaptiveFrame`]
-//! and are reused from frame to frame.
+//! as they are placed, its draw arguments and, for the closed forms, its vertices), then the
+//! evaluation of the vertices the walk did not write (see `crate::tolerance` for the bounds).
+//! Every piece owns the slots of its guaranteed uniform count in the vertex buffer, so nothing
+//! is ever dropped and no scan is needed to place a piece: its vertices start at its first slot,
+//! and its draw arguments say where and how many. (The hull builds' batches of pieces of degree
+//! ≥ 4 also scan the counts, for their pass of one invocation per vertex.) The buffers live in
+//! the caller's [`AdaptiveFrame`] and are reused from frame to frame.
 
 use super::layout::*;
 use super::packed::PackedCurve;
@@ -177,7 +179,8 @@ pub struct AdaptiveChunk<'a> {
     pub positions: &'a wgpu::Buffer,
     /// Attributes when requested.
     pub attributes: Option<&'a wgpu::Buffer>,
-    /// One `DrawIndirectArgs` per piece (its line strip), then one for the whole chunk: draw with
+    /// One `DrawIndirectArgs` per piece (its line strip: a piece's vertices start at its own
+    /// slots, and the slots past its count hold nothing to draw): draw with
     /// `multi_draw_indirect(draws, 0, pieces.len())`. Usage `INDIRECT | STORAGE`.
     pub draws: &'a wgpu::Buffer,
     /// Vertex capacity of `positions`.
@@ -449,7 +452,7 @@ impl AdaptiveEngine {
         grown |= offsets_grown;
         grown |= s.tables.reserve(c, device, table_floats * 4);
         grown |= s.status.reserve(c, device, n * 4);
-        grown |= s.draws.reserve(c, device, (n + 1) * 16);
+        grown |= s.draws.reserve(c, device, n.max(1) * 16);
         grown |= s.dispatch.reserve(c, device, 16);
         grown |= s.dispatch_copy.reserve(c, device, 16);
         grown |= s.positions.reserve(c, device, capacity * 16);
@@ -546,10 +549,6 @@ impl AdaptiveEngine {
                 "adaptive_walk",
                 plane(0).unwrap_or(&self.walk[s.class]),
             );
-            let n = u64::from(s.count) * 4;
-            encoder.copy_buffer_to_buffer(s.counts.get(), 0, s.offsets.get(), 0, n);
-            self.scan.record(encoder, &s.scan, self.max_per_dim);
-            pass(encoder, "adaptive_ranges", &self.ranges);
             let build = eval_build(s.class);
             let eval = match s.has_attributes {
                 // Made by `prepare` for every batch that asks for attributes.
@@ -558,10 +557,17 @@ impl AdaptiveEngine {
                     .expect("prepare made this build"),
                 false => plane(1).unwrap_or(&self.eval[build]),
             };
+            // The walk wrote every piece's draw arguments at its slots: no scan, and the pieces
+            // whose vertices it wrote too are skipped.
             if build == 0 {
                 pass(encoder, "adaptive_walk_eval", eval);
                 continue;
             }
+            // One invocation per vertex: the scan for the search and the dispatch.
+            let n = u64::from(s.count) * 4;
+            encoder.copy_buffer_to_buffer(s.counts.get(), 0, s.offsets.get(), 0, n);
+            self.scan.record(encoder, &s.scan, self.max_per_dim);
+            pass(encoder, "adaptive_ranges", &self.ranges);
             encoder.copy_buffer_to_buffer(s.dispatch.get(), 0, s.dispatch_copy.get(), 0, 16);
             let mut pass = util::compute_pass(encoder, "adaptive_eval");
             pass.set_pipeline(eval);
@@ -630,7 +636,6 @@ fn read_pieces(
             let s = |b: &wgpu::Buffer, e: &mut wgpu::CommandEncoder| staging_copy(device, e, b);
             (
                 s(c.counts.get(), &mut encoder),
-                s(c.offsets.get(), &mut encoder),
                 s(c.status.get(), &mut encoder),
                 s(c.tables.get(), &mut encoder),
                 s(c.positions.get(), &mut encoder),
@@ -642,11 +647,10 @@ fn read_pieces(
     queue.submit([encoder.finish()]);
     // Per global piece: (positions, attributes, u values).
     let mut per_piece: Vec<PieceData> = Vec::with_capacity(frame.plan.pieces.len());
-    for (c, (counts, offsets, status, tables, positions, attrs)) in
+    for (c, (counts, status, tables, positions, attrs)) in
         frame.slots[..frame.used].iter().zip(&staged)
     {
         let counts: Vec<u32> = bytemuck::cast_slice(&map_read(device, counts)?).to_vec();
-        let offsets: Vec<u32> = bytemuck::cast_slice(&map_read(device, offsets)?).to_vec();
         let status: Vec<u32> = bytemuck::cast_slice(&map_read(device, status)?).to_vec();
         let tables: Vec<f32> = bytemuck::cast_slice(&map_read(device, tables)?).to_vec();
         let pos: Vec<[f32; 4]> = bytemuck::cast_slice(&map_read(device, positions)?).to_vec();
@@ -655,7 +659,9 @@ fn read_pieces(
             None => Vec::new(),
         };
         for local in 0..c.pieces.len() {
-            let (o, n) = (offsets[local] as usize, counts[local] as usize);
+            // A piece's vertices start at its slots (its draw's first vertex).
+            let o = c.walk_offsets.get(local).map_or(0, |&o| o as usize);
+            let n = counts[local] as usize;
             if o + n > c.capacity as usize {
                 return Err(Error::Gpu(format!(
                     "piece {} wrote past the vertex capacity",
@@ -942,11 +948,20 @@ mod tests {
             gpu_lines.abs_diff(cpu_lines) * 100 <= cpu_lines,
             "GPU {gpu_lines} vs reference {cpu_lines}"
         );
-        // The twin writes the GPU's vertices: compare the first pieces' vertex counts and positions.
-        assert_eq!(
-            twin.positions.len() + walk_twin.positions.len(),
-            twin_lines + twin.counts.len() + walk_twin.counts.len()
-        );
+        // Each piece's draw starts at its slots, and every vertex it draws was written (w = 1;
+        // the slots start as zeros), whether by the walk or by an evaluation pass.
+        for b in [&twin, &walk_twin] {
+            for (i, d) in b.draws.iter().enumerate() {
+                assert_eq!(
+                    (d.vertex_count, d.first_vertex),
+                    (b.counts[i], b.chord_offsets[i])
+                );
+                let first = d.first_vertex as usize;
+                let drawn = &b.positions[first..first + d.vertex_count as usize];
+                assert!(drawn.iter().all(|v| v[3] == 1.0), "piece {i}");
+            }
+        }
+        assert!(walk_twin.status.iter().any(|s| s & STATUS_PLACED != 0));
         assert!(walk_twin.status.iter().any(|s| s & STATUS_WALK != 0));
         assert!(twin.status.iter().any(|s| s & STATUS_WALK != 0));
     }

@@ -87,6 +87,11 @@ pub const STATUS_OVER_CAP: u32 = 1;
 pub const STATUS_UNIFORM: u32 = 2;
 /// Per-piece status: placed by the walk (`adaptive_walk`); the parameters are in `tables`.
 pub const STATUS_WALK: u32 = 8;
+/// Per-piece status bit: the walk also wrote the vertices (the closed forms' builds), so the
+/// evaluation pass skips the piece unless it writes attributes.
+// Read by the twin and the tests only (the kernels set it in WGSL).
+#[cfg_attr(not(any(test, feature = "twins")), allow(dead_code))]
+pub const STATUS_PLACED: u32 = 16;
 
 /// One piece of adaptive tessellation. WGSL twin: `Piece` in `shaders/adaptive_shared.wgsl`.
 #[repr(C)]

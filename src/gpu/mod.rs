@@ -27,7 +27,8 @@ pub use context::{GpuContext, ENV_ADAPTER, ENV_BACKEND};
 #[cfg(any(test, feature = "twins"))]
 pub use layout::{
     AdaptiveParams, Params, Piece, ScanParams, SegmentRecord, ATTR_CURVATURE, ATTR_NORMAL, ATTR_T,
-    ATTR_TANGENT, FLAG_3D, FLAG_EXPLICIT_U, MAX_POINTS, STATUS_OVER_CAP, STATUS_UNIFORM,
+    ATTR_TANGENT, FLAG_3D, FLAG_EXPLICIT_U, MAX_POINTS, STATUS_OVER_CAP, STATUS_PLACED,
+    STATUS_UNIFORM,
 };
 pub use layout::{
     DrawArgs, StrokeParams, StrokePiece, VertexAttributes, STROKE_CAP_SHIFT, STROKE_END_CAP,

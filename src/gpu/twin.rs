@@ -864,6 +864,16 @@ impl Tries<'_> {
     }
 }
 
+/// Twin of `walk_vertex` in `shaders/adaptive_walk.wgsl`: the output vertex at u, as
+/// [`adaptive_walk_eval`] writes it.
+fn walk_vertex(points: Points, piece: &Piece, u: f32) -> [f32; 4] {
+    let (h, _, _) = jet(points.0, piece.first_point, piece.degree, u);
+    let origin = Vec4::from_array(piece.origin);
+    ((h.xyz() / h.w) * origin.w + origin.xyz())
+        .extend(1.0)
+        .to_array()
+}
+
 fn walk_root(x: f32, p: f32) -> f32 {
     if p == 2.0 {
         x.sqrt()
@@ -916,6 +926,13 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool) {
     let mut step = 1.0f32.min(t.step(0.5 * g0.min(1.0), limit));
     let steps = (piece.uniform_chords.min(b.params.cap) + 1) * (WALK_TRIES + 2);
     b.tables[base as usize] = 0.0;
+    // The closed forms' builds write the vertices too (`walk_vertex`).
+    let vertex_at = |u: f32| walk_vertex(Points(&points), &piece, u);
+    let mut vertex = [0.0; 4];
+    if !hull {
+        vertex = vertex_at(0.0);
+        b.positions[base as usize] = vertex;
+    }
     let mut it = 0;
     while it < steps && !done {
         let ub = (a.u + step).min(1.0);
@@ -954,8 +971,6 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool) {
         };
         ok = ok && (have_best || step >= WALK_MIN_STEP);
         tries += 1;
-        let slot = base + (chords + u32::from(accept)).min(slots - 1);
-        b.tables[slot as usize] = if accept { best.u } else { a.u };
         if accept {
             chords += 1;
             ok = ok && chords <= piece.uniform_chords && chords < slots;
@@ -974,6 +989,14 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool) {
             last_r = -1.0;
             let cap = if t.hull { 1.0 } else { WALK_DENSITY_CAP };
             step = (extrapolated * cap).min(t.step(a.u + 0.5 * hb, limit));
+            if !hull {
+                vertex = vertex_at(a.u);
+            }
+        }
+        let slot = (base + chords.min(slots - 1)) as usize;
+        b.tables[slot] = a.u;
+        if !hull {
+            b.positions[slot] = vertex;
         }
         done = !ok || a.u >= 1.0;
         it += 1;
@@ -986,13 +1009,25 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool) {
     } else {
         STATUS_UNIFORM
     };
-    b.status[i] = if ok { STATUS_WALK } else { fallback };
-    b.counts[i] = if ok {
+    let walked = if hull {
+        STATUS_WALK
+    } else {
+        STATUS_WALK | STATUS_PLACED
+    };
+    b.status[i] = if ok { walked } else { fallback };
+    let count = if ok {
         chords + 1
     } else if over {
         b.params.cap
     } else {
         uniform_count
+    };
+    b.counts[i] = count;
+    b.draws[i] = DrawArgs {
+        vertex_count: count,
+        instance_count: 1,
+        first_vertex: base,
+        first_instance: 0,
     };
     b.points = points;
 }
@@ -1009,28 +1044,14 @@ pub fn scan(data: &mut [u32]) {
 
 /// Twin of `adaptive_ranges` in `shaders/adaptive_ranges.wgsl`.
 pub fn adaptive_ranges(b: &mut AdaptiveBuffers, p: u32) {
-    if p >= b.params.piece_count {
+    if p + 1 != b.params.piece_count {
         return;
     }
     let i = p as usize;
-    b.draws[i] = DrawArgs {
-        vertex_count: b.counts[i],
-        instance_count: 1,
-        first_vertex: b.offsets[i],
-        first_instance: 0,
-    };
-    if p + 1 == b.params.piece_count {
-        let total = b.offsets[i] + b.counts[i];
-        b.draws[i + 1] = DrawArgs {
-            vertex_count: total,
-            instance_count: 1,
-            first_vertex: 0,
-            first_instance: 0,
-        };
-        let groups = 1u32.max(total.div_ceil(64));
-        let x = groups.min(65535);
-        b.dispatch = [total, x, groups.div_ceil(x), 1];
-    }
+    let total = b.offsets[i] + b.counts[i];
+    let groups = 1u32.max(total.div_ceil(64));
+    let x = groups.min(65535);
+    b.dispatch = [total, x, groups.div_ceil(x), 1];
 }
 
 /// Twin of `adaptive_eval` in `shaders/adaptive_eval.wgsl` (positions only).
@@ -1051,6 +1072,7 @@ pub fn adaptive_eval(b: &mut AdaptiveBuffers, v: u32) {
     let piece = b.pieces[p];
     let chords = b.counts[p] - 1;
     let k = v - b.offsets[p];
+    let out = (b.chord_offsets[p] + k) as usize;
     let walked = b.status[p] & STATUS_WALK != 0;
     let u = if walked {
         b.tables[(b.chord_offsets[p] + k.min(chords)) as usize]
@@ -1062,7 +1084,7 @@ pub fn adaptive_eval(b: &mut AdaptiveBuffers, v: u32) {
     let (h, _, _) = b.jet(piece.first_point, piece.degree, u);
     let x = h.xyz() / h.w;
     let origin = Vec4::from_array(piece.origin);
-    b.positions[v as usize] = (x * origin.w + origin.xyz()).extend(1.0).to_array();
+    b.positions[out] = (x * origin.w + origin.xyz()).extend(1.0).to_array();
 }
 
 /// Fresh buffers of one batch, with `tables` of `table_len` floats.
@@ -1082,10 +1104,10 @@ fn batch_buffers(
         offsets: vec![0; n],
         tables: vec![0.0; table_len],
         status: vec![0; n],
-        draws: vec![DrawArgs::default(); n + 1],
+        draws: vec![DrawArgs::default(); n],
         chord_offsets,
         dispatch: [0; 4],
-        positions: Vec::new(),
+        positions: vec![[0.0; 4]; table_len],
     }
 }
 
@@ -1104,21 +1126,21 @@ fn exclusive_prefix(pieces: &[Piece], slots: impl Fn(&Piece) -> u32) -> (Vec<u32
     (offsets, acc)
 }
 
-/// After the counts: the scan, the ranges and room for the positions.
+/// After the counts: the scan and the ranges (`adaptive_eval`'s search and dispatch).
 fn scan_and_ranges(b: &mut AdaptiveBuffers) {
     b.offsets = b.counts.clone();
     scan(&mut b.offsets);
     for p in 0..b.pieces.len() as u32 {
         adaptive_ranges(b, p);
     }
-    b.positions = vec![[0.0; 4]; b.dispatch[0] as usize];
 }
 
-/// Run the adaptive twins over a batch of pieces packed as for the GPU — walk, scan, ranges,
-/// eval, the sequence the engine records — with the closed forms' walk, or with `hull` the hull
-/// builds' (pieces with no closed form). A batch with a piece of more than four control points
-/// is evaluated vertex by vertex (`adaptive_eval`), the others piece by piece
-/// (`adaptive_walk_eval`); both give the same vertices.
+/// Run the adaptive twins over a batch of pieces packed as for the GPU — the sequence the engine
+/// records — with the closed forms' walk, or with `hull` the hull builds' (pieces with no closed
+/// form). A batch with a piece of more than four control points is then scanned and evaluated
+/// vertex by vertex (`adaptive_eval`), the others piece by piece (`adaptive_walk_eval`, which
+/// takes only the pieces whose vertices the walk did not write); both give the same vertices,
+/// each piece's from its slot `chord_offsets[p]`.
 pub fn flatten_walk(
     params: AdaptiveParams,
     pieces: Vec<Piece>,
@@ -1132,8 +1154,8 @@ pub fn flatten_walk(
     for p in 0..n as u32 {
         adaptive_walk(&mut b, p, hull);
     }
-    scan_and_ranges(&mut b);
     if b.pieces.iter().any(|p| p.degree > 3) {
+        scan_and_ranges(&mut b);
         for v in 0..b.dispatch[0] {
             adaptive_eval(&mut b, v);
         }
@@ -1154,11 +1176,17 @@ pub fn adaptive_walk_eval(b: &mut AdaptiveBuffers, p: u32) {
     let piece = b.pieces[i];
     let count = b.counts[i];
     let chords = count - 1;
-    let first = b.offsets[i];
     let base = b.chord_offsets[i];
+    let first = base;
     let walked = b.status[i] & STATUS_WALK != 0;
+    // Positions only: the walk wrote a placed piece's vertices.
+    let todo = if b.status[i] & STATUS_PLACED != 0 {
+        0
+    } else {
+        count
+    };
     let origin = Vec4::from_array(piece.origin);
-    for k in 0..count {
+    for k in 0..todo {
         let uniform_u = if k >= chords {
             1.0
         } else {
