@@ -280,19 +280,15 @@ impl AdaptiveEngine {
         }
         let used = batches.len();
         if options.attributes.any() {
-            for range in &batches {
-                let class = piece_class(&frame.plan.pieces[range.start]);
-                self.attribute_build(device, eval_build(class))?;
+            for b in &batches {
+                self.attribute_build(device, eval_build(b.class))?;
             }
         }
-        if batches
-            .iter()
-            .any(|r| plane_batch(&frame.plan.pieces[r.clone()]))
-        {
+        if batches.iter().any(|b| b.plane) {
             self.plane_builds(device)?;
         }
-        for (range, slot) in batches.into_iter().zip(&mut frame.slots) {
-            self.upload(device, queue, slot, &frame.plan, range, options);
+        for (b, slot) in batches.into_iter().zip(&mut frame.slots) {
+            self.upload(device, queue, slot, &frame.plan, b, options);
         }
         frame.used = used;
         Ok(())
@@ -356,18 +352,20 @@ impl AdaptiveEngine {
         out
     }
 
-    /// Split the pieces into batches whose buffers fit one binding.
-    fn batches(&self, plan: &PiecePlan, options: &FlattenOptions) -> Result<Vec<Range<usize>>> {
+    /// Split the pieces into batches whose buffers fit one binding, in one pass over them.
+    fn batches(&self, plan: &PiecePlan, options: &FlattenOptions) -> Result<Vec<BatchPlan>> {
         let per_vertex: u64 = if options.attributes.any() { 32 } else { 16 };
-        let mut batches: Vec<Range<usize>> = Vec::new();
+        let mut batches: Vec<BatchPlan> = Vec::new();
         let (mut start, mut verts, mut pts) = (0usize, 0u64, 0u64);
+        let mut class = 0;
+        let mut plane = true;
         for (i, p) in plan.pieces.iter().enumerate() {
             let (v, n) = (vertex_bound(p, options), p.hom.len() as u64);
             let pieces = (i - start + 1) as u64;
+            let c = piece_class(p);
             // A batch runs one kernel build: pieces are sorted by class (`sort_by_class`), so
             // cutting where the class changes makes at most one extra batch per class.
-            let same_class = i == start || piece_class(p) == piece_class(&plan.pieces[start]);
-            let fits = same_class
+            let fits = (i == start || c == class)
                 && (verts + v) * per_vertex <= self.max_binding
                 && (pts + n) * 16 <= self.max_binding
                 && pieces * 4 <= self.max_binding
@@ -383,16 +381,27 @@ impl AdaptiveEngine {
                     }
                     .in_segment(p.input));
                 }
-                batches.push(start..i);
+                batches.push(BatchPlan {
+                    range: start..i,
+                    class,
+                    plane,
+                });
                 start = i;
                 verts = 0;
                 pts = 0;
+                plane = true;
             }
+            class = c;
+            plane &= plane_piece(p);
             verts += v;
             pts += n;
         }
         if start < plan.pieces.len() {
-            batches.push(start..plan.pieces.len());
+            batches.push(BatchPlan {
+                range: start..plan.pieces.len(),
+                class,
+                plane,
+            });
         }
         Ok(batches)
     }
@@ -404,14 +413,18 @@ impl AdaptiveEngine {
         queue: &wgpu::Queue,
         s: &mut Slot,
         plan: &PiecePlan,
-        range: Range<usize>,
+        batch: BatchPlan,
         options: &FlattenOptions,
     ) {
         let c = &self.counters;
-        let specs = &plan.pieces[range.clone()];
+        let specs = &plan.pieces[batch.range.clone()];
         let count = specs.len() as u32;
-        let capacity: u64 = specs.iter().map(|p| vertex_bound(p, options)).sum();
-        let (pieces, points) = pack_pieces(specs);
+        let Packed {
+            pieces,
+            points,
+            chord_offsets,
+            capacity,
+        } = pack(specs, options.cap);
         let (px, py) = groups(count, 64, self.max_per_dim);
         let params = Params {
             segment_count: count,
@@ -420,15 +433,7 @@ impl AdaptiveEngine {
             attributes: adaptive_params(count, options).attributes,
             ..Default::default()
         };
-        let class = specs.first().map_or(0, piece_class);
-        // The parameter slots of `tables`: each piece's vertex bound.
-        let mut chord_offsets = Vec::with_capacity(specs.len());
-        let mut acc = 0u32;
-        for p in specs {
-            chord_offsets.push(acc);
-            acc = acc.saturating_add(vertex_bound(p, options) as u32);
-        }
-        let table_floats = u64::from(acc).max(1);
+        let table_floats = capacity.max(1);
         let attributes = options.attributes.any();
         let n = u64::from(count);
         let mut grown = s
@@ -469,12 +474,12 @@ impl AdaptiveEngine {
         if grown || stale {
             s.binds = Some((self.bind(device, s, attributes), attributes));
         }
-        s.pieces = range;
+        s.pieces = batch.range;
         s.walk_offsets = chord_offsets;
         s.count = count;
         s.capacity = capacity as u32;
-        s.class = class;
-        s.plane = plane_batch(specs);
+        s.class = batch.class;
+        s.plane = batch.plane;
         s.has_attributes = attributes;
         s.piece_groups = (px, py);
     }
@@ -772,12 +777,18 @@ pub(crate) fn piece_class(p: &tolerance::PieceSpec) -> usize {
     }
 }
 
-/// Whether a batch of pieces takes the plane builds: every piece polynomial (class 0), every
-/// control point with z = 0 and weight 1 (in f64, so also in f32).
-fn plane_batch(specs: &[tolerance::PieceSpec]) -> bool {
-    specs
-        .iter()
-        .all(|p| piece_class(p) == 0 && p.hom.iter().all(|h| h.z == 0.0 && h.w == 1.0))
+/// Whether a piece may take the plane builds (a batch takes them when all its pieces may):
+/// polynomial (class 0), every control point with z = 0 and weight 1 (in f64, so also in f32).
+fn plane_piece(p: &tolerance::PieceSpec) -> bool {
+    piece_class(p) == 0 && p.hom.iter().all(|h| h.z == 0.0 && h.w == 1.0)
+}
+
+/// One batch of [`AdaptiveEngine::prepare`]: its pieces, their [`piece_class`], and whether
+/// every one of them may take the plane builds ([`plane_piece`]).
+struct BatchPlan {
+    range: Range<usize>,
+    class: usize,
+    plane: bool,
 }
 
 /// The evaluation build of a batch of [`piece_class`] `class`: 0 `adaptive_walk_eval` (the
@@ -850,27 +861,52 @@ pub(crate) fn size_class(p: &tolerance::PieceSpec) -> usize {
 }
 
 /// The GPU records and f32 control points of pieces.
+#[cfg(test)]
 pub(crate) fn pack_pieces(specs: &[tolerance::PieceSpec]) -> (Vec<Piece>, Vec<[f32; 4]>) {
-    let mut points: Vec<[f32; 4]> = Vec::with_capacity(specs.iter().map(|p| p.hom.len()).sum());
-    let pieces = specs
-        .iter()
-        .map(|p| {
-            let first = points.len() as u32;
-            points.extend(p.hom.iter().map(|h| h.as_vec4().to_array()));
-            Piece {
-                first_point: first,
-                degree: (p.hom.len() - 1) as u32,
-                uniform_chords: p.uniform_chords,
-                flags: if p.dim == Dim::Three { FLAG_3D } else { 0 },
-                t0: p.t0 as f32,
-                t1: p.t1 as f32,
-                limit: p.limit as f32,
-                _pad: 0,
-                origin: p.origin.as_vec3().extend(p.scale as f32).to_array(),
-            }
-        })
-        .collect();
-    (pieces, points)
+    let p = pack(specs, u32::MAX);
+    (p.pieces, p.points)
+}
+
+/// A batch's uploads, made in one pass over its pieces.
+struct Packed {
+    pieces: Vec<Piece>,
+    points: Vec<[f32; 4]>,
+    /// Each piece's first slot in `tables` and `positions`: the exclusive prefix of its vertex
+    /// bound (within `cap`).
+    chord_offsets: Vec<u32>,
+    /// The vertex slots of all pieces.
+    capacity: u64,
+}
+
+fn pack(specs: &[tolerance::PieceSpec], cap: u32) -> Packed {
+    let mut points: Vec<[f32; 4]> = Vec::with_capacity(specs.len() * 4);
+    let mut pieces = Vec::with_capacity(specs.len());
+    let mut chord_offsets = Vec::with_capacity(specs.len());
+    let mut capacity = 0u64;
+    for p in specs {
+        let first = points.len() as u32;
+        points.extend(p.hom.iter().map(|h| h.as_vec4().to_array()));
+        pieces.push(Piece {
+            first_point: first,
+            degree: (p.hom.len() - 1) as u32,
+            uniform_chords: p.uniform_chords,
+            flags: if p.dim == Dim::Three { FLAG_3D } else { 0 },
+            t0: p.t0 as f32,
+            t1: p.t1 as f32,
+            limit: p.limit as f32,
+            _pad: 0,
+            origin: p.origin.as_vec3().extend(p.scale as f32).to_array(),
+        });
+        // `batches` keeps the total within u32.
+        chord_offsets.push(capacity as u32);
+        capacity += u64::from(p.uniform_chords.saturating_add(1).min(cap));
+    }
+    Packed {
+        pieces,
+        points,
+        chord_offsets,
+        capacity,
+    }
 }
 
 /// The adaptive kernels' parameters for `count` pieces.
@@ -994,7 +1030,7 @@ mod tests {
             .tessellation;
         assert_eq!(engine.stats().pipelines, before + 2, "the plane builds");
         let plan = tolerance::plan_pieces(&segs, &options, tolerance::GPU_EPS, true).unwrap();
-        assert!(plane_batch(&plan.pieces));
+        assert!(plan.pieces.iter().all(plane_piece));
         let (pieces, points) = pack_pieces(&plan.pieces);
         let params = adaptive_params(pieces.len() as u32, &options);
         let twin = crate::gpu::twin::flatten_walk(params, pieces, points, false);

@@ -325,7 +325,7 @@ pub(crate) fn plan_pieces(
     round_f32: bool,
 ) -> Result<PiecePlan> {
     options.validate()?;
-    plan_range(segments, 0, options, eps, round_f32)
+    plan_range(segments, 0, options, eps, round_f32, segments.len())
 }
 
 /// Least segments per thread of [`plan_pieces_parallel`]: below it a thread costs more than it
@@ -377,9 +377,20 @@ pub(crate) fn plan_pieces_parallel(
 ) -> Result<PiecePlan> {
     options.validate()?;
     let parts = par_runs(segments, PLAN_PER_THREAD, |first, run| {
-        plan_range(run, first, options, eps, round_f32)
+        // The first run's plan takes the others' pieces after it: room for all of them.
+        let room = if first == 0 {
+            segments.len()
+        } else {
+            run.len()
+        };
+        plan_range(run, first, options, eps, round_f32, room)
     });
-    let mut plan = PiecePlan::with_capacity(segments.len());
+    // The first run's plan is kept, not copied (a piece is some 300 bytes).
+    let mut parts = parts.into_iter();
+    let mut plan = match parts.next() {
+        Some(first) => first?,
+        None => PiecePlan::default(),
+    };
     for part in parts {
         let part = part?;
         let offset = plan.pieces.len();
@@ -393,7 +404,8 @@ pub(crate) fn plan_pieces_parallel(
     Ok(plan)
 }
 
-/// The plan of `segments`, the first of which is input segment `base`.
+/// The plan of `segments`, the first of which is input segment `base`, with room for `room`
+/// segments of one piece each.
 #[cfg(any(test, feature = "gpu"))]
 fn plan_range(
     segments: &[Segment],
@@ -401,8 +413,9 @@ fn plan_range(
     options: &FlattenOptions,
     eps: f64,
     round_f32: bool,
+    room: usize,
 ) -> Result<PiecePlan> {
-    let mut plan = PiecePlan::with_capacity(segments.len());
+    let mut plan = PiecePlan::with_capacity(room);
     for (local, seg) in segments.iter().enumerate() {
         let start = plan.pieces.len();
         plan_segment(seg, base + local, options, eps, round_f32, &mut plan.pieces)?;
