@@ -160,14 +160,18 @@ fn walk_bound(c: WalkCurve, a: WalkPoint, b: WalkPoint) -> f32 {
     let monotone = dot(da, e) >= 0.0 && dot(db, e) >= 0.0 && dot(e - (da + db) * (1.0 / 3.0), e) >= 0.0 && e2 > 0.0;
     let sq = sqrt(e2);
     let line = cubic_peak(length(cross(d, e)), 0.5 * length(cross(t, e)));
-    let full = cubic_peak(length(d), 0.5 * length(t));
-    // The arc overhangs: the line distance and the overhang beyond the ends, or |x − L|.
-    let p1 = dot(da, e) * (1.0 / 3.0);
-    let p2 = e2 - dot(db, e) * (1.0 / 3.0);
-    let l = line / sq;
-    let o = cubic_overhang(p1, p2, e2) / sq;
-    let overhang = min(full, sqrt(l * l + o * o));
-    return select(select(full, overhang, e2 > 0.0), line / sq, monotone);
+    var bound = line / sq;
+    // The arc overhangs: the line distance and the overhang beyond the ends, or |x − L|. A
+    // branch, not a select: lavapipe skips it where no lane of a SIMD group overhangs.
+    if (!monotone) {
+        let full = cubic_peak(length(d), 0.5 * length(t));
+        let p1 = dot(da, e) * (1.0 / 3.0);
+        let p2 = e2 - dot(db, e) * (1.0 / 3.0);
+        let o = cubic_overhang(p1, p2, e2) / sq;
+        let overhang = min(full, sqrt(bound * bound + o * o));
+        bound = select(full, overhang, e2 > 0.0);
+    }
+    return bound;
 }
 
 // The chord length the curvature at u asks for (a first guess only): √(8·T·tol′·|x′|/|x″ × x′|),
