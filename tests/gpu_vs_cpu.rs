@@ -473,11 +473,15 @@ fn small_builds_match_twin_and_reference() {
     s.min_degree = 4;
     s.max_degree = 7;
     let segs = random_segments(&s);
-    // 33 samples: one vertex per invocation; 36 and 64: de Casteljau's blocks of 4 and 16.
+    // 33 samples: one vertex per invocation; 36 and 64: de Casteljau's and Horner's blocks of 4
+    // and 16.
     for (method, samples) in [
         (Method::DeCasteljau, 33),
         (Method::DeCasteljau, 36),
         (Method::DeCasteljau, 64),
+        (Method::Horner, 33),
+        (Method::Horner, 36),
+        (Method::Horner, 64),
         (Method::ForwardChunked, 33),
     ] {
         let request = Request::uniform(samples).method(method);

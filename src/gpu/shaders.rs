@@ -87,8 +87,8 @@ pub(crate) fn cubic_source(kernel: Kernel, block: u32, anchor: u32) -> String {
 }
 
 /// A build of a uniform kernel for degree ≤ 7 ([`SMALL_POINTS`]), `block` consecutive vertices
-/// per invocation (more than one for de Casteljau only, whose block loop then loads the points
-/// once: `shaders/de_casteljau.wgsl`).
+/// per invocation (more than one for de Casteljau and Horner only, whose block loops load the
+/// points once: `shaders/de_casteljau.wgsl`, `horner_eight` in `shaders/horner.wgsl`).
 pub(crate) fn small_source(kernel: Kernel, block: u32) -> String {
     source_with_points(kernel, SMALL_POINTS).replace(
         "const VERTICES_PER_INVOCATION: u32 = 1u;",

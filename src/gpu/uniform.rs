@@ -660,10 +660,10 @@ fn build_for(kernel: Kernel, b: &Batch) -> (Build, u32) {
     };
     let small = SMALL_KERNELS.contains(&kernel)
         && b.records.iter().all(|r| r.degree < shaders::SMALL_POINTS);
-    // de Casteljau's small builds run in blocks too.
+    // de Casteljau's and Horner's small builds run in blocks too.
     let small_block = shaders::CUBIC_BLOCKS.iter().copied().find(|&size| {
         small
-            && kernel == Kernel::DeCasteljau
+            && SMALL_BLOCK_KERNELS.contains(&kernel)
             && b.explicit_u.is_empty()
             && b.params.equal_count != 0
             && b.params.equal_count % size == 0
@@ -698,14 +698,19 @@ fn all_builds() -> Vec<Build> {
     general.chain(cubic).chain(small).collect()
 }
 
-/// The builds for degree ≤ 7 made: (kernel, vertices per invocation). de Casteljau's also in
-/// blocks of [`shaders::CUBIC_BLOCKS`] vertices (for dispatches whose segments all have the same
-/// vertex count, a multiple of the block).
+/// The kernels whose builds for degree ≤ 7 also come in blocks: their block loops load the
+/// points once (`jet_eight_of` in `shaders/shared.wgsl`, `horner_eight` in
+/// `shaders/horner.wgsl`).
+const SMALL_BLOCK_KERNELS: [Kernel; 2] = [Kernel::DeCasteljau, Kernel::Horner];
+
+/// The builds for degree ≤ 7 made: (kernel, vertices per invocation). de Casteljau's and
+/// Horner's also in blocks of [`shaders::CUBIC_BLOCKS`] vertices (for dispatches whose segments
+/// all have the same vertex count, a multiple of the block).
 fn small_builds() -> Vec<(Kernel, u32)> {
     SMALL_KERNELS
         .iter()
         .flat_map(|&k| {
-            let blocks: &[u32] = if k == Kernel::DeCasteljau {
+            let blocks: &[u32] = if SMALL_BLOCK_KERNELS.contains(&k) {
                 &shaders::CUBIC_BLOCKS
             } else {
                 &[]
@@ -773,8 +778,13 @@ fn build_source(build: Build, variant: Variant) -> String {
     }
 }
 
-/// The kernels with a build for degree ≤ 7 (those with private arrays of control points).
-const SMALL_KERNELS: [Kernel; 2] = [Kernel::DeCasteljau, Kernel::ForwardDifferencing];
+/// The kernels with a build for degree ≤ 7: those with private arrays of control points, and
+/// Horner, whose 8-point build sums from registers (`horner_eight`).
+const SMALL_KERNELS: [Kernel; 3] = [
+    Kernel::DeCasteljau,
+    Kernel::Horner,
+    Kernel::ForwardDifferencing,
+];
 
 /// Turn read-back chunks into per-segment samples (t values from the request, in f64).
 fn assemble(
