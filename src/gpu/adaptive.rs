@@ -193,16 +193,22 @@ impl AdaptiveEngine {
         Self::with_options(device, EngineOptions::default())
     }
 
-    /// Build the pipelines on `device` (blocks for the validation result).
+    /// Build the pipelines on `device` (blocks for the validation result). Errors: a device that
+    /// cannot bind 14 storage buffers per compute stage (`wgpu::Limits::default()` allows 8),
+    /// naming the limit; wgpu's validation errors.
     pub fn with_options(device: &wgpu::Device, options: EngineOptions) -> Result<Self> {
+        // Group 1 (`shaders/adaptive_shared.wgsl`): pieces, counts, offsets, tables, status,
+        // draws, dispatch, chord offsets.
+        const GROUP1: [bool; 8] = [true, false, false, false, false, false, false, true];
+        util::check_storage_buffers(
+            device,
+            "the adaptive engine",
+            util::KERNEL_STORAGE.len() + GROUP1.len(),
+        )?;
         util::scoped(device, || {
             let counters = Counters::default();
             let group0 = kernel_layout(device);
-            let group1 = compute_layout(
-                device,
-                "casteljau adaptive",
-                &[true, false, false, false, false, false, false, true],
-            );
+            let group1 = compute_layout(device, "casteljau adaptive", &GROUP1);
             let pipeline = |k, source| {
                 util::compute_pipeline(&counters, device, k, source, &[&group0, &group1])
             };
@@ -1052,6 +1058,28 @@ mod tests {
             .flatten(&ctx.device, &ctx.queue, &segs, &options)
             .unwrap();
         assert_eq!(engine.stats().pipelines, before + 2);
+    }
+
+    /// A renderer's device with wgpu's default limits (8 storage buffers per stage) gets an error
+    /// that names the limit and what the engine needs, not wgpu's bare "GPU error".
+    #[test]
+    fn a_device_with_too_few_storage_buffers_gets_an_error_naming_the_limit() {
+        if test_gpu("a_device_with_too_few_storage_buffers_gets_an_error_naming_the_limit")
+            .is_none()
+        {
+            return;
+        }
+        let ctx = crate::gpu::GpuContext::headless_with_limits(wgpu::Limits::default()).unwrap();
+        let Err(e) = AdaptiveEngine::new(&ctx.device) else {
+            panic!("an engine on a device with 8 storage buffers per stage");
+        };
+        let message = e.to_string();
+        assert!(
+            message.contains("max_storage_buffers_per_shader_stage")
+                && message.contains("binds 14 storage buffers")
+                && message.contains("allows 8"),
+            "{message}"
+        );
     }
 
     /// The hull walk to degree 31, one degree per batch and all degrees in one batch: the GPU

@@ -24,10 +24,17 @@ impl GpuContext {
     /// high-performance one, software adapters included) and create a device with the adapter's
     /// limits. Errors with an install hint when there is no adapter.
     pub fn headless() -> Result<Self> {
-        pollster::block_on(Self::headless_async())
+        pollster::block_on(Self::headless_async(None))
     }
 
-    async fn headless_async() -> Result<Self> {
+    /// [`GpuContext::headless`] with a device made with `limits` instead of the adapter's (a
+    /// renderer's device, as the tests of the engines' limit checks make it).
+    #[cfg(test)]
+    pub(crate) fn headless_with_limits(limits: wgpu::Limits) -> Result<Self> {
+        pollster::block_on(Self::headless_async(Some(limits)))
+    }
+
+    async fn headless_async(limits: Option<wgpu::Limits>) -> Result<Self> {
         quiet_device_select();
         // Without a choice, the primary backends (Vulkan, Metal, DX12) first, and GL only when
         // they find no adapter: initialising EGL on a headless Linux machine makes libwayland
@@ -95,7 +102,7 @@ impl GpuContext {
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("casteljau"),
                 required_features: features,
-                required_limits: adapter.limits(),
+                required_limits: limits.unwrap_or_else(|| adapter.limits()),
                 ..Default::default()
             })
             .await?;

@@ -66,10 +66,36 @@ pub(crate) fn compute_layout(
     layout(device, label, &entries)
 }
 
-/// The group-0 layout every kernel shares (`shaders/shared.wgsl`): params, segments, points,
+/// The storage bindings of [`kernel_layout`] (whether each is read-only): segments, points,
 /// positions, attributes, explicit u, Stirling table.
+pub(crate) const KERNEL_STORAGE: [bool; 6] = [true, true, false, false, true, true];
+
+/// The group-0 layout every kernel shares (`shaders/shared.wgsl`): params, then
+/// [`KERNEL_STORAGE`].
 pub(crate) fn kernel_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    compute_layout(device, "casteljau", &[true, true, false, false, true, true])
+    compute_layout(device, "casteljau", &KERNEL_STORAGE)
+}
+
+/// An error naming the limit when `device` cannot bind `needed` storage buffers in one compute
+/// stage, as `engine`'s pipelines do: a renderer's device made with `wgpu::Limits::default()`
+/// allows 8. (wgpu's own validation error would say only "GPU error" at the top.)
+pub(crate) fn check_storage_buffers(
+    device: &wgpu::Device,
+    engine: &str,
+    needed: usize,
+) -> Result<()> {
+    let have = device.limits().max_storage_buffers_per_shader_stage;
+    if u64::from(have) >= needed as u64 {
+        return Ok(());
+    }
+    Err(Error::InvalidArgument {
+        name: "device",
+        reason: format!(
+            "{engine} binds {needed} storage buffers in one compute stage, and this device allows \
+             {have} (wgpu::Limits::max_storage_buffers_per_shader_stage): create the device with \
+             at least {needed}, for example with the adapter's limits"
+        ),
+    })
 }
 
 /// A compute pipeline for `kernel`'s entry point from WGSL `source` with bind group `layouts`.
