@@ -55,5 +55,5 @@ fn adaptive_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
             vec4<f32>(a.normal_curvature.xyz, a.normal_curvature.w / scale),
         );
     }
-    positions[out] = vec4<f32>(jt.h.xyz / jt.h.w * scale + piece.origin.xyz, 1.0);
+    positions[out] = piece_vertex(piece, jt.h);
 }

@@ -64,6 +64,12 @@ struct DrawArgs {
 // its count are left as they were.
 @group(1) @binding(8) var<storage, read> chord_offsets: array<u32>;
 
+// The output vertex of a piece from its homogeneous value h (in the piece's units): scaled and
+// moved back by the piece's origin. Every pass that writes adaptive vertices writes this.
+fn piece_vertex(piece: Piece, h: vec4<f32>) -> vec4<f32> {
+    return vec4<f32>(cartesian(h) * piece.origin.w + piece.origin.xyz, 1.0);
+}
+
 // Cartesian point at u (relative to the piece's origin).
 fn point_at(first: u32, n: u32, u: f32) -> vec3<f32> {
     let h = jet(first, n, u).h;

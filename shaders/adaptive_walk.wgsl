@@ -227,8 +227,7 @@ fn try_step(c: WalkCurve, piece: Piece, u: f32, limit: f32) -> f32 {
 // The output vertex at u of a closed form's piece: by de Casteljau from its control points, as
 // adaptive_walk_eval writes it (the rounding margin of src/tolerance/mod.rs holds for it).
 fn walk_vertex(cp: SmallPoints, piece: Piece, u: f32) -> vec4<f32> {
-    let h = jet_of(cp, piece.degree, u).h;
-    return vec4<f32>(cartesian(h) * piece.origin.w + piece.origin.xyz, 1.0);
+    return piece_vertex(piece, jet_of(cp, piece.degree, u).h);
 }
 
 fn walk_root(x: f32, p: f32) -> f32 {

@@ -25,17 +25,15 @@ fn adaptive_walk_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     let count = counts[p];
     let chords = count - 1u;
     let base = chord_offsets[p];
-    let first = base;
     let walked = (status[p] & STATUS_WALK) != 0u;
-    let todo = count;
     let scale = piece.origin.w;
-    let seg = Segment(piece.first_point, piece.degree, first, count, piece.t0, piece.t1, piece.flags, 0u);
+    let seg = Segment(piece.first_point, piece.degree, base, count, piece.t0, piece.t1, piece.flags, 0u);
     let cp = small_points(piece.first_point, piece.degree);
-    for (var k = 0u; k < todo; k++) {
+    for (var k = 0u; k < count; k++) {
         let uniform_u = select(f32(k) / f32(max(chords, 1u)), 1.0, k >= chords);
         let u = select(uniform_u, tables[base + min(k, chords)], walked);
         let jt = jet_of(cp, piece.degree, u);
-        let v = first + k;
+        let v = base + k;
         // One store of the position (stores bound this pass on lavapipe); write_vertex only
         // for the attributes, whose position it writes is overwritten below.
         if (wants_attributes()) {
@@ -46,6 +44,6 @@ fn adaptive_walk_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
                 vec4<f32>(a.normal_curvature.xyz, a.normal_curvature.w / scale),
             );
         }
-        positions[v] = vec4<f32>(cartesian(jt.h) * scale + piece.origin.xyz, 1.0);
+        positions[v] = piece_vertex(piece, jt.h);
     }
 }

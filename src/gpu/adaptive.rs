@@ -769,7 +769,12 @@ fn assemble(frame: &AdaptiveFrame, per_piece: &[PieceData]) -> Result<Flattening
 
 /// Vertices a piece may need: its guaranteed uniform count, within the cap.
 fn vertex_bound(p: &tolerance::PieceSpec, options: &FlattenOptions) -> u64 {
-    u64::from(p.uniform_chords.saturating_add(1).min(options.cap))
+    vertex_slots(p, options.cap)
+}
+
+/// [`vertex_bound`] for a cap `cap`: the slots a piece owns in `tables` and `positions`.
+fn vertex_slots(p: &tolerance::PieceSpec, cap: u32) -> u64 {
+    u64::from(p.uniform_chords.saturating_add(1).min(cap))
 }
 
 /// The batch class of a piece: 0 for the closed walk forms of polynomials, 1 for those of conics
@@ -905,7 +910,7 @@ fn pack(specs: &[tolerance::PieceSpec], cap: u32) -> Packed {
         });
         // `batches` keeps the total within u32.
         chord_offsets.push(capacity as u32);
-        capacity += u64::from(p.uniform_chords.saturating_add(1).min(cap));
+        capacity += vertex_slots(p, cap);
     }
     Packed {
         pieces,

@@ -868,6 +868,12 @@ impl Tries<'_> {
 /// [`adaptive_walk_eval`] writes it.
 fn walk_vertex(points: Points, piece: &Piece, u: f32) -> [f32; 4] {
     let (h, _, _) = jet(points.0, piece.first_point, piece.degree, u);
+    piece_vertex(piece, h)
+}
+
+/// Twin of `piece_vertex` in `shaders/adaptive_shared.wgsl`: the output vertex of a piece from
+/// its homogeneous value h, scaled and moved back by the piece's origin.
+fn piece_vertex(piece: &Piece, h: Vec4) -> [f32; 4] {
     let origin = Vec4::from_array(piece.origin);
     ((h.xyz() / h.w) * origin.w + origin.xyz())
         .extend(1.0)
@@ -1082,9 +1088,7 @@ pub fn adaptive_eval(b: &mut AdaptiveBuffers, v: u32) {
         k as f32 / chords.max(1) as f32
     };
     let (h, _, _) = b.jet(piece.first_point, piece.degree, u);
-    let x = h.xyz() / h.w;
-    let origin = Vec4::from_array(piece.origin);
-    b.positions[out] = (x * origin.w + origin.xyz()).extend(1.0).to_array();
+    b.positions[out] = piece_vertex(&piece, h);
 }
 
 /// Fresh buffers of one batch, with `tables` of `table_len` floats.
@@ -1177,16 +1181,12 @@ pub fn adaptive_walk_eval(b: &mut AdaptiveBuffers, p: u32) {
     let count = b.counts[i];
     let chords = count - 1;
     let base = b.chord_offsets[i];
-    let first = base;
     let walked = b.status[i] & STATUS_WALK != 0;
     // Positions only: the walk wrote a placed piece's vertices.
-    let todo = if b.status[i] & STATUS_PLACED != 0 {
-        0
-    } else {
-        count
-    };
-    let origin = Vec4::from_array(piece.origin);
-    for k in 0..todo {
+    if b.status[i] & STATUS_PLACED != 0 {
+        return;
+    }
+    for k in 0..count {
         let uniform_u = if k >= chords {
             1.0
         } else {
@@ -1198,8 +1198,7 @@ pub fn adaptive_walk_eval(b: &mut AdaptiveBuffers, p: u32) {
             uniform_u
         };
         let (h, _, _) = b.jet(piece.first_point, piece.degree, u);
-        let x = h.xyz() / h.w;
-        b.positions[(first + k) as usize] = (x * origin.w + origin.xyz()).extend(1.0).to_array();
+        b.positions[(base + k) as usize] = piece_vertex(&piece, h);
     }
 }
 
