@@ -238,7 +238,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let request = Request::uniform(32);
     let options = FlattenOptions::tolerance(0.25);
     let mut uniform_frame = UniformFrame::new();
-    let mut adaptive_frame = AdaptiveFrame::new();
+    let mut adaptive_frame = AdaptiveFrame::for_drawing();
     let mut curves = Vec::with_capacity(args.curves);
     let (mut cpu_ms, mut gpu_ms) = (Vec::new(), Vec::new());
     let mut warm = None;

@@ -10,9 +10,11 @@
 // the chord's range to the chord (hull_chord), and no curvature guess. No verification
 // rounds follow. A walk that needs more chords than the Wang-type uniform count, or than the cap, or whose
 // chords shrink below WALK_MIN_STEP, takes the guaranteed uniform steps instead.
-// Written as one loop with one unconditional store per step (the value is unchanged unless a chord
-// was accepted): naga's SPIR-V for loops around loops and for conditional stores in loops was
-// seen to misbehave on lavapipe.
+// Written as one loop: naga's SPIR-V for loops around loops was seen to misbehave on lavapipe.
+// Each vertex (and its parameter) is stored once, in the branch that places its chord: an
+// earlier build stored the last placed vertex on every try, as conditional stores in loops were
+// seen to misbehave too; this form matches the twin (tests in src/gpu/adaptive.rs) and saves
+// the tries that place nothing their lane-by-lane scatter on lavapipe.
 // CPU twin: casteljau::gpu::twin::adaptive_walk; f64 reference: casteljau::tolerance::walk.
 
 // Set by the hull builds (src/gpu/shaders.rs).
@@ -23,6 +25,11 @@ const WALK_HULL: bool = false;
 // POLYNOMIAL in shared.wgsl, src/gpu/adaptive.rs) takes batches whose points all have z = 0 and
 // w = 1, and computes neither.
 const WALK_POLYNOMIAL: bool = false;
+// Cleared for frames made for drawing only (AdaptiveFrame::for_drawing, src/gpu/shaders.rs):
+// the closed forms' walk writes no parameter u to `tables` (the hull builds always do, for
+// adaptive_eval). A constant, not a branch on a uniform: lavapipe runs a store's lane-by-lane
+// scatter behind either.
+const WALK_PARAMETERS: bool = true;
 const WALK_TRIES: u32 = 6u;
 const WALK_TARGET: f32 = 0.985;
 const WALK_LOW: f32 = 0.8;
@@ -260,14 +267,12 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
     let g0 = try_step(c, piece, 0.0, limit);
     var step = min(1.0, try_step(c, piece, 0.5 * min(g0, 1.0), limit));
     let steps = (min(piece.uniform_chords, ap.cap) + 1u) * (WALK_TRIES + 2u);
-    // Vertex 0 (the loop writes its slot only when the first try is not accepted; buffers are
-    // reused from frame to frame). The closed forms' builds write the vertices too, so that a
-    // walked piece needs no evaluation pass; the hull builds leave them to adaptive_eval.
+    // Vertex 0; the loop writes each vertex as its chord is placed. The closed forms' builds
+    // write the vertices too, so that a walked piece needs no evaluation pass; the hull builds
+    // leave them to adaptive_eval.
     tables[base] = 0.0;
-    var vertex = vec4<f32>(0.0);
     if (!WALK_HULL) {
-        vertex = walk_vertex(cp, piece, 0.0);
-        positions[base] = vertex;
+        positions[base] = walk_vertex(cp, piece, 0.0);
     }
     for (var it = 0u; it < steps && !done; it++) {
         let ub = min(a.u + step, 1.0);
@@ -276,11 +281,7 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
         let ratio = min(tried.bound / limit, 1.0e30);
         let h = ub - a.u;
         let measured = last_r > 0.0 && ratio > 0.0 && last_h != h;
-        let e = select(2.0, clamp(log(ratio / last_r) / log(h / last_h), 1.5, 4.0), measured);
-        last_h = h;
-        last_r = ratio;
         let passed = ratio <= 1.0;
-        let f = walk_root(WALK_TARGET / max(ratio, 1.0e-30), e);
         if (passed) {
             best = b;
             best_ratio = ratio;
@@ -288,6 +289,20 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
         have_best = have_best || passed;
         let low = select(WALK_LOW, WALK_LOW_CONIC, c.conic && !WALK_HULL && !WALK_POLYNOMIAL);
         let accept = select(have_best, ub >= 1.0 || ratio >= low || tries >= WALK_TRIES, passed);
+        // The rescaling factor (T/ratio)^(1/p): only a try that places no chord takes it, and
+        // only one after another try of the same chord measures p (logarithms and a power,
+        // which software rasterizers run for a SIMD group when any of its lanes needs them).
+        var f = 1.0;
+        if (!accept) {
+            let x = WALK_TARGET / max(ratio, 1.0e-30);
+            f = sqrt(x);
+            if (measured) {
+                let e = clamp(log(ratio / last_r) / log(h / last_h), 1.5, 4.0);
+                f = walk_root(x, e);
+            }
+        }
+        last_h = h;
+        last_r = ratio;
         step = select(h * select(1.0 / 16.0, min(f, 0.9), f >= 1.0 / 16.0), h * min(f, 4.0), passed);
         ok = ok && (have_best || step >= WALK_MIN_STEP);
         tries += 1u;
@@ -307,16 +322,13 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
             // guess does not wait on another.
             let cap = select(WALK_DENSITY_CAP, 1.0, WALK_HULL);
             step = min(extrapolated * cap, try_step(c, piece, a.u + 0.5 * hb, limit));
-            if (!WALK_HULL) {
-                vertex = walk_vertex(cp, piece, a.u);
+            let slot = base + min(chords, slots - 1u);
+            if (WALK_HULL || WALK_PARAMETERS) {
+                tables[slot] = a.u;
             }
-        }
-        // The slot of the last accepted vertex, rewritten with the same values where no chord
-        // was accepted.
-        let slot = base + min(chords, slots - 1u);
-        tables[slot] = a.u;
-        if (!WALK_HULL) {
-            positions[slot] = vertex;
+            if (!WALK_HULL) {
+                positions[slot] = walk_vertex(cp, piece, a.u);
+            }
         }
         done = !ok || a.u >= 1.0;
     }

@@ -49,6 +49,10 @@ pub struct AdaptiveEngine {
     /// pieces with weights of 1 (`Slot::plane`), weight and z compiled out
     /// ([`shaders::planar`], [`shaders::polynomial`]): made on the first frame that has one.
     plane: [OnceLock<wgpu::ComputePipeline>; 2],
+    /// The closed forms' walks for frames made for drawing only, no parameter u written
+    /// ([`shaders::without_parameters`]): `walk[0]`, `walk[1]` and `plane[0]` so built, each made
+    /// on the first such frame that has a batch for it.
+    drawing: [OnceLock<wgpu::ComputePipeline>; 3],
     /// `adaptive_ranges`.
     ranges: wgpu::ComputePipeline,
     scan: Scan,
@@ -88,6 +92,8 @@ struct Slot {
     /// Every piece is polynomial (class 0) with z = 0 and weights of 1: the plane builds.
     plane: bool,
     has_attributes: bool,
+    /// The walk writes every vertex's parameter u (see [`AdaptiveFrame::for_drawing`]).
+    parameters: bool,
     piece_groups: (u32, u32),
 }
 
@@ -128,6 +134,7 @@ impl Slot {
             class: 0,
             plane: false,
             has_attributes: false,
+            parameters: true,
             piece_groups: (1, 1),
         }
     }
@@ -143,12 +150,29 @@ pub struct AdaptiveFrame {
     pub(crate) plan: PiecePlan,
     options: FlattenOptions,
     converted: Vec<Segment>,
+    /// Made by [`AdaptiveFrame::for_drawing`].
+    drawing_only: bool,
+    /// Whether the last prepared input keeps every vertex's parameter.
+    parameters: bool,
 }
 
 impl AdaptiveFrame {
-    /// An empty frame; buffers are created by the first [`AdaptiveEngine::prepare`].
+    /// An empty frame; buffers are created by the first [`AdaptiveEngine::prepare`]. It keeps
+    /// every vertex's parameter u, so that [`AdaptiveEngine::read_back`] can return it.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// An empty frame for drawing only: its chunks get their vertices and draw arguments, and
+    /// the walk writes no parameter u for the pieces it places (the only output that a
+    /// renderer drawing the line strips does not read; on a software rasterizer its stores
+    /// cost 5–10 % of the adaptive frame). [`AdaptiveEngine::read_back`] refuses such a frame,
+    /// unless it was prepared with attributes (which need the parameters and keep them).
+    pub fn for_drawing() -> Self {
+        AdaptiveFrame {
+            drawing_only: true,
+            ..Self::default()
+        }
     }
 
     /// The chunks of the last prepared input, in piece order.
@@ -239,6 +263,7 @@ impl AdaptiveEngine {
                 eval,
                 eval_attributes: Default::default(),
                 plane: Default::default(),
+                drawing: Default::default(),
                 ranges,
                 scan,
                 dummy_read,
@@ -281,6 +306,8 @@ impl AdaptiveEngine {
         let batches = self.batches(&plan, options)?;
         frame.plan = plan;
         frame.options = *options;
+        frame.parameters = !frame.drawing_only || options.attributes.any();
+        let parameters = frame.parameters;
         while frame.slots.len() < batches.len() {
             frame.slots.push(Slot::new());
         }
@@ -293,8 +320,13 @@ impl AdaptiveEngine {
         if batches.iter().any(|b| b.plane) {
             self.plane_builds(device)?;
         }
+        if !parameters {
+            for b in &batches {
+                self.drawing_build(device, b)?;
+            }
+        }
         for (b, slot) in batches.into_iter().zip(&mut frame.slots) {
-            self.upload(device, queue, slot, &frame.plan, b, options);
+            self.upload(device, queue, slot, &frame.plan, b, (options, parameters));
         }
         frame.used = used;
         Ok(())
@@ -336,6 +368,28 @@ impl AdaptiveEngine {
                 (kernel, known(shaders::positions_only(source)))
             },
             &layouts,
+        )
+    }
+
+    /// The walk for frames made for drawing only that batch `b` runs (see
+    /// [`AdaptiveEngine::drawing`]), unless made before; the hull builds have none.
+    fn drawing_build(&self, device: &wgpu::Device, b: &BatchPlan) -> Result<()> {
+        let Some(i) = drawing_index(b.class, b.plane) else {
+            return Ok(());
+        };
+        util::lazy_pipeline(
+            &self.drawing[i],
+            &self.counters,
+            device,
+            || {
+                let source = match i {
+                    0 => shaders::polynomial_walk_source(),
+                    1 => shaders::walk_source(shaders::CUBIC_POINTS, false),
+                    _ => shaders::planar(shaders::polynomial(shaders::polynomial_walk_source())),
+                };
+                (Kernel::AdaptiveWalk, shaders::without_parameters(source))
+            },
+            &[&self.group0, &self.group1],
         )
     }
 
@@ -420,7 +474,7 @@ impl AdaptiveEngine {
         s: &mut Slot,
         plan: &PiecePlan,
         batch: BatchPlan,
-        options: &FlattenOptions,
+        (options, parameters): (&FlattenOptions, bool),
     ) {
         let c = &self.counters;
         let specs = &plan.pieces[batch.range.clone()];
@@ -487,6 +541,7 @@ impl AdaptiveEngine {
         s.class = batch.class;
         s.plane = batch.plane;
         s.has_attributes = attributes;
+        s.parameters = parameters;
         s.piece_groups = (px, py);
     }
 
@@ -555,10 +610,18 @@ impl AdaptiveEngine {
                 s.plane
                     .then(|| self.plane[i].get().expect("prepare made the plane builds"))
             };
+            // Made by `prepare` for every batch of a frame for drawing only.
+            let drawing = drawing_index(s.class, s.plane)
+                .filter(|_| !s.parameters)
+                .map(|i| {
+                    self.drawing[i]
+                        .get()
+                        .expect("prepare made the drawing builds")
+                });
             pass(
                 encoder,
                 "adaptive_walk",
-                plane(0).unwrap_or(&self.walk[s.class]),
+                drawing.or(plane(0)).unwrap_or(&self.walk[s.class]),
             );
             let build = eval_build(s.class);
             let eval = match s.has_attributes {
@@ -596,6 +659,12 @@ impl AdaptiveEngine {
         queue: &wgpu::Queue,
         frame: &AdaptiveFrame,
     ) -> Result<Flattening> {
+        if !frame.parameters {
+            return Err(Error::InvalidArgument {
+                name: "frame",
+                reason: "it was made by AdaptiveFrame::for_drawing and keeps no parameters to read back; read back a frame made by AdaptiveFrame::new".into(),
+            });
+        }
         let per_piece = read_pieces(device, queue, frame)?;
         let flat = assemble(frame, &per_piece)?;
         super::uniform::check_finite(&flat.tessellation)?;
@@ -920,6 +989,16 @@ fn pack(specs: &[tolerance::PieceSpec], cap: u32) -> Packed {
     }
 }
 
+/// The index in [`AdaptiveEngine::drawing`] of the walk for drawing only of a batch of
+/// [`piece_class`] `class` (`plane`: the plane build); none for the hull builds.
+fn drawing_index(class: usize, plane: bool) -> Option<usize> {
+    match (class, plane) {
+        (0, true) => Some(2),
+        (0 | 1, _) => Some(class),
+        _ => None,
+    }
+}
+
 /// The adaptive kernels' parameters for `count` pieces.
 pub(crate) fn adaptive_params(count: u32, options: &FlattenOptions) -> AdaptiveParams {
     let a = options.attributes;
@@ -1067,6 +1146,122 @@ mod tests {
 
     /// A renderer's device with wgpu's default limits (8 storage buffers per stage) gets an error
     /// that names the limit and what the engine needs, not wgpu's bare "GPU error".
+    /// Each chunk's draw arguments and the vertices they draw, read from the GPU buffers.
+    fn drawn(
+        ctx: &crate::gpu::GpuContext,
+        frame: &AdaptiveFrame,
+    ) -> Vec<(DrawArgs, Vec<[f32; 4]>)> {
+        let (device, queue) = (&ctx.device, &ctx.queue);
+        let mut out = Vec::new();
+        for c in frame.chunks() {
+            let mut encoder = device.create_command_encoder(&Default::default());
+            let draws = util::staging_copy(device, &mut encoder, c.draws);
+            let positions = util::staging_copy(device, &mut encoder, c.positions);
+            queue.submit([encoder.finish()]);
+            let draws: Vec<DrawArgs> =
+                bytemuck::cast_slice(&util::map_read(device, &draws).unwrap()).to_vec();
+            let positions: Vec<[f32; 4]> =
+                bytemuck::cast_slice(&util::map_read(device, &positions).unwrap()).to_vec();
+            for d in &draws[..c.pieces.len()] {
+                let first = d.first_vertex as usize;
+                out.push((
+                    *d,
+                    positions[first..first + d.vertex_count as usize].to_vec(),
+                ));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn frames_for_drawing_draw_what_frames_that_keep_parameters_draw() {
+        let Some(ctx) = test_gpu("frames_for_drawing_draw_what_frames_that_keep_parameters_draw")
+        else {
+            return;
+        };
+        let (device, queue) = (&ctx.device, &ctx.queue);
+        let engine = AdaptiveEngine::new(device).unwrap();
+        // Plane cubics (the plane build), then lines to degree 7 in the plane and in space,
+        // rational or not (the closed forms' builds for polynomials and conics, and the hulls).
+        let mut segs = random_segments(&RandomSpec {
+            count: 300,
+            seed: 8,
+            min_degree: 3,
+            max_degree: 3,
+            rational: 0.0,
+            three_d: 0.0,
+            offset: 500.0,
+            intervals: false,
+            ..Default::default()
+        });
+        let plane_only = segs.clone();
+        segs.extend(random_segments(&RandomSpec {
+            count: 300,
+            seed: 9,
+            max_degree: 7,
+            rational: 0.4,
+            three_d: 0.3,
+            intervals: false,
+            ..Default::default()
+        }));
+        let options = FlattenOptions::tolerance(0.1);
+        let (mut kept, mut drawing) = (AdaptiveFrame::new(), AdaptiveFrame::for_drawing());
+        for segs in [&plane_only, &segs] {
+            for frame in [&mut kept, &mut drawing] {
+                engine
+                    .prepare(device, queue, frame, segs, &options)
+                    .unwrap();
+                let mut encoder = device.create_command_encoder(&Default::default());
+                engine.record(&mut encoder, frame);
+                queue.submit([encoder.finish()]);
+            }
+            let (a, b) = (drawn(&ctx, &kept), drawn(&ctx, &drawing));
+            let pieces = kept.plan.pieces.len();
+            assert_eq!(a.len(), pieces);
+            assert!(a.iter().all(|(d, v)| d.vertex_count >= 2 && v.len() >= 2));
+            assert_eq!(a, b, "{} segments", segs.len());
+            if segs.len() == plane_only.len() {
+                assert!(drawing.used == 1 && drawing.slots[0].plane);
+                // Fresh buffers (zeros): the frame for drawing wrote no parameter but each
+                // piece's first, 0.
+                let tables = |f: &AdaptiveFrame| -> Vec<f32> {
+                    let mut all = Vec::new();
+                    for s in &f.slots[..f.used] {
+                        let mut encoder = device.create_command_encoder(&Default::default());
+                        let b = util::staging_copy(device, &mut encoder, s.tables.get());
+                        queue.submit([encoder.finish()]);
+                        all.extend(bytemuck::cast_slice::<u8, f32>(
+                            &util::map_read(device, &b).unwrap(),
+                        ));
+                    }
+                    all
+                };
+                assert!(tables(&drawing).iter().all(|&u| u == 0.0));
+                let ends = tables(&kept).iter().filter(|&&u| u == 1.0).count();
+                assert_eq!(ends, plane_only.len());
+            }
+        }
+        assert!(drawing.chunks().len() > 1, "one build only");
+        assert!(engine.drawing.iter().all(|p| p.get().is_some()));
+        // Its parameters are not kept: read-back names the constructor to use.
+        let e = engine.read_back(device, queue, &drawing).unwrap_err();
+        assert!(e.to_string().contains("AdaptiveFrame::new"), "{e}");
+        // Attributes need the parameters, so such a frame keeps them and reads back.
+        let with_t = options.attributes(crate::eval::AttributeSet {
+            t: true,
+            ..crate::eval::AttributeSet::NONE
+        });
+        engine
+            .prepare(device, queue, &mut drawing, &segs, &with_t)
+            .unwrap();
+        let mut encoder = device.create_command_encoder(&Default::default());
+        engine.record(&mut encoder, &drawing);
+        queue.submit([encoder.finish()]);
+        let back = engine.read_back(device, queue, &drawing).unwrap();
+        let fresh = engine.flatten(device, queue, &segs, &with_t).unwrap();
+        assert_eq!(back, fresh);
+    }
+
     #[test]
     fn a_device_with_too_few_storage_buffers_gets_an_error_naming_the_limit() {
         if test_gpu("a_device_with_too_few_storage_buffers_gets_an_error_naming_the_limit")

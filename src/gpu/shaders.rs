@@ -152,6 +152,16 @@ pub(crate) fn polynomial(source: String) -> String {
     )
 }
 
+/// The closed forms' walk `source` for frames made for drawing only
+/// ([`crate::gpu::AdaptiveFrame::for_drawing`]): `WALK_PARAMETERS` false, no parameter u
+/// written (on lavapipe those stores took 5–10 % of the walk on the bench's cubics).
+pub(crate) fn without_parameters(source: String) -> String {
+    source.replace(
+        "const WALK_PARAMETERS: bool = true;",
+        "const WALK_PARAMETERS: bool = false;",
+    )
+}
+
 /// `source` for batches whose control points all have z = 0: `PLANE` true in
 /// `shaders/shared.wgsl`, so z is neither loaded nor computed.
 pub(crate) fn planar(source: String) -> String {

@@ -99,13 +99,24 @@ impl Slot {
 }
 
 /// The caller-owned buffers of GPU strokes, reused and grown from frame to frame.
-#[derive(Default)]
 pub struct StrokeFrame {
+    /// For drawing only: the stroke passes read the centreline's vertices, not its parameters.
     centreline: AdaptiveFrame,
     slots: Vec<Slot>,
     used: usize,
     /// For each stroke of the last prepared input, its (chunk, local piece) pairs.
     of_stroke: Vec<Vec<(usize, u32)>>,
+}
+
+impl Default for StrokeFrame {
+    fn default() -> Self {
+        StrokeFrame {
+            centreline: AdaptiveFrame::for_drawing(),
+            slots: Vec::new(),
+            used: 0,
+            of_stroke: Vec::new(),
+        }
+    }
 }
 
 /// One batch of stroke triangles, resident on the GPU after submission.

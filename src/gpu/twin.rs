@@ -898,7 +898,7 @@ const WALK_MIN_STEP: f32 = 2.384_185_8e-7;
 const WALK_EPS: f32 = 5.960_464_5e-8;
 
 /// Twin of `adaptive_walk` in `shaders/adaptive_walk.wgsl`; `hull` for its hull builds.
-pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool) {
+pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool, parameters: bool) {
     if p >= b.params.piece_count {
         return;
     }
@@ -932,12 +932,11 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool) {
     let mut step = 1.0f32.min(t.step(0.5 * g0.min(1.0), limit));
     let steps = (piece.uniform_chords.min(b.params.cap) + 1) * (WALK_TRIES + 2);
     b.tables[base as usize] = 0.0;
-    // The closed forms' builds write the vertices too (`walk_vertex`).
+    // The closed forms' builds write the vertices too (`walk_vertex`), each as its chord is
+    // placed.
     let vertex_at = |u: f32| walk_vertex(Points(&points), &piece, u);
-    let mut vertex = [0.0; 4];
     if !hull {
-        vertex = vertex_at(0.0);
-        b.positions[base as usize] = vertex;
+        b.positions[base as usize] = vertex_at(0.0);
     }
     let mut it = 0;
     while it < steps && !done {
@@ -995,14 +994,13 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool) {
             last_r = -1.0;
             let cap = if t.hull { 1.0 } else { WALK_DENSITY_CAP };
             step = (extrapolated * cap).min(t.step(a.u + 0.5 * hb, limit));
-            if !hull {
-                vertex = vertex_at(a.u);
+            let slot = (base + chords.min(slots - 1)) as usize;
+            if hull || parameters {
+                b.tables[slot] = a.u;
             }
-        }
-        let slot = (base + chords.min(slots - 1)) as usize;
-        b.tables[slot] = a.u;
-        if !hull {
-            b.positions[slot] = vertex;
+            if !hull {
+                b.positions[slot] = vertex_at(a.u);
+            }
         }
         done = !ok || a.u >= 1.0;
         it += 1;
@@ -1156,7 +1154,7 @@ pub fn flatten_walk(
         exclusive_prefix(&pieces, |p| (p.uniform_chords + 1).min(params.cap));
     let mut b = batch_buffers(params, pieces, points, chord_offsets, acc.max(1) as usize);
     for p in 0..n as u32 {
-        adaptive_walk(&mut b, p, hull);
+        adaptive_walk(&mut b, p, hull, true);
     }
     if b.pieces.iter().any(|p| p.degree > 3) {
         scan_and_ranges(&mut b);

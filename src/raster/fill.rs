@@ -151,14 +151,25 @@ fn paint_uniform(uniform: &mut PathUniform, paint: &Paint, ss: u32, stops: &mut 
 }
 
 /// The frames and render targets a [`PathRenderer`] reuses from one image to the next.
-#[derive(Default)]
 struct Cache {
+    /// For drawing only: the fans draw the vertices and read no parameter.
     flat: AdaptiveFrame,
     strokes: StrokeFrame,
     /// Render targets per nesting level, all of `size`.
     pool: Vec<Targets>,
     /// (width, height, MSAA count) of the targets in `pool`.
     size: (u32, u32, u32),
+}
+
+impl Default for Cache {
+    fn default() -> Self {
+        Cache {
+            flat: AdaptiveFrame::for_drawing(),
+            strokes: StrokeFrame::default(),
+            pool: Vec::new(),
+            size: (0, 0, 0),
+        }
+    }
 }
 
 /// Pipelines of the GPU fill on one device.

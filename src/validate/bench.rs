@@ -715,7 +715,11 @@ impl Runner<'_> {
             let (device, queue) = (&ctx.device, &ctx.queue);
             let engine = AdaptiveEngine::new(device)?;
             let timer = GpuTimer::new(device, queue);
-            let mut frame = AdaptiveFrame::new();
+            // What a renderer runs: a frame for drawing (vertices and draw arguments). The
+            // lines and deviations are read back from a frame that keeps the parameters, timed
+            // for a note.
+            let mut frame = AdaptiveFrame::for_drawing();
+            let mut kept = AdaptiveFrame::new();
             let mut prepare = Vec::new();
             let (g, w, ()) = timed(self.options.repeats, || {
                 let start = Instant::now();
@@ -726,7 +730,20 @@ impl Runner<'_> {
                     (),
                 ))
             })?;
-            let tess = engine.read_back(device, queue, &frame)?.tessellation;
+            drop(frame);
+            let (kept_gpu, kept_wall, ()) = timed(self.options.repeats, || {
+                engine.prepare(device, queue, &mut kept, segments, &flatten)?;
+                Ok((
+                    run_gpu(ctx, timer.as_ref(), |e| engine.record(e, &kept))?,
+                    (),
+                ))
+            })?;
+            self.notes.push(format!(
+                "casteljau adaptive, GPU: a frame that keeps every vertex's parameter (AdaptiveFrame::new, for read-back) takes {:.3} ms{}; the row is a frame for drawing (AdaptiveFrame::for_drawing)",
+                kept_gpu.unwrap_or(kept_wall) * 1e3,
+                if kept_gpu.is_some() { " (GPU timestamps)" } else { " (wall)" }
+            ));
+            let tess = engine.read_back(device, queue, &kept)?.tessellation;
             let r = ours(self, "casteljau adaptive", "gpu", 1, g, w, &tess);
             // The host's part: piece planning in f64 and the upload (`AdaptiveEngine::prepare`).
             self.rows.push(BenchRow {
