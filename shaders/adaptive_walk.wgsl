@@ -81,6 +81,14 @@ fn walk_curve(raw: SmallPoints, n: u32) -> WalkCurve {
 }
 
 fn walk_at(c: WalkCurve, u: f32) -> WalkPoint {
+    // The plane build: z is known to be 0, and its arithmetic would not fold away (nor in
+    // walk_bound and curvature_step: on lavapipe this took the bench's walk from about 57 to
+    // 51 ms).
+    if (PLANE && WALK_POLYNOMIAL) {
+        let x = ((c.c3.xy * u + c.c2.xy) * u + c.c1.xy) * u + c.c0.xy;
+        let d = (c.c3.xy * (3.0 * u) + 2.0 * c.c2.xy) * u + c.c1.xy;
+        return WalkPoint(u, vec4<f32>(x, 0.0, 1.0), vec4<f32>(d, 0.0, 0.0));
+    }
     if (!WALK_POLYNOMIAL && c.conic) {
         return WalkPoint(u, (c.c2 * u + c.c1) * u + c.c0, c.c2 * (2.0 * u) + c.c1);
     }
@@ -158,22 +166,38 @@ fn walk_bound(c: WalkCurve, a: WalkPoint, b: WalkPoint) -> f32 {
         let hull = segment_distance(c0, c2, c1);
         return select(select(hull, bound, e2 > 0.0), 3.0e38, bad);
     }
+    if (PLANE && WALK_POLYNOMIAL) {
+        let da = a.d.xy * dt;
+        let db = b.d.xy * dt;
+        let e = b.h.xy - a.h.xy;
+        let d = (db - da) * 0.5;
+        let t = c.c3.xy * (dt * dt * dt);
+        let m = e - (da + db) * (1.0 / 3.0);
+        return cubic_bound(dot(e, e), vec3<f32>(dot(da, e), dot(db, e), dot(m, e)), abs(d.x * e.y - d.y * e.x), abs(t.x * e.y - t.y * e.x), dot(d, d), dot(t, t));
+    }
     let da = a.d.xyz * dt;
     let db = b.d.xyz * dt;
     let e = b.h.xyz - a.h.xyz;
     let d = (db - da) * 0.5;
     let t = c.c3.xyz * (dt * dt * dt);
-    let e2 = dot(e, e);
-    let monotone = dot(da, e) >= 0.0 && dot(db, e) >= 0.0 && dot(e - (da + db) * (1.0 / 3.0), e) >= 0.0 && e2 > 0.0;
+    let m = e - (da + db) * (1.0 / 3.0);
+    return cubic_bound(dot(e, e), vec3<f32>(dot(da, e), dot(db, e), dot(m, e)), length(cross(d, e)), length(cross(t, e)), dot(d, d), dot(t, t));
+}
+
+// The cubic's chord bound from its chord e, the projections on e of da, db and e − (da + db)/3
+// (the control polygon's legs: all ≥ 0 when the arc does not overhang), |d × e|, |t × e|, |d|²
+// and |t|² (d = (db − da)/2, t the cubic term over the chord; src/tolerance/walk.rs).
+fn cubic_bound(e2: f32, legs: vec3<f32>, dxe: f32, txe: f32, dd: f32, tt: f32) -> f32 {
+    let monotone = legs.x >= 0.0 && legs.y >= 0.0 && legs.z >= 0.0 && e2 > 0.0;
     let sq = sqrt(e2);
-    let line = cubic_peak(length(cross(d, e)), 0.5 * length(cross(t, e)));
+    let line = cubic_peak(dxe, 0.5 * txe);
     var bound = line / sq;
     // The arc overhangs: the line distance and the overhang beyond the ends, or |x − L|. A
     // branch, not a select: lavapipe skips it where no lane of a SIMD group overhangs.
     if (!monotone) {
-        let full = cubic_peak(length(d), 0.5 * length(t));
-        let p1 = dot(da, e) * (1.0 / 3.0);
-        let p2 = e2 - dot(db, e) * (1.0 / 3.0);
+        let full = cubic_peak(sqrt(dd), 0.5 * sqrt(tt));
+        let p1 = legs.x * (1.0 / 3.0);
+        let p2 = e2 - legs.y * (1.0 / 3.0);
         let o = cubic_overhang(p1, p2, e2) / sq;
         let overhang = min(full, sqrt(bound * bound + o * o));
         bound = select(full, overhang, e2 > 0.0);
@@ -184,6 +208,11 @@ fn walk_bound(c: WalkCurve, a: WalkPoint, b: WalkPoint) -> f32 {
 // The chord length the curvature at u asks for (a first guess only): √(8·T·tol′·|x′|/|x″ × x′|),
 // for conics of the projected curve x = X/w, x′ = (X′ − x·w′)/w, x″ = (X″ − 2x′·w′ − x·w″)/w.
 fn curvature_step(c: WalkCurve, u: f32, limit: f32) -> f32 {
+    if (PLANE && WALK_POLYNOMIAL) {
+        let d1 = (c.c3.xy * (3.0 * u) + 2.0 * c.c2.xy) * u + c.c1.xy;
+        let d2 = c.c3.xy * (6.0 * u) + 2.0 * c.c2.xy;
+        return step_of_curvature(length(d1), abs(d2.x * d1.y - d2.y * d1.x), limit);
+    }
     var d1 = ((c.c3 * (3.0 * u) + 2.0 * c.c2) * u + c.c1).xyz;
     var d2 = (c.c3 * (6.0 * u) + 2.0 * c.c2).xyz;
     if (!WALK_POLYNOMIAL && c.conic) {
@@ -195,8 +224,12 @@ fn curvature_step(c: WalkCurve, u: f32, limit: f32) -> f32 {
         d1 = (d.xyz - x * d.w) * inv;
         d2 = (dd.xyz - d1 * (2.0 * d.w) - x * dd.w) * inv;
     }
-    let k = length(cross(d2, d1));
-    return select(1.0, sqrt(8.0 * WALK_TARGET * limit * length(d1) / k), k > 0.0);
+    return step_of_curvature(length(d1), length(cross(d2, d1)), limit);
+}
+
+// √(8·T·tol′·|x′|/k) for k = |x″ × x′| (1 where k vanishes).
+fn step_of_curvature(speed: f32, k: f32, limit: f32) -> f32 {
+    return select(1.0, sqrt(8.0 * WALK_TARGET * limit * speed / k), k > 0.0);
 }
 
 // The hull form: the first point by de Casteljau, each chord's end and bound from the control
