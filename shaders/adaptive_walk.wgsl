@@ -303,7 +303,9 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
     // Vertex 0; the loop writes each vertex as its chord is placed. The closed forms' builds
     // write the vertices too, so that a walked piece needs no evaluation pass; the hull builds
     // leave them to adaptive_eval.
-    tables[base] = 0.0;
+    if (WALK_HULL || WALK_PARAMETERS) {
+        tables[base] = 0.0;
+    }
     if (!WALK_HULL) {
         positions[base] = walk_vertex(cp, piece, 0.0);
     }

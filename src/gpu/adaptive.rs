@@ -83,8 +83,8 @@ struct Slot {
     /// Groups 0 and 1, and whether attributes were bound.
     binds: Option<(Binds, bool)>,
     pieces: Range<usize>,
-    /// Each piece's first slot in `tables` (exclusive prefix of its vertex bound).
-    walk_offsets: Vec<u32>,
+    /// The last upload, kept for read-back (each piece's first slot) and for its storage.
+    packed: Packed,
     count: u32,
     capacity: u32,
     /// [`piece_class`] of every piece in the batch.
@@ -128,7 +128,7 @@ impl Slot {
             scan: ScanBuffers::new(),
             binds: None,
             pieces: 0..0,
-            walk_offsets: Vec::new(),
+            packed: Packed::default(),
             count: 0,
             capacity: 0,
             class: 0,
@@ -297,11 +297,12 @@ impl AdaptiveEngine {
         segments: &[Segment],
         options: &FlattenOptions,
     ) -> Result<()> {
-        // A failed prepare leaves an empty frame, not the last frame's pieces.
+        // A failed prepare leaves an empty frame, not the last frame's pieces; the plan is made
+        // in the storage of the last one.
         frame.used = 0;
-        frame.plan = PiecePlan::default();
+        let last = std::mem::take(&mut frame.plan);
         let mut plan =
-            tolerance::plan_pieces_parallel(segments, options, tolerance::GPU_EPS, true)?;
+            tolerance::plan_pieces_parallel(segments, options, tolerance::GPU_EPS, true, last)?;
         sort_by_class(&mut plan);
         let batches = self.batches(&plan, options)?;
         frame.plan = plan;
@@ -479,12 +480,16 @@ impl AdaptiveEngine {
         let c = &self.counters;
         let specs = &plan.pieces[batch.range.clone()];
         let count = specs.len() as u32;
+        // In the storage of the slot's last upload: a warm frame allocates nothing here.
+        let mut packed = std::mem::take(&mut s.packed);
+        pack(specs, options.cap, &mut packed);
         let Packed {
             pieces,
             points,
             chord_offsets,
             capacity,
-        } = pack(specs, options.cap);
+        } = &packed;
+        let capacity = *capacity;
         let (px, py) = groups(count, 64, self.max_per_dim);
         let params = Params {
             segment_count: count,
@@ -505,13 +510,13 @@ impl AdaptiveEngine {
             .write(c, device, queue, bytemuck::bytes_of(&ap));
         grown |= s
             .points
-            .write(c, device, queue, bytemuck::cast_slice(&points));
+            .write(c, device, queue, bytemuck::cast_slice(points));
         grown |= s
             .pieces_buf
-            .write(c, device, queue, bytemuck::cast_slice(&pieces));
+            .write(c, device, queue, bytemuck::cast_slice(pieces));
         grown |= s
             .chord_offsets
-            .write(c, device, queue, bytemuck::cast_slice(&chord_offsets));
+            .write(c, device, queue, bytemuck::cast_slice(chord_offsets));
         grown |= s.counts.reserve(c, device, n * 4);
         let offsets_grown = s.offsets.reserve(c, device, n * 4);
         grown |= offsets_grown;
@@ -535,7 +540,7 @@ impl AdaptiveEngine {
             s.binds = Some((self.bind(device, s, attributes), attributes));
         }
         s.pieces = batch.range;
-        s.walk_offsets = chord_offsets;
+        s.packed = packed;
         s.count = count;
         s.capacity = capacity as u32;
         s.class = batch.class;
@@ -740,7 +745,7 @@ fn read_pieces(
         };
         for local in 0..c.pieces.len() {
             // A piece's vertices start at its slots (its draw's first vertex).
-            let o = c.walk_offsets.get(local).map_or(0, |&o| o as usize);
+            let o = c.packed.chord_offsets.get(local).map_or(0, |&o| o as usize);
             let n = counts[local] as usize;
             if o + n > c.capacity as usize {
                 return Err(Error::Gpu(format!(
@@ -750,7 +755,7 @@ fn read_pieces(
             }
             let chords = n as u32 - 1;
             let us = if status[local] & STATUS_WALK != 0 {
-                let slots = c.walk_offsets.get(local).and_then(|&first| {
+                let slots = c.packed.chord_offsets.get(local).and_then(|&first| {
                     let first = first as usize;
                     tables.get(first..first + n)
                 });
@@ -943,11 +948,13 @@ pub(crate) fn size_class(p: &tolerance::PieceSpec) -> usize {
 /// The GPU records and f32 control points of pieces.
 #[cfg(test)]
 pub(crate) fn pack_pieces(specs: &[tolerance::PieceSpec]) -> (Vec<Piece>, Vec<[f32; 4]>) {
-    let p = pack(specs, u32::MAX);
+    let mut p = Packed::default();
+    pack(specs, u32::MAX, &mut p);
     (p.pieces, p.points)
 }
 
 /// A batch's uploads, made in one pass over its pieces.
+#[derive(Default)]
 struct Packed {
     pieces: Vec<Piece>,
     points: Vec<[f32; 4]>,
@@ -958,11 +965,21 @@ struct Packed {
     capacity: u64,
 }
 
-fn pack(specs: &[tolerance::PieceSpec], cap: u32) -> Packed {
-    let mut points: Vec<[f32; 4]> = Vec::with_capacity(specs.len() * 4);
-    let mut pieces = Vec::with_capacity(specs.len());
-    let mut chord_offsets = Vec::with_capacity(specs.len());
-    let mut capacity = 0u64;
+/// Pack `specs` into `out`, whose vectors are cleared and refilled.
+fn pack(specs: &[tolerance::PieceSpec], cap: u32, out: &mut Packed) {
+    let Packed {
+        pieces,
+        points,
+        chord_offsets,
+        capacity,
+    } = out;
+    pieces.clear();
+    points.clear();
+    chord_offsets.clear();
+    *capacity = 0;
+    pieces.reserve(specs.len());
+    points.reserve(specs.len() * 4);
+    chord_offsets.reserve(specs.len());
     for p in specs {
         let first = points.len() as u32;
         points.extend(p.hom.iter().map(|h| h.as_vec4().to_array()));
@@ -978,14 +995,8 @@ fn pack(specs: &[tolerance::PieceSpec], cap: u32) -> Packed {
             origin: p.origin.as_vec3().extend(p.scale as f32).to_array(),
         });
         // `batches` keeps the total within u32.
-        chord_offsets.push(capacity as u32);
-        capacity += vertex_slots(p, cap);
-    }
-    Packed {
-        pieces,
-        points,
-        chord_offsets,
-        capacity,
+        chord_offsets.push(*capacity as u32);
+        *capacity += vertex_slots(p, cap);
     }
 }
 
@@ -1222,8 +1233,8 @@ mod tests {
             assert_eq!(a, b, "{} segments", segs.len());
             if segs.len() == plane_only.len() {
                 assert!(drawing.used == 1 && drawing.slots[0].plane);
-                // Fresh buffers (zeros): the frame for drawing wrote no parameter but each
-                // piece's first, 0.
+                // Fresh buffers (zeros): the frame for drawing writes no parameter, the frame
+                // that keeps them a 1.0 at each piece's end.
                 let tables = |f: &AdaptiveFrame| -> Vec<f32> {
                     let mut all = Vec::new();
                     for s in &f.slots[..f.used] {

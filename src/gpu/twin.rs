@@ -931,7 +931,9 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool, parameters: bo
     let g0 = t.step(0.0, limit);
     let mut step = 1.0f32.min(t.step(0.5 * g0.min(1.0), limit));
     let steps = (piece.uniform_chords.min(b.params.cap) + 1) * (WALK_TRIES + 2);
-    b.tables[base as usize] = 0.0;
+    if hull || parameters {
+        b.tables[base as usize] = 0.0;
+    }
     // The closed forms' builds write the vertices too (`walk_vertex`), each as its chord is
     // placed.
     let vertex_at = |u: f32| walk_vertex(Points(&points), &piece, u);

@@ -225,7 +225,7 @@ pub(crate) struct PiecePlan {
     pub(crate) of_segment: Vec<std::ops::Range<usize>>,
 }
 
-#[cfg(any(test, feature = "gpu"))]
+#[cfg(test)]
 impl PiecePlan {
     /// An empty plan with room for `n` segments of one piece each.
     fn with_capacity(n: usize) -> PiecePlan {
@@ -325,7 +325,8 @@ pub(crate) fn plan_pieces(
     round_f32: bool,
 ) -> Result<PiecePlan> {
     options.validate()?;
-    plan_range(segments, 0, options, eps, round_f32, segments.len())
+    let plan = PiecePlan::with_capacity(segments.len());
+    plan_range(segments, 0, options, eps, round_f32, plan)
 }
 
 /// Least segments per thread of [`plan_pieces_parallel`]: below it a thread costs more than it
@@ -374,16 +375,34 @@ pub(crate) fn plan_pieces_parallel(
     options: &FlattenOptions,
     eps: f64,
     round_f32: bool,
+    reuse: PiecePlan,
 ) -> Result<PiecePlan> {
     options.validate()?;
+    // The first run's plan takes the others' pieces after it, in the storage of `reuse` (a
+    // frame's last plan: a warm frame neither allocates nor faults in its some 30 MB again).
+    let reuse = std::sync::Mutex::new(Some(reuse));
     let parts = par_runs(segments, PLAN_PER_THREAD, |first, run| {
-        // The first run's plan takes the others' pieces after it: room for all of them.
+        let mut plan = if first == 0 {
+            reuse
+                .lock()
+                .map(|mut r| r.take())
+                .ok()
+                .flatten()
+                .unwrap_or_default()
+        } else {
+            PiecePlan::default()
+        };
+        plan.pieces.clear();
+        plan.of_segment.clear();
+        // Room for all the segments' pieces in the first run's plan, for its own in the others.
         let room = if first == 0 {
             segments.len()
         } else {
             run.len()
         };
-        plan_range(run, first, options, eps, round_f32, room)
+        plan.pieces.reserve(room);
+        plan.of_segment.reserve(room);
+        plan_range(run, first, options, eps, round_f32, plan)
     });
     // The first run's plan is kept, not copied (a piece is some 300 bytes).
     let mut parts = parts.into_iter();
@@ -404,8 +423,7 @@ pub(crate) fn plan_pieces_parallel(
     Ok(plan)
 }
 
-/// The plan of `segments`, the first of which is input segment `base`, with room for `room`
-/// segments of one piece each.
+/// The plan of `segments`, the first of which is input segment `base`, appended to `plan`.
 #[cfg(any(test, feature = "gpu"))]
 fn plan_range(
     segments: &[Segment],
@@ -413,9 +431,8 @@ fn plan_range(
     options: &FlattenOptions,
     eps: f64,
     round_f32: bool,
-    room: usize,
+    mut plan: PiecePlan,
 ) -> Result<PiecePlan> {
-    let mut plan = PiecePlan::with_capacity(room);
     for (local, seg) in segments.iter().enumerate() {
         let start = plan.pieces.len();
         plan_segment(seg, base + local, options, eps, round_f32, &mut plan.pieces)?;
@@ -900,8 +917,20 @@ mod tests {
             .collect();
         let options = FlattenOptions::tolerance(0.25);
         let serial = plan_pieces(&segs, &options, GPU_EPS, true).unwrap();
-        let parallel = plan_pieces_parallel(&segs, &options, GPU_EPS, true).unwrap();
+        let parallel = plan_pieces_parallel(&segs, &options, GPU_EPS, true, Default::default());
+        let parallel = parallel.unwrap();
         assert_eq!(serial, parallel);
+        // Planned again in the storage of the last plan: the same plan, in that storage.
+        let room = parallel.pieces.as_ptr();
+        let again = plan_pieces_parallel(&segs, &options, GPU_EPS, true, parallel).unwrap();
+        assert_eq!(serial, again);
+        assert_eq!(again.pieces.as_ptr(), room);
+        // Shorter input in a larger plan's storage: no piece of the old plan is left.
+        let few = plan_pieces_parallel(&segs[..5], &options, GPU_EPS, true, again).unwrap();
+        assert_eq!(
+            few,
+            plan_pieces(&segs[..5], &options, GPU_EPS, true).unwrap()
+        );
         // An unplannable segment late in the input: the same error, naming the same segment.
         let mut bad = segs.clone();
         bad[31_000] = BezierCurve::new_2d(&[DVec2::new(1e30, 0.0), DVec2::new(1e30, 1.0)])
@@ -911,7 +940,7 @@ mod tests {
         let a = plan_pieces(&bad, &options, GPU_EPS, true)
             .unwrap_err()
             .to_string();
-        let b = plan_pieces_parallel(&bad, &options, GPU_EPS, true)
+        let b = plan_pieces_parallel(&bad, &options, GPU_EPS, true, Default::default())
             .unwrap_err()
             .to_string();
         assert_eq!(a, b);
