@@ -81,9 +81,9 @@ fn walk_curve(raw: SmallPoints, n: u32) -> WalkCurve {
 }
 
 fn walk_at(c: WalkCurve, u: f32) -> WalkPoint {
-    // The plane build: z is known to be 0, and its arithmetic would not fold away (nor in
-    // walk_bound and curvature_step: on lavapipe this took the bench's walk from about 57 to
-    // 51 ms).
+    // The plane build: z is known to be 0, and its arithmetic would not fold away (0·u is not 0
+    // for an infinite u); likewise in walk_bound and curvature_step. On lavapipe this took the
+    // bench's adaptive frame from about 57 to 53 ms.
     if (PLANE && WALK_POLYNOMIAL) {
         let x = ((c.c3.xy * u + c.c2.xy) * u + c.c1.xy) * u + c.c0.xy;
         let d = (c.c3.xy * (3.0 * u) + 2.0 * c.c2.xy) * u + c.c1.xy;

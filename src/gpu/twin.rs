@@ -897,7 +897,9 @@ const WALK_DENSITY_CAP: f32 = 2.0;
 const WALK_MIN_STEP: f32 = 2.384_185_8e-7;
 const WALK_EPS: f32 = 5.960_464_5e-8;
 
-/// Twin of `adaptive_walk` in `shaders/adaptive_walk.wgsl`; `hull` for its hull builds.
+/// Twin of `adaptive_walk` in `shaders/adaptive_walk.wgsl`; `hull` for its hull builds,
+/// `parameters` false for the closed forms' builds of frames for drawing (`WALK_PARAMETERS`
+/// false: no parameter u stored).
 pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool, parameters: bool) {
     if p >= b.params.piece_count {
         return;
