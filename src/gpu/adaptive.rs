@@ -92,8 +92,6 @@ struct Slot {
     /// Every piece is polynomial (class 0) with z = 0 and weights of 1: the plane builds.
     plane: bool,
     has_attributes: bool,
-    /// The walk writes every vertex's parameter u (see [`AdaptiveFrame::for_drawing`]).
-    parameters: bool,
     piece_groups: (u32, u32),
 }
 
@@ -134,7 +132,6 @@ impl Slot {
             class: 0,
             plane: false,
             has_attributes: false,
-            parameters: true,
             piece_groups: (1, 1),
         }
     }
@@ -152,8 +149,6 @@ pub struct AdaptiveFrame {
     converted: Vec<Segment>,
     /// Made by [`AdaptiveFrame::for_drawing`].
     drawing_only: bool,
-    /// Whether the last prepared input keeps every vertex's parameter.
-    parameters: bool,
 }
 
 impl AdaptiveFrame {
@@ -173,6 +168,12 @@ impl AdaptiveFrame {
             drawing_only: true,
             ..Self::default()
         }
+    }
+
+    /// Whether the walk keeps every vertex's parameter u for the last prepared input: always,
+    /// but in a frame for drawing prepared without attributes.
+    fn keeps_parameters(&self) -> bool {
+        !self.drawing_only || self.options.attributes.any()
     }
 
     /// The chunks of the last prepared input, in piece order.
@@ -238,8 +239,8 @@ impl AdaptiveEngine {
             };
             let sizes = [shaders::CUBIC_POINTS, shaders::SMALL_POINTS, MAX_POINTS];
             let walk = [
-                shaders::polynomial_walk_source(),
-                shaders::walk_source(shaders::CUBIC_POINTS, false),
+                closed_walk_source(0),
+                closed_walk_source(1),
                 shaders::walk_source(sizes[0], true),
                 shaders::walk_source(sizes[1], true),
                 shaders::walk_source(sizes[2], true),
@@ -307,8 +308,6 @@ impl AdaptiveEngine {
         let batches = self.batches(&plan, options)?;
         frame.plan = plan;
         frame.options = *options;
-        frame.parameters = !frame.drawing_only || options.attributes.any();
-        let parameters = frame.parameters;
         while frame.slots.len() < batches.len() {
             frame.slots.push(Slot::new());
         }
@@ -321,13 +320,13 @@ impl AdaptiveEngine {
         if batches.iter().any(|b| b.plane) {
             self.plane_builds(device)?;
         }
-        if !parameters {
+        if !frame.keeps_parameters() {
             for b in &batches {
                 self.drawing_build(device, b)?;
             }
         }
         for (b, slot) in batches.into_iter().zip(&mut frame.slots) {
-            self.upload(device, queue, slot, &frame.plan, b, (options, parameters));
+            self.upload(device, queue, slot, &frame.plan, b, options);
         }
         frame.used = used;
         Ok(())
@@ -352,12 +351,7 @@ impl AdaptiveEngine {
             &self.plane[0],
             &self.counters,
             device,
-            || {
-                (
-                    Kernel::AdaptiveWalk,
-                    known(shaders::polynomial_walk_source()),
-                )
-            },
+            || (Kernel::AdaptiveWalk, closed_walk_source(2)),
             &layouts,
         )?;
         util::lazy_pipeline(
@@ -383,11 +377,7 @@ impl AdaptiveEngine {
             &self.counters,
             device,
             || {
-                let source = match i {
-                    0 => shaders::polynomial_walk_source(),
-                    1 => shaders::walk_source(shaders::CUBIC_POINTS, false),
-                    _ => shaders::planar(shaders::polynomial(shaders::polynomial_walk_source())),
-                };
+                let source = closed_walk_source(i);
                 (Kernel::AdaptiveWalk, shaders::without_parameters(source))
             },
             &[&self.group0, &self.group1],
@@ -475,7 +465,7 @@ impl AdaptiveEngine {
         s: &mut Slot,
         plan: &PiecePlan,
         batch: BatchPlan,
-        (options, parameters): (&FlattenOptions, bool),
+        options: &FlattenOptions,
     ) {
         let c = &self.counters;
         let specs = &plan.pieces[batch.range.clone()];
@@ -546,7 +536,6 @@ impl AdaptiveEngine {
         s.class = batch.class;
         s.plane = batch.plane;
         s.has_attributes = attributes;
-        s.parameters = parameters;
         s.piece_groups = (px, py);
     }
 
@@ -598,6 +587,7 @@ impl AdaptiveEngine {
     /// Record every pass of `frame`'s prepared input into `encoder`: no allocation, no blocking.
     /// The buffers are valid once the encoder is submitted.
     pub fn record(&self, encoder: &mut wgpu::CommandEncoder, frame: &AdaptiveFrame) {
+        let parameters = frame.keeps_parameters();
         for s in &frame.slots[..frame.used] {
             let Some((b, _)) = &s.binds else {
                 continue;
@@ -617,7 +607,7 @@ impl AdaptiveEngine {
             };
             // Made by `prepare` for every batch of a frame for drawing only.
             let drawing = drawing_index(s.class, s.plane)
-                .filter(|_| !s.parameters)
+                .filter(|_| !parameters)
                 .map(|i| {
                     self.drawing[i]
                         .get()
@@ -664,7 +654,7 @@ impl AdaptiveEngine {
         queue: &wgpu::Queue,
         frame: &AdaptiveFrame,
     ) -> Result<Flattening> {
-        if !frame.parameters {
+        if !frame.keeps_parameters() {
             return Err(Error::InvalidArgument {
                 name: "frame",
                 reason: "it was made by AdaptiveFrame::for_drawing and keeps no parameters to read back; read back a frame made by AdaptiveFrame::new".into(),
@@ -997,6 +987,16 @@ fn pack(specs: &[tolerance::PieceSpec], cap: u32, out: &mut Packed) {
         // `batches` keeps the total within u32.
         chord_offsets.push(*capacity as u32);
         *capacity += vertex_slots(p, cap);
+    }
+}
+
+/// The source of a closed forms' walk by the index of [`drawing_index`]: the polynomial build
+/// (`walk[0]`), the build that also takes conics (`walk[1]`), the plane build (`plane[0]`).
+fn closed_walk_source(i: usize) -> String {
+    match i {
+        0 => shaders::polynomial_walk_source(),
+        1 => shaders::walk_source(shaders::CUBIC_POINTS, false),
+        _ => shaders::planar(shaders::polynomial(shaders::polynomial_walk_source())),
     }
 }
 

@@ -385,9 +385,8 @@ pub(crate) fn plan_pieces_parallel(
         let mut plan = if first == 0 {
             reuse
                 .lock()
-                .map(|mut r| r.take())
                 .ok()
-                .flatten()
+                .and_then(|mut r| r.take())
                 .unwrap_or_default()
         } else {
             PiecePlan::default()
