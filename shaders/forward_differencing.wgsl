@@ -9,7 +9,11 @@
 // evaluated directly. Positions (and t) only. The walk runs on the curve moved by its first
 // control point c (Hᵢ − wᵢ·(c, 0), `translated`), and c is added back to every vertex: the
 // walk's error then grows with the curve's extent, not with its distance from the origin
-// (src/cpu/eval.rs, `forward_factor`).
+// (src/cpu/eval.rs, `forward_factor`). Anchors sit at k/steps rounded once, as de Casteljau's
+// vertices do, not at k·h: h = 1/steps is rounded, and k·h strays from k/steps by up to k
+// roundings of h, which a rational segment whose end weight is small turns into a large error
+// (its speed near u = 1 is hundreds of times its extent). A segment's last vertex is its last
+// control point, whatever the walk reaches.
 // CPU twin: casteljau::gpu::twin::forward_differencing.
 //
 // The small-degree builds (src/gpu/shaders.rs, degree ≤ 3) do the same in straight-line code
@@ -24,6 +28,11 @@ const ANCHOR_EVERY: u32 = 1u;
 // Row length of the `stirling` table in every build (Rust: layout::MAX_POINTS), whatever
 // MAX_POINTS this build holds.
 const STIRLING_STRIDE: u32 = 32u;
+
+// The parameter of vertex k of a segment of `steps` steps: k/steps rounded once (1 at the end).
+fn grid_u(k: u32, steps: u32) -> f32 {
+    return select(f32(k) / f32(steps), 1.0, k >= steps);
+}
 
 // Forward differences Δ⁰ … Δ³ at u0 with step h for degree n ≤ 3, as the general build computes
 // them: the de Casteljau triangle at u0 gives the polygon E over [u0, 1] (or the reversed one over
@@ -86,10 +95,12 @@ fn forward_small(first: u32) {
     let k0 = first - seg.out_offset;
     for (var a = 0u; a < VERTICES_PER_INVOCATION / ANCHOR_EVERY; a++) {
         let j0 = a * ANCHOR_EVERY;
-        var d = small_differences(cp, n, f32(k0 + j0) * h, h);
+        var d = small_differences(cp, n, grid_u(k0 + j0, steps), h);
         for (var i = 0u; i < ANCHOR_EVERY; i++) {
             let j = j0 + i;
-            write_position(first + j, seg, min(f32(k0 + j) * h, 1.0), d.p0, c);
+            // cp.p3 is the last control point (small_points repeats it past the degree).
+            let x = select(d.p0, cp.p3, k0 + j >= steps);
+            write_position(first + j, seg, grid_u(k0 + j, steps), x, c);
             d = SmallPoints(d.p0 + d.p1, d.p1 + d.p2, d.p2 + d.p3, d.p3);
         }
     }
@@ -149,7 +160,7 @@ fn forward_general(v: u32) {
     let h = 1.0 / f32(steps);
     let c = cartesian(points[seg.first_point]);
     if (steps < n) {
-        let u = min(f32(k) * h, 1.0);
+        let u = grid_u(k, steps);
         write_position(v, seg, u, direct(seg.first_point, n, u, c), c);
         return;
     }
@@ -158,7 +169,7 @@ fn forward_general(v: u32) {
         return;
     }
     let walk = min(chunk - 1u, steps - k);
-    let u0 = f32(k) * h;
+    let u0 = grid_u(k, steps);
     // de Casteljau triangle at u0: right polygon E (over [u0, 1]) or reversed left polygon.
     var w: array<vec4<f32>, MAX_POINTS>;
     var e: array<vec4<f32>, MAX_POINTS>;
@@ -210,8 +221,9 @@ fn forward_general(v: u32) {
         }
         d[q] = acc;
     }
+    let last = translated(points[seg.first_point + n], c);
     for (var s = 0u; s <= walk; s++) {
-        write_position(v + s, seg, min(f32(k + s) * h, 1.0), d[0], c);
+        write_position(v + s, seg, grid_u(k + s, steps), select(d[0], last, k + s >= steps), c);
         for (var q = 0u; q < kmax; q++) {
             d[q] += d[q + 1u];
         }

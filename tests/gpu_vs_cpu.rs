@@ -256,6 +256,74 @@ fn forced_chunks_give_the_same_vertices() {
     assert_eq!(b.segments.len(), segs.len());
 }
 
+/// A rational cubic whose last weight is small (a random segment of `validate` that exceeded the
+/// target at 48 and 56 samples): its speed near u = 1 is hundreds of times its extent, so a
+/// parameter off by one rounding there moves the vertex far. Forward differencing anchors at
+/// k/steps rounded once and ends on the last control point: within the target at every step
+/// count, in every build (the cubic blocks where the count allows, the one-vertex builds else).
+#[test]
+fn forward_differencing_keeps_the_target_where_the_last_weight_is_small() {
+    let Some(ctx) = common::gpu("forward_differencing_small_end_weight") else {
+        return;
+    };
+    use glam::DVec4;
+    let hom = vec![
+        DVec4::new(
+            -8.182743939966283,
+            -245.83613235102317,
+            -213.35731284121832,
+            2.549632723259698,
+        ),
+        DVec4::new(
+            54.839927958427985,
+            9.25225990911472,
+            -58.60463822037403,
+            0.604229594502154,
+        ),
+        DVec4::new(
+            -771.0562586468959,
+            -236.64848926310268,
+            1730.508450275043,
+            17.67748412718079,
+        ),
+        DVec4::new(
+            4.55276579926,
+            5.106617989597112,
+            -5.100319589086631,
+            0.054920423636130984,
+        ),
+    ];
+    let seg = Segment::Rational(
+        casteljau::RationalBezier::from_homogeneous(hom.clone(), casteljau::Dim::Three, 0.0, 1.0)
+            .unwrap(),
+    );
+    let last = hom[3].truncate() / hom[3].w;
+    let engine = Engine::new(&ctx.device).unwrap();
+    // Several copies, so that every segment of a batch has the count and the blocks apply.
+    let segs = vec![seg; 4];
+    let mut worst: f64 = 0.0;
+    for samples in (2..=72).chain([96, 128, 129]) {
+        let request = Request::uniform(samples).method(Method::ForwardChunked);
+        let gpu = engine
+            .evaluate(&ctx.device, &ctx.queue, &segs, &request)
+            .unwrap();
+        let reference = evaluate_cpu(&segs, &request).unwrap();
+        let errs = relative_errors(&segs, &gpu, &reference);
+        let e = errs.iter().copied().fold(0.0, f64::max);
+        worst = worst.max(e);
+        assert!(
+            e <= casteljau::eval::FORWARD_TARGET,
+            "{samples} samples: relative error {e:e}"
+        );
+        let end = *gpu.segments[0].points.last().unwrap();
+        assert!(
+            (end - last).length() <= 1e-6 * last.length(),
+            "{samples} samples: last vertex {end} against {last}"
+        );
+    }
+    eprintln!("worst relative error over the step counts: {worst:.3e}");
+}
+
 #[test]
 fn explicit_parameters_and_segment_errors() {
     let Some(ctx) = common::gpu("explicit_parameters_and_segment_errors") else {

@@ -294,6 +294,15 @@ fn write_position(b: &Bindings, out: &mut Outputs, v: u32, seg: &SegmentRecord, 
     }
 }
 
+/// Twin of `grid_u` in `shaders/forward_differencing.wgsl`: k/steps rounded once, 1 at the end.
+fn grid_u(k: u32, steps: u32) -> f32 {
+    if k >= steps {
+        1.0
+    } else {
+        k as f32 / steps as f32
+    }
+}
+
 /// Twin of `forward_differencing` in `shaders/forward_differencing.wgsl`.
 pub fn forward_differencing(b: &Bindings, out: &mut Outputs, v: u32) {
     if v >= b.params.vertex_count {
@@ -308,7 +317,7 @@ pub fn forward_differencing(b: &Bindings, out: &mut Outputs, v: u32) {
     let first = b.point(seg.first_point);
     let c = first.xyz() / first.w;
     if steps < n {
-        let u = (k as f32 * h).min(1.0);
+        let u = grid_u(k, steps);
         let p = direct(b, seg.first_point, n, u, c);
         write_position(b, out, v, &seg, u, moved_back(&seg, p, c));
         return;
@@ -322,7 +331,7 @@ pub fn forward_differencing(b: &Bindings, out: &mut Outputs, v: u32) {
         return;
     }
     let walk = (chunk - 1).min(steps - k);
-    let u0 = k as f32 * h;
+    let u0 = grid_u(k, steps);
     let nu = n as usize;
     let mut w = [Vec4::ZERO; MAX_POINTS as usize];
     let mut e = [Vec4::ZERO; MAX_POINTS as usize];
@@ -365,9 +374,11 @@ pub fn forward_differencing(b: &Bindings, out: &mut Outputs, v: u32) {
         }
         d[q] = acc;
     }
+    let last = translated(b.point(seg.first_point + n), c);
     for s in 0..=walk {
-        let u = ((k + s) as f32 * h).min(1.0);
-        write_position(b, out, v + s, &seg, u, moved_back(&seg, d[0], c));
+        let u = grid_u(k + s, steps);
+        let x = if k + s >= steps { last } else { d[0] };
+        write_position(b, out, v + s, &seg, u, moved_back(&seg, x, c));
         for q in 0..kmax {
             d[q] += d[q + 1];
         }
