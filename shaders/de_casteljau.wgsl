@@ -2,7 +2,7 @@
 // CPU twin: casteljau::gpu::twin::de_casteljau.
 //
 // Each invocation writes VERTICES_PER_INVOCATION consecutive vertices. The default build writes
-// one; the block builds for degree ≤ 3 and ≤ 7 (src/gpu/shaders.rs) write 4 or 16 with the
+// one; the block builds for degree ≤ 3 and ≤ 7 (src/gpu/shaders.rs) write 4, 16 or 64 with the
 // segment record and control points loaded once, and are used only when every segment has the
 // same vertex count, a multiple of the block, so a block never straddles two segments.
 

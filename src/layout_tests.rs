@@ -51,11 +51,11 @@ fn every_kernel_validates_with_naga() {
     )]
     .into_iter()
     .chain(
-        shaders::cubic_builds()
+        shaders::cubic_builds(&shaders::CPU_BLOCKS)
             .into_iter()
             .map(|(k, b, a)| (k, shaders::cubic_source(k, b, a))),
     )
-    .chain([1, 4, 16].map(|b| {
+    .chain([1, 4, 16, 64].map(|b| {
         let k = Kernel::DeCasteljau;
         (k, shaders::small_source(k, b))
     }))

@@ -399,8 +399,9 @@ fn worst_vs_twin(
 }
 
 /// Degrees 1–3 take the cubic builds of de Casteljau, Horner and forward differencing: 64 samples
-/// per segment the 16-vertex block build, 36 the 4-vertex one, 33 the one-vertex cubic build (the
-/// general build for forward differencing). All agree with the kernel's twin (the general build)
+/// per segment the 64-vertex block build on CPU adapters (lavapipe; the 16-vertex one on GPUs),
+/// 48 the 16-vertex one, 36 the 4-vertex one, 33 the one-vertex cubic build (the general build
+/// for forward differencing). All agree with the kernel's twin (the general build)
 /// and the f64 reference: on mixed input, and on the inputs that take the builds for weights of 1
 /// and z = 0 (2D polynomial, 3D polynomial, 2D rational), each of which makes builds of its own.
 #[test]
@@ -443,6 +444,7 @@ fn cubic_builds_on(
         for (samples, attributes) in [
             (64, AttributeSet::NONE),
             (64, AttributeSet::ALL),
+            (48, AttributeSet::NONE),
             (36, AttributeSet::ALL),
             (33, AttributeSet::ALL),
         ] {
@@ -541,14 +543,16 @@ fn small_builds_match_twin_and_reference() {
     s.min_degree = 4;
     s.max_degree = 7;
     let segs = random_segments(&s);
-    // 33 samples: one vertex per invocation; 36 and 64: de Casteljau's and Horner's blocks of 4
-    // and 16.
+    // 33 samples: one vertex per invocation; 36, 48 and 64: de Casteljau's and Horner's blocks of
+    // 4, 16 and (on CPU adapters) 64.
     for (method, samples) in [
         (Method::DeCasteljau, 33),
         (Method::DeCasteljau, 36),
+        (Method::DeCasteljau, 48),
         (Method::DeCasteljau, 64),
         (Method::Horner, 33),
         (Method::Horner, 36),
+        (Method::Horner, 48),
         (Method::Horner, 64),
         (Method::ForwardChunked, 33),
     ] {

@@ -20,8 +20,17 @@ pub(crate) const SMALL_POINTS: u32 = 8;
 /// straight-line code with no private array, about 3× faster on lavapipe (`casteljau bench`).
 pub(crate) const CUBIC_POINTS: u32 = 4;
 
-/// Vertices per invocation of the cubic block builds of the uniform kernels, largest first.
+/// Vertices per invocation of the block builds of the uniform kernels on GPUs, largest first.
 pub(crate) const CUBIC_BLOCKS: [u32; 2] = [16, 4];
+
+/// The same on CPU adapters (lavapipe, other software rasterizers), where a lane's loads cost
+/// far more than its arithmetic: each load of a storage buffer is a loop over the SIMD group's
+/// lanes, one scalar read at a time into a vector kept in memory. Blocks of 64 vertices load a
+/// segment's record and points once for 64 vertices instead of 16: on lavapipe they took de
+/// Casteljau, Horner and forward differencing on the bench's cubics (64 samples) from about
+/// 43, 45 and 41 ms to 22, 25 and 22 ms, η from about 0.5 to 0.85–0.99 (BENCHMARKS.md). On a GPU
+/// they would leave a quarter of the invocations to hide memory latency with, unmeasured here.
+pub(crate) const CPU_BLOCKS: [u32; 3] = [64, 16, 4];
 
 /// The uniform kernels with builds for degree ≤ 3 ([`cubic_source`]).
 pub(crate) const CUBIC_KERNELS: [Kernel; 3] = [
@@ -32,24 +41,33 @@ pub(crate) const CUBIC_KERNELS: [Kernel; 3] = [
 
 /// The anchor spacings of forward differencing's cubic builds for each block, largest first: a
 /// batch takes the largest that divides its block and is at most every segment's chunk.
-pub(crate) const FORWARD_ANCHORS: [(u32, &[u32]); 2] = [(16, &[16, 8, 4]), (4, &[4])];
+pub(crate) const FORWARD_ANCHORS: [(u32, &[u32]); 3] =
+    [(64, &[16, 8, 4]), (16, &[16, 8, 4]), (4, &[4])];
 
-/// The cubic builds made: (kernel, vertices per invocation, anchor spacing). Forward
-/// differencing has block builds only (a one-vertex build would anchor at every vertex: direct
-/// evaluation, not a walk), one per anchor spacing of [`FORWARD_ANCHORS`]; the others anchor
-/// nothing (spacing 1).
-pub(crate) fn cubic_builds() -> Vec<(Kernel, u32, u32)> {
+/// The anchor spacings of forward differencing's builds in blocks of `block` vertices.
+pub(crate) fn forward_anchors(block: u32) -> &'static [u32] {
+    FORWARD_ANCHORS
+        .iter()
+        .find(|(b, _)| *b == block)
+        .map_or(&[], |(_, anchors)| anchors)
+}
+
+/// The cubic builds made for blocks of `blocks` vertices ([`CUBIC_BLOCKS`] or [`CPU_BLOCKS`]):
+/// (kernel, vertices per invocation, anchor spacing). Forward differencing has block builds
+/// only (a one-vertex build would anchor at every vertex: direct evaluation, not a walk), one per
+/// anchor spacing of [`FORWARD_ANCHORS`]; the others anchor nothing (spacing 1).
+pub(crate) fn cubic_builds(blocks: &[u32]) -> Vec<(Kernel, u32, u32)> {
     CUBIC_KERNELS
         .iter()
         .flat_map(|&k| -> Vec<(Kernel, u32, u32)> {
             if k == Kernel::ForwardDifferencing {
-                FORWARD_ANCHORS
+                blocks
                     .iter()
-                    .flat_map(|&(b, anchors)| anchors.iter().map(move |&a| (k, b, a)))
+                    .flat_map(|&b| forward_anchors(b).iter().map(move |&a| (k, b, a)))
                     .collect()
             } else {
                 [1].into_iter()
-                    .chain(CUBIC_BLOCKS)
+                    .chain(blocks.iter().copied())
                     .map(|b| (k, b, 1))
                     .collect()
             }
@@ -61,8 +79,8 @@ pub(crate) fn cubic_builds() -> Vec<(Kernel, u32, u32)> {
 /// in straight-line code (`jet` folds with [`CUBIC_POINTS`]; Horner's and forward differencing's
 /// own small-degree paths), `block` consecutive vertices per invocation from control points loaded
 /// once (more than one only for dispatches whose segments all have the same vertex count, a
-/// multiple of `block`). On lavapipe 16 vertices per invocation run about twice as fast as one
-/// (`casteljau bench`). Forward differencing anchors at every `anchor`-th vertex (a divisor of
+/// multiple of `block`). On lavapipe 16 vertices per invocation run about twice as fast as one,
+/// and 64 twice as fast as 16 ([`CPU_BLOCKS`]; `casteljau bench`). Forward differencing anchors at every `anchor`-th vertex (a divisor of
 /// `block`), so that its loops have constant trip counts: on the bench's cubics (chunk 6) anchors
 /// every 4 took it from 1.5× to about 1× de Casteljau's time.
 pub(crate) fn cubic_source(kernel: Kernel, block: u32, anchor: u32) -> String {

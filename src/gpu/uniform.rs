@@ -22,9 +22,12 @@ pub struct Engine {
     layout: wgpu::BindGroupLayout,
     pipelines: Vec<(Kernel, wgpu::ComputePipeline)>,
     /// The builds of de Casteljau, Horner and forward differencing for batches of degree ≤ 3
-    /// ([`shaders::cubic_source`]): (kernel, vertices per invocation: 1 or one of
-    /// [`shaders::CUBIC_BLOCKS`], anchor spacing, pipeline).
+    /// ([`shaders::cubic_source`]): (kernel, vertices per invocation: 1 or one of `blocks`,
+    /// anchor spacing, pipeline).
     cubic: Vec<(Kernel, u32, u32, wgpu::ComputePipeline)>,
+    /// The vertices per invocation of the block builds, largest first: [`shaders::CPU_BLOCKS`]
+    /// on CPU adapters, else [`shaders::CUBIC_BLOCKS`] ([`blocks_for`]).
+    blocks: &'static [u32],
     /// de Casteljau and forward differencing for batches of degree ≤ 7 ([`small_builds`]:
     /// de Casteljau's in straight-line code, also in blocks of vertices; forward differencing's
     /// with private arrays of [`shaders::SMALL_POINTS`], a quarter of the general build's):
@@ -174,6 +177,7 @@ impl Engine {
         util::scoped(device, || {
             let counters = Counters::default();
             let layout = kernel_layout(device);
+            let blocks = blocks_for(&device.adapter_info());
             let build = |b: Build| {
                 let source = build_source(b, Variant::default());
                 util::compute_pipeline(&counters, device, b.kernel(), source, &[&layout])
@@ -182,15 +186,15 @@ impl Engine {
                 .iter()
                 .map(|&k| (k, build(Build::General(k))))
                 .collect();
-            let cubic = shaders::cubic_builds()
+            let cubic = shaders::cubic_builds(blocks)
                 .into_iter()
                 .map(|(k, b, a)| (k, b, a, build(Build::Cubic(k, b, a))))
                 .collect();
-            let small = small_builds()
+            let small = small_builds(blocks)
                 .into_iter()
                 .map(|(k, b)| (k, b, build(Build::Small(k, b))))
                 .collect();
-            let variants = all_builds()
+            let variants = all_builds(blocks)
                 .into_iter()
                 .map(|b| (b, Default::default()))
                 .collect();
@@ -210,6 +214,7 @@ impl Engine {
                 layout,
                 pipelines,
                 cubic,
+                blocks,
                 small,
                 variants,
                 stirling,
@@ -387,7 +392,7 @@ impl Engine {
         let c = &self.counters;
         for (b, s) in frame.batches[..used].iter().zip(&mut frame.slots) {
             let vertex_count = b.params.vertex_count;
-            let (build, invocations) = build_for(kernel, b);
+            let (build, invocations) = build_for(kernel, b, self.blocks);
             let (gx, gy, row_stride) = dispatch_size(invocations, self.max_per_dim);
             let params = Params {
                 row_stride,
@@ -611,13 +616,23 @@ impl Engine {
     }
 }
 
+/// The vertices per invocation of the block builds on an adapter, largest first: larger blocks
+/// on CPU adapters ([`shaders::CPU_BLOCKS`]), whose loads cost far more than their arithmetic.
+pub(crate) fn blocks_for(adapter: &wgpu::AdapterInfo) -> &'static [u32] {
+    if adapter.device_type == wgpu::DeviceType::Cpu {
+        &shaders::CPU_BLOCKS
+    } else {
+        &shaders::CUBIC_BLOCKS
+    }
+}
+
 /// The build a batch runs and its invocations: at degree ≤ 3, the kernel's cubic block build
-/// when every segment has the same multiple of a block of vertices, else its one-vertex cubic
-/// build; at degree ≤ 7 its small build where it has one; otherwise its general build. Forward
-/// differencing's block builds anchor every 16, 8 or 4 vertices
-/// ([`shaders::FORWARD_ANCHORS`]): a batch takes one only if that is at most every segment's
-/// chunk, so that no walk is longer than its error bound allows.
-fn build_for(kernel: Kernel, b: &Batch) -> (Build, u32) {
+/// for the largest of `blocks` that divides the vertex count every segment has, else its
+/// one-vertex cubic build; at degree ≤ 7 its small build where it has one (in blocks too for de
+/// Casteljau and Horner); otherwise its general build. Forward differencing's block builds anchor
+/// every 16, 8 or 4 vertices ([`shaders::FORWARD_ANCHORS`]): a batch takes one only if that is at
+/// most every segment's chunk, so that no walk is longer than its error bound allows.
+fn build_for(kernel: Kernel, b: &Batch, blocks: &[u32]) -> (Build, u32) {
     let vertex_count = b.params.vertex_count;
     let forward = kernel == Kernel::ForwardDifferencing;
     // Forward differencing keeps its walk: its cubic builds run in blocks only (re-anchoring at
@@ -644,15 +659,19 @@ fn build_for(kernel: Kernel, b: &Batch) -> (Build, u32) {
             })
             .min()
             .unwrap_or(b.params.chunk);
-        shaders::FORWARD_ANCHORS
+        blocks
             .iter()
-            .filter(|(size, _)| fits(*size))
-            .find_map(|&(size, anchors)| {
-                let anchor = anchors.iter().copied().find(|&a| a <= shortest)?;
+            .copied()
+            .filter(|&size| fits(size))
+            .find_map(|size| {
+                let anchor = shaders::forward_anchors(size)
+                    .iter()
+                    .copied()
+                    .find(|&a| a <= shortest)?;
                 Some((size, anchor))
             })
     } else {
-        shaders::CUBIC_BLOCKS
+        blocks
             .iter()
             .copied()
             .find(|&size| fits(size))
@@ -661,7 +680,7 @@ fn build_for(kernel: Kernel, b: &Batch) -> (Build, u32) {
     let small = SMALL_KERNELS.contains(&kernel)
         && b.records.iter().all(|r| r.degree < shaders::SMALL_POINTS);
     // de Casteljau's and Horner's small builds run in blocks too.
-    let small_block = shaders::CUBIC_BLOCKS.iter().copied().find(|&size| {
+    let small_block = blocks.iter().copied().find(|&size| {
         small
             && SMALL_BLOCK_KERNELS.contains(&kernel)
             && b.explicit_u.is_empty()
@@ -687,14 +706,16 @@ impl Build {
     }
 }
 
-/// Every build the engine makes: the general build of every uniform kernel, the cubic builds,
-/// the small builds.
-fn all_builds() -> Vec<Build> {
+/// Every build the engine makes with blocks of `blocks` vertices: the general build of every
+/// uniform kernel, the cubic builds, the small builds.
+fn all_builds(blocks: &[u32]) -> Vec<Build> {
     let general = Kernel::UNIFORM.iter().map(|&k| Build::General(k));
-    let cubic = shaders::cubic_builds()
+    let cubic = shaders::cubic_builds(blocks)
         .into_iter()
         .map(|(k, b, a)| Build::Cubic(k, b, a));
-    let small = small_builds().into_iter().map(|(k, b)| Build::Small(k, b));
+    let small = small_builds(blocks)
+        .into_iter()
+        .map(|(k, b)| Build::Small(k, b));
     general.chain(cubic).chain(small).collect()
 }
 
@@ -704,14 +725,14 @@ fn all_builds() -> Vec<Build> {
 const SMALL_BLOCK_KERNELS: [Kernel; 2] = [Kernel::DeCasteljau, Kernel::Horner];
 
 /// The builds for degree ≤ 7 made: (kernel, vertices per invocation). de Casteljau's and
-/// Horner's also in blocks of [`shaders::CUBIC_BLOCKS`] vertices (for dispatches whose segments
-/// all have the same vertex count, a multiple of the block).
-fn small_builds() -> Vec<(Kernel, u32)> {
+/// Horner's also in blocks of `blocks` vertices (for dispatches whose segments all have the same
+/// vertex count, a multiple of the block).
+fn small_builds(blocks: &[u32]) -> Vec<(Kernel, u32)> {
     SMALL_KERNELS
         .iter()
         .flat_map(|&k| {
             let blocks: &[u32] = if SMALL_BLOCK_KERNELS.contains(&k) {
-                &shaders::CUBIC_BLOCKS
+                blocks
             } else {
                 &[]
             };
@@ -873,31 +894,50 @@ mod tests {
             })
             .collect();
         let fd = Kernel::ForwardDifferencing;
+        // On GPUs (blocks of 16 and 4); a CPU adapter's blocks of 64 take the same anchors.
+        for blocks in [&shaders::CUBIC_BLOCKS[..], &shaders::CPU_BLOCKS] {
+            forward_cases(&segs, blocks);
+        }
+        // The classic single anchor never takes a block build.
+        let request = Request::uniform(64).method(Method::ForwardClassic);
+        let batches = crate::gpu::plan(&segs, &request, 1 << 27).unwrap();
+        for blocks in [&shaders::CUBIC_BLOCKS[..], &shaders::CPU_BLOCKS] {
+            assert_eq!(build_for(fd, &batches[0], blocks).0, Build::Small(fd, 1));
+        }
+    }
+
+    fn forward_cases(segs: &[Segment], blocks: &[u32]) {
+        let fd = Kernel::ForwardDifferencing;
+        let large = blocks[0];
         for (samples, cases) in [
             (
                 64,
                 &[
-                    (64, Some((16, 16))),
-                    (16, Some((16, 16))),
-                    (15, Some((16, 8))),
-                    (8, Some((16, 8))),
-                    (7, Some((16, 4))),
-                    (4, Some((16, 4))),
+                    (64, Some((large, 16))),
+                    (16, Some((large, 16))),
+                    (15, Some((large, 8))),
+                    (8, Some((large, 8))),
+                    (7, Some((large, 4))),
+                    (4, Some((large, 4))),
                     (3, None),
                     (1, None),
                 ][..],
             ),
+            (
+                48,
+                &[(64, Some((16, 16))), (9, Some((16, 8))), (3, None)][..],
+            ),
             (36, &[(64, Some((4, 4))), (4, Some((4, 4))), (3, None)][..]),
         ] {
             let request = Request::uniform(samples).method(Method::ForwardChunked);
-            let mut batches = crate::gpu::plan(&segs, &request, 1 << 27).unwrap();
+            let mut batches = crate::gpu::plan(segs, &request, 1 << 27).unwrap();
             let b = &mut batches[0];
             for r in &mut b.records {
                 r.chunk = 64;
             }
             for &(chunk, want) in cases {
                 b.records[1].chunk = chunk;
-                let (build, invocations) = build_for(fd, b);
+                let (build, invocations) = build_for(fd, b, blocks);
                 let want = match want {
                     Some((size, anchor)) => (Build::Cubic(fd, size, anchor), 3 * samples / size),
                     None => (Build::Small(fd, 1), 3 * samples),
@@ -905,13 +945,56 @@ mod tests {
                 assert_eq!(
                     (build, invocations),
                     want,
-                    "{samples} samples, chunk {chunk}"
+                    "blocks {blocks:?}, {samples} samples, chunk {chunk}"
                 );
             }
         }
-        // The classic single anchor never takes a block build.
-        let request = Request::uniform(64).method(Method::ForwardClassic);
-        let batches = crate::gpu::plan(&segs, &request, 1 << 27).unwrap();
-        assert_eq!(build_for(fd, &batches[0]).0, Build::Small(fd, 1));
+    }
+
+    /// de Casteljau and Horner take the largest block of the adapter's that divides every
+    /// segment's vertex count, at degree ≤ 3 and ≤ 7; CPU adapters have blocks of 64.
+    #[test]
+    fn batches_take_the_largest_block_that_divides_their_counts() {
+        let cubic = Segment::Polynomial(
+            BezierCurve::new_2d(&[DVec2::ZERO, DVec2::X, DVec2::ONE, DVec2::Y]).unwrap(),
+        );
+        let points: Vec<DVec2> = (0..6)
+            .map(|k| DVec2::new(k as f64, (k % 2) as f64))
+            .collect();
+        let quintic = Segment::Polynomial(BezierCurve::new_2d(&points).unwrap());
+        for (blocks, samples, want) in [
+            (&shaders::CUBIC_BLOCKS[..], 128, 16),
+            (&shaders::CUBIC_BLOCKS, 64, 16),
+            (&shaders::CUBIC_BLOCKS, 36, 4),
+            (&shaders::CUBIC_BLOCKS, 33, 1),
+            (&shaders::CPU_BLOCKS, 128, 64),
+            (&shaders::CPU_BLOCKS, 64, 64),
+            (&shaders::CPU_BLOCKS, 48, 16),
+            (&shaders::CPU_BLOCKS, 36, 4),
+            (&shaders::CPU_BLOCKS, 33, 1),
+        ] {
+            for kernel in [Kernel::DeCasteljau, Kernel::Horner] {
+                let method = if kernel == Kernel::Horner {
+                    Method::Horner
+                } else {
+                    Method::DeCasteljau
+                };
+                let request = Request::uniform(samples).method(method);
+                for (seg, small) in [(&cubic, false), (&quintic, true)] {
+                    let segs = vec![seg.clone(); 3];
+                    let batches = crate::gpu::plan(&segs, &request, 1 << 27).unwrap();
+                    let (build, invocations) = build_for(kernel, &batches[0], blocks);
+                    let expected = if small {
+                        Build::Small(kernel, want)
+                    } else {
+                        Build::Cubic(kernel, want, 1)
+                    };
+                    assert_eq!(build, expected, "{blocks:?}, {samples} samples");
+                    assert_eq!(invocations, 3 * samples / want);
+                    // Every build chosen is one the engine makes for those blocks.
+                    assert!(all_builds(blocks).contains(&build), "{build:?}");
+                }
+            }
+        }
     }
 }
