@@ -114,18 +114,6 @@ fn quadratic_roots(a: f32, b: f32, c: f32) -> vec2<f32> {
     return select(select(two, vec2<f32>(2.0), disc < 0.0), linear, a == 0.0);
 }
 
-// How far a cubic with projections 0, p1, p2, e2 of its control points goes beyond [0, e2].
-fn cubic_excess(s: f32, p1: f32, p2: f32, e2: f32) -> f32 {
-    let r = 1.0 - s;
-    let v = 3.0 * s * r * (p1 * r + p2 * s) + e2 * s * s * s;
-    return select(0.0, max(v - e2, -v), s >= 0.0 && s <= 1.0);
-}
-
-fn cubic_overhang(p1: f32, p2: f32, e2: f32) -> f32 {
-    let r = quadratic_roots(3.0 * (p1 - p2) + e2, 2.0 * p2 - 4.0 * p1, p1);
-    return max(0.0, max(cubic_excess(r.x, p1, p2, e2), cubic_excess(r.y, p1, p2, e2)));
-}
-
 // max(0, max over t in [0, 1] of (n1·t + n2·t²)/(1 + w1·t + w2·t²)), w1 = 2ω − 2, w2 = 2 − 2ω.
 fn conic_excess(t: f32, n1: f32, n2: f32, w1: f32, w2: f32) -> f32 {
     let g = (n1 * t + n2 * t * t) / (1.0 + w1 * t + w2 * t * t);
@@ -192,13 +180,17 @@ fn cubic_bound(e2: f32, legs: vec3<f32>, dxe: f32, txe: f32, dd: f32, tt: f32) -
     let sq = sqrt(e2);
     let line = cubic_peak(dxe, 0.5 * txe);
     var bound = line / sq;
-    // The arc overhangs: the line distance and the overhang beyond the ends, or |x − L|. A
-    // branch, not a select: lavapipe skips it where no lane of a SIMD group overhangs.
+    // The arc overhangs: the line distance and the overhang beyond the ends, or |x − L|. The
+    // overhang is the control points' (the convex hull's), not the arc's own from the roots of
+    // its projection's derivative: llvmpipe runs both sides of every branch on every try, and
+    // those roots cost the bench's frame about 1.5 ms of 35 for a bound that only 2.75 % of
+    // tries need (src/tolerance/walk.rs keeps the exact overhang).
     if (!monotone) {
         let full = cubic_peak(sqrt(dd), 0.5 * sqrt(tt));
+        // Bernstein coefficients 0, p1, p2, e2 of the arc's projection on e.
         let p1 = legs.x * (1.0 / 3.0);
         let p2 = e2 - legs.y * (1.0 / 3.0);
-        let o = cubic_overhang(p1, p2, e2) / sq;
+        let o = max(0.0, max(max(p1, p2) - e2, -min(p1, p2))) / sq;
         let overhang = min(full, sqrt(bound * bound + o * o));
         bound = select(full, overhang, e2 > 0.0);
     }
@@ -270,10 +262,6 @@ fn walk_vertex(cp: SmallPoints, piece: Piece, u: f32) -> vec4<f32> {
     return piece_vertex(piece, jet_of(cp, piece.degree, u).h);
 }
 
-fn walk_root(x: f32, p: f32) -> f32 {
-    return select(pow(x, 1.0 / p), sqrt(x), p == 2.0);
-}
-
 @compute @workgroup_size(64)
 fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
     let p = vertex_index(gid);
@@ -324,16 +312,19 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
         have_best = have_best || passed;
         let low = select(WALK_LOW, WALK_LOW_CONIC, c.conic && !WALK_HULL && !WALK_POLYNOMIAL);
         let accept = select(have_best, ub >= 1.0 || ratio >= low || tries >= WALK_TRIES, passed);
-        // The rescaling factor (T/ratio)^(1/p): only a try that places no chord takes it, and
-        // only one after another try of the same chord measures p (logarithms and a power,
-        // which software rasterizers run for a SIMD group when any of its lanes needs them).
+        // The rescaling factor: (T/ratio)^(1/2) for a chord's first rescaling; after another
+        // try of the same chord, the secant through the two tries' √ratio against the length
+        // (exact where the bound grows like Δ², and no logarithms or powers, which llvmpipe
+        // would run on every try: a branch's both sides run there). Only a try that places no
+        // chord uses it.
         var f = 1.0;
         if (!accept) {
-            let x = WALK_TARGET / max(ratio, 1.0e-30);
-            f = sqrt(x);
+            f = sqrt(WALK_TARGET / max(ratio, 1.0e-30));
             if (measured) {
-                let e = clamp(log(ratio / last_r) / log(h / last_h), 1.5, 4.0);
-                f = walk_root(x, e);
+                let s = sqrt(ratio);
+                let s0 = sqrt(last_r);
+                let g = 1.0 + (sqrt(WALK_TARGET) - s) * (1.0 - last_h / h) / (s - s0);
+                f = select(f, g, g > 0.0 && s != s0);
             }
         }
         last_h = h;

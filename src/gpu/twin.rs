@@ -755,7 +755,9 @@ fn walk_bound(c: &WalkCurve, a: &WalkPoint, b: &WalkPoint) -> f32 {
     } else if e2 > 0.0 {
         let p1 = da.dot(e) * (1.0 / 3.0);
         let p2 = e2 - db.dot(e) * (1.0 / 3.0);
-        let (l, o) = (line / sq, cubic_overhang(p1, p2, e2) / sq);
+        // The control points' overhang beyond the chord's ends (the convex hull).
+        let over = 0.0f32.max((p1.max(p2) - e2).max(-p1.min(p2)));
+        let (l, o) = (line / sq, over / sq);
         full.min((l * l + o * o).sqrt())
     } else {
         full
@@ -774,20 +776,6 @@ fn quadratic_roots(a: f32, b: f32, c: f32) -> [f32; 2] {
     } else {
         [q / a, if q != 0.0 { c / q } else { 2.0 }]
     }
-}
-
-fn cubic_overhang(p1: f32, p2: f32, e2: f32) -> f32 {
-    let excess = |s: f32| {
-        let r = 1.0 - s;
-        let v = 3.0 * s * r * (p1 * r + p2 * s) + e2 * s * s * s;
-        if (0.0..=1.0).contains(&s) {
-            (v - e2).max(-v)
-        } else {
-            0.0
-        }
-    };
-    let [x, y] = quadratic_roots(3.0 * (p1 - p2) + e2, 2.0 * p2 - 4.0 * p1, p1);
-    0.0f32.max(excess(x).max(excess(y)))
 }
 
 fn conic_overhang(n1: f32, n2: f32, omega: f32) -> f32 {
@@ -891,14 +879,6 @@ fn piece_vertex(piece: &Piece, h: Vec4) -> [f32; 4] {
         .to_array()
 }
 
-fn walk_root(x: f32, p: f32) -> f32 {
-    if p == 2.0 {
-        x.sqrt()
-    } else {
-        x.powf(1.0 / p)
-    }
-}
-
 /// `WALK_*` of `shaders/adaptive_walk.wgsl`.
 const WALK_TRIES: u32 = 6;
 const WALK_TARGET: f32 = 0.985;
@@ -960,15 +940,19 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool, parameters: bo
         let ratio = (bound / limit).min(1.0e30);
         let h = ub - a.u;
         let measured = last_r > 0.0 && ratio > 0.0 && last_h != h;
-        let e = if measured {
-            ((ratio / last_r).ln() / (h / last_h).ln()).clamp(1.5, 4.0)
-        } else {
-            2.0
-        };
+        // (T/ratio)^(1/2), or after another try of the chord the secant through both tries'
+        // √ratio against the length.
+        let mut f = (WALK_TARGET / ratio.max(1.0e-30)).sqrt();
+        if measured {
+            let (s, s0) = (ratio.sqrt(), last_r.sqrt());
+            let g = 1.0 + (WALK_TARGET.sqrt() - s) * (1.0 - last_h / h) / (s - s0);
+            if g > 0.0 && s != s0 {
+                f = g;
+            }
+        }
         last_h = h;
         last_r = ratio;
         let passed = ratio <= 1.0;
-        let f = walk_root(WALK_TARGET / ratio.max(1.0e-30), e);
         if passed {
             best = bp;
             best_ratio = ratio;

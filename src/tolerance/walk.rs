@@ -36,7 +36,11 @@
 //! distance of a point to the segment is its squared line distance plus the square of how far
 //! its projection lies beyond the ends, so the deviation is at most √(ℓ² + o²) with ℓ that line
 //! distance and o = max(0, max P − |e|², −min P)/|e|, P evaluated at the roots in [0, 1] of P′
-//! (its ends are 0 and |e|²; [`cubic_overhang`]). The same peak with A = |D|, B = |T|/2 bounds
+//! (its ends are 0 and |e|²; [`cubic_overhang`]). The GPU takes a looser o, the control points'
+//! own overhang max(0, max(P₁, P₂) − |e|², −min(P₁, P₂))/|e| with P₁ = (c₁ − c₀)·e and
+//! P₂ = (c₂ − c₀)·e (P's Bernstein coefficients are 0, P₁, P₂, |e|², so P lies within them):
+//! llvmpipe runs both sides of every branch on every try, and the roots cost the GPU frame more
+//! than the few overhanging tries gain from them. The same peak with A = |D|, B = |T|/2 bounds
 //! |x(s) − L(s)| with L(s) on the segment; the smaller of the two is taken. So the one-quadratic
 //! error never enters as a separate term: the cubic's own chord deviation is computed, no chord
 //! straddles two quadratics (kurbo#426 misses a cusp that way), and the vertices stay on the cubic.
@@ -87,8 +91,11 @@
 //! cap guards inflections, where κ⊥ vanishes. (Taking the shorter of the two, as before, put
 //! the first try below 0.8·tol′ for 27 % of the chords where the density's step was the
 //! shorter: the least of two estimates is biased short.) It evaluates the bound and rescales
-//! the length by (0.985·tol′/bound)^(1/p), p = 2 or the exponent the last two tries show, at
-//! most [`MAX_TRIES`] times; it accepts the longest tried chord whose bound is within tol′, as
+//! the length by (0.985·tol′/bound)^(1/2) (the bound grows like Δ²), and after a second try of
+//! the same chord to where the secant through both tries' √(bound ÷ tol′) against the length
+//! meets √0.985 (exact for a Δ² bound; near inflections, where the cubic term leads, it
+//! converges as fast as the exponent the two tries show did, with no logarithms: 0.2 % fewer
+//! chords on random cubics), at most [`MAX_TRIES`] times; it accepts the longest tried chord whose bound is within tol′, as
 //! soon as one lies within [0.8, 1]·tol′ ([0.97, 1] for conics, which have few chords per piece)
 //! or reaches the piece's end. So every chord is certified; about 1.17 bounds are evaluated per
 //! chord, and the count of random cubics is about 1.05× the greedy one (quadratics 1.03×, conics
@@ -688,12 +695,23 @@ pub(crate) fn cubic_peak_over(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
-/// x^(1/p), a square root in the common case.
-fn root(x: f64, p: f64) -> f64 {
-    if p == 2.0 {
-        x.sqrt()
-    } else {
-        x.powf(1.0 / p)
+/// The factor by which a try of length `h` and bound ÷ tol′ `ratio` rescales the next length:
+/// (T/ratio)^(1/2), or, after a try of length h₀ and ratio r₀ of the same chord, the secant
+/// through (h₀, √r₀) and (h, √ratio) to √T (module docs, "The walk"). Infinite or NaN ratios give
+/// 0 or NaN, which the walk shrinks by the most.
+fn rescaling(ratio: f64, h: f64, last: Option<(f64, f64)>) -> f64 {
+    let f = (TARGET / ratio).sqrt();
+    match last {
+        Some((h0, r0)) if r0 > 0.0 && ratio > 0.0 && h0 != h => {
+            let (s, s0) = (ratio.sqrt(), r0.sqrt());
+            let g = 1.0 + (TARGET.sqrt() - s) * (1.0 - h0 / h) / (s - s0);
+            if g > 0.0 && s != s0 {
+                g
+            } else {
+                f
+            }
+        }
+        _ => f,
     }
 }
 
@@ -811,29 +829,24 @@ impl<F: Form> Walker<F> {
         let (ub, b, bound) = self.trial;
         let ratio = bound * self.inv_limit;
         let h = ub - a.u;
-        // The bound grows like Δ^p: p = 2 for the first rescaling, then the exponent the last
-        // two tries show (3 near inflections, where the cubic term leads). Only a rescaling
-        // takes it: no logarithms for a try that places its chord.
+        // The factor of the next length: (T/ratio)^(1/2) for a chord's first rescaling (the
+        // bound grows like Δ²), then the secant through the last two tries' √ratio against the
+        // length. Only a rescaling takes it.
         let last = self.last.replace((h, ratio));
-        let p = || match last {
-            Some((h0, r0)) if r0 > 0.0 && ratio > 0.0 && h0 != h => {
-                ((ratio / r0).ln() / (h / h0).ln()).clamp(1.5, 4.0)
-            }
-            _ => 2.0,
-        };
+        let p = || rescaling(ratio, h, last);
         let placed = if ratio <= 1.0 {
             self.best = Some((b, ratio));
             if ub == 1.0 || ratio >= F::LOW || self.tries >= MAX_TRIES {
                 true
             } else {
-                self.step = h * root(TARGET / ratio, p()).min(4.0);
+                self.step = h * p().min(4.0);
                 false
             }
         } else if self.best.is_some() {
             true
         } else {
             // Infinite or NaN ratios shrink by the most.
-            let f = root(TARGET / ratio, p());
+            let f = p();
             self.step = h * if f >= 1.0 / 16.0 {
                 f.min(0.9)
             } else {
