@@ -97,11 +97,17 @@ fn walk_at(c: WalkCurve, u: f32) -> WalkPoint {
     return WalkPoint(u, vec4<f32>(x.xyz, 1.0), vec4<f32>(d.xyz, 0.0));
 }
 
-// max over r ∈ [0, 1] of (1 − r²)(A + B·r)/4, at r = B/(√(A² + 3B²) + A).
-fn cubic_peak(a: f32, b: f32) -> f32 {
-    let s = sqrt(a * a + 3.0 * b * b) + a;
-    let r = select(0.0, b / s, s > 0.0);
-    return (1.0 - r * r) * (a + b * r) * 0.25;
+// max over r ∈ [0, 1] of (1 − r²)(A + B·r)/4, divided by c > 0, with one division: K²/(2S³c)
+// with S = √(A² + 3B²) + A and K = A² + B² + A·√(A² + 3B²) (src/tolerance/walk.rs,
+// cubic_peak_over); 0 where A = B = 0.
+fn cubic_peak_over(a: f32, b: f32, c: f32) -> f32 {
+    let a2 = a * a;
+    let b2 = b * b;
+    let q = sqrt(a2 + 3.0 * b2);
+    let s = q + a;
+    let k = a2 + b2 + a * q;
+    let den = 2.0 * s * s * s * c;
+    return select(0.0, k * k / den, den > 0.0);
 }
 
 // The real roots of a·x² + b·x + c without cancellation; 2 (outside [0, 1]) for each missing one.
@@ -178,15 +184,14 @@ fn walk_bound(c: WalkCurve, a: WalkPoint, b: WalkPoint) -> f32 {
 fn cubic_bound(e2: f32, legs: vec3<f32>, dxe: f32, txe: f32, dd: f32, tt: f32) -> f32 {
     let monotone = legs.x >= 0.0 && legs.y >= 0.0 && legs.z >= 0.0 && e2 > 0.0;
     let sq = sqrt(e2);
-    let line = cubic_peak(dxe, 0.5 * txe);
-    var bound = line / sq;
+    var bound = cubic_peak_over(dxe, 0.5 * txe, sq);
     // The arc overhangs: the line distance and the overhang beyond the ends, or |x − L|. The
     // overhang is the control points' (the convex hull's), not the arc's own from the roots of
     // its projection's derivative: llvmpipe runs both sides of every branch on every try, and
     // those roots cost the bench's frame about 1.5 ms of 35 for a bound that only 2.75 % of
     // tries need (src/tolerance/walk.rs keeps the exact overhang).
     if (!monotone) {
-        let full = cubic_peak(sqrt(dd), 0.5 * sqrt(tt));
+        let full = cubic_peak_over(sqrt(dd), 0.5 * sqrt(tt), 1.0);
         // Bernstein coefficients 0, p1, p2, e2 of the arc's projection on e.
         let p1 = legs.x * (1.0 / 3.0);
         let p2 = e2 - legs.y * (1.0 / 3.0);
@@ -272,14 +277,16 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
     let cp = small_points(piece.first_point, piece.degree);
     let c = walk_curve(cp, piece.degree);
     let limit = piece.limit * (1.0 - 1.0 / 1024.0) - 64.0 * WALK_EPS;
+    let inv_limit = 1.0 / limit;
     let base = chord_offsets[p];
     let slots = min(piece.uniform_chords + 1u, ap.cap);
     var a = try_at(c, piece, 0.0);
     var best = a;
-    var best_ratio = 0.0;
+    // √ratio of the longest passing try of the chord, and of the last try (−1: none yet).
+    var best_s = 0.0;
     var have_best = false;
     var last_h = 0.0;
-    var last_r = -1.0;
+    var last_s = -1.0;
     var tries = 0u;
     var density = -1.0;
     var chords = 0u;
@@ -301,13 +308,14 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
         let ub = min(a.u + step, 1.0);
         let tried = try_chord(c, piece, a, ub);
         let b = tried.b;
-        let ratio = min(tried.bound / limit, 1.0e30);
+        let ratio = min(tried.bound * inv_limit, 1.0e30);
+        let s = sqrt(max(ratio, 1.0e-30));
         let h = ub - a.u;
-        let measured = last_r > 0.0 && ratio > 0.0 && last_h != h;
+        let measured = last_s > 0.0 && ratio > 0.0 && last_h != h;
         let passed = ratio <= 1.0;
         if (passed) {
             best = b;
-            best_ratio = ratio;
+            best_s = s;
         }
         have_best = have_best || passed;
         let low = select(WALK_LOW, WALK_LOW_CONIC, c.conic && !WALK_HULL && !WALK_POLYNOMIAL);
@@ -319,16 +327,14 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
         // chord uses it.
         var f = 1.0;
         if (!accept) {
-            f = sqrt(WALK_TARGET / max(ratio, 1.0e-30));
+            f = sqrt(WALK_TARGET) / s;
             if (measured) {
-                let s = sqrt(ratio);
-                let s0 = sqrt(last_r);
-                let g = 1.0 + (sqrt(WALK_TARGET) - s) * (1.0 - last_h / h) / (s - s0);
-                f = select(f, g, g > 0.0 && s != s0);
+                let g = 1.0 + (sqrt(WALK_TARGET) - s) * (1.0 - last_h / h) / (s - last_s);
+                f = select(f, g, g > 0.0 && s != last_s);
             }
         }
         last_h = h;
-        last_r = ratio;
+        last_s = s;
         step = select(h * select(1.0 / 16.0, min(f, 0.9), f >= 1.0 / 16.0), h * min(f, 4.0), passed);
         ok = ok && (have_best || step >= WALK_MIN_STEP);
         tries += 1u;
@@ -336,14 +342,14 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
             chords += 1u;
             ok = ok && chords <= piece.uniform_chords && chords < slots;
             let hb = best.u - a.u;
-            let g = sqrt(best_ratio) / hb;
+            let g = best_s / hb;
             let predicted = clamp(2.0 * g - density, 0.5 * g, 2.0 * g);
             let extrapolated = select(hb, sqrt(WALK_TARGET) / max(predicted, 1.0e-30), density >= 0.0);
             density = g;
             a = best;
             have_best = false;
             tries = 0u;
-            last_r = -1.0;
+            last_s = -1.0;
             // The curvature half a chord ahead: the chord just placed's length, so that this
             // guess does not wait on another.
             let cap = select(WALK_DENSITY_CAP, 1.0, WALK_HULL);

@@ -696,10 +696,17 @@ fn walk_at(c: &WalkCurve, u: f32) -> WalkPoint {
     }
 }
 
-fn cubic_peak(a: f32, b: f32) -> f32 {
-    let s = (a * a + 3.0 * b * b).sqrt() + a;
-    let r = if s > 0.0 { b / s } else { 0.0 };
-    (1.0 - r * r) * (a + b * r) * 0.25
+fn cubic_peak_over(a: f32, b: f32, c: f32) -> f32 {
+    let (a2, b2) = (a * a, b * b);
+    let q = (a2 + 3.0 * b2).sqrt();
+    let s = q + a;
+    let k = a2 + b2 + a * q;
+    let den = 2.0 * s * s * s * c;
+    if den > 0.0 {
+        k * k / den
+    } else {
+        0.0
+    }
 }
 
 fn walk_bound(c: &WalkCurve, a: &WalkPoint, b: &WalkPoint) -> f32 {
@@ -748,16 +755,16 @@ fn walk_bound(c: &WalkCurve, a: &WalkPoint, b: &WalkPoint) -> f32 {
         && (e - (da + db) * (1.0 / 3.0)).dot(e) >= 0.0
         && e2 > 0.0;
     let sq = e2.sqrt();
-    let line = cubic_peak(d.cross(e).length(), 0.5 * t.cross(e).length());
-    let full = cubic_peak(d.length(), 0.5 * t.length());
+    let line = cubic_peak_over(d.cross(e).length(), 0.5 * t.cross(e).length(), sq);
+    let full = cubic_peak_over(d.length(), 0.5 * t.length(), 1.0);
     if monotone {
-        line / sq
+        line
     } else if e2 > 0.0 {
         let p1 = da.dot(e) * (1.0 / 3.0);
         let p2 = e2 - db.dot(e) * (1.0 / 3.0);
         // The control points' overhang beyond the chord's ends (the convex hull).
         let over = 0.0f32.max((p1.max(p2) - e2).max(-p1.min(p2)));
-        let (l, o) = (line / sq, over / sq);
+        let (l, o) = (line, over / sq);
         full.min((l * l + o * o).sqrt())
     } else {
         full
@@ -908,14 +915,15 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool, parameters: bo
         hull,
     };
     let limit = piece.limit * (1.0 - 1.0 / 1024.0) - 64.0 * WALK_EPS;
+    let inv_limit = 1.0 / limit;
     let base = b.chord_offsets[i];
     let slots = (piece.uniform_chords + 1).min(b.params.cap);
     let mut a = t.at(0.0);
     let mut best = a;
-    let mut best_ratio = 0.0f32;
+    let mut best_s = 0.0f32;
     let mut have_best = false;
     let mut last_h = 0.0f32;
-    let mut last_r = -1.0f32;
+    let mut last_s = -1.0f32;
     let mut tries = 0u32;
     let mut density = -1.0f32;
     let mut chords = 0u32;
@@ -937,25 +945,25 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool, parameters: bo
     while it < steps && !done {
         let ub = (a.u + step).min(1.0);
         let (bp, bound) = t.chord(&a, ub);
-        let ratio = (bound / limit).min(1.0e30);
+        let ratio = (bound * inv_limit).min(1.0e30);
+        let s = ratio.max(1.0e-30).sqrt();
         let h = ub - a.u;
-        let measured = last_r > 0.0 && ratio > 0.0 && last_h != h;
+        let measured = last_s > 0.0 && ratio > 0.0 && last_h != h;
         // (T/ratio)^(1/2), or after another try of the chord the secant through both tries'
         // √ratio against the length.
-        let mut f = (WALK_TARGET / ratio.max(1.0e-30)).sqrt();
+        let mut f = WALK_TARGET.sqrt() / s;
         if measured {
-            let (s, s0) = (ratio.sqrt(), last_r.sqrt());
-            let g = 1.0 + (WALK_TARGET.sqrt() - s) * (1.0 - last_h / h) / (s - s0);
-            if g > 0.0 && s != s0 {
+            let g = 1.0 + (WALK_TARGET.sqrt() - s) * (1.0 - last_h / h) / (s - last_s);
+            if g > 0.0 && s != last_s {
                 f = g;
             }
         }
         last_h = h;
-        last_r = ratio;
+        last_s = s;
         let passed = ratio <= 1.0;
         if passed {
             best = bp;
-            best_ratio = ratio;
+            best_s = s;
         }
         have_best = have_best || passed;
         let accept = if passed {
@@ -979,7 +987,7 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool, parameters: bo
             chords += 1;
             ok = ok && chords <= piece.uniform_chords && chords < slots;
             let hb = best.u - a.u;
-            let g = best_ratio.sqrt() / hb;
+            let g = best_s / hb;
             let predicted = (2.0 * g - density).clamp(0.5 * g, 2.0 * g);
             let extrapolated = if density >= 0.0 {
                 WALK_TARGET.sqrt() / predicted.max(1.0e-30)
@@ -990,7 +998,7 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool, parameters: bo
             a = best;
             have_best = false;
             tries = 0;
-            last_r = -1.0;
+            last_s = -1.0;
             let cap = if t.hull { 1.0 } else { WALK_DENSITY_CAP };
             step = (extrapolated * cap).min(t.step(a.u + 0.5 * hb, limit));
             let slot = (base + chords.min(slots - 1)) as usize;
