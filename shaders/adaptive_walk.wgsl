@@ -267,6 +267,14 @@ fn walk_vertex(cp: SmallPoints, piece: Piece, u: f32) -> vec4<f32> {
     return piece_vertex(piece, jet_of(cp, piece.degree, u).h);
 }
 
+// Vertex i of the closed forms' builds. The plane build stores x and y only
+// (src/gpu/shaders.rs, `xy_stores`): the slots of a plane batch hold z = 0 and w = 1 already
+// (src/gpu/adaptive.rs, `Slot::zw`), and llvmpipe stores each component of each lane on its
+// own (two components instead of four took about 1.3 ms of the bench's 30).
+fn store_position(i: u32, v: vec4<f32>) {
+    positions[i] = v;
+}
+
 @compute @workgroup_size(64)
 fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
     let p = vertex_index(gid);
@@ -302,7 +310,7 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
         tables[base] = 0.0;
     }
     if (!WALK_HULL) {
-        positions[base] = walk_vertex(cp, piece, 0.0);
+        store_position(base, walk_vertex(cp, piece, 0.0));
     }
     for (var it = 0u; it < steps && !done; it++) {
         let ub = min(a.u + step, 1.0);
@@ -359,7 +367,7 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
                 tables[slot] = a.u;
             }
             if (!WALK_HULL) {
-                positions[slot] = walk_vertex(cp, piece, a.u);
+                store_position(slot, walk_vertex(cp, piece, a.u));
             }
         }
         done = !ok || a.u >= 1.0;

@@ -43,7 +43,11 @@ fn every_kernel_validates_with_naga() {
     }
     let polynomial = shaders::polynomial_walk_source();
     assert!(polynomial.contains("const WALK_POLYNOMIAL: bool = true;"));
-    small.push((Kernel::AdaptiveWalk, polynomial));
+    small.push((Kernel::AdaptiveWalk, polynomial.clone()));
+    // The plane walk stores x and y through a vec2 view of the positions binding.
+    let xy = shaders::xy_stores(polynomial);
+    assert!(xy.contains("positions_xy[2u * i] = v.xy;"));
+    small.push((Kernel::AdaptiveWalk, xy));
     // So do the cubic builds of the uniform kernels.
     let cubic = [(
         Kernel::DeCasteljau,

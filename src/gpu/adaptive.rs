@@ -91,6 +91,12 @@ struct Slot {
     class: usize,
     /// Every piece is polynomial (class 0) with z = 0 and weights of 1: the plane builds.
     plane: bool,
+    /// Every vertex slot of `positions` holds z = 0 and w = 1: the plane walk stores x and y
+    /// only ([`shaders::xy_stores`]), and every other pass of a plane batch writes z = 0 and
+    /// w = 1. Cleared when `positions` is made anew (zeroed) or a batch of another kind is
+    /// uploaded (its passes write z); a plane batch uploaded into a slot without it first sets
+    /// every slot to (0, 0, 0, 1) through the queue.
+    zw: bool,
     has_attributes: bool,
     piece_groups: (u32, u32),
 }
@@ -131,6 +137,7 @@ impl Slot {
             capacity: 0,
             class: 0,
             plane: false,
+            zw: false,
             has_attributes: false,
             piece_groups: (1, 1),
         }
@@ -515,7 +522,14 @@ impl AdaptiveEngine {
         grown |= s.draws.reserve(c, device, n.max(1) * 16);
         grown |= s.dispatch.reserve(c, device, 16);
         grown |= s.dispatch_copy.reserve(c, device, 16);
-        grown |= s.positions.reserve(c, device, capacity * 16);
+        let positions_grown = s.positions.reserve(c, device, capacity * 16);
+        grown |= positions_grown;
+        // Before this frame's passes (queue order), after the last frame's.
+        s.zw = batch.plane && !positions_grown && s.zw;
+        if batch.plane && !s.zw {
+            reset_zw(queue, s.positions.get());
+            s.zw = true;
+        }
         if attributes {
             grown |= s.attributes.reserve(c, device, capacity * 32);
         }
@@ -996,7 +1010,9 @@ fn closed_walk_source(i: usize) -> String {
     match i {
         0 => shaders::polynomial_walk_source(),
         1 => shaders::walk_source(shaders::CUBIC_POINTS, false),
-        _ => shaders::planar(shaders::polynomial(shaders::polynomial_walk_source())),
+        _ => shaders::xy_stores(shaders::planar(shaders::polynomial(
+            shaders::polynomial_walk_source(),
+        ))),
     }
 }
 
@@ -1007,6 +1023,22 @@ fn drawing_index(class: usize, plane: bool) -> Option<usize> {
         (0, true) => Some(2),
         (0 | 1, _) => Some(class),
         _ => None,
+    }
+}
+
+/// Write (0, 0, 0, 1) to every vertex slot of `positions`, in blocks through the queue (made
+/// only when a plane batch comes to a slot whose positions were made anew or last written by a
+/// batch of another kind: not in a warm frame).
+fn reset_zw(queue: &wgpu::Queue, positions: &wgpu::Buffer) {
+    const BLOCK: usize = 4096;
+    let pattern = [[0.0f32, 0.0, 0.0, 1.0]; BLOCK];
+    let bytes: &[u8] = bytemuck::cast_slice(&pattern);
+    let size = positions.size();
+    let mut offset = 0;
+    while offset < size {
+        let n = (size - offset).min(bytes.len() as u64);
+        queue.write_buffer(positions, offset, &bytes[..n as usize]);
+        offset += n;
     }
 }
 
@@ -1155,8 +1187,6 @@ mod tests {
         assert_eq!(engine.stats().pipelines, before + 2);
     }
 
-    /// A renderer's device with wgpu's default limits (8 storage buffers per stage) gets an error
-    /// that names the limit and what the engine needs, not wgpu's bare "GPU error".
     /// Each chunk's draw arguments and the vertices they draw, read from the GPU buffers.
     fn drawn(
         ctx: &crate::gpu::GpuContext,
@@ -1182,6 +1212,66 @@ mod tests {
             }
         }
         out
+    }
+
+    /// The plane walk stores x and y only: a slot's positions get z = 0 and w = 1 when made,
+    /// and again when a batch of another kind (cubics in space, whose passes write z) had them.
+    /// Through plane, space, plane and plane input in one frame, every frame draws what a fresh
+    /// frame draws, and every vertex of a plane batch ends in z = 0, w = 1.
+    #[test]
+    fn plane_slots_keep_z_0_and_w_1_after_batches_of_other_kinds() {
+        let Some(ctx) = test_gpu("plane_slots_keep_z_0_and_w_1_after_batches_of_other_kinds")
+        else {
+            return;
+        };
+        let (device, queue) = (&ctx.device, &ctx.queue);
+        let engine = AdaptiveEngine::new(device).unwrap();
+        let spec = |seed, three_d| RandomSpec {
+            count: 400,
+            seed,
+            min_degree: 3,
+            max_degree: 3,
+            rational: 0.0,
+            three_d,
+            offset: 50.0,
+            intervals: false,
+            ..Default::default()
+        };
+        let (plane, space) = (
+            random_segments(&spec(11, 0.0)),
+            random_segments(&spec(12, 1.0)),
+        );
+        let options = FlattenOptions::tolerance(0.1);
+        let run = |frame: &mut AdaptiveFrame, segs: &[Segment]| {
+            engine
+                .prepare(device, queue, frame, segs, &options)
+                .unwrap();
+            let mut encoder = device.create_command_encoder(&Default::default());
+            engine.record(&mut encoder, frame);
+            queue.submit([encoder.finish()]);
+            drawn(&ctx, frame)
+        };
+        let mut frame = AdaptiveFrame::for_drawing();
+        for (segs, is_plane) in [
+            (&plane, true),
+            (&space, false),
+            (&plane, true),
+            (&plane, true),
+        ] {
+            let got = run(&mut frame, segs);
+            assert_eq!(frame.used, 1);
+            assert_eq!(
+                (frame.slots[0].plane, frame.slots[0].zw),
+                (is_plane, is_plane)
+            );
+            assert_eq!(got, run(&mut AdaptiveFrame::for_drawing(), segs));
+            let mut vertices = got.iter().flat_map(|(_, v)| v);
+            if is_plane {
+                assert!(vertices.all(|p| p[2] == 0.0 && p[3] == 1.0));
+            } else {
+                assert!(vertices.any(|p| p[2] != 0.0));
+            }
+        }
     }
 
     #[test]

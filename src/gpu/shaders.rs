@@ -180,6 +180,20 @@ pub(crate) fn without_parameters(source: String) -> String {
     )
 }
 
+/// The closed forms' walk `source` storing x and y of each vertex only (`store_position` in
+/// `shaders/adaptive_walk.wgsl`, through a `vec2` view of the same binding), for slots whose
+/// every vertex holds z = 0 and w = 1 already: the plane builds (`Slot::zw` in
+/// `src/gpu/adaptive.rs`).
+pub(crate) fn xy_stores(source: String) -> String {
+    const STORE: &str = "fn store_position(i: u32, v: vec4<f32>) {\n    positions[i] = v;\n}";
+    debug_assert!(source.contains(STORE));
+    source.replace(
+        STORE,
+        "@group(0) @binding(3) var<storage, read_write> positions_xy: array<vec2<f32>>;\n\
+         fn store_position(i: u32, v: vec4<f32>) {\n    positions_xy[2u * i] = v.xy;\n}",
+    )
+}
+
 /// `source` for batches whose control points all have z = 0: `PLANE` true in
 /// `shaders/shared.wgsl`, so z is neither loaded nor computed.
 pub(crate) fn planar(source: String) -> String {
