@@ -295,7 +295,9 @@ impl AdaptiveEngine {
     }
 
     /// Plan the pieces of `segments` and upload them into `frame` with `queue.write_buffer`,
-    /// growing its buffers only when this input needs more than any before. Errors: bad options,
+    /// growing its buffers only when this input needs more than any before. The writes take
+    /// effect at the next submission: submit the frame's last recording before preparing it
+    /// again. Errors: bad options,
     /// bad segments, a piece that cannot fit one binding.
     pub fn prepare(
         &self,
@@ -1030,10 +1032,14 @@ fn drawing_index(class: usize, plane: bool) -> Option<usize> {
 /// only when a plane batch comes to a slot whose positions were made anew or last written by a
 /// batch of another kind: not in a warm frame).
 fn reset_zw(queue: &wgpu::Queue, positions: &wgpu::Buffer) {
-    const BLOCK: usize = 4096;
-    let pattern = [[0.0f32, 0.0, 0.0, 1.0]; BLOCK];
-    let bytes: &[u8] = bytemuck::cast_slice(&pattern);
+    // 1 MiB per write: few calls for the largest bindings, little memory.
+    const BLOCK: usize = 1 << 16;
     let size = positions.size();
+    let slots = usize::try_from(size.div_ceil(16))
+        .unwrap_or(BLOCK)
+        .min(BLOCK);
+    let pattern = vec![[0.0f32, 0.0, 0.0, 1.0]; slots];
+    let bytes: &[u8] = bytemuck::cast_slice(&pattern);
     let mut offset = 0;
     while offset < size {
         let n = (size - offset).min(bytes.len() as u64);
