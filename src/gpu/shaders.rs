@@ -80,9 +80,10 @@ pub(crate) fn cubic_builds(blocks: &[u32]) -> Vec<(Kernel, u32, u32)> {
 /// own small-degree paths), `block` consecutive vertices per invocation from control points loaded
 /// once (more than one only for dispatches whose segments all have the same vertex count, a
 /// multiple of `block`). On lavapipe 16 vertices per invocation run about twice as fast as one,
-/// and 64 twice as fast as 16 ([`CPU_BLOCKS`]; `casteljau bench`). Forward differencing anchors at every `anchor`-th vertex (a divisor of
-/// `block`), so that its loops have constant trip counts: on the bench's cubics (chunk 6) anchors
-/// every 4 took it from 1.5× to about 1× de Casteljau's time.
+/// and 64 twice as fast as 16 ([`CPU_BLOCKS`]; `casteljau bench`). Forward differencing anchors
+/// at every `anchor`-th vertex (a divisor of `block`), so that its loops have constant trip
+/// counts: on the bench's cubics (chunk 6) anchors every 4 took it from 1.5× to about 1× de
+/// Casteljau's time.
 pub(crate) fn cubic_source(kernel: Kernel, block: u32, anchor: u32) -> String {
     let base = match kernel {
         // `jet` folds to straight-line code with four points.
