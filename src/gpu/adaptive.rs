@@ -297,8 +297,7 @@ impl AdaptiveEngine {
     /// Plan the pieces of `segments` and upload them into `frame` with `queue.write_buffer`,
     /// growing its buffers only when this input needs more than any before. The writes take
     /// effect at the next submission: submit the frame's last recording before preparing it
-    /// again. Errors: bad options,
-    /// bad segments, a piece that cannot fit one binding.
+    /// again. Errors: bad options, bad segments, a piece that cannot fit one binding.
     pub fn prepare(
         &self,
         device: &wgpu::Device,
@@ -526,8 +525,9 @@ impl AdaptiveEngine {
         grown |= s.dispatch_copy.reserve(c, device, 16);
         let positions_grown = s.positions.reserve(c, device, capacity * 16);
         grown |= positions_grown;
-        // Before this frame's passes (queue order), after the last frame's.
-        s.zw = batch.plane && !positions_grown && s.zw;
+        // Fresh positions are zeros, and other kinds of batch write z. The reset goes before
+        // this frame's passes (queue order), after the last frame's.
+        s.zw &= batch.plane && !positions_grown;
         if batch.plane && !s.zw {
             reset_zw(queue, s.positions.get());
             s.zw = true;
@@ -1369,6 +1369,8 @@ mod tests {
         assert_eq!(back, fresh);
     }
 
+    /// A renderer's device with wgpu's default limits (8 storage buffers per stage) gets an error
+    /// that names the limit and what the engine needs, not wgpu's bare "GPU error".
     #[test]
     fn a_device_with_too_few_storage_buffers_gets_an_error_naming_the_limit() {
         if test_gpu("a_device_with_too_few_storage_buffers_gets_an_error_naming_the_limit")
