@@ -261,10 +261,22 @@ fn try_step(c: WalkCurve, piece: Piece, u: f32, limit: f32) -> f32 {
     return curvature_step(c, u, limit);
 }
 
-// The output vertex at u of a closed form's piece: by de Casteljau from its control points, as
+// The output vertex at u of a conic: by de Casteljau from its control points, as
 // adaptive_walk_eval writes it (the rounding margin of src/tolerance/mod.rs holds for it).
 fn walk_vertex(cp: SmallPoints, piece: Piece, u: f32) -> vec4<f32> {
     return piece_vertex(piece, jet_of(cp, piece.degree, u).h);
+}
+
+// The output vertex of a closed form's piece at the walk's point a: a polynomial's power-form
+// point itself (the margin's V of src/tolerance/mod.rs, `vertex_factor`, covers its rounding),
+// a conic's by de Casteljau. The polynomial builds evaluate nothing more (a vertex of its own
+// took about 1.3 ms of the bench's 28).
+fn closed_vertex(cp: SmallPoints, piece: Piece, c: WalkCurve, a: WalkPoint) -> vec4<f32> {
+    let power = piece_vertex(piece, a.h);
+    if (WALK_POLYNOMIAL) {
+        return power;
+    }
+    return select(power, walk_vertex(cp, piece, a.u), c.conic);
 }
 
 // Vertex i of the closed forms' builds. The plane build stores x and y only
@@ -310,7 +322,7 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
         tables[base] = 0.0;
     }
     if (!WALK_HULL) {
-        store_position(base, walk_vertex(cp, piece, 0.0));
+        store_position(base, closed_vertex(cp, piece, c, a));
     }
     for (var it = 0u; it < steps && !done; it++) {
         let ub = min(a.u + step, 1.0);
@@ -367,7 +379,7 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
                 tables[slot] = a.u;
             }
             if (!WALK_HULL) {
-                store_position(slot, walk_vertex(cp, piece, a.u));
+                store_position(slot, closed_vertex(cp, piece, c, a));
             }
         }
         done = !ok || a.u >= 1.0;

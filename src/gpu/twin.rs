@@ -877,6 +877,16 @@ fn walk_vertex(points: Points, piece: &Piece, u: f32) -> [f32; 4] {
     piece_vertex(piece, h)
 }
 
+/// Twin of `closed_vertex` in `shaders/adaptive_walk.wgsl`: a polynomial's vertex is the walk's
+/// power-form point, a conic's by de Casteljau.
+fn closed_vertex(points: Points, piece: &Piece, conic: bool, a: &WalkPoint) -> [f32; 4] {
+    if conic {
+        walk_vertex(points, piece, a.u)
+    } else {
+        piece_vertex(piece, a.h)
+    }
+}
+
 /// Twin of `piece_vertex` in `shaders/adaptive_shared.wgsl`: the output vertex of a piece from
 /// its homogeneous value h, scaled and moved back by the piece's origin.
 fn piece_vertex(piece: &Piece, h: Vec4) -> [f32; 4] {
@@ -935,11 +945,11 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool, parameters: bo
     if hull || parameters {
         b.tables[base as usize] = 0.0;
     }
-    // The closed forms' builds write the vertices too (`walk_vertex`), each as its chord is
+    // The closed forms' builds write the vertices too (`closed_vertex`), each as its chord is
     // placed.
-    let vertex_at = |u: f32| walk_vertex(Points(&points), &piece, u);
+    let vertex_at = |a: &WalkPoint| closed_vertex(Points(&points), &piece, conic, a);
     if !hull {
-        b.positions[base as usize] = vertex_at(0.0);
+        b.positions[base as usize] = vertex_at(&a);
     }
     let mut it = 0;
     while it < steps && !done {
@@ -1006,7 +1016,7 @@ pub fn adaptive_walk(b: &mut AdaptiveBuffers, p: u32, hull: bool, parameters: bo
                 b.tables[slot] = a.u;
             }
             if !hull {
-                b.positions[slot] = vertex_at(a.u);
+                b.positions[slot] = vertex_at(&a);
             }
         }
         done = !ok || a.u >= 1.0;

@@ -159,6 +159,13 @@ impl Lane {
         let walked = match walker.decide() {
             Step::Tried => return,
             Step::Chord(u, x) => {
+                // A conic's vertex by de Casteljau, a polynomial's the walk's power-form point
+                // (the margin covers both: `vertex_factor`).
+                let x = if matches!(walker, AnyWalker::Conic(_)) {
+                    project(bz::de_casteljau(&p.hom, u))
+                } else {
+                    x
+                };
                 self.samples.t.push(p.t0 + (p.t1 - p.t0) * u);
                 self.samples.points.push(p.origin + x * p.scale);
                 return;

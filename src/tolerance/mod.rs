@@ -30,10 +30,23 @@
 //! **Rounding.** On the GPU every evaluation is f32. With positive weights each de Casteljau level
 //! is a convex combination, so a computed point (or control point) is within 2n·ε·R of the exact
 //! one, ε = 2⁻²⁴; the final f32 position adds ε·|x|. Every bound uses tol′ = tol − margin with
-//! margin = ε·(8(n + 2)·R + 2(R + |origin|)) + 64·2⁻¹⁴⁹ (R in the segment's units; the last term
+//! margin = ε·(V·R + 2(R + |origin|)) + 64·2⁻¹⁴⁹ (R in the segment's units; the last term
 //! covers results in f32's subnormal range), and a segment whose margin reaches the tolerance is
 //! rejected by index (its coordinates are too large for f32 at that tolerance). Translating each
 //! piece to its start keeps R at the piece's size rather than its position.
+//!
+//! V = 8(n + 2) covers vertices by de Casteljau (both passes of a hull walk's triangles
+//! included). The walk of a polynomial piece of degree n ≤ 3 (lines, quadratics, cubics; its
+//! weights all equal, made 1 by the planner) writes its own power-form point x(u) = a₀ + a₁u + a₂u² + a₃u³ as the
+//! vertex, on both backends (`vertex_factor`). Its coefficients are computed from the points
+//! xᵢ (|xᵢ| ≤ R) as a₁ = 3(x₁ − x₀), a₂ = 3((x₀ − 2x₁) + x₂), a₃ = ((x₃ − 3x₂) + 3x₁) − x₀ (for
+//! n = 3), each term through at most 2, 3 and 4 roundings: errors within γ₂·6R + γ₃·12R + γ₄·8R
+//! = 80·ε·R (γₖ = kε/(1 − kε)). Horner's rule at |u| ≤ 1 adds γ₂ₙ·Σ|aᵢ| (Higham, *Accuracy and
+//! Stability of Numerical Algorithms*, §5.1), with Σ|aᵢ| ≤ (1 + 6 + 12 + 8)·R: 162·ε·R. So
+//! V = 256 for cubics; for quadratics (a₁ = 2(x₁ − x₀), a₂ = (x₀ − 2x₁) + x₂: 12·ε·R, and
+//! γ₄·9R) V = 64; lines need less than the de Casteljau term (2ε·R and γ₂·3R), which stays. At
+//! the bench's scale (extents of a few hundred pixels, tolerance 0.25) the cubic margin is
+//! under 1 % of the tolerance. The f64 reference takes the same V with ε = 2⁻⁵².
 
 use crate::cpu::bernstein as bz;
 use crate::cpu::curve::{project, Curve, Dim};
@@ -532,6 +545,13 @@ impl PieceContext {
 /// uniform count (see the module docs for the bound).
 fn make_piece(c: &PieceContext, hom: PiecePoints, t0: f64, t1: f64) -> Result<PieceSpec> {
     let n = hom.len() - 1;
+    let mut hom = hom;
+    let power_form = n <= 3 && hom.iter().all(|h| h.w == hom[0].w);
+    if power_form && hom[0].w != 1.0 {
+        // Equal weights: the polynomial with weights 1, so that the walk's power form (and the
+        // margin's V for it) starts from the points themselves, not from quotients.
+        hom.iter_mut().for_each(|h| *h = project(*h).extend(1.0));
+    }
     let origin = c.origin(project(hom[0]));
     let mut local = hom;
     local
@@ -552,7 +572,7 @@ fn make_piece(c: &PieceContext, hom: PiecePoints, t0: f64, t1: f64) -> Result<Pi
     if c.round_f32 {
         local.iter_mut().for_each(|h| *h = h.as_vec4().as_dvec4());
     }
-    let (margin, tol) = piece_margin(c, n, r, origin)?;
+    let (margin, tol) = piece_margin(c, vertex_factor(n, power_form), r, origin)?;
     let (mut a_bound, mut b_bound) = (0.0f64, 0.0f64);
     for w in local.windows(3) {
         let d = w[2] - w[1] * 2.0 + w[0];
@@ -605,7 +625,7 @@ fn small_polynomial_piece(
             *xi = xi.as_vec3().as_dvec3();
         }
     }
-    let (margin, tol) = piece_margin(c, n, r, origin)?;
+    let (margin, tol) = piece_margin(c, vertex_factor(n, true), r, origin)?;
     let mut a_bound = 0.0f64;
     for j in 0..n.saturating_sub(1) {
         a_bound = a_bound.max((x[j + 2] - x[j + 1] * 2.0 + x[j]).length_squared());
@@ -649,9 +669,22 @@ fn piece_scale(r: f64) -> f64 {
     }
 }
 
-/// The rounding margin of a piece of degree `n`, extent `r` and origin `origin`, and the
-/// tolerance left after it; an error naming the segment where nothing is left.
-fn piece_margin(c: &PieceContext, n: usize, r: f64, origin: DVec3) -> Result<(f64, f64)> {
+/// V of the rounding margin (module docs, "Rounding") for a piece of degree `n`: the error of
+/// its vertices in units of ε·R. `power_form` for a piece whose weights are all equal: of
+/// degree ≤ 3, the walk writes its power-form points as vertices.
+pub(crate) fn vertex_factor(n: usize, power_form: bool) -> f64 {
+    let de_casteljau = 8.0 * (n as f64 + 2.0);
+    match n {
+        2 if power_form => 64.0,
+        3 if power_form => 256.0,
+        _ => de_casteljau,
+    }
+}
+
+/// The rounding margin of a piece with vertex factor `v` ([`vertex_factor`]), extent `r` and
+/// origin `origin`, and the tolerance left after it; an error naming the segment where nothing
+/// is left.
+fn piece_margin(c: &PieceContext, v: f64, r: f64, origin: DVec3) -> Result<(f64, f64)> {
     let (tolerance, eps, round_f32) = (c.tolerance, c.eps, c.round_f32);
     // Relative rounding as in the module docs, plus an absolute term for results that fall into
     // the subnormal range (the spacing there is the smallest subnormal, 2⁻¹⁴⁹ in f32).
@@ -660,7 +693,7 @@ fn piece_margin(c: &PieceContext, n: usize, r: f64, origin: DVec3) -> Result<(f6
     } else {
         f64::from_bits(1) // 2⁻¹⁰⁷⁴
     };
-    let margin = eps * (8.0 * (n as f64 + 2.0) * r + 2.0 * (r + origin.length())) + 64.0 * tiny;
+    let margin = eps * (v * r + 2.0 * (r + origin.length())) + 64.0 * tiny;
     let tol = tolerance - margin;
     if tol <= 0.0 {
         return Err(Error::InvalidArgument {
@@ -967,5 +1000,97 @@ mod tests {
         assert!(plan_pieces(&segs, &FlattenOptions::tolerance(1e-9), f64::EPSILON, false).is_ok());
         let plan = plan_pieces(&segs, &FlattenOptions::tolerance(0.25), GPU_EPS, true).unwrap();
         assert_eq!(plan.of_segment, vec![0..1, 1..2, 2..3]);
+    }
+
+    /// The walk's power-form vertex in f32, as `closed_vertex` in `shaders/adaptive_walk.wgsl`
+    /// computes it: coefficients from the piece's f32 points, Horner's rule, then the piece's
+    /// scale and origin.
+    fn f32_power_vertex(p: &PieceSpec, u: f32) -> DVec3 {
+        use glam::Vec3;
+        let x: Vec<Vec3> = p.hom.iter().map(|h| project(*h).as_vec3()).collect();
+        let z = Vec3::ZERO;
+        let [c0, c1, c2, c3] = match x.len() {
+            2 => [x[0], x[1] - x[0], z, z],
+            3 => [x[0], 2.0 * (x[1] - x[0]), x[0] - 2.0 * x[1] + x[2], z],
+            _ => [
+                x[0],
+                3.0 * (x[1] - x[0]),
+                3.0 * (x[0] - 2.0 * x[1] + x[2]),
+                x[3] - 3.0 * x[2] + 3.0 * x[1] - x[0],
+            ],
+        };
+        let v = ((c3 * u + c2) * u + c1) * u + c0;
+        (v * p.scale as f32 + p.origin.as_vec3()).as_dvec3()
+    }
+
+    /// The rounding margin covers the vertices the walk writes on the GPU, its power-form points
+    /// (module docs, "Rounding"): over random lines, quadratics and cubics at several scales and
+    /// offsets and over adversarial ones (control points alternating between extremes, far from
+    /// the origin), the f32 vertex at 257 parameters is within the margin of the exact point.
+    #[test]
+    fn the_margin_covers_the_power_form_vertices_in_f32() {
+        use crate::validate::random::{random_segments, RandomSpec};
+        let mut segs = Vec::new();
+        for (seed, (scale, offset)) in [(1.0, 0.0), (1e-20, 3e-20), (1e20, -1e20), (100.0, 5e3)]
+            .into_iter()
+            .enumerate()
+        {
+            segs.extend(random_segments(&RandomSpec {
+                count: 300,
+                seed: seed as u64 + 31,
+                min_degree: 1,
+                max_degree: 3,
+                rational: 0.0,
+                three_d: 0.3,
+                scale,
+                offset,
+                ..Default::default()
+            }));
+        }
+        for (r, o) in [(1.0, 0.0), (300.0, 4000.0), (1e-3, 7.0), (5e4, -3e5)] {
+            let q = |x: f64, y: f64| DVec2::new(o + r * x, o - r * y);
+            for pts in [
+                vec![q(0.0, 0.0), q(1.0, 1.0), q(-1.0, -1.0), q(1.0, -1.0)],
+                vec![q(0.0, 0.0), q(-1.0, 1.0), q(1.0, 1.0), q(-1.0, 0.0)],
+                vec![q(0.0, 0.0), q(1.0, -1.0), q(-1.0, 1.0)],
+                vec![q(0.0, 0.0), q(0.3, 0.9)],
+            ] {
+                segs.push(BezierCurve::new_2d(&pts).unwrap().into());
+                // Equal weights: the same polynomial, planned with weights 1.
+                let w = vec![1.3; pts.len()];
+                let rational = crate::RationalBezier::new_2d(&pts, &w).unwrap();
+                segs.push(Segment::Rational(rational));
+            }
+        }
+        let mut worst = 0.0f64;
+        for (i, seg) in segs.iter().enumerate() {
+            let mut pieces = Vec::new();
+            let options = FlattenOptions::tolerance(1.0);
+            if plan_segment(seg, i, &options, GPU_EPS, true, &mut pieces).is_err() {
+                continue;
+            }
+            let p = &pieces[0];
+            assert!(p.hom.iter().all(|h| h.w == 1.0), "segment {i}");
+            let (t0, t1) = seg.interval();
+            // R of the margin, in the segment's units.
+            let r = seg
+                .control_points()
+                .iter()
+                .map(|x| (*x - p.origin).length())
+                .fold(0.0, f64::max);
+            for k in 0..=256 {
+                let u = k as f32 / 256.0;
+                let exact = seg.eval(t0 + (t1 - t0) * f64::from(u));
+                let err = (f32_power_vertex(p, u) - exact).length();
+                assert!(
+                    err <= p.margin,
+                    "segment {i} at u = {u}: {err:e} over the margin {:e}",
+                    p.margin
+                );
+                worst = worst.max(err / (GPU_EPS * r.max(1e-300)));
+            }
+        }
+        // The vertices do err by more than ε·R: the check is not idle.
+        assert!(worst > 1.0, "{worst}");
     }
 }
