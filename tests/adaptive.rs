@@ -341,3 +341,40 @@ fn the_walk_keeps_the_tolerance_on_adversarial_curves_on_both_backends() {
         );
     }
 }
+
+/// Cubics tens of thousands of units across at tolerance 0.25, beyond what one f32 piece can
+/// guarantee (the walk's power-form vertices round by up to 256·ε·R), are planned in parts and
+/// keep the tolerance on the GPU, measured against the f64 curve.
+#[test]
+fn curves_far_larger_than_the_tolerance_keep_it_on_the_gpu() {
+    let Some(ctx) = common::gpu("curves_far_larger_than_the_tolerance_keep_it_on_the_gpu") else {
+        return;
+    };
+    let engine = AdaptiveEngine::new(&ctx.device).unwrap();
+    let tol = 0.25;
+    let segs: Vec<Segment> = [20_000.0, 70_000.0, 200_000.0]
+        .into_iter()
+        .map(|r: f64| {
+            let p = |x: f64, y: f64| glam::DVec2::new(3000.0 + r * x, -2000.0 + r * y);
+            casteljau::BezierCurve::new_2d(&[p(0.0, 0.0), p(1.0, 1.0), p(-1.0, 1.0), p(1.0, 0.0)])
+                .unwrap()
+                .into()
+        })
+        .collect();
+    let options = FlattenOptions::tolerance(tol).attributes(AttributeSet {
+        t: true,
+        ..AttributeSet::NONE
+    });
+    let flat = engine
+        .flatten(&ctx.device, &ctx.queue, &segs, &options)
+        .unwrap();
+    for (i, (seg, s)) in segs.iter().zip(&flat.tessellation.segments).enumerate() {
+        assert_eq!(
+            (s.t[0], *s.t.last().unwrap()),
+            seg.interval(),
+            "segment {i}"
+        );
+        let d = measured_deviation(seg, s, 16);
+        assert!(d <= tol, "segment {i} deviates {d}");
+    }
+}

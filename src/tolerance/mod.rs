@@ -46,7 +46,10 @@
 //! V = 256 for cubics; for quadratics (a₁ = 2(x₁ − x₀), a₂ = (x₀ − 2x₁) + x₂: 12·ε·R, and
 //! γ₄·9R) V = 64; lines need less than the de Casteljau term (2ε·R and γ₂·3R), which stays. At
 //! the bench's scale (extents of a few hundred pixels, tolerance 0.25) the cubic margin is
-//! under 1 % of the tolerance. The f64 reference takes the same V with ε = 2⁻⁵².
+//! under 1 % of the tolerance. The f64 reference takes the same V with ε = 2⁻⁵². A polynomial
+//! of degree ≤ 3 whose vertices' rounding would take more than a quarter of the tolerance is
+//! planned for the GPU in equal parts of its parameter range (`margin_parts`), each with its own
+//! smaller R.
 
 use crate::cpu::bernstein as bz;
 use crate::cpu::curve::{project, Curve, Dim};
@@ -496,7 +499,31 @@ pub(crate) fn plan_segment(
                 }
                 check_f32(&hom[..points.len()]).map_err(|e| e.in_segment(i))?;
             }
-            pieces.push(small_polynomial_piece(&c, points, t0, t1)?);
+            let whole = small_polynomial_piece(&c, points, t0, t1);
+            // Parts only where one piece's margin takes over a quarter of the tolerance (one
+            // comparison on the common path).
+            let large = whole
+                .as_ref()
+                .map_or(true, |p| p.margin > 0.25 * options.tolerance);
+            let parts = if round_f32 && large {
+                margin_parts(&c, points)
+            } else {
+                1
+            };
+            if parts == 1 {
+                pieces.push(whole?);
+                return Ok(());
+            }
+            for j in 0..parts {
+                let (a, b) = (j as f64 / parts as f64, (j + 1) as f64 / parts as f64);
+                let sub = bz::subsegment(points, a, b);
+                let pb = if j + 1 == parts {
+                    t1
+                } else {
+                    t0 + (t1 - t0) * b
+                };
+                pieces.push(small_polynomial_piece(&c, &sub, t0 + (t1 - t0) * a, pb)?);
+            }
             return Ok(());
         }
     }
@@ -518,6 +545,45 @@ pub(crate) fn plan_segment(
         piece(hom.into(), pa, pb)?;
     }
     Ok(())
+}
+
+/// Most equal parts [`margin_parts`] cuts a polynomial into.
+const MOST_MARGIN_PARTS: f64 = 4096.0;
+
+/// The equal parts of its parameter range a polynomial of degree ≤ 3 with control points
+/// `points` is planned in, so that its power-form vertices' rounding (ε·V·R, module docs) takes
+/// at most a quarter of the tolerance: ⌈V·ε·D ÷ (tol/4)⌉ parts with D = n·maxᵢ|Pᵢ₊₁ − Pᵢ|, as
+/// the control points of the part over an interval of length h lie within h·D of its start
+/// (the hodograph's control points bound x′). 1 where one piece keeps to it, and where more than
+/// [`MOST_MARGIN_PARTS`] would be needed (the piece's margin then decides, as for any piece).
+/// Only curves far larger than their tolerance are cut: in f32 (V = 256 for cubics), extents
+/// over about 16 000 times the tolerance (4 000 units at 0.25), which a single piece could not
+/// take at all beyond 65 000 times. For f32 only: the f64 reference would need tolerances
+/// below 10⁻¹² of the extent, and keeps one piece per polynomial.
+fn margin_parts(c: &PieceContext, points: &[DVec3]) -> usize {
+    let n = points.len() - 1;
+    // Squared, with no square root on the common path (no parts).
+    let r2 = points
+        .iter()
+        .map(|p| (*p - points[0]).length_squared())
+        .fold(0.0, f64::max);
+    let per_unit = vertex_factor(n, true) * c.eps;
+    let budget = 0.25 * c.tolerance;
+    // The points are finite: an extent that overflows is infinite, and takes the count's cap.
+    if per_unit * per_unit * r2 <= budget * budget {
+        return 1;
+    }
+    let d = n as f64
+        * points
+            .windows(2)
+            .map(|w| (w[1] - w[0]).length())
+            .fold(0.0, f64::max);
+    let parts = (per_unit * d / budget).ceil().max(2.0);
+    if parts <= MOST_MARGIN_PARTS {
+        parts as usize
+    } else {
+        1
+    }
 }
 
 /// What the pieces of one segment share: its index, dimension and tolerance, and the arithmetic
@@ -1069,28 +1135,84 @@ mod tests {
             if plan_segment(seg, i, &options, GPU_EPS, true, &mut pieces).is_err() {
                 continue;
             }
-            let p = &pieces[0];
-            assert!(p.hom.iter().all(|h| h.w == 1.0), "segment {i}");
-            let (t0, t1) = seg.interval();
-            // R of the margin, in the segment's units.
-            let r = seg
-                .control_points()
-                .iter()
-                .map(|x| (*x - p.origin).length())
-                .fold(0.0, f64::max);
-            for k in 0..=256 {
-                let u = k as f32 / 256.0;
-                let exact = seg.eval(t0 + (t1 - t0) * f64::from(u));
-                let err = (f32_power_vertex(p, u) - exact).length();
-                assert!(
-                    err <= p.margin,
-                    "segment {i} at u = {u}: {err:e} over the margin {:e}",
-                    p.margin
-                );
-                worst = worst.max(err / (GPU_EPS * r.max(1e-300)));
+            for p in &pieces {
+                assert!(p.hom.iter().all(|h| h.w == 1.0), "segment {i}");
+                // R of the margin, in the segment's units.
+                let r = p
+                    .hom
+                    .iter()
+                    .map(|h| project(*h).length() * p.scale)
+                    .fold(0.0, f64::max);
+                for k in 0..=256 {
+                    let u = k as f32 / 256.0;
+                    let exact = seg.eval(p.t0 + (p.t1 - p.t0) * f64::from(u));
+                    let err = (f32_power_vertex(p, u) - exact).length();
+                    assert!(
+                        err <= p.margin,
+                        "segment {i} at u = {u}: {err:e} over the margin {:e}",
+                        p.margin
+                    );
+                    worst = worst.max(err / (GPU_EPS * r.max(1e-300)));
+                }
             }
         }
         // The vertices do err by more than ε·R: the check is not idle.
         assert!(worst > 1.0, "{worst}");
+    }
+
+    /// A cubic far larger than its tolerance is planned for f32 in equal parts of its range that
+    /// keep the margin within half the tolerance, contiguous, each the curve over its interval;
+    /// in f64 it stays one piece.
+    #[test]
+    fn curves_far_larger_than_the_tolerance_are_planned_in_parts_for_f32() {
+        let r = 200_000.0;
+        let pts = [
+            DVec2::new(1000.0, 0.0),
+            DVec2::new(1000.0 + r, r),
+            DVec2::new(1000.0 - r, r),
+            DVec2::new(1000.0 + r, 0.0),
+        ];
+        let seg: Segment = BezierCurve::new_2d(&pts)
+            .unwrap()
+            .with_interval(0.5, 2.0)
+            .unwrap()
+            .into();
+        let tol = 0.25;
+        let options = FlattenOptions::tolerance(tol);
+        let mut pieces = Vec::new();
+        plan_segment(&seg, 0, &options, GPU_EPS, true, &mut pieces).unwrap();
+        assert!(pieces.len() > 10, "{}", pieces.len());
+        assert_eq!((pieces[0].t0, pieces.last().unwrap().t1), (0.5, 2.0));
+        for (k, p) in pieces.iter().enumerate() {
+            assert!(p.margin <= 0.5 * tol, "piece {k}: margin {}", p.margin);
+            if k > 0 {
+                assert_eq!(p.t0, pieces[k - 1].t1);
+            }
+            for u in [0.0, 0.3, 1.0] {
+                let x = p.origin + project(bz::de_casteljau(&p.hom, u)) * p.scale;
+                let exact = seg.eval(p.t0 + (p.t1 - p.t0) * u);
+                assert!(
+                    (x - exact).length() < 0.01,
+                    "piece {k} at {u}: {x} vs {exact}"
+                );
+            }
+        }
+        // One piece could not keep it in f32 at all; f64 needs no parts.
+        let whole = small_polynomial_piece(
+            &PieceContext {
+                input: 0,
+                dim: Dim::Two,
+                tolerance: tol,
+                eps: GPU_EPS,
+                round_f32: true,
+            },
+            &pts.map(|p| p.extend(0.0)),
+            0.5,
+            2.0,
+        );
+        assert!(whole.is_err());
+        let mut f64_pieces = Vec::new();
+        plan_segment(&seg, 0, &options, f64::EPSILON, false, &mut f64_pieces).unwrap();
+        assert_eq!(f64_pieces.len(), 1);
     }
 }
