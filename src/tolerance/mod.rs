@@ -506,7 +506,7 @@ pub(crate) fn plan_segment(
                 .as_ref()
                 .map_or(true, |p| p.margin > 0.25 * options.tolerance);
             let parts = if round_f32 && large {
-                margin_parts(&c, points)
+                margin_parts(&c, points, options.cap)
             } else {
                 1
             };
@@ -555,12 +555,15 @@ const MOST_MARGIN_PARTS: f64 = 4096.0;
 /// at most a quarter of the tolerance: ⌈V·ε·D ÷ (tol/4)⌉ parts with D = n·maxᵢ|Pᵢ₊₁ − Pᵢ|, as
 /// the control points of the part over an interval of length h lie within h·D of its start
 /// (the hodograph's control points bound x′). 1 where one piece keeps to it, and where more than
-/// [`MOST_MARGIN_PARTS`] would be needed (the piece's margin then decides, as for any piece).
+/// [`MOST_MARGIN_PARTS`] would be needed or where the whole needs more than `cap` vertices at
+/// the tolerance by Wang's formula (the piece's own margin and count then decide, as for any
+/// piece): the parts' vertices together are about the whole's, so parts never take a segment
+/// past the cap it would not reach whole.
 /// Only curves far larger than their tolerance are cut: in f32 (V = 256 for cubics), extents
 /// over about 16 000 times the tolerance (4 000 units at 0.25), which a single piece could not
 /// take at all beyond 65 000 times. For f32 only: the f64 reference would need tolerances
 /// below 10⁻¹² of the extent, and keeps one piece per polynomial.
-fn margin_parts(c: &PieceContext, points: &[DVec3]) -> usize {
+fn margin_parts(c: &PieceContext, points: &[DVec3], cap: u32) -> usize {
     let n = points.len() - 1;
     // Squared, with no square root on the common path (no parts).
     let r2 = points
@@ -571,6 +574,13 @@ fn margin_parts(c: &PieceContext, points: &[DVec3]) -> usize {
     let budget = 0.25 * c.tolerance;
     // The points are finite: an extent that overflows is infinite, and takes the count's cap.
     if per_unit * per_unit * r2 <= budget * budget {
+        return 1;
+    }
+    let second = points
+        .windows(3)
+        .map(|w| (w[2] - w[1] * 2.0 + w[0]).length())
+        .fold(0.0, f64::max);
+    if uniform_chords(n, second, 0.0, 1.0, c.tolerance) >= cap {
         return 1;
     }
     let d = n as f64
@@ -1162,7 +1172,7 @@ mod tests {
 
     /// A cubic far larger than its tolerance is planned for f32 in equal parts of its range that
     /// keep the margin within half the tolerance, contiguous, each the curve over its interval;
-    /// in f64 it stays one piece.
+    /// not where its uniform count is over the cap; in f64 it stays one piece.
     #[test]
     fn curves_far_larger_than_the_tolerance_are_planned_in_parts_for_f32() {
         let r = 200_000.0;
@@ -1211,6 +1221,12 @@ mod tests {
             2.0,
         );
         assert!(whole.is_err());
+        // Parts never take a segment past the vertex cap it would not reach whole: under a cap
+        // below its uniform count it stays one piece (and fails as one).
+        let capped = FlattenOptions::tolerance(tol).cap(1000);
+        let mut none = Vec::new();
+        assert!(plan_segment(&seg, 0, &capped, GPU_EPS, true, &mut none).is_err());
+        assert!(none.is_empty());
         let mut f64_pieces = Vec::new();
         plan_segment(&seg, 0, &options, f64::EPSILON, false, &mut f64_pieces).unwrap();
         assert_eq!(f64_pieces.len(), 1);
