@@ -15,8 +15,9 @@ fn adaptive_walk_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (p >= ap.piece_count) {
         return;
     }
-    // The walk wrote the vertices of a placed piece; the attribute builds write them again (the
-    // same values) with their attributes. Nothing else is loaded for a skipped piece.
+    // The walk wrote the vertices of a placed piece; the attribute builds write them again with
+    // their attributes, by de Casteljau (for a polynomial, the walk's power-form points up to
+    // rounding; the margin covers both). Nothing else is loaded for a skipped piece.
     let placed = (status[p] & STATUS_PLACED) != 0u;
     if (placed && !wants_attributes()) {
         return;
