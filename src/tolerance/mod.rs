@@ -37,8 +37,9 @@
 //!
 //! V = 8(n + 2) covers vertices by de Casteljau (both passes of a hull walk's triangles
 //! included). The walk of a polynomial piece of degree n ≤ 3 (lines, quadratics, cubics; its
-//! weights all equal, made 1 by the planner) writes its own power-form point x(u) = a₀ + a₁u + a₂u² + a₃u³ as the
-//! vertex, on both backends (`vertex_factor`). Its coefficients are computed from the points
+//! weights all equal, in f32 for the GPU, and made 1 by the planner) writes its own power-form
+//! point x(u) = a₀ + a₁u + a₂u² + a₃u³ as the vertex, on both backends (`vertex_factor`).
+//! Its coefficients are computed from the points
 //! xᵢ (|xᵢ| ≤ R) as a₁ = 3(x₁ − x₀), a₂ = 3((x₀ − 2x₁) + x₂), a₃ = ((x₃ − 3x₂) + 3x₁) − x₀ (for
 //! n = 3), each term through at most 2, 3 and 4 roundings: errors within γ₂·6R + γ₃·12R + γ₄·8R
 //! = 80·ε·R (γₖ = kε/(1 − kε)). Horner's rule at |u| ≤ 1 adds γ₂ₙ·Σ|aᵢ| (Higham, *Accuracy and
@@ -622,10 +623,19 @@ impl PieceContext {
 fn make_piece(c: &PieceContext, hom: PiecePoints, t0: f64, t1: f64) -> Result<PieceSpec> {
     let n = hom.len() - 1;
     let mut hom = hom;
-    let power_form = n <= 3 && hom.iter().all(|h| h.w == hom[0].w);
-    if power_form && hom[0].w != 1.0 {
-        // Equal weights: the polynomial with weights 1, so that the walk's power form (and the
-        // margin's V for it) starts from the points themselves, not from quotients.
+    // Weights equal as the evaluator sees them (rounded to f32 for the GPU, whose walk takes a
+    // piece with equal f32 weights as a polynomial): the polynomial with weights 1, so that the
+    // walk's power form (and the margin's V for it) starts from the points themselves, not from
+    // quotients, on both backends.
+    let same = |a: f64, b: f64| {
+        if c.round_f32 {
+            a as f32 == b as f32
+        } else {
+            a == b
+        }
+    };
+    let power_form = n <= 3 && hom.iter().all(|h| same(h.w, hom[0].w));
+    if power_form && hom.iter().any(|h| h.w != 1.0) {
         hom.iter_mut().for_each(|h| *h = project(*h).extend(1.0));
     }
     let origin = c.origin(project(hom[0]));
@@ -1132,9 +1142,15 @@ mod tests {
                 vec![q(0.0, 0.0), q(0.3, 0.9)],
             ] {
                 segs.push(BezierCurve::new_2d(&pts).unwrap().into());
-                // Equal weights: the same polynomial, planned with weights 1.
+                // Equal weights: the same polynomial, planned with weights 1; and weights equal
+                // only in f32, which the GPU's walk takes as a polynomial.
                 let w = vec![1.3; pts.len()];
                 let rational = crate::RationalBezier::new_2d(&pts, &w).unwrap();
+                segs.push(Segment::Rational(rational));
+                let near: Vec<f64> = (0..pts.len())
+                    .map(|i| 1.0 + [0.0, 2e-9, -1e-9, 0.0][i])
+                    .collect();
+                let rational = crate::RationalBezier::new_2d(&pts, &near).unwrap();
                 segs.push(Segment::Rational(rational));
             }
         }
@@ -1230,5 +1246,37 @@ mod tests {
         let mut f64_pieces = Vec::new();
         plan_segment(&seg, 0, &options, f64::EPSILON, false, &mut f64_pieces).unwrap();
         assert_eq!(f64_pieces.len(), 1);
+    }
+
+    /// Weights equal only once rounded to f32 make a polynomial piece (weights 1) for the GPU,
+    /// whose walk would take them as one, with the power form's margin; the f64 reference keeps
+    /// the conic.
+    #[test]
+    fn weights_equal_only_in_f32_make_a_polynomial_for_the_gpu_alone() {
+        let pts = [
+            DVec2::new(10.0, 0.0),
+            DVec2::new(60.0, 90.0),
+            DVec2::new(110.0, 0.0),
+        ];
+        let seg = Segment::Rational(
+            crate::RationalBezier::new_2d(&pts, &[1.0, 1.0 + 2e-9, 1.0]).unwrap(),
+        );
+        let options = FlattenOptions::tolerance(0.25);
+        let (mut gpu, mut cpu) = (Vec::new(), Vec::new());
+        plan_segment(&seg, 0, &options, GPU_EPS, true, &mut gpu).unwrap();
+        plan_segment(&seg, 0, &options, f64::EPSILON, false, &mut cpu).unwrap();
+        assert!(gpu[0].hom.iter().all(|h| h.w == 1.0));
+        assert!(matches!(gpu[0].walk, Some(walk::WalkCurve::Plane(_))));
+        assert!(matches!(cpu[0].walk, Some(walk::WalkCurve::Conic(_))));
+        // The margin takes the power form's V = 64, not de Casteljau's 32.
+        let r = pts
+            .iter()
+            .map(|p| (*p - pts[0]).length())
+            .fold(0.0, f64::max);
+        assert!(
+            gpu[0].margin >= GPU_EPS * 64.0 * r * 0.99,
+            "{}",
+            gpu[0].margin
+        );
     }
 }
