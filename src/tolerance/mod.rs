@@ -38,12 +38,12 @@
 //! V = 8(n + 2) covers vertices by de Casteljau (both passes of a hull walk's triangles
 //! included). The walk of a polynomial piece of degree n ≤ 3 (lines, quadratics, cubics; its
 //! weights all equal, in f32 for the GPU, and made 1 by the planner) writes its own power-form
-//! point x(u) = a₀ + a₁u + a₂u² + a₃u³ as the vertex, on both backends (`vertex_factor`).
-//! Its coefficients are computed from the points
-//! xᵢ (|xᵢ| ≤ R) as a₁ = 3(x₁ − x₀), a₂ = 3((x₀ − 2x₁) + x₂), a₃ = ((x₃ − 3x₂) + 3x₁) − x₀ (for
-//! n = 3), each term through at most 2, 3 and 4 roundings: errors within γ₂·6R + γ₃·12R + γ₄·8R
-//! = 80·ε·R (γₖ = kε/(1 − kε)). Horner's rule at |u| ≤ 1 adds γ₂ₙ·Σ|aᵢ| (Higham, *Accuracy and
-//! Stability of Numerical Algorithms*, §5.1), with Σ|aᵢ| ≤ (1 + 6 + 12 + 8)·R: 162·ε·R. So
+//! point x(u) = a₀ + a₁u + a₂u² + a₃u³ as the vertex, on both backends (`vertex_factor`). Its
+//! coefficients are computed from the points xᵢ (|xᵢ| ≤ R) as a₁ = 3(x₁ − x₀),
+//! a₂ = 3((x₀ − 2x₁) + x₂), a₃ = ((x₃ − 3x₂) + 3x₁) − x₀ (for n = 3), each term through at most
+//! 2, 3 and 4 roundings: errors within γ₂·6R + γ₃·12R + γ₄·8R = 80·ε·R (γₖ = kε/(1 − kε)).
+//! Horner's rule at |u| ≤ 1 adds γ₂ₙ·Σ|aᵢ| (Higham, *Accuracy and Stability of Numerical
+//! Algorithms*, §5.1), with Σ|aᵢ| ≤ (1 + 6 + 12 + 8)·R: 162·ε·R. So
 //! V = 256 for cubics; for quadratics (a₁ = 2(x₁ − x₀), a₂ = (x₀ − 2x₁) + x₂: 12·ε·R, and
 //! γ₄·9R) V = 64; lines need less than the de Casteljau term (2ε·R and γ₂·3R), which stays. At
 //! the bench's scale (extents of a few hundred pixels, tolerance 0.25) the cubic margin is
