@@ -270,7 +270,7 @@ fn walk_vertex(cp: SmallPoints, piece: Piece, u: f32) -> vec4<f32> {
 // The output vertex of a closed form's piece at the walk's point a: a polynomial's power-form
 // point itself (the margin's V of src/tolerance/mod.rs, `vertex_factor`, covers its rounding),
 // a conic's by de Casteljau. The polynomial builds evaluate nothing more (a vertex of its own
-// took about 1.3 ms of the bench's 28).
+// took about 2 ms of the bench's 29).
 fn closed_vertex(cp: SmallPoints, piece: Piece, c: WalkCurve, a: WalkPoint) -> vec4<f32> {
     let power = piece_vertex(piece, a.h);
     if (WALK_POLYNOMIAL) {

@@ -95,12 +95,12 @@
 //! the same chord to where the secant through both tries' √(bound ÷ tol′) against the length
 //! meets √0.985 (exact for a Δ² bound; near inflections, where the cubic term leads, it
 //! converges as fast as the exponent the two tries show did, with no logarithms: 0.2 % fewer
-//! chords on random cubics), at most [`MAX_TRIES`] times; it accepts the longest tried chord whose bound is within tol′, as
-//! soon as one lies within [0.8, 1]·tol′ ([0.97, 1] for conics, which have few chords per piece)
-//! or reaches the piece's end. So every chord is certified; about 1.17 bounds are evaluated per
-//! chord, and the count of random cubics is about 1.05× the greedy one (quadratics 1.03×, conics
-//! 1.04×, cubics in space 1.02×). The hull form makes no curvature guess and takes the
-//! density's step itself. A walk that needs
+//! chords on random cubics), at most [`MAX_TRIES`] times; it accepts the longest tried chord
+//! whose bound is within tol′, as soon as one lies within [0.8, 1]·tol′ ([0.97, 1] for conics,
+//! which have few chords per piece) or reaches the piece's end. So every chord is certified;
+//! about 1.17 bounds are evaluated per chord, and the count of random cubics is about 1.05× the
+//! greedy one (quadratics 1.03×, conics 1.04×, cubics in space 1.02×). The hull form makes no
+//! curvature guess and takes the density's step itself. A walk that needs
 //! more chords than the piece's Wang-type uniform count, or whose chords shrink below
 //! [`MIN_STEP`], takes the uniform steps instead (guaranteed, module [`crate::tolerance`]).
 //!
@@ -833,20 +833,20 @@ impl<F: Form> Walker<F> {
         // bound grows like Δ²), then the secant through the last two tries' √ratio against the
         // length. Only a rescaling takes it.
         let last = self.last.replace((h, ratio));
-        let p = || rescaling(ratio, h, last);
+        let rescale = || rescaling(ratio, h, last);
         let placed = if ratio <= 1.0 {
             self.best = Some((b, ratio));
             if ub == 1.0 || ratio >= F::LOW || self.tries >= MAX_TRIES {
                 true
             } else {
-                self.step = h * p().min(4.0);
+                self.step = h * rescale().min(4.0);
                 false
             }
         } else if self.best.is_some() {
             true
         } else {
             // Infinite or NaN ratios shrink by the most.
-            let f = p();
+            let f = rescale();
             self.step = h * if f >= 1.0 / 16.0 {
                 f.min(0.9)
             } else {
