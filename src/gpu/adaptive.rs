@@ -152,6 +152,8 @@ pub struct AdaptiveFrame {
     slots: Vec<Slot>,
     used: usize,
     pub(crate) plan: PiecePlan,
+    /// The storage of the plans of the planning threads but the first, kept for the next frame.
+    plan_runs: Vec<PiecePlan>,
     options: FlattenOptions,
     converted: Vec<Segment>,
     /// Made by [`AdaptiveFrame::for_drawing`].
@@ -310,10 +312,24 @@ impl AdaptiveEngine {
         // in the storage of the last one.
         frame.used = 0;
         let last = std::mem::take(&mut frame.plan);
-        let mut plan =
-            tolerance::plan_pieces_parallel(segments, options, tolerance::GPU_EPS, true, last)?;
-        sort_by_class(&mut plan);
-        let batches = self.batches(&plan, options)?;
+        let mut plan = tolerance::plan_pieces_parallel(
+            segments,
+            options,
+            tolerance::GPU_EPS,
+            true,
+            last,
+            &mut frame.plan_runs,
+        )?;
+        // Cut into batches in the planned order; only where the classes are out of order (mixed
+        // inputs) or a piece fails, sort and cut again (the same batches and errors as sorting
+        // first, with one pass over the pieces on the common path).
+        let batches = match self.batches(&plan, options) {
+            Ok((batches, true)) => batches,
+            _ => {
+                sort_by_class(&mut plan);
+                self.batches(&plan, options)?.0
+            }
+        };
         frame.plan = plan;
         frame.options = *options;
         while frame.slots.len() < batches.len() {
@@ -411,17 +427,24 @@ impl AdaptiveEngine {
         out
     }
 
-    /// Split the pieces into batches whose buffers fit one binding, in one pass over them.
-    fn batches(&self, plan: &PiecePlan, options: &FlattenOptions) -> Result<Vec<BatchPlan>> {
+    /// Split the pieces into batches whose buffers fit one binding, in one pass over them, and
+    /// whether their classes are in order ([`sort_by_class`] would leave them as they are).
+    fn batches(
+        &self,
+        plan: &PiecePlan,
+        options: &FlattenOptions,
+    ) -> Result<(Vec<BatchPlan>, bool)> {
         let per_vertex: u64 = if options.attributes.any() { 32 } else { 16 };
         let mut batches: Vec<BatchPlan> = Vec::new();
         let (mut start, mut verts, mut pts) = (0usize, 0u64, 0u64);
         let mut class = 0;
         let mut plane = true;
+        let mut in_order = true;
         for (i, p) in plan.pieces.iter().enumerate() {
             let (v, n) = (vertex_bound(p, options), p.hom.len() as u64);
             let pieces = (i - start + 1) as u64;
             let c = piece_class(p);
+            in_order &= c >= class;
             // A batch runs one kernel build: pieces are sorted by class (`sort_by_class`), so
             // cutting where the class changes makes at most one extra batch per class.
             let fits = (i == start || c == class)
@@ -462,7 +485,7 @@ impl AdaptiveEngine {
                 plane,
             });
         }
-        Ok(batches)
+        Ok((batches, in_order))
     }
 
     /// Upload one batch of pieces into `s`, rebuilding its bind groups only when a buffer grew.
@@ -858,13 +881,13 @@ fn vertex_slots(p: &tolerance::PieceSpec, cap: u32) -> u64 {
 }
 
 /// The batch class of a piece: 0 for the closed walk forms of polynomials, 1 for those of conics
-/// (pieces with a [`tolerance::walk::WalkCurve`]), else (the hull walk) 2 + [`size_class`].
+/// (pieces whose [`tolerance::walk::WalkForm`] is a closed form), else (the hull walk) 2 + [`size_class`].
 pub(crate) fn piece_class(p: &tolerance::PieceSpec) -> usize {
-    use tolerance::walk::WalkCurve;
-    match p.walk {
-        Some(WalkCurve::Plane(_) | WalkCurve::Space(_)) => 0,
-        Some(WalkCurve::Conic(_)) => 1,
-        None => 2 + size_class(p),
+    use tolerance::walk::WalkForm;
+    match p.form {
+        WalkForm::Plane | WalkForm::Space => 0,
+        WalkForm::Conic => 1,
+        WalkForm::Hull => 2 + size_class(p),
     }
 }
 
@@ -1093,8 +1116,11 @@ mod tests {
             .tessellation;
         let plan = tolerance::plan_pieces(&segs, &options, tolerance::GPU_EPS, true).unwrap();
         // Pieces with a closed form run the closed forms' walk, the others the hull walk.
-        let (walked, hulls): (Vec<_>, Vec<_>) =
-            plan.pieces.iter().cloned().partition(|p| p.walk.is_some());
+        let (walked, hulls): (Vec<_>, Vec<_>) = plan
+            .pieces
+            .iter()
+            .cloned()
+            .partition(|p| p.form != tolerance::walk::WalkForm::Hull);
         assert!(!walked.is_empty() && !hulls.is_empty());
         let (pieces, points) = pack_pieces(&walked);
         let params = adaptive_params(pieces.len() as u32, &options);
@@ -1434,7 +1460,7 @@ mod tests {
                 .plan
                 .pieces
                 .iter()
-                .filter(|p| p.walk.is_none())
+                .filter(|p| p.form == tolerance::walk::WalkForm::Hull)
                 .cloned()
                 .collect();
             let (pieces, points) = pack_pieces(&hulls);

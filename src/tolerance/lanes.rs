@@ -51,7 +51,7 @@ impl AnyWalker {
     /// The walk of piece `p`: its closed form, or its control points' hull.
     fn new(p: &PieceSpec, limit: f64) -> AnyWalker {
         let max_chords = p.uniform_chords;
-        match &p.walk {
+        match &WalkCurve::of_piece(p) {
             Some(WalkCurve::Plane(c)) => AnyWalker::Plane(Walker::new(c, limit, max_chords)),
             Some(WalkCurve::Space(c)) => AnyWalker::Space(Walker::new(c, limit, max_chords)),
             Some(WalkCurve::Conic(c)) => AnyWalker::Conic(Walker::new(c, limit, max_chords)),

@@ -168,9 +168,10 @@ pub(crate) struct PieceSpec {
     pub(crate) uniform_chords: u32,
     /// Tolerance reserved for rounding.
     pub(crate) margin: f64,
-    /// The closed walk form (degree ≤ 3 polynomial or rational degree ≤ 2); `None`: the piece
-    /// walks by its control points' hull ([`walk::Hull`]).
-    pub(crate) walk: Option<walk::WalkCurve>,
+    /// The walk it takes: a closed form (degree ≤ 3 polynomial or rational degree ≤ 2), made
+    /// from `hom` when the walk starts ([`walk::WalkCurve::of_piece`]), or its control points'
+    /// hull ([`walk::Hull`]).
+    pub(crate) form: walk::WalkForm,
 }
 
 /// The control points of a piece: inline up to four (degree ≤ 3, what fonts and SVG send), so
@@ -312,6 +313,17 @@ pub(crate) fn nearest_exponent(x: f64) -> i32 {
 /// Whether homogeneous control points survive the conversion to the GPU's f32: finite, and
 /// weights that are non-zero in f64 stay normal (non-zero) in f32. Errors name the value.
 pub(crate) fn check_f32(hom: &[DVec4]) -> Result<()> {
+    // One comparison per coordinate on the common path: every magnitude below f32::MAX (so
+    // finite in f32; NaN fails the comparison) and every weight 1 or normal in f32. The loop
+    // below finds the offending value otherwise.
+    let fits = hom.iter().all(|h| {
+        let w = h.w.abs();
+        h.to_array().iter().all(|v| v.abs() < F32_MAX)
+            && (w == 1.0 || w == 0.0 || (F32_MIN_NORMAL..F32_MAX).contains(&w))
+    });
+    if fits {
+        return Ok(());
+    }
     for (index, h) in hom.iter().enumerate() {
         if let Some(v) = h.to_array().into_iter().find(|v| !(*v as f32).is_finite()) {
             return Err(Error::OutsideF32 {
@@ -328,6 +340,25 @@ pub(crate) fn check_f32(hom: &[DVec4]) -> Result<()> {
     }
     Ok(())
 }
+
+/// [`check_f32`] for the points of a polynomial (weights 1).
+fn check_points_f32(points: &[DVec3]) -> Result<()> {
+    if points
+        .iter()
+        .all(|p| p.to_array().iter().all(|v| v.abs() < F32_MAX))
+    {
+        return Ok(());
+    }
+    let mut hom = [DVec4::ZERO; 4];
+    for (h, p) in hom.iter_mut().zip(points) {
+        *h = p.extend(1.0);
+    }
+    check_f32(&hom[..points.len().min(4)])
+}
+
+/// `f32::MAX` and the least normal f32, in f64 (exact).
+const F32_MAX: f64 = f32::MAX as f64;
+const F32_MIN_NORMAL: f64 = f32::MIN_POSITIVE as f64;
 
 /// Cut segments into pieces and compute their guaranteed uniform counts and rounding margins for
 /// arithmetic with unit roundoff `eps` (f32 for the GPU, f64 for the CPU reference). When
@@ -384,8 +415,10 @@ pub(crate) fn par_runs<T: Sync, U: Send>(
 
 /// [`plan_pieces`] on the host's threads (scoped, at most 8, each over a consecutive run of at
 /// least 8192 segments), for the GPU engines, whose planning is the host's share of a frame. The
-/// plan and the first error are the same as [`plan_pieces`]'s. (The f64 reference keeps to one
-/// thread: its benchmark row is a one-thread row.)
+/// plan and the first error are the same as [`plan_pieces`]'s. `reuse` is the last plan and
+/// `runs` the storage of the other runs' plans, kept by the caller from frame to frame: a warm
+/// frame neither allocates nor faults in its plan (some 20 MB for 100 000 pieces) again. (The
+/// f64 reference keeps to one thread: its benchmark row is a one-thread row.)
 #[cfg(feature = "gpu")]
 pub(crate) fn plan_pieces_parallel(
     segments: &[Segment],
@@ -393,21 +426,19 @@ pub(crate) fn plan_pieces_parallel(
     eps: f64,
     round_f32: bool,
     reuse: PiecePlan,
+    runs: &mut Vec<PiecePlan>,
 ) -> Result<PiecePlan> {
     options.validate()?;
-    // The first run's plan takes the others' pieces after it, in the storage of `reuse` (a
-    // frame's last plan: a warm frame neither allocates nor faults in its some 30 MB again).
+    // The first run's plan takes the others' pieces after it, in the storage of `reuse`.
     let reuse = std::sync::Mutex::new(Some(reuse));
+    let spare = std::sync::Mutex::new(std::mem::take(runs));
     let parts = par_runs(segments, PLAN_PER_THREAD, |first, run| {
-        let mut plan = if first == 0 {
-            reuse
-                .lock()
-                .ok()
-                .and_then(|mut r| r.take())
-                .unwrap_or_default()
+        let storage = if first == 0 {
+            reuse.lock().ok().and_then(|mut r| r.take())
         } else {
-            PiecePlan::default()
+            spare.lock().ok().and_then(|mut s| s.pop())
         };
+        let mut plan = storage.unwrap_or_default();
         plan.pieces.clear();
         plan.of_segment.clear();
         // Room for all the segments' pieces in the first run's plan, for its own in the others.
@@ -420,21 +451,24 @@ pub(crate) fn plan_pieces_parallel(
         plan.of_segment.reserve(room);
         plan_range(run, first, options, eps, round_f32, plan)
     });
-    // The first run's plan is kept, not copied (a piece is some 300 bytes).
+    *runs = spare.into_inner().unwrap_or_default();
+    // The first run's plan is kept, not copied (a piece is some 200 bytes); the others' pieces
+    // are moved after its own, and their storage goes back to `runs`.
     let mut parts = parts.into_iter();
     let mut plan = match parts.next() {
         Some(first) => first?,
         None => PiecePlan::default(),
     };
     for part in parts {
-        let part = part?;
+        let mut part = part?;
         let offset = plan.pieces.len();
-        plan.pieces.extend(part.pieces);
+        plan.pieces.append(&mut part.pieces);
         plan.of_segment.extend(
             part.of_segment
-                .into_iter()
+                .drain(..)
                 .map(|r| r.start + offset..r.end + offset),
         );
+        runs.push(part);
     }
     Ok(plan)
 }
@@ -494,11 +528,7 @@ pub(crate) fn plan_segment(
         let points = curve.points();
         if (2..=4).contains(&points.len()) {
             if round_f32 {
-                let mut hom = [DVec4::ZERO; 4];
-                for (h, p) in hom.iter_mut().zip(points) {
-                    *h = p.extend(1.0);
-                }
-                check_f32(&hom[..points.len()]).map_err(|e| e.in_segment(i))?;
+                check_points_f32(points).map_err(|e| e.in_segment(i))?;
             }
             let whole = small_polynomial_piece(&c, points, t0, t1);
             // Parts only where one piece's margin takes over a quarter of the tolerance (one
@@ -667,7 +697,8 @@ fn make_piece(c: &PieceContext, hom: PiecePoints, t0: f64, t1: f64) -> Result<Pi
     }
     let w_min = local.iter().map(|h| h.w).fold(f64::INFINITY, f64::min);
     let limit = tol / scale;
-    let mut spec = PieceSpec {
+    let form = walk::WalkForm::of_points(&local, c.dim);
+    Ok(PieceSpec {
         input: c.input,
         hom: local,
         origin,
@@ -678,10 +709,8 @@ fn make_piece(c: &PieceContext, hom: PiecePoints, t0: f64, t1: f64) -> Result<Pi
         t1,
         uniform_chords: uniform_chords(n, a_bound.sqrt(), r / scale * b_bound, w_min, limit),
         margin,
-        walk: None,
-    };
-    spec.walk = walk::WalkCurve::of_piece(&spec);
-    Ok(spec)
+        form,
+    })
 }
 
 /// [`make_piece`] for a polynomial of degree 1 ..= 3 (weights 1) from its control points: the
@@ -721,7 +750,6 @@ fn small_polynomial_piece(
     for (h, xi) in hom.iter_mut().zip(&x[..=n]) {
         *h = xi.extend(1.0);
     }
-    let a = walk::power_form(std::array::from_fn(|i| x[i.min(n)]), n);
     let dim = c.dim;
     Ok(PieceSpec {
         input: c.input,
@@ -735,11 +763,11 @@ fn small_polynomial_piece(
         // The weights' second differences vanish: b_bound = 0, w_min = 1.
         uniform_chords: uniform_chords(n, a_bound.sqrt(), r / scale * 0.0, 1.0, limit),
         margin,
-        walk: Some(if dim == Dim::Two {
-            walk::WalkCurve::Plane(walk::Poly(a.map(|c| c.truncate())))
+        form: if dim == Dim::Two {
+            walk::WalkForm::Plane
         } else {
-            walk::WalkCurve::Space(walk::Poly(a))
-        }),
+            walk::WalkForm::Space
+        },
     })
 }
 
@@ -800,11 +828,26 @@ fn piece_margin(c: &PieceContext, v: f64, r: f64, origin: DVec3) -> Result<(f64,
 /// weight, `limit` its tolerance (all in the piece's units).
 fn uniform_chords(n: usize, a_bound: f64, b_term: f64, w_min: f64, limit: f64) -> u32 {
     let nn = (n * n.saturating_sub(1)) as f64;
-    let chords = (nn * (a_bound + b_term) / (8.0 * w_min * limit))
-        .sqrt()
-        .ceil()
-        .max(1.0);
-    chords.min(f64::from(u32::MAX / 2)) as u32
+    ceil_count((nn * (a_bound + b_term) / (8.0 * w_min * limit)).sqrt())
+}
+
+/// ⌈x⌉ clamped to [1, `u32::MAX` / 2] (NaN gives 1), without `f64::ceil`, which baseline x86-64
+/// (no SSE4.1 rounding) makes a library call on every piece.
+fn ceil_count(x: f64) -> u32 {
+    const MOST: u32 = u32::MAX / 2;
+    if x >= f64::from(MOST) {
+        return MOST;
+    }
+    if x.is_nan() || x <= 1.0 {
+        return 1;
+    }
+    // 1 < x < 2³¹ − 1: the conversion truncates, exactly.
+    let t = x as u32;
+    if f64::from(t) < x {
+        t + 1
+    } else {
+        t
+    }
 }
 
 /// 2^k for a normal exponent k (−1022 ≤ k ≤ 1023), built from its bits: exact, as `powi` is,
@@ -1035,16 +1078,38 @@ mod tests {
             .collect();
         let options = FlattenOptions::tolerance(0.25);
         let serial = plan_pieces(&segs, &options, GPU_EPS, true).unwrap();
-        let parallel = plan_pieces_parallel(&segs, &options, GPU_EPS, true, Default::default());
+        let mut runs = Vec::new();
+        let parallel = plan_pieces_parallel(
+            &segs,
+            &options,
+            GPU_EPS,
+            true,
+            Default::default(),
+            &mut runs,
+        );
         let parallel = parallel.unwrap();
         assert_eq!(serial, parallel);
-        // Planned again in the storage of the last plan: the same plan, in that storage.
+        // Planned again in the storage of the last plan and of the other runs' plans: the same
+        // plan, in that storage.
         let room = parallel.pieces.as_ptr();
-        let again = plan_pieces_parallel(&segs, &options, GPU_EPS, true, parallel).unwrap();
+        let storage = |runs: &[PiecePlan]| -> Vec<*const PieceSpec> {
+            let mut v: Vec<_> = runs.iter().map(|r| r.pieces.as_ptr()).collect();
+            v.sort_unstable();
+            v
+        };
+        let spare = storage(&runs);
+        assert_eq!(
+            runs.len(),
+            par_runs(&segs, PLAN_PER_THREAD, |_, _| ()).len() - 1
+        );
+        let again =
+            plan_pieces_parallel(&segs, &options, GPU_EPS, true, parallel, &mut runs).unwrap();
         assert_eq!(serial, again);
         assert_eq!(again.pieces.as_ptr(), room);
+        assert_eq!(storage(&runs), spare);
         // Shorter input in a larger plan's storage: no piece of the old plan is left.
-        let few = plan_pieces_parallel(&segs[..5], &options, GPU_EPS, true, again).unwrap();
+        let few =
+            plan_pieces_parallel(&segs[..5], &options, GPU_EPS, true, again, &mut runs).unwrap();
         assert_eq!(
             few,
             plan_pieces(&segs[..5], &options, GPU_EPS, true).unwrap()
@@ -1058,11 +1123,101 @@ mod tests {
         let a = plan_pieces(&bad, &options, GPU_EPS, true)
             .unwrap_err()
             .to_string();
-        let b = plan_pieces_parallel(&bad, &options, GPU_EPS, true, Default::default())
+        let b = plan_pieces_parallel(&bad, &options, GPU_EPS, true, Default::default(), &mut runs)
             .unwrap_err()
             .to_string();
         assert_eq!(a, b);
         assert!(a.contains("segment 31000"), "{a}");
+    }
+
+    /// The common path of `check_f32` (one comparison per value) accepts only what the
+    /// rounding itself accepts, and where it declines, the rounding decides: the same result as
+    /// rounding every value, at the edges of f32's range.
+    #[test]
+    fn the_f32_check_agrees_with_rounding_every_value() {
+        let by_rounding = |hom: &[DVec4]| {
+            hom.iter().all(|h| {
+                h.to_array().iter().all(|v| (*v as f32).is_finite())
+                    && (h.w == 0.0 || (h.w as f32).is_normal())
+            })
+        };
+        let max = f64::from(f32::MAX);
+        let normal = f64::from(f32::MIN_POSITIVE);
+        // Just above f32::MAX values still round to it; at 2¹²⁸ − 2¹⁰³ they round to infinity.
+        let edge = 2f64.powi(128) - 2f64.powi(103);
+        let values = [
+            0.0,
+            1.0,
+            -3.5,
+            max,
+            -max,
+            max * (1.0 + 1e-9),
+            edge,
+            -edge,
+            edge * (1.0 - 1e-16),
+            1e39,
+            f64::INFINITY,
+            f64::NAN,
+            normal,
+            normal * 0.999,
+            normal * 0.5,
+            1e-50,
+            -normal,
+        ];
+        let mut checked = 0;
+        for &x in &values {
+            for &w in &values {
+                for hom in [
+                    vec![DVec4::new(x, 1.0, 0.0, 1.0), DVec4::new(2.0, 3.0, 4.0, w)],
+                    vec![DVec4::new(1.0, 2.0, x, w)],
+                ] {
+                    assert_eq!(
+                        check_f32(&hom).is_ok(),
+                        by_rounding(&hom),
+                        "x = {x:e}, w = {w:e}"
+                    );
+                    checked += 1;
+                }
+                let points = [DVec3::new(0.0, 1.0, 2.0), DVec3::new(x, w, 0.0)];
+                let hom = points.map(|p| p.extend(1.0));
+                assert_eq!(check_points_f32(&points).is_ok(), by_rounding(&hom));
+            }
+        }
+        assert_eq!(checked, 2 * values.len() * values.len());
+        // The error still names the point and the value.
+        let e = check_f32(&[DVec4::ONE, DVec4::new(1.0, 1e39, 0.0, 1.0)]).unwrap_err();
+        assert!(e.to_string().contains("control point 1"), "{e}");
+    }
+
+    /// `ceil_count` is ⌈x⌉ within [1, `u32::MAX` / 2], NaN giving 1.
+    #[test]
+    fn counts_round_up_as_ceil_does() {
+        let most = f64::from(u32::MAX / 2);
+        let reference = |x: f64| x.ceil().max(1.0).min(most) as u32;
+        let mut values = vec![
+            f64::NAN,
+            f64::NEG_INFINITY,
+            -1.0,
+            0.0,
+            1e-300,
+            0.5,
+            1.0,
+            1.0 + f64::EPSILON,
+            2.0,
+            2.5,
+            most - 1.0,
+            most - 0.5,
+            most,
+            most + 0.5,
+            1e300,
+            f64::INFINITY,
+        ];
+        let mut rng = crate::validate::random::Rng::new(3);
+        values.extend((0..10_000).map(|_| 2f64.powf(rng.range(-4.0, 33.0))));
+        values.extend((1..1000).map(f64::from));
+        for x in values {
+            assert_eq!(ceil_count(x), reference(x), "{x:e}");
+        }
     }
 
     #[test]
@@ -1266,8 +1421,8 @@ mod tests {
         plan_segment(&seg, 0, &options, GPU_EPS, true, &mut gpu).unwrap();
         plan_segment(&seg, 0, &options, f64::EPSILON, false, &mut cpu).unwrap();
         assert!(gpu[0].hom.iter().all(|h| h.w == 1.0));
-        assert!(matches!(gpu[0].walk, Some(walk::WalkCurve::Plane(_))));
-        assert!(matches!(cpu[0].walk, Some(walk::WalkCurve::Conic(_))));
+        assert_eq!(gpu[0].form, walk::WalkForm::Plane);
+        assert_eq!(cpu[0].form, walk::WalkForm::Conic);
         // The margin takes the power form's V = 64, not de Casteljau's 32.
         let r = pts
             .iter()

@@ -208,31 +208,65 @@ pub(crate) trait Form: Copy {
     fn point(x: &Self::V) -> DVec3;
 }
 
+/// Which walk a piece takes: a closed form ([`WalkCurve`]) or its control points' hull. A
+/// piece keeps this tag, not the closed form itself (some 100 bytes of every piece, read once by
+/// the f64 walk and never by the GPU's planning, whose kernels make their own power form).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum WalkForm {
+    /// [`WalkCurve::Plane`].
+    Plane,
+    /// [`WalkCurve::Space`].
+    Space,
+    /// [`WalkCurve::Conic`].
+    Conic,
+    /// The control points' hull ([`Hull`]).
+    Hull,
+}
+
+impl WalkForm {
+    /// The walk form of a piece with homogeneous points `h`: polynomial of degree ≤ 3 (weights
+    /// 1, as the planner leaves equal weights), or rational of degree ≤ 2; the hull otherwise.
+    pub(crate) fn of_points(h: &[DVec4], dim: Dim) -> WalkForm {
+        let n = h.len() - 1;
+        if n <= 3 && h.iter().all(|q| q.w == 1.0) {
+            if dim == Dim::Two {
+                WalkForm::Plane
+            } else {
+                WalkForm::Space
+            }
+        } else if n <= 2 {
+            WalkForm::Conic
+        } else {
+            WalkForm::Hull
+        }
+    }
+}
+
 impl WalkCurve {
-    /// The walk form of a piece, when it has one: polynomial of degree ≤ 3 (all weights equal),
-    /// or rational of degree ≤ 2.
+    /// The closed walk form of a piece, when its [`WalkForm`] has one.
     pub(crate) fn of_piece(p: &PieceSpec) -> Option<WalkCurve> {
         let h = &p.hom;
         let n = h.len() - 1;
-        let polynomial = h.iter().all(|q| q.w == h[0].w);
-        if polynomial && n <= 3 {
-            // Pad lower degrees by repeating the last point: the same polynomial in the basis
-            // of degree n, whose higher coefficients vanish.
-            let a = power_form(std::array::from_fn(|i| project(h[i.min(n)])), n);
-            return Some(if p.dim == Dim::Two {
-                WalkCurve::Plane(Poly(a.map(|c| c.truncate())))
-            } else {
-                WalkCurve::Space(Poly(a))
-            });
-        }
-        match n {
-            1 => Some(WalkCurve::Conic(Conic([h[0], h[1] - h[0], DVec4::ZERO]))),
-            2 => Some(WalkCurve::Conic(Conic([
+        match p.form {
+            WalkForm::Plane | WalkForm::Space => {
+                // Weights 1 ([`WalkForm::of_points`]): the points are the coordinates. Pad lower degrees by repeating the last point: the same
+                // polynomial in the basis of degree n, whose higher coefficients vanish.
+                let a = power_form(std::array::from_fn(|i| h[i.min(n)].truncate()), n);
+                Some(if p.form == WalkForm::Plane {
+                    WalkCurve::Plane(Poly(a.map(|c| c.truncate())))
+                } else {
+                    WalkCurve::Space(Poly(a))
+                })
+            }
+            WalkForm::Conic if n == 1 => {
+                Some(WalkCurve::Conic(Conic([h[0], h[1] - h[0], DVec4::ZERO])))
+            }
+            WalkForm::Conic => Some(WalkCurve::Conic(Conic([
                 h[0],
                 (h[1] - h[0]) * 2.0,
                 h[0] - h[1] * 2.0 + h[2],
             ]))),
-            _ => None,
+            WalkForm::Hull => None,
         }
     }
 }
