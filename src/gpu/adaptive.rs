@@ -20,7 +20,7 @@ use crate::cpu::curve::Dim;
 use crate::cpu::segment::Segment;
 use crate::error::{Error, Result};
 use crate::eval::{SegmentSamples, Tessellation};
-use crate::tolerance::{self, CapPolicy, FlattenOptions, Flattening, PiecePlan};
+use crate::tolerance::{self, CapPolicy, FlattenOptions, Flattening, PiecePlan, PlanInput};
 use std::ops::Range;
 use std::sync::OnceLock;
 
@@ -155,7 +155,6 @@ pub struct AdaptiveFrame {
     /// The storage of the plans of the planning threads but the first, kept for the next frame.
     plan_runs: Vec<PiecePlan>,
     options: FlattenOptions,
-    converted: Vec<Segment>,
     /// Made by [`AdaptiveFrame::for_drawing`].
     drawing_only: bool,
 }
@@ -308,6 +307,18 @@ impl AdaptiveEngine {
         segments: &[Segment],
         options: &FlattenOptions,
     ) -> Result<()> {
+        self.prepare_items(device, queue, frame, segments, options)
+    }
+
+    /// [`AdaptiveEngine::prepare`] for any input the planner takes.
+    fn prepare_items<T: PlanInput>(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &mut AdaptiveFrame,
+        segments: &[T],
+        options: &FlattenOptions,
+    ) -> Result<()> {
         // A failed prepare leaves an empty frame, not the last frame's pieces; the plan is made
         // in the storage of the last one.
         frame.used = 0;
@@ -408,7 +419,8 @@ impl AdaptiveEngine {
         )
     }
 
-    /// [`AdaptiveEngine::prepare`] for packed 2D quadratics and cubics.
+    /// [`AdaptiveEngine::prepare`] for packed 2D quadratics and cubics, planned straight from
+    /// them (no segment made, no allocation per curve).
     pub fn prepare_packed(
         &self,
         device: &wgpu::Device,
@@ -417,14 +429,7 @@ impl AdaptiveEngine {
         curves: &[PackedCurve],
         options: &FlattenOptions,
     ) -> Result<()> {
-        let mut converted = std::mem::take(&mut frame.converted);
-        converted.clear();
-        for (i, c) in curves.iter().enumerate() {
-            converted.push(Segment::try_from(c).map_err(|e| e.in_segment(i))?);
-        }
-        let out = self.prepare(device, queue, frame, &converted, options);
-        frame.converted = converted;
-        out
+        self.prepare_items(device, queue, frame, curves, options)
     }
 
     /// Split the pieces into batches whose buffers fit one binding, in one pass over them, and

@@ -2,10 +2,11 @@
 //! in one fixed-size value (no allocation per curve), convertible from kurbo and `lyon_geom`
 //! types.
 
-use crate::cpu::curve::{BezierCurve, RationalBezier};
+use crate::cpu::curve::{BezierCurve, Dim, RationalBezier};
 use crate::cpu::segment::Segment;
 use crate::error::{Error, Result};
-use glam::DVec2;
+use crate::tolerance::{plan_polynomial, FlattenOptions, PieceContext, PieceSpec, PlanInput};
+use glam::{DVec2, DVec3};
 
 /// A 2D quadratic or cubic Bézier curve over t ∈ [0, 1], polynomial (all weights 1) or rational
 /// with positive weights, in f32: what a renderer animates every frame. Pass a slice of them to
@@ -115,6 +116,32 @@ impl TryFrom<&PackedCurve> for Segment {
     }
 }
 
+/// Planned without making a segment of it (no allocation per curve): a polynomial curve goes
+/// straight to the planner of small polynomials, with the pieces a segment of the same points
+/// would get; a rational one through its segment.
+impl PlanInput for PackedCurve {
+    fn plan(
+        &self,
+        i: usize,
+        options: &FlattenOptions,
+        eps: f64,
+        round_f32: bool,
+        pieces: &mut Vec<PieceSpec>,
+    ) -> Result<()> {
+        self.validate().map_err(|e| e.in_segment(i))?;
+        if self.is_rational() {
+            let segment = Segment::try_from(self).map_err(|e| e.in_segment(i))?;
+            return segment.plan(i, options, eps, round_f32, pieces);
+        }
+        let mut points = [DVec3::ZERO; 4];
+        for (q, p) in points.iter_mut().zip(&self.points[..self.len()]) {
+            *q = DVec3::new(p[0].into(), p[1].into(), 0.0);
+        }
+        let c = PieceContext::new(i, Dim::Two, options, eps, round_f32);
+        plan_polynomial(&c, &points[..self.len()], (0.0, 1.0), options.cap, pieces)
+    }
+}
+
 impl TryFrom<&Segment> for PackedCurve {
     type Error = Error;
     /// A 2D quadratic or cubic over [0, 1] with positive weights; anything else is an error
@@ -194,5 +221,92 @@ mod lyon_conversions {
         fn from(c: QuadraticBezierSegment<f32>) -> Self {
             PackedCurve::quadratic(pt(c.from), pt(c.ctrl), pt(c.to))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tolerance::{plan_pieces_parallel, GPU_EPS};
+    use crate::validate::random::Rng;
+
+    /// Packed curves are planned as the segments made of them, piece for piece, and fail on
+    /// the same curve with the same error (polynomial and rational, at pixel and at huge
+    /// scales, with bad curves late in the input).
+    #[test]
+    fn packed_curves_plan_as_their_segments() {
+        let mut rng = Rng::new(17);
+        let mut curves: Vec<PackedCurve> = (0..20_000)
+            .map(|i| {
+                let scale = if i % 97 == 0 { 3e4 } else { 100.0 };
+                let mut p = || [(500.0 + rng.range(-1.0, 1.0) * scale) as f32; 2];
+                let pts = [p(), p(), p(), p()];
+                match i % 4 {
+                    0 => PackedCurve::quadratic(pts[0], pts[1], pts[2]),
+                    1 => PackedCurve::rational_quadratic([pts[0], pts[1], pts[2]], [1.0, 0.5, 1.0]),
+                    _ => PackedCurve::cubic(pts[0], pts[1], pts[2], pts[3]),
+                }
+            })
+            .collect();
+        let options = FlattenOptions::tolerance(0.25);
+        let plan_of = |curves: &[PackedCurve]| {
+            let segments: Result<Vec<Segment>> = curves
+                .iter()
+                .enumerate()
+                .map(|(i, c)| Segment::try_from(c).map_err(|e| e.in_segment(i)))
+                .collect();
+            let via_segments = segments.and_then(|s| {
+                plan_pieces_parallel(
+                    &s,
+                    &options,
+                    GPU_EPS,
+                    true,
+                    Default::default(),
+                    &mut Vec::new(),
+                )
+            });
+            let direct = plan_pieces_parallel(
+                curves,
+                &options,
+                GPU_EPS,
+                true,
+                Default::default(),
+                &mut Vec::new(),
+            );
+            (direct, via_segments)
+        };
+        let (direct, via_segments) = plan_of(&curves);
+        assert_eq!(direct.unwrap(), via_segments.unwrap());
+        // A non-finite point, a weight ≤ 0, a degree that does not pack: each the first error.
+        for (bad, what) in [
+            (
+                PackedCurve::cubic([0.0; 2], [f32::NAN, 0.0], [1.0; 2], [2.0; 2]),
+                "coordinate",
+            ),
+            (
+                PackedCurve::rational_quadratic([[0.0; 2]; 3], [1.0, 0.0, 1.0]),
+                "weight",
+            ),
+            (
+                PackedCurve {
+                    degree: 4,
+                    ..PackedCurve::quadratic([0.0; 2], [1.0; 2], [2.0; 2])
+                },
+                "degree",
+            ),
+        ] {
+            let mut input = curves.clone();
+            input[15_001] = bad;
+            let (direct, via_segments) = plan_of(&input);
+            let (a, b) = (
+                direct.unwrap_err().to_string(),
+                via_segments.unwrap_err().to_string(),
+            );
+            assert_eq!(a, b);
+            assert!(a.contains("segment 15001") && a.contains(what), "{a}");
+        }
+        curves.truncate(3);
+        let (direct, via_segments) = plan_of(&curves);
+        assert_eq!(direct.unwrap(), via_segments.unwrap());
     }
 }

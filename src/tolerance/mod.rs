@@ -420,8 +420,8 @@ pub(crate) fn par_runs<T: Sync, U: Send>(
 /// frame neither allocates nor faults in its plan (some 20 MB for 100 000 pieces) again. (The
 /// f64 reference keeps to one thread: its benchmark row is a one-thread row.)
 #[cfg(feature = "gpu")]
-pub(crate) fn plan_pieces_parallel(
-    segments: &[Segment],
+pub(crate) fn plan_pieces_parallel<T: PlanInput>(
+    segments: &[T],
     options: &FlattenOptions,
     eps: f64,
     round_f32: bool,
@@ -473,19 +473,48 @@ pub(crate) fn plan_pieces_parallel(
     Ok(plan)
 }
 
-/// The plan of `segments`, the first of which is input segment `base`, appended to `plan`.
+/// What the planner takes: a [`Segment`], or (for the GPU engines) a packed curve, planned
+/// without making a segment of it.
 #[cfg(any(test, feature = "gpu"))]
-fn plan_range(
-    segments: &[Segment],
+pub(crate) trait PlanInput: Sync {
+    /// Append the pieces of this input, input item `i`, to `pieces` ([`plan_segment`]).
+    fn plan(
+        &self,
+        i: usize,
+        options: &FlattenOptions,
+        eps: f64,
+        round_f32: bool,
+        pieces: &mut Vec<PieceSpec>,
+    ) -> Result<()>;
+}
+
+#[cfg(any(test, feature = "gpu"))]
+impl PlanInput for Segment {
+    fn plan(
+        &self,
+        i: usize,
+        options: &FlattenOptions,
+        eps: f64,
+        round_f32: bool,
+        pieces: &mut Vec<PieceSpec>,
+    ) -> Result<()> {
+        plan_segment(self, i, options, eps, round_f32, pieces)
+    }
+}
+
+/// The plan of `items`, the first of which is input item `base`, appended to `plan`.
+#[cfg(any(test, feature = "gpu"))]
+fn plan_range<T: PlanInput>(
+    items: &[T],
     base: usize,
     options: &FlattenOptions,
     eps: f64,
     round_f32: bool,
     mut plan: PiecePlan,
 ) -> Result<PiecePlan> {
-    for (local, seg) in segments.iter().enumerate() {
+    for (local, item) in items.iter().enumerate() {
         let start = plan.pieces.len();
-        plan_segment(seg, base + local, options, eps, round_f32, &mut plan.pieces)?;
+        item.plan(base + local, options, eps, round_f32, &mut plan.pieces)?;
         plan.of_segment.push(start..plan.pieces.len());
     }
     Ok(plan)
@@ -509,13 +538,13 @@ pub(crate) fn plan_segment(
         .in_segment(i));
     }
     let (t0, t1) = seg.interval();
-    let c = PieceContext {
-        input: i,
-        dim: seg.dim(),
-        tolerance: options.tolerance,
-        eps,
-        round_f32,
-    };
+    let c = PieceContext::new(i, seg.dim(), options, eps, round_f32);
+    if let Segment::Polynomial(curve) = seg {
+        let points = curve.points();
+        if (2..=4).contains(&points.len()) {
+            return plan_polynomial(&c, points, (t0, t1), options.cap, pieces);
+        }
+    }
     let mut piece = |mut hom: PiecePoints, pa: f64, pb: f64| -> Result<()> {
         normalize_weights(&mut hom);
         if round_f32 {
@@ -524,40 +553,6 @@ pub(crate) fn plan_segment(
         pieces.push(make_piece(&c, hom, pa, pb)?);
         Ok(())
     };
-    if let Segment::Polynomial(curve) = seg {
-        let points = curve.points();
-        if (2..=4).contains(&points.len()) {
-            if round_f32 {
-                check_points_f32(points).map_err(|e| e.in_segment(i))?;
-            }
-            let whole = small_polynomial_piece(&c, points, t0, t1);
-            // Parts only where one piece's margin takes over a quarter of the tolerance (one
-            // comparison on the common path).
-            let large = whole
-                .as_ref()
-                .map_or(true, |p| p.margin > 0.25 * options.tolerance);
-            let parts = if round_f32 && large {
-                margin_parts(&c, points, options.cap)
-            } else {
-                1
-            };
-            if parts == 1 {
-                pieces.push(whole?);
-                return Ok(());
-            }
-            for j in 0..parts {
-                let (a, b) = (j as f64 / parts as f64, (j + 1) as f64 / parts as f64);
-                let sub = bz::subsegment(points, a, b);
-                let pb = if j + 1 == parts {
-                    t1
-                } else {
-                    t0 + (t1 - t0) * b
-                };
-                pieces.push(small_polynomial_piece(&c, &sub, t0 + (t1 - t0) * a, pb)?);
-            }
-            return Ok(());
-        }
-    }
     let hom = PiecePoints::of_segment(seg);
     if hom.iter().all(|h| h.w > 0.0) {
         // The common case, with no copy: one piece, the segment itself.
@@ -574,6 +569,47 @@ pub(crate) fn plan_segment(
     }
     for (hom, pa, pb) in parts {
         piece(hom.into(), pa, pb)?;
+    }
+    Ok(())
+}
+
+/// [`plan_segment`] for a polynomial of degree 1 ..= 3 with control points `points` (finite,
+/// z = 0 in the plane) over [t0, t1], `cap` the vertex cap: one piece, or equal parts where one
+/// piece's vertex rounding would take over a quarter of the tolerance (f32 only).
+pub(crate) fn plan_polynomial(
+    c: &PieceContext,
+    points: &[DVec3],
+    (t0, t1): (f64, f64),
+    cap: u32,
+    pieces: &mut Vec<PieceSpec>,
+) -> Result<()> {
+    if c.round_f32 {
+        check_points_f32(points).map_err(|e| e.in_segment(c.input))?;
+    }
+    let whole = small_polynomial_piece(c, points, t0, t1);
+    // Parts only where one piece's margin takes over a quarter of the tolerance (one
+    // comparison on the common path).
+    let large = whole
+        .as_ref()
+        .map_or(true, |p| p.margin > 0.25 * c.tolerance);
+    let parts = if c.round_f32 && large {
+        margin_parts(c, points, cap)
+    } else {
+        1
+    };
+    if parts == 1 {
+        pieces.push(whole?);
+        return Ok(());
+    }
+    for j in 0..parts {
+        let (a, b) = (j as f64 / parts as f64, (j + 1) as f64 / parts as f64);
+        let sub = bz::subsegment(points, a, b);
+        let pb = if j + 1 == parts {
+            t1
+        } else {
+            t0 + (t1 - t0) * b
+        };
+        pieces.push(small_polynomial_piece(c, &sub, t0 + (t1 - t0) * a, pb)?);
     }
     Ok(())
 }
@@ -629,7 +665,7 @@ fn margin_parts(c: &PieceContext, points: &[DVec3], cap: u32) -> usize {
 
 /// What the pieces of one segment share: its index, dimension and tolerance, and the arithmetic
 /// (unit roundoff `eps`; `round_f32` for the GPU).
-struct PieceContext {
+pub(crate) struct PieceContext {
     input: usize,
     dim: Dim,
     tolerance: f64,
@@ -638,6 +674,23 @@ struct PieceContext {
 }
 
 impl PieceContext {
+    /// The context of input item `input`.
+    pub(crate) fn new(
+        input: usize,
+        dim: Dim,
+        options: &FlattenOptions,
+        eps: f64,
+        round_f32: bool,
+    ) -> PieceContext {
+        PieceContext {
+            input,
+            dim,
+            tolerance: options.tolerance,
+            eps,
+            round_f32,
+        }
+    }
+
     /// A piece's origin: its first point, rounded to f32 for the GPU.
     fn origin(&self, first: DVec3) -> DVec3 {
         if self.round_f32 {

@@ -730,6 +730,26 @@ impl Runner<'_> {
                     (),
                 ))
             })?;
+            // What a renderer sends: the same curves packed in f32 (where they all pack),
+            // planned straight from them; the host's time alone.
+            let packed: Option<Vec<PackedCurve>> = segments
+                .iter()
+                .map(|s| PackedCurve::try_from(s).ok())
+                .collect();
+            if let Some(curves) = packed {
+                let mut packed_prepare = Vec::new();
+                for _ in 0..self.options.repeats {
+                    let start = Instant::now();
+                    engine.prepare_packed(device, queue, &mut frame, &curves, &flatten)?;
+                    packed_prepare.push(start.elapsed().as_secs_f64());
+                    run_gpu(ctx, None, |e| engine.record(e, &frame))?;
+                }
+                self.notes.push(format!(
+                    "casteljau adaptive, GPU: the host's prepare from the same curves as PackedCurve (prepare_packed, what a renderer sends; f32 points) takes {:.3} ms, from Segment (the row) {:.3} ms",
+                    median(packed_prepare) * 1e3,
+                    median(prepare.clone()) * 1e3
+                ));
+            }
             drop(frame);
             let (kept_gpu, kept_wall, ()) = timed(self.options.repeats, || {
                 engine.prepare(device, queue, &mut kept, segments, &flatten)?;
