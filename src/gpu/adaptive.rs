@@ -334,18 +334,15 @@ impl AdaptiveEngine {
         // Cut into batches in the planned order; only where the classes are out of order (mixed
         // inputs) or a piece fails, sort and cut again (the same batches and errors as sorting
         // first, with one pass over the pieces on the common path).
-        let batches = match self.batches(&plan, options) {
+        let batches = match self.batches(&plan, options, &mut frame.slots) {
             Ok((batches, true)) => batches,
             _ => {
                 sort_by_class(&mut plan);
-                self.batches(&plan, options)?.0
+                self.batches(&plan, options, &mut frame.slots)?.0
             }
         };
         frame.plan = plan;
         frame.options = *options;
-        while frame.slots.len() < batches.len() {
-            frame.slots.push(Slot::new());
-        }
         let used = batches.len();
         if options.attributes.any() {
             for b in &batches {
@@ -361,7 +358,7 @@ impl AdaptiveEngine {
             }
         }
         for (b, slot) in batches.into_iter().zip(&mut frame.slots) {
-            self.upload(device, queue, slot, &frame.plan, b, options);
+            self.upload(device, queue, slot, b, options);
         }
         frame.used = used;
         Ok(())
@@ -432,12 +429,14 @@ impl AdaptiveEngine {
         self.prepare_items(device, queue, frame, curves, options)
     }
 
-    /// Split the pieces into batches whose buffers fit one binding, in one pass over them, and
-    /// whether their classes are in order ([`sort_by_class`] would leave them as they are).
+    /// Split the pieces into batches whose buffers fit one binding and pack each into the
+    /// storage of its slot (made where there are fewer), in one pass over them, and whether
+    /// their classes are in order ([`sort_by_class`] would leave them as they are).
     fn batches(
         &self,
         plan: &PiecePlan,
         options: &FlattenOptions,
+        slots: &mut Vec<Slot>,
     ) -> Result<(Vec<BatchPlan>, bool)> {
         let per_vertex: u64 = if options.attributes.any() { 32 } else { 16 };
         let mut batches: Vec<BatchPlan> = Vec::new();
@@ -445,6 +444,8 @@ impl AdaptiveEngine {
         let mut class = 0;
         let mut plane = true;
         let mut in_order = true;
+        // The packed pieces of batch k go to slot k, in the storage of its last upload.
+        let mut packed = slot_packing(slots, 0, plan.pieces.len());
         for (i, p) in plan.pieces.iter().enumerate() {
             let (v, n) = (vertex_bound(p, options), p.hom.len() as u64);
             let pieces = (i - start + 1) as u64;
@@ -473,6 +474,7 @@ impl AdaptiveEngine {
                     class,
                     plane,
                 });
+                packed = slot_packing(slots, batches.len(), plan.pieces.len() - i);
                 start = i;
                 verts = 0;
                 pts = 0;
@@ -482,6 +484,7 @@ impl AdaptiveEngine {
             plane &= plane_piece(p);
             verts += v;
             pts += n;
+            pack_piece(p, options.cap, packed);
         }
         if start < plan.pieces.len() {
             batches.push(BatchPlan {
@@ -499,16 +502,14 @@ impl AdaptiveEngine {
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         s: &mut Slot,
-        plan: &PiecePlan,
         batch: BatchPlan,
         options: &FlattenOptions,
     ) {
         let c = &self.counters;
-        let specs = &plan.pieces[batch.range.clone()];
-        let count = specs.len() as u32;
-        // In the storage of the slot's last upload: a warm frame allocates nothing here.
-        let mut packed = std::mem::take(&mut s.packed);
-        pack(specs, options.cap, &mut packed);
+        let count = batch.range.len() as u32;
+        // Packed by `batches`, in the storage of the slot's last upload: a warm frame allocates
+        // nothing here.
+        let packed = std::mem::take(&mut s.packed);
         let Packed {
             pieces,
             points,
@@ -983,11 +984,13 @@ pub(crate) fn size_class(p: &tolerance::PieceSpec) -> usize {
 #[cfg(test)]
 pub(crate) fn pack_pieces(specs: &[tolerance::PieceSpec]) -> (Vec<Piece>, Vec<[f32; 4]>) {
     let mut p = Packed::default();
-    pack(specs, u32::MAX, &mut p);
+    for spec in specs {
+        pack_piece(spec, u32::MAX, &mut p);
+    }
     (p.pieces, p.points)
 }
 
-/// A batch's uploads, made in one pass over its pieces.
+/// A batch's uploads, made in the pass that cuts the batches (`AdaptiveEngine::batches`).
 #[derive(Default)]
 struct Packed {
     pieces: Vec<Piece>,
@@ -999,39 +1002,48 @@ struct Packed {
     capacity: u64,
 }
 
-/// Pack `specs` into `out`, whose vectors are cleared and refilled.
-fn pack(specs: &[tolerance::PieceSpec], cap: u32, out: &mut Packed) {
-    let Packed {
-        pieces,
-        points,
-        chord_offsets,
-        capacity,
-    } = out;
-    pieces.clear();
-    points.clear();
-    chord_offsets.clear();
-    *capacity = 0;
-    pieces.reserve(specs.len());
-    points.reserve(specs.len() * 4);
-    chord_offsets.reserve(specs.len());
-    for p in specs {
-        let first = points.len() as u32;
-        points.extend(p.hom.iter().map(|h| h.as_vec4().to_array()));
-        pieces.push(Piece {
-            first_point: first,
-            degree: (p.hom.len() - 1) as u32,
-            uniform_chords: p.uniform_chords,
-            flags: if p.dim == Dim::Three { FLAG_3D } else { 0 },
-            t0: p.t0 as f32,
-            t1: p.t1 as f32,
-            limit: p.limit as f32,
-            _pad: 0,
-            origin: p.origin.as_vec3().extend(p.scale as f32).to_array(),
-        });
-        // `batches` keeps the total within u32.
-        chord_offsets.push(*capacity as u32);
-        *capacity += vertex_slots(p, cap);
+/// The packing of slot `k` (made where `slots` has fewer), cleared, with room for `pieces`.
+fn slot_packing(slots: &mut Vec<Slot>, k: usize, pieces: usize) -> &mut Packed {
+    while slots.len() <= k {
+        slots.push(Slot::new());
     }
+    let packed = &mut slots[k].packed;
+    packed.clear(pieces);
+    packed
+}
+
+impl Packed {
+    /// Empty, with room for `pieces` pieces of up to four points.
+    fn clear(&mut self, pieces: usize) {
+        self.pieces.clear();
+        self.points.clear();
+        self.chord_offsets.clear();
+        self.capacity = 0;
+        self.pieces.reserve(pieces);
+        self.points.reserve(pieces * 4);
+        self.chord_offsets.reserve(pieces);
+    }
+}
+
+/// Append piece `p` to `out` (vertex slots within `cap`).
+fn pack_piece(p: &tolerance::PieceSpec, cap: u32, out: &mut Packed) {
+    let first = out.points.len() as u32;
+    out.points
+        .extend(p.hom.iter().map(|h| h.as_vec4().to_array()));
+    out.pieces.push(Piece {
+        first_point: first,
+        degree: (p.hom.len() - 1) as u32,
+        uniform_chords: p.uniform_chords,
+        flags: if p.dim == Dim::Three { FLAG_3D } else { 0 },
+        t0: p.t0 as f32,
+        t1: p.t1 as f32,
+        limit: p.limit as f32,
+        _pad: 0,
+        origin: p.origin.as_vec3().extend(p.scale as f32).to_array(),
+    });
+    // `batches` keeps the total within u32.
+    out.chord_offsets.push(out.capacity as u32);
+    out.capacity += vertex_slots(p, cap);
 }
 
 /// The source of a closed forms' walk by the index of [`drawing_index`]: the polynomial build
