@@ -391,25 +391,32 @@ pub(crate) fn par_runs<T: Sync, U: Send>(
     per_thread: usize,
     f: impl Fn(usize, &[T]) -> U + Sync,
 ) -> Vec<U> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(8)
-        .min(items.len() / per_thread.max(1));
+    // Asked once: on Linux the answer reads the cgroup's quota from files.
+    static HOST_THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    let host = *HOST_THREADS
+        .get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let threads = host.min(8).min(items.len() / per_thread.max(1));
     if threads <= 1 {
         return vec![f(0, items)];
     }
     let per = items.len().div_ceil(threads);
     let f = &f;
     std::thread::scope(|scope| {
-        let handles: Vec<_> = items
-            .chunks(per)
-            .enumerate()
+        // The first run on the calling thread, which would otherwise only wait: one thread
+        // fewer to start (starting one took 0.3–3 ms on the 2-core development VM).
+        let mut runs = items.chunks(per).enumerate();
+        let first = runs.next().map(|(_, run)| run);
+        let handles: Vec<_> = runs
             .map(|(k, run)| scope.spawn(move || f(k * per, run)))
             .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
-            .collect()
+        let mut out = Vec::with_capacity(threads);
+        out.extend(first.map(|run| f(0, run)));
+        out.extend(
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))),
+        );
+        out
     })
 }
 
