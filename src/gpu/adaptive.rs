@@ -1267,6 +1267,64 @@ mod tests {
     /// and again when a batch of another kind (cubics in space, whose passes write z) had them.
     /// Through plane, space, plane and plane input in one frame, every frame draws what a fresh
     /// frame draws, and every vertex of a plane batch ends in z = 0, w = 1.
+    /// `batches` packs each batch into its slot as it cuts them: on mixed input that comes out
+    /// of class order (the sorted retry) and in small bindings (many batches), every used
+    /// slot's packing is that of its pieces in the sorted plan, packed alone.
+    #[test]
+    fn each_batch_is_packed_as_its_pieces_of_the_sorted_plan() {
+        let Some(ctx) = test_gpu("each_batch_is_packed_as_its_pieces_of_the_sorted_plan") else {
+            return;
+        };
+        let (device, queue) = (&ctx.device, &ctx.queue);
+        let engine = AdaptiveEngine::with_options(
+            device,
+            EngineOptions::default().max_binding_bytes(32 * 1024),
+        )
+        .unwrap();
+        let segs = random_segments(&RandomSpec {
+            count: 3000,
+            seed: 23,
+            max_degree: 7,
+            rational: 0.3,
+            three_d: 0.3,
+            ..Default::default()
+        });
+        let options = FlattenOptions::tolerance(0.05);
+        let classes = |pieces: &[tolerance::PieceSpec]| -> Vec<usize> {
+            pieces.iter().map(piece_class).collect()
+        };
+        let planned = tolerance::plan_pieces(&segs, &options, tolerance::GPU_EPS, true).unwrap();
+        assert!(
+            !classes(&planned.pieces).is_sorted(),
+            "the input should mix classes"
+        );
+        let mut frame = AdaptiveFrame::new();
+        // Twice: the second in the storage of the first.
+        for _ in 0..2 {
+            engine
+                .prepare(device, queue, &mut frame, &segs, &options)
+                .unwrap();
+            assert!(classes(&frame.plan.pieces).is_sorted());
+            assert!(frame.used > 3, "{} batches", frame.used);
+            let mut covered = 0;
+            for s in &frame.slots[..frame.used] {
+                let specs = &frame.plan.pieces[s.pieces.clone()];
+                assert_eq!(s.pieces.start, covered);
+                covered = s.pieces.end;
+                let (pieces, points) = pack_pieces(specs);
+                assert_eq!(s.packed.pieces, pieces);
+                assert_eq!(s.packed.points, points);
+                let mut first = 0;
+                for (p, &o) in specs.iter().zip(&s.packed.chord_offsets) {
+                    assert_eq!(u64::from(o), first);
+                    first += vertex_slots(p, options.cap);
+                }
+                assert_eq!(s.packed.capacity, first);
+            }
+            assert_eq!(covered, frame.plan.pieces.len());
+        }
+    }
+
     #[test]
     fn plane_slots_keep_z_0_and_w_1_after_batches_of_other_kinds() {
         let Some(ctx) = test_gpu("plane_slots_keep_z_0_and_w_1_after_batches_of_other_kinds")

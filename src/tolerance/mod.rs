@@ -393,8 +393,8 @@ pub(crate) fn par_runs<T: Sync, U: Send>(
 ) -> Vec<U> {
     // Asked once: on Linux the answer reads the cgroup's quota from files.
     static HOST_THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
-    let host = *HOST_THREADS
-        .get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let host =
+        *HOST_THREADS.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let threads = host.min(8).min(items.len() / per_thread.max(1));
     if threads <= 1 {
         return vec![f(0, items)];
