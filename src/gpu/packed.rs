@@ -239,7 +239,8 @@ mod tests {
         let mut curves: Vec<PackedCurve> = (0..20_000)
             .map(|i| {
                 let scale = if i % 97 == 0 { 3e4 } else { 100.0 };
-                let mut p = || [(500.0 + rng.range(-1.0, 1.0) * scale) as f32; 2];
+                let mut c = || (500.0 + rng.range(-1.0, 1.0) * scale) as f32;
+                let mut p = || [c(), c()];
                 let pts = [p(), p(), p(), p()];
                 match i % 4 {
                     0 => PackedCurve::quadratic(pts[0], pts[1], pts[2]),
