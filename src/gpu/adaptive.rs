@@ -444,8 +444,12 @@ impl AdaptiveEngine {
         let mut class = 0;
         let mut plane = true;
         let mut in_order = true;
-        // The packed pieces of batch k go to slot k, in the storage of its last upload.
-        let mut packed = slot_packing(slots, 0, plan.pieces.len());
+        // The packed pieces of batch k go to slot k, in the storage of its last upload, with
+        // room for the pieces left but no more than a batch can hold: each has at least two
+        // points of 16 bytes in the points binding (so many small batches reserve no more than
+        // their pieces).
+        let most = usize::try_from(self.max_binding / 32).unwrap_or(usize::MAX);
+        let mut packed = slot_packing(slots, 0, plan.pieces.len().min(most));
         for (i, p) in plan.pieces.iter().enumerate() {
             let (v, n) = (vertex_bound(p, options), p.hom.len() as u64);
             let pieces = (i - start + 1) as u64;
@@ -474,7 +478,7 @@ impl AdaptiveEngine {
                     class,
                     plane,
                 });
-                packed = slot_packing(slots, batches.len(), plan.pieces.len() - i);
+                packed = slot_packing(slots, batches.len(), (plan.pieces.len() - i).min(most));
                 start = i;
                 verts = 0;
                 pts = 0;
@@ -1320,6 +1324,8 @@ mod tests {
                     first += vertex_slots(p, options.cap);
                 }
                 assert_eq!(s.packed.capacity, first);
+                // Room reserved for no more pieces than a 32 KiB batch can hold.
+                assert!(s.packed.pieces.capacity() <= 32 * 1024 / 32);
             }
             assert_eq!(covered, frame.plan.pieces.len());
         }
