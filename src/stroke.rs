@@ -692,8 +692,20 @@ fn arc_step(r: f64, tolerance: f64) -> f64 {
 /// Exact unit tangents at a segment's start and end (direction to the first, from the last
 /// control point distinct from the end point), or `None` when all its control points coincide.
 pub(crate) fn end_tangents(seg: &Segment) -> Option<(DVec2, DVec2)> {
-    let cps: Vec<DVec2> = seg.control_points().iter().map(|p| p.truncate()).collect();
-    polygon_end_tangents(&cps)
+    // The control points on the stack (the planner's largest degree; above it, on the heap):
+    // the GPU stroker asks this of every input segment, every frame.
+    let mut points = [DVec2::ZERO; crate::MAX_DEGREE + 1];
+    if seg.degree() >= points.len() {
+        let cps: Vec<DVec2> = seg.control_points().iter().map(|p| p.truncate()).collect();
+        return polygon_end_tangents(&cps);
+    }
+    let mut n = 0;
+    // x/w as `control_points` projects them (exact for w = 1).
+    seg.for_each_homogeneous(|h| {
+        points[n] = h.truncate().truncate() / h.w;
+        n += 1;
+    });
+    polygon_end_tangents(&points[..n])
 }
 
 /// The unit directions from a control polygon's first point to the first point distinct from
@@ -1180,6 +1192,43 @@ mod tests {
             .map(|i| ring[i].perp_dot(ring[(i + 1) % ring.len()]))
             .sum::<f64>()
             * 0.5
+    }
+
+    /// `end_tangents` reads the control points without allocating: the same tangents as the
+    /// projected control polygon's, for polynomial and rational segments of degrees 1 to 31,
+    /// with coincident end points, and above the planner's degree (the heap path).
+    #[cfg(feature = "validate")]
+    #[test]
+    fn end_tangents_are_those_of_the_projected_polygon() {
+        use crate::validate::random::{random_segments, RandomSpec};
+        let of_polygon = |seg: &Segment| {
+            let cps: Vec<DVec2> = seg.control_points().iter().map(|p| p.truncate()).collect();
+            polygon_end_tangents(&cps)
+        };
+        let mut segs = random_segments(&RandomSpec {
+            count: 2000,
+            seed: 31,
+            max_degree: 31,
+            rational: 0.5,
+            ..Default::default()
+        });
+        let p = |x: f64, y: f64| DVec2::new(x, y);
+        for pts in [
+            vec![p(1.0, 1.0), p(1.0, 1.0), p(2.0, 3.0), p(2.0, 3.0)],
+            vec![p(1.0, 1.0); 3],
+            (0..40)
+                .map(|k| p(f64::from(k), f64::from(k * k % 7)))
+                .collect(),
+        ] {
+            segs.push(crate::BezierCurve::new_2d(&pts).unwrap().into());
+        }
+        let mut none = 0;
+        for seg in &segs {
+            let t = end_tangents(seg);
+            assert_eq!(t, of_polygon(seg));
+            none += usize::from(t.is_none());
+        }
+        assert_eq!(none, 1);
     }
 
     #[test]

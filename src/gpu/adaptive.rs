@@ -311,7 +311,7 @@ impl AdaptiveEngine {
     }
 
     /// [`AdaptiveEngine::prepare`] for any input the planner takes.
-    fn prepare_items<T: PlanInput>(
+    pub(crate) fn prepare_items<T: PlanInput>(
         &self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,

@@ -259,7 +259,9 @@ impl StrokeEngine {
         frame.used = 0;
         frame.of_stroke.clear();
         options.validate()?;
-        let mut segs: Vec<Segment> = Vec::new();
+        // The centrelines: the input's own segments (borrowed, not copied every frame) and the
+        // lines that close subpaths.
+        let mut segs: Vec<Cow<Segment>> = Vec::new();
         let mut info: Vec<SegmentInfo> = Vec::new();
         // Per flattened segment: its stroke and its index among that stroke's input segments.
         let mut origin: Vec<(usize, usize)> = Vec::new();
@@ -323,7 +325,7 @@ impl StrokeEngine {
                         continue;
                     }
                     extent = extent.max(big);
-                    segs.push(s.clone());
+                    segs.push(Cow::Borrowed(s));
                     origin.push((si, index - 1));
                 }
                 if sub.closed {
@@ -333,9 +335,9 @@ impl StrokeEngine {
                             b.eval(b.interval().1).truncate(),
                         );
                         if start != end && segs.len() > first {
-                            segs.push(Segment::Polynomial(crate::BezierCurve::new_2d(&[
-                                end, start,
-                            ])?));
+                            segs.push(Cow::Owned(Segment::Polynomial(crate::BezierCurve::new_2d(
+                                &[end, start],
+                            )?)));
                             origin.push((si, index.saturating_sub(1)));
                         }
                     }
@@ -372,7 +374,7 @@ impl StrokeEngine {
             .cap(options.cap)
             .on_cap(options.on_cap);
         self.adaptive
-            .prepare(device, queue, &mut frame.centreline, &segs, &centreline)
+            .prepare_items(device, queue, &mut frame.centreline, &segs, &centreline)
             .map_err(|e| match e {
                 Error::Segment { index, source } => {
                     let (si, k) = origin.get(index).copied().unwrap_or((0, index));
@@ -410,15 +412,24 @@ impl StrokeEngine {
                     turning,
                 )
             });
+        // Per stroke: the angle of one fan step of its pen (an arccosine, once per stroke).
+        let steps: Vec<f64> = solid
+            .iter()
+            .map(|(_, style)| {
+                let r = style.width * 0.5;
+                let step = if arc_tolerance >= r {
+                    std::f64::consts::PI
+                } else {
+                    (2.0 * (1.0 - arc_tolerance / r).acos()).max(1e-6)
+                };
+                step * 0.99
+            })
+            .collect();
         for (s, range) in plan.of_segment.iter().enumerate() {
             let si = &info[s];
             let style = &solid[si.stroke].1;
             let r = style.width * 0.5;
-            let step = if arc_tolerance >= r {
-                std::f64::consts::PI
-            } else {
-                (2.0 * (1.0 - arc_tolerance / r).acos()).max(1e-6)
-            } * 0.99;
+            let step = steps[si.stroke];
             let cap = match style.cap {
                 Cap::Butt => 0,
                 Cap::Round => 1,

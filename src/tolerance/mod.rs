@@ -509,6 +509,22 @@ impl PlanInput for Segment {
     }
 }
 
+/// A borrowed or owned segment (the GPU stroker's centrelines: the input's own segments, and
+/// the lines that close subpaths).
+#[cfg(any(test, feature = "gpu"))]
+impl PlanInput for std::borrow::Cow<'_, Segment> {
+    fn plan(
+        &self,
+        i: usize,
+        options: &FlattenOptions,
+        eps: f64,
+        round_f32: bool,
+        pieces: &mut Vec<PieceSpec>,
+    ) -> Result<()> {
+        plan_segment(self, i, options, eps, round_f32, pieces)
+    }
+}
+
 /// The plan of `items`, the first of which is input item `base`, appended to `plan`.
 #[cfg(any(test, feature = "gpu"))]
 fn plan_range<T: PlanInput>(
