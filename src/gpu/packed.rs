@@ -5,7 +5,7 @@
 use crate::cpu::curve::{BezierCurve, Dim, RationalBezier};
 use crate::cpu::segment::Segment;
 use crate::error::{Error, Result};
-use crate::tolerance::{plan_polynomial, FlattenOptions, PieceContext, PieceSpec, PlanInput};
+use crate::tolerance::{plan_polynomial, PieceContext, PieceSpec, PlanInput, Planning};
 use glam::{DVec2, DVec3};
 
 /// A 2D quadratic or cubic Bézier curve over t ∈ [0, 1], polynomial (all weights 1) or rational
@@ -120,25 +120,24 @@ impl TryFrom<&PackedCurve> for Segment {
 /// straight to the planner of small polynomials, with the pieces a segment of the same points
 /// would get; a rational one through its segment.
 impl PlanInput for PackedCurve {
-    fn plan(
-        &self,
-        i: usize,
-        options: &FlattenOptions,
-        eps: f64,
-        round_f32: bool,
-        pieces: &mut Vec<PieceSpec>,
-    ) -> Result<()> {
+    fn plan(&self, i: usize, how: Planning, pieces: &mut Vec<PieceSpec>) -> Result<()> {
         self.validate().map_err(|e| e.in_segment(i))?;
         if self.is_rational() {
             let segment = Segment::try_from(self).map_err(|e| e.in_segment(i))?;
-            return segment.plan(i, options, eps, round_f32, pieces);
+            return segment.plan(i, how, pieces);
         }
         let mut points = [DVec3::ZERO; 4];
         for (q, p) in points.iter_mut().zip(&self.points[..self.len()]) {
             *q = DVec3::new(p[0].into(), p[1].into(), 0.0);
         }
-        let c = PieceContext::new(i, Dim::Two, options, eps, round_f32);
-        plan_polynomial(&c, &points[..self.len()], (0.0, 1.0), options.cap, pieces)
+        let c = PieceContext::new(i, Dim::Two, how.options, how.eps, how.round_f32);
+        plan_polynomial(
+            &c,
+            &points[..self.len()],
+            (0.0, 1.0),
+            how.options.cap,
+            pieces,
+        )
     }
 }
 
@@ -227,7 +226,7 @@ mod lyon_conversions {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tolerance::{plan_pieces_parallel, GPU_EPS};
+    use crate::tolerance::{plan_pieces_parallel, FlattenOptions, GPU_EPS};
     use crate::validate::random::Rng;
 
     /// Packed curves are planned as the segments made of them, piece for piece, and fail on

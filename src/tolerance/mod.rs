@@ -480,48 +480,36 @@ pub(crate) fn plan_pieces_parallel<T: PlanInput>(
     Ok(plan)
 }
 
-/// What the planner takes: a [`Segment`], or (for the GPU engines) a packed curve, planned
-/// without making a segment of it.
+/// How the planner plans: the options and the arithmetic (unit roundoff `eps`; `round_f32`
+/// for the GPU).
+#[cfg(any(test, feature = "gpu"))]
+#[derive(Clone, Copy)]
+pub(crate) struct Planning<'a> {
+    pub(crate) options: &'a FlattenOptions,
+    pub(crate) eps: f64,
+    pub(crate) round_f32: bool,
+}
+
+/// What the planner takes: a [`Segment`] (owned, borrowed or in a `Cow`: the GPU stroker's
+/// centrelines), or (for the GPU engines) a packed curve, planned without making a segment of
+/// it.
 #[cfg(any(test, feature = "gpu"))]
 pub(crate) trait PlanInput: Sync {
     /// Append the pieces of this input, input item `i`, to `pieces` ([`plan_segment`]).
-    fn plan(
-        &self,
-        i: usize,
-        options: &FlattenOptions,
-        eps: f64,
-        round_f32: bool,
-        pieces: &mut Vec<PieceSpec>,
-    ) -> Result<()>;
+    fn plan(&self, i: usize, how: Planning, pieces: &mut Vec<PieceSpec>) -> Result<()>;
 }
 
 #[cfg(any(test, feature = "gpu"))]
-impl PlanInput for Segment {
-    fn plan(
-        &self,
-        i: usize,
-        options: &FlattenOptions,
-        eps: f64,
-        round_f32: bool,
-        pieces: &mut Vec<PieceSpec>,
-    ) -> Result<()> {
-        plan_segment(self, i, options, eps, round_f32, pieces)
-    }
-}
-
-/// A borrowed or owned segment (the GPU stroker's centrelines: the input's own segments, and
-/// the lines that close subpaths).
-#[cfg(any(test, feature = "gpu"))]
-impl PlanInput for std::borrow::Cow<'_, Segment> {
-    fn plan(
-        &self,
-        i: usize,
-        options: &FlattenOptions,
-        eps: f64,
-        round_f32: bool,
-        pieces: &mut Vec<PieceSpec>,
-    ) -> Result<()> {
-        plan_segment(self, i, options, eps, round_f32, pieces)
+impl<S: std::borrow::Borrow<Segment> + Sync> PlanInput for S {
+    fn plan(&self, i: usize, how: Planning, pieces: &mut Vec<PieceSpec>) -> Result<()> {
+        plan_segment(
+            self.borrow(),
+            i,
+            how.options,
+            how.eps,
+            how.round_f32,
+            pieces,
+        )
     }
 }
 
@@ -535,9 +523,14 @@ fn plan_range<T: PlanInput>(
     round_f32: bool,
     mut plan: PiecePlan,
 ) -> Result<PiecePlan> {
+    let how = Planning {
+        options,
+        eps,
+        round_f32,
+    };
     for (local, item) in items.iter().enumerate() {
         let start = plan.pieces.len();
-        item.plan(base + local, options, eps, round_f32, &mut plan.pieces)?;
+        item.plan(base + local, how, &mut plan.pieces)?;
         plan.of_segment.push(start..plan.pieces.len());
     }
     Ok(plan)
