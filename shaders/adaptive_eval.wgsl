@@ -8,6 +8,8 @@
 // piece of high degree reaches within a few hundred vertices.
 // CPU twin: casteljau::gpu::twin::adaptive_eval.
 
+#include "adaptive_shared.wgsl"
+
 // The piece whose output range holds vertex v: binary search on the scanned offsets.
 fn find_piece(v: u32) -> u32 {
     var lo = 0u;

@@ -3,6 +3,8 @@
 // (The walk wrote each piece's draw arguments.) One invocation per piece; the last one writes.
 // CPU twin: casteljau::gpu::twin::adaptive_ranges.
 
+#include "adaptive_shared.wgsl"
+
 @compute @workgroup_size(64)
 fn adaptive_ranges(@builtin(global_invocation_id) gid: vec3<u32>) {
     let p = vertex_index(gid);

@@ -3,6 +3,8 @@
 // (the `segments`, `explicit_u` and `stirling` bindings are unused here). Rust twins in
 // src/gpu/layout.rs: Piece, AdaptiveParams, DrawArgs.
 
+#include "shared.wgsl"
+
 // Per-piece status bits.
 const STATUS_OVER_CAP: u32 = 1u;
 const STATUS_UNIFORM: u32 = 2u;
@@ -203,7 +205,7 @@ fn hull_chord_small(first: u32, n: u32, a: vec3<f32>, sa: f32, sb: f32) -> HullC
 // triangles each; four points per iteration keep it within that (a walk cut short gives way to
 // the uniform steps, still guaranteed). The build for degree ≤ 7 stays within it with one, and
 // runs 1.7× faster on lavapipe without the guards.
-const HULL_STRIDE: u32 = 1u;
+override HULL_STRIDE: u32 = 1u;
 
 // The in-place triangle at sa leaves w[i] = Pᵢⁿ⁻ⁱ, the polygon over [sa, 1]; the same triangle
 // run from the right at τ = (sb − sa)/(1 − sa) leaves the polygon over [sa, sb], HULL_STRIDE

@@ -17,19 +17,21 @@
 // the tries that place nothing their lane-by-lane scatter on lavapipe.
 // CPU twin: casteljau::gpu::twin::adaptive_walk; f64 reference: casteljau::tolerance::walk.
 
+#include "adaptive_shared.wgsl"
+
 // Set by the hull builds (src/gpu/shaders.rs).
-const WALK_HULL: bool = false;
+override WALK_HULL: bool = false;
 // Set by the polynomial build of the closed forms (src/gpu/shaders.rs), which takes only pieces
 // with equal weights: the conics' code is compiled out, not skipped behind a branch on the piece
 // (software rasterizers run both sides of such a branch on every try). Its plane build (PLANE and
 // POLYNOMIAL in shared.wgsl, src/gpu/adaptive.rs) takes batches whose points all have z = 0 and
 // w = 1, and computes neither.
-const WALK_POLYNOMIAL: bool = false;
+override WALK_POLYNOMIAL: bool = false;
 // Cleared for frames made for drawing only (AdaptiveFrame::for_drawing, src/gpu/shaders.rs):
 // the closed forms' walk writes no parameter u to `tables` (the hull builds always do, for
 // adaptive_eval). A constant, not a branch on a uniform: lavapipe runs a store's lane-by-lane
 // scatter behind either.
-const WALK_PARAMETERS: bool = true;
+override WALK_PARAMETERS: bool = true;
 const WALK_TRIES: u32 = 6u;
 const WALK_TARGET: f32 = 0.985;
 const WALK_LOW: f32 = 0.8;
@@ -279,10 +281,7 @@ fn closed_vertex(cp: SmallPoints, piece: Piece, c: WalkCurve, a: WalkPoint) -> v
     return select(power, walk_vertex(cp, piece, a.u), c.conic);
 }
 
-// Vertex i of the closed forms' builds. The plane build stores x and y only
-// (src/gpu/shaders.rs, `xy_stores`): the slots of a plane batch hold z = 0 and w = 1 already
-// (src/gpu/adaptive.rs, `Slot::zw`), and llvmpipe stores each component of each lane on its
-// own (two components instead of four took about 1.3 ms of the bench's 30).
+// Vertex i of the closed forms' builds (the plane build's vertices hold z = 0 and w = 1).
 fn store_position(i: u32, v: vec4<f32>) {
     positions[i] = v;
 }

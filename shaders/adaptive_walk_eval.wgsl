@@ -9,6 +9,8 @@
 // this pass's time on lavapipe: the stores to `positions` keep the loads in the loop.)
 // CPU twin: casteljau::gpu::twin::adaptive_walk_eval.
 
+#include "adaptive_shared.wgsl"
+
 @compute @workgroup_size(64)
 fn adaptive_walk_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     let p = vertex_index(gid);

@@ -6,7 +6,9 @@
 // segment record and control points loaded once, and are used only when every segment has the
 // same vertex count, a multiple of the block, so a block never straddles two segments.
 
-const VERTICES_PER_INVOCATION: u32 = 1u;
+#include "shared.wgsl"
+
+override VERTICES_PER_INVOCATION: u32 = 1u;
 
 @compute @workgroup_size(64)
 fn de_casteljau(@builtin(global_invocation_id) gid: vec3<u32>) {

@@ -2,6 +2,8 @@
 // It sets the bandwidth bound that `casteljau bench` compares the other kernels with.
 // CPU twin: casteljau::gpu::twin::fill.
 
+#include "shared.wgsl"
+
 @compute @workgroup_size(64)
 fn fill(@builtin(global_invocation_id) gid: vec3<u32>) {
     let v = vertex_index(gid);

@@ -21,10 +21,12 @@
 // (more than one only when every segment has the same vertex count, a multiple of it): an anchor
 // at every ANCHOR_EVERY-th vertex (at most every segment's chunk), steps in between.
 
-const VERTICES_PER_INVOCATION: u32 = 1u;
-const SMALL_DEGREE: bool = false;
+#include "shared.wgsl"
+
+override VERTICES_PER_INVOCATION: u32 = 1u;
+override SMALL_DEGREE: bool = false;
 // Anchor spacing of the small-degree builds (src/gpu/shaders.rs).
-const ANCHOR_EVERY: u32 = 1u;
+override ANCHOR_EVERY: u32 = 1u;
 // Row length of the `stirling` table in every build (Rust: layout::MAX_POINTS), whatever
 // MAX_POINTS this build holds.
 const STIRLING_STRIDE: u32 = 32u;

@@ -8,8 +8,10 @@
 // VERTICES_PER_INVOCATION consecutive vertices each (more than one only when every segment has
 // the same vertex count, a multiple of it).
 
-const VERTICES_PER_INVOCATION: u32 = 1u;
-const SMALL_DEGREE: bool = false;
+#include "shared.wgsl"
+
+override VERTICES_PER_INVOCATION: u32 = 1u;
+override SMALL_DEGREE: bool = false;
 
 // The order-th forward difference of the control points at index i (order ≤ 2).
 fn difference(first: u32, i: u32, order: u32) -> vec4<f32> {

@@ -1,21 +1,22 @@
-// Shared layout of every casteljau kernel. Prepended to each kernel file by the Rust side
-// (src/gpu/shaders.rs); `tests/shaders.rs` checks these structs against their Rust twins.
+// Shared layout of every casteljau kernel, included by each kernel file (src/gpu/shaders.rs);
+// src/layout_tests.rs checks these structs and constants against their Rust twins.
+// MAX_POINTS, the control points of the private arrays, is the one constant each build writes
+// (4, 8 or 32: array sizes must be constant expressions); the switches below are `override`
+// constants that the engines set per pipeline.
 
-const MAX_POINTS: u32 = 32u;
-// Whether this build writes vertex attributes (src/gpu/shaders.rs: the position-only builds set
-// it false). Software rasterizers run both sides of a branch on a uniform value, so a build that
+// Whether this build writes vertex attributes (the position-only builds set it false). Software rasterizers run both sides of a branch on a uniform value, so a build that
 // never writes attributes must not compute them behind one.
-const ATTRIBUTES: bool = true;
+override ATTRIBUTES: bool = true;
 // Whether this build reads explicit parameters (`explicit_u`); false in the uniform engine's
 // builds for evenly spaced vertices, for the same reason.
-const EXPLICIT_U: bool = true;
+override EXPLICIT_U: bool = true;
 // Whether every control point of the dispatch has weight 1 (POLYNOMIAL) or z = 0 (PLANE), set
 // true by the uniform engine's builds for such batches and by the adaptive engine's plane builds
 // (src/gpu/shaders.rs, src/gpu/adaptive.rs): the weight and z of every value are then known, so
 // their arithmetic, their loads and the homogeneous division are compiled out (`known_point`,
 // `known_derivative`).
-const POLYNOMIAL: bool = false;
-const PLANE: bool = false;
+override POLYNOMIAL: bool = false;
+override PLANE: bool = false;
 
 const ATTR_T: u32 = 1u;
 const ATTR_TANGENT: u32 = 2u;

@@ -2,6 +2,8 @@
 // `counts` and `offsets` (which the scan then turns into each piece's first output vertex).
 // CPU twin: casteljau::gpu::twin::stroke_count.
 
+#include "stroke_shared.wgsl"
+
 @compute @workgroup_size(64)
 fn stroke_count(@builtin(global_invocation_id) gid: vec3<u32>) {
     let p = gid.x + gid.y * sp.row_stride;

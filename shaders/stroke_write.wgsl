@@ -6,6 +6,8 @@
 // the write pass took 210–240 ms with one loop over the triangles, 175–185 ms so, on the bench's
 // 100 000 strokes). CPU twin: casteljau::gpu::twin::stroke_write.
 
+#include "stroke_shared.wgsl"
+
 @compute @workgroup_size(64)
 fn stroke_write(@builtin(global_invocation_id) gid: vec3<u32>) {
     let p = gid.x + gid.y * sp.row_stride;

@@ -4,6 +4,7 @@
 use crate::gpu::layout::{
     AdaptiveParams, DrawArgs, Params, Piece, ScanParams, SegmentRecord, VertexAttributes,
 };
+use crate::gpu::shaders::ShaderBuild;
 use crate::gpu::{layout, shaders, Kernel};
 use std::mem::{offset_of, size_of};
 
@@ -13,118 +14,132 @@ fn module(kernel: Kernel) -> naga::Module {
         .unwrap_or_else(|e| panic!("{}: {}", kernel.entry_point(), e.emit_to_string(&src)))
 }
 
-#[test]
-fn every_kernel_validates_with_naga() {
-    // The adaptive kernels also build with the small and cubic array sizes, and the walk's hull
-    // builds with every size the engine makes.
-    let mut small = [
-        Kernel::AdaptiveRanges,
-        Kernel::AdaptiveWalk,
-        Kernel::AdaptiveWalkEval,
-        Kernel::AdaptiveEval,
-    ]
-    .map(|k| {
-        [
-            (k, shaders::source_with_points(k, shaders::SMALL_POINTS)),
-            (k, shaders::source_with_points(k, shaders::CUBIC_POINTS)),
-        ]
-    })
-    .concat();
-    for points in [
-        shaders::CUBIC_POINTS,
-        shaders::SMALL_POINTS,
-        crate::gpu::MAX_POINTS,
-    ] {
-        let src = shaders::walk_source(points, true);
-        assert!(src.contains("const WALK_HULL: bool = true;"));
-        let stride = if points > shaders::SMALL_POINTS { 4 } else { 1 };
-        assert!(src.contains(&format!("const HULL_STRIDE: u32 = {stride}u;")));
-        small.push((Kernel::AdaptiveWalk, src));
-    }
-    let polynomial = shaders::polynomial_walk_source();
-    assert!(polynomial.contains("const WALK_POLYNOMIAL: bool = true;"));
-    small.push((Kernel::AdaptiveWalk, polynomial.clone()));
-    // The plane walk stores x and y through a vec2 view of the positions binding.
-    let xy = shaders::xy_stores(polynomial);
-    assert!(xy.contains("positions_xy[2u * i] = v.xy;"));
-    small.push((Kernel::AdaptiveWalk, xy));
-    // So do the cubic builds of the uniform kernels.
-    let cubic = [(
-        Kernel::DeCasteljau,
-        shaders::source_with_points(Kernel::DeCasteljau, shaders::CUBIC_POINTS),
-    )]
-    .into_iter()
-    .chain(
-        shaders::cubic_builds(&shaders::CPU_BLOCKS)
-            .into_iter()
-            .map(|(k, b, a)| (k, shaders::cubic_source(k, b, a))),
+fn validator() -> naga::valid::Validator {
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all(),
     )
-    .chain([1, 4, 16, 64].map(|b| {
-        let k = Kernel::DeCasteljau;
-        (k, shaders::small_source(k, b))
-    }))
-    .collect::<Vec<_>>();
-    // And every one of them in the variants the engines make (position-only by default; the
-    // uniform engine's without explicit parameters, alone and with positions only, and for
-    // weights of 1 and z = 0).
-    let everything: Vec<(Kernel, String)> = small
-        .iter()
-        .chain(&cubic)
-        .cloned()
-        .chain(Kernel::ALL.iter().map(|&k| (k, shaders::source(k))))
-        .collect();
-    let variants: Vec<(Kernel, String)> = everything
-        .iter()
-        .filter(|(_, src)| src.contains("const ATTRIBUTES: bool = true;"))
-        .flat_map(|(k, src)| {
-            let p = shaders::positions_only(src.clone());
-            let even = shaders::evenly_spaced(p.clone());
-            [
-                (*k, shaders::planar(shaders::polynomial(even.clone()))),
-                (*k, shaders::polynomial(src.clone())),
-                (*k, shaders::planar(src.clone())),
-                (*k, even),
-                (*k, shaders::evenly_spaced(src.clone())),
-                (*k, p),
-            ]
-        })
-        .collect();
-    assert!(variants.iter().all(|(_, src)| {
-        src.contains("const ATTRIBUTES: bool = false;")
-            || src.contains("const EXPLICIT_U: bool = false;")
-            || src.contains("const POLYNOMIAL: bool = true;")
-            || src.contains("const PLANE: bool = true;")
-    }));
-    assert!(variants.len() > cubic.len());
-    for (kernel, src) in small.iter().chain(&cubic).chain(&variants) {
-        let m = naga::front::wgsl::parse_str(src)
-            .unwrap_or_else(|e| panic!("{}: {}", kernel.entry_point(), e.emit_to_string(src)));
-        naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::all(),
-        )
+}
+
+/// `build` parsed, validated, and with its override constants applied as wgpu applies them
+/// (an override it sets that the module lacks is an error there too).
+fn built(build: &ShaderBuild) -> naga::Module {
+    let src = build.source();
+    let name = build.kernel.entry_point();
+    let m = naga::front::wgsl::parse_str(&src)
+        .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(&src)));
+    let info = validator()
         .validate(&m)
-        .unwrap_or_else(|e| panic!("small {} does not validate: {e:?}", kernel.entry_point()));
+        .unwrap_or_else(|e| panic!("{build:?} does not validate: {e:?}"));
+    let mut constants = naga::back::PipelineConstants::default();
+    for (n, v) in &build.constants {
+        constants.insert(n.to_string(), *v);
     }
-    for kernel in Kernel::ALL {
-        let m = module(kernel);
-        naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::all(),
-        )
-        .validate(&m)
-        .unwrap_or_else(|e| panic!("{} does not validate: {e:?}", kernel.entry_point()));
-        let entries: Vec<&str> = m.entry_points.iter().map(|e| e.name.as_str()).collect();
+    let stage = Some((naga::ShaderStage::Compute, name));
+    let (out, _) = naga::back::pipeline_constants::process_overrides(&m, &info, stage, &constants)
+        .unwrap_or_else(|e| panic!("{build:?}: {e}"));
+    out.into_owned()
+}
+
+/// The value of constant `name` of `m` (a literal after naga's constant evaluation), or of
+/// override `name` once resolved.
+fn constant(m: &naga::Module, name: &str) -> Option<f64> {
+    let named = |n: &Option<String>| n.as_deref() == Some(name);
+    let init = match m.constants.iter().find(|(_, c)| named(&c.name)) {
+        Some((_, c)) => c.init,
+        None => m.overrides.iter().find(|(_, o)| named(&o.name))?.1.init?,
+    };
+    match m.global_expressions[init] {
+        naga::Expression::Literal(l) => Some(match l {
+            naga::Literal::U32(v) => f64::from(v),
+            naga::Literal::I32(v) => f64::from(v),
+            naga::Literal::F32(v) => f64::from(v),
+            naga::Literal::F64(v) => v,
+            naga::Literal::Bool(v) => f64::from(u8::from(v)),
+            naga::Literal::AbstractInt(v) => v as f64,
+            naga::Literal::AbstractFloat(v) => v,
+            _ => return None,
+        }),
+        _ => None,
+    }
+}
+
+/// Every constant of `expected` is declared in `m` with that value.
+fn check_constants(m: &naga::Module, file: &str, expected: &[(&str, f64)]) {
+    for (name, value) in expected {
         assert_eq!(
-            entries,
-            vec![kernel.entry_point()],
-            "one entry point per file, named like the kernel"
+            constant(m, name),
+            Some(*value),
+            "{file}: `const {name}` should be {value}, as in Rust"
         );
+    }
+}
+
+/// Every build the engines make (each validated by [`built`]).
+fn every_build() -> Vec<ShaderBuild> {
+    let mut all = crate::gpu::uniform::every_build(&shaders::CUBIC_BLOCKS);
+    all.extend(crate::gpu::uniform::every_build(&shaders::CPU_BLOCKS));
+    all.extend(crate::gpu::adaptive::every_build());
+    all.extend(
+        [
+            Kernel::ScanBlock,
+            Kernel::ScanAdd,
+            Kernel::FanArgs,
+            Kernel::StrokeCount,
+            Kernel::StrokeWrite,
+        ]
+        .map(ShaderBuild::new),
+    );
+    all
+}
+
+#[test]
+fn every_build_validates_with_its_overrides() {
+    let all = every_build();
+    for kernel in Kernel::ALL {
+        assert!(
+            all.iter().any(|b| b.kernel == kernel),
+            "{kernel:?} has no build"
+        );
+    }
+    let mut sizes = std::collections::BTreeSet::new();
+    for build in &all {
+        let m = built(build);
+        // Each override the build sets holds its value (or was compacted away, unused by this
+        // entry point).
+        for (name, value) in &build.constants {
+            let got = constant(&m, name);
+            assert!(got.is_none() || got == Some(*value), "{build:?}: {name}");
+        }
+        sizes.insert(build.points);
+        assert_eq!(constant(&m, "MAX_POINTS"), Some(f64::from(build.points)));
+        let entries: Vec<&str> = m.entry_points.iter().map(|e| e.name.as_str()).collect();
+        assert_eq!(entries, vec![build.kernel.entry_point()]);
         assert_eq!(
             m.entry_points[0].workgroup_size,
-            [kernel.workgroup_size(), 1, 1]
+            [build.kernel.workgroup_size(), 1, 1]
         );
     }
+    assert_eq!(sizes.into_iter().collect::<Vec<_>>(), [4, 8, 32]);
+    // The switches the builds set are the ones the files declare, applied: a cubic block build
+    // of forward differencing sets all three of its overrides.
+    let fd = shaders::cubic_build(Kernel::ForwardDifferencing, 16, 8);
+    assert_eq!(fd.get("ANCHOR_EVERY"), Some(8.0));
+    assert_eq!(fd.get("SMALL_DEGREE"), Some(1.0));
+    // An override the file lacks is refused, as wgpu refuses it.
+    let wrong = ShaderBuild::new(Kernel::Fill).set("ANCHOR_EVERY", 4);
+    let src = wrong.source();
+    let m = naga::front::wgsl::parse_str(&src).unwrap();
+    let info = validator().validate(&m).unwrap();
+    let mut constants = naga::back::PipelineConstants::default();
+    constants.insert("ANCHOR_EVERY".into(), 4.0);
+    assert!(naga::back::pipeline_constants::process_overrides(
+        &m,
+        &info,
+        Some((naga::ShaderStage::Compute, "fill")),
+        &constants
+    )
+    .is_err());
 }
 
 fn wgsl_struct(m: &naga::Module, name: &str) -> (u32, Vec<(String, u32)>) {
@@ -208,24 +223,22 @@ fn rust_twins_match_the_wgsl_layout() {
 
 #[test]
 fn wgsl_constants_match_rust() {
-    let src = shaders::SHARED;
-    for (name, value) in [
-        ("MAX_POINTS", layout::MAX_POINTS),
-        ("ATTR_T", layout::ATTR_T),
-        ("ATTR_TANGENT", layout::ATTR_TANGENT),
-        ("ATTR_NORMAL", layout::ATTR_NORMAL),
-        ("ATTR_CURVATURE", layout::ATTR_CURVATURE),
-        ("FLAG_3D", layout::FLAG_3D),
-        ("FLAG_EXPLICIT_U", layout::FLAG_EXPLICIT_U),
-    ] {
-        let line = format!("const {name}: u32 = {value}u;");
-        assert!(src.contains(&line), "shared.wgsl should contain `{line}`");
-    }
-    // The Stirling table's rows are MAX_POINTS long in every build of forward differencing.
-    let line = format!("const STIRLING_STRIDE: u32 = {}u;", layout::MAX_POINTS);
-    assert!(
-        shaders::source(Kernel::ForwardDifferencing).contains(&line),
-        "forward_differencing.wgsl should contain `{line}`"
+    let m = module(Kernel::ForwardDifferencing);
+    let u = |v: u32| f64::from(v);
+    check_constants(
+        &m,
+        "shared.wgsl",
+        &[
+            ("ATTR_T", u(layout::ATTR_T)),
+            ("ATTR_TANGENT", u(layout::ATTR_TANGENT)),
+            ("ATTR_NORMAL", u(layout::ATTR_NORMAL)),
+            ("ATTR_CURVATURE", u(layout::ATTR_CURVATURE)),
+            ("FLAG_3D", u(layout::FLAG_3D)),
+            ("FLAG_UNIT_WEIGHTS", u(layout::FLAG_UNIT_WEIGHTS)),
+            ("FLAG_EXPLICIT_U", u(layout::FLAG_EXPLICIT_U)),
+            // The Stirling table's rows are MAX_POINTS long in every build.
+            ("STIRLING_STRIDE", u(layout::MAX_POINTS)),
+        ],
     );
 }
 
@@ -318,19 +331,17 @@ fn adaptive_and_scan_layouts_match_rust() {
             [len, row_stride, _pad0, _pad1]
         );
     }
-    let src = shaders::ADAPTIVE_SHARED;
-    for (name, value) in [
-        ("STATUS_OVER_CAP", layout::STATUS_OVER_CAP),
-        ("STATUS_UNIFORM", layout::STATUS_UNIFORM),
-        ("STATUS_WALK", layout::STATUS_WALK),
-        ("STATUS_PLACED", layout::STATUS_PLACED),
-    ] {
-        let line = format!("const {name}: u32 = {value}u;");
-        assert!(
-            src.contains(&line),
-            "adaptive_shared.wgsl should contain `{line}`"
-        );
-    }
+    let u = |v: u32| f64::from(v);
+    check_constants(
+        &m,
+        "adaptive_shared.wgsl",
+        &[
+            ("STATUS_OVER_CAP", u(layout::STATUS_OVER_CAP)),
+            ("STATUS_UNIFORM", u(layout::STATUS_UNIFORM)),
+            ("STATUS_WALK", u(layout::STATUS_WALK)),
+            ("STATUS_PLACED", u(layout::STATUS_PLACED)),
+        ],
+    );
 }
 
 #[cfg(feature = "raster")]
@@ -446,19 +457,50 @@ fn stroke_layouts_match_rust() {
             [vertex_count, instance_count, first_vertex, first_instance]
         );
     }
-    let src = shaders::STROKE_SHARED;
-    for (name, value) in [
-        ("STROKE_START_CAP", layout::STROKE_START_CAP),
-        ("STROKE_END_CAP", layout::STROKE_END_CAP),
-        ("STROKE_JOIN_NEXT", layout::STROKE_JOIN_NEXT),
-        ("STROKE_STYLED", layout::STROKE_STYLED),
-        ("STROKE_CAP_SHIFT", layout::STROKE_CAP_SHIFT),
-        ("STROKE_JOIN_SHIFT", layout::STROKE_JOIN_SHIFT),
-    ] {
-        let line = format!("const {name}: u32 = {value}u;");
-        assert!(
-            src.contains(&line),
-            "stroke_shared.wgsl should contain `{line}`"
-        );
-    }
+    let u = |v: u32| f64::from(v);
+    check_constants(
+        &module(Kernel::StrokeWrite),
+        "stroke_shared.wgsl",
+        &[
+            ("STROKE_START_CAP", u(layout::STROKE_START_CAP)),
+            ("STROKE_END_CAP", u(layout::STROKE_END_CAP)),
+            ("STROKE_JOIN_NEXT", u(layout::STROKE_JOIN_NEXT)),
+            ("STROKE_STYLED", u(layout::STROKE_STYLED)),
+            ("STROKE_CAP_SHIFT", u(layout::STROKE_CAP_SHIFT)),
+            ("STROKE_JOIN_SHIFT", u(layout::STROKE_JOIN_SHIFT)),
+            ("CAP_BUTT", u(layout::CAP_BUTT)),
+            ("CAP_ROUND", u(layout::CAP_ROUND)),
+            ("CAP_SQUARE", u(layout::CAP_SQUARE)),
+            ("JOIN_MITER", u(layout::JOIN_MITER)),
+            ("JOIN_ROUND", u(layout::JOIN_ROUND)),
+            ("JOIN_BEVEL", u(layout::JOIN_BEVEL)),
+            ("FAN_NONE", u(layout::FAN_NONE)),
+            ("FAN_ARC", u(layout::FAN_ARC)),
+            ("FAN_TIP", u(layout::FAN_TIP)),
+            ("FAN_BEVEL", u(layout::FAN_BEVEL)),
+            ("FAN_SQUARE", u(layout::FAN_SQUARE)),
+            ("STROKE_PI", f64::from(std::f32::consts::PI)),
+        ],
+    );
+}
+
+#[test]
+fn walk_tuning_matches_the_f64_walk() {
+    use crate::tolerance::walk as w;
+    let f = |v: f64| f64::from(v as f32);
+    check_constants(
+        &module(Kernel::AdaptiveWalk),
+        "adaptive_walk.wgsl",
+        &[
+            ("WALK_TRIES", f64::from(w::WALK_TRIES)),
+            ("WALK_TARGET", f(w::WALK_TARGET)),
+            ("WALK_LOW", f(w::WALK_LOW)),
+            ("WALK_LOW_CONIC", f(w::WALK_LOW_CONIC)),
+            ("WALK_DENSITY_CAP", f(w::WALK_DENSITY_CAP)),
+            ("WALK_MIN_STEP", f(w::WALK_MIN_STEP)),
+            ("WALK_EPS", f(crate::tolerance::GPU_EPS)),
+        ],
+    );
+    // The shader's constants are f32 values, each the rounding of the f64 walk's.
+    assert_eq!(w::WALK_MIN_STEP, f64::from(w::WALK_MIN_STEP as f32));
 }

@@ -139,20 +139,36 @@ fn validate_exits_1_when_a_threshold_is_exceeded() {
 }
 
 #[test]
-fn validate_default_thresholds_are_1e_5_and_fail_classic_forward_differencing() {
-    // The defaults hold every kernel to 1e-5 relative: classic forward differencing (one anchor
-    // per segment) cannot meet it above low degrees, and the run says so with exit 1; the table
-    // shows each range's documented bound beside the threshold.
+fn validate_defaults_pass_a_correct_gpu_and_hold_classic_forward_differencing_to_its_bound() {
+    // The defaults hold the stable kernels to 1e-5 relative and classic forward differencing
+    // (one anchor per segment, the unstable reference) to its documented bound: a default run
+    // on a correct device exits 0. Held to 1e-5, classic forward differencing cannot meet it
+    // above low degrees, and the run says so with exit 1.
     if common::gpu("validate_defaults").is_none() {
         return;
     }
     let out = casteljau(&["validate", "--random", "80", "--samples", "65"]);
-    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let table = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{table}{}", stderr(&out));
     assert!(
         table.contains("documented bound (rel) | threshold"),
         "{table}"
     );
+    assert!(
+        table.contains("| forward_classic (unstable reference) |") && table.contains("PASS"),
+        "{table}"
+    );
+    let strict = casteljau(&[
+        "validate",
+        "--random",
+        "80",
+        "--samples",
+        "65",
+        "--threshold",
+        "forward-classic=1e-5",
+    ]);
+    assert_eq!(strict.status.code(), Some(1), "{}", stderr(&strict));
+    let table = String::from_utf8_lossy(&strict.stdout);
     let fail = table.split("FAIL:").nth(1).unwrap_or_default();
     assert!(
         fail.contains("forward_classic: ") && fail.contains("threshold 1e-5"),

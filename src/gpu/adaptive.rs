@@ -11,11 +11,12 @@ use super::layout::*;
 use super::packed::PackedCurve;
 use super::resources::{Counters, GpuStats, GrowBuffer};
 use super::scan::{Scan, ScanBuffers};
+use super::shaders::{self, ShaderBuild};
 use super::uniform::vec3;
 use super::util::{
     self, binding_limits, compute_layout, groups, kernel_layout, map_read, staging_copy,
 };
-use super::{shaders, EngineOptions, Kernel};
+use super::{EngineOptions, Kernel};
 use crate::cpu::curve::Dim;
 use crate::cpu::segment::Segment;
 use crate::error::{Error, Result};
@@ -91,12 +92,6 @@ struct Slot {
     class: usize,
     /// Every piece is polynomial (class 0) with z = 0 and weights of 1: the plane builds.
     plane: bool,
-    /// Every vertex slot of `positions` holds z = 0 and w = 1: the plane walk stores x and y
-    /// only ([`shaders::xy_stores`]), and every other pass of a plane batch writes z = 0 and
-    /// w = 1. Cleared when `positions` is made anew (zeroed) or a batch of another kind is
-    /// uploaded (its passes write z); a plane batch uploaded into a slot without it first sets
-    /// every slot to (0, 0, 0, 1) through the queue.
-    zw: bool,
     has_attributes: bool,
     piece_groups: (u32, u32),
 }
@@ -137,7 +132,6 @@ impl Slot {
             capacity: 0,
             class: 0,
             plane: false,
-            zw: false,
             has_attributes: false,
             piece_groups: (1, 1),
         }
@@ -242,26 +236,20 @@ impl AdaptiveEngine {
             let counters = Counters::default();
             let group0 = kernel_layout(device);
             let group1 = compute_layout(device, "casteljau adaptive", &GROUP1);
-            let pipeline = |k, source| {
-                util::compute_pipeline(&counters, device, k, source, &[&group0, &group1])
+            let pipeline = |build: ShaderBuild| {
+                util::compute_pipeline(&counters, device, &build, &[&group0, &group1])
             };
             let sizes = [shaders::CUBIC_POINTS, shaders::SMALL_POINTS, MAX_POINTS];
             let walk = [
-                closed_walk_source(0),
-                closed_walk_source(1),
-                shaders::walk_source(sizes[0], true),
-                shaders::walk_source(sizes[1], true),
-                shaders::walk_source(sizes[2], true),
+                closed_walk_build(0),
+                closed_walk_build(1),
+                shaders::walk_build(sizes[0], true),
+                shaders::walk_build(sizes[1], true),
+                shaders::walk_build(sizes[2], true),
             ]
-            .map(|source| pipeline(Kernel::AdaptiveWalk, source));
-            let eval = [0, 1, 2].map(|b| {
-                let (kernel, source) = eval_source(b);
-                pipeline(kernel, shaders::positions_only(source))
-            });
-            let ranges = pipeline(
-                Kernel::AdaptiveRanges,
-                shaders::source(Kernel::AdaptiveRanges),
-            );
+            .map(pipeline);
+            let eval = [0, 1, 2].map(|b| pipeline(shaders::positions_only(eval_build_of(b))));
+            let ranges = pipeline(ShaderBuild::new(Kernel::AdaptiveRanges));
             let scan = Scan::new(&counters, device);
             let (dummy_read, dummy_write) = util::unused_buffers(&counters, device);
             let (max_binding, max_per_dim) = binding_limits(device, options.max_binding_bytes);
@@ -370,20 +358,19 @@ impl AdaptiveEngine {
             &self.eval_attributes[b],
             &self.counters,
             device,
-            || eval_source(b),
+            || eval_build_of(b),
             &[&self.group0, &self.group1],
         )
     }
 
     /// Make the plane builds (see [`AdaptiveEngine`]'s `plane`), unless made before.
     fn plane_builds(&self, device: &wgpu::Device) -> Result<()> {
-        let known = |source| shaders::planar(shaders::polynomial(source));
         let layouts = [&self.group0, &self.group1];
         util::lazy_pipeline(
             &self.plane[0],
             &self.counters,
             device,
-            || (Kernel::AdaptiveWalk, closed_walk_source(2)),
+            || closed_walk_build(2),
             &layouts,
         )?;
         util::lazy_pipeline(
@@ -391,8 +378,8 @@ impl AdaptiveEngine {
             &self.counters,
             device,
             || {
-                let (kernel, source) = eval_source(0);
-                (kernel, known(shaders::positions_only(source)))
+                let build = shaders::positions_only(eval_build_of(0));
+                shaders::planar(shaders::polynomial(build))
             },
             &layouts,
         )
@@ -408,10 +395,7 @@ impl AdaptiveEngine {
             &self.drawing[i],
             &self.counters,
             device,
-            || {
-                let source = closed_walk_source(i);
-                (Kernel::AdaptiveWalk, shaders::without_parameters(source))
-            },
+            || shaders::without_parameters(closed_walk_build(i)),
             &[&self.group0, &self.group1],
         )
     }
@@ -556,15 +540,7 @@ impl AdaptiveEngine {
         grown |= s.draws.reserve(c, device, n.max(1) * 16);
         grown |= s.dispatch.reserve(c, device, 16);
         grown |= s.dispatch_copy.reserve(c, device, 16);
-        let positions_grown = s.positions.reserve(c, device, capacity * 16);
-        grown |= positions_grown;
-        // Fresh positions are zeros, and other kinds of batch write z. The reset goes before
-        // this frame's passes (queue order), after the last frame's.
-        s.zw &= batch.plane && !positions_grown;
-        if batch.plane && !s.zw {
-            reset_zw(queue, s.positions.get());
-            s.zw = true;
-        }
+        grown |= s.positions.reserve(c, device, capacity * 16);
         if attributes {
             grown |= s.attributes.reserve(c, device, capacity * 32);
         }
@@ -922,21 +898,30 @@ fn eval_build(class: usize) -> usize {
     class.saturating_sub(2)
 }
 
-/// The kernel and source of evaluation build `b` (see [`eval_build`]), attributes included.
-fn eval_source(b: usize) -> (Kernel, String) {
+/// Every shader build the engine may make (for the naga test of each).
+#[cfg(test)]
+pub(crate) fn every_build() -> Vec<ShaderBuild> {
+    let sizes = [shaders::CUBIC_POINTS, shaders::SMALL_POINTS, MAX_POINTS];
+    let mut all: Vec<ShaderBuild> = (0..2).map(closed_walk_build).collect();
+    all.extend(sizes.map(|p| shaders::walk_build(p, true)));
+    for b in 0..3 {
+        all.push(eval_build_of(b));
+        all.push(shaders::positions_only(eval_build_of(b)));
+    }
+    all.push(closed_walk_build(2));
+    let plane_eval = shaders::positions_only(eval_build_of(0));
+    all.push(shaders::planar(shaders::polynomial(plane_eval)));
+    all.extend((0..3).map(|i| shaders::without_parameters(closed_walk_build(i))));
+    all.push(ShaderBuild::new(Kernel::AdaptiveRanges));
+    all
+}
+
+/// Evaluation build `b` (see [`eval_build`]), attributes included.
+pub(crate) fn eval_build_of(b: usize) -> ShaderBuild {
     match b {
-        0 => (
-            Kernel::AdaptiveWalkEval,
-            shaders::source_with_points(Kernel::AdaptiveWalkEval, shaders::CUBIC_POINTS),
-        ),
-        1 => (
-            Kernel::AdaptiveEval,
-            shaders::source_with_points(Kernel::AdaptiveEval, shaders::SMALL_POINTS),
-        ),
-        _ => (
-            Kernel::AdaptiveEval,
-            shaders::source_with_points(Kernel::AdaptiveEval, MAX_POINTS),
-        ),
+        0 => ShaderBuild::new(Kernel::AdaptiveWalkEval).points(shaders::CUBIC_POINTS),
+        1 => ShaderBuild::new(Kernel::AdaptiveEval).points(shaders::SMALL_POINTS),
+        _ => ShaderBuild::new(Kernel::AdaptiveEval),
     }
 }
 
@@ -1050,15 +1035,13 @@ fn pack_piece(p: &tolerance::PieceSpec, cap: u32, out: &mut Packed) {
     out.capacity += vertex_slots(p, cap);
 }
 
-/// The source of a closed forms' walk by the index of [`drawing_index`]: the polynomial build
-/// (`walk[0]`), the build that also takes conics (`walk[1]`), the plane build (`plane[0]`).
-fn closed_walk_source(i: usize) -> String {
+/// A closed forms' walk by the index of [`drawing_index`]: the polynomial build (`walk[0]`),
+/// the build that also takes conics (`walk[1]`), the plane build (`plane[0]`).
+pub(crate) fn closed_walk_build(i: usize) -> ShaderBuild {
     match i {
-        0 => shaders::polynomial_walk_source(),
-        1 => shaders::walk_source(shaders::CUBIC_POINTS, false),
-        _ => shaders::xy_stores(shaders::planar(shaders::polynomial(
-            shaders::polynomial_walk_source(),
-        ))),
+        0 => shaders::polynomial_walk_build(),
+        1 => shaders::walk_build(shaders::CUBIC_POINTS, false),
+        _ => shaders::planar(shaders::polynomial(shaders::polynomial_walk_build())),
     }
 }
 
@@ -1069,26 +1052,6 @@ fn drawing_index(class: usize, plane: bool) -> Option<usize> {
         (0, true) => Some(2),
         (0 | 1, _) => Some(class),
         _ => None,
-    }
-}
-
-/// Write (0, 0, 0, 1) to every vertex slot of `positions`, in blocks through the queue (made
-/// only when a plane batch comes to a slot whose positions were made anew or last written by a
-/// batch of another kind: not in a warm frame).
-fn reset_zw(queue: &wgpu::Queue, positions: &wgpu::Buffer) {
-    // 1 MiB per write: few calls for the largest bindings, little memory.
-    const BLOCK: usize = 1 << 16;
-    let size = positions.size();
-    let slots = usize::try_from(size.div_ceil(16))
-        .unwrap_or(BLOCK)
-        .min(BLOCK);
-    let pattern = vec![[0.0f32, 0.0, 0.0, 1.0]; slots];
-    let bytes: &[u8] = bytemuck::cast_slice(&pattern);
-    let mut offset = 0;
-    while offset < size {
-        let n = (size - offset).min(bytes.len() as u64);
-        queue.write_buffer(positions, offset, &bytes[..n as usize]);
-        offset += n;
     }
 }
 
@@ -1373,10 +1336,7 @@ mod tests {
         ] {
             let got = run(&mut frame, segs);
             assert_eq!(frame.used, 1);
-            assert_eq!(
-                (frame.slots[0].plane, frame.slots[0].zw),
-                (is_plane, is_plane)
-            );
+            assert_eq!(frame.slots[0].plane, is_plane);
             assert_eq!(got, run(&mut AdaptiveFrame::for_drawing(), segs));
             let mut vertices = got.iter().flat_map(|(_, v)| v);
             if is_plane {

@@ -162,10 +162,35 @@ pub const STROKE_END_CAP: u32 = 2;
 pub const STROKE_JOIN_NEXT: u32 = 4;
 /// Bit of [`StrokePiece::flags`]: that join is between segments (the style's join; else round).
 pub const STROKE_STYLED: u32 = 8;
-/// Shift of the cap kind (0 butt, 1 round, 2 square) in [`StrokePiece::flags`].
+/// Shift of the cap kind ([`CAP_BUTT`], [`CAP_ROUND`], [`CAP_SQUARE`]) in
+/// [`StrokePiece::flags`].
 pub const STROKE_CAP_SHIFT: u32 = 4;
-/// Shift of the join kind (0 miter, 1 round, 2 bevel) in [`StrokePiece::flags`].
+/// Shift of the join kind ([`JOIN_MITER`], [`JOIN_ROUND`], [`JOIN_BEVEL`]) in
+/// [`StrokePiece::flags`].
 pub const STROKE_JOIN_SHIFT: u32 = 6;
+/// Cap kind of [`StrokePiece::flags`]: butt.
+pub const CAP_BUTT: u32 = 0;
+/// Cap kind: round.
+pub const CAP_ROUND: u32 = 1;
+/// Cap kind: square.
+pub const CAP_SQUARE: u32 = 2;
+/// Join kind of [`StrokePiece::flags`]: miter (a bevel past the miter limit).
+pub const JOIN_MITER: u32 = 0;
+/// Join kind: round.
+pub const JOIN_ROUND: u32 = 1;
+/// Join kind: bevel.
+pub const JOIN_BEVEL: u32 = 2;
+// The fans of the stroke kernels' joins and caps (`Fan::kind` in `shaders/stroke_shared.wgsl`).
+/// No fan.
+pub(crate) const FAN_NONE: u32 = 0;
+/// A round arc.
+pub(crate) const FAN_ARC: u32 = 1;
+/// A miter's tip.
+pub(crate) const FAN_TIP: u32 = 2;
+/// A bevel.
+pub(crate) const FAN_BEVEL: u32 = 3;
+/// A square cap.
+pub(crate) const FAN_SQUARE: u32 = 4;
 
 /// Parameters of the stroke kernels. WGSL twin: `StrokeParams` in `shaders/stroke_shared.wgsl`.
 #[repr(C)]

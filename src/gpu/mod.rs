@@ -1,6 +1,6 @@
 //! The GPU engine: WGSL compute kernels through wgpu, with f32 CPU twins.
 
-mod adaptive;
+pub(crate) mod adaptive;
 // `Batch` and `plan` are public with the `twins` feature.
 #[allow(unreachable_pub)]
 pub(crate) mod batch;
@@ -17,7 +17,7 @@ mod tessellator;
 mod timer;
 #[cfg(any(test, feature = "twins"))]
 pub mod twin;
-mod uniform;
+pub(crate) mod uniform;
 pub(crate) mod util;
 
 pub use adaptive::{AdaptiveChunk, AdaptiveEngine, AdaptiveFrame};

@@ -4,8 +4,9 @@
 
 use super::layout::ScanParams;
 use super::resources::{Counters, GrowBuffer};
+use super::shaders::ShaderBuild;
 use super::util::{self, compute_layout, groups};
-use super::{shaders, Kernel};
+use super::Kernel;
 
 /// Elements each scan workgroup handles (`BLOCK` in `shaders/scan_block.wgsl`).
 const BLOCK: u32 = 1024;
@@ -40,7 +41,7 @@ impl Scan {
     pub(crate) fn new(counters: &Counters, device: &wgpu::Device) -> Self {
         let layout = compute_layout(device, "casteljau scan", &[false, false]);
         let build =
-            |k: Kernel| util::compute_pipeline(counters, device, k, shaders::source(k), &[&layout]);
+            |k: Kernel| util::compute_pipeline(counters, device, &ShaderBuild::new(k), &[&layout]);
         Self {
             block: build(Kernel::ScanBlock),
             add: build(Kernel::ScanAdd),

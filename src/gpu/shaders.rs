@@ -1,38 +1,221 @@
-//! WGSL sources: each kernel file is compiled with `shaders/shared.wgsl` prepended.
+//! WGSL sources and their builds. A build ([`ShaderBuild`]) is one kernel file with the shared
+//! files it includes (`#include "file.wgsl"` lines, each file once), the size of its private
+//! arrays (`MAX_POINTS`, which WGSL requires to be a constant expression, so it is the one line
+//! the build writes), and values for the file's `override` constants, which wgpu sets through
+//! `PipelineCompilationOptions::constants`. No build edits the text of a file.
+//!
+//! Which builds the engines make, and the measured gain that keeps each, are listed in
+//! BENCHMARKS.md ("Shader builds"). `src/layout_tests.rs` validates every build with naga, with
+//! its override constants applied as wgpu applies them.
 
 use super::Kernel;
 
-/// The shared layout and helpers.
-pub(crate) const SHARED: &str = include_str!("../../shaders/shared.wgsl");
+/// The WGSL files of the compute kernels and what they include, by the names `#include` lines
+/// use (a kernel's file is named for its entry point).
+const FILES: [(&str, &str); 16] = [
+    ("shared.wgsl", include_str!("../../shaders/shared.wgsl")),
+    (
+        "adaptive_shared.wgsl",
+        include_str!("../../shaders/adaptive_shared.wgsl"),
+    ),
+    (
+        "stroke_shared.wgsl",
+        include_str!("../../shaders/stroke_shared.wgsl"),
+    ),
+    (
+        "de_casteljau.wgsl",
+        include_str!("../../shaders/de_casteljau.wgsl"),
+    ),
+    ("horner.wgsl", include_str!("../../shaders/horner.wgsl")),
+    (
+        "forward_differencing.wgsl",
+        include_str!("../../shaders/forward_differencing.wgsl"),
+    ),
+    ("fill.wgsl", include_str!("../../shaders/fill.wgsl")),
+    (
+        "adaptive_ranges.wgsl",
+        include_str!("../../shaders/adaptive_ranges.wgsl"),
+    ),
+    (
+        "adaptive_walk.wgsl",
+        include_str!("../../shaders/adaptive_walk.wgsl"),
+    ),
+    (
+        "adaptive_walk_eval.wgsl",
+        include_str!("../../shaders/adaptive_walk_eval.wgsl"),
+    ),
+    (
+        "adaptive_eval.wgsl",
+        include_str!("../../shaders/adaptive_eval.wgsl"),
+    ),
+    (
+        "scan_block.wgsl",
+        include_str!("../../shaders/scan_block.wgsl"),
+    ),
+    ("scan_add.wgsl", include_str!("../../shaders/scan_add.wgsl")),
+    ("fan_args.wgsl", include_str!("../../shaders/fan_args.wgsl")),
+    (
+        "stroke_count.wgsl",
+        include_str!("../../shaders/stroke_count.wgsl"),
+    ),
+    (
+        "stroke_write.wgsl",
+        include_str!("../../shaders/stroke_write.wgsl"),
+    ),
+];
 
-/// The shared layout of the adaptive kernels, prepended after [`SHARED`].
-pub(crate) const ADAPTIVE_SHARED: &str = include_str!("../../shaders/adaptive_shared.wgsl");
+/// The text of shader file `name` (see [`FILES`]).
+pub(crate) fn file(name: &str) -> Option<&'static str> {
+    FILES.iter().find(|(n, _)| *n == name).map(|(_, s)| *s)
+}
 
-/// The shared layout and geometry of the stroke kernels (they stand alone otherwise).
-pub(crate) const STROKE_SHARED: &str = include_str!("../../shaders/stroke_shared.wgsl");
+/// A malformed `#include` line: a programming error in the crate's own WGSL, caught by the naga
+/// test of every build.
+#[derive(Debug, PartialEq, Eq)]
+pub(crate) struct IncludeError {
+    /// The file that holds the line.
+    pub(crate) file: String,
+    /// 1-based line number.
+    pub(crate) line: usize,
+    /// What is wrong.
+    pub(crate) reason: String,
+}
+
+impl std::fmt::Display for IncludeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}:{}: {}", self.file, self.line, self.reason)
+    }
+}
+
+/// `name`'s text with its `#include "other.wgsl"` lines replaced by those files (recursively),
+/// each file pulled in at its first include only; `files` resolves names. Any other line
+/// starting with `#` is an error, so that no directive is silently passed to naga.
+pub(crate) fn expand(
+    name: &str,
+    files: &dyn Fn(&str) -> Option<&'static str>,
+) -> Result<String, IncludeError> {
+    fn walk(
+        name: &str,
+        files: &dyn Fn(&str) -> Option<&'static str>,
+        seen: &mut Vec<String>,
+        out: &mut String,
+    ) -> Result<(), IncludeError> {
+        seen.push(name.to_string());
+        let text = files(name).ok_or_else(|| IncludeError {
+            file: name.to_string(),
+            line: 0,
+            reason: "no such shader file".into(),
+        })?;
+        for (i, line) in text.lines().enumerate() {
+            let trimmed = line.trim();
+            if !trimmed.starts_with('#') {
+                out.push_str(line);
+                out.push('\n');
+                continue;
+            }
+            let bad = |reason: String| IncludeError {
+                file: name.to_string(),
+                line: i + 1,
+                reason,
+            };
+            let target = trimmed
+                .strip_prefix("#include")
+                .map(str::trim)
+                .and_then(|t| t.strip_prefix('"'))
+                .and_then(|t| t.strip_suffix('"'))
+                .ok_or_else(|| bad(format!("`{trimmed}`: expected `#include \"file.wgsl\"`")))?;
+            if files(target).is_none() {
+                return Err(bad(format!(
+                    "includes `{target}`, which is not a shader file"
+                )));
+            }
+            if !seen.iter().any(|s| s == target) {
+                walk(target, files, seen, out)?;
+            }
+        }
+        Ok(())
+    }
+    let mut out = String::new();
+    walk(name, files, &mut Vec::new(), &mut out)?;
+    Ok(out)
+}
+
+/// One build of a kernel: its file (named for its entry point) with what it includes, the size
+/// of its private arrays and values for its `override` constants.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct ShaderBuild {
+    /// The kernel, whose entry point the pipeline runs.
+    pub(crate) kernel: Kernel,
+    /// `MAX_POINTS`: control points the private arrays hold (4, 8 or 32), for the kernels that
+    /// include `shared.wgsl`.
+    pub(crate) points: u32,
+    /// `override` constants and their values.
+    pub(crate) constants: Vec<(&'static str, f64)>,
+}
+
+impl ShaderBuild {
+    /// The default build of `kernel`: arrays of [`super::MAX_POINTS`] points, every override at
+    /// its default.
+    pub(crate) fn new(kernel: Kernel) -> Self {
+        Self {
+            kernel,
+            points: super::MAX_POINTS,
+            constants: Vec::new(),
+        }
+    }
+
+    /// The build with arrays of `points` control points.
+    pub(crate) fn points(mut self, points: u32) -> Self {
+        self.points = points;
+        self
+    }
+
+    /// The build with override `name` set to `value` (replacing an earlier value).
+    pub(crate) fn set(mut self, name: &'static str, value: impl Into<f64>) -> Self {
+        self.constants.retain(|(n, _)| *n != name);
+        self.constants.push((name, value.into()));
+        self
+    }
+
+    /// The value this build gives override `name`, if it sets one.
+    #[cfg(test)]
+    pub(crate) fn get(&self, name: &str) -> Option<f64> {
+        self.constants
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, v)| *v)
+    }
+
+    /// The WGSL text of the build: `MAX_POINTS`, then the kernel's file with its includes.
+    pub(crate) fn source(&self) -> String {
+        let name = format!("{}.wgsl", self.kernel.entry_point());
+        let body =
+            expand(&name, &file).unwrap_or_else(|e| panic!("the crate's WGSL is malformed: {e}"));
+        format!(
+            "const MAX_POINTS: u32 = {}u;\n{body}",
+            self.points.clamp(1, super::MAX_POINTS)
+        )
+    }
+}
 
 /// Control points the small variant of the adaptive kernels holds (degree ≤ 7). Their private
 /// arrays are a quarter of the size, which matters on software rasterizers (lavapipe keeps them in
 /// scratch memory and zero-fills them on every call).
 pub(crate) const SMALL_POINTS: u32 = 8;
 
-/// Control points of the cubic variant of the de Casteljau kernel (degree ≤ 3): `jet` folds to
-/// straight-line code with no private array, about 3× faster on lavapipe (`casteljau bench`).
+/// Control points of the cubic builds (degree ≤ 3): de Casteljau's `jet` folds to straight-line
+/// code with no private array.
 pub(crate) const CUBIC_POINTS: u32 = 4;
 
 /// Vertices per invocation of the block builds of the uniform kernels on GPUs, largest first.
 pub(crate) const CUBIC_BLOCKS: [u32; 2] = [16, 4];
 
 /// The same on CPU adapters (lavapipe, other software rasterizers), where a lane's loads cost
-/// far more than its arithmetic: each load of a storage buffer is a loop over the SIMD group's
-/// lanes, one scalar read at a time into a vector kept in memory. Blocks of 64 vertices load a
-/// segment's record and points once for 64 vertices instead of 16: on lavapipe they took de
-/// Casteljau, Horner and forward differencing on the bench's cubics (64 samples) from about
-/// 43, 45 and 41 ms to 22, 25 and 22 ms, η from about 0.5 to 0.85–0.99 (BENCHMARKS.md). On a GPU
-/// they would leave a quarter of the invocations to hide memory latency with, unmeasured here.
+/// far more than its arithmetic: larger blocks load a segment's record and points once for more
+/// vertices (gains in BENCHMARKS.md, "Shader builds").
 pub(crate) const CPU_BLOCKS: [u32; 3] = [64, 16, 4];
 
-/// The uniform kernels with builds for degree ≤ 3 ([`cubic_source`]).
+/// The uniform kernels with builds for degree ≤ 3 ([`cubic_build`]).
 pub(crate) const CUBIC_KERNELS: [Kernel; 3] = [
     Kernel::DeCasteljau,
     Kernel::Horner,
@@ -76,147 +259,88 @@ pub(crate) fn cubic_builds(blocks: &[u32]) -> Vec<(Kernel, u32, u32)> {
 }
 
 /// A cubic build of a uniform kernel (de Casteljau, Horner or forward differencing): degree ≤ 3
-/// in straight-line code (`jet` folds with [`CUBIC_POINTS`]; Horner's and forward differencing's
-/// own small-degree paths), `block` consecutive vertices per invocation from control points loaded
-/// once (more than one only for dispatches whose segments all have the same vertex count, a
-/// multiple of `block`). On lavapipe 16 vertices per invocation run about twice as fast as one,
-/// and 64 twice as fast as 16 ([`CPU_BLOCKS`]; `casteljau bench`). Forward differencing anchors
-/// at every `anchor`-th vertex (a divisor of `block`), so that its loops have constant trip
-/// counts: on the bench's cubics (chunk 6) anchors every 4 took it from 1.5× to about 1× de
-/// Casteljau's time.
-pub(crate) fn cubic_source(kernel: Kernel, block: u32, anchor: u32) -> String {
-    let base = match kernel {
-        // `jet` folds to straight-line code with four points.
-        Kernel::DeCasteljau => source_with_points(kernel, CUBIC_POINTS),
-        // The others have small-degree paths of their own (the general paths keep their layout).
-        _ => source(kernel),
-    };
-    base.replace(
-        "const VERTICES_PER_INVOCATION: u32 = 1u;",
-        &format!("const VERTICES_PER_INVOCATION: u32 = {block}u;"),
-    )
-    .replace(
-        "const SMALL_DEGREE: bool = false;",
-        "const SMALL_DEGREE: bool = true;",
-    )
-    .replace(
-        "const ANCHOR_EVERY: u32 = 1u;",
-        &format!("const ANCHOR_EVERY: u32 = {anchor}u;"),
-    )
+/// in straight-line code (`SMALL_DEGREE`; de Casteljau's `jet` with [`CUBIC_POINTS`]), `block`
+/// consecutive vertices per invocation from control points loaded once (more than one only for
+/// dispatches whose segments all have the same vertex count, a multiple of `block`); forward
+/// differencing anchors at every `anchor`-th vertex (a divisor of `block`), so that its loops
+/// have constant trip counts.
+pub(crate) fn cubic_build(kernel: Kernel, block: u32, anchor: u32) -> ShaderBuild {
+    let b = ShaderBuild::new(kernel).set("VERTICES_PER_INVOCATION", block);
+    match kernel {
+        Kernel::DeCasteljau => b.points(CUBIC_POINTS),
+        Kernel::Horner => b.set("SMALL_DEGREE", true),
+        _ => b.set("SMALL_DEGREE", true).set("ANCHOR_EVERY", anchor),
+    }
 }
 
 /// A build of a uniform kernel for degree ≤ 7 ([`SMALL_POINTS`]), `block` consecutive vertices
 /// per invocation (more than one for de Casteljau and Horner only, whose block loops load the
 /// points once: `shaders/de_casteljau.wgsl`, `horner_eight` in `shaders/horner.wgsl`).
-pub(crate) fn small_source(kernel: Kernel, block: u32) -> String {
-    source_with_points(kernel, SMALL_POINTS).replace(
-        "const VERTICES_PER_INVOCATION: u32 = 1u;",
-        &format!("const VERTICES_PER_INVOCATION: u32 = {block}u;"),
-    )
+pub(crate) fn small_build(kernel: Kernel, block: u32) -> ShaderBuild {
+    let b = ShaderBuild::new(kernel).points(SMALL_POINTS);
+    if block == 1 {
+        b
+    } else {
+        b.set("VERTICES_PER_INVOCATION", block)
+    }
 }
 
 /// A build of the walk (`adaptive_walk`) for pieces of at most `points` control points: the
 /// closed forms' build (`hull` false: lines, quadratics, cubics and conics, [`CUBIC_POINTS`]),
-/// or a hull build for every other piece (`shaders/adaptive_walk.wgsl`, `WALK_HULL`).
-pub(crate) fn walk_source(points: u32, hull: bool) -> String {
-    let s = source_with_points(Kernel::AdaptiveWalk, points);
-    if !hull {
-        return s;
+/// or a hull build for every other piece (`WALK_HULL`; `HULL_STRIDE` 4 above [`SMALL_POINTS`],
+/// within lavapipe's loop budget at degree 31).
+pub(crate) fn walk_build(points: u32, hull: bool) -> ShaderBuild {
+    let b = ShaderBuild::new(Kernel::AdaptiveWalk).points(points);
+    match (hull, points > SMALL_POINTS) {
+        (false, _) => b,
+        (true, false) => b.set("WALK_HULL", true),
+        (true, true) => b.set("WALK_HULL", true).set("HULL_STRIDE", 4),
     }
-    let s = s.replace(
-        "const WALK_HULL: bool = false;",
-        "const WALK_HULL: bool = true;",
-    );
-    // Within lavapipe's loop budget at degree 31 (`HULL_STRIDE` in adaptive_shared.wgsl).
-    if points > SMALL_POINTS {
-        s.replace(
-            "const HULL_STRIDE: u32 = 1u;",
-            "const HULL_STRIDE: u32 = 4u;",
-        )
-    } else {
-        s
-    }
-}
-
-/// `source` as a position-only build: `ATTRIBUTES` false in `shaders/shared.wgsl`, so the
-/// attribute code is compiled out rather than skipped by a branch on `params.attributes`.
-/// Software rasterizers run both sides of such a branch: on lavapipe the attribute code cost the
-/// adaptive frame a fifth of its time and de Casteljau's cubic build 40 % with no attribute
-/// requested (`casteljau bench`).
-pub(crate) fn positions_only(source: String) -> String {
-    source.replace(
-        "const ATTRIBUTES: bool = true;",
-        "const ATTRIBUTES: bool = false;",
-    )
-}
-
-/// `source` without explicit parameters: `EXPLICIT_U` false in `shaders/shared.wgsl`, so every
-/// vertex takes its evenly spaced u without a branch on `params.flags` (on lavapipe the branch
-/// and its masked load cost de Casteljau's cubic build about a tenth of its time).
-pub(crate) fn evenly_spaced(source: String) -> String {
-    source.replace(
-        "const EXPLICIT_U: bool = true;",
-        "const EXPLICIT_U: bool = false;",
-    )
-}
-
-/// `source` for batches whose control points all have weight 1: `POLYNOMIAL` true in
-/// `shaders/shared.wgsl`, so the weights' arithmetic and the homogeneous division are compiled
-/// out. With [`planar`], on lavapipe this took de Casteljau's cubic build on the bench's cubics
-/// about a sixth faster (`casteljau bench`).
-pub(crate) fn polynomial(source: String) -> String {
-    source.replace(
-        "const POLYNOMIAL: bool = false;",
-        "const POLYNOMIAL: bool = true;",
-    )
-}
-
-/// The closed forms' walk `source` for frames made for drawing only
-/// ([`crate::gpu::AdaptiveFrame::for_drawing`]): `WALK_PARAMETERS` false, no parameter u
-/// written (on lavapipe those stores took 5–10 % of the walk on the bench's cubics).
-pub(crate) fn without_parameters(source: String) -> String {
-    source.replace(
-        "const WALK_PARAMETERS: bool = true;",
-        "const WALK_PARAMETERS: bool = false;",
-    )
-}
-
-/// The closed forms' walk `source` storing x and y of each vertex only (`store_position` in
-/// `shaders/adaptive_walk.wgsl`, through a `vec2` view of the same binding), for slots whose
-/// every vertex holds z = 0 and w = 1 already: the plane builds (`Slot::zw` in
-/// `src/gpu/adaptive.rs`).
-pub(crate) fn xy_stores(source: String) -> String {
-    const STORE: &str = "fn store_position(i: u32, v: vec4<f32>) {\n    positions[i] = v;\n}";
-    debug_assert!(source.contains(STORE));
-    source.replace(
-        STORE,
-        "@group(0) @binding(3) var<storage, read_write> positions_xy: array<vec2<f32>>;\n\
-         fn store_position(i: u32, v: vec4<f32>) {\n    positions_xy[2u * i] = v.xy;\n}",
-    )
-}
-
-/// `source` for batches whose control points all have z = 0: `PLANE` true in
-/// `shaders/shared.wgsl`, so z is neither loaded nor computed.
-pub(crate) fn planar(source: String) -> String {
-    source.replace("const PLANE: bool = false;", "const PLANE: bool = true;")
 }
 
 /// The closed forms' walk for polynomial pieces only (lines, quadratics and cubics with equal
-/// weights): `WALK_POLYNOMIAL` true, the conics' code compiled out. On lavapipe, where both sides
-/// of a branch on the piece run, this took the walk pass on the bench's cubics from ~45 to ~30 ms.
-pub(crate) fn polynomial_walk_source() -> String {
-    walk_source(CUBIC_POINTS, false).replace(
-        "const WALK_POLYNOMIAL: bool = false;",
-        "const WALK_POLYNOMIAL: bool = true;",
-    )
+/// weights): `WALK_POLYNOMIAL`, the conics' code compiled out.
+pub(crate) fn polynomial_walk_build() -> ShaderBuild {
+    walk_build(CUBIC_POINTS, false).set("WALK_POLYNOMIAL", true)
 }
 
-/// The source of a kernel for segments or pieces of degree < `points` (4, 8 or 32).
-pub(crate) fn source_with_points(kernel: Kernel, points: u32) -> String {
-    source(kernel).replace(
-        "const MAX_POINTS: u32 = 32u;",
-        &format!("const MAX_POINTS: u32 = {points}u;"),
-    )
+/// `build` writing positions only: `ATTRIBUTES` false in `shaders/shared.wgsl`, so the
+/// attribute code is compiled out rather than skipped by a branch on `params.attributes`
+/// (software rasterizers run both sides of such a branch).
+pub(crate) fn positions_only(build: ShaderBuild) -> ShaderBuild {
+    build.set("ATTRIBUTES", false)
+}
+
+/// `build` without explicit parameters: `EXPLICIT_U` false in `shaders/shared.wgsl`, so every
+/// vertex takes its evenly spaced u without a branch on `params.flags`.
+pub(crate) fn evenly_spaced(build: ShaderBuild) -> ShaderBuild {
+    build.set("EXPLICIT_U", false)
+}
+
+/// `build` for batches whose control points all have weight 1: `POLYNOMIAL` true in
+/// `shaders/shared.wgsl`, so the weights' arithmetic and the homogeneous division are compiled
+/// out.
+pub(crate) fn polynomial(build: ShaderBuild) -> ShaderBuild {
+    build.set("POLYNOMIAL", true)
+}
+
+/// `build` for batches whose control points all have z = 0: `PLANE` true in
+/// `shaders/shared.wgsl`, so z is neither loaded nor computed.
+pub(crate) fn planar(build: ShaderBuild) -> ShaderBuild {
+    build.set("PLANE", true)
+}
+
+/// The closed forms' walk `build` for frames made for drawing only
+/// ([`crate::gpu::AdaptiveFrame::for_drawing`]): `WALK_PARAMETERS` false, no parameter u
+/// written.
+pub(crate) fn without_parameters(build: ShaderBuild) -> ShaderBuild {
+    build.set("WALK_PARAMETERS", false)
+}
+
+/// The WGSL text of a kernel's default build.
+#[cfg(test)]
+pub(crate) fn source(kernel: Kernel) -> String {
+    ShaderBuild::new(kernel).source()
 }
 
 /// The stencil-then-cover render shader of the path fill (vertex and fragment stages).
@@ -226,41 +350,56 @@ pub(crate) const FILL_PATHS: &str = include_str!("../../shaders/fill_paths.wgsl"
 #[cfg(feature = "raster")]
 pub(crate) const COMPOSITE: &str = include_str!("../../shaders/composite.wgsl");
 
-/// The WGSL source of a kernel, shared parts included.
-pub(crate) fn source(kernel: Kernel) -> String {
-    let body = match kernel {
-        Kernel::DeCasteljau => include_str!("../../shaders/de_casteljau.wgsl"),
-        Kernel::Horner => include_str!("../../shaders/horner.wgsl"),
-        Kernel::ForwardDifferencing => include_str!("../../shaders/forward_differencing.wgsl"),
-        Kernel::Fill => include_str!("../../shaders/fill.wgsl"),
-        Kernel::AdaptiveRanges => include_str!("../../shaders/adaptive_ranges.wgsl"),
-        Kernel::AdaptiveWalk => include_str!("../../shaders/adaptive_walk.wgsl"),
-        Kernel::AdaptiveWalkEval => include_str!("../../shaders/adaptive_walk_eval.wgsl"),
-        Kernel::AdaptiveEval => include_str!("../../shaders/adaptive_eval.wgsl"),
-        // The scan kernels stand alone.
-        Kernel::ScanBlock => return include_str!("../../shaders/scan_block.wgsl").to_string(),
-        Kernel::ScanAdd => return include_str!("../../shaders/scan_add.wgsl").to_string(),
-        Kernel::FanArgs => return include_str!("../../shaders/fan_args.wgsl").to_string(),
-        Kernel::StrokeCount => {
-            return format!(
-                "{STROKE_SHARED}\n{}",
-                include_str!("../../shaders/stroke_count.wgsl")
-            )
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(name: &str) -> Option<&'static str> {
+        match name {
+            "a.wgsl" => Some("#include \"b.wgsl\"\n#include \"c.wgsl\"\nfn a() {}"),
+            "b.wgsl" => Some("#include \"c.wgsl\"\nfn b() {}"),
+            "c.wgsl" => Some("  #include \"a.wgsl\"\nfn c() {}"),
+            "bad.wgsl" => Some("fn x() {}\n#define X 1"),
+            "missing.wgsl" => Some("\n\n#include \"nowhere.wgsl\""),
+            "unquoted.wgsl" => Some("#include c.wgsl"),
+            _ => None,
         }
-        Kernel::StrokeWrite => {
-            return format!(
-                "{STROKE_SHARED}\n{}",
-                include_str!("../../shaders/stroke_write.wgsl")
-            )
+    }
+
+    #[test]
+    fn includes_pull_each_file_in_once_before_its_first_user() {
+        let got = expand("a.wgsl", &table).unwrap();
+        assert_eq!(got, "fn c() {}\nfn b() {}\nfn a() {}\n");
+        // A file including itself through a cycle is not pulled in twice.
+        assert_eq!(
+            expand("c.wgsl", &table).unwrap(),
+            "fn b() {}\nfn a() {}\nfn c() {}\n"
+        );
+    }
+
+    #[test]
+    fn a_bad_directive_names_its_file_and_line() {
+        let e = expand("bad.wgsl", &table).unwrap_err();
+        assert_eq!((e.file.as_str(), e.line), ("bad.wgsl", 2));
+        assert!(e.reason.contains("#define X 1"), "{e}");
+        let e = expand("missing.wgsl", &table).unwrap_err();
+        assert_eq!((e.file.as_str(), e.line), ("missing.wgsl", 3));
+        assert!(e.reason.contains("nowhere.wgsl"), "{e}");
+        let e = expand("unquoted.wgsl", &table).unwrap_err();
+        assert_eq!(e.line, 1);
+        assert!(expand("none.wgsl", &table).is_err());
+    }
+
+    #[test]
+    fn every_kernel_file_expands() {
+        for k in Kernel::ALL {
+            let src = ShaderBuild::new(k).source();
+            assert!(!src.lines().any(|l| l.trim_start().starts_with('#')));
+            assert!(src.contains(&format!("fn {}(", k.entry_point())));
         }
-    };
-    match kernel {
-        Kernel::AdaptiveRanges
-        | Kernel::AdaptiveWalk
-        | Kernel::AdaptiveWalkEval
-        | Kernel::AdaptiveEval => {
-            format!("{SHARED}\n{ADAPTIVE_SHARED}\n{body}")
-        }
-        _ => format!("{SHARED}\n{body}"),
+        assert!(source(Kernel::AdaptiveWalk).starts_with("const MAX_POINTS: u32 = 32u;\n"));
+        let b = walk_build(CUBIC_POINTS, false);
+        assert!(b.source().starts_with("const MAX_POINTS: u32 = 4u;\n"));
+        assert_eq!(b.clone().set("A", 1).set("A", 2).get("A"), Some(2.0));
     }
 }

@@ -27,13 +27,15 @@
 
 use super::adaptive::AdaptiveEngine;
 use super::layout::{
-    DrawArgs, StrokeParams, StrokePiece, STROKE_CAP_SHIFT, STROKE_END_CAP, STROKE_JOIN_NEXT,
-    STROKE_JOIN_SHIFT, STROKE_START_CAP, STROKE_STYLED,
+    DrawArgs, StrokeParams, StrokePiece, CAP_BUTT, CAP_ROUND, CAP_SQUARE, JOIN_BEVEL, JOIN_MITER,
+    JOIN_ROUND, STROKE_CAP_SHIFT, STROKE_END_CAP, STROKE_JOIN_NEXT, STROKE_JOIN_SHIFT,
+    STROKE_START_CAP, STROKE_STYLED,
 };
 use super::resources::{Counters, GrowBuffer};
 use super::scan::{Scan, ScanBuffers};
+use super::shaders::ShaderBuild;
 use super::util::{self, compute_layout};
-use super::{shaders, AdaptiveFrame, Kernel};
+use super::{AdaptiveFrame, Kernel};
 use crate::cpu::curve::{Curve, Dim};
 use crate::cpu::segment::Segment;
 use crate::error::{Error, Result};
@@ -225,7 +227,7 @@ impl StrokeEngine {
                 &[true, true, true, false, false, false, false],
             );
             let build = |k: Kernel| {
-                util::compute_pipeline(&counters, device, k, shaders::source(k), &[&layout])
+                util::compute_pipeline(&counters, device, &ShaderBuild::new(k), &[&layout])
             };
             Ok(StrokeEngine {
                 count: build(Kernel::StrokeCount),
@@ -431,14 +433,14 @@ impl StrokeEngine {
             let r = style.width * 0.5;
             let step = steps[si.stroke];
             let cap = match style.cap {
-                Cap::Butt => 0,
-                Cap::Round => 1,
-                Cap::Square => 2,
+                Cap::Butt => CAP_BUTT,
+                Cap::Round => CAP_ROUND,
+                Cap::Square => CAP_SQUARE,
             };
             let join = match style.join {
-                Join::Miter => 0,
-                Join::Round => 1,
-                Join::Bevel => 2,
+                Join::Miter => JOIN_MITER,
+                Join::Round => JOIN_ROUND,
+                Join::Bevel => JOIN_BEVEL,
             };
             for g in range.clone() {
                 let p = &plan.pieces[g];

@@ -896,14 +896,16 @@ fn piece_vertex(piece: &Piece, h: Vec4) -> [f32; 4] {
         .to_array()
 }
 
-/// `WALK_*` of `shaders/adaptive_walk.wgsl`.
-const WALK_TRIES: u32 = 6;
-const WALK_TARGET: f32 = 0.985;
-const WALK_LOW: f32 = 0.8;
-const WALK_LOW_CONIC: f32 = 0.97;
-const WALK_DENSITY_CAP: f32 = 2.0;
-const WALK_MIN_STEP: f32 = 2.384_185_8e-7;
-const WALK_EPS: f32 = 5.960_464_5e-8;
+// The walk's tuning values, defined once in `crate::tolerance::walk` (the naga test checks
+// `shaders/adaptive_walk.wgsl` against them), in f32 as the shader holds them.
+use crate::tolerance::walk::WALK_TRIES;
+const WALK_TARGET: f32 = crate::tolerance::walk::WALK_TARGET as f32;
+const WALK_LOW: f32 = crate::tolerance::walk::WALK_LOW as f32;
+const WALK_LOW_CONIC: f32 = crate::tolerance::walk::WALK_LOW_CONIC as f32;
+const WALK_DENSITY_CAP: f32 = crate::tolerance::walk::WALK_DENSITY_CAP as f32;
+const WALK_MIN_STEP: f32 = crate::tolerance::walk::WALK_MIN_STEP as f32;
+/// f32's unit roundoff (`WALK_EPS` in the shader).
+const WALK_EPS: f32 = crate::tolerance::GPU_EPS as f32;
 
 /// Twin of `adaptive_walk` in `shaders/adaptive_walk.wgsl`; `hull` for its hull builds,
 /// `parameters` false for the closed forms' builds of frames for drawing (`WALK_PARAMETERS`
@@ -1241,16 +1243,11 @@ struct Fan {
     kind: u32,
 }
 
-const FAN_NONE: u32 = 0;
-const FAN_ARC: u32 = 1;
-const FAN_TIP: u32 = 2;
-const FAN_BEVEL: u32 = 3;
-const FAN_SQUARE: u32 = 4;
-const JOIN_MITER: u32 = 0;
-const JOIN_ROUND: u32 = 1;
-const JOIN_BEVEL: u32 = 2;
-const CAP_ROUND: u32 = 1;
-const CAP_SQUARE: u32 = 2;
+use super::layout::{
+    CAP_ROUND, CAP_SQUARE, FAN_ARC, FAN_BEVEL, FAN_NONE, FAN_SQUARE, FAN_TIP, JOIN_BEVEL,
+    JOIN_MITER, JOIN_ROUND,
+};
+/// `STROKE_PI` in `shaders/stroke_shared.wgsl`.
 const STROKE_PI: f32 = std::f32::consts::PI;
 
 fn no_fan() -> Fan {

@@ -7,8 +7,9 @@ use super::batch::{dispatch_size, plan_into, Batch, BatchItem};
 use super::layout::{DrawArgs, Params, VertexAttributes, MAX_POINTS};
 use super::packed::PackedCurve;
 use super::resources::{Counters, GpuStats, GrowBuffer};
+use super::shaders::{self, ShaderBuild};
 use super::util::{self, binding_limits, kernel_layout, map_read, staging_copy};
-use super::{shaders, EngineOptions, Kernel};
+use super::{EngineOptions, Kernel};
 use crate::cpu::bernstein::stirling_table;
 use crate::cpu::segment::Segment;
 use crate::error::Result;
@@ -46,7 +47,7 @@ pub struct Engine {
 
 /// Which build of a kernel a chunk runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Build {
+pub(crate) enum Build {
     /// The general build of the kernel.
     General(Kernel),
     /// The kernel's build for degree ≤ 3: this many vertices per invocation, an anchor every
@@ -179,8 +180,8 @@ impl Engine {
             let layout = kernel_layout(device);
             let blocks = blocks_for(&device.adapter_info());
             let build = |b: Build| {
-                let source = build_source(b, Variant::default());
-                util::compute_pipeline(&counters, device, b.kernel(), source, &[&layout])
+                let build = shader_build(b, Variant::default());
+                util::compute_pipeline(&counters, device, &build, &[&layout])
             };
             let pipelines = Kernel::UNIFORM
                 .iter()
@@ -294,7 +295,7 @@ impl Engine {
             cell,
             &self.counters,
             device,
-            || (build.kernel(), build_source(build, variant)),
+            || shader_build(build, variant),
             &[&self.layout],
         )
     }
@@ -698,14 +699,6 @@ fn build_for(kernel: Kernel, b: &Batch, blocks: &[u32]) -> (Build, u32) {
     }
 }
 
-impl Build {
-    fn kernel(self) -> Kernel {
-        match self {
-            Build::General(k) | Build::Cubic(k, _, _) | Build::Small(k, _) => k,
-        }
-    }
-}
-
 /// Every build the engine makes with blocks of `blocks` vertices: the general build of every
 /// uniform kernel, the cubic builds, the small builds.
 fn all_builds(blocks: &[u32]) -> Vec<Build> {
@@ -745,7 +738,7 @@ fn small_builds(blocks: &[u32]) -> Vec<(Kernel, u32)> {
 /// both sides of a branch, so each combination is a build of its own, the code it does not need
 /// compiled out ([`shaders::positions_only`], [`shaders::evenly_spaced`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-struct Variant {
+pub(crate) struct Variant {
     /// Writes the requested attributes.
     attributes: bool,
     /// Reads explicit parameters.
@@ -770,12 +763,34 @@ impl Variant {
     }
 }
 
-/// The WGSL source of a build in a variant.
-fn build_source(build: Build, variant: Variant) -> String {
+/// Every shader build the engine may make with blocks of `blocks` vertices: every build in
+/// every variant (for the naga test of each).
+#[cfg(test)]
+pub(crate) fn every_build(blocks: &[u32]) -> Vec<ShaderBuild> {
+    all_builds(blocks)
+        .into_iter()
+        .flat_map(|b| {
+            (0..Variant::COUNT).map(move |i| {
+                let bit = |k: usize| i & (1 << k) != 0;
+                let v = Variant {
+                    attributes: bit(0),
+                    explicit: bit(1),
+                    polynomial: bit(2),
+                    planar: bit(3),
+                };
+                debug_assert_eq!(v.index(), i);
+                shader_build(b, v)
+            })
+        })
+        .collect()
+}
+
+/// The shader build of `build` in `variant`.
+pub(crate) fn shader_build(build: Build, variant: Variant) -> ShaderBuild {
     let source = match build {
-        Build::General(k) => shaders::source(k),
-        Build::Cubic(k, b, a) => shaders::cubic_source(k, b, a),
-        Build::Small(k, b) => shaders::small_source(k, b),
+        Build::General(k) => ShaderBuild::new(k),
+        Build::Cubic(k, b, a) => shaders::cubic_build(k, b, a),
+        Build::Small(k, b) => shaders::small_build(k, b),
     };
     let source = if variant.attributes {
         source

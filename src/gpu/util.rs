@@ -1,7 +1,7 @@
 //! wgpu descriptor helpers, written once so that a pass reads as the list of its bindings.
 
 use super::resources::Counters;
-use super::Kernel;
+use super::shaders::ShaderBuild;
 use crate::error::{Error, Result};
 
 /// A compute-stage storage buffer binding.
@@ -98,14 +98,15 @@ pub(crate) fn check_storage_buffers(
     })
 }
 
-/// A compute pipeline for `kernel`'s entry point from WGSL `source` with bind group `layouts`.
+/// The compute pipeline of `build` (its kernel's entry point, its source and override
+/// constants) with bind group `layouts`.
 pub(crate) fn compute_pipeline(
     counters: &Counters,
     device: &wgpu::Device,
-    kernel: Kernel,
-    source: String,
+    build: &ShaderBuild,
     layouts: &[&wgpu::BindGroupLayout],
 ) -> wgpu::ComputePipeline {
+    let kernel = build.kernel;
     counters.count_pipeline();
     let layouts: Vec<Option<&wgpu::BindGroupLayout>> = layouts.iter().map(|l| Some(*l)).collect();
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -115,14 +116,17 @@ pub(crate) fn compute_pipeline(
     });
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(kernel.entry_point()),
-        source: wgpu::ShaderSource::Wgsl(source.into()),
+        source: wgpu::ShaderSource::Wgsl(build.source().into()),
     });
     device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some(kernel.entry_point()),
         layout: Some(&layout),
         module: &module,
         entry_point: Some(kernel.entry_point()),
-        compilation_options: Default::default(),
+        compilation_options: wgpu::PipelineCompilationOptions {
+            constants: &build.constants,
+            ..Default::default()
+        },
         cache: None,
     })
 }
@@ -203,20 +207,19 @@ pub(crate) fn staging_copy(
     dst
 }
 
-/// Make the pipeline of the kernel and source `build` gives into `cell`, unless it holds one:
-/// the builds an engine makes on the first frame that asks for them (the source is made only
-/// then). Errors are those of [`scoped`].
+/// Make the pipeline of the build `build` gives into `cell`, unless it holds one: the builds
+/// an engine makes on the first frame that asks for them. Errors are those of [`scoped`].
 pub(crate) fn lazy_pipeline(
     cell: &std::sync::OnceLock<wgpu::ComputePipeline>,
     counters: &Counters,
     device: &wgpu::Device,
-    build: impl FnOnce() -> (Kernel, String),
+    build: impl FnOnce() -> ShaderBuild,
     layouts: &[&wgpu::BindGroupLayout],
 ) -> Result<()> {
     if cell.get().is_none() {
-        let (kernel, source) = build();
+        let build = build();
         let made = scoped(device, || {
-            Ok(compute_pipeline(counters, device, kernel, source, layouts))
+            Ok(compute_pipeline(counters, device, &build, layouts))
         })?;
         // Another thread's build of the same source may have landed first: either serves.
         let _ = cell.set(made);

@@ -634,8 +634,7 @@ impl PathRenderer {
             let fan_args = util::compute_pipeline(
                 adaptive.counters(),
                 device,
-                Kernel::FanArgs,
-                crate::gpu::shaders::source(Kernel::FanArgs),
+                &crate::gpu::shaders::ShaderBuild::new(Kernel::FanArgs),
                 &[&fan_layout],
             );
             let vf = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;

@@ -86,7 +86,7 @@
 //! From u = 0, each chord first tries the step the curvature asks for half the last chord's
 //! length ahead (for the first chord: at the middle of the curvature's own step at 0),
 //! √(8·0.985·tol′/κ⊥) with κ⊥ = |x″ × x′|/|x′| (of the projected curve for conics; the bounds'
-//! leading term is κ⊥Δ²/8), capped at [`DENSITY_CAP`] times the step of the chord density
+//! leading term is κ⊥Δ²/8), capped at [`WALK_DENSITY_CAP`] times the step of the chord density
 //! (√(bound ÷ tol′) per unit of parameter) extrapolated linearly from the last two chords — the
 //! cap guards inflections, where κ⊥ vanishes. (Taking the shorter of the two, as before, put
 //! the first try below 0.8·tol′ for 27 % of the chords where the density's step was the
@@ -95,14 +95,14 @@
 //! the same chord to where the secant through both tries' √(bound ÷ tol′) against the length
 //! meets √0.985 (exact for a Δ² bound; near inflections, where the cubic term leads, it
 //! converges as fast as the exponent the two tries show did, with no logarithms: 0.2 % fewer
-//! chords on random cubics), at most [`MAX_TRIES`] times; it accepts the longest tried chord
+//! chords on random cubics), at most [`WALK_TRIES`] times; it accepts the longest tried chord
 //! whose bound is within tol′, as soon as one lies within [0.8, 1]·tol′ ([0.97, 1] for conics,
 //! which have few chords per piece) or reaches the piece's end. So every chord is certified;
 //! about 1.17 bounds are evaluated per chord, and the count of random cubics is about 1.05× the
 //! greedy one (quadratics 1.03×, conics 1.04×, cubics in space 1.02×). The hull form makes no
 //! curvature guess and takes the density's step itself. A walk that needs
 //! more chords than the piece's Wang-type uniform count, or whose chords shrink below
-//! [`MIN_STEP`], takes the uniform steps instead (guaranteed, module [`crate::tolerance`]).
+//! [`WALK_MIN_STEP`], takes the uniform steps instead (guaranteed, module [`crate::tolerance`]).
 //!
 //! The walk is a state machine ([`Walker`], one try per step) in four forms ([`Plane`],
 //! [`Space`], [`Conic`], [`Hull`]), so that the f64 reference keeps several walks in flight on
@@ -121,18 +121,18 @@ use crate::tolerance::PieceSpec;
 use glam::{DVec2, DVec3, DVec4};
 
 /// Largest tries per chord.
-pub(crate) const MAX_TRIES: u32 = 6;
+pub(crate) const WALK_TRIES: u32 = 6;
 /// A chord shorter than this (in the piece's parameter) sends the piece to the uniform steps.
-pub(crate) const MIN_STEP: f64 = 1.0 / (1u64 << 22) as f64;
+pub(crate) const WALK_MIN_STEP: f64 = 1.0 / (1u64 << 22) as f64;
 /// Bound ÷ tol′ aimed at when a chord is rescaled.
-pub(crate) const TARGET: f64 = 0.985;
+pub(crate) const WALK_TARGET: f64 = 0.985;
 /// A chord whose bound ÷ tol′ is at least this is accepted at once.
-pub(crate) const LOW: f64 = 0.8;
-/// [`LOW`] for conics: their few chords per piece make each chord's shortfall count.
-pub(crate) const LOW_CONIC: f64 = 0.97;
+pub(crate) const WALK_LOW: f64 = 0.8;
+/// [`WALK_LOW`] for conics: their few chords per piece make each chord's shortfall count.
+pub(crate) const WALK_LOW_CONIC: f64 = 0.97;
 /// The next chord's first try is the curvature's step, capped at this many times the density's
 /// extrapolated step (module docs, "The walk").
-pub(crate) const DENSITY_CAP: f64 = 2.0;
+pub(crate) const WALK_DENSITY_CAP: f64 = 2.0;
 
 /// The limit a computed bound is compared with, for a piece limit `limit` and unit roundoff
 /// `eps` (see "Rounding" in the module docs).
@@ -183,10 +183,10 @@ pub(crate) trait Form: Copy {
     /// Points and derivatives.
     type V: Copy;
     /// A chord whose bound ÷ tol′ is at least this is accepted at once.
-    const LOW: f64 = LOW;
+    const LOW: f64 = WALK_LOW;
     /// The next chord's first try is at most this many times the density's extrapolated step
-    /// ([`DENSITY_CAP`]; 1 for a form without a curvature guess).
-    const DENSITY_CAP: f64 = DENSITY_CAP;
+    /// ([`WALK_DENSITY_CAP`]; 1 for a form without a curvature guess).
+    const DENSITY_CAP: f64 = WALK_DENSITY_CAP;
 
     /// The point and derivative at u.
     fn at(&self, u: f64) -> WalkPoint<Self::V>;
@@ -425,7 +425,7 @@ fn quadratic_roots(a: f64, b: f64, c: f64) -> [f64; 2] {
 /// division.
 #[inline]
 fn poly_curvature_step<V: PolyVec>(d1: V, d2: V, limit: f64) -> f64 {
-    (8.0 * TARGET * limit * d1.dot(d1).sqrt() / d2.cross_len(d1)).sqrt()
+    (8.0 * WALK_TARGET * limit * d1.dot(d1).sqrt() / d2.cross_len(d1)).sqrt()
 }
 
 impl<V: PolyVec> Form for Poly<V> {
@@ -461,7 +461,7 @@ impl<V: PolyVec> Form for Poly<V> {
 
 impl Form for Conic {
     type V = DVec4;
-    const LOW: f64 = LOW_CONIC;
+    const LOW: f64 = WALK_LOW_CONIC;
 
     #[inline]
     fn at(&self, u: f64) -> WalkPoint<DVec4> {
@@ -734,11 +734,11 @@ pub(crate) fn cubic_peak_over(a: f64, b: f64, c: f64) -> f64 {
 /// through (h₀, √r₀) and (h, √ratio) to √T (module docs, "The walk"). Infinite or NaN ratios give
 /// 0 or NaN, which the walk shrinks by the most.
 fn rescaling(ratio: f64, h: f64, last: Option<(f64, f64)>) -> f64 {
-    let f = (TARGET / ratio).sqrt();
+    let f = (WALK_TARGET / ratio).sqrt();
     match last {
         Some((h0, r0)) if r0 > 0.0 && ratio > 0.0 && h0 != h => {
             let (s, s0) = (ratio.sqrt(), r0.sqrt());
-            let g = 1.0 + (TARGET.sqrt() - s) * (1.0 - h0 / h) / (s - s0);
+            let g = 1.0 + (WALK_TARGET.sqrt() - s) * (1.0 - h0 / h) / (s - s0);
             if g > 0.0 && s != s0 {
                 g
             } else {
@@ -751,7 +751,7 @@ fn rescaling(ratio: f64, h: f64, last: Option<(f64, f64)>) -> f64 {
 
 /// Place the chords of one piece with the walk (module docs): `emit` gets the end of each chord,
 /// the last one at u = 1. `None` when the walk gives way to the uniform steps (more than
-/// `max_chords` chords, or a chord shorter than [`MIN_STEP`]); `emit` may have been called.
+/// `max_chords` chords, or a chord shorter than [`WALK_MIN_STEP`]); `emit` may have been called.
 #[cfg(test)]
 pub(crate) fn walk<F: Form>(
     curve: &F,
@@ -870,7 +870,7 @@ impl<F: Form> Walker<F> {
         let rescale = || rescaling(ratio, h, last);
         let placed = if ratio <= 1.0 {
             self.best = Some((b, ratio));
-            if ub == 1.0 || ratio >= F::LOW || self.tries >= MAX_TRIES {
+            if ub >= 1.0 || ratio >= F::LOW || self.tries >= WALK_TRIES {
                 true
             } else {
                 self.step = h * rescale().min(4.0);
@@ -886,7 +886,7 @@ impl<F: Form> Walker<F> {
             } else {
                 1.0 / 16.0
             };
-            if self.step < MIN_STEP {
+            if self.step < WALK_MIN_STEP {
                 return Advance::GiveUp;
             }
             false
@@ -906,7 +906,7 @@ impl<F: Form> Walker<F> {
         let g = ratio.sqrt() / step;
         if self.density >= 0.0 {
             let predicted = (2.0 * g - self.density).clamp(0.5 * g, 2.0 * g);
-            step = TARGET.sqrt() / predicted;
+            step = WALK_TARGET.sqrt() / predicted;
         }
         self.density = g;
         self.a = b;
@@ -1150,7 +1150,7 @@ mod tests {
                 let d1 = (x(u + h) - x(u - h)) / (2.0 * h);
                 let d2 = (x(u + h) - x(u) * 2.0 + x(u - h)) / (h * h);
                 let k = d2.cross(d1).length() / d1.length();
-                let expected = (8.0 * TARGET * limit / k).sqrt();
+                let expected = (8.0 * WALK_TARGET * limit / k).sqrt();
                 let step = c.curvature_step(u, limit);
                 assert!(
                     (step - expected).abs() <= 1e-4 * expected,

@@ -220,8 +220,9 @@ pub(crate) struct ValidateArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub(crate) tolerance: Option<f64>,
     /// Override a threshold: KERNEL=VALUE, relative error for de-casteljau, horner,
-    /// forward-classic, forward-chunked (default 1e-5 each; `bound`: each segment's documented
-    /// error bound); deviation ÷ tolerance for adaptive (default 1). Repeatable.
+    /// forward-chunked (default 1e-5 each) and forward-classic (default `bound`: each segment's
+    /// documented error bound, as it is the unstable reference); deviation ÷ tolerance for
+    /// adaptive (default 1). Repeatable.
     #[arg(long, value_name = "KERNEL=VALUE")]
     pub(crate) threshold: Vec<String>,
     /// Write the full report as JSON (adapter, versions, every statistic).
