@@ -4,7 +4,7 @@
 //! For one table with η and GPU timestamps, run `casteljau bench`.
 #![allow(missing_docs)] // criterion's macros generate undocumented functions
 
-use casteljau::gpu::{AdaptiveEngine, Engine, GpuContext, UniformFrame};
+use casteljau::gpu::{AdaptiveEngine, GpuContext, UniformEngine, UniformFrame};
 use casteljau::tolerance::{flatten_cpu, FlattenOptions};
 use casteljau::validate::bench::{bench_segments, kurbo_flatten, lyon_flatten};
 use casteljau::validate::evaluate_cpu_parallel;
@@ -28,7 +28,7 @@ fn uniform(c: &mut Criterion) {
     g.throughput(Throughput::Elements(COUNT as u64));
     g.sample_size(10);
     if let Ok(ctx) = GpuContext::headless() {
-        let engine = Engine::new(&ctx.device).expect("pipelines");
+        let engine = UniformEngine::new(&ctx.device).expect("pipelines");
         let mut frame = UniformFrame::new();
         g.bench_function("gpu de Casteljau (prepare, record, submit, wait)", |b| {
             b.iter(|| {

@@ -4,7 +4,7 @@
 //!
 //! `cargo run --example embed_lines -- out.png`
 
-use casteljau::gpu::{Engine, GpuContext, UniformFrame};
+use casteljau::gpu::{GpuContext, UniformEngine, UniformFrame};
 use casteljau::raster::LineRenderer;
 use casteljau::validate::random::{random_segments, RandomSpec};
 use casteljau::{arc, Request, Segment};
@@ -17,7 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Stands in for the renderer's device: any wgpu::Device and wgpu::Queue work.
     let ctx = GpuContext::headless()?;
     let (device, queue) = (&ctx.device, &ctx.queue);
-    let engine = Engine::new(device)?;
+    let engine = UniformEngine::new(device)?;
     let renderer = LineRenderer::new(device);
 
     let mut spec = RandomSpec::default();

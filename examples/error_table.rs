@@ -4,14 +4,14 @@
 //! `cargo run --release --example error_table`
 
 use casteljau::eval::error_scale;
-use casteljau::gpu::{Engine, GpuContext};
+use casteljau::gpu::{GpuContext, UniformEngine};
 use casteljau::validate::random::{random_segments, RandomSpec};
 use casteljau::{evaluate_cpu, Curve, Method, Request};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let ctx = GpuContext::headless()?;
     println!("adapter: {}", ctx.describe());
-    let engine = Engine::new(&ctx.device)?;
+    let engine = UniformEngine::new(&ctx.device)?;
     let ranges = [(1, 3), (4, 7), (8, 15), (16, 31)];
     println!("| method | samples | degree 1–3 | 4–7 | 8–15 | 16–31 |\n|---|---|---|---|---|---|");
     let mut spec = RandomSpec::default();

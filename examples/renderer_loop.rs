@@ -8,7 +8,9 @@
 //! `cargo run --release --example renderer_loop -- [--frames 300] [--curves 10000] [--png out.png]`
 
 use casteljau::gpu::UniformFrame;
-use casteljau::gpu::{AdaptiveEngine, AdaptiveFrame, Engine, GpuContext, GpuTimer, PackedCurve};
+use casteljau::gpu::{
+    AdaptiveEngine, AdaptiveFrame, GpuContext, GpuTimer, PackedCurve, UniformEngine,
+};
 use casteljau::tolerance::FlattenOptions;
 use casteljau::{wgpu, Request};
 use std::time::Instant;
@@ -231,7 +233,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Stands in for the renderer's own device and queue.
     let ctx = GpuContext::headless()?;
     let (device, queue) = (&ctx.device, &ctx.queue);
-    let uniform = Engine::new(device)?;
+    let uniform = UniformEngine::new(device)?;
     let adaptive = AdaptiveEngine::new(device)?;
     let timer = GpuTimer::new(device, queue);
     let lines = Lines::new(device);
@@ -254,8 +256,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let start = Instant::now();
         animate(&mut curves, args.curves, frame);
-        uniform.prepare_packed(device, queue, &mut uniform_frame, &curves, &request)?;
-        adaptive.prepare_packed(device, queue, &mut adaptive_frame, &curves, &options)?;
+        uniform.prepare(device, queue, &mut uniform_frame, &curves, &request)?;
+        adaptive.prepare(device, queue, &mut adaptive_frame, &curves, &options)?;
         let mut encoder = device.create_command_encoder(&Default::default());
         if let Some(t) = &timer {
             t.begin(&mut encoder);

@@ -4,7 +4,7 @@
 
 mod common;
 
-use casteljau::gpu::{AdaptiveEngine, AdaptiveFrame, Engine, PackedCurve, UniformFrame};
+use casteljau::gpu::{AdaptiveEngine, AdaptiveFrame, PackedCurve, UniformEngine, UniformFrame};
 use casteljau::tolerance::FlattenOptions;
 use casteljau::{BezierCurve, Request, Segment};
 use glam::DVec2;
@@ -55,7 +55,7 @@ fn warm_uniform_frames_create_no_gpu_objects() {
         return;
     };
     let (device, queue) = (&ctx.device, &ctx.queue);
-    let engine = Engine::new(device).unwrap();
+    let engine = UniformEngine::new(device).unwrap();
     let built = engine.stats();
     assert!(built.pipelines > 0 && built.buffers > 0);
     let request = Request::uniform(32);
@@ -63,7 +63,7 @@ fn warm_uniform_frames_create_no_gpu_objects() {
     for phase in 0..2 {
         let curves = animated(2_000, phase);
         engine
-            .prepare_packed(device, queue, &mut frame, &curves, &request)
+            .prepare(device, queue, &mut frame, &curves, &request)
             .unwrap();
         submit(&ctx, |e| engine.record(e, &frame));
     }
@@ -78,7 +78,7 @@ fn warm_uniform_frames_create_no_gpu_objects() {
         let curves = animated(if phase == 7 { 500 } else { 2_000 }, phase);
         if phase % 2 == 0 {
             engine
-                .prepare_packed(device, queue, &mut frame, &curves, &request)
+                .prepare(device, queue, &mut frame, &curves, &request)
                 .unwrap();
         } else {
             engine
@@ -97,7 +97,7 @@ fn warm_uniform_frames_create_no_gpu_objects() {
     let curves = animated(2_000, 5);
     let segs = segments(&curves);
     engine
-        .prepare_packed(device, queue, &mut frame, &curves, &request)
+        .prepare(device, queue, &mut frame, &curves, &request)
         .unwrap();
     submit(&ctx, |e| engine.record(e, &frame));
     let reused = engine
@@ -123,14 +123,14 @@ fn warm_adaptive_frames_create_no_gpu_objects() {
     // Warm-up: one period of the animation.
     for phase in 0..4 {
         engine
-            .prepare_packed(device, queue, &mut frame, &animated(1_000, phase), &options)
+            .prepare(device, queue, &mut frame, &animated(1_000, phase), &options)
             .unwrap();
         submit(&ctx, |e| engine.record(e, &frame));
     }
     let warm = engine.stats();
     for phase in 4..16 {
         engine
-            .prepare_packed(device, queue, &mut frame, &animated(1_000, phase), &options)
+            .prepare(device, queue, &mut frame, &animated(1_000, phase), &options)
             .unwrap();
         submit(&ctx, |e| engine.record(e, &frame));
     }
@@ -162,7 +162,7 @@ fn blocking_calls_in_a_callers_frame_reuse_it() {
     // Block after block, as `casteljau eval` and `tessellate` stream: once the frame has seen
     // one period of the animation, `evaluate_in` and `flatten_in` create no GPU object, and they
     // give what the fresh blocking calls give.
-    let engine = Engine::new(device).unwrap();
+    let engine = UniformEngine::new(device).unwrap();
     let adaptive = AdaptiveEngine::new(device).unwrap();
     let request = Request::uniform(33);
     let options = FlattenOptions::tolerance(0.1);
@@ -227,10 +227,10 @@ fn packed_curves_are_checked_and_convert_from_peers() {
     let Some(ctx) = common::gpu("packed_curves_are_checked_and_convert_from_peers") else {
         return;
     };
-    let engine = Engine::new(&ctx.device).unwrap();
+    let engine = UniformEngine::new(&ctx.device).unwrap();
     let mut frame = UniformFrame::new();
     let e = engine
-        .prepare_packed(
+        .prepare(
             &ctx.device,
             &ctx.queue,
             &mut frame,
@@ -251,7 +251,7 @@ fn empty_frames_are_empty_and_the_next_frame_is_right() {
     let (device, queue) = (&ctx.device, &ctx.queue);
     let request = Request::uniform(16);
     let options = FlattenOptions::tolerance(0.1);
-    let uniform = Engine::new(device).unwrap();
+    let uniform = UniformEngine::new(device).unwrap();
     let adaptive = AdaptiveEngine::new(device).unwrap();
     let stroke = casteljau::gpu::StrokeEngine::new(device).unwrap();
     let none: &[Segment] = &[];
@@ -295,4 +295,80 @@ fn empty_frames_are_empty_and_the_next_frame_is_right() {
         adaptive.flatten(device, queue, &segs, &options).unwrap()
     );
     assert_eq!(walked.tessellation.segments.len(), 300);
+}
+
+/// 100 subpaths of ten joined cubics, bent by `phase` as in `animated`, every other one closed.
+fn subpaths(phase: usize) -> Vec<casteljau::stroke::Subpath> {
+    let a = (phase % 4) as f64 * 0.7;
+    (0..100)
+        .map(|i| {
+            let start = DVec2::new(0.0, i as f64 * 12.0);
+            let mut at = start;
+            let segments = (0..10)
+                .map(|k| {
+                    let bend = 6.0 * (a + (i * 10 + k) as f64 * 0.01).sin();
+                    let p = [
+                        at,
+                        at + DVec2::new(3.0, bend),
+                        at + DVec2::new(7.0, -bend),
+                        at + DVec2::new(10.0, 1.0),
+                    ];
+                    at = p[3];
+                    BezierCurve::new_2d(&p).unwrap().into()
+                })
+                .collect();
+            casteljau::stroke::Subpath {
+                start,
+                segments,
+                closed: i % 2 == 1,
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn warm_stroke_frames_create_no_gpu_objects() {
+    let Some(ctx) = common::gpu("warm_stroke_frames_create_no_gpu_objects") else {
+        return;
+    };
+    let (device, queue) = (&ctx.device, &ctx.queue);
+    let engine = casteljau::gpu::StrokeEngine::new(device).unwrap();
+    let built = engine.stats();
+    assert!(built.pipelines > 0);
+    let options = FlattenOptions::tolerance(0.05);
+    let round = casteljau::stroke::StrokeStyle::width(2.0)
+        .join(casteljau::stroke::Join::Round)
+        .cap(casteljau::stroke::Cap::Round);
+    let miter = casteljau::stroke::StrokeStyle::width(1.0);
+    let mut frame = casteljau::gpu::StrokeFrame::new();
+    let draw = |frame: &mut casteljau::gpu::StrokeFrame, subs: &[casteljau::stroke::Subpath]| {
+        let (a, b) = subs.split_at(subs.len() / 2);
+        engine
+            .prepare(device, queue, frame, &[(a, &round), (b, &miter)], &options)
+            .unwrap();
+        submit(&ctx, |e| engine.record(e, frame));
+    };
+    for phase in 0..4 {
+        draw(&mut frame, &subpaths(phase));
+    }
+    let cold = engine.stats() - built;
+    assert!(cold.buffers > 0 && cold.bind_groups > 0, "{cold:?}");
+    let warm = engine.stats();
+    for phase in 4..8 {
+        draw(&mut frame, &subpaths(phase));
+    }
+    let created = engine.stats() - warm;
+    assert_eq!(
+        created.total(),
+        0,
+        "warm stroke frames created GPU objects: {created:?}"
+    );
+    // The reused frame draws what a fresh frame draws.
+    let subs = subpaths(5);
+    draw(&mut frame, &subs);
+    let reused = engine.read_back(device, queue, &frame).unwrap();
+    let mut fresh = casteljau::gpu::StrokeFrame::new();
+    draw(&mut fresh, &subs);
+    assert_eq!(reused, engine.read_back(device, queue, &fresh).unwrap());
+    assert!(!reused.is_empty());
 }

@@ -3,7 +3,7 @@
 
 mod common;
 
-use casteljau::gpu::{plan, twin, Engine, EngineOptions, Kernel, UniformFrame};
+use casteljau::gpu::{plan, twin, EngineOptions, Kernel, UniformEngine, UniformFrame};
 use casteljau::validate::random::{random_segments, RandomSpec};
 use casteljau::{
     eval::error_scale, evaluate_cpu, AttributeSet, BezierCurve, Curve, Method, Request, Segment,
@@ -57,7 +57,7 @@ fn kernels_match_the_f64_reference() {
     let Some(ctx) = common::gpu("kernels_match_the_f64_reference") else {
         return;
     };
-    let engine = Engine::new(&ctx.device).unwrap();
+    let engine = UniformEngine::new(&ctx.device).unwrap();
     let segs = random_segments(&spec(10_000, 7));
     for samples in [SAMPLES, 129] {
         check_methods(&ctx, &engine, &segs, samples);
@@ -66,7 +66,7 @@ fn kernels_match_the_f64_reference() {
 
 fn check_methods(
     ctx: &casteljau::gpu::GpuContext,
-    engine: &Engine,
+    engine: &UniformEngine,
     segs: &[Segment],
     samples: u32,
 ) {
@@ -114,7 +114,7 @@ fn kernels_match_their_cpu_twins() {
     let Some(ctx) = common::gpu("kernels_match_their_cpu_twins") else {
         return;
     };
-    let engine = Engine::new(&ctx.device).unwrap();
+    let engine = UniformEngine::new(&ctx.device).unwrap();
     let segs = random_segments(&spec(500, 11));
     for method in Method::ALL {
         let attributes = if method.is_forward() {
@@ -165,7 +165,7 @@ fn attributes_match_the_reference() {
     let Some(ctx) = common::gpu("attributes_match_the_reference") else {
         return;
     };
-    let engine = Engine::new(&ctx.device).unwrap();
+    let engine = UniformEngine::new(&ctx.device).unwrap();
     let mut s = spec(2000, 5);
     s.max_degree = 7;
     let segs = random_segments(&s);
@@ -231,8 +231,8 @@ fn forced_chunks_give_the_same_vertices() {
     };
     let segs = random_segments(&spec(3000, 3));
     let request = Request::uniform(20).attributes(AttributeSet::ALL);
-    let whole = Engine::new(&ctx.device).unwrap();
-    let small = Engine::with_options(
+    let whole = UniformEngine::new(&ctx.device).unwrap();
+    let small = UniformEngine::with_options(
         &ctx.device,
         EngineOptions::default().max_binding_bytes(64 * 1024),
     )
@@ -298,7 +298,7 @@ fn forward_differencing_keeps_the_target_where_the_last_weight_is_small() {
             .unwrap(),
     );
     let last = hom[3].truncate() / hom[3].w;
-    let engine = Engine::new(&ctx.device).unwrap();
+    let engine = UniformEngine::new(&ctx.device).unwrap();
     // Several copies, so that every segment of a batch has the count and the blocks apply.
     let segs = vec![seg; 4];
     let mut worst: f64 = 0.0;
@@ -329,7 +329,7 @@ fn explicit_parameters_and_segment_errors() {
     let Some(ctx) = common::gpu("explicit_parameters_and_segment_errors") else {
         return;
     };
-    let engine = Engine::new(&ctx.device).unwrap();
+    let engine = UniformEngine::new(&ctx.device).unwrap();
     let mut s = spec(300, 9);
     s.intervals = false;
     let segs = random_segments(&s);
@@ -409,7 +409,7 @@ fn cubic_builds_match_twin_and_reference() {
     let Some(ctx) = common::gpu("cubic_builds") else {
         return;
     };
-    let engine = Engine::new(&ctx.device).unwrap();
+    let engine = UniformEngine::new(&ctx.device).unwrap();
     for (input, rational, three_d) in [
         ("mixed", 0.5, 0.5),
         ("2D polynomial", 0.0, 0.0),
@@ -434,7 +434,7 @@ fn cubic_builds_match_twin_and_reference() {
 
 fn cubic_builds_on(
     ctx: &casteljau::gpu::GpuContext,
-    engine: &Engine,
+    engine: &UniformEngine,
     segs: &[Segment],
     input: &str,
 ) {
@@ -538,7 +538,7 @@ fn small_builds_match_twin_and_reference() {
     let Some(ctx) = common::gpu("small_builds") else {
         return;
     };
-    let engine = Engine::new(&ctx.device).unwrap();
+    let engine = UniformEngine::new(&ctx.device).unwrap();
     let mut s = spec(1000, 29);
     s.min_degree = 4;
     s.max_degree = 7;

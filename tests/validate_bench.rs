@@ -300,7 +300,7 @@ fn bench_json_has_every_row() {
             "uniform gpu Horner",
             "uniform gpu forward differencing, chunked",
             "uniform gpu forward differencing, classic",
-            "frame gpu warm frame: prepare_packed + record, de Casteljau",
+            "frame gpu warm frame: prepare (packed curves) + record, de Casteljau",
         ]);
     }
     expected.extend([

@@ -8,7 +8,8 @@
 //! the caller's [`AdaptiveFrame`] and are reused from frame to frame.
 
 use super::layout::*;
-use super::packed::PackedCurve;
+use super::packed::sealed::Input;
+use super::packed::CurveInput;
 use super::resources::{Counters, GpuStats, GrowBuffer};
 use super::scan::{Scan, ScanBuffers};
 use super::shaders::{self, ShaderBuild};
@@ -283,19 +284,24 @@ impl AdaptiveEngine {
         &self.counters
     }
 
-    /// Plan the pieces of `segments` and upload them into `frame` with `queue.write_buffer`,
-    /// growing its buffers only when this input needs more than any before. The writes take
-    /// effect at the next submission: submit the frame's last recording before preparing it
-    /// again. Errors: bad options, bad segments, a piece that cannot fit one binding.
-    pub fn prepare(
+    /// Plan the pieces of `curves` ([`Segment`]s or [`PackedCurve`](super::PackedCurve)s, the latter planned
+    /// straight from their f32 points with no allocation per curve) and upload them into `frame`
+    /// with `queue.write_buffer`, growing its buffers only when this input needs more than any
+    /// before. The writes take effect at the next submission: submit the frame's last recording
+    /// before preparing it again. Errors: bad options, bad curves (naming the curve), a piece
+    /// that cannot fit one binding.
+    pub fn prepare<C: CurveInput>(
         &self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         frame: &mut AdaptiveFrame,
-        segments: &[Segment],
+        curves: &[C],
         options: &FlattenOptions,
     ) -> Result<()> {
-        self.prepare_items(device, queue, frame, segments, options)
+        match C::input(curves) {
+            Input::Segments(s) => self.prepare_items(device, queue, frame, s, options),
+            Input::Packed(p) => self.prepare_items(device, queue, frame, p, options),
+        }
     }
 
     /// [`AdaptiveEngine::prepare`] for any input the planner takes.
@@ -398,19 +404,6 @@ impl AdaptiveEngine {
             || shaders::without_parameters(closed_walk_build(i)),
             &[&self.group0, &self.group1],
         )
-    }
-
-    /// [`AdaptiveEngine::prepare`] for packed 2D quadratics and cubics, planned straight from
-    /// them (no segment made, no allocation per curve).
-    pub fn prepare_packed(
-        &self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        frame: &mut AdaptiveFrame,
-        curves: &[PackedCurve],
-        options: &FlattenOptions,
-    ) -> Result<()> {
-        self.prepare_items(device, queue, frame, curves, options)
     }
 
     /// Split the pieces into batches whose buffers fit one binding and pack each into the

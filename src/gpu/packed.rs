@@ -10,7 +10,7 @@ use glam::{DVec2, DVec3};
 
 /// A 2D quadratic or cubic Bézier curve over t ∈ [0, 1], polynomial (all weights 1) or rational
 /// with positive weights, in f32: what a renderer animates every frame. Pass a slice of them to
-/// [`crate::gpu::Engine::prepare_packed`] or [`crate::gpu::AdaptiveEngine::prepare_packed`].
+/// [`crate::gpu::UniformEngine::prepare`] or [`crate::gpu::AdaptiveEngine::prepare`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PackedCurve {
     /// Control points p0..pₙ (p3 unused for quadratics).
@@ -308,5 +308,44 @@ mod tests {
         curves.truncate(3);
         let (direct, via_segments) = plan_of(&curves);
         assert_eq!(direct.unwrap(), via_segments.unwrap());
+    }
+}
+
+/// The curves an engine's `prepare` takes: [`Segment`](crate::Segment)s (any degree, 2D or 3D,
+/// rational, any interval) or [`PackedCurve`]s (2D lines, quadratics and cubics in f32, planned
+/// with no allocation per curve). Sealed: the engines know each form.
+pub trait CurveInput: sealed::Sealed {}
+
+impl CurveInput for crate::Segment {}
+impl CurveInput for PackedCurve {}
+
+pub(crate) mod sealed {
+    use super::PackedCurve;
+    use crate::Segment;
+
+    /// A slice of curves in one of the forms the engines take.
+    pub enum Input<'a> {
+        /// General segments.
+        Segments(&'a [Segment]),
+        /// Packed 2D curves.
+        Packed(&'a [PackedCurve]),
+    }
+
+    /// What makes [`super::CurveInput`] sealed: the form of a slice.
+    pub trait Sealed: Sized {
+        /// The slice as the form it is.
+        fn input(items: &[Self]) -> Input<'_>;
+    }
+
+    impl Sealed for Segment {
+        fn input(items: &[Self]) -> Input<'_> {
+            Input::Segments(items)
+        }
+    }
+
+    impl Sealed for PackedCurve {
+        fn input(items: &[Self]) -> Input<'_> {
+            Input::Packed(items)
+        }
     }
 }

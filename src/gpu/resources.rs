@@ -25,6 +25,17 @@ impl GpuStats {
     }
 }
 
+impl std::ops::Add for GpuStats {
+    type Output = GpuStats;
+    fn add(self, other: GpuStats) -> GpuStats {
+        GpuStats {
+            buffers: self.buffers + other.buffers,
+            bind_groups: self.bind_groups + other.bind_groups,
+            pipelines: self.pipelines + other.pipelines,
+        }
+    }
+}
+
 impl std::ops::Sub for GpuStats {
     type Output = GpuStats;
     fn sub(self, earlier: GpuStats) -> GpuStats {

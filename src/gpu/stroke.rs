@@ -35,14 +35,15 @@ use super::resources::{Counters, GrowBuffer};
 use super::scan::{Scan, ScanBuffers};
 use super::shaders::ShaderBuild;
 use super::util::{self, compute_layout};
-use super::{AdaptiveFrame, Kernel};
+use super::{AdaptiveChunk, AdaptiveFrame, GpuStats, Kernel};
 use crate::cpu::curve::{Curve, Dim};
 use crate::cpu::segment::Segment;
 use crate::error::{Error, Result};
 use crate::stroke::{Cap, Join, StrokeStyle, Subpath};
-use crate::tolerance::FlattenOptions;
+use crate::tolerance::{FlattenOptions, PiecePlan};
 use glam::DVec2;
 use std::borrow::Cow;
+use std::ops::Range;
 
 /// Share of the tolerance for the centreline.
 const CENTRELINE: f64 = 0.45;
@@ -71,7 +72,9 @@ struct Slot {
     triangles: GrowBuffer,
     draws: GrowBuffer,
     scan: ScanBuffers,
-    bind: Option<wgpu::BindGroup>,
+    /// The bind group and the centreline buffers it holds (the adaptive frame's, which it may
+    /// make anew).
+    bind: Option<(wgpu::BindGroup, wgpu::Buffer, wgpu::Buffer)>,
     /// The adaptive chunk whose pieces it strokes.
     chunk: usize,
     piece_count: u32,
@@ -215,6 +218,334 @@ struct SegmentInfo {
     last_open: bool,
 }
 
+/// A stroke with a solid pen: its subpaths (its dashes, for a dashed pen) and the pen.
+type SolidStroke<'a> = (Cow<'a, [Subpath]>, Cow<'a, StrokeStyle>);
+
+/// The strokes with their dashes cut on the host at exact arc length (dots become lines ε
+/// long, see `stroke::dash_subpaths`), so the kernels see solid subpaths only; solid pens are
+/// borrowed as they are.
+fn solid_strokes<'a>(
+    strokes: &'a [(&'a [Subpath], &'a StrokeStyle)],
+    options: &FlattenOptions,
+) -> Result<Vec<SolidStroke<'a>>> {
+    let epsilon = options.tolerance * 1e-3;
+    let mut solid = Vec::with_capacity(strokes.len());
+    for (si, (subpaths, style)) in strokes.iter().enumerate() {
+        let in_stroke = |e: Error| Error::Input {
+            path: format!("stroke {si}"),
+            reason: e.report(),
+        };
+        style.validate().map_err(in_stroke)?;
+        // A solid pen with nothing to dot strokes its subpaths as they are.
+        let dots = style.cap != Cap::Butt
+            && subpaths.iter().any(|sub| {
+                sub.segments
+                    .iter()
+                    .all(|g| crate::stroke::end_tangents(g).is_none())
+            });
+        if !style.is_dashed() && !dots {
+            solid.push((Cow::Borrowed(*subpaths), Cow::Borrowed(*style)));
+            continue;
+        }
+        let subs = crate::stroke::dash_subpaths(subpaths, style, epsilon).map_err(in_stroke)?;
+        let mut plain = (*style).clone();
+        plain.dash.clear();
+        solid.push((Cow::Owned(subs), Cow::Owned(plain)));
+    }
+    Ok(solid)
+}
+
+/// The centrelines of solid strokes: the input's own segments (borrowed, not copied every
+/// frame), zero-length ones left out, and the lines that close subpaths.
+struct Centrelines<'a> {
+    segs: Vec<Cow<'a, Segment>>,
+    /// Per centreline segment: its place in its subpath.
+    info: Vec<SegmentInfo>,
+    /// Per centreline segment: its stroke and its index among that stroke's input segments.
+    origin: Vec<(usize, usize)>,
+}
+
+impl<'a> Centrelines<'a> {
+    /// The centrelines of `solid`; an error names the stroke and segment that is not 2D, or
+    /// says the tolerance is too small for f32 offsets at the strokes' coordinates.
+    fn of(
+        solid: &'a [SolidStroke<'a>],
+        options: &FlattenOptions,
+    ) -> Result<Self> {
+        let mut out = Centrelines {
+            segs: Vec::new(),
+            info: Vec::new(),
+            origin: Vec::new(),
+        };
+        let mut extent = 0.0f64;
+        for (si, (subpaths, style)) in solid.iter().enumerate() {
+            let mut index = 0;
+            for sub in subpaths.iter() {
+                extent = extent.max(out.push_subpath(si, sub, &mut index)?);
+            }
+            extent = extent.max(style.width);
+        }
+        let rounding = 8.0 * f64::from(f32::EPSILON) * 0.5 * (extent + 1.0);
+        if rounding > ROUNDING * options.tolerance {
+            return Err(Error::InvalidArgument {
+                name: "tolerance",
+                reason: format!(
+                    "{} is too small for f32 offsets at coordinates up to {extent:e} (need at least {:e})",
+                    options.tolerance,
+                    rounding / ROUNDING
+                ),
+            });
+        }
+        Ok(out)
+    }
+
+    /// Append subpath `sub` of stroke `si` (whose input segments so far number `index`), and
+    /// the largest coordinate of its segments.
+    fn push_subpath(&mut self, si: usize, sub: &'a Subpath, index: &mut usize) -> Result<f64> {
+        let first = self.segs.len();
+        let mut extent = 0.0f64;
+        for s in &sub.segments {
+            if s.dim() != Dim::Two {
+                return Err(Error::Input {
+                    path: format!("stroke {si}"),
+                    reason: Error::InvalidArgument {
+                        name: "segment",
+                        reason: "strokes need 2D segments".into(),
+                    }
+                    .in_segment(*index)
+                    .report(),
+                });
+            }
+            *index += 1;
+            // Skip zero-length segments (all control points equal); no allocation.
+            let (mut first_point, mut distinct, mut big) = (None, false, 0.0f64);
+            s.for_each_homogeneous(|h| {
+                let q = h.truncate().truncate() / h.w;
+                big = big.max(q.abs().max_element());
+                match first_point {
+                    None => first_point = Some(q),
+                    Some(f) => distinct |= q != f,
+                }
+            });
+            if !distinct {
+                continue;
+            }
+            extent = extent.max(big);
+            self.segs.push(Cow::Borrowed(s));
+            self.origin.push((si, *index - 1));
+        }
+        if sub.closed {
+            if let (Some(a), Some(b)) = (self.segs.get(first), self.segs.last()) {
+                let (start, end) = (
+                    a.eval(a.interval().0).truncate(),
+                    b.eval(b.interval().1).truncate(),
+                );
+                if start != end && self.segs.len() > first {
+                    let line = crate::BezierCurve::new_2d(&[end, start])?;
+                    self.segs.push(Cow::Owned(Segment::Polynomial(line)));
+                    self.origin.push((si, index.saturating_sub(1)));
+                }
+            }
+        }
+        let count = self.segs.len() - first;
+        for k in 0..count {
+            let last = k + 1 == count;
+            self.info.push(SegmentInfo {
+                stroke: si,
+                next: match (last, sub.closed) {
+                    (false, _) => Some(first + k + 1),
+                    (true, true) => Some(first),
+                    (true, false) => None,
+                },
+                first_open: k == 0 && !sub.closed,
+                last_open: last && !sub.closed,
+            });
+        }
+        Ok(extent)
+    }
+
+    /// An error of the centreline's flattening, renamed to the stroke and segment it came from.
+    fn in_stroke(&self, e: Error) -> Error {
+        match e {
+            Error::Segment { index, source } => {
+                let (si, k) = self.origin.get(index).copied().unwrap_or((0, index));
+                Error::Input {
+                    path: format!("stroke {si}"),
+                    reason: Error::Segment { index: k, source }.report(),
+                }
+            }
+            e => e,
+        }
+    }
+}
+
+/// Per centreline piece: what the stroke kernels read of it, the bound on its triangle vertices
+/// and its stroke.
+struct PieceShapes {
+    meta: Vec<StrokePiece>,
+    bound: Vec<u64>,
+    stroke: Vec<usize>,
+}
+
+/// The [`PieceShapes`] of the pieces of `plan` (the centrelines of `solid`, placed by `info`).
+fn piece_shapes(
+    plan: &PiecePlan,
+    info: &[SegmentInfo],
+    solid: &[SolidStroke<'_>],
+    options: &FlattenOptions,
+) -> PieceShapes {
+    let arc_tolerance = options.tolerance * ARCS;
+    let mut out = PieceShapes {
+        meta: vec![StrokePiece::default(); plan.pieces.len()],
+        bound: vec![0u64; plan.pieces.len()],
+        stroke: vec![0usize; plan.pieces.len()],
+    };
+    // Per piece: its exact end tangents and its control polygon's turning (no allocation:
+    // a piece has at most MAX_DEGREE + 1 points).
+    let shape: Vec<((DVec2, DVec2), f64)> = crate::gpu::util::par_map(&plan.pieces, 8192, |p| {
+        let mut pts = [DVec2::ZERO; crate::MAX_DEGREE + 1];
+        let n = p.hom.len().min(pts.len());
+        for (q, h) in pts.iter_mut().zip(p.hom.iter()) {
+            *q = h.truncate().truncate() / h.w;
+        }
+        let pts = &pts[..n];
+        let polynomial = p.hom.iter().all(|h| h.w == p.hom[0].w);
+        let turning = if polynomial {
+            polygon_turning(pts)
+        } else {
+            (2.0 * (n as f64 - 1.0) - 2.0).max(1.0) * std::f64::consts::PI
+        };
+        (
+            crate::stroke::polygon_end_tangents(pts).unwrap_or((DVec2::X, DVec2::X)),
+            turning,
+        )
+    });
+    // Per stroke: the angle of one fan step of its pen (an arccosine, once per stroke).
+    let steps: Vec<f64> = solid
+        .iter()
+        .map(|(_, style)| {
+            let r = style.width * 0.5;
+            let step = if arc_tolerance >= r {
+                std::f64::consts::PI
+            } else {
+                (2.0 * (1.0 - arc_tolerance / r).acos()).max(1e-6)
+            };
+            step * 0.99
+        })
+        .collect();
+    for (s, range) in plan.of_segment.iter().enumerate() {
+        let si = &info[s];
+        let style = &solid[si.stroke].1;
+        let step = steps[si.stroke];
+        let cap = match style.cap {
+            Cap::Butt => CAP_BUTT,
+            Cap::Round => CAP_ROUND,
+            Cap::Square => CAP_SQUARE,
+        };
+        let join = match style.join {
+            Join::Miter => JOIN_MITER,
+            Join::Round => JOIN_ROUND,
+            Join::Bevel => JOIN_BEVEL,
+        };
+        for g in range.clone() {
+            let p = &plan.pieces[g];
+            let last_piece = g + 1 == range.end;
+            let (t_next, styled) = if !last_piece {
+                (Some(shape[g + 1].0 .0), false)
+            } else {
+                (
+                    si.next
+                        .and_then(|n| plan.of_segment[n].clone().next())
+                        .map(|h| shape[h].0 .0),
+                    true,
+                )
+            };
+            let mut flags = (cap << STROKE_CAP_SHIFT) | (join << STROKE_JOIN_SHIFT);
+            if g == range.start && si.first_open {
+                flags |= STROKE_START_CAP;
+            }
+            if last_piece && si.last_open {
+                flags |= STROKE_END_CAP;
+            }
+            if t_next.is_some() {
+                flags |= STROKE_JOIN_NEXT;
+            }
+            if styled {
+                flags |= STROKE_STYLED;
+            }
+            let f2 = |v: DVec2| [v.x as f32, v.y as f32];
+            out.meta[g] = StrokePiece {
+                t_start: f2(shape[g].0 .0),
+                t_end: f2(shape[g].0 .1),
+                t_next: f2(t_next.unwrap_or(DVec2::X)),
+                radius: (style.width * 0.5) as f32,
+                miter_limit: style.miter_limit as f32,
+                flags,
+                ..Default::default()
+            };
+            let turning = shape[g].1;
+            let chords = f64::from(p.uniform_chords.saturating_add(1).min(options.cap)) + 1.0;
+            let fans = ((turning * 1.01 + 4.0 * std::f64::consts::PI) / step).ceil();
+            // In f64 and clamped: a huge width over a small tolerance is an error in
+            // `stroke_batches`, not an overflow.
+            out.bound[g] = (3.0 * (3.0 * chords + fans + 12.0)).min(1e18) as u64;
+            out.stroke[g] = si.stroke;
+        }
+    }
+    out
+}
+
+/// One batch of stroke pieces: a run of one centreline chunk's pieces whose bounds fit one
+/// binding together.
+struct StrokeBatch {
+    chunk: usize,
+    pieces: Range<usize>,
+    /// Their bounds' sum: the triangle vertices the batch may write.
+    capacity: u64,
+}
+
+/// Cut the pieces of each centreline chunk into batches of at most `max_vertices` bounded
+/// vertices; a single piece over that is an error naming its stroke.
+fn stroke_batches(
+    chunks: &[Range<usize>],
+    pieces: &PieceShapes,
+    max_vertices: u64,
+) -> Result<Vec<StrokeBatch>> {
+    let mut batches = Vec::new();
+    for (c, range) in chunks.iter().enumerate() {
+        let mut start = range.start;
+        let mut sum = 0u64;
+        for g in range.clone() {
+            let bound = pieces.bound[g];
+            if bound > max_vertices {
+                return Err(Error::InvalidArgument {
+                    name: "stroke",
+                    reason: format!(
+                        "a piece of stroke {} may need {bound} vertices, over the {max_vertices} one buffer binds (a tolerance too small for the width?)",
+                        pieces.stroke[g]
+                    ),
+                });
+            }
+            if sum.saturating_add(bound) > max_vertices {
+                batches.push(StrokeBatch {
+                    chunk: c,
+                    pieces: start..g,
+                    capacity: sum,
+                });
+                start = g;
+                sum = 0;
+            }
+            sum += bound;
+        }
+        batches.push(StrokeBatch {
+            chunk: c,
+            pieces: start..range.end,
+            capacity: sum,
+        });
+    }
+    Ok(batches)
+}
+
 impl StrokeEngine {
     /// Build the pipelines on `device`.
     pub fn new(device: &wgpu::Device) -> Result<Self> {
@@ -241,6 +572,12 @@ impl StrokeEngine {
         })
     }
 
+    /// GPU objects this engine has created so far (its centrelines' adaptive engine included),
+    /// for its pipelines and for every frame.
+    pub fn stats(&self) -> GpuStats {
+        self.counters.stats() + self.adaptive.stats()
+    }
+
     /// The adaptive engine that flattens the centrelines: fills can share it (as the rasterizer
     /// does) instead of building a second one.
     pub fn adaptive(&self) -> &AdaptiveEngine {
@@ -249,7 +586,7 @@ impl StrokeEngine {
 
     /// Upload `strokes` (each subpaths with a pen, all in one coordinate space) to `frame`, to
     /// `options.tolerance` in those units. Errors name the stroke and segment (of its dashes, for
-    /// a dashed pen).
+    /// a dashed pen). A frame no larger than an earlier one creates no GPU object.
     pub fn prepare(
         &self,
         device: &wgpu::Device,
@@ -261,297 +598,103 @@ impl StrokeEngine {
         frame.used = 0;
         frame.of_stroke.clear();
         options.validate()?;
-        // The centrelines: the input's own segments (borrowed, not copied every frame) and the
-        // lines that close subpaths.
-        let mut segs: Vec<Cow<Segment>> = Vec::new();
-        let mut info: Vec<SegmentInfo> = Vec::new();
-        // Per flattened segment: its stroke and its index among that stroke's input segments.
-        let mut origin: Vec<(usize, usize)> = Vec::new();
-        let mut extent = 0.0f64;
-        // Dashes cut on the host at exact arc length; dots become lines ε long (see
-        // `stroke::dash_subpaths`), so the kernels see solid subpaths only.
-        let epsilon = options.tolerance * 1e-3;
-        let mut solid: Vec<(Cow<[Subpath]>, Cow<StrokeStyle>)> = Vec::with_capacity(strokes.len());
-        for (si, (subpaths, style)) in strokes.iter().enumerate() {
-            let in_stroke = |e: Error| Error::Input {
-                path: format!("stroke {si}"),
-                reason: e.report(),
-            };
-            style.validate().map_err(in_stroke)?;
-            // A solid pen with nothing to dot strokes its subpaths as they are.
-            let dots = style.cap != Cap::Butt
-                && subpaths.iter().any(|sub| {
-                    sub.segments
-                        .iter()
-                        .all(|g| crate::stroke::end_tangents(g).is_none())
-                });
-            if !style.is_dashed() && !dots {
-                solid.push((Cow::Borrowed(*subpaths), Cow::Borrowed(*style)));
-                continue;
-            }
-            let subs = crate::stroke::dash_subpaths(subpaths, style, epsilon).map_err(in_stroke)?;
-            let mut plain = (*style).clone();
-            plain.dash.clear();
-            solid.push((Cow::Owned(subs), Cow::Owned(plain)));
-        }
-        for (si, (subpaths, style)) in solid.iter().enumerate() {
-            let in_stroke = |e: Error| Error::Input {
-                path: format!("stroke {si}"),
-                reason: e.report(),
-            };
-            let mut index = 0;
-            for sub in subpaths.iter() {
-                let first = segs.len();
-                for s in &sub.segments {
-                    if s.dim() != Dim::Two {
-                        return Err(in_stroke(
-                            Error::InvalidArgument {
-                                name: "segment",
-                                reason: "strokes need 2D segments".into(),
-                            }
-                            .in_segment(index),
-                        ));
-                    }
-                    index += 1;
-                    // Skip zero-length segments (all control points equal); no allocation.
-                    let (mut first_point, mut distinct, mut big) = (None, false, 0.0f64);
-                    s.for_each_homogeneous(|h| {
-                        let q = h.truncate().truncate() / h.w;
-                        big = big.max(q.abs().max_element());
-                        match first_point {
-                            None => first_point = Some(q),
-                            Some(f) => distinct |= q != f,
-                        }
-                    });
-                    if !distinct {
-                        continue;
-                    }
-                    extent = extent.max(big);
-                    segs.push(Cow::Borrowed(s));
-                    origin.push((si, index - 1));
-                }
-                if sub.closed {
-                    if let (Some(a), Some(b)) = (segs.get(first), segs.last()) {
-                        let (start, end) = (
-                            a.eval(a.interval().0).truncate(),
-                            b.eval(b.interval().1).truncate(),
-                        );
-                        if start != end && segs.len() > first {
-                            segs.push(Cow::Owned(Segment::Polynomial(crate::BezierCurve::new_2d(
-                                &[end, start],
-                            )?)));
-                            origin.push((si, index.saturating_sub(1)));
-                        }
-                    }
-                }
-                let count = segs.len() - first;
-                for k in 0..count {
-                    let last = k + 1 == count;
-                    info.push(SegmentInfo {
-                        stroke: si,
-                        next: match (last, sub.closed) {
-                            (false, _) => Some(first + k + 1),
-                            (true, true) => Some(first),
-                            (true, false) => None,
-                        },
-                        first_open: k == 0 && !sub.closed,
-                        last_open: last && !sub.closed,
-                    });
-                }
-            }
-            extent = extent.max(style.width);
-        }
-        let rounding = 8.0 * f64::from(f32::EPSILON) * 0.5 * (extent + 1.0);
-        if rounding > ROUNDING * options.tolerance {
-            return Err(Error::InvalidArgument {
-                name: "tolerance",
-                reason: format!(
-                    "{} is too small for f32 offsets at coordinates up to {extent:e} (need at least {:e})",
-                    options.tolerance,
-                    rounding / ROUNDING
-                ),
-            });
-        }
+        let solid = solid_strokes(strokes, options)?;
+        let lines = Centrelines::of(&solid, options)?;
         let centreline = FlattenOptions::tolerance(options.tolerance * CENTRELINE)
             .cap(options.cap)
             .on_cap(options.on_cap);
         self.adaptive
-            .prepare_items(device, queue, &mut frame.centreline, &segs, &centreline)
-            .map_err(|e| match e {
-                Error::Segment { index, source } => {
-                    let (si, k) = origin.get(index).copied().unwrap_or((0, index));
-                    Error::Input {
-                        path: format!("stroke {si}"),
-                        reason: Error::Segment { index: k, source }.report(),
-                    }
-                }
-                e => e,
-            })?;
-        // Per global piece: its metadata and the bound on its vertices.
-        let plan = &frame.centreline.plan;
-        let arc_tolerance = options.tolerance * ARCS;
-        let mut meta = vec![StrokePiece::default(); plan.pieces.len()];
-        let mut bound = vec![0u64; plan.pieces.len()];
-        let mut stroke_of_piece = vec![0usize; plan.pieces.len()];
-        // Per piece: its exact end tangents and its control polygon's turning (no allocation:
-        // a piece has at most MAX_DEGREE + 1 points).
-        let shape: Vec<((DVec2, DVec2), f64)> =
-            crate::gpu::util::par_map(&plan.pieces, 8192, |p| {
-                let mut pts = [DVec2::ZERO; crate::MAX_DEGREE + 1];
-                let n = p.hom.len().min(pts.len());
-                for (q, h) in pts.iter_mut().zip(p.hom.iter()) {
-                    *q = h.truncate().truncate() / h.w;
-                }
-                let pts = &pts[..n];
-                let polynomial = p.hom.iter().all(|h| h.w == p.hom[0].w);
-                let turning = if polynomial {
-                    polygon_turning(pts)
-                } else {
-                    (2.0 * (n as f64 - 1.0) - 2.0).max(1.0) * std::f64::consts::PI
-                };
-                (
-                    crate::stroke::polygon_end_tangents(pts).unwrap_or((DVec2::X, DVec2::X)),
-                    turning,
-                )
-            });
-        // Per stroke: the angle of one fan step of its pen (an arccosine, once per stroke).
-        let steps: Vec<f64> = solid
-            .iter()
-            .map(|(_, style)| {
-                let r = style.width * 0.5;
-                let step = if arc_tolerance >= r {
-                    std::f64::consts::PI
-                } else {
-                    (2.0 * (1.0 - arc_tolerance / r).acos()).max(1e-6)
-                };
-                step * 0.99
-            })
-            .collect();
-        for (s, range) in plan.of_segment.iter().enumerate() {
-            let si = &info[s];
-            let style = &solid[si.stroke].1;
-            let r = style.width * 0.5;
-            let step = steps[si.stroke];
-            let cap = match style.cap {
-                Cap::Butt => CAP_BUTT,
-                Cap::Round => CAP_ROUND,
-                Cap::Square => CAP_SQUARE,
-            };
-            let join = match style.join {
-                Join::Miter => JOIN_MITER,
-                Join::Round => JOIN_ROUND,
-                Join::Bevel => JOIN_BEVEL,
-            };
-            for g in range.clone() {
-                let p = &plan.pieces[g];
-                let last_piece = g + 1 == range.end;
-                let (t_next, styled) = if !last_piece {
-                    (Some(shape[g + 1].0 .0), false)
-                } else {
-                    (
-                        si.next
-                            .and_then(|n| plan.of_segment[n].clone().next())
-                            .map(|h| shape[h].0 .0),
-                        true,
-                    )
-                };
-                let mut flags = (cap << STROKE_CAP_SHIFT) | (join << STROKE_JOIN_SHIFT);
-                if g == range.start && si.first_open {
-                    flags |= STROKE_START_CAP;
-                }
-                if last_piece && si.last_open {
-                    flags |= STROKE_END_CAP;
-                }
-                if t_next.is_some() {
-                    flags |= STROKE_JOIN_NEXT;
-                }
-                if styled {
-                    flags |= STROKE_STYLED;
-                }
-                let f2 = |v: DVec2| [v.x as f32, v.y as f32];
-                meta[g] = StrokePiece {
-                    t_start: f2(shape[g].0 .0),
-                    t_end: f2(shape[g].0 .1),
-                    t_next: f2(t_next.unwrap_or(DVec2::X)),
-                    radius: r as f32,
-                    miter_limit: style.miter_limit as f32,
-                    flags,
-                    ..Default::default()
-                };
-                let turning = shape[g].1;
-                let chords = f64::from(p.uniform_chords.saturating_add(1).min(options.cap)) + 1.0;
-                let fans = ((turning * 1.01 + 4.0 * std::f64::consts::PI) / step).ceil();
-                // In f64 and clamped: a huge width over a small tolerance is an error below,
-                // not an overflow.
-                bound[g] = (3.0 * (3.0 * chords + fans + 12.0)).min(1e18) as u64;
-                stroke_of_piece[g] = si.stroke;
-            }
-        }
-        let chunks: Vec<std::ops::Range<usize>> =
-            frame.centreline.chunks().map(|c| c.pieces).collect();
-        // Stroke batches: runs of a chunk's pieces whose bounds fit one binding.
-        let limits = device.limits();
-        let max_vertices = limits.max_storage_buffer_binding_size / 16;
-        let mut batches: Vec<(usize, std::ops::Range<usize>, u64)> = Vec::new();
-        for (c, range) in chunks.iter().enumerate() {
-            let mut start = range.start;
-            let mut sum = 0u64;
-            for g in range.clone() {
-                if bound[g] > max_vertices {
-                    return Err(Error::InvalidArgument {
-                        name: "stroke",
-                        reason: format!(
-                            "a piece of stroke {} may need {} vertices, over the {max_vertices} one buffer binds (a tolerance too small for the width?)",
-                            stroke_of_piece[g], bound[g]
-                        ),
-                    });
-                }
-                if sum.saturating_add(bound[g]) > max_vertices {
-                    batches.push((c, start..g, sum));
-                    start = g;
-                    sum = 0;
-                }
-                sum += bound[g];
-            }
-            batches.push((c, start..range.end, sum));
-        }
+            .prepare_items(
+                device,
+                queue,
+                &mut frame.centreline,
+                &lines.segs,
+                &centreline,
+            )
+            .map_err(|e| lines.in_stroke(e))?;
+        let pieces = piece_shapes(&frame.centreline.plan, &lines.info, &solid, options);
+        let chunks: Vec<Range<usize>> = frame.centreline.chunks().map(|c| c.pieces).collect();
+        let max_vertices = device.limits().max_storage_buffer_binding_size / 16;
+        let batches = stroke_batches(&chunks, &pieces, max_vertices)?;
         while frame.slots.len() < batches.len() {
             frame.slots.push(Slot::new());
         }
         frame.of_stroke = vec![Vec::new(); strokes.len()];
-        for (b, ((c, range, capacity), slot)) in batches.iter().zip(&mut frame.slots).enumerate() {
-            let n = range.len() as u32;
-            let capacity = (*capacity).max(3);
-            let first_piece = (range.start - chunks[*c].start) as u32;
-            let (gx, gy, row_stride) = super::batch::dispatch_size(n.max(1), self.max_per_dim);
-            let params = StrokeParams {
-                piece_count: n,
-                row_stride,
-                arc_tolerance: arc_tolerance as f32,
-                sliver: (options.tolerance * 1e-3) as f32,
-                capacity: capacity as u32,
-                first_piece,
-                ..Default::default()
-            };
-            let k = &self.counters;
-            // The centreline's buffers may have been recreated by this prepare: always rebind.
-            let rebind = true;
-            slot.params
-                .write(k, device, queue, bytemuck::bytes_of(&params));
-            slot.pieces
-                .write(k, device, queue, bytemuck::cast_slice(&meta[range.clone()]));
-            slot.counts.reserve(k, device, u64::from(n) * 4);
-            slot.offsets.reserve(k, device, u64::from(n) * 4);
-            slot.triangles.reserve(k, device, capacity * 16);
-            slot.draws.reserve(
-                k,
-                device,
-                (u64::from(n) + 1) * std::mem::size_of::<DrawArgs>() as u64,
-            );
-            let chunk = frame.centreline.chunks().nth(*c).ok_or_else(|| {
+        for (b, (batch, slot)) in batches.iter().zip(&mut frame.slots).enumerate() {
+            let chunk = frame.centreline.chunks().nth(batch.chunk).ok_or_else(|| {
                 Error::Gpu("the centreline's batches changed while preparing".into())
             })?;
-            slot.bind = Some(k.bind_group(
+            let first_piece = (batch.pieces.start - chunks[batch.chunk].start) as u32;
+            self.upload(
+                device,
+                queue,
+                slot,
+                batch,
+                first_piece,
+                &pieces,
+                chunk,
+                options,
+            );
+            for (local, g) in batch.pieces.clone().enumerate() {
+                frame.of_stroke[pieces.stroke[g]].push((b, local as u32));
+            }
+        }
+        frame.used = batches.len();
+        Ok(())
+    }
+
+    /// Upload stroke batch `batch` (of centreline chunk `chunk`, its pieces from `first_piece`
+    /// of that chunk) into `slot`, rebinding only when one of the bound buffers is new.
+    #[allow(clippy::too_many_arguments)]
+    fn upload(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        slot: &mut Slot,
+        batch: &StrokeBatch,
+        first_piece: u32,
+        pieces: &PieceShapes,
+        chunk: AdaptiveChunk<'_>,
+        options: &FlattenOptions,
+    ) {
+        let n = batch.pieces.len() as u32;
+        let capacity = batch.capacity.max(3);
+        let (gx, gy, row_stride) = super::batch::dispatch_size(n.max(1), self.max_per_dim);
+        let params = StrokeParams {
+            piece_count: n,
+            row_stride,
+            arc_tolerance: (options.tolerance * ARCS) as f32,
+            sliver: (options.tolerance * 1e-3) as f32,
+            capacity: capacity as u32,
+            first_piece,
+            ..Default::default()
+        };
+        let k = &self.counters;
+        let mut grown = slot
+            .params
+            .write(k, device, queue, bytemuck::bytes_of(&params));
+        grown |= slot.pieces.write(
+            k,
+            device,
+            queue,
+            bytemuck::cast_slice(&pieces.meta[batch.pieces.clone()]),
+        );
+        grown |= slot.counts.reserve(k, device, u64::from(n) * 4);
+        let offsets_grown = slot.offsets.reserve(k, device, u64::from(n) * 4);
+        grown |= offsets_grown;
+        grown |= slot.triangles.reserve(k, device, capacity * 16);
+        grown |= slot.draws.reserve(
+            k,
+            device,
+            (u64::from(n) + 1) * std::mem::size_of::<DrawArgs>() as u64,
+        );
+        // The centreline's buffers are bound too: rebind when the adaptive frame made them anew.
+        let same_centreline = matches!(
+            &slot.bind,
+            Some((_, draws, positions)) if draws == chunk.draws && positions == chunk.positions
+        );
+        if grown || !same_centreline {
+            let group = k.bind_group(
                 device,
                 "casteljau stroke",
                 &self.layout,
@@ -565,30 +708,26 @@ impl StrokeEngine {
                     slot.triangles.get(),
                     slot.draws.get(),
                 ],
-            ));
-            self.scan.prepare(
-                (k, device, queue),
-                &mut slot.scan,
-                (slot.offsets.get(), n),
-                rebind,
             );
-            slot.chunk = *c;
-            slot.piece_count = n;
-            slot.capacity = capacity as u32;
-            slot.groups = (gx, gy);
-            for (local, g) in range.clone().enumerate() {
-                frame.of_stroke[stroke_of_piece[g]].push((b, local as u32));
-            }
+            slot.bind = Some((group, chunk.draws.clone(), chunk.positions.clone()));
         }
-        frame.used = batches.len();
-        Ok(())
+        self.scan.prepare(
+            (k, device, queue),
+            &mut slot.scan,
+            (slot.offsets.get(), n),
+            offsets_grown,
+        );
+        slot.chunk = batch.chunk;
+        slot.piece_count = n;
+        slot.capacity = capacity as u32;
+        slot.groups = (gx, gy);
     }
 
     /// Record the centreline and the stroke passes of `frame` into `encoder`.
     pub fn record(&self, encoder: &mut wgpu::CommandEncoder, frame: &StrokeFrame) {
         self.adaptive.record(encoder, &frame.centreline);
         for s in &frame.slots[..frame.used] {
-            let Some(bind) = &s.bind else {
+            let Some((bind, _, _)) = &s.bind else {
                 continue;
             };
             let (gx, gy) = s.groups;

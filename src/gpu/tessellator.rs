@@ -1,7 +1,7 @@
 //! Both engines behind one blocking call, for offline users: the GPU twin of
 //! [`crate::tolerance::tessellate_cpu`].
 
-use super::{AdaptiveEngine, Engine, EngineOptions};
+use super::{AdaptiveEngine, EngineOptions, UniformEngine};
 use crate::cpu::segment::Segment;
 use crate::error::Result;
 use crate::eval::{AttributeSet, Request, Tessellation};
@@ -10,7 +10,7 @@ use crate::tolerance::{FlattenOptions, Spacing};
 /// The uniform and the adaptive engine of one device, built once.
 pub struct Tessellator {
     /// Uniform sampling.
-    pub uniform: Engine,
+    pub uniform: UniformEngine,
     /// Adaptive tessellation to a tolerance.
     pub adaptive: AdaptiveEngine,
 }
@@ -24,7 +24,7 @@ impl Tessellator {
     /// Build both engines with `options`.
     pub fn with_options(device: &wgpu::Device, options: EngineOptions) -> Result<Self> {
         Ok(Self {
-            uniform: Engine::with_options(device, options)?,
+            uniform: UniformEngine::with_options(device, options)?,
             adaptive: AdaptiveEngine::with_options(device, options)?,
         })
     }

@@ -1,11 +1,12 @@
-//! Uniform sampling on the GPU: pipelines built once per device ([`Engine`]), buffers owned by the
-//! caller's [`UniformFrame`] and reused from frame to frame, upload ([`Engine::prepare`]) apart
-//! from recording ([`Engine::record`]), and per-segment indirect draw arguments so a renderer
+//! Uniform sampling on the GPU: pipelines built once per device ([`UniformEngine`]), buffers owned by the
+//! caller's [`UniformFrame`] and reused from frame to frame, upload ([`UniformEngine::prepare`]) apart
+//! from recording ([`UniformEngine::record`]), and per-segment indirect draw arguments so a renderer
 //! draws a whole chunk with one `multi_draw_indirect`.
 
 use super::batch::{dispatch_size, plan_into, Batch, BatchItem};
 use super::layout::{DrawArgs, Params, VertexAttributes, MAX_POINTS};
-use super::packed::PackedCurve;
+use super::packed::sealed::Input;
+use super::packed::CurveInput;
 use super::resources::{Counters, GpuStats, GrowBuffer};
 use super::shaders::{self, ShaderBuild};
 use super::util::{self, binding_limits, kernel_layout, map_read, staging_copy};
@@ -19,7 +20,7 @@ use std::ops::Range;
 use std::sync::OnceLock;
 
 /// Compute pipelines of uniform sampling on one device (every method of [`crate::Method`]).
-pub struct Engine {
+pub struct UniformEngine {
     layout: wgpu::BindGroupLayout,
     pipelines: Vec<(Kernel, wgpu::ComputePipeline)>,
     /// The builds of de Casteljau, Horner and forward differencing for batches of degree ≤ 3
@@ -104,7 +105,7 @@ impl Slot {
 }
 
 /// The caller-owned GPU buffers of uniform sampling: grow-only, refilled by
-/// [`Engine::prepare`] each frame, drawn from after [`Engine::record`] has been submitted. A
+/// [`UniformEngine::prepare`] each frame, drawn from after [`UniformEngine::record`] has been submitted. A
 /// frame no larger than an earlier one creates no GPU object.
 #[derive(Default)]
 pub struct UniformFrame {
@@ -114,14 +115,14 @@ pub struct UniformFrame {
 }
 
 impl UniformFrame {
-    /// An empty frame; buffers are created by the first [`Engine::prepare`].
+    /// An empty frame; buffers are created by the first [`UniformEngine::prepare`].
     pub fn new() -> Self {
         Self::default()
     }
 
     /// The chunks of the last prepared input, in input order.
-    pub fn chunks(&self) -> impl ExactSizeIterator<Item = GpuChunk<'_>> + '_ {
-        self.slots[..self.used].iter().map(|s| GpuChunk {
+    pub fn chunks(&self) -> impl ExactSizeIterator<Item = UniformChunk<'_>> + '_ {
+        self.slots[..self.used].iter().map(|s| UniformChunk {
             segments: s.segments.clone(),
             positions: s.positions.get(),
             attributes: s.has_attributes.then(|| s.attributes.get()),
@@ -142,7 +143,7 @@ impl UniformFrame {
 
 /// One chunk of output, resident on the GPU once the recorded work is submitted.
 #[derive(Clone, Debug)]
-pub struct GpuChunk<'a> {
+pub struct UniformChunk<'a> {
     /// Which input segments it holds.
     pub segments: Range<usize>,
     /// Positions, `vec4<f32>` (x, y, z, 1) per vertex; usage `VERTEX | STORAGE | COPY_SRC`.
@@ -167,7 +168,7 @@ pub struct ChunkData {
     pub attributes: Vec<VertexAttributes>,
 }
 
-impl Engine {
+impl UniformEngine {
     /// Build the pipelines on `device` with default options.
     pub fn new(device: &wgpu::Device) -> Result<Self> {
         Self::with_options(device, EngineOptions::default())
@@ -238,7 +239,7 @@ impl Engine {
         self.max_binding
     }
 
-    /// The pipeline of `build` in `variant` (the other variants made by [`Engine::upload`]).
+    /// The pipeline of `build` in `variant` (the other variants made by [`UniformEngine::upload`]).
     fn pipeline(&self, build: Build, variant: Variant) -> &wgpu::ComputePipeline {
         if let Some(cell) = self.variant_cell(build, variant) {
             return cell.get().expect("upload made this build");
@@ -300,34 +301,27 @@ impl Engine {
         )
     }
 
-    /// Check `segments` against `request`, pack them and upload them into `frame` with
-    /// `queue.write_buffer`, growing its buffers only when this input is larger than any before.
-    /// Nothing runs until [`Engine::record`]'s encoder is submitted.
-    pub fn prepare(
+    /// Check `curves` ([`Segment`]s or [`PackedCurve`](super::PackedCurve)s) against `request`, pack them and upload
+    /// them into `frame` with `queue.write_buffer`, growing its buffers only when this input is
+    /// larger than any before. Nothing runs until [`UniformEngine::record`]'s encoder is
+    /// submitted.
+    pub fn prepare<C: CurveInput>(
         &self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         frame: &mut UniformFrame,
-        segments: &[Segment],
+        curves: &[C],
         request: &Request,
     ) -> Result<()> {
-        self.prepare_items(device, queue, frame, segments, request)
-    }
-
-    /// [`Engine::prepare`] for packed 2D quadratics and cubics (no per-curve allocation).
-    pub fn prepare_packed(
-        &self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        frame: &mut UniformFrame,
-        curves: &[PackedCurve],
-        request: &Request,
-    ) -> Result<()> {
-        self.prepare_items(device, queue, frame, curves, request)
+        match C::input(curves) {
+            Input::Segments(s) => self.prepare_items(device, queue, frame, s, request),
+            Input::Packed(p) => self.prepare_items(device, queue, frame, p, request),
+        }
     }
 
     /// Prepare the trivial write kernel over `vertex_count` vertices (the bandwidth reference of
-    /// `casteljau bench`).
+    /// `casteljau bench`; with the `twins` feature).
+    #[cfg(any(test, feature = "twins"))]
     pub fn prepare_fill(
         &self,
         device: &wgpu::Device,
@@ -554,7 +548,7 @@ impl Engine {
         Ok(tess)
     }
 
-    /// Check `segments` against `request` as [`Engine::prepare`] does, without a device: the
+    /// Check `segments` against `request` as [`UniformEngine::prepare`] does, without a device: the
     /// request, and every control point and weight in f32 (after the exact weight rescaling).
     /// Errors name the segment. Offline callers that stream results use it to fail before any
     /// output is written.
@@ -580,7 +574,7 @@ impl Engine {
         self.evaluate_in(device, queue, &mut UniformFrame::new(), segments, request)
     }
 
-    /// [`Engine::evaluate`] in a caller's frame, for callers that evaluate block after block: the
+    /// [`UniformEngine::evaluate`] in a caller's frame, for callers that evaluate block after block: the
     /// frame's buffers are reused and grow only for a block larger than any before.
     pub fn evaluate_in(
         &self,
@@ -595,7 +589,7 @@ impl Engine {
         Ok(tess)
     }
 
-    /// [`Engine::evaluate_in`] without the finiteness check, for `validate`, which reports
+    /// [`UniformEngine::evaluate_in`] without the finiteness check, for `validate`, which reports
     /// non-finite vertices as errors of the kernel.
     pub(crate) fn evaluate_unchecked_in(
         &self,

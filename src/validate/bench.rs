@@ -13,7 +13,7 @@ use crate::error::Num;
 use crate::error::{Error, Result};
 use crate::eval::{evaluate_cpu, Request};
 use crate::gpu::{
-    AdaptiveEngine, AdaptiveFrame, Engine, GpuContext, GpuTimer, PackedCurve, UniformFrame,
+    AdaptiveEngine, AdaptiveFrame, GpuContext, GpuTimer, PackedCurve, UniformEngine, UniformFrame,
 };
 use crate::tolerance::{flatten_cpu, greedy_chords, measured_deviation, FlattenOptions};
 use crate::validate::{evaluate_cpu_parallel, AdapterReport, Versions, VERSIONS};
@@ -498,7 +498,7 @@ impl Runner<'_> {
     /// The trivial write kernel, every uniform kernel and a renderer's warm frame on the GPU.
     fn gpu_uniform(&mut self, ctx: &GpuContext) -> Result<()> {
         let (device, queue) = (&ctx.device, &ctx.queue);
-        let engine = Engine::new(device)?;
+        let engine = UniformEngine::new(device)?;
         let timer = GpuTimer::new(device, queue);
         if timer.is_none() {
             self.notes
@@ -578,7 +578,7 @@ impl Runner<'_> {
     fn warm_frame(
         &mut self,
         ctx: &GpuContext,
-        (engine, frame): (&Engine, &mut UniformFrame),
+        (engine, frame): (&UniformEngine, &mut UniformFrame),
         timer: Option<&GpuTimer>,
         trivial: &mut dyn FnMut() -> Result<Option<f64>>,
     ) -> Result<()> {
@@ -599,12 +599,12 @@ impl Runner<'_> {
         self.tick("GPU warm frame");
         let req = self.request(Method::DeCasteljau);
         // The frame of the rows above, as a renderer keeps one: warm once, then timed.
-        engine.prepare_packed(device, queue, frame, &curves, &req)?;
+        engine.prepare(device, queue, frame, &curves, &req)?;
         let before = engine.stats();
         let mut cpu = Vec::new();
         let (reference, (g, w)) = timed_against(self.options.repeats, trivial, || {
             let start = Instant::now();
-            engine.prepare_packed(device, queue, frame, &curves, &req)?;
+            engine.prepare(device, queue, frame, &curves, &req)?;
             let mut encoder = device.create_command_encoder(&Default::default());
             if let Some(t) = timer {
                 t.begin(&mut encoder);
@@ -619,7 +619,7 @@ impl Runner<'_> {
             timer.map(|t| t.seconds(device)).transpose()
         })?;
         let created = (engine.stats() - before).total();
-        let name = "warm frame: prepare_packed + record, de Casteljau";
+        let name = "warm frame: prepare (packed curves) + record, de Casteljau";
         let r = self.row("frame", name, "gpu", 1, (g, w), self.vertices());
         let fill = self.reference("warm frame", reference, self.vertices());
         self.rows.push(BenchRow {
@@ -740,12 +740,12 @@ impl Runner<'_> {
                 let mut packed_prepare = Vec::new();
                 for _ in 0..self.options.repeats {
                     let start = Instant::now();
-                    engine.prepare_packed(device, queue, &mut frame, &curves, &flatten)?;
+                    engine.prepare(device, queue, &mut frame, &curves, &flatten)?;
                     packed_prepare.push(start.elapsed().as_secs_f64());
                     run_gpu(ctx, None, |e| engine.record(e, &frame))?;
                 }
                 self.notes.push(format!(
-                    "casteljau adaptive, GPU: the host's prepare from the same curves as PackedCurve (prepare_packed, what a renderer sends; f32 points) takes {:.3} ms, from Segment (the row) {:.3} ms",
+                    "casteljau adaptive, GPU: the host's prepare from the same curves as PackedCurve (prepare with packed curves, what a renderer sends; f32 points) takes {:.3} ms, from Segment (the row) {:.3} ms",
                     median(packed_prepare) * 1e3,
                     median(prepare.clone()) * 1e3
                 ));

@@ -14,7 +14,7 @@ use crate::cpu::segment::{Method, Segment};
 use crate::error::Num;
 use crate::error::{Error, Result};
 use crate::eval::{documented_bound, error_scale, evaluate_cpu, Request, Tessellation};
-use crate::gpu::{AdaptiveEngine, AdaptiveFrame, Engine, GpuContext, UniformFrame};
+use crate::gpu::{AdaptiveEngine, AdaptiveFrame, GpuContext, UniformEngine, UniformFrame};
 use crate::tolerance::{flatten_cpu, measured_deviation, CapPolicy, FlattenOptions};
 use crate::Curve;
 use glam::DVec3;
@@ -464,7 +464,7 @@ impl KernelAcc {
     fn add(
         &mut self,
         ctx: &GpuContext,
-        engine: &Engine,
+        engine: &UniformEngine,
         frame: &mut UniformFrame,
         chunk: &[Segment],
         offset: usize,
@@ -762,7 +762,7 @@ pub fn run(
     let chunks = segments.len().div_ceil(CHUNK).max(1) as u64;
     let steps = KERNELS.len() as u64 + 2;
     let total = chunks * steps;
-    let engine = Engine::new(&ctx.device)?;
+    let engine = UniformEngine::new(&ctx.device)?;
     let tolerance = options
         .tolerance
         .unwrap_or_else(|| default_tolerance(segments));

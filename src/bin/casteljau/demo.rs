@@ -15,7 +15,7 @@ pub(crate) const TEXT: &str = "Bézier, de Casteljau & γ-cubics";
 use crate::args::{Backend, DemoArgs};
 use crate::{io, stream, Outcome};
 use casteljau::arc::{arc, full_circle};
-use casteljau::gpu::{Engine, GpuContext, UniformFrame};
+use casteljau::gpu::{GpuContext, UniformEngine, UniformFrame};
 use casteljau::raster::{Drawing, FillPath, FillRule, Stroke};
 use casteljau::stroke::{Cap, Join, StrokeStyle, Subpath};
 use casteljau::{
@@ -249,7 +249,7 @@ fn render(dir: &Path, backend: Backend) -> Result<(), Error> {
     };
     let tessellations: Vec<Tessellation> = match &ctx {
         Some(ctx) => {
-            let engine = Engine::new(&ctx.device)?;
+            let engine = UniformEngine::new(&ctx.device)?;
             let (device, queue) = (&ctx.device, &ctx.queue);
             let mut encoder = device.create_command_encoder(&Default::default());
             let mut gpu: Vec<UniformFrame> = Vec::new();

@@ -4,7 +4,7 @@
 //! ([`Writer`]) write JSON, CSV, binary and SVG a block at a time into any [`Write`].
 
 use crate::args::Backend;
-use casteljau::gpu::{AdaptiveEngine, AdaptiveFrame, Engine, GpuContext, UniformFrame};
+use casteljau::gpu::{AdaptiveEngine, AdaptiveFrame, GpuContext, UniformEngine, UniformFrame};
 use casteljau::tolerance::{FlattenOptions, Flattening};
 use casteljau::{
     evaluate_cpu, AttributeSet, Curve, Dim, Error, Method, Request, Result, Sampling, Segment,
@@ -473,7 +473,7 @@ impl<E, F: Default> Compute<E, F> {
 }
 
 /// Uniform evaluation, a block at a time.
-pub(crate) type Evaluator = Compute<Engine, UniformFrame>;
+pub(crate) type Evaluator = Compute<UniformEngine, UniformFrame>;
 
 /// Adaptive flattening, a batch at a time.
 pub(crate) type Flattener = Compute<AdaptiveEngine, AdaptiveFrame>;
@@ -481,14 +481,14 @@ pub(crate) type Flattener = Compute<AdaptiveEngine, AdaptiveFrame>;
 impl Evaluator {
     /// See [`Compute::start`].
     pub(crate) fn new(backend: Backend) -> Result<Self> {
-        Self::start(backend, Engine::new)
+        Self::start(backend, UniformEngine::new)
     }
 
     /// Check the whole request as this backend will take it, before any output is begun.
     pub(crate) fn check(&self, segments: &[Segment], request: &Request) -> Result<()> {
         match self {
             Compute::Cpu => request.validate(segments),
-            Compute::Gpu(_) => Engine::check(segments, request),
+            Compute::Gpu(_) => UniformEngine::check(segments, request),
         }
     }
 
