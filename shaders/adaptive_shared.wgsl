@@ -204,7 +204,7 @@ fn hull_chord_small(first: u32, n: u32, a: vec3<f32>, sa: f32, sb: f32) -> HullC
 // together have run 65 535 iterations, and a walk of degree 31 makes about 50 tries of two
 // triangles each; four points per iteration keep it within that (a walk cut short gives way to
 // the uniform steps, still guaranteed). The build for degree ≤ 7 stays within it with one, and
-// runs 1.7× faster on lavapipe without the guards.
+// runs faster without the guards (BENCHMARKS.md, "Measured design choices").
 override HULL_STRIDE: u32 = 1u;
 
 // The in-place triangle at sa leaves w[i] = Pᵢⁿ⁻ⁱ, the polygon over [sa, 1]; the same triangle

@@ -29,8 +29,8 @@ override WALK_HULL: bool = false;
 override WALK_POLYNOMIAL: bool = false;
 // Cleared for frames made for drawing only (AdaptiveFrame::for_drawing, src/gpu/shaders.rs):
 // the closed forms' walk writes no parameter u to `tables` (the hull builds always do, for
-// adaptive_eval). A constant, not a branch on a uniform: lavapipe runs a store's lane-by-lane
-// scatter behind either.
+// adaptive_eval). A constant, not a branch on a uniform: software rasterizers run a store's
+// lane-by-lane scatter behind either.
 override WALK_PARAMETERS: bool = true;
 const WALK_TRIES: u32 = 6u;
 const WALK_TARGET: f32 = 0.985;
@@ -84,8 +84,7 @@ fn walk_curve(raw: SmallPoints, n: u32) -> WalkCurve {
 
 fn walk_at(c: WalkCurve, u: f32) -> WalkPoint {
     // The plane build: z is known to be 0, and its arithmetic would not fold away (0·u is not 0
-    // for an infinite u); likewise in walk_bound and curvature_step. On lavapipe this took the
-    // bench's adaptive frame from about 57 to 53 ms.
+    // for an infinite u); likewise in walk_bound and curvature_step.
     if (PLANE && WALK_POLYNOMIAL) {
         let x = ((c.c3.xy * u + c.c2.xy) * u + c.c1.xy) * u + c.c0.xy;
         let d = (c.c3.xy * (3.0 * u) + 2.0 * c.c2.xy) * u + c.c1.xy;
@@ -189,9 +188,9 @@ fn cubic_bound(e2: f32, legs: vec3<f32>, dxe: f32, txe: f32, dd: f32, tt: f32) -
     var bound = cubic_peak_over(dxe, 0.5 * txe, sq);
     // The arc overhangs: the line distance and the overhang beyond the ends, or |x − L|. The
     // overhang is the control points' (the convex hull's), not the arc's own from the roots of
-    // its projection's derivative: llvmpipe runs both sides of every branch on every try, and
-    // those roots cost the bench's frame about 1.5 ms of 35 for a bound that only 2.75 % of
-    // tries need (src/tolerance/walk.rs keeps the exact overhang).
+    // its projection's derivative: software rasterizers run both sides of every branch on every
+    // try, and those roots cost more than the few tries that need them gain (BENCHMARKS.md,
+    // "Measured design choices"; src/tolerance/walk.rs keeps the exact overhang).
     if (!monotone) {
         let full = cubic_peak_over(sqrt(dd), 0.5 * sqrt(tt), 1.0);
         // Bernstein coefficients 0, p1, p2, e2 of the arc's projection on e.
@@ -271,8 +270,7 @@ fn walk_vertex(cp: SmallPoints, piece: Piece, u: f32) -> vec4<f32> {
 
 // The output vertex of a closed form's piece at the walk's point a: a polynomial's power-form
 // point itself (the margin's V of src/tolerance/mod.rs, `vertex_factor`, covers its rounding),
-// a conic's by de Casteljau. The polynomial builds evaluate nothing more (a vertex of its own
-// took about 2 ms of the bench's 29).
+// a conic's by de Casteljau. The polynomial builds evaluate nothing more.
 fn closed_vertex(cp: SmallPoints, piece: Piece, c: WalkCurve, a: WalkPoint) -> vec4<f32> {
     let power = piece_vertex(piece, a.h);
     if (WALK_POLYNOMIAL) {
@@ -341,9 +339,9 @@ fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
         let accept = select(have_best, ub >= 1.0 || ratio >= low || tries >= WALK_TRIES, passed);
         // The rescaling factor: (T/ratio)^(1/2) for a chord's first rescaling; after another
         // try of the same chord, the secant through the two tries' √ratio against the length
-        // (exact where the bound grows like Δ², and no logarithms or powers, which llvmpipe
-        // would run on every try: a branch's both sides run there). Only a try that places no
-        // chord uses it.
+        // (exact where the bound grows like Δ², and no logarithms or powers, which a software
+        // rasterizer would run on every try: a branch's both sides run there). Only a try that
+        // places no chord uses it.
         var f = 1.0;
         if (!accept) {
             f = sqrt(WALK_TARGET) / s;

@@ -5,8 +5,8 @@
 // each vertex.
 // Evaluated by de Casteljau in straight-line code (jet_of: this pass is built for degree ≤ 3
 // only) from control points loaded once per piece, and moved back by the piece's origin, as
-// adaptive_eval does. (Loaded for every vertex, as `jet` does, the points took more than half of
-// this pass's time on lavapipe: the stores to `positions` keep the loads in the loop.)
+// adaptive_eval does. (Loaded for every vertex, as `jet` does, the points would stay in the
+// loop: the stores to `positions` keep the loads there.)
 // CPU twin: casteljau::gpu::twin::adaptive_walk_eval.
 
 #include "adaptive_shared.wgsl"
@@ -37,7 +37,7 @@ fn adaptive_walk_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
         let u = select(uniform_u, tables[base + min(k, chords)], walked);
         let jt = jet_of(cp, piece.degree, u);
         let v = base + k;
-        // One store of the position (stores bound this pass on lavapipe); write_vertex only
+        // One store of the position (stores bound this pass); write_vertex only
         // for the attributes, whose position it writes is overwritten below.
         if (wants_attributes()) {
             write_vertex(v, seg, u, jt.h, jt.h1, jt.h2);

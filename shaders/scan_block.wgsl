@@ -4,8 +4,7 @@
 // adds the scanned block totals back. The host applies the two phases recursively to the block
 // sums, so any length up to 2³² − 1 is scanned without leaving the GPU. Few invocations with many
 // elements each keep the barrier rounds few and cheap: software rasterizers run a workgroup as
-// SIMD chunks that take turns at every barrier (on lavapipe, alternated, the scan of the bench's
-// 100 000 counts took 3–6 ms with 64 × 16 against 7–10 ms with 256 × 4).
+// SIMD chunks that take turns at every barrier (BENCHMARKS.md, "Measured design choices").
 // CPU twin: casteljau::gpu::twin::scan_block.
 
 struct ScanParams {

@@ -193,8 +193,7 @@ fn jet_capture(jt: Jet, j: u32, n: u32, p0: vec4<f32>, p1: vec4<f32>, p2: vec4<f
 // derivatives taken at the levels the degree calls for. A level's combinations past the degree
 // only change points that no later combination of the degree's own reads, so the result is the
 // general loop's, without its private array (which software rasterizers keep in memory and
-// zero-fill on every call: on lavapipe this took de Casteljau at degree 7, 64 samples, from
-// about 480 to 190 ms on 20 000 segments).
+// zero-fill on every call; BENCHMARKS.md, "Measured design choices").
 fn jet_eight(first: u32, n: u32, u: f32) -> Jet {
     return jet_eight_of(eight_points(first, n), n, u);
 }
@@ -218,8 +217,7 @@ fn jet_eight_of(points8: EightPoints, n: u32, u: f32) -> Jet {
     let z = vec4<f32>(0.0);
     var jt = Jet(z, z, z);
     // A constant trip count: unrolled, and the combinations no later level reads are dropped
-    // (the triangle's 28 remain). On lavapipe the loop ran within a few percent of the same
-    // levels written out.
+    // (the triangle's 28 remain), as fast as the same levels written out.
     for (var j = 0u; j <= 7u; j++) {
         jt = jet_capture(jt, j, n, e.p0, e.p1, e.p2);
         e = eight_level(e, u);

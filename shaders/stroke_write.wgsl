@@ -2,9 +2,8 @@
 // stroke_shared.wgsl), its draw arguments, and those of the whole batch from its last piece.
 // Writes stay within `capacity` (the host's proved bound on the batch's vertices). A loop over
 // the chord units holds a loop over each turn's triangles: the two triangles of every chord's
-// quadrilateral take no fan point, and a unit is built once, not once per triangle (on lavapipe
-// the write pass took 210–240 ms with one loop over the triangles, 175–185 ms so, on the bench's
-// 100 000 strokes). CPU twin: casteljau::gpu::twin::stroke_write.
+// quadrilateral take no fan point, and a unit is built once, not once per triangle (BENCHMARKS.md,
+// "Measured design choices"). CPU twin: casteljau::gpu::twin::stroke_write.
 
 #include "stroke_shared.wgsl"
 

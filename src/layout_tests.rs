@@ -77,8 +77,7 @@ fn check_constants(m: &naga::Module, file: &str, expected: &[(&str, f64)]) {
 
 /// Every build the engines make (each validated by [`built`]).
 fn every_build() -> Vec<ShaderBuild> {
-    let mut all = crate::gpu::uniform::every_build(&shaders::CUBIC_BLOCKS);
-    all.extend(crate::gpu::uniform::every_build(&shaders::CPU_BLOCKS));
+    let mut all = crate::gpu::uniform::every_build(&shaders::BLOCKS);
     all.extend(crate::gpu::adaptive::every_build());
     all.extend(
         [

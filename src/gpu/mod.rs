@@ -65,6 +65,8 @@ pub struct EngineOptions {
     /// Cap on the bytes of any one storage binding, below the device's own limit (to force
     /// several chunks, or to leave memory to the renderer). `None`: the device limit.
     pub max_binding_bytes: Option<u64>,
+    /// The specialized shader builds the engines may pick (all by default).
+    pub variants: Variants,
 }
 
 impl EngineOptions {
@@ -72,5 +74,128 @@ impl EngineOptions {
     pub fn max_binding_bytes(mut self, bytes: u64) -> Self {
         self.max_binding_bytes = Some(bytes);
         self
+    }
+
+    /// Set [`EngineOptions::variants`].
+    pub fn variants(mut self, variants: Variants) -> Self {
+        self.variants = variants;
+        self
+    }
+}
+
+/// The specialized shader builds an engine may pick for a batch, each for what every curve of
+/// the batch has in common, with the code it does not need compiled out (software rasterizers
+/// run both sides of a branch). All are on by default; one turned off makes the engine run the
+/// more general build instead, with the same results, to measure what each gains on a device
+/// (`casteljau bench --without NAME`; the measured gains are in BENCHMARKS.md, "Shader builds").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct Variants {
+    /// Uniform kernels: straight-line builds for degree ≤ 3 (`cubic`).
+    pub cubic: bool,
+    /// Uniform kernels for degree ≤ 7 and the adaptive hull walk for at most 4 or 8 control
+    /// points: private arrays of 4 or 8 points instead of 32 (`small`).
+    pub small: bool,
+    /// Uniform kernels: several consecutive vertices per invocation (`blocks`).
+    pub blocks: bool,
+    /// Uniform kernels: builds without the attribute code, for batches that ask for none
+    /// (`positions-only`).
+    pub positions_only: bool,
+    /// Uniform kernels: builds without explicit parameters (`evenly-spaced`).
+    pub evenly_spaced: bool,
+    /// Uniform de Casteljau: builds without weights, for batches whose weights are all 1
+    /// (`polynomial`).
+    pub polynomial: bool,
+    /// Builds without z for batches in the plane z = 0: uniform de Casteljau and Horner, and the
+    /// adaptive engine's polynomial walk and its evaluation, weights left out too (`plane`).
+    pub plane: bool,
+    /// Adaptive walk: the closed forms without the conics' code, for polynomial pieces
+    /// (`polynomial-walk`).
+    pub polynomial_walk: bool,
+    /// Adaptive walk: no parameter stored, for frames made for drawing (`drawing-walk`).
+    pub drawing_walk: bool,
+}
+
+impl Variants {
+    /// Every variant on (the default).
+    pub const ALL: Variants = Variants {
+        cubic: true,
+        small: true,
+        blocks: true,
+        positions_only: true,
+        evenly_spaced: true,
+        polynomial: true,
+        plane: true,
+        polynomial_walk: true,
+        drawing_walk: true,
+    };
+
+    /// The names [`Variants::without`] takes, in field order.
+    pub const NAMES: [&'static str; 9] = [
+        "cubic",
+        "small",
+        "blocks",
+        "positions-only",
+        "evenly-spaced",
+        "polynomial",
+        "plane",
+        "polynomial-walk",
+        "drawing-walk",
+    ];
+
+    /// These variants with the one called `name` ([`Variants::NAMES`]) turned off; an error
+    /// names an unknown one.
+    pub fn without(mut self, name: &str) -> crate::Result<Self> {
+        let flag = match name {
+            "cubic" => &mut self.cubic,
+            "small" => &mut self.small,
+            "blocks" => &mut self.blocks,
+            "positions-only" => &mut self.positions_only,
+            "evenly-spaced" => &mut self.evenly_spaced,
+            "polynomial" => &mut self.polynomial,
+            "plane" => &mut self.plane,
+            "polynomial-walk" => &mut self.polynomial_walk,
+            "drawing-walk" => &mut self.drawing_walk,
+            _ => {
+                return Err(crate::Error::InvalidArgument {
+                    name: "without",
+                    reason: format!(
+                        "unknown shader variant {name:?}; use one of {}",
+                        Self::NAMES.join(", ")
+                    ),
+                })
+            }
+        };
+        *flag = false;
+        Ok(self)
+    }
+}
+
+impl Variants {
+    /// The names of the variants turned off ([`Variants::NAMES`]).
+    pub fn off(&self) -> Vec<&'static str> {
+        let on = [
+            self.cubic,
+            self.small,
+            self.blocks,
+            self.positions_only,
+            self.evenly_spaced,
+            self.polynomial,
+            self.plane,
+            self.polynomial_walk,
+            self.drawing_walk,
+        ];
+        Self::NAMES
+            .into_iter()
+            .zip(on)
+            .filter(|(_, on)| !on)
+            .map(|(n, _)| n)
+            .collect()
+    }
+}
+
+impl Default for Variants {
+    fn default() -> Self {
+        Self::ALL
     }
 }

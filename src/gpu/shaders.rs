@@ -207,13 +207,9 @@ pub(crate) const SMALL_POINTS: u32 = 8;
 /// code with no private array.
 pub(crate) const CUBIC_POINTS: u32 = 4;
 
-/// Vertices per invocation of the block builds of the uniform kernels on GPUs, largest first.
-pub(crate) const CUBIC_BLOCKS: [u32; 2] = [16, 4];
-
-/// The same on CPU adapters (lavapipe, other software rasterizers), where a lane's loads cost
-/// far more than its arithmetic: larger blocks load a segment's record and points once for more
-/// vertices (gains in BENCHMARKS.md, "Shader builds").
-pub(crate) const CPU_BLOCKS: [u32; 3] = [64, 16, 4];
+/// Vertices per invocation of the block builds of the uniform kernels, largest first. (Blocks of
+/// 64 on CPU adapters gained nothing on llvmpipe: BENCHMARKS.md, "Shader builds".)
+pub(crate) const BLOCKS: [u32; 2] = [16, 4];
 
 /// The uniform kernels with builds for degree ≤ 3 ([`cubic_build`]).
 pub(crate) const CUBIC_KERNELS: [Kernel; 3] = [
@@ -224,8 +220,7 @@ pub(crate) const CUBIC_KERNELS: [Kernel; 3] = [
 
 /// The anchor spacings of forward differencing's cubic builds for each block, largest first: a
 /// batch takes the largest that divides its block and is at most every segment's chunk.
-pub(crate) const FORWARD_ANCHORS: [(u32, &[u32]); 3] =
-    [(64, &[16, 8, 4]), (16, &[16, 8, 4]), (4, &[4])];
+pub(crate) const FORWARD_ANCHORS: [(u32, &[u32]); 2] = [(16, &[16, 8, 4]), (4, &[4])];
 
 /// The anchor spacings of forward differencing's builds in blocks of `block` vertices.
 pub(crate) fn forward_anchors(block: u32) -> &'static [u32] {
@@ -235,7 +230,7 @@ pub(crate) fn forward_anchors(block: u32) -> &'static [u32] {
         .map_or(&[], |(_, anchors)| anchors)
 }
 
-/// The cubic builds made for blocks of `blocks` vertices ([`CUBIC_BLOCKS`] or [`CPU_BLOCKS`]):
+/// The cubic builds made for blocks of `blocks` vertices ([`BLOCKS`], or none):
 /// (kernel, vertices per invocation, anchor spacing). Forward differencing has block builds
 /// only (a one-vertex build would anchor at every vertex: direct evaluation, not a walk), one per
 /// anchor spacing of [`FORWARD_ANCHORS`]; the others anchor nothing (spacing 1).

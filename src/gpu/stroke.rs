@@ -8,22 +8,8 @@
 //! exact arc length by [`crate::stroke::dash_subpaths`] (zero-length dashes and subpaths become
 //! lines 10⁻³·tol long, so that their caps draw the dots), and the kernels stroke solid subpaths.
 //!
-//! # Tolerance and the allocation bound
-//!
-//! The centreline takes 0.45 τ (the adaptive kernels' guarantee, f32 rounding included), the arcs
-//! 0.45 τ, and 0.1 τ is left for the f32 rounding of the offsets: `prepare` refuses coordinates
-//! where 8·2⁻²⁴·(|p| + r) exceeds it.
-//!
-//! A piece with C chords gets 2C rectangle triangles and C + 1 turn fans (from the exact start
-//! tangent, between chords, to the exact end tangent) of at most θᵢ/step + 1 triangles each
-//! (inscribed arcs), plus a join (π/step + 2) and two caps (π/step + 2 each). The turns of a polyline inscribed in a
-//! curve, between its exact end tangents, add up to at most the curve's total turning Θ, which
-//! for a polynomial Bézier is at most its control polygon's (variation diminishing applied to the
-//! hodograph: a direction is met by the tangent at most as often as by the polygon's edges), and
-//! for a rational one of degree n at most (2n − 2)π (the tangent is parallel to a direction at
-//! the roots of a polynomial of degree 2n − 2). So the write pass needs at most
-//! 3·(3C + (Θ + 4π)/step + 12) vertices per piece, with C bounded by the adaptive kernels'
-//! vertex capacity; a batch holds the pieces whose bounds fit one storage binding.
+//! The tolerance's split between centreline, arcs and rounding, and the proof of the triangle
+//! bound each batch is sized by: `docs/gpu-stroke.md`.
 
 use super::adaptive::AdaptiveEngine;
 use super::layout::{
@@ -268,10 +254,7 @@ struct Centrelines<'a> {
 impl<'a> Centrelines<'a> {
     /// The centrelines of `solid`; an error names the stroke and segment that is not 2D, or
     /// says the tolerance is too small for f32 offsets at the strokes' coordinates.
-    fn of(
-        solid: &'a [SolidStroke<'a>],
-        options: &FlattenOptions,
-    ) -> Result<Self> {
+    fn of(solid: &'a [SolidStroke<'a>], options: &FlattenOptions) -> Result<Self> {
         let mut out = Centrelines {
             segs: Vec::new(),
             info: Vec::new(),

@@ -10,7 +10,7 @@ use super::packed::CurveInput;
 use super::resources::{Counters, GpuStats, GrowBuffer};
 use super::shaders::{self, ShaderBuild};
 use super::util::{self, binding_limits, kernel_layout, map_read, staging_copy};
-use super::{EngineOptions, Kernel};
+use super::{EngineOptions, Kernel, Variants};
 use crate::cpu::bernstein::stirling_table;
 use crate::cpu::segment::Segment;
 use crate::error::Result;
@@ -27,8 +27,8 @@ pub struct UniformEngine {
     /// ([`shaders::cubic_source`]): (kernel, vertices per invocation: 1 or one of `blocks`,
     /// anchor spacing, pipeline).
     cubic: Vec<(Kernel, u32, u32, wgpu::ComputePipeline)>,
-    /// The vertices per invocation of the block builds, largest first: [`shaders::CPU_BLOCKS`]
-    /// on CPU adapters, else [`shaders::CUBIC_BLOCKS`] ([`blocks_for`]).
+    /// The vertices per invocation of the block builds, largest first: [`shaders::BLOCKS`], or
+    /// none without [`Variants::blocks`] ([`blocks_for`]).
     blocks: &'static [u32],
     /// de Casteljau and forward differencing for batches of degree ≤ 7 ([`small_builds`]:
     /// de Casteljau's in straight-line code, also in blocks of vertices; forward differencing's
@@ -42,6 +42,8 @@ pub struct UniformEngine {
     dummy_read: wgpu::Buffer,
     dummy_write: wgpu::Buffer,
     max_binding: u64,
+    /// The specialized builds this engine may pick.
+    allowed: Variants,
     max_per_dim: u32,
     counters: Counters,
 }
@@ -179,7 +181,8 @@ impl UniformEngine {
         util::scoped(device, || {
             let counters = Counters::default();
             let layout = kernel_layout(device);
-            let blocks = blocks_for(&device.adapter_info());
+            let allowed = options.variants;
+            let blocks = blocks_for(allowed);
             let build = |b: Build| {
                 let build = shader_build(b, Variant::default());
                 util::compute_pipeline(&counters, device, &build, &[&layout])
@@ -223,6 +226,7 @@ impl UniformEngine {
                 dummy_read,
                 dummy_write,
                 max_binding,
+                allowed,
                 max_per_dim,
                 counters,
             })
@@ -387,7 +391,7 @@ impl UniformEngine {
         let c = &self.counters;
         for (b, s) in frame.batches[..used].iter().zip(&mut frame.slots) {
             let vertex_count = b.params.vertex_count;
-            let (build, invocations) = build_for(kernel, b, self.blocks);
+            let (build, invocations) = build_for(kernel, b, self.blocks, self.allowed);
             let (gx, gy, row_stride) = dispatch_size(invocations, self.max_per_dim);
             let params = Params {
                 row_stride,
@@ -395,11 +399,16 @@ impl UniformEngine {
             };
             let attributes = b.params.attributes != 0;
             let explicit = !b.explicit_u.is_empty();
+            let v = self.allowed;
             let variant = Variant {
-                attributes,
-                explicit,
-                polynomial: b.points.iter().all(|p| p[3] == 1.0),
-                planar: b.points.iter().all(|p| p[2] == 0.0),
+                attributes: attributes || !v.positions_only,
+                explicit: explicit || !v.evenly_spaced,
+                polynomial: v.polynomial
+                    && Variant::POLYNOMIAL_KERNELS.contains(&kernel)
+                    && b.points.iter().all(|p| p[3] == 1.0),
+                planar: v.plane
+                    && Variant::PLANE_KERNELS.contains(&kernel)
+                    && b.points.iter().all(|p| p[2] == 0.0),
             };
             self.variant_build(device, build, variant)?;
             s.draw_args.clear();
@@ -611,13 +620,13 @@ impl UniformEngine {
     }
 }
 
-/// The vertices per invocation of the block builds on an adapter, largest first: larger blocks
-/// on CPU adapters ([`shaders::CPU_BLOCKS`]), whose loads cost far more than their arithmetic.
-pub(crate) fn blocks_for(adapter: &wgpu::AdapterInfo) -> &'static [u32] {
-    if adapter.device_type == wgpu::DeviceType::Cpu {
-        &shaders::CPU_BLOCKS
+/// The vertices per invocation of the block builds, largest first ([`shaders::BLOCKS`]; none
+/// without [`Variants::blocks`]).
+pub(crate) fn blocks_for(variants: Variants) -> &'static [u32] {
+    if variants.blocks {
+        &shaders::BLOCKS
     } else {
-        &shaders::CUBIC_BLOCKS
+        &[]
     }
 }
 
@@ -627,12 +636,13 @@ pub(crate) fn blocks_for(adapter: &wgpu::AdapterInfo) -> &'static [u32] {
 /// Casteljau and Horner); otherwise its general build. Forward differencing's block builds anchor
 /// every 16, 8 or 4 vertices ([`shaders::FORWARD_ANCHORS`]): a batch takes one only if that is at
 /// most every segment's chunk, so that no walk is longer than its error bound allows.
-fn build_for(kernel: Kernel, b: &Batch, blocks: &[u32]) -> (Build, u32) {
+fn build_for(kernel: Kernel, b: &Batch, blocks: &[u32], variants: Variants) -> (Build, u32) {
     let vertex_count = b.params.vertex_count;
     let forward = kernel == Kernel::ForwardDifferencing;
     // Forward differencing keeps its walk: its cubic builds run in blocks only (re-anchoring at
     // least every block), and never for the classic single anchor.
-    let cubic = shaders::CUBIC_KERNELS.contains(&kernel)
+    let cubic = variants.cubic
+        && shaders::CUBIC_KERNELS.contains(&kernel)
         && b.records.iter().all(|r| r.degree < shaders::CUBIC_POINTS)
         && !(forward && b.params.chunk == u32::MAX);
     let fits = |size: u32| {
@@ -672,7 +682,8 @@ fn build_for(kernel: Kernel, b: &Batch, blocks: &[u32]) -> (Build, u32) {
             .find(|&size| fits(size))
             .map(|size| (size, 1))
     };
-    let small = SMALL_KERNELS.contains(&kernel)
+    let small = variants.small
+        && SMALL_KERNELS.contains(&kernel)
         && b.records.iter().all(|r| r.degree < shaders::SMALL_POINTS);
     // de Casteljau's and Horner's small builds run in blocks too.
     let small_block = blocks.iter().copied().find(|&size| {
@@ -690,6 +701,16 @@ fn build_for(kernel: Kernel, b: &Batch, blocks: &[u32]) -> (Build, u32) {
             (Build::Small(kernel, size), vertex_count / size)
         }
         _ => (Build::General(kernel), vertex_count),
+    }
+}
+
+impl Build {
+    /// The kernel this build runs.
+    #[cfg(test)]
+    fn kernel(self) -> Kernel {
+        match self {
+            Build::General(k) | Build::Cubic(k, _, _) | Build::Small(k, _) => k,
+        }
     }
 }
 
@@ -747,6 +768,20 @@ impl Variant {
     /// How many variants there are.
     const COUNT: usize = 16;
 
+    /// The kernels whose polynomial builds gain at least a tenth on the bench's cubics; Horner
+    /// and forward differencing gained 9 % and 6 % on llvmpipe (BENCHMARKS.md, "Shader builds").
+    const POLYNOMIAL_KERNELS: [Kernel; 1] = [Kernel::DeCasteljau];
+
+    /// The kernels whose plane builds gain at least a tenth; forward differencing gained 9 %.
+    const PLANE_KERNELS: [Kernel; 2] = [Kernel::DeCasteljau, Kernel::Horner];
+
+    /// Whether the engine makes this variant of a build of `kernel`.
+    #[cfg(test)]
+    fn made_for(self, kernel: Kernel) -> bool {
+        (!self.polynomial || Self::POLYNOMIAL_KERNELS.contains(&kernel))
+            && (!self.planar || Self::PLANE_KERNELS.contains(&kernel))
+    }
+
     /// 0 for the default (positions at evenly spaced u, any weights and z), 1 … 15 for the
     /// others.
     fn index(self) -> usize {
@@ -773,9 +808,11 @@ pub(crate) fn every_build(blocks: &[u32]) -> Vec<ShaderBuild> {
                     planar: bit(3),
                 };
                 debug_assert_eq!(v.index(), i);
-                shader_build(b, v)
+                (b, v)
             })
         })
+        .filter(|(b, v)| v.made_for(b.kernel()))
+        .map(|(b, v)| shader_build(b, v))
         .collect()
 }
 
@@ -903,16 +940,14 @@ mod tests {
             })
             .collect();
         let fd = Kernel::ForwardDifferencing;
-        // On GPUs (blocks of 16 and 4); a CPU adapter's blocks of 64 take the same anchors.
-        for blocks in [&shaders::CUBIC_BLOCKS[..], &shaders::CPU_BLOCKS] {
-            forward_cases(&segs, blocks);
-        }
+        forward_cases(&segs, &shaders::BLOCKS);
         // The classic single anchor never takes a block build.
         let request = Request::uniform(64).method(Method::ForwardClassic);
         let batches = crate::gpu::plan(&segs, &request, 1 << 27).unwrap();
-        for blocks in [&shaders::CUBIC_BLOCKS[..], &shaders::CPU_BLOCKS] {
-            assert_eq!(build_for(fd, &batches[0], blocks).0, Build::Small(fd, 1));
-        }
+        assert_eq!(
+            build_for(fd, &batches[0], &shaders::BLOCKS, Variants::ALL).0,
+            Build::Small(fd, 1)
+        );
     }
 
     fn forward_cases(segs: &[Segment], blocks: &[u32]) {
@@ -946,7 +981,7 @@ mod tests {
             }
             for &(chunk, want) in cases {
                 b.records[1].chunk = chunk;
-                let (build, invocations) = build_for(fd, b, blocks);
+                let (build, invocations) = build_for(fd, b, blocks, Variants::ALL);
                 let want = match want {
                     Some((size, anchor)) => (Build::Cubic(fd, size, anchor), 3 * samples / size),
                     None => (Build::Small(fd, 1), 3 * samples),
@@ -960,8 +995,8 @@ mod tests {
         }
     }
 
-    /// de Casteljau and Horner take the largest block of the adapter's that divides every
-    /// segment's vertex count, at degree ≤ 3 and ≤ 7; CPU adapters have blocks of 64.
+    /// de Casteljau and Horner take the largest block that divides every segment's vertex
+    /// count, at degree ≤ 3 and ≤ 7 (none without block builds).
     #[test]
     fn batches_take_the_largest_block_that_divides_their_counts() {
         let cubic = Segment::Polynomial(
@@ -972,15 +1007,11 @@ mod tests {
             .collect();
         let quintic = Segment::Polynomial(BezierCurve::new_2d(&points).unwrap());
         for (blocks, samples, want) in [
-            (&shaders::CUBIC_BLOCKS[..], 128, 16),
-            (&shaders::CUBIC_BLOCKS, 64, 16),
-            (&shaders::CUBIC_BLOCKS, 36, 4),
-            (&shaders::CUBIC_BLOCKS, 33, 1),
-            (&shaders::CPU_BLOCKS, 128, 64),
-            (&shaders::CPU_BLOCKS, 64, 64),
-            (&shaders::CPU_BLOCKS, 48, 16),
-            (&shaders::CPU_BLOCKS, 36, 4),
-            (&shaders::CPU_BLOCKS, 33, 1),
+            (&shaders::BLOCKS[..], 128, 16),
+            (&shaders::BLOCKS, 64, 16),
+            (&shaders::BLOCKS, 36, 4),
+            (&shaders::BLOCKS, 33, 1),
+            (&[][..], 64, 1),
         ] {
             for kernel in [Kernel::DeCasteljau, Kernel::Horner] {
                 let method = if kernel == Kernel::Horner {
@@ -992,7 +1023,8 @@ mod tests {
                 for (seg, small) in [(&cubic, false), (&quintic, true)] {
                     let segs = vec![seg.clone(); 3];
                     let batches = crate::gpu::plan(&segs, &request, 1 << 27).unwrap();
-                    let (build, invocations) = build_for(kernel, &batches[0], blocks);
+                    let (build, invocations) =
+                        build_for(kernel, &batches[0], blocks, Variants::ALL);
                     let expected = if small {
                         Build::Small(kernel, want)
                     } else {

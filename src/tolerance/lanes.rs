@@ -3,11 +3,11 @@
 //! overlaps the walks' independent chains of square roots and divisions. Each round makes every
 //! lane's arithmetic first ([`Walker::propose`]: the chord and its bound) and then every lane's
 //! decisions ([`Walker::decide`]), so that no lane's branches on its bound, mispredicted or
-//! not, stand between the others' arithmetic (1.1× faster than one whole try per lane in
-//! turn). The samples of each segment go to buffers the lane keeps and are copied out with
-//! their exact length. Each lane's chords are
-//! exactly those of a lone walk (`lanes_give_the_chords_of_one_walk_at_a_time` checks it); the
-//! output is in input order and the error reported is the one of the first failing segment.
+//! not, stand between the others' arithmetic (faster than one whole try per lane in turn). The
+//! samples of each segment go to buffers the lane keeps and are copied out with their exact
+//! length. Each lane's chords are exactly those of a lone walk (checked by
+//! `lanes_give_the_chords_of_one_walk_at_a_time`); the output is in input order and the error
+//! reported is the one of the first failing segment.
 
 use super::walk::{
     self, Advance, Conic, Form, Hull, Plane, Space, WalkCurve, Walker, HULL_POINTS,

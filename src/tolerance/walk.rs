@@ -1,120 +1,17 @@
-//! Chord bounds — closed forms for lines, quadratics and cubics (polynomial, 2D or 3D) and conics
-//! (rational quadratics with positive weights), the control points' hull for every other piece —
-//! and the walk that places chords with them: one pass per piece, every chord certified by its
-//! own bound when it is placed, no verification rounds. The f64 reference of
+//! Chord bounds and the walk that places chords with them: the f64 reference of
 //! `shaders/adaptive_walk.wgsl` (f32 twin: `casteljau::gpu::twin::adaptive_walk`).
 //!
-//! # The bounds
-//! Let the piece be x(u) and a chord join x(a) and x(b), Δ = b − a. The deviation is the largest
-//! distance from x([a, b]) to the segment [x(a), x(b)].
+//! Contract: every chord the walk places deviates from its piece by at most the piece's limit,
+//! certified by its own bound as it is placed (one pass, no verification rounds; the bound's own
+//! rounding is covered by [`walk_limit`]). Bounds are closed forms for lines, quadratics and
+//! cubics (polynomial, 2D or 3D) and conics (positive weights), and the control points' hull for
+//! every other piece. A walk that needs more chords than the piece's Wang-type uniform count, or
+//! whose chords shrink below [`WALK_MIN_STEP`], gives way to the guaranteed uniform steps. The
+//! walk is a state machine ([`Walker`], one try per step) in four forms ([`Plane`], [`Space`],
+//! [`Conic`], [`Hull`]), so that the f64 reference keeps several walks in flight on one core.
 //!
-//! **Quadratics (and lines).** Over [a, b] the curve is the parabola Q with control points
-//! c₀ = x(a), q = c₀ + x′(a)·Δ/2, c₂ = x(b). With D = c₀ − 2q + c₂ and the linear interpolant
-//! L(s) = c₀ + s·(c₂ − c₀), the identity Q(s) − L(s) = −s(1 − s)·D gives (i) a bound that always
-//! holds: deviation ≤ |D|/4, L(s) being on the segment. (ii) The exact value when the arc does not
-//! overhang the chord: write e = c₂ − c₀; the projection of Q(s) − c₀ on e has derivative
-//! 2(1 − s)(q − c₀)·e + 2s(c₂ − q)·e, linear in s, so it is monotone from 0 to |e|² exactly when
-//! (q − c₀)·e ≥ 0 and (c₂ − q)·e ≥ 0. Then every point's nearest point on the chord's line lies on
-//! the segment, and its distance to the line is s(1 − s)·|D × e|/|e|, largest at s = ½:
-//! deviation = |D × e|/(4|e|) — the closed form in Δ and the speed at the middle, since
-//! D = (x′(b) − x′(a))·Δ/2 = x″·Δ²/2 and e = x′((a + b)/2)·Δ for a parabola. No sampling, no hull.
-//!
-//! **Cubics.** Over [a, b] let c₀…c₃ be the cubic's control points (c₁ = c₀ + x′(a)Δ/3,
-//! c₂ = c₃ − x′(b)Δ/3) and Q the quadratic with the same ends and middle control point
-//! q = (3c₁ − c₀ + 3c₂ − c₃)/4. Elevating Q to degree 3 and subtracting, the cubic minus Q has
-//! control points 0, T/6, −T/6, 0 with T = c₃ − 3c₂ + 3c₁ − c₀ = a₃Δ³ (a₃ the cubic coefficient
-//! of the power form), that is (T/2)·s(1 − s)(1 − 2s); its largest magnitude is √3/36·|T|, the
-//! classic error of one quadratic for a cubic. With (i) for Q, the cubic minus the interpolant is
-//! exactly x(s) − L(s) = s(1 − s)·(−D + (T/2)(1 − 2s)), D = (x′(b) − x′(a))·Δ/2. Its distance to
-//! the chord's line is s(1 − s)·|−D⊥ + (T⊥/2)·r| with r = 1 − 2s and ⊥ the component across e;
-//! as r ranges over [−1, 1] symmetrically, the largest value is the largest over r ∈ [0, 1] of
-//! (1 − r²)(A + B·r)/4 with A = |D⊥|, B = |T⊥|/2 (exact in 2D, where ⊥ parts are scalars, and an
-//! upper bound in 3D), reached at r = (√(A² + 3B²) − A)/(3B) = B/(√(A² + 3B²) + A): a closed
-//! form ([`cubic_peak`]). The projection P(s) = (x(s) − c₀)·e has derivative x′·e, a quadratic
-//! whose Bernstein coefficients are 3(c₁ − c₀)·e, 3(c₂ − c₁)·e, 3(c₃ − c₂)·e; when all three are
-//! ≥ 0 the arc does not overhang and that line distance is the deviation. Otherwise the squared
-//! distance of a point to the segment is its squared line distance plus the square of how far
-//! its projection lies beyond the ends, so the deviation is at most √(ℓ² + o²) with ℓ that line
-//! distance and o = max(0, max P − |e|², −min P)/|e|, P evaluated at the roots in [0, 1] of P′
-//! (its ends are 0 and |e|²; [`cubic_overhang`]). The GPU takes a looser o, the control points'
-//! own overhang max(0, max(P₁, P₂) − |e|², −min(P₁, P₂))/|e| with P₁ = (c₁ − c₀)·e and
-//! P₂ = (c₂ − c₀)·e (P's Bernstein coefficients are 0, P₁, P₂, |e|², so P lies within them):
-//! llvmpipe runs both sides of every branch on every try, and the roots cost the GPU frame more
-//! than the few overhanging tries gain from them. The same peak with A = |D|, B = |T|/2 bounds
-//! |x(s) − L(s)| with L(s) on the segment; the smaller of the two is taken. So the one-quadratic
-//! error never enters as a separate term: the cubic's own chord deviation is computed, no chord
-//! straddles two quadratics (kurbo#426 misses a cusp that way), and the vertices stay on the cubic.
-//!
-//! **Conics.** Over [a, b] a rational quadratic with homogeneous form H has control points
-//! K₀ = H(a), K₁ = H(a) + H′(a)·Δ/2, K₂ = H(b), with weights w₀, w₁, w₂ > 0 on a positive piece.
-//! In standard form the middle weight is ω = w₁/√(w₀w₂); the distance of the point of parameter s
-//! from the chord's line is 2ωp·h/(1 + 2p(ω − 1)) with p = s(1 − s) and h the distance from c₁ to
-//! that line, increasing in p, so largest at s = ½: ω/(1 + ω)·h. The arc lies in the triangle
-//! c₀c₁c₂ (positive weights); when (c₁ − c₀)·e ≥ 0 and (c₂ − c₁)·e ≥ 0 the triangle projects into
-//! the segment and that is the deviation. Otherwise the arc goes beyond an end: in standard form
-//! (weights 1, ω, 1, denominator W(s) = (1 − s)² + 2ωs(1 − s) + s²) with P₁ = (c₁ − c₀)·e, the
-//! excursion beyond c₂ is (x − c₂)·e = (n₁u + n₂u²)/W at u = 1 − s, with n₁ = 2ω(P₁ − |e|²),
-//! n₂ = −(n₁ + |e|²), and the one before c₀ the same with n₁ = −2ωP₁, n₂ = 2ωP₁ − |e|². Their
-//! largest values are at the stationary points, the roots of the quadratic
-//! n₁ + 2n₂t + (n₂w₁ − n₁w₂)t² (W = 1 + w₁t + w₂t², the cubic terms cancel; [`conic_overhang`]),
-//! and the deviation is at most √(ℓ² + o²) as for cubics, with the exact line distance
-//! ℓ = ω/(1 + ω)·|(c₁ − c₀) × e|/|e|. A near-straight conic whose middle point lies beyond an end (small
-//! ω) gets a bound close to its small true excursion instead of the middle point's distance.
-//!
-//! **Any degree.** A polynomial of degree ≥ 4 or a rational piece of degree ≥ 3 (positive
-//! weights), in the plane or in space, is bounded by its control points over [a, b] (de
-//! Casteljau, textbook §2.3: the triangle at a leaves the polygon over [a, 1], the same triangle
-//! run from the right at τ = (b − a)/(1 − a) the polygon over [a, b]). Their projections span a
-//! convex hull that contains x([a, b]) (§2.5; the sub-piece's weights are convex combinations of
-//! positive weights, §2.9), and the distance to the segment [x(a), x(b)] is a convex function,
-//! so its largest value over those points bounds the deviation ([`Hull`]). The last of them is
-//! x(b): one set of triangles gives the chord and its bound. That bound is n/(n − 1) times the
-//! deviation of a parabola (the Bernstein coefficients of t(1 − t) at degree n), so a tighter
-//! one is taken where it is smaller. With e = x(b) − x(a), let rᵢ be the component across e of
-//! the control point qᵢ − x(a) and wᵢ its weight. The component across e of x(t) − x(a) is
-//! Σ Bᵢⁿ(t)·wᵢrᵢ / W(t) with W = Σ Bᵢⁿwᵢ ≥ min wᵢ, and Bᵢⁿ(t) = t(1 − t)·n(n − 1)/(i(n − i))·
-//! Bᵢ₋₁ⁿ⁻²(t) for 0 < i < n, so it is at most
-//! ℓ = |r₀| + |rₙ| + ¼·maxᵢ n(n − 1)/(i(n − i))·wᵢ|rᵢ| / min wᵢ
-//! (r₀ and rₙ vanish up to rounding: the chord joins the polygon's ends). The position along e
-//! is a convex combination of the control points', so the arc goes beyond an end by at most
-//! o, the farthest a control point's projection lies beyond it, and the deviation is at most
-//! √(ℓ² + o²), as for cubics. For a parabola ℓ is its exact deviation, so short chords of any
-//! degree get bounds nearly as tight as the closed forms'. There is no curvature guess for
-//! this form: on random pieces of degrees 5–7 it cost more than the tries it saved.
-//!
-//! # The walk
-//! From u = 0, each chord first tries the step the curvature asks for half the last chord's
-//! length ahead (for the first chord: at the middle of the curvature's own step at 0),
-//! √(8·0.985·tol′/κ⊥) with κ⊥ = |x″ × x′|/|x′| (of the projected curve for conics; the bounds'
-//! leading term is κ⊥Δ²/8), capped at [`WALK_DENSITY_CAP`] times the step of the chord density
-//! (√(bound ÷ tol′) per unit of parameter) extrapolated linearly from the last two chords — the
-//! cap guards inflections, where κ⊥ vanishes. (Taking the shorter of the two, as before, put
-//! the first try below 0.8·tol′ for 27 % of the chords where the density's step was the
-//! shorter: the least of two estimates is biased short.) It evaluates the bound and rescales
-//! the length by (0.985·tol′/bound)^(1/2) (the bound grows like Δ²), and after a second try of
-//! the same chord to where the secant through both tries' √(bound ÷ tol′) against the length
-//! meets √0.985 (exact for a Δ² bound; near inflections, where the cubic term leads, it
-//! converges as fast as the exponent the two tries show did, with no logarithms: 0.2 % fewer
-//! chords on random cubics), at most [`WALK_TRIES`] times; it accepts the longest tried chord
-//! whose bound is within tol′, as soon as one lies within [0.8, 1]·tol′ ([0.97, 1] for conics,
-//! which have few chords per piece) or reaches the piece's end. So every chord is certified;
-//! about 1.17 bounds are evaluated per chord, and the count of random cubics is about 1.05× the
-//! greedy one (quadratics 1.03×, conics 1.04×, cubics in space 1.02×). The hull form makes no
-//! curvature guess and takes the density's step itself. A walk that needs
-//! more chords than the piece's Wang-type uniform count, or whose chords shrink below
-//! [`WALK_MIN_STEP`], takes the uniform steps instead (guaranteed, module [`crate::tolerance`]).
-//!
-//! The walk is a state machine ([`Walker`], one try per step) in four forms ([`Plane`],
-//! [`Space`], [`Conic`], [`Hull`]), so that the f64 reference keeps several walks in flight on
-//! one core (`tolerance::lanes`) and plane curves pay for two coordinates, not three.
-//!
-//! # Rounding
-//! The GPU evaluates the bounds in f32 on pieces scaled to an extent of about 1. Every term is a
-//! sum of products of power-form coefficients (at most 8× the extent) and differences of
-//! evaluated points; an absolute error of 64·ε covers their rounding, and the relative factor
-//! 1 − 2⁻¹⁰ the amplification by 1/|e| on short chords (|e| ≥ 2⁻⁴ of the extent at the
-//! tolerances f32 can guarantee). So a chord is accepted when its computed bound is within
-//! [`walk_limit`] of the piece's limit, on both backends.
+//! The derivation of every bound, the step rules and the f32 rounding argument:
+//! `docs/walk.md`.
 
 use crate::cpu::curve::{project, Dim};
 use crate::tolerance::PieceSpec;
@@ -131,11 +28,11 @@ pub(crate) const WALK_LOW: f64 = 0.8;
 /// [`WALK_LOW`] for conics: their few chords per piece make each chord's shortfall count.
 pub(crate) const WALK_LOW_CONIC: f64 = 0.97;
 /// The next chord's first try is the curvature's step, capped at this many times the density's
-/// extrapolated step (module docs, "The walk").
+/// extrapolated step (docs/walk.md, "The walk").
 pub(crate) const WALK_DENSITY_CAP: f64 = 2.0;
 
 /// The limit a computed bound is compared with, for a piece limit `limit` and unit roundoff
-/// `eps` (see "Rounding" in the module docs).
+/// `eps` (see "Rounding" in docs/walk.md).
 pub(crate) fn walk_limit(limit: f64, eps: f64) -> f64 {
     limit * (1.0 - 1.0 / 1024.0) - 64.0 * eps
 }
@@ -190,7 +87,7 @@ pub(crate) trait Form: Copy {
 
     /// The point and derivative at u.
     fn at(&self, u: f64) -> WalkPoint<Self::V>;
-    /// Bound on the deviation of the chord from `a` to `b` (module docs); infinite when a
+    /// Bound on the deviation of the chord from `a` to `b` (docs/walk.md); infinite when a
     /// conic's sub-piece has a weight ≤ 0.
     fn bound(&self, a: &WalkPoint<Self::V>, b: &WalkPoint<Self::V>) -> f64;
     /// The chord from `a` to the point at `ub`: that point and the chord's bound.
@@ -337,7 +234,7 @@ impl PolyVec for DVec3 {
     }
 }
 
-/// The bound of a polynomial chord from `a` to `b` (module docs, cubics), `c3` the cubic
+/// The bound of a polynomial chord from `a` to `b` (docs/walk.md, "Cubics"), `c3` the cubic
 /// coefficient of the power form.
 #[inline]
 fn poly_bound<V: PolyVec>(c3: V, a: &WalkPoint<V>, b: &WalkPoint<V>) -> f64 {
@@ -356,7 +253,7 @@ fn poly_bound<V: PolyVec>(c3: V, a: &WalkPoint<V>, b: &WalkPoint<V>) -> f64 {
         return cubic_peak_over(d.cross_len(e), 0.5 * t.cross_len(e), e2.sqrt());
     }
     // The arc overhangs: |x(s) − L(s)| with L(s) on the segment, or the line distance and the
-    // hull's overhang beyond the ends (module docs), whichever is smaller.
+    // hull's overhang beyond the ends (docs/walk.md), whichever is smaller.
     let full = cubic_peak(d.dot(d).sqrt(), 0.5 * t.dot(t).sqrt());
     if e2.is_nan() || e2 <= 0.0 {
         return full;
@@ -372,7 +269,7 @@ fn poly_bound<V: PolyVec>(c3: V, a: &WalkPoint<V>, b: &WalkPoint<V>) -> f64 {
 
 /// How far the cubic with projections 0, p₁, p₂, e² of its control points on e (Bernstein
 /// coefficients of P(s) = (x(s) − c₀)·e) goes beyond [0, e²]: max(0, max P − e², −min P), from
-/// P at the roots in [0, 1] of P′/3 = A₂s² + A₁s + A₀ (module docs).
+/// P at the roots in [0, 1] of P′/3 = A₂s² + A₁s + A₀ (docs/walk.md).
 #[inline]
 pub(crate) fn cubic_overhang(p1: f64, p2: f64, e2: f64) -> f64 {
     let p = |s: f64| {
@@ -392,7 +289,7 @@ pub(crate) fn cubic_overhang(p1: f64, p2: f64, e2: f64) -> f64 {
 
 /// max(0, max over t ∈ [0, 1] of (n₁t + n₂t²)/W(t)), W(t) = 1 + (2ω − 2)t + (2 − 2ω)t² (the
 /// weight of a conic in standard form), from the stationary points, the roots of
-/// n₁ + 2n₂t + (n₂w₁ − n₁w₂)t² with w₁ = 2ω − 2, w₂ = 2 − 2ω (module docs).
+/// n₁ + 2n₂t + (n₂w₁ − n₁w₂)t² with w₁ = 2ω − 2, w₂ = 2 − 2ω (docs/walk.md).
 #[inline]
 pub(crate) fn conic_overhang(n1: f64, n2: f64, omega: f64) -> f64 {
     let (w1, w2) = (2.0 * omega - 2.0, 2.0 - 2.0 * omega);
@@ -489,7 +386,7 @@ impl Form for Conic {
             return crate::hull::segment_distance_3d(c0, c2, c1);
         }
         // The largest distance from the line, and how far the arc goes beyond the ends: in
-        // standard form (weights 1, ω, 1), (x(s) − c₂)·e and −(x(s) − c₀)·e (module docs).
+        // standard form (weights 1, ω, 1), (x(s) − c₂)·e and −(x(s) − c₀)·e (docs/walk.md).
         let omega = k1.w / (a.x.w * b.x.w).sqrt();
         let line = omega / (1.0 + omega) * f.cross(e).length();
         let p1 = f.dot(e);
@@ -538,7 +435,7 @@ pub(crate) const SMALL_HULL_POINTS: usize = 8;
 
 /// A piece the closed forms do not take — a polynomial of degree ≥ 4 or a rational piece of
 /// degree ≥ 3 (positive weights), in the plane or in space — by its homogeneous control points
-/// (module docs, "Any degree"), at most `N` of them.
+/// (docs/walk.md, "Any degree"), at most `N` of them.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Hull<const N: usize> {
     /// The degree.
@@ -594,7 +491,7 @@ impl<const N: usize> Hull<N> {
     }
 
     /// The bound of the chord a–b from the homogeneous control points `w` of the piece over its
-    /// range (module docs, "Any degree"): the smaller of their largest distance to the segment
+    /// range (docs/walk.md, "Any degree"): the smaller of their largest distance to the segment
     /// and the line bound with the hull's overhang; infinite where a weight is ≤ 0 (no hull
     /// property).
     #[inline]
@@ -638,7 +535,7 @@ impl<const N: usize> Hull<N> {
                 line2 = line2.max(f * f * r2);
             }
         }
-        // The line bound and the overhang (module docs), where smaller than the distance to the
+        // The line bound and the overhang (docs/walk.md), where smaller than the distance to the
         // segment (and a number).
         let segment = segment2.sqrt();
         let l = ends + 0.25 * line2.sqrt() / w_min;
@@ -691,8 +588,7 @@ impl<const N: usize> Form for Hull<N> {
 
     /// No guess: the rest of the piece, and the walk rescales from the bound. On random pieces
     /// of degrees 5–7 a curvature guess (from the jet, two triangles per chord) cost more than
-    /// the tries it saved: 224 against 197 ms for 20 000 segments in f64 (measured with the
-    /// hull's distance alone as the bound), and 0.3 % more chords.
+    /// the tries it saved (BENCHMARKS.md, "Measured design choices").
     #[inline]
     fn curvature_step(&self, _u: f64, _limit: f64) -> f64 {
         1.0
@@ -705,7 +601,7 @@ impl<const N: usize> Form for Hull<N> {
 }
 
 /// max over r ∈ [0, 1] of (1 − r²)(A + B·r)/4: the largest of s(1 − s)·(A + B·|1 − 2s|), at
-/// r = (√(A² + 3B²) − A)/(3B) (module docs, cubics).
+/// r = (√(A² + 3B²) − A)/(3B) (docs/walk.md, "Cubics").
 #[inline]
 pub(crate) fn cubic_peak(a: f64, b: f64) -> f64 {
     cubic_peak_over(a, b, 1.0)
@@ -731,7 +627,7 @@ pub(crate) fn cubic_peak_over(a: f64, b: f64, c: f64) -> f64 {
 
 /// The factor by which a try of length `h` and bound ÷ tol′ `ratio` rescales the next length:
 /// (T/ratio)^(1/2), or, after a try of length h₀ and ratio r₀ of the same chord, the secant
-/// through (h₀, √r₀) and (h, √ratio) to √T (module docs, "The walk"). Infinite or NaN ratios give
+/// through (h₀, √r₀) and (h, √ratio) to √T (docs/walk.md, "The walk"). Infinite or NaN ratios give
 /// 0 or NaN, which the walk shrinks by the most.
 fn rescaling(ratio: f64, h: f64, last: Option<(f64, f64)>) -> f64 {
     let f = (WALK_TARGET / ratio).sqrt();
@@ -749,7 +645,7 @@ fn rescaling(ratio: f64, h: f64, last: Option<(f64, f64)>) -> f64 {
     }
 }
 
-/// Place the chords of one piece with the walk (module docs): `emit` gets the end of each chord,
+/// Place the chords of one piece with the walk (docs/walk.md): `emit` gets the end of each chord,
 /// the last one at u = 1. `None` when the walk gives way to the uniform steps (more than
 /// `max_chords` chords, or a chord shorter than [`WALK_MIN_STEP`]); `emit` may have been called.
 #[cfg(test)]
@@ -917,7 +813,7 @@ impl<F: Form> Walker<F> {
             return Advance::Chord(b);
         }
         // The next chord's first try: the step the curvature half a chord ahead (the one just
-        // placed) asks for, capped at twice the extrapolated density's step (module docs). Not
+        // placed) asks for, capped at twice the extrapolated density's step (docs/walk.md). Not
         // at the middle of the curvature's own step: that guess would wait on another (10 %
         // slower in f64).
         self.step =

@@ -1,5 +1,5 @@
-//! Throughput of every kernel against the CPU reference and the peers (`casteljau bench` and
-//! `benches/flatten.rs`).
+//! Throughput of every kernel against the CPU reference and the peers (`casteljau bench`; the
+//! criterion benches in `benches/throughput.rs` time a few rows on their own).
 //!
 //! GPU rows are timed with timestamp queries where the device has them (the work between two
 //! marks; uploads and read-backs excluded) and always by wall clock (record, submit, wait). The
@@ -45,6 +45,9 @@ pub struct BenchOptions {
     pub gpu: bool,
     /// The sections of the table to run, in the table's order whatever the order here.
     pub sections: Vec<Section>,
+    /// The shader variants the GPU engines may pick (all by default; turn one off to measure
+    /// what it gains).
+    pub variants: crate::gpu::Variants,
 }
 
 /// A section of the bench's table.
@@ -74,6 +77,7 @@ impl Default for BenchOptions {
             chunk: crate::eval::AUTO_CHUNK,
             gpu: true,
             sections: Section::ALL.to_vec(),
+            variants: crate::gpu::Variants::ALL,
         }
     }
 }
@@ -498,7 +502,10 @@ impl Runner<'_> {
     /// The trivial write kernel, every uniform kernel and a renderer's warm frame on the GPU.
     fn gpu_uniform(&mut self, ctx: &GpuContext) -> Result<()> {
         let (device, queue) = (&ctx.device, &ctx.queue);
-        let engine = UniformEngine::new(device)?;
+        let engine = UniformEngine::with_options(
+            device,
+            crate::gpu::EngineOptions::default().variants(self.options.variants),
+        )?;
         let timer = GpuTimer::new(device, queue);
         if timer.is_none() {
             self.notes
@@ -713,7 +720,10 @@ impl Runner<'_> {
         if let Some(ctx) = ctx {
             self.tick("GPU adaptive");
             let (device, queue) = (&ctx.device, &ctx.queue);
-            let engine = AdaptiveEngine::new(device)?;
+            let engine = AdaptiveEngine::with_options(
+                device,
+                crate::gpu::EngineOptions::default().variants(self.options.variants),
+            )?;
             let timer = GpuTimer::new(device, queue);
             // What a renderer runs: a frame for drawing (vertices and draw arguments). The
             // lines and deviations are read back from a frame that keeps the parameters, timed
@@ -1222,6 +1232,13 @@ pub fn run(
         runner.strokes(ctx)?;
     }
     runner.tick("done");
+    let off = options.variants.off();
+    if !off.is_empty() && ctx.is_some() {
+        runner.notes.push(format!(
+            "shader variants turned off (the engines ran their general builds instead): {}",
+            off.join(", ")
+        ));
+    }
     Ok(BenchReport {
         versions: VERSIONS,
         machine: MachineReport::this(),

@@ -267,6 +267,12 @@ pub(crate) struct BenchArgs {
     /// or `embedded` (the font the binary embeds).
     #[arg(long, value_delimiter = ',', conflicts_with_all = ["file", "random"])]
     pub(crate) outlines: Vec<PathBuf>,
+    /// Shader variants the GPU engines may not pick, comma-separated (cubic, small, blocks,
+    /// positions-only, evenly-spaced, polynomial, plane, polynomial-walk, drawing-walk): the
+    /// engines run their more general builds instead, to measure what each variant gains on
+    /// this device.
+    #[arg(long, value_delimiter = ',', value_name = "VARIANT")]
+    pub(crate) without: Vec<String>,
 }
 
 /// Options of `casteljau raster`.

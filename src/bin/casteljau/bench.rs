@@ -18,6 +18,7 @@ pub(crate) fn run(args: BenchArgs) -> Result<Outcome, Error> {
         no_gpu,
         sections,
         outlines,
+        without,
     } = args;
     let mut options = BenchOptions::default();
     options.samples = samples;
@@ -32,6 +33,9 @@ pub(crate) fn run(args: BenchArgs) -> Result<Outcome, Error> {
             SectionArg::Stroke => Section::Stroke,
         })
         .collect();
+    for name in &without {
+        options.variants = options.variants.without(name.trim())?;
+    }
     options.validate()?;
     let (segments, source) = if outlines.is_empty() {
         input.load(GenDefaults {

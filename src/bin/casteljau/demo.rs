@@ -84,7 +84,8 @@ pub(crate) fn scene() -> Result<Vec<Layer>> {
                 .map(Segment::from),
         );
     }
-    // A degree-12 curve through a zig-zag polygon, and a 3D helix-like cubic chain from above.
+    // A degree-12 curve through a zig-zag polygon, and three turns of a 3D helix of rational
+    // cubics (exact quarter circles lifted in z).
     let zig: Vec<DVec3> = (0..=12)
         .map(|i| {
             DVec3::new(
@@ -95,11 +96,11 @@ pub(crate) fn scene() -> Result<Vec<Layer>> {
         })
         .collect();
     let high = vec![Segment::Polynomial(BezierCurve::new(zig, Dim::Two)?)];
-    let helix: Result<Vec<Segment>> = (0..4)
+    let helix: Result<Vec<Segment>> = (0..12)
         .map(|k| {
             let a = k as f64 * std::f64::consts::FRAC_PI_2;
             let c = casteljau::arc::arc_cubic(
-                DVec2::new(0.85, -0.05 - 0.02 * k as f64),
+                DVec2::new(0.85, -0.05),
                 0.08,
                 a,
                 std::f64::consts::FRAC_PI_2,
@@ -108,7 +109,7 @@ pub(crate) fn scene() -> Result<Vec<Layer>> {
                 .points()
                 .iter()
                 .enumerate()
-                .map(|(i, p)| DVec3::new(p.x, p.y, 0.1 * (k as f64 + i as f64 / 3.0)))
+                .map(|(i, p)| DVec3::new(p.x, p.y, 0.02 * (k as f64 + i as f64 / 3.0)))
                 .collect();
             Ok(Segment::Rational(casteljau::RationalBezier::new(
                 pts,
@@ -144,79 +145,162 @@ pub(crate) fn scene() -> Result<Vec<Layer>> {
             segments: high,
         },
         Layer {
-            name: "3D rational helix, seen from above",
+            name: "3D rational helix, in oblique view",
             color: [0.2, 0.2, 0.2, 1.0],
             segments: helix?,
         },
     ])
 }
 
-/// A segment's plane projection (a space curve seen from above: z dropped).
+/// Where `flat` draws a unit of z.
+const OBLIQUE: DVec2 = DVec2::new(0.5, 1.0);
+
+/// A segment's plane projection: a space curve in an oblique view (z drawn up and to the right;
+/// a projection of the control points is the projection of the curve, rational ones included).
 fn flat(s: &Segment) -> Result<Segment> {
-    let pts: Vec<DVec2> = s.control_points().iter().map(|p| p.truncate()).collect();
+    let pts: Vec<DVec2> = s
+        .control_points()
+        .iter()
+        .map(|p| p.truncate() + OBLIQUE * p.z)
+        .collect();
     Ok(match s {
         Segment::Polynomial(_) => Segment::Polynomial(BezierCurve::new_2d(&pts)?),
         Segment::Rational(r) => Segment::Rational(RationalBezier::new_2d(&pts, &r.weights())?),
     })
 }
 
-/// The layers as strokes on a white `width` × `height` canvas: the scene's `bounds` fitted with
-/// a margin, y up; curves 3.5 px wide with round joins and caps, control polygons 1.5 px dashed.
-fn stroked_scene(layers: &[Layer], bounds: [f64; 4], width: u32, height: u32) -> Result<Drawing> {
+/// A panel of `demo.png`: some of the scene's layers, fitted into one cell of the grid, with a
+/// caption of what it shows and of the kernels that drew it.
+struct Panel {
+    /// Indices of its layers in [`scene`]'s order.
+    layers: std::ops::Range<usize>,
+    /// What it shows.
+    title: &'static str,
+    /// How the GPU backend draws it (the curves' walk build, then the stroke kernels).
+    gpu: &'static str,
+    /// How the CPU backend draws it.
+    cpu: &'static str,
+}
+
+/// The panels of `demo.png`, row by row in a 2 × 2 grid.
+const PANELS: [Panel; 4] = [
+    Panel {
+        layers: 0..3,
+        title: "Airfoil: rough cubics (orange), refined γ-cubics (blue)",
+        gpu: "GPU: closed-form walk, plane build; stroke kernels",
+        cpu: "CPU: f64 walk (closed forms); f64 stroker",
+    },
+    Panel {
+        layers: 3..4,
+        title: "Exact rational arcs and the degree-5 circle",
+        gpu: "GPU: conic walk; hull walk (8 points); stroke kernels",
+        cpu: "CPU: f64 conic and hull walks; f64 stroker",
+    },
+    Panel {
+        layers: 4..5,
+        title: "A degree-12 curve over a zig-zag polygon",
+        gpu: "GPU: hull walk (32 points); stroke kernels",
+        cpu: "CPU: f64 hull walk; f64 stroker",
+    },
+    Panel {
+        layers: 5..6,
+        title: "Three turns of a 3D rational helix, oblique view",
+        gpu: "GPU: hull walk (4 points, rational); stroke kernels",
+        cpu: "CPU: f64 hull walk; f64 stroker",
+    },
+];
+
+/// Height of a panel's caption band, in pixels.
+const CAPTION: f64 = 64.0;
+
+/// `layers` as strokes on a white `width` × `height` canvas, in the 2 × 2 grid of [`PANELS`]:
+/// each panel's layers fitted into its cell above its caption (`bounds` per panel, y up), the
+/// caption set in the embedded font by the crate's own text outlines; curves 3.5 px wide with
+/// round joins and caps, control polygons 1.5 px dashed.
+fn stroked_scene(
+    layers: &[Layer],
+    bounds: &[[f64; 4]],
+    (width, height): (u32, u32),
+    gpu: bool,
+) -> Result<Drawing> {
     let (w, h) = (f64::from(width), f64::from(height));
-    let margin = 40.0;
-    let size = DVec2::new(bounds[2] - bounds[0], bounds[3] - bounds[1]).max(DVec2::splat(1e-9));
-    let scale = ((w - 2.0 * margin) / size.x).min((h - 2.0 * margin) / size.y);
-    let centre = DVec2::new(bounds[0] + bounds[2], bounds[1] + bounds[3]) * 0.5;
-    // Scene → pixels: uniform scale, y flipped, centred.
-    let map = DAffine2::from_translation(DVec2::new(w, h) * 0.5)
-        * DAffine2::from_scale(DVec2::new(scale, -scale))
-        * DAffine2::from_translation(-centre);
     let mut drawing = Drawing {
         width: w,
         height: h,
         ..Default::default()
     };
-    for l in layers {
-        // Segments that join continue one subpath.
-        let mut subpaths: Vec<Subpath> = Vec::new();
-        for s in &l.segments {
-            let s = flat(s)?;
-            let start = s.eval(s.interval().0).truncate();
-            match subpaths.last_mut() {
-                Some(sub)
-                    if sub.segments.last().is_some_and(|p| {
-                        (p.eval(p.interval().1).truncate() - start).length() < 1e-9
-                    }) =>
-                {
-                    sub.segments.push(s)
-                }
-                _ => subpaths.push(Subpath::open(vec![s])),
+    let (cell_w, cell_h) = (w / 2.0, h / 2.0);
+    for (k, (panel, b)) in PANELS.iter().zip(bounds).enumerate() {
+        let origin = DVec2::new((k % 2) as f64 * cell_w, (k / 2) as f64 * cell_h);
+        let margin = 30.0;
+        let area = DVec2::new(cell_w - 2.0 * margin, cell_h - CAPTION - 2.0 * margin);
+        let size = DVec2::new(b[2] - b[0], b[3] - b[1]).max(DVec2::splat(1e-9));
+        let scale = (area.x / size.x).min(area.y / size.y);
+        let centre = DVec2::new(b[0] + b[2], b[1] + b[3]) * 0.5;
+        // Scene → pixels: uniform scale, y flipped, centred in the cell's drawing area.
+        let middle = origin + DVec2::new(cell_w * 0.5, margin + area.y * 0.5);
+        let map = DAffine2::from_translation(middle)
+            * DAffine2::from_scale(DVec2::new(scale, -scale))
+            * DAffine2::from_translation(-centre);
+        for l in &layers[panel.layers.clone()] {
+            drawing.paths.push(stroke_path(l, scale, map)?);
+        }
+        let how = if gpu { panel.gpu } else { panel.cpu };
+        let top = origin.y + cell_h - CAPTION;
+        for (text, px, grey) in [(panel.title, 20.0, 0.1), (how, 16.0, 0.4)] {
+            let caption = casteljau::raster::text_drawing(FONT, "the embedded font", text, px)?;
+            // Centred in the cell; the second line below the first.
+            let y = if px > 18.0 { top } else { top + 28.0 };
+            let x = origin.x + ((cell_w - caption.width) * 0.5).max(0.0);
+            let placed = caption.transformed(DAffine2::from_translation(DVec2::new(x, y)), w, h)?;
+            for mut p in placed.paths {
+                p.paint = casteljau::raster::Paint::Solid([grey, grey, grey, 1.0]);
+                drawing.paths.push(p);
             }
         }
-        let polygon = l.name.contains("control");
-        let px = if polygon { 1.5 } else { 3.5 };
-        let style = StrokeStyle::width(px / scale)
-            .join(Join::Round)
-            .cap(Cap::Round);
-        let style = if polygon {
-            style.dash(&[6.0 / scale, 4.0 / scale], 0.0)
-        } else {
-            style
-        };
-        drawing.paths.push(FillPath {
-            contours: Vec::new(),
-            paint: casteljau::raster::Paint::Solid(l.color.map(f64::from)),
-            rule: FillRule::NonZero,
-            source: l.name.to_string(),
-            stroke: Some(Stroke {
-                subpaths,
-                style,
-                transform: map,
-            }),
-        });
     }
     Ok(drawing)
+}
+
+/// Layer `l` as a stroke through `map` (scene → pixels, `scale` pixels per unit): joined
+/// segments continue one subpath; control polygons dashed.
+fn stroke_path(l: &Layer, scale: f64, map: DAffine2) -> Result<FillPath> {
+    let mut subpaths: Vec<Subpath> = Vec::new();
+    for s in &l.segments {
+        let s = flat(s)?;
+        let start = s.eval(s.interval().0).truncate();
+        match subpaths.last_mut() {
+            Some(sub)
+                if sub.segments.last().is_some_and(|p| {
+                    (p.eval(p.interval().1).truncate() - start).length() < 1e-9
+                }) =>
+            {
+                sub.segments.push(s)
+            }
+            _ => subpaths.push(Subpath::open(vec![s])),
+        }
+    }
+    let polygon = l.name.contains("control");
+    let px = if polygon { 1.5 } else { 3.5 };
+    let style = StrokeStyle::width(px / scale)
+        .join(Join::Round)
+        .cap(Cap::Round);
+    let style = if polygon {
+        style.dash(&[6.0 / scale, 4.0 / scale], 0.0)
+    } else {
+        style
+    };
+    Ok(FillPath {
+        contours: Vec::new(),
+        paint: casteljau::raster::Paint::Solid(l.color.map(f64::from)),
+        rule: FillRule::NonZero,
+        source: l.name.to_string(),
+        stroke: Some(Stroke {
+            subpaths,
+            style,
+            transform: map,
+        }),
+    })
 }
 
 /// `casteljau demo`.
@@ -273,13 +357,21 @@ fn render(dir: &Path, backend: Backend) -> Result<(), Error> {
     };
     // demo.png: the curves stroked through the raster path (adaptive tessellation, strokes to
     // the tolerance, anti-aliased), control polygons dashed.
-    let bounds = stream::vertex_bounds(&Tessellation {
-        segments: tessellations
-            .iter()
-            .flat_map(|t| t.segments.clone())
-            .collect(),
-    });
-    let drawing = stroked_scene(&layers, bounds, width, height)?;
+    // Each panel's box: its drawn vertices, in the view `flat` draws them in.
+    let bounds: Vec<[f64; 4]> = PANELS
+        .iter()
+        .map(|p| {
+            let mut b = [f64::INFINITY, f64::INFINITY, -f64::INFINITY, -f64::INFINITY];
+            for t in &tessellations[p.layers.clone()] {
+                for q in t.segments.iter().flat_map(|s| &s.points) {
+                    let v = q.truncate() + OBLIQUE * q.z;
+                    b = [b[0].min(v.x), b[1].min(v.y), b[2].max(v.x), b[3].max(v.y)];
+                }
+            }
+            b
+        })
+        .collect();
+    let drawing = stroked_scene(&layers, &bounds, (width, height), ctx.is_some())?;
     // One set of fill pipelines for every image (building them dominates on lavapipe).
     let renderer = ctx
         .as_ref()

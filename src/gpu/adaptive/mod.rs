@@ -17,7 +17,7 @@ use super::uniform::vec3;
 use super::util::{
     self, binding_limits, compute_layout, groups, kernel_layout, map_read, staging_copy,
 };
-use super::{EngineOptions, Kernel};
+use super::{EngineOptions, Kernel, Variants};
 use crate::cpu::curve::Dim;
 use crate::cpu::segment::Segment;
 use crate::error::{Error, Result};
@@ -25,6 +25,11 @@ use crate::eval::{SegmentSamples, Tessellation};
 use crate::tolerance::{self, CapPolicy, FlattenOptions, Flattening, PiecePlan, PlanInput};
 use std::ops::Range;
 use std::sync::OnceLock;
+
+mod batches;
+pub(crate) use batches::*;
+#[cfg(all(test, feature = "validate"))]
+mod tests;
 
 /// One piece read back: positions, attributes, parameters u, status.
 type PieceData = (Vec<[f32; 4]>, Vec<VertexAttributes>, Vec<f64>, u32);
@@ -38,15 +43,13 @@ pub struct AdaptiveEngine {
     /// ([`shaders::CUBIC_POINTS`]), 8 ([`shaders::SMALL_POINTS`]) and any number of control
     /// points.
     walk: [wgpu::ComputePipeline; 5],
-    /// The evaluation passes, position-only builds ([`shaders::positions_only`]), by
-    /// [`eval_build`]: `adaptive_walk_eval` (degree ≤ 3 build) for the vertices of the closed
+    /// The evaluation passes (writing attributes where a frame asks for them: their position-only
+    /// builds gained nothing measurable, BENCHMARKS.md, "Shader builds"), by [`eval_build`]: `adaptive_walk_eval` (degree ≤ 3 build) for the vertices of the closed
     /// forms' batches and of hull batches of at most 4 control points, one invocation per piece;
     /// `adaptive_eval` for at most 8 and any number of control points, for the other hull
     /// batches, one invocation per vertex (lavapipe ends an invocation's loops after 65 535
     /// iterations in all, which a loop over a high-degree piece's vertices would reach).
     eval: [wgpu::ComputePipeline; 3],
-    /// The same builds writing attributes, each made on the first frame that asks for them.
-    eval_attributes: [OnceLock<wgpu::ComputePipeline>; 3],
     /// The polynomial walk and `adaptive_walk_eval` (positions only) for batches of plane
     /// pieces with weights of 1 (`Slot::plane`), weight and z compiled out
     /// ([`shaders::planar`], [`shaders::polynomial`]): made on the first frame that has one.
@@ -61,6 +64,8 @@ pub struct AdaptiveEngine {
     dummy_read: wgpu::Buffer,
     dummy_write: wgpu::Buffer,
     max_binding: u64,
+    /// The specialized builds this engine may pick.
+    variants: Variants,
     max_per_dim: u32,
     counters: Counters,
 }
@@ -163,9 +168,10 @@ impl AdaptiveFrame {
 
     /// An empty frame for drawing only: its chunks get their vertices and draw arguments, and
     /// the walk writes no parameter u for the pieces it places (the only output that a
-    /// renderer drawing the line strips does not read; on a software rasterizer its stores
-    /// cost 5–10 % of the adaptive frame). [`AdaptiveEngine::read_back`] refuses such a frame,
-    /// unless it was prepared with attributes (which need the parameters and keep them).
+    /// renderer drawing the line strips does not read; on a software rasterizer its stores cost
+    /// about a tenth of the adaptive frame: BENCHMARKS.md, "Shader builds").
+    /// [`AdaptiveEngine::read_back`] refuses such a frame, unless it was prepared with
+    /// attributes (which need the parameters and keep them).
     pub fn for_drawing() -> Self {
         AdaptiveFrame {
             drawing_only: true,
@@ -249,7 +255,7 @@ impl AdaptiveEngine {
                 shaders::walk_build(sizes[2], true),
             ]
             .map(pipeline);
-            let eval = [0, 1, 2].map(|b| pipeline(shaders::positions_only(eval_build_of(b))));
+            let eval = [0, 1, 2].map(|b| pipeline(eval_build_of(b)));
             let ranges = pipeline(ShaderBuild::new(Kernel::AdaptiveRanges));
             let scan = Scan::new(&counters, device);
             let (dummy_read, dummy_write) = util::unused_buffers(&counters, device);
@@ -259,7 +265,6 @@ impl AdaptiveEngine {
                 group1,
                 walk,
                 eval,
-                eval_attributes: Default::default(),
                 plane: Default::default(),
                 drawing: Default::default(),
                 ranges,
@@ -267,6 +272,7 @@ impl AdaptiveEngine {
                 dummy_read,
                 dummy_write,
                 max_binding,
+                variants: options.variants,
                 max_per_dim,
                 counters,
             })
@@ -338,15 +344,10 @@ impl AdaptiveEngine {
         frame.plan = plan;
         frame.options = *options;
         let used = batches.len();
-        if options.attributes.any() {
-            for b in &batches {
-                self.attribute_build(device, eval_build(b.class))?;
-            }
-        }
         if batches.iter().any(|b| b.plane) {
             self.plane_builds(device)?;
         }
-        if !frame.keeps_parameters() {
+        if !frame.keeps_parameters() && self.variants.drawing_walk {
             for b in &batches {
                 self.drawing_build(device, b)?;
             }
@@ -358,15 +359,23 @@ impl AdaptiveEngine {
         Ok(())
     }
 
-    /// Make evaluation build `b` (see [`eval_build`]) that writes attributes, unless made before.
-    fn attribute_build(&self, device: &wgpu::Device, b: usize) -> Result<()> {
-        util::lazy_pipeline(
-            &self.eval_attributes[b],
-            &self.counters,
-            device,
-            || eval_build_of(b),
-            &[&self.group0, &self.group1],
-        )
+    /// The batch class of piece `p` ([`piece_class`]), the hull's small classes merged into the
+    /// general one without [`Variants::small`].
+    fn class_of(&self, p: &tolerance::PieceSpec) -> usize {
+        match piece_class(p) {
+            2 | 3 if !self.variants.small => 4,
+            c => c,
+        }
+    }
+
+    /// The walk build of a batch of class `class`: its own, or without
+    /// [`Variants::polynomial_walk`] the closed forms' build with conics for polynomials too.
+    fn walk_class(&self, class: usize) -> usize {
+        if class == 0 && !self.variants.polynomial_walk {
+            1
+        } else {
+            class
+        }
     }
 
     /// Make the plane builds (see [`AdaptiveEngine`]'s `plane`), unless made before.
@@ -383,10 +392,7 @@ impl AdaptiveEngine {
             &self.plane[1],
             &self.counters,
             device,
-            || {
-                let build = shaders::positions_only(eval_build_of(0));
-                shaders::planar(shaders::polynomial(build))
-            },
+            || shaders::planar(shaders::polynomial(eval_build_of(0))),
             &layouts,
         )
     }
@@ -394,7 +400,7 @@ impl AdaptiveEngine {
     /// The walk for frames made for drawing only that batch `b` runs (see
     /// [`AdaptiveEngine::drawing`]), unless made before; the hull builds have none.
     fn drawing_build(&self, device: &wgpu::Device, b: &BatchPlan) -> Result<()> {
-        let Some(i) = drawing_index(b.class, b.plane) else {
+        let Some(i) = drawing_index(self.walk_class(b.class), b.plane) else {
             return Ok(());
         };
         util::lazy_pipeline(
@@ -430,7 +436,7 @@ impl AdaptiveEngine {
         for (i, p) in plan.pieces.iter().enumerate() {
             let (v, n) = (vertex_bound(p, options), p.hom.len() as u64);
             let pieces = (i - start + 1) as u64;
-            let c = piece_class(p);
+            let c = self.class_of(p);
             in_order &= c >= class;
             // A batch runs one kernel build: pieces are sorted by class (`sort_by_class`), so
             // cutting where the class changes makes at most one extra batch per class.
@@ -462,7 +468,7 @@ impl AdaptiveEngine {
                 plane = true;
             }
             class = c;
-            plane &= plane_piece(p);
+            plane &= self.variants.plane && plane_piece(p);
             verts += v;
             pts += n;
             pack_piece(p, options.cap, packed);
@@ -624,8 +630,9 @@ impl AdaptiveEngine {
                     .then(|| self.plane[i].get().expect("prepare made the plane builds"))
             };
             // Made by `prepare` for every batch of a frame for drawing only.
-            let drawing = drawing_index(s.class, s.plane)
-                .filter(|_| !parameters)
+            let walk = self.walk_class(s.class);
+            let drawing = drawing_index(walk, s.plane)
+                .filter(|_| !parameters && self.variants.drawing_walk)
                 .map(|i| {
                     self.drawing[i]
                         .get()
@@ -634,14 +641,11 @@ impl AdaptiveEngine {
             pass(
                 encoder,
                 "adaptive_walk",
-                drawing.or(plane(0)).unwrap_or(&self.walk[s.class]),
+                drawing.or(plane(0)).unwrap_or(&self.walk[walk]),
             );
             let build = eval_build(s.class);
             let eval = match s.has_attributes {
-                // Made by `prepare` for every batch that asks for attributes.
-                true => self.eval_attributes[build]
-                    .get()
-                    .expect("prepare made this build"),
+                true => &self.eval[build],
                 false => plane(1).unwrap_or(&self.eval[build]),
             };
             // The walk wrote every piece's draw arguments at its slots: no scan, and the pieces
@@ -847,684 +851,4 @@ fn assemble(frame: &AdaptiveFrame, per_piece: &[PieceData]) -> Result<Flattening
         tessellation: Tessellation { segments: segs },
         capped: over,
     })
-}
-
-/// Vertices a piece may need: its guaranteed uniform count, within the cap.
-fn vertex_bound(p: &tolerance::PieceSpec, options: &FlattenOptions) -> u64 {
-    vertex_slots(p, options.cap)
-}
-
-/// [`vertex_bound`] for a cap `cap`: the slots a piece owns in `tables` and `positions`.
-fn vertex_slots(p: &tolerance::PieceSpec, cap: u32) -> u64 {
-    u64::from(p.uniform_chords.saturating_add(1).min(cap))
-}
-
-/// The batch class of a piece: 0 for the closed walk forms of polynomials, 1 for those of conics
-/// (pieces whose [`tolerance::walk::WalkForm`] is a closed form), else (the hull walk) 2 + [`size_class`].
-pub(crate) fn piece_class(p: &tolerance::PieceSpec) -> usize {
-    use tolerance::walk::WalkForm;
-    match p.form {
-        WalkForm::Plane | WalkForm::Space => 0,
-        WalkForm::Conic => 1,
-        WalkForm::Hull => 2 + size_class(p),
-    }
-}
-
-/// Whether a piece may take the plane builds (a batch takes them when all its pieces may):
-/// polynomial (class 0), every control point with z = 0 and weight 1 (in f64, so also in f32).
-fn plane_piece(p: &tolerance::PieceSpec) -> bool {
-    piece_class(p) == 0 && p.hom.iter().all(|h| h.z == 0.0 && h.w == 1.0)
-}
-
-/// One batch of [`AdaptiveEngine::prepare`]: its pieces, their [`piece_class`], and whether
-/// every one of them may take the plane builds ([`plane_piece`]).
-struct BatchPlan {
-    range: Range<usize>,
-    class: usize,
-    plane: bool,
-}
-
-/// The evaluation build of a batch of [`piece_class`] `class`: 0 `adaptive_walk_eval` (the
-/// closed forms and hull pieces of at most 4 control points), 1 and 2 `adaptive_eval` for at
-/// most 8 and any number of control points.
-fn eval_build(class: usize) -> usize {
-    class.saturating_sub(2)
-}
-
-/// Every shader build the engine may make (for the naga test of each).
-#[cfg(test)]
-pub(crate) fn every_build() -> Vec<ShaderBuild> {
-    let sizes = [shaders::CUBIC_POINTS, shaders::SMALL_POINTS, MAX_POINTS];
-    let mut all: Vec<ShaderBuild> = (0..2).map(closed_walk_build).collect();
-    all.extend(sizes.map(|p| shaders::walk_build(p, true)));
-    for b in 0..3 {
-        all.push(eval_build_of(b));
-        all.push(shaders::positions_only(eval_build_of(b)));
-    }
-    all.push(closed_walk_build(2));
-    let plane_eval = shaders::positions_only(eval_build_of(0));
-    all.push(shaders::planar(shaders::polynomial(plane_eval)));
-    all.extend((0..3).map(|i| shaders::without_parameters(closed_walk_build(i))));
-    all.push(ShaderBuild::new(Kernel::AdaptiveRanges));
-    all
-}
-
-/// Evaluation build `b` (see [`eval_build`]), attributes included.
-pub(crate) fn eval_build_of(b: usize) -> ShaderBuild {
-    match b {
-        0 => ShaderBuild::new(Kernel::AdaptiveWalkEval).points(shaders::CUBIC_POINTS),
-        1 => ShaderBuild::new(Kernel::AdaptiveEval).points(shaders::SMALL_POINTS),
-        _ => ShaderBuild::new(Kernel::AdaptiveEval),
-    }
-}
-
-/// Order the pieces by [`piece_class`] (stable), so that a few high-degree pieces do not put every
-/// piece of their batch on the slow build. A segment's pieces share one class, so each segment's
-/// pieces stay contiguous; `of_segment` follows them.
-pub(crate) fn sort_by_class(plan: &mut PiecePlan) {
-    let classes: Vec<usize> = plan
-        .of_segment
-        .iter()
-        .map(|r| plan.pieces.get(r.start).map_or(0, piece_class))
-        .collect();
-    if classes.windows(2).all(|w| w[0] <= w[1]) {
-        return;
-    }
-    let mut order: Vec<usize> = (0..plan.of_segment.len()).collect();
-    order.sort_by_key(|&i| classes[i]);
-    let mut old: Vec<Option<tolerance::PieceSpec>> = std::mem::take(&mut plan.pieces)
-        .into_iter()
-        .map(Some)
-        .collect();
-    let mut of_segment = vec![0..0; plan.of_segment.len()];
-    for i in order {
-        let start = plan.pieces.len();
-        for j in plan.of_segment[i].clone() {
-            if let Some(p) = old[j].take() {
-                plan.pieces.push(p);
-            }
-        }
-        of_segment[i] = start..plan.pieces.len();
-    }
-    plan.of_segment = of_segment;
-}
-
-/// Which kernel build a piece needs: 0 for degree ≤ 3, 1 for degree ≤ 7, 2 otherwise (the
-/// builds' private arrays hold 4, 8 and 32 points; lavapipe keeps them in memory).
-pub(crate) fn size_class(p: &tolerance::PieceSpec) -> usize {
-    let points = p.hom.len() as u32;
-    if points <= shaders::CUBIC_POINTS {
-        0
-    } else if points <= shaders::SMALL_POINTS {
-        1
-    } else {
-        2
-    }
-}
-
-/// The GPU records and f32 control points of pieces.
-#[cfg(test)]
-pub(crate) fn pack_pieces(specs: &[tolerance::PieceSpec]) -> (Vec<Piece>, Vec<[f32; 4]>) {
-    let mut p = Packed::default();
-    for spec in specs {
-        pack_piece(spec, u32::MAX, &mut p);
-    }
-    (p.pieces, p.points)
-}
-
-/// A batch's uploads, made in the pass that cuts the batches (`AdaptiveEngine::batches`).
-#[derive(Default)]
-struct Packed {
-    pieces: Vec<Piece>,
-    points: Vec<[f32; 4]>,
-    /// Each piece's first slot in `tables` and `positions`: the exclusive prefix of its vertex
-    /// bound (within `cap`).
-    chord_offsets: Vec<u32>,
-    /// The vertex slots of all pieces.
-    capacity: u64,
-}
-
-/// The packing of slot `k` (made where `slots` has fewer), cleared, with room for `pieces`.
-fn slot_packing(slots: &mut Vec<Slot>, k: usize, pieces: usize) -> &mut Packed {
-    while slots.len() <= k {
-        slots.push(Slot::new());
-    }
-    let packed = &mut slots[k].packed;
-    packed.clear(pieces);
-    packed
-}
-
-impl Packed {
-    /// Empty, with room for `pieces` pieces of up to four points.
-    fn clear(&mut self, pieces: usize) {
-        self.pieces.clear();
-        self.points.clear();
-        self.chord_offsets.clear();
-        self.capacity = 0;
-        self.pieces.reserve(pieces);
-        self.points.reserve(pieces * 4);
-        self.chord_offsets.reserve(pieces);
-    }
-}
-
-/// Append piece `p` to `out` (vertex slots within `cap`).
-fn pack_piece(p: &tolerance::PieceSpec, cap: u32, out: &mut Packed) {
-    let first = out.points.len() as u32;
-    out.points
-        .extend(p.hom.iter().map(|h| h.as_vec4().to_array()));
-    out.pieces.push(Piece {
-        first_point: first,
-        degree: (p.hom.len() - 1) as u32,
-        uniform_chords: p.uniform_chords,
-        flags: if p.dim == Dim::Three { FLAG_3D } else { 0 },
-        t0: p.t0 as f32,
-        t1: p.t1 as f32,
-        limit: p.limit as f32,
-        _pad: 0,
-        origin: p.origin.as_vec3().extend(p.scale as f32).to_array(),
-    });
-    // `batches` keeps the total within u32.
-    out.chord_offsets.push(out.capacity as u32);
-    out.capacity += vertex_slots(p, cap);
-}
-
-/// A closed forms' walk by the index of [`drawing_index`]: the polynomial build (`walk[0]`),
-/// the build that also takes conics (`walk[1]`), the plane build (`plane[0]`).
-pub(crate) fn closed_walk_build(i: usize) -> ShaderBuild {
-    match i {
-        0 => shaders::polynomial_walk_build(),
-        1 => shaders::walk_build(shaders::CUBIC_POINTS, false),
-        _ => shaders::planar(shaders::polynomial(shaders::polynomial_walk_build())),
-    }
-}
-
-/// The index in [`AdaptiveEngine::drawing`] of the walk for drawing only of a batch of
-/// [`piece_class`] `class` (`plane`: the plane build); none for the hull builds.
-fn drawing_index(class: usize, plane: bool) -> Option<usize> {
-    match (class, plane) {
-        (0, true) => Some(2),
-        (0 | 1, _) => Some(class),
-        _ => None,
-    }
-}
-
-/// The adaptive kernels' parameters for `count` pieces.
-pub(crate) fn adaptive_params(count: u32, options: &FlattenOptions) -> AdaptiveParams {
-    let a = options.attributes;
-    AdaptiveParams {
-        piece_count: count,
-        cap: options.cap,
-        attributes: (a.t as u32 * ATTR_T)
-            | (a.tangent as u32 * ATTR_TANGENT)
-            | (a.normal as u32 * ATTR_NORMAL)
-            | (a.curvature as u32 * ATTR_CURVATURE),
-        tolerance: options.tolerance as f32,
-        ..Default::default()
-    }
-}
-
-#[cfg(all(test, feature = "validate"))]
-mod tests {
-    use super::*;
-    use crate::gpu::context::test_gpu;
-    use crate::validate::random::{random_segments, RandomSpec};
-
-    #[test]
-    fn gpu_matches_its_twin_and_the_cpu_reference() {
-        let Some(ctx) = test_gpu("gpu_matches_its_twin_and_the_cpu_reference") else {
-            return;
-        };
-        let engine = AdaptiveEngine::new(&ctx.device).unwrap();
-        let spec = RandomSpec {
-            count: 400,
-            seed: 31,
-            max_degree: 7,
-            offset: 500.0,
-            rational: 0.4,
-            three_d: 0.3,
-            intervals: false,
-            ..Default::default()
-        };
-        let segs = random_segments(&spec);
-        let options = FlattenOptions::tolerance(0.25);
-        let gpu = engine
-            .flatten(&ctx.device, &ctx.queue, &segs, &options)
-            .unwrap()
-            .tessellation;
-        let plan = tolerance::plan_pieces(&segs, &options, tolerance::GPU_EPS, true).unwrap();
-        // Pieces with a closed form run the closed forms' walk, the others the hull walk.
-        let (walked, hulls): (Vec<_>, Vec<_>) = plan
-            .pieces
-            .iter()
-            .cloned()
-            .partition(|p| p.form != tolerance::walk::WalkForm::Hull);
-        assert!(!walked.is_empty() && !hulls.is_empty());
-        let (pieces, points) = pack_pieces(&walked);
-        let params = adaptive_params(pieces.len() as u32, &options);
-        let walk_twin = crate::gpu::twin::flatten_walk(params, pieces, points, false);
-        let (pieces, points) = pack_pieces(&hulls);
-        let params = adaptive_params(pieces.len() as u32, &options);
-        let twin = crate::gpu::twin::flatten_walk(params, pieces, points, true);
-        let cpu = tolerance::flatten_cpu(&segs, &options)
-            .unwrap()
-            .tessellation;
-        let gpu_lines: usize = gpu.segments.iter().map(|s| s.points.len() - 1).sum();
-        let twin_lines: usize = twin
-            .counts
-            .iter()
-            .chain(&walk_twin.counts)
-            .map(|c| *c as usize - 1)
-            .sum();
-        let cpu_lines: usize = cpu.segments.iter().map(|s| s.points.len() - 1).sum();
-        eprintln!("lines: GPU {gpu_lines}, f32 twin {twin_lines}, f64 reference {cpu_lines}");
-        // f32 rounding may move a piece's count across a threshold; the totals stay within 1 %.
-        assert!(
-            gpu_lines.abs_diff(twin_lines) * 100 <= twin_lines,
-            "GPU {gpu_lines} vs twin {twin_lines}"
-        );
-        assert!(
-            gpu_lines.abs_diff(cpu_lines) * 100 <= cpu_lines,
-            "GPU {gpu_lines} vs reference {cpu_lines}"
-        );
-        // Each piece's draw starts at its slots, and every vertex it draws was written (w = 1;
-        // the slots start as zeros), whether by the walk or by an evaluation pass.
-        for b in [&twin, &walk_twin] {
-            for (i, d) in b.draws.iter().enumerate() {
-                assert_eq!(
-                    (d.vertex_count, d.first_vertex),
-                    (b.counts[i], b.chord_offsets[i])
-                );
-                let first = d.first_vertex as usize;
-                let drawn = &b.positions[first..first + d.vertex_count as usize];
-                assert!(drawn.iter().all(|v| v[3] == 1.0), "piece {i}");
-            }
-        }
-        assert!(walk_twin.status.iter().any(|s| s & STATUS_PLACED != 0));
-        assert!(walk_twin.status.iter().any(|s| s & STATUS_WALK != 0));
-        assert!(twin.status.iter().any(|s| s & STATUS_WALK != 0));
-    }
-
-    /// Plane polynomial input (z = 0, weights 1: lines, quadratics and cubics in 2D) takes the
-    /// plane builds, made on its first frame; the GPU walks as its twin does and keeps the
-    /// tolerance.
-    #[test]
-    fn plane_batches_take_the_plane_builds_and_match_the_twin() {
-        let Some(ctx) = test_gpu("plane_batches_take_the_plane_builds_and_match_the_twin") else {
-            return;
-        };
-        let engine = AdaptiveEngine::new(&ctx.device).unwrap();
-        let segs = random_segments(&RandomSpec {
-            count: 400,
-            seed: 5,
-            min_degree: 1,
-            max_degree: 3,
-            offset: 500.0,
-            rational: 0.0,
-            three_d: 0.0,
-            intervals: false,
-            ..Default::default()
-        });
-        let options = FlattenOptions::tolerance(0.25);
-        let before = engine.stats().pipelines;
-        let gpu = engine
-            .flatten(&ctx.device, &ctx.queue, &segs, &options)
-            .unwrap()
-            .tessellation;
-        assert_eq!(engine.stats().pipelines, before + 2, "the plane builds");
-        let plan = tolerance::plan_pieces(&segs, &options, tolerance::GPU_EPS, true).unwrap();
-        assert!(plan.pieces.iter().all(plane_piece));
-        let (pieces, points) = pack_pieces(&plan.pieces);
-        let params = adaptive_params(pieces.len() as u32, &options);
-        let twin = crate::gpu::twin::flatten_walk(params, pieces, points, false);
-        let gpu_lines: usize = gpu.segments.iter().map(|s| s.points.len() - 1).sum();
-        let twin_lines: usize = twin.counts.iter().map(|c| *c as usize - 1).sum();
-        eprintln!("plane lines: GPU {gpu_lines}, f32 twin {twin_lines}");
-        assert!(
-            gpu_lines.abs_diff(twin_lines) * 100 <= twin_lines,
-            "GPU {gpu_lines} vs twin {twin_lines}"
-        );
-        let worst = segs
-            .iter()
-            .zip(&gpu.segments)
-            .map(|(s, o)| tolerance::measured_deviation(s, o, 16))
-            .fold(0.0, f64::max);
-        assert!(worst <= 0.25, "worst deviation {worst}");
-        // A second frame makes nothing.
-        engine
-            .flatten(&ctx.device, &ctx.queue, &segs, &options)
-            .unwrap();
-        assert_eq!(engine.stats().pipelines, before + 2);
-    }
-
-    /// Each chunk's draw arguments and the vertices they draw, read from the GPU buffers.
-    fn drawn(
-        ctx: &crate::gpu::GpuContext,
-        frame: &AdaptiveFrame,
-    ) -> Vec<(DrawArgs, Vec<[f32; 4]>)> {
-        let (device, queue) = (&ctx.device, &ctx.queue);
-        let mut out = Vec::new();
-        for c in frame.chunks() {
-            let mut encoder = device.create_command_encoder(&Default::default());
-            let draws = util::staging_copy(device, &mut encoder, c.draws);
-            let positions = util::staging_copy(device, &mut encoder, c.positions);
-            queue.submit([encoder.finish()]);
-            let draws: Vec<DrawArgs> =
-                bytemuck::cast_slice(&util::map_read(device, &draws).unwrap()).to_vec();
-            let positions: Vec<[f32; 4]> =
-                bytemuck::cast_slice(&util::map_read(device, &positions).unwrap()).to_vec();
-            for d in &draws[..c.pieces.len()] {
-                let first = d.first_vertex as usize;
-                out.push((
-                    *d,
-                    positions[first..first + d.vertex_count as usize].to_vec(),
-                ));
-            }
-        }
-        out
-    }
-
-    /// The plane walk stores x and y only: a slot's positions get z = 0 and w = 1 when made,
-    /// and again when a batch of another kind (cubics in space, whose passes write z) had them.
-    /// Through plane, space, plane and plane input in one frame, every frame draws what a fresh
-    /// frame draws, and every vertex of a plane batch ends in z = 0, w = 1.
-    /// `batches` packs each batch into its slot as it cuts them: on mixed input that comes out
-    /// of class order (the sorted retry) and in small bindings (many batches), every used
-    /// slot's packing is that of its pieces in the sorted plan, packed alone.
-    #[test]
-    fn each_batch_is_packed_as_its_pieces_of_the_sorted_plan() {
-        let Some(ctx) = test_gpu("each_batch_is_packed_as_its_pieces_of_the_sorted_plan") else {
-            return;
-        };
-        let (device, queue) = (&ctx.device, &ctx.queue);
-        let engine = AdaptiveEngine::with_options(
-            device,
-            EngineOptions::default().max_binding_bytes(32 * 1024),
-        )
-        .unwrap();
-        let segs = random_segments(&RandomSpec {
-            count: 3000,
-            seed: 23,
-            max_degree: 7,
-            rational: 0.3,
-            three_d: 0.3,
-            ..Default::default()
-        });
-        let options = FlattenOptions::tolerance(0.05);
-        let classes = |pieces: &[tolerance::PieceSpec]| -> Vec<usize> {
-            pieces.iter().map(piece_class).collect()
-        };
-        let planned = tolerance::plan_pieces(&segs, &options, tolerance::GPU_EPS, true).unwrap();
-        assert!(
-            !classes(&planned.pieces).is_sorted(),
-            "the input should mix classes"
-        );
-        let mut frame = AdaptiveFrame::new();
-        // Twice: the second in the storage of the first.
-        for _ in 0..2 {
-            engine
-                .prepare(device, queue, &mut frame, &segs, &options)
-                .unwrap();
-            assert!(classes(&frame.plan.pieces).is_sorted());
-            assert!(frame.used > 3, "{} batches", frame.used);
-            let mut covered = 0;
-            for s in &frame.slots[..frame.used] {
-                let specs = &frame.plan.pieces[s.pieces.clone()];
-                assert_eq!(s.pieces.start, covered);
-                covered = s.pieces.end;
-                let (pieces, points) = pack_pieces(specs);
-                assert_eq!(s.packed.pieces, pieces);
-                assert_eq!(s.packed.points, points);
-                let mut first = 0;
-                for (p, &o) in specs.iter().zip(&s.packed.chord_offsets) {
-                    assert_eq!(u64::from(o), first);
-                    first += vertex_slots(p, options.cap);
-                }
-                assert_eq!(s.packed.capacity, first);
-                // Room reserved for no more pieces than a 32 KiB batch can hold.
-                assert!(s.packed.pieces.capacity() <= 32 * 1024 / 32);
-            }
-            assert_eq!(covered, frame.plan.pieces.len());
-        }
-    }
-
-    #[test]
-    fn plane_slots_keep_z_0_and_w_1_after_batches_of_other_kinds() {
-        let Some(ctx) = test_gpu("plane_slots_keep_z_0_and_w_1_after_batches_of_other_kinds")
-        else {
-            return;
-        };
-        let (device, queue) = (&ctx.device, &ctx.queue);
-        let engine = AdaptiveEngine::new(device).unwrap();
-        let spec = |seed, three_d| RandomSpec {
-            count: 400,
-            seed,
-            min_degree: 3,
-            max_degree: 3,
-            rational: 0.0,
-            three_d,
-            offset: 50.0,
-            intervals: false,
-            ..Default::default()
-        };
-        let (plane, space) = (
-            random_segments(&spec(11, 0.0)),
-            random_segments(&spec(12, 1.0)),
-        );
-        let options = FlattenOptions::tolerance(0.1);
-        let run = |frame: &mut AdaptiveFrame, segs: &[Segment]| {
-            engine
-                .prepare(device, queue, frame, segs, &options)
-                .unwrap();
-            let mut encoder = device.create_command_encoder(&Default::default());
-            engine.record(&mut encoder, frame);
-            queue.submit([encoder.finish()]);
-            drawn(&ctx, frame)
-        };
-        let mut frame = AdaptiveFrame::for_drawing();
-        for (segs, is_plane) in [
-            (&plane, true),
-            (&space, false),
-            (&plane, true),
-            (&plane, true),
-        ] {
-            let got = run(&mut frame, segs);
-            assert_eq!(frame.used, 1);
-            assert_eq!(frame.slots[0].plane, is_plane);
-            assert_eq!(got, run(&mut AdaptiveFrame::for_drawing(), segs));
-            let mut vertices = got.iter().flat_map(|(_, v)| v);
-            if is_plane {
-                assert!(vertices.all(|p| p[2] == 0.0 && p[3] == 1.0));
-            } else {
-                assert!(vertices.any(|p| p[2] != 0.0));
-            }
-        }
-    }
-
-    #[test]
-    fn frames_for_drawing_draw_what_frames_that_keep_parameters_draw() {
-        let Some(ctx) = test_gpu("frames_for_drawing_draw_what_frames_that_keep_parameters_draw")
-        else {
-            return;
-        };
-        let (device, queue) = (&ctx.device, &ctx.queue);
-        let engine = AdaptiveEngine::new(device).unwrap();
-        // Plane cubics (the plane build), then lines to degree 7 in the plane and in space,
-        // rational or not (the closed forms' builds for polynomials and conics, and the hulls).
-        let mut segs = random_segments(&RandomSpec {
-            count: 300,
-            seed: 8,
-            min_degree: 3,
-            max_degree: 3,
-            rational: 0.0,
-            three_d: 0.0,
-            offset: 500.0,
-            intervals: false,
-            ..Default::default()
-        });
-        let plane_only = segs.clone();
-        segs.extend(random_segments(&RandomSpec {
-            count: 300,
-            seed: 9,
-            max_degree: 7,
-            rational: 0.4,
-            three_d: 0.3,
-            intervals: false,
-            ..Default::default()
-        }));
-        let options = FlattenOptions::tolerance(0.1);
-        let (mut kept, mut drawing) = (AdaptiveFrame::new(), AdaptiveFrame::for_drawing());
-        for segs in [&plane_only, &segs] {
-            for frame in [&mut kept, &mut drawing] {
-                engine
-                    .prepare(device, queue, frame, segs, &options)
-                    .unwrap();
-                let mut encoder = device.create_command_encoder(&Default::default());
-                engine.record(&mut encoder, frame);
-                queue.submit([encoder.finish()]);
-            }
-            let (a, b) = (drawn(&ctx, &kept), drawn(&ctx, &drawing));
-            let pieces = kept.plan.pieces.len();
-            assert_eq!(a.len(), pieces);
-            assert!(a.iter().all(|(d, v)| d.vertex_count >= 2 && v.len() >= 2));
-            assert_eq!(a, b, "{} segments", segs.len());
-            if segs.len() == plane_only.len() {
-                assert!(drawing.used == 1 && drawing.slots[0].plane);
-                // Fresh buffers (zeros): the frame for drawing writes no parameter, the frame
-                // that keeps them a 1.0 at each piece's end.
-                let tables = |f: &AdaptiveFrame| -> Vec<f32> {
-                    let mut all = Vec::new();
-                    for s in &f.slots[..f.used] {
-                        let mut encoder = device.create_command_encoder(&Default::default());
-                        let b = util::staging_copy(device, &mut encoder, s.tables.get());
-                        queue.submit([encoder.finish()]);
-                        all.extend(bytemuck::cast_slice::<u8, f32>(
-                            &util::map_read(device, &b).unwrap(),
-                        ));
-                    }
-                    all
-                };
-                assert!(tables(&drawing).iter().all(|&u| u == 0.0));
-                let ends = tables(&kept).iter().filter(|&&u| u == 1.0).count();
-                assert_eq!(ends, plane_only.len());
-            }
-        }
-        assert!(drawing.chunks().len() > 1, "one build only");
-        assert!(engine.drawing.iter().all(|p| p.get().is_some()));
-        // Its parameters are not kept: read-back names the constructor to use.
-        let e = engine.read_back(device, queue, &drawing).unwrap_err();
-        assert!(e.to_string().contains("AdaptiveFrame::new"), "{e}");
-        // Attributes need the parameters, so such a frame keeps them and reads back.
-        let with_t = options.attributes(crate::eval::AttributeSet {
-            t: true,
-            ..crate::eval::AttributeSet::NONE
-        });
-        engine
-            .prepare(device, queue, &mut drawing, &segs, &with_t)
-            .unwrap();
-        let mut encoder = device.create_command_encoder(&Default::default());
-        engine.record(&mut encoder, &drawing);
-        queue.submit([encoder.finish()]);
-        let back = engine.read_back(device, queue, &drawing).unwrap();
-        let fresh = engine.flatten(device, queue, &segs, &with_t).unwrap();
-        assert_eq!(back, fresh);
-    }
-
-    /// A renderer's device with wgpu's default limits (8 storage buffers per stage) gets an error
-    /// that names the limit and what the engine needs, not wgpu's bare "GPU error".
-    #[test]
-    fn a_device_with_too_few_storage_buffers_gets_an_error_naming_the_limit() {
-        if test_gpu("a_device_with_too_few_storage_buffers_gets_an_error_naming_the_limit")
-            .is_none()
-        {
-            return;
-        }
-        let ctx = crate::gpu::GpuContext::headless_with_limits(wgpu::Limits::default()).unwrap();
-        let Err(e) = AdaptiveEngine::new(&ctx.device) else {
-            panic!("an engine on a device with 8 storage buffers per stage");
-        };
-        let message = e.to_string();
-        assert!(
-            message.contains("max_storage_buffers_per_shader_stage")
-                && message.contains("binds 14 storage buffers")
-                && message.contains("allows 8"),
-            "{message}"
-        );
-    }
-
-    /// The hull walk to degree 31, one degree per batch and all degrees in one batch: the GPU
-    /// walks every piece as its twin does (lavapipe cuts the loops of an invocation after 65 535
-    /// iterations in all; the hull builds stay within that) and keeps the tolerance.
-    #[test]
-    fn the_hull_walk_matches_its_twin_and_keeps_the_tolerance_to_degree_31() {
-        let Some(ctx) =
-            test_gpu("the_hull_walk_matches_its_twin_and_keeps_the_tolerance_to_degree_31")
-        else {
-            return;
-        };
-        let engine = AdaptiveEngine::new(&ctx.device).unwrap();
-        let options = FlattenOptions::tolerance(0.25);
-        let degrees = |min_degree, max_degree| {
-            random_segments(&RandomSpec {
-                count: 40,
-                seed: 3,
-                min_degree,
-                max_degree,
-                rational: 0.3,
-                three_d: 0.3,
-                intervals: false,
-                ..Default::default()
-            })
-        };
-        for segs in [
-            degrees(8, 8),
-            degrees(16, 16),
-            degrees(31, 31),
-            degrees(4, 31),
-        ] {
-            let mut frame = AdaptiveFrame::new();
-            engine
-                .prepare(&ctx.device, &ctx.queue, &mut frame, &segs, &options)
-                .unwrap();
-            let mut encoder = ctx.device.create_command_encoder(&Default::default());
-            engine.record(&mut encoder, &frame);
-            ctx.queue.submit([encoder.finish()]);
-            let gpu = read_pieces(&ctx.device, &ctx.queue, &frame).unwrap();
-            let flat = engine.read_back(&ctx.device, &ctx.queue, &frame).unwrap();
-            let hulls: Vec<_> = frame
-                .plan
-                .pieces
-                .iter()
-                .filter(|p| p.form == tolerance::walk::WalkForm::Hull)
-                .cloned()
-                .collect();
-            let (pieces, points) = pack_pieces(&hulls);
-            let params = adaptive_params(pieces.len() as u32, &options);
-            let twin = crate::gpu::twin::flatten_walk(params, pieces, points, true);
-            let gpu_walked = gpu.iter().filter(|p| p.3 & STATUS_WALK != 0).count();
-            let twin_walked = twin
-                .status
-                .iter()
-                .filter(|s| **s & STATUS_WALK != 0)
-                .count();
-            let gpu_vertices: usize = gpu.iter().map(|p| p.0.len()).sum();
-            let twin_vertices: usize = twin.counts.iter().map(|c| *c as usize).sum();
-            let worst = segs
-                .iter()
-                .zip(&flat.tessellation.segments)
-                .map(|(s, o)| tolerance::measured_deviation(s, o, 16))
-                .fold(0.0, f64::max);
-            let n = crate::cpu::curve::Curve::degree(&segs[0]);
-            eprintln!("from degree {n}: walked GPU {gpu_walked}, twin {twin_walked} of {}; vertices GPU {gpu_vertices}, twin {twin_vertices}; worst / tol {:.3}", gpu.len(), worst / 0.25);
-            assert_eq!(gpu.len(), hulls.len());
-            assert!(
-                gpu_walked + 1 >= twin_walked,
-                "from degree {n}: {gpu_walked} walked, twin {twin_walked}"
-            );
-            assert!(
-                gpu_vertices.abs_diff(twin_vertices) * 100 <= twin_vertices,
-                "from degree {n}"
-            );
-            assert!(worst <= 0.25, "from degree {n}: {worst}");
-        }
-    }
 }
