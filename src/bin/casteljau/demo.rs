@@ -95,6 +95,7 @@ pub(crate) fn scene() -> Result<Vec<Layer>> {
             )
         })
         .collect();
+    let zig_polygon = polygon(&zig)?;
     let high = vec![Segment::Polynomial(BezierCurve::new(zig, Dim::Two)?)];
     let helix: Result<Vec<Segment>> = (0..12)
         .map(|k| {
@@ -138,6 +139,11 @@ pub(crate) fn scene() -> Result<Vec<Layer>> {
             name: "exact arcs and the degree-5 circle",
             color: [0.1, 0.55, 0.3, 1.0],
             segments: arcs,
+        },
+        Layer {
+            name: "degree-12 control polygon",
+            color: [0.7, 0.7, 0.7, 1.0],
+            segments: zig_polygon,
         },
         Layer {
             name: "degree-12 curve",
@@ -197,13 +203,13 @@ const PANELS: [Panel; 4] = [
         cpu: "CPU: f64 conic and hull walks; f64 stroker",
     },
     Panel {
-        layers: 4..5,
-        title: "A degree-12 curve over a zig-zag polygon",
+        layers: 4..6,
+        title: "A degree-12 curve and its zig-zag control polygon",
         gpu: "GPU: hull walk (32 points); stroke kernels",
         cpu: "CPU: f64 hull walk; f64 stroker",
     },
     Panel {
-        layers: 5..6,
+        layers: 6..7,
         title: "Three turns of a 3D rational helix, oblique view",
         gpu: "GPU: hull walk (4 points, rational); stroke kernels",
         cpu: "CPU: f64 hull walk; f64 stroker",
@@ -237,8 +243,11 @@ fn stroked_scene(
         let size = DVec2::new(b[2] - b[0], b[3] - b[1]).max(DVec2::splat(1e-9));
         let scale = (area.x / size.x).min(area.y / size.y);
         let centre = DVec2::new(b[0] + b[2], b[1] + b[3]) * 0.5;
-        // Scene → pixels: uniform scale, y flipped, centred in the cell's drawing area.
-        let middle = origin + DVec2::new(cell_w * 0.5, margin + area.y * 0.5);
+        // The drawing and its caption below it, as one block centred in the cell.
+        let drawn = size.y * scale;
+        let top = origin.y + (cell_h - drawn - CAPTION) * 0.5;
+        // Scene → pixels: uniform scale, y flipped, centred in the block's drawing area.
+        let middle = DVec2::new(origin.x + cell_w * 0.5, top + drawn * 0.5);
         let map = DAffine2::from_translation(middle)
             * DAffine2::from_scale(DVec2::new(scale, -scale))
             * DAffine2::from_translation(-centre);
@@ -246,7 +255,7 @@ fn stroked_scene(
             drawing.paths.push(stroke_path(l, scale, map)?);
         }
         let how = if gpu { panel.gpu } else { panel.cpu };
-        let top = origin.y + cell_h - CAPTION;
+        let top = top + drawn + 16.0;
         for (text, px, grey) in [(panel.title, 20.0, 0.1), (how, 16.0, 0.4)] {
             let caption = casteljau::raster::text_drawing(FONT, "the embedded font", text, px)?;
             // Centred in the cell; the second line below the first.
@@ -436,4 +445,21 @@ fn render(dir: &Path, backend: Backend) -> Result<(), Error> {
         start.elapsed()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_layer_is_in_one_panel() {
+        let n = scene().unwrap().len();
+        let mut seen = vec![0; n];
+        for p in &PANELS {
+            for i in p.layers.clone() {
+                seen[i] += 1;
+            }
+        }
+        assert!(seen.iter().all(|&k| k == 1), "{seen:?}");
+    }
 }
