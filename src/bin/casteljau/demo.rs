@@ -176,16 +176,15 @@ fn flat(s: &Segment) -> Result<Segment> {
 }
 
 /// A panel of `demo.png`: some of the scene's layers, fitted into one cell of the grid, with a
-/// caption of what it shows and of the kernels that drew it.
+/// caption of what it shows and of the kernels that drew it (the same on both backends: the f64
+/// reference runs the walk the GPU kernel runs, bound for bound).
 struct Panel {
     /// Indices of its layers in [`scene`]'s order.
     layers: std::ops::Range<usize>,
     /// What it shows.
     title: &'static str,
-    /// How the GPU backend draws it (the curves' walk build, then the stroke kernels).
-    gpu: &'static str,
-    /// How the CPU backend draws it.
-    cpu: &'static str,
+    /// Which walk build flattened it before the stroke expansion.
+    kernel: &'static str,
 }
 
 /// The panels of `demo.png`, row by row in a 2 × 2 grid.
@@ -193,26 +192,22 @@ const PANELS: [Panel; 4] = [
     Panel {
         layers: 0..3,
         title: "Airfoil: rough cubics (orange), refined γ-cubics (blue)",
-        gpu: "GPU: closed-form walk, plane build; stroke kernels",
-        cpu: "CPU: f64 walk (closed forms); f64 stroker",
+        kernel: "adaptive walk: closed-form cubic bound (plane build)",
     },
     Panel {
         layers: 3..4,
         title: "Exact rational arcs and the degree-5 circle",
-        gpu: "GPU: conic walk; hull walk (8 points); stroke kernels",
-        cpu: "CPU: f64 conic and hull walks; f64 stroker",
+        kernel: "adaptive walk: conic bound; hull of 6 points (8-point build)",
     },
     Panel {
         layers: 4..6,
         title: "A degree-12 curve and its zig-zag control polygon",
-        gpu: "GPU: hull walk (32 points); stroke kernels",
-        cpu: "CPU: f64 hull walk; f64 stroker",
+        kernel: "adaptive walk: hull of 13 points (32-point build)",
     },
     Panel {
         layers: 6..7,
         title: "Three turns of a 3D rational helix, oblique view",
-        gpu: "GPU: hull walk (4 points, rational); stroke kernels",
-        cpu: "CPU: f64 hull walk; f64 stroker",
+        kernel: "adaptive walk: hull of rational cubics (4-point build)",
     },
 ];
 
@@ -227,7 +222,6 @@ fn stroked_scene(
     layers: &[Layer],
     bounds: &[[f64; 4]],
     (width, height): (u32, u32),
-    gpu: bool,
 ) -> Result<Drawing> {
     let (w, h) = (f64::from(width), f64::from(height));
     let mut drawing = Drawing {
@@ -254,9 +248,8 @@ fn stroked_scene(
         for l in &layers[panel.layers.clone()] {
             drawing.paths.push(stroke_path(l, scale, map)?);
         }
-        let how = if gpu { panel.gpu } else { panel.cpu };
         let top = top + drawn + 16.0;
-        for (text, px, grey) in [(panel.title, 20.0, 0.1), (how, 16.0, 0.4)] {
+        for (text, px, grey) in [(panel.title, 20.0, 0.1), (panel.kernel, 16.0, 0.4)] {
             let caption = casteljau::raster::text_drawing(FONT, "the embedded font", text, px)?;
             // Centred in the cell; the second line below the first.
             let y = if px > 18.0 { top } else { top + 28.0 };
@@ -380,7 +373,7 @@ fn render(dir: &Path, backend: Backend) -> Result<(), Error> {
             b
         })
         .collect();
-    let drawing = stroked_scene(&layers, &bounds, (width, height), ctx.is_some())?;
+    let drawing = stroked_scene(&layers, &bounds, (width, height))?;
     // One set of fill pipelines for every image (building them dominates on lavapipe).
     let renderer = ctx
         .as_ref()
