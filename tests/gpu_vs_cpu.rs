@@ -579,3 +579,66 @@ fn small_builds_match_twin_and_reference() {
         );
     }
 }
+
+/// Every specialized build turned off in turn gives the curves its general build gives: the same
+/// vertex counts and positions within f32 rounding for the uniform kernels (every method, with
+/// and without attributes and explicit parameters), the same lines within the tolerance for
+/// the adaptive engine, on plane polynomial cubics and on mixed degrees, weights and dimensions.
+#[test]
+fn every_variant_turned_off_draws_the_same_curves() {
+    use casteljau::gpu::{AdaptiveEngine, Variants};
+    use casteljau::tolerance::FlattenOptions;
+    let Some(ctx) = common::gpu("every_variant_turned_off_draws_the_same_curves") else {
+        return;
+    };
+    let (device, queue) = (&ctx.device, &ctx.queue);
+    let mut plane = spec(300, 41);
+    (plane.min_degree, plane.max_degree) = (3, 3);
+    (plane.rational, plane.three_d, plane.intervals) = (0.0, 0.0, false);
+    let mut mixed = spec(300, 42);
+    (mixed.max_degree, mixed.intervals) = (9, false);
+    let inputs = [random_segments(&plane), random_segments(&mixed)];
+    let requests = [
+        Request::uniform(64),
+        Request::uniform(64).method(Method::Horner),
+        Request::uniform(64).method(Method::ForwardChunked),
+        Request::uniform(33).attributes(AttributeSet::ALL),
+        Request::params(vec![0.0, 0.3, 0.7, 1.0]),
+    ];
+    let options = FlattenOptions::tolerance(0.25);
+    let engines = |v: Variants| {
+        let o = EngineOptions::default().variants(v);
+        (
+            UniformEngine::with_options(device, o).unwrap(),
+            AdaptiveEngine::with_options(device, o).unwrap(),
+        )
+    };
+    let (uniform, adaptive) = engines(Variants::ALL);
+    for name in Variants::NAMES {
+        let (u, a) = engines(Variants::ALL.without(name).unwrap());
+        for segs in &inputs {
+            for request in &requests {
+                let want = uniform.evaluate(device, queue, segs, request).unwrap();
+                let got = u.evaluate(device, queue, segs, request).unwrap();
+                let worst = relative_errors(segs, &got, &want)
+                    .into_iter()
+                    .fold(0.0, f64::max);
+                assert!(
+                    worst < 1e-5,
+                    "without {name}: {request:?} differs by {worst:e}"
+                );
+            }
+            let want = adaptive.flatten(device, queue, segs, &options).unwrap();
+            let got = a.flatten(device, queue, segs, &options).unwrap();
+            let lines = |f: &casteljau::tolerance::Flattening| -> usize {
+                f.tessellation.segments.iter().map(|s| s.points.len()).sum()
+            };
+            assert_eq!(lines(&got), lines(&want), "without {name}: adaptive lines");
+            for (s, g) in segs.iter().zip(&got.tessellation.segments) {
+                let d = casteljau::tolerance::measured_deviation(s, g, 8);
+                assert!(d <= 0.25, "without {name}: deviation {d}");
+            }
+        }
+    }
+    assert!(Variants::ALL.without("wide").is_err());
+}

@@ -419,6 +419,14 @@ fn bench_runs_only_the_sections_asked_for() {
     let out = casteljau(&["bench", "--sections", "fills"]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("fills"), "{}", stderr(&out));
+    // An unknown shader variant is named, with the ones there are.
+    let out = casteljau(&["bench", "--no-gpu", "--without", "cubic,wide-blocks"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("\"wide-blocks\"") && stderr(&out).contains("polynomial-walk"),
+        "{}",
+        stderr(&out)
+    );
 }
 
 #[test]
