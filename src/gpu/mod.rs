@@ -103,11 +103,11 @@ pub struct Variants {
     pub positions_only: bool,
     /// Uniform kernels: builds without explicit parameters (`evenly-spaced`).
     pub evenly_spaced: bool,
-    /// Uniform de Casteljau: builds without weights, for batches whose weights are all 1
+    /// Uniform kernels: builds without weights, for batches whose weights are all 1
     /// (`polynomial`).
     pub polynomial: bool,
-    /// Builds without z for batches in the plane z = 0: uniform de Casteljau and Horner, and the
-    /// adaptive engine's polynomial walk and its evaluation, weights left out too (`plane`).
+    /// Builds without z for batches in the plane z = 0: the uniform kernels, and the adaptive
+    /// engine's polynomial walk and its evaluation, weights left out too (`plane`).
     pub plane: bool,
     /// Adaptive walk: the closed forms without the conics' code, for polynomial pieces
     /// (`polynomial-walk`).

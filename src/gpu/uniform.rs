@@ -403,12 +403,8 @@ impl UniformEngine {
             let variant = Variant {
                 attributes: attributes || !v.positions_only,
                 explicit: explicit || !v.evenly_spaced,
-                polynomial: v.polynomial
-                    && Variant::POLYNOMIAL_KERNELS.contains(&kernel)
-                    && b.points.iter().all(|p| p[3] == 1.0),
-                planar: v.plane
-                    && Variant::PLANE_KERNELS.contains(&kernel)
-                    && b.points.iter().all(|p| p[2] == 0.0),
+                polynomial: v.polynomial && b.points.iter().all(|p| p[3] == 1.0),
+                planar: v.plane && b.points.iter().all(|p| p[2] == 0.0),
             };
             self.variant_build(device, build, variant)?;
             s.draw_args.clear();
@@ -704,16 +700,6 @@ fn build_for(kernel: Kernel, b: &Batch, blocks: &[u32], variants: Variants) -> (
     }
 }
 
-impl Build {
-    /// The kernel this build runs.
-    #[cfg(test)]
-    fn kernel(self) -> Kernel {
-        match self {
-            Build::General(k) | Build::Cubic(k, _, _) | Build::Small(k, _) => k,
-        }
-    }
-}
-
 /// Every build the engine makes with blocks of `blocks` vertices: the general build of every
 /// uniform kernel, the cubic builds, the small builds.
 fn all_builds(blocks: &[u32]) -> Vec<Build> {
@@ -768,20 +754,6 @@ impl Variant {
     /// How many variants there are.
     const COUNT: usize = 16;
 
-    /// The kernels whose polynomial builds gain at least a tenth on the bench's cubics; Horner
-    /// and forward differencing gained 9 % and 6 % on llvmpipe (BENCHMARKS.md, "Shader builds").
-    const POLYNOMIAL_KERNELS: [Kernel; 1] = [Kernel::DeCasteljau];
-
-    /// The kernels whose plane builds gain at least a tenth; forward differencing gained 9 %.
-    const PLANE_KERNELS: [Kernel; 2] = [Kernel::DeCasteljau, Kernel::Horner];
-
-    /// Whether the engine makes this variant of a build of `kernel`.
-    #[cfg(test)]
-    fn made_for(self, kernel: Kernel) -> bool {
-        (!self.polynomial || Self::POLYNOMIAL_KERNELS.contains(&kernel))
-            && (!self.planar || Self::PLANE_KERNELS.contains(&kernel))
-    }
-
     /// 0 for the default (positions at evenly spaced u, any weights and z), 1 … 15 for the
     /// others.
     fn index(self) -> usize {
@@ -808,11 +780,9 @@ pub(crate) fn every_build(blocks: &[u32]) -> Vec<ShaderBuild> {
                     planar: bit(3),
                 };
                 debug_assert_eq!(v.index(), i);
-                (b, v)
+                shader_build(b, v)
             })
         })
-        .filter(|(b, v)| v.made_for(b.kernel()))
-        .map(|(b, v)| shader_build(b, v))
         .collect()
 }
 
