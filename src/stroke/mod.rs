@@ -2,6 +2,11 @@
 //! `w`, with joins, caps and dashes as SVG specifies them, as closed polygons to fill with the
 //! non-zero rule.
 //!
+//! Contract: with round joins and round caps every point of the outline's boundary is within
+//! r ± τ of the centreline (r half the width, τ the tolerance); miter and bevel joins and butt
+//! and square caps are placed along the curves' exact end tangents. The construction and the
+//! proof: `docs/stroke.md`.
+//!
 //! ```
 //! use casteljau::stroke::{stroke_cpu, Cap, Join, StrokeStyle, Subpath};
 //! use casteljau::tolerance::FlattenOptions;
@@ -21,11 +26,6 @@
 //! assert_eq!(outline.winding(DVec2::new(-6.0, 0.0)), 0);
 //! # Ok::<(), casteljau::Error>(())
 //! ```
-//!
-//! Contract: with round joins and round caps every point of the outline's boundary is within
-//! r ± τ of the centreline (r half the width, τ the tolerance); miter and bevel joins and butt
-//! and square caps are placed along the curves' exact end tangents. The construction and the
-//! proof: `docs/stroke.md`.
 
 use crate::cpu::curve::{Curve, Dim};
 use crate::cpu::segment::Segment;
