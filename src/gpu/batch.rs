@@ -103,7 +103,7 @@ pub struct Batch {
     pub points: Vec<[f32; 4]>,
     /// Per-vertex unit parameters (empty unless the request gives explicit t).
     pub explicit_u: Vec<f32>,
-    /// Dispatch parameters (`row_stride` set by [`dispatch_size`]).
+    /// Dispatch parameters (`row_stride` set by `dispatch_size`).
     pub params: Params,
 }
 

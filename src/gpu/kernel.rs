@@ -27,6 +27,10 @@ pub enum Kernel {
     /// `shaders/scan_add.wgsl`: adds scanned block totals.
     ScanAdd,
     /// `shaders/fan_args.wgsl`: triangle-fan draw arguments for the path fill.
+    #[cfg_attr(
+        not(any(test, feature = "raster", feature = "twins")),
+        allow(dead_code)
+    )]
     FanArgs,
     /// `shaders/stroke_count.wgsl`: triangle vertices of each piece of a stroke.
     StrokeCount,
@@ -47,6 +51,7 @@ impl Kernel {
     }
 
     /// Every kernel.
+    #[cfg_attr(not(any(test, feature = "twins")), allow(dead_code))]
     pub const ALL: [Kernel; 13] = [
         Kernel::DeCasteljau,
         Kernel::Horner,
@@ -71,6 +76,7 @@ impl Kernel {
     ];
 
     /// Invocations per workgroup (64 for every kernel).
+    #[cfg_attr(not(any(test, feature = "twins")), allow(dead_code))]
     pub fn workgroup_size(self) -> u32 {
         64
     }

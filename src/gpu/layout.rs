@@ -182,14 +182,19 @@ pub const JOIN_ROUND: u32 = 1;
 pub const JOIN_BEVEL: u32 = 2;
 // The fans of the stroke kernels' joins and caps (`Fan::kind` in `shaders/stroke_shared.wgsl`).
 /// No fan.
+#[cfg(any(test, feature = "twins"))]
 pub(crate) const FAN_NONE: u32 = 0;
 /// A round arc.
+#[cfg(any(test, feature = "twins"))]
 pub(crate) const FAN_ARC: u32 = 1;
 /// A miter's tip.
+#[cfg(any(test, feature = "twins"))]
 pub(crate) const FAN_TIP: u32 = 2;
 /// A bevel.
+#[cfg(any(test, feature = "twins"))]
 pub(crate) const FAN_BEVEL: u32 = 3;
 /// A square cap.
+#[cfg(any(test, feature = "twins"))]
 pub(crate) const FAN_SQUARE: u32 = 4;
 
 /// Parameters of the stroke kernels. WGSL twin: `StrokeParams` in `shaders/stroke_shared.wgsl`.

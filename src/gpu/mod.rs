@@ -34,8 +34,8 @@ pub(crate) use kernel::Kernel;
 #[cfg(any(test, feature = "twins"))]
 pub use layout::{
     AdaptiveParams, Params, Piece, ScanParams, SegmentRecord, ATTR_CURVATURE, ATTR_NORMAL, ATTR_T,
-    ATTR_TANGENT, FLAG_3D, FLAG_EXPLICIT_U, MAX_POINTS, STATUS_OVER_CAP, STATUS_PLACED,
-    STATUS_UNIFORM,
+    ATTR_TANGENT, FLAG_3D, FLAG_EXPLICIT_U, FLAG_UNIT_WEIGHTS, MAX_POINTS, STATUS_OVER_CAP,
+    STATUS_PLACED, STATUS_UNIFORM,
 };
 pub use layout::{DrawArgs, VertexAttributes};
 #[cfg(any(test, feature = "twins"))]

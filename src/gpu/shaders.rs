@@ -154,12 +154,12 @@ pub(crate) struct ShaderBuild {
 }
 
 impl ShaderBuild {
-    /// The default build of `kernel`: arrays of [`super::MAX_POINTS`] points, every override at
+    /// The default build of `kernel`: arrays of [`super::layout::MAX_POINTS`] points, every override at
     /// its default.
     pub(crate) fn new(kernel: Kernel) -> Self {
         Self {
             kernel,
-            points: super::MAX_POINTS,
+            points: super::layout::MAX_POINTS,
             constants: Vec::new(),
         }
     }
@@ -193,7 +193,7 @@ impl ShaderBuild {
             expand(&name, &file).unwrap_or_else(|e| panic!("the crate's WGSL is malformed: {e}"));
         format!(
             "const MAX_POINTS: u32 = {}u;\n{body}",
-            self.points.clamp(1, super::MAX_POINTS)
+            self.points.clamp(1, super::layout::MAX_POINTS)
         )
     }
 }

@@ -53,7 +53,7 @@ pub use stroke_write::*;
 /// Run a kernel's twin over every invocation of a batch.
 ///
 /// # Panics
-/// For the adaptive and scan kernels, which take other buffers: see [`flatten`].
+/// For the adaptive and scan kernels, which take other buffers: see [`flatten_walk`].
 pub fn run(kernel: Kernel, batch: &Batch) -> ChunkData {
     let table = stirling_f32();
     let b = Bindings {
