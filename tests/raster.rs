@@ -732,3 +732,50 @@ fn a_stroke_with_too_many_dashes_is_left_out_with_a_warning() {
         .to_string();
     assert!(e.contains("dash") && e.contains("more than"), "{e}");
 }
+
+/// A document of fractional size (Inkscape's A4 is 744.09 × 1052.36) is drawn at its natural
+/// size as resvg draws it: one unit a pixel, the canvas rounded, never stretched. A black
+/// rectangle at x = 90..100 of a 100.4 × 50.4 document has crisp edges at 90 and 100 on both
+/// backends; an explicit size still scales.
+#[test]
+fn a_fractional_document_is_drawn_at_its_natural_size_unstretched() {
+    use casteljau::raster::{fit_to, output_fit};
+    let d = parse_svg(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="100.4" height="50.4" viewBox="0 0 100.4 50.4"><rect x="90" y="10" width="10" height="30" fill="black"/></svg>"#,
+        "fractional",
+    )
+    .unwrap();
+    let f = output_fit(d.width, d.height, None, None, None).unwrap();
+    assert_eq!((f.width, f.height), (100, 50));
+    assert_eq!(f.scale, glam::DVec2::ONE);
+    let check = |img: &image::RgbaImage, backend: &str| {
+        assert_eq!(img.dimensions(), (100, 50));
+        let gray = |x: u32, y: u32| img.get_pixel(x, y).0[0];
+        for y in [10, 25, 39] {
+            assert_eq!(gray(89, y), 255, "{backend}: column 89, row {y}");
+            for x in [90, 95, 99] {
+                assert_eq!(gray(x, y), 0, "{backend}: column {x}, row {y}");
+            }
+        }
+        assert_eq!(gray(95, 9), 255, "{backend}: row 9");
+        assert_eq!(gray(95, 40), 255, "{backend}: row 40");
+    };
+    let o = options(f.width, f.height);
+    let fitted = fit_to(&d, &f).unwrap();
+    check(&raster_cpu(&fitted, &o).unwrap(), "cpu");
+    if let Some(ctx) = common::gpu("fractional") {
+        let r = PathRenderer::new(&ctx.device).unwrap();
+        check(&r.render(&ctx, &fitted, &o).unwrap(), "gpu");
+    }
+    // Explicit sizes: one side keeps the aspect ratio with one scale, both sides stretch.
+    let f = output_fit(100.4, 50.4, Some(201), None, None).unwrap();
+    assert_eq!((f.width, f.height), (201, 101));
+    assert_eq!(f.scale.x, f.scale.y);
+    let f = output_fit(100.4, 50.4, Some(100), Some(100), None).unwrap();
+    assert!((f.scale.y - 100.0 / 50.4).abs() < 1e-12);
+    let f = output_fit(100.4, 50.4, None, None, Some(2.0)).unwrap();
+    assert_eq!(
+        (f.width, f.height, f.scale),
+        (201, 101, glam::DVec2::splat(2.0))
+    );
+}

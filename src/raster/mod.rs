@@ -256,8 +256,9 @@ pub fn mean_gray_difference(a: &image::RgbaImage, b: &image::RgbaImage) -> Optio
 }
 
 /// The output size for a canvas of `w` × `h` units: both of `width`/`height`, one of them
-/// (keeping the aspect ratio), `scale` × the canvas, or the canvas rounded up. Checked against
-/// [`MAX_SIDE`] and [`MAX_PIXELS`] before anything is allocated.
+/// (keeping the aspect ratio), `scale` × the canvas, or the canvas's natural size (one unit a
+/// pixel, rounded as resvg rounds). Checked against [`MAX_SIDE`] and [`MAX_PIXELS`] before
+/// anything is allocated. [`output_fit`] also gives the scale that maps the drawing onto it.
 pub fn output_size(
     w: f64,
     h: f64,
@@ -265,6 +266,32 @@ pub fn output_size(
     height: Option<u32>,
     scale: Option<f64>,
 ) -> Result<(u32, u32)> {
+    output_fit(w, h, width, height, scale).map(|f| (f.width, f.height))
+}
+
+/// An output image size and the scale from drawing units to its pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OutputFit {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Pixels per drawing unit, per axis.
+    pub scale: DVec2,
+}
+
+/// The output size of [`output_size`] with the scale that draws the canvas onto it: with both
+/// `width` and `height`, the canvas stretched to them (each axis on its own); with one of them or
+/// `scale`, one uniform scale (the other side rounded up to whole pixels); otherwise the natural
+/// size, 1 unit = 1 pixel, never stretched: a canvas of 100.4 × 50.4 units is 100 × 50 pixels,
+/// its edges where the document puts them.
+pub fn output_fit(
+    w: f64,
+    h: f64,
+    width: Option<u32>,
+    height: Option<u32>,
+    scale: Option<f64>,
+) -> Result<OutputFit> {
     if let Some(s) = scale {
         if !(s.is_finite() && s > 0.0) {
             return Err(Error::InvalidArgument {
@@ -273,13 +300,24 @@ pub fn output_size(
             });
         }
     }
-    let (fw, fh) = match (width, height, scale) {
-        (Some(a), Some(b), _) => (f64::from(a), f64::from(b)),
+    let (fw, fh, sx, sy) = match (width, height, scale) {
+        (Some(a), Some(b), _) => (
+            f64::from(a),
+            f64::from(b),
+            f64::from(a) / w,
+            f64::from(b) / h,
+        ),
         // The other side keeps the aspect ratio, at least one pixel.
-        (Some(a), None, _) => (f64::from(a), (f64::from(a) * h / w).round().max(1.0)),
-        (None, Some(b), _) => ((f64::from(b) * w / h).round().max(1.0), f64::from(b)),
-        (None, None, Some(s)) => ((w * s).ceil(), (h * s).ceil()),
-        (None, None, None) => (w.ceil(), h.ceil()),
+        (Some(a), None, _) => {
+            let s = f64::from(a) / w;
+            (f64::from(a), (h * s).round().max(1.0), s, s)
+        }
+        (None, Some(b), _) => {
+            let s = f64::from(b) / h;
+            ((w * s).round().max(1.0), f64::from(b), s, s)
+        }
+        (None, None, Some(s)) => ((w * s).ceil(), (h * s).ceil(), s, s),
+        (None, None, None) => (w.round().max(1.0), h.round().max(1.0), 1.0, 1.0),
     };
     let side = f64::from(MAX_SIDE);
     if !(fw >= 1.0 && fh >= 1.0 && fw <= side && fh <= side && fw * fh <= MAX_PIXELS as f64) {
@@ -292,7 +330,17 @@ pub fn output_size(
             ),
         });
     }
-    Ok((fw as u32, fh as u32))
+    Ok(OutputFit {
+        width: fw as u32,
+        height: fh as u32,
+        scale: DVec2::new(sx, sy),
+    })
+}
+
+/// Map a drawing onto the pixels of `fit` ([`output_fit`]).
+pub fn fit_to(drawing: &Drawing, fit: &OutputFit) -> Result<Drawing> {
+    let (w, h) = (f64::from(fit.width), f64::from(fit.height));
+    drawing.transformed(glam::DAffine2::from_scale(fit.scale), w, h)
 }
 
 /// Parse a background colour (any SVG colour: `white`, `#rrggbb`, `rgba(…)`, `transparent`).

@@ -285,7 +285,8 @@ pub(crate) struct RasterArgs {
     /// Output PNG, or the output folder of a batch.
     #[arg(short, long)]
     pub(crate) output: PathBuf,
-    /// Output width in pixels (default: the SVG's width; with only --height, keeps the aspect).
+    /// Output width in pixels (default: the SVG's width, one unit a pixel, rounded and never
+    /// stretched; with only --height, keeps the aspect).
     #[arg(long)]
     pub(crate) width: Option<u32>,
     /// Output height in pixels.

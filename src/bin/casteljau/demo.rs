@@ -410,12 +410,12 @@ fn render(dir: &Path, backend: Backend) -> Result<(), Error> {
     let text = casteljau::raster::text_drawing(FONT, "Ubuntu Light (embedded)", TEXT, 64.0)?;
     for (drawing, name) in [(&svg, "svg.png"), (&text, "text.png")] {
         let t = std::time::Instant::now();
-        let (w, h) =
-            casteljau::raster::output_size(drawing.width, drawing.height, None, None, None)?;
+        let fit = casteljau::raster::output_fit(drawing.width, drawing.height, None, None, None)?;
+        let (w, h) = (fit.width, fit.height);
         let mut options = casteljau::raster::RasterOptions::default();
         options.width = w;
         options.height = h;
-        let fitted = casteljau::raster::fit(drawing, w, h)?;
+        let fitted = casteljau::raster::fit_to(drawing, &fit)?;
         let img = match (&ctx, &renderer) {
             (Some(c), Some(r)) => r.render(c, &fitted, &options)?,
             _ => casteljau::raster::raster_cpu(&fitted, &options)?,

@@ -4,7 +4,7 @@
 use crate::args::{Backend, RasterArgs};
 use crate::{atomic, io, progress_bar, require_extension, Outcome};
 use casteljau::gpu::GpuContext;
-use casteljau::raster::{Drawing, PathRenderer, RasterOptions, SvgLoader};
+use casteljau::raster::{Drawing, OutputFit, PathRenderer, RasterOptions, SvgLoader};
 use casteljau::Error;
 use std::path::{Path, PathBuf};
 
@@ -35,9 +35,13 @@ impl Painter {
         })
     }
 
-    fn paint(&self, drawing: &Drawing, options: &RasterOptions) -> Result<image::RgbaImage, Error> {
+    fn paint(
+        &self,
+        drawing: &Drawing,
+        (options, fit): (&RasterOptions, &OutputFit),
+    ) -> Result<image::RgbaImage, Error> {
         options.validate()?;
-        let fitted = casteljau::raster::fit(drawing, options.width, options.height)?;
+        let fitted = casteljau::raster::fit_to(drawing, fit)?;
         match self {
             Painter::Gpu(gpu) => gpu.1.render(&gpu.0, &fitted, options),
             Painter::Cpu => casteljau::raster::raster_cpu(&fitted, options),
@@ -54,9 +58,9 @@ struct Settings {
 }
 
 impl Settings {
-    /// The options for `drawing`: its output size from the settings.
-    fn options(&self, drawing: &Drawing) -> Result<RasterOptions, Error> {
-        let (w, h) = casteljau::raster::output_size(
+    /// The options for `drawing` and how it maps onto its output size, from the settings.
+    fn options(&self, drawing: &Drawing) -> Result<(RasterOptions, OutputFit), Error> {
+        let fit = casteljau::raster::output_fit(
             drawing.width,
             drawing.height,
             self.width,
@@ -64,9 +68,9 @@ impl Settings {
             self.scale,
         )?;
         let mut options = self.options;
-        options.width = w;
-        options.height = h;
-        Ok(options)
+        options.width = fit.width;
+        options.height = fit.height;
+        Ok((options, fit))
     }
 }
 
@@ -133,11 +137,11 @@ pub(crate) fn run(args: RasterArgs) -> Result<Outcome, Error> {
     for w in &drawing.warnings {
         eprintln!("warning: {w}");
     }
-    let options = settings.options(&drawing)?;
+    let (options, fit) = settings.options(&drawing)?;
     options.validate()?;
     let start = std::time::Instant::now();
     let painter = Painter::new(backend)?;
-    let img = painter.paint(&drawing, &options)?;
+    let img = painter.paint(&drawing, (&options, &fit))?;
     io::write_atomic(&output, &io::png_bytes(&img)?)?;
     eprintln!(
         "wrote {} ({}×{}, {} paths, {} segments) in {:.2?}",
@@ -249,8 +253,8 @@ fn run_batch(
             for w in &drawing.warnings {
                 bar.suspend(|| eprintln!("warning: {w}"));
             }
-            let options = settings.options(&drawing)?;
-            let img = painter.paint(&drawing, &options)?;
+            let (options, fit) = settings.options(&drawing)?;
+            let img = painter.paint(&drawing, (&options, &fit))?;
             let png = io::png_bytes(&img)?;
             // The output's subfolder only once there is something to put in it: a file that
             // fails leaves no empty folder behind.
