@@ -26,14 +26,19 @@ fn find_piece(v: u32) -> u32 {
 }
 
 @compute @workgroup_size(64)
-fn adaptive_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let v = gid.x + gid.y * dispatch[1] * 64u;
-    if (v >= dispatch[0]) {
+fn adaptive_eval(
+    @builtin(global_invocation_id) gid: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+) {
+    // The rows of the indirect dispatch adaptive_ranges wrote, and the total it wrote after the
+    // scanned counts: the pass binds neither the counts nor the dispatch (8 storage buffers).
+    let v = gid.x + gid.y * groups.x * 64u;
+    if (v >= offsets[ap.piece_count]) {
         return;
     }
     let p = find_piece(v);
     let piece = pieces[p];
-    let count = counts[p];
+    let count = offsets[p + 1u] - offsets[p];
     let chords = count - 1u;
     let k = v - offsets[p];
     // The piece's vertices start at its slots (chord_offsets), as the walk's draw arguments say.

@@ -372,3 +372,73 @@ fn warm_stroke_frames_create_no_gpu_objects() {
     assert_eq!(reused, engine.read_back(device, queue, &fresh).unwrap());
     assert!(!reused.is_empty());
 }
+
+/// Every engine runs on a device made with `wgpu::Limits::default()` — what most renderers and
+/// every browser's WebGPU give (8 storage buffers per stage, 128 MiB bindings) — and draws there
+/// what it draws on a device with the adapter's limits: uniform kernels, adaptive flattening
+/// with attributes at every degree (its evaluation pass per vertex included), strokes, the
+/// SVG fill.
+#[test]
+fn every_engine_runs_on_a_device_with_default_limits() {
+    use casteljau::gpu::{GpuContext, StrokeEngine};
+    use casteljau::validate::random::{random_segments, RandomSpec};
+    let Some(full) = common::gpu("every_engine_runs_on_a_device_with_default_limits") else {
+        return;
+    };
+    let small = GpuContext::headless_with_limits(casteljau::wgpu::Limits::default()).unwrap();
+    assert_eq!(
+        small.device.limits().max_storage_buffers_per_shader_stage,
+        8
+    );
+    let mut spec = RandomSpec::default();
+    (spec.count, spec.seed, spec.intervals) = (400, 7, false);
+    let segs = random_segments(&spec);
+    let request = Request::uniform(17).attributes(casteljau::AttributeSet::ALL);
+    let uniform = |ctx: &GpuContext| {
+        let e = UniformEngine::new(&ctx.device).unwrap();
+        e.evaluate(&ctx.device, &ctx.queue, &segs, &request)
+            .unwrap()
+    };
+    assert_eq!(uniform(&small), uniform(&full));
+    let options = FlattenOptions::tolerance(0.1).attributes(casteljau::AttributeSet::ALL);
+    let adaptive = |ctx: &GpuContext| {
+        let e = AdaptiveEngine::new(&ctx.device).unwrap();
+        e.flatten(&ctx.device, &ctx.queue, &segs, &options).unwrap()
+    };
+    let flat = adaptive(&small);
+    assert_eq!(flat, adaptive(&full));
+    // And those are right: every segment within the tolerance, spanning its interval.
+    for (seg, s) in segs.iter().zip(&flat.tessellation.segments) {
+        assert_eq!(
+            (s.t[0], *s.t.last().unwrap()),
+            casteljau::Curve::interval(seg)
+        );
+        assert!(casteljau::tolerance::measured_deviation(seg, s, 8) <= 0.1);
+    }
+    assert!(
+        segs.iter().any(|s| casteljau::Curve::degree(s) > 7),
+        "the per-vertex pass runs"
+    );
+    let plane: Vec<Segment> = segments(&animated(200, 1));
+    let subpaths = [casteljau::stroke::Subpath::open(plane)];
+    let style = casteljau::stroke::StrokeStyle::width(3.0);
+    let stroke = |ctx: &GpuContext| {
+        let e = StrokeEngine::new(&ctx.device).unwrap();
+        let o = FlattenOptions::tolerance(0.05);
+        e.stroke(&ctx.device, &ctx.queue, &subpaths, &style, &o)
+            .unwrap()
+    };
+    let tris = stroke(&small);
+    assert!(!tris.is_empty());
+    assert_eq!(tris, stroke(&full));
+    let svg = r#"<svg xmlns="http://www.w3.org/2000/svg" width="64" height="48"><circle cx="30" cy="24" r="18" fill="teal" stroke="navy" stroke-width="3" stroke-dasharray="5 2"/><rect x="4" y="4" width="20" height="12" fill="orange" opacity="0.5"/></svg>"#;
+    let drawing = casteljau::raster::parse_svg(svg, "limits.svg").unwrap();
+    let mut o = casteljau::raster::RasterOptions::default();
+    (o.width, o.height) = (64, 48);
+    let fitted = casteljau::raster::fit(&drawing, 64, 48).unwrap();
+    let render = |ctx: &GpuContext| {
+        let r = casteljau::raster::PathRenderer::new(&ctx.device).unwrap();
+        r.render(ctx, &fitted, &o).unwrap()
+    };
+    assert_eq!(render(&small), render(&full));
+}

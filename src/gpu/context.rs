@@ -27,10 +27,10 @@ impl GpuContext {
         pollster::block_on(Self::headless_async(None))
     }
 
-    /// [`GpuContext::headless`] with a device made with `limits` instead of the adapter's (a
-    /// renderer's device, as the tests of the engines' limit checks make it).
-    #[cfg(test)]
-    pub(crate) fn headless_with_limits(limits: wgpu::Limits) -> Result<Self> {
+    /// [`GpuContext::headless`] with a device made with `limits` instead of the adapter's: a
+    /// renderer's device, for example `wgpu::Limits::default()` (WebGPU's baseline), on which
+    /// every engine runs.
+    pub fn headless_with_limits(limits: wgpu::Limits) -> Result<Self> {
         pollster::block_on(Self::headless_async(Some(limits)))
     }
 

@@ -77,8 +77,8 @@ pub(crate) fn kernel_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
 }
 
 /// An error naming the limit when `device` cannot bind `needed` storage buffers in one compute
-/// stage, as `engine`'s pipelines do: a renderer's device made with `wgpu::Limits::default()`
-/// allows 8. (wgpu's own validation error would say only "GPU error" at the top.)
+/// stage, as `engine`'s pipelines do (every engine needs at most 8, WebGPU's default). wgpu's
+/// own validation error would say only "GPU error" at the top.
 pub(crate) fn check_storage_buffers(
     device: &wgpu::Device,
     engine: &str,

@@ -14,9 +14,7 @@ use super::resources::{Counters, GpuStats, GrowBuffer};
 use super::scan::{Scan, ScanBuffers};
 use super::shaders::{self, ShaderBuild};
 use super::uniform::vec3;
-use super::util::{
-    self, binding_limits, compute_layout, groups, kernel_layout, map_read, staging_copy,
-};
+use super::util::{self, binding_limits, groups, map_read, staging_copy};
 use super::{EngineOptions, Kernel, Variants};
 use crate::cpu::curve::Dim;
 use crate::cpu::segment::Segment;
@@ -36,8 +34,8 @@ type PieceData = (Vec<[f32; 4]>, Vec<VertexAttributes>, Vec<f64>, u32);
 
 /// Pipelines of adaptive tessellation and of the scan on one device.
 pub struct AdaptiveEngine {
-    group0: wgpu::BindGroupLayout,
-    group1: wgpu::BindGroupLayout,
+    /// The bind group layouts of the passes, each within WebGPU's default of 8 storage buffers.
+    layouts: PassLayouts,
     /// The walk (`adaptive_walk`) by [`piece_class`]: the closed forms for polynomials (lines,
     /// quadratics, cubics) and for conics, then the hull builds for at most 4
     /// ([`shaders::CUBIC_POINTS`]), 8 ([`shaders::SMALL_POINTS`]) and any number of control
@@ -61,7 +59,6 @@ pub struct AdaptiveEngine {
     /// `adaptive_ranges`.
     ranges: wgpu::ComputePipeline,
     scan: Scan,
-    dummy_read: wgpu::Buffer,
     dummy_write: wgpu::Buffer,
     max_binding: u64,
     /// The specialized builds this engine may pick.
@@ -83,7 +80,6 @@ struct Slot {
     status: GrowBuffer,
     draws: GrowBuffer,
     dispatch: GrowBuffer,
-    dispatch_copy: GrowBuffer,
     positions: GrowBuffer,
     attributes: GrowBuffer,
     scan: ScanBuffers,
@@ -102,12 +98,14 @@ struct Slot {
     piece_groups: (u32, u32),
 }
 
+/// The bind groups of one slot, one per layout of [`PassLayouts`].
 struct Binds {
-    group0: wgpu::BindGroup,
-    group1: wgpu::BindGroup,
-    /// Group 1 of the indirect `adaptive_eval` pass: the totals from a copy, as the dispatch
-    /// buffer itself is that pass's indirect argument and cannot also be bound as storage.
-    group1_eval: wgpu::BindGroup,
+    positions: wgpu::BindGroup,
+    with_attributes: wgpu::BindGroup,
+    walk: wgpu::BindGroup,
+    walk_eval: wgpu::BindGroup,
+    eval: wgpu::BindGroup,
+    ranges: wgpu::BindGroup,
 }
 
 impl Slot {
@@ -127,7 +125,6 @@ impl Slot {
             status: g("casteljau status", out),
             draws: g("casteljau draws", out | U::INDIRECT),
             dispatch: g("casteljau dispatch", out | U::INDIRECT),
-            dispatch_copy: g("casteljau dispatch copy", U::STORAGE),
             positions: g("casteljau positions", out | U::VERTEX),
             attributes: g("casteljau attributes", out | U::VERTEX),
             scan: ScanBuffers::new(),
@@ -221,30 +218,90 @@ pub struct AdaptiveChunk<'a> {
     pub capacity: u32,
 }
 
+/// The bind group layouts of the adaptive passes (`shaders/adaptive_shared.wgsl` declares every
+/// binding; each layout holds those its passes use, so that no pass binds more than
+/// [`PassLayouts::MOST_STORAGE`] storage buffers).
+struct PassLayouts {
+    /// Group 0 of the walk and the ranges: params, points, positions.
+    positions: wgpu::BindGroupLayout,
+    /// Group 0 of the evaluation passes: the same and attributes.
+    with_attributes: wgpu::BindGroupLayout,
+    /// Group 1 of `adaptive_walk`: pieces, counts, tables, status, draws, chord offsets.
+    walk: wgpu::BindGroupLayout,
+    /// Group 1 of `adaptive_walk_eval`: pieces, counts, tables, status, chord offsets.
+    walk_eval: wgpu::BindGroupLayout,
+    /// Group 1 of `adaptive_eval`: pieces, offsets (with their total), tables, status, chord
+    /// offsets.
+    eval: wgpu::BindGroupLayout,
+    /// Group 1 of `adaptive_ranges`: counts, offsets, dispatch.
+    ranges: wgpu::BindGroupLayout,
+}
+
+impl PassLayouts {
+    /// The most storage buffers one pass binds (WebGPU's default limit).
+    const MOST_STORAGE: usize = 8;
+
+    fn new(device: &wgpu::Device) -> Self {
+        use util::{storage, uniform_entry};
+        let l = |name, entries: &[wgpu::BindGroupLayoutEntry]| util::layout(device, name, entries);
+        // Access as the WGSL declares it: points, pieces and chord offsets read-only.
+        let (points, positions, attributes) =
+            (storage(2, true), storage(3, false), storage(4, false));
+        let (pieces, counts, offsets) = (storage(1, true), storage(2, false), storage(3, false));
+        let (tables, status, draws) = (storage(4, false), storage(5, false), storage(6, false));
+        let (dispatch, chord_offsets) = (storage(7, false), storage(8, true));
+        let u = uniform_entry(0);
+        PassLayouts {
+            positions: l("casteljau adaptive 0", &[u, points, positions]),
+            with_attributes: l(
+                "casteljau adaptive 0 (attributes)",
+                &[u, points, positions, attributes],
+            ),
+            walk: l(
+                "casteljau adaptive walk",
+                &[u, pieces, counts, tables, status, draws, chord_offsets],
+            ),
+            walk_eval: l(
+                "casteljau adaptive walk eval",
+                &[u, pieces, counts, tables, status, chord_offsets],
+            ),
+            eval: l(
+                "casteljau adaptive eval",
+                &[u, pieces, offsets, tables, status, chord_offsets],
+            ),
+            ranges: l("casteljau adaptive ranges", &[u, counts, offsets, dispatch]),
+        }
+    }
+
+    /// Groups 0 and 1 of `kernel`'s pipelines.
+    fn of(&self, kernel: Kernel) -> [&wgpu::BindGroupLayout; 2] {
+        match kernel {
+            Kernel::AdaptiveWalkEval => [&self.with_attributes, &self.walk_eval],
+            Kernel::AdaptiveEval => [&self.with_attributes, &self.eval],
+            Kernel::AdaptiveRanges => [&self.positions, &self.ranges],
+            _ => [&self.positions, &self.walk],
+        }
+    }
+}
+
 impl AdaptiveEngine {
     /// Build the pipelines on `device` with default options.
     pub fn new(device: &wgpu::Device) -> Result<Self> {
         Self::with_options(device, EngineOptions::default())
     }
 
-    /// Build the pipelines on `device` (blocks for the validation result). Errors: a device that
-    /// cannot bind 14 storage buffers per compute stage (`wgpu::Limits::default()` allows 8),
-    /// naming the limit; wgpu's validation errors.
+    /// Build the pipelines on `device` (blocks for the validation result). Every pass binds at
+    /// most 8 storage buffers, so a device made with `wgpu::Limits::default()` (WebGPU's
+    /// baseline) serves. Errors: a device that allows fewer, naming the limit; wgpu's
+    /// validation errors.
     pub fn with_options(device: &wgpu::Device, options: EngineOptions) -> Result<Self> {
-        // Group 1 (`shaders/adaptive_shared.wgsl`): pieces, counts, offsets, tables, status,
-        // draws, dispatch, chord offsets.
-        const GROUP1: [bool; 8] = [true, false, false, false, false, false, false, true];
-        util::check_storage_buffers(
-            device,
-            "the adaptive engine",
-            util::KERNEL_STORAGE.len() + GROUP1.len(),
-        )?;
+        util::check_storage_buffers(device, "the adaptive engine", PassLayouts::MOST_STORAGE)?;
         util::scoped(device, || {
             let counters = Counters::default();
-            let group0 = kernel_layout(device);
-            let group1 = compute_layout(device, "casteljau adaptive", &GROUP1);
+            let layouts = PassLayouts::new(device);
             let pipeline = |build: ShaderBuild| {
-                util::compute_pipeline(&counters, device, &build, &[&group0, &group1])
+                let pair = layouts.of(build.kernel);
+                util::compute_pipeline(&counters, device, &build, &pair)
             };
             let sizes = [shaders::CUBIC_POINTS, shaders::SMALL_POINTS, MAX_POINTS];
             let walk = [
@@ -258,18 +315,22 @@ impl AdaptiveEngine {
             let eval = [0, 1, 2].map(|b| pipeline(eval_build_of(b)));
             let ranges = pipeline(ShaderBuild::new(Kernel::AdaptiveRanges));
             let scan = Scan::new(&counters, device);
-            let (dummy_read, dummy_write) = util::unused_buffers(&counters, device);
+            // Bound where a frame asks for no attributes.
+            let dummy_write = counters.buffer(
+                device,
+                "casteljau unused output",
+                64,
+                wgpu::BufferUsages::STORAGE,
+            );
             let (max_binding, max_per_dim) = binding_limits(device, options.max_binding_bytes);
             Ok(Self {
-                group0,
-                group1,
+                layouts,
                 walk,
                 eval,
                 plane: Default::default(),
                 drawing: Default::default(),
                 ranges,
                 scan,
-                dummy_read,
                 dummy_write,
                 max_binding,
                 variants: options.variants,
@@ -380,20 +441,19 @@ impl AdaptiveEngine {
 
     /// Make the plane builds (see [`AdaptiveEngine`]'s `plane`), unless made before.
     fn plane_builds(&self, device: &wgpu::Device) -> Result<()> {
-        let layouts = [&self.group0, &self.group1];
         util::lazy_pipeline(
             &self.plane[0],
             &self.counters,
             device,
             || closed_walk_build(2),
-            &layouts,
+            &self.layouts.of(Kernel::AdaptiveWalk),
         )?;
         util::lazy_pipeline(
             &self.plane[1],
             &self.counters,
             device,
             || shaders::planar(shaders::polynomial(eval_build_of(0))),
-            &layouts,
+            &self.layouts.of(Kernel::AdaptiveWalkEval),
         )
     }
 
@@ -408,7 +468,7 @@ impl AdaptiveEngine {
             &self.counters,
             device,
             || shaders::without_parameters(closed_walk_build(i)),
-            &[&self.group0, &self.group1],
+            &self.layouts.of(Kernel::AdaptiveWalk),
         )
     }
 
@@ -532,13 +592,13 @@ impl AdaptiveEngine {
             .chord_offsets
             .write(c, device, queue, bytemuck::cast_slice(chord_offsets));
         grown |= s.counts.reserve(c, device, n * 4);
-        let offsets_grown = s.offsets.reserve(c, device, n * 4);
+        // The scanned counts, and their total after them (`adaptive_ranges`).
+        let offsets_grown = s.offsets.reserve(c, device, (n + 1) * 4);
         grown |= offsets_grown;
         grown |= s.tables.reserve(c, device, table_floats * 4);
         grown |= s.status.reserve(c, device, n * 4);
         grown |= s.draws.reserve(c, device, n.max(1) * 16);
         grown |= s.dispatch.reserve(c, device, 16);
-        grown |= s.dispatch_copy.reserve(c, device, 16);
         grown |= s.positions.reserve(c, device, capacity * 16);
         if attributes {
             grown |= s.attributes.reserve(c, device, capacity * 32);
@@ -565,46 +625,72 @@ impl AdaptiveEngine {
 
     fn bind(&self, device: &wgpu::Device, s: &Slot, attributes: bool) -> Binds {
         let c = &self.counters;
-        let group0 = c.bind_group(
-            device,
-            "casteljau adaptive 0",
-            &self.group0,
-            &[
-                s.params.get(),
-                &self.dummy_read,
-                s.points.get(),
-                s.positions.get(),
-                if attributes {
-                    s.attributes.get()
-                } else {
-                    &self.dummy_write
-                },
-                &self.dummy_read,
-                &self.dummy_read,
-            ],
-        );
-        let group1 = |totals: &wgpu::Buffer| {
-            c.bind_group(
-                device,
-                "casteljau adaptive 1",
-                &self.group1,
-                &[
-                    s.adaptive_params.get(),
-                    s.pieces_buf.get(),
-                    s.counts.get(),
-                    s.offsets.get(),
-                    s.tables.get(),
-                    s.status.get(),
-                    s.draws.get(),
-                    totals,
-                    s.chord_offsets.get(),
-                ],
-            )
+        let l = &self.layouts;
+        let group = |name, layout, buffers: &[(u32, &wgpu::Buffer)]| {
+            c.bind_group_at(device, name, layout, buffers)
         };
+        let attributes = if attributes {
+            s.attributes.get()
+        } else {
+            &self.dummy_write
+        };
+        let (params, points, positions) = (s.params.get(), s.points.get(), s.positions.get());
+        let (ap, pieces, counts) = (s.adaptive_params.get(), s.pieces_buf.get(), s.counts.get());
+        let (offsets, tables, status) = (s.offsets.get(), s.tables.get(), s.status.get());
+        let chord_offsets = s.chord_offsets.get();
         Binds {
-            group0,
-            group1: group1(s.dispatch.get()),
-            group1_eval: group1(s.dispatch_copy.get()),
+            positions: group(
+                "casteljau adaptive 0",
+                &l.positions,
+                &[(0, params), (2, points), (3, positions)],
+            ),
+            with_attributes: group(
+                "casteljau adaptive 0 (attributes)",
+                &l.with_attributes,
+                &[(0, params), (2, points), (3, positions), (4, attributes)],
+            ),
+            walk: group(
+                "casteljau adaptive walk",
+                &l.walk,
+                &[
+                    (0, ap),
+                    (1, pieces),
+                    (2, counts),
+                    (4, tables),
+                    (5, status),
+                    (6, s.draws.get()),
+                    (8, chord_offsets),
+                ],
+            ),
+            walk_eval: group(
+                "casteljau adaptive walk eval",
+                &l.walk_eval,
+                &[
+                    (0, ap),
+                    (1, pieces),
+                    (2, counts),
+                    (4, tables),
+                    (5, status),
+                    (8, chord_offsets),
+                ],
+            ),
+            eval: group(
+                "casteljau adaptive eval",
+                &l.eval,
+                &[
+                    (0, ap),
+                    (1, pieces),
+                    (3, offsets),
+                    (4, tables),
+                    (5, status),
+                    (8, chord_offsets),
+                ],
+            ),
+            ranges: group(
+                "casteljau adaptive ranges",
+                &l.ranges,
+                &[(0, ap), (2, counts), (3, offsets), (7, s.dispatch.get())],
+            ),
         }
     }
 
@@ -617,13 +703,20 @@ impl AdaptiveEngine {
                 continue;
             };
             let (px, py) = s.piece_groups;
-            let pass = |encoder: &mut wgpu::CommandEncoder, name, pipeline| {
-                let mut pass = util::compute_pass(encoder, name);
-                pass.set_pipeline(pipeline);
-                pass.set_bind_group(0, &b.group0, &[]);
-                pass.set_bind_group(1, &b.group1, &[]);
-                pass.dispatch_workgroups(px, py, 1);
-            };
+            // One invocation per piece; the passes that write attributes see them in group 0.
+            let pass =
+                |encoder: &mut wgpu::CommandEncoder, name, pipeline, group1: &wgpu::BindGroup| {
+                    let group0 = if name == "adaptive_walk_eval" {
+                        &b.with_attributes
+                    } else {
+                        &b.positions
+                    };
+                    let mut pass = util::compute_pass(encoder, name);
+                    pass.set_pipeline(pipeline);
+                    pass.set_bind_group(0, group0, &[]);
+                    pass.set_bind_group(1, group1, &[]);
+                    pass.dispatch_workgroups(px, py, 1);
+                };
             // Made by `prepare` for every batch of plane pieces.
             let plane = |i: usize| {
                 s.plane
@@ -642,6 +735,7 @@ impl AdaptiveEngine {
                 encoder,
                 "adaptive_walk",
                 drawing.or(plane(0)).unwrap_or(&self.walk[walk]),
+                &b.walk,
             );
             let build = eval_build(s.class);
             let eval = match s.has_attributes {
@@ -651,19 +745,18 @@ impl AdaptiveEngine {
             // The walk wrote every piece's draw arguments at its slots: no scan, and the pieces
             // whose vertices it wrote too are skipped.
             if build == 0 {
-                pass(encoder, "adaptive_walk_eval", eval);
+                pass(encoder, "adaptive_walk_eval", eval, &b.walk_eval);
                 continue;
             }
             // One invocation per vertex: the scan for the search and the dispatch.
             let n = u64::from(s.count) * 4;
             encoder.copy_buffer_to_buffer(s.counts.get(), 0, s.offsets.get(), 0, n);
             self.scan.record(encoder, &s.scan, self.max_per_dim);
-            pass(encoder, "adaptive_ranges", &self.ranges);
-            encoder.copy_buffer_to_buffer(s.dispatch.get(), 0, s.dispatch_copy.get(), 0, 16);
+            pass(encoder, "adaptive_ranges", &self.ranges, &b.ranges);
             let mut pass = util::compute_pass(encoder, "adaptive_eval");
             pass.set_pipeline(eval);
-            pass.set_bind_group(0, &b.group0, &[]);
-            pass.set_bind_group(1, &b.group1_eval, &[]);
+            pass.set_bind_group(0, &b.with_attributes, &[]);
+            pass.set_bind_group(1, &b.eval, &[]);
             pass.dispatch_workgroups_indirect(s.dispatch.get(), 4);
         }
     }

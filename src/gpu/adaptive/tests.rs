@@ -358,22 +358,27 @@ fn frames_for_drawing_draw_what_frames_that_keep_parameters_draw() {
     assert_eq!(back, fresh);
 }
 
-/// A renderer's device with wgpu's default limits (8 storage buffers per stage) gets an error
-/// that names the limit and what the engine needs, not wgpu's bare "GPU error".
+/// A device with fewer storage buffers per stage than a pass binds gets an error that names the
+/// limit and what the engine needs, not wgpu's bare "GPU error". (WebGPU's default of 8 serves:
+/// `tests/frames.rs` draws through every engine on such a device.)
 #[test]
 fn a_device_with_too_few_storage_buffers_gets_an_error_naming_the_limit() {
     if test_gpu("a_device_with_too_few_storage_buffers_gets_an_error_naming_the_limit").is_none() {
         return;
     }
-    let ctx = crate::gpu::GpuContext::headless_with_limits(wgpu::Limits::default()).unwrap();
+    let limits = wgpu::Limits {
+        max_storage_buffers_per_shader_stage: 4,
+        ..wgpu::Limits::downlevel_defaults()
+    };
+    let ctx = crate::gpu::GpuContext::headless_with_limits(limits).unwrap();
     let Err(e) = AdaptiveEngine::new(&ctx.device) else {
-        panic!("an engine on a device with 8 storage buffers per stage");
+        panic!("an engine on a device with 4 storage buffers per stage");
     };
     let message = e.to_string();
     assert!(
         message.contains("max_storage_buffers_per_shader_stage")
-            && message.contains("binds 14 storage buffers")
-            && message.contains("allows 8"),
+            && message.contains("binds 8 storage buffers")
+            && message.contains("allows 4"),
         "{message}"
     );
 }

@@ -4,7 +4,7 @@ use super::*;
 
 /// Twin of `adaptive_eval` in `shaders/adaptive_eval.wgsl` (positions only).
 pub fn adaptive_eval(b: &mut AdaptiveBuffers, v: u32) {
-    if v >= b.dispatch[0] {
+    if v >= b.offsets[b.params.piece_count as usize] {
         return;
     }
     let (mut lo, mut hi) = (0u32, b.params.piece_count);
@@ -18,7 +18,7 @@ pub fn adaptive_eval(b: &mut AdaptiveBuffers, v: u32) {
     }
     let p = lo as usize;
     let piece = b.pieces[p];
-    let chords = b.counts[p] - 1;
+    let chords = b.offsets[p + 1] - b.offsets[p] - 1;
     let k = v - b.offsets[p];
     let out = (b.chord_offsets[p] + k) as usize;
     let walked = b.status[p] & STATUS_WALK != 0;

@@ -9,6 +9,7 @@ pub fn adaptive_ranges(b: &mut AdaptiveBuffers, p: u32) {
     }
     let i = p as usize;
     let total = b.offsets[i] + b.counts[i];
+    b.offsets[i + 1] = total;
     let groups = 1u32.max(total.div_ceil(64));
     let x = groups.min(65535);
     b.dispatch = [total, x, groups.div_ceil(x), 1];

@@ -12,7 +12,7 @@ pub struct AdaptiveBuffers {
     pub points: Vec<[f32; 4]>,
     /// `counts`.
     pub counts: Vec<u32>,
-    /// `offsets`.
+    /// `offsets`: the scanned counts, then their total (one more than the pieces).
     pub offsets: Vec<u32>,
     /// `tables`.
     pub tables: Vec<f32>,

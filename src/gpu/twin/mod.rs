@@ -104,7 +104,7 @@ fn batch_buffers(
         pieces,
         points,
         counts: vec![0; n],
-        offsets: vec![0; n],
+        offsets: vec![0; n + 1],
         tables: vec![0.0; table_len],
         status: vec![0; n],
         draws: vec![DrawArgs::default(); n],
@@ -131,8 +131,9 @@ fn exclusive_prefix(pieces: &[Piece], slots: impl Fn(&Piece) -> u32) -> (Vec<u32
 
 /// After the counts: the scan and the ranges (`adaptive_eval`'s search and dispatch).
 fn scan_and_ranges(b: &mut AdaptiveBuffers) {
-    b.offsets = b.counts.clone();
-    scan(&mut b.offsets);
+    b.offsets[..b.counts.len()].copy_from_slice(&b.counts);
+    let n = b.counts.len();
+    scan(&mut b.offsets[..n]);
     for p in 0..b.pieces.len() as u32 {
         adaptive_ranges(b, p);
     }
