@@ -694,20 +694,23 @@ fn pattern_bombs_are_refused() {
 }
 
 /// A dash pattern too fine to cut within the dash limit leaves that stroke out with one warning
-/// (as resvg does) and the rest of the file drawn; the library's dashing still refuses it.
+/// naming the element and its line (resvg warns too) and the rest of the file drawn; the
+/// library's dashing still refuses it.
 #[test]
 fn a_stroke_with_too_many_dashes_is_left_out_with_a_warning() {
     let d = parse_svg(
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="30" height="20">
   <rect width="10" height="20" fill="red"/>
-  <path d="M0 10 C 10 0 20 20 30 10" fill="none" stroke="blue" stroke-width="4" stroke-dasharray="0.00001"/>
+  <path id="fine" d="M0 10 C 10 0 20 20 30 10" fill="none" stroke="blue" stroke-width="4" stroke-dasharray="0.00001"/>
 </svg>"#,
         "dashes.svg",
     )
     .unwrap();
     assert_eq!(d.warnings.len(), 1, "{:?}", d.warnings);
+    // The warning names the element and its line.
     assert!(
-        d.warnings[0].contains("dashes.svg") && d.warnings[0].contains("left unpainted"),
+        d.warnings[0].starts_with("dashes.svg:3: path \"fine\"")
+            && d.warnings[0].contains("left unpainted"),
         "{:?}",
         d.warnings
     );

@@ -125,6 +125,10 @@ impl SvgLoader {
         }
         let source = Source::new(path, text);
         let warnings = scan(&doc, &source)?;
+        let lines = doc
+            .descendants()
+            .filter_map(|n| Some((n.attribute("id")?.to_string(), source.line(n.range().start))))
+            .collect();
         let tree = usvg::Tree::from_xmltree(&doc, &self.options).map_err(|e| match e {
             usvg::Error::InvalidSize => svg_error(
                 path,
@@ -137,6 +141,7 @@ impl SvgLoader {
         let mut out = Converter {
             budget: &budget,
             path,
+            lines: &lines,
             drawing: Drawing {
                 width: f64::from(size.width()),
                 height: f64::from(size.height()),
@@ -325,6 +330,9 @@ fn scan(doc: &roxmltree::Document, source: &Source) -> Result<Vec<String>> {
 /// Walks the usvg tree into a drawing.
 struct Converter<'a> {
     path: &'a str,
+    /// The line of each element with an `id`, to name it in warnings and errors (usvg keeps the
+    /// ids, not where they stood).
+    lines: &'a std::collections::HashMap<String, usize>,
     drawing: Drawing,
     /// Kinds of things warned about once.
     warned: Vec<&'static str>,
@@ -358,11 +366,20 @@ impl Converter<'_> {
         }
     }
 
+    /// `file:line: kind "id"` of the element with `id` (without the line where none has it).
+    fn named(&self, kind: &str, id: &str) -> String {
+        match self.lines.get(id) {
+            Some(line) => format!("{}:{line}: {kind} {id:?}", self.path),
+            None => format!("{}: {kind} {id:?}", self.path),
+        }
+    }
+
     /// A converter for a mask's or clip path's drawing on the same canvas.
     fn nested(&self, clip: bool) -> Converter<'_> {
         Converter {
             budget: self.budget,
             path: self.path,
+            lines: self.lines,
             drawing: Drawing {
                 width: self.drawing.width,
                 height: self.drawing.height,
@@ -427,7 +444,7 @@ impl Converter<'_> {
                 source: if id.is_empty() {
                     format!("{}: a group", self.path)
                 } else {
-                    format!("{}: group {id:?}", self.path)
+                    self.named("group", id)
                 },
             });
         }
@@ -451,7 +468,7 @@ impl Converter<'_> {
         let mut inner = self.nested(false);
         inner.group_children(k.root(), m)?;
         let r = k.rect();
-        let source = format!("{}: mask {:?}", self.path, k.id());
+        let source = self.named("mask", k.id());
         let lo = DVec2::new(f64::from(r.left()), f64::from(r.top()));
         let hi = DVec2::new(f64::from(r.right()), f64::from(r.bottom()));
         let n = inner.drawing.paths.len();
@@ -547,7 +564,7 @@ impl Converter<'_> {
             || f64::from(content.top()) < -eps
             || f64::from(content.right()) > w + eps
             || f64::from(content.bottom()) > h + eps;
-        let source = format!("{}: pattern {:?}", self.path, pattern.id());
+        let source = self.named("pattern", pattern.id());
         let start = self.drawing.paths.len();
         for j in (j0 as i64)..(j1 as i64) {
             for i in (i0 as i64)..(i1 as i64) {
@@ -656,7 +673,7 @@ impl Converter<'_> {
         let source = if p.id().is_empty() {
             format!("{}: path {}", self.path, self.count)
         } else {
-            format!("{}: path {:?}", self.path, p.id())
+            self.named("path", p.id())
         };
         let mut pen = Pen::new(m);
         for s in p.data().segments() {
