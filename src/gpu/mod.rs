@@ -143,10 +143,9 @@ impl Variants {
         "drawing-walk",
     ];
 
-    /// These variants with the one called `name` ([`Variants::NAMES`]) turned off; an error
-    /// names an unknown one.
-    pub fn without(mut self, name: &str) -> crate::Result<Self> {
-        let flag = match name {
+    /// The switch of the variant called `name` ([`Variants::NAMES`]).
+    fn flag(&mut self, name: &str) -> Option<&mut bool> {
+        Some(match name {
             "cubic" => &mut self.cubic,
             "small" => &mut self.small,
             "blocks" => &mut self.blocks,
@@ -156,15 +155,21 @@ impl Variants {
             "plane" => &mut self.plane,
             "polynomial-walk" => &mut self.polynomial_walk,
             "drawing-walk" => &mut self.drawing_walk,
-            _ => {
-                return Err(crate::Error::InvalidArgument {
-                    name: "without",
-                    reason: format!(
-                        "unknown shader variant {name:?}; use one of {}",
-                        Self::NAMES.join(", ")
-                    ),
-                })
-            }
+            _ => return None,
+        })
+    }
+
+    /// These variants with the one called `name` ([`Variants::NAMES`]) turned off; an error
+    /// names an unknown one.
+    pub fn without(mut self, name: &str) -> crate::Result<Self> {
+        let Some(flag) = self.flag(name) else {
+            return Err(crate::Error::InvalidArgument {
+                name: "without",
+                reason: format!(
+                    "unknown shader variant {name:?}; use one of {}",
+                    Self::NAMES.join(", ")
+                ),
+            });
         };
         *flag = false;
         Ok(self)
@@ -174,22 +179,10 @@ impl Variants {
 impl Variants {
     /// The names of the variants turned off ([`Variants::NAMES`]).
     pub fn off(&self) -> Vec<&'static str> {
-        let on = [
-            self.cubic,
-            self.small,
-            self.blocks,
-            self.positions_only,
-            self.evenly_spaced,
-            self.polynomial,
-            self.plane,
-            self.polynomial_walk,
-            self.drawing_walk,
-        ];
+        let mut v = *self;
         Self::NAMES
             .into_iter()
-            .zip(on)
-            .filter(|(_, on)| !on)
-            .map(|(n, _)| n)
+            .filter(|n| v.flag(n).is_some_and(|on| !*on))
             .collect()
     }
 }

@@ -46,18 +46,30 @@ pub(super) fn eval_build(class: usize) -> usize {
     class.saturating_sub(2)
 }
 
+/// The walk builds the engine makes with it, by [`piece_class`]: the closed forms for
+/// polynomials and for conics, then the hull builds for at most 4, 8 and any number of points.
+pub(crate) fn walk_builds() -> [ShaderBuild; 5] {
+    [
+        closed_walk_build(0),
+        closed_walk_build(1),
+        shaders::walk_build(shaders::CUBIC_POINTS, true),
+        shaders::walk_build(shaders::SMALL_POINTS, true),
+        shaders::walk_build(MAX_POINTS, true),
+    ]
+}
+
+/// `adaptive_walk_eval` for plane batches with weights of 1 (`plane[1]` of the engine).
+pub(crate) fn plane_eval_build() -> ShaderBuild {
+    shaders::planar(shaders::polynomial(eval_build_of(0)))
+}
+
 /// Every shader build the engine may make (for the naga test of each).
 #[cfg(test)]
 pub(crate) fn every_build() -> Vec<ShaderBuild> {
-    let sizes = [shaders::CUBIC_POINTS, shaders::SMALL_POINTS, MAX_POINTS];
-    let mut all: Vec<ShaderBuild> = (0..2).map(closed_walk_build).collect();
-    all.extend(sizes.map(|p| shaders::walk_build(p, true)));
-    for b in 0..3 {
-        all.push(eval_build_of(b));
-    }
+    let mut all: Vec<ShaderBuild> = walk_builds().into();
+    all.extend((0..3).map(eval_build_of));
     all.push(closed_walk_build(2));
-    let plane_eval = eval_build_of(0);
-    all.push(shaders::planar(shaders::polynomial(plane_eval)));
+    all.push(plane_eval_build());
     all.extend((0..3).map(|i| shaders::without_parameters(closed_walk_build(i))));
     all.push(ShaderBuild::new(Kernel::AdaptiveRanges));
     all

@@ -303,15 +303,7 @@ impl AdaptiveEngine {
                 let pair = layouts.of(build.kernel);
                 util::compute_pipeline(&counters, device, &build, &pair)
             };
-            let sizes = [shaders::CUBIC_POINTS, shaders::SMALL_POINTS, MAX_POINTS];
-            let walk = [
-                closed_walk_build(0),
-                closed_walk_build(1),
-                shaders::walk_build(sizes[0], true),
-                shaders::walk_build(sizes[1], true),
-                shaders::walk_build(sizes[2], true),
-            ]
-            .map(pipeline);
+            let walk = walk_builds().map(pipeline);
             let eval = [0, 1, 2].map(|b| pipeline(eval_build_of(b)));
             let ranges = pipeline(ShaderBuild::new(Kernel::AdaptiveRanges));
             let scan = Scan::new(&counters, device);
@@ -452,7 +444,7 @@ impl AdaptiveEngine {
             &self.plane[1],
             &self.counters,
             device,
-            || shaders::planar(shaders::polynomial(eval_build_of(0))),
+            plane_eval_build,
             &self.layouts.of(Kernel::AdaptiveWalkEval),
         )
     }
@@ -703,14 +695,12 @@ impl AdaptiveEngine {
                 continue;
             };
             let (px, py) = s.piece_groups;
-            // One invocation per piece; the passes that write attributes see them in group 0.
+            // One invocation per piece, with the pass's groups 0 and 1 (see `PassLayouts`).
             let pass =
-                |encoder: &mut wgpu::CommandEncoder, name, pipeline, group1: &wgpu::BindGroup| {
-                    let group0 = if name == "adaptive_walk_eval" {
-                        &b.with_attributes
-                    } else {
-                        &b.positions
-                    };
+                |encoder: &mut wgpu::CommandEncoder,
+                 name,
+                 pipeline,
+                 (group0, group1): (&wgpu::BindGroup, &wgpu::BindGroup)| {
                     let mut pass = util::compute_pass(encoder, name);
                     pass.set_pipeline(pipeline);
                     pass.set_bind_group(0, group0, &[]);
@@ -735,7 +725,7 @@ impl AdaptiveEngine {
                 encoder,
                 "adaptive_walk",
                 drawing.or(plane(0)).unwrap_or(&self.walk[walk]),
-                &b.walk,
+                (&b.positions, &b.walk),
             );
             let build = eval_build(s.class);
             let eval = match s.has_attributes {
@@ -745,14 +735,16 @@ impl AdaptiveEngine {
             // The walk wrote every piece's draw arguments at its slots: no scan, and the pieces
             // whose vertices it wrote too are skipped.
             if build == 0 {
-                pass(encoder, "adaptive_walk_eval", eval, &b.walk_eval);
+                let groups = (&b.with_attributes, &b.walk_eval);
+                pass(encoder, "adaptive_walk_eval", eval, groups);
                 continue;
             }
             // One invocation per vertex: the scan for the search and the dispatch.
             let n = u64::from(s.count) * 4;
             encoder.copy_buffer_to_buffer(s.counts.get(), 0, s.offsets.get(), 0, n);
             self.scan.record(encoder, &s.scan, self.max_per_dim);
-            pass(encoder, "adaptive_ranges", &self.ranges, &b.ranges);
+            let groups = (&b.positions, &b.ranges);
+            pass(encoder, "adaptive_ranges", &self.ranges, groups);
             let mut pass = util::compute_pass(encoder, "adaptive_eval");
             pass.set_pipeline(eval);
             pass.set_bind_group(0, &b.with_attributes, &[]);
