@@ -9,6 +9,8 @@
 struct View {
     scale: vec2<f32>,
     offset: vec2<f32>,
+    // (sub-pixels per pixel side, unused): gradients are evaluated at output pixel centres.
+    sub: vec2<f32>,
 }
 
 // Rust twin: casteljau::raster::PathUniform (128 bytes, one per path at a dynamic offset).
@@ -174,7 +176,8 @@ fn spread(t: f32) -> f32 {
 fn paint(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
     var color = path.color;
     if (path.kind != PAINT_SOLID) {
-        let p = position.xy;
+        // The output pixel's centre, as the CPU backend and resvg evaluate paints.
+        let p = (floor(position.xy / view.sub.x) + 0.5) * view.sub.x;
         let q = vec2<f32>(dot(path.to_x.xy, p) + path.to_x.z, dot(path.to_y.xy, p) + path.to_y.z);
         let t = gradient_offset(q);
         if (t <= -1e30) {

@@ -356,7 +356,7 @@ fn fill_shader_validates_and_its_layouts_match_rust() {
     )
     .validate(&m)
     .expect("fill_paths validates");
-    check_layout!(&m, "View", View, [scale, offset]);
+    check_layout!(&m, "View", View, [scale, offset, sub]);
     check_layout!(
         &m,
         "PathUniform",

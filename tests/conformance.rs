@@ -183,7 +183,10 @@ fn svg_suite_conformance() {
         }
         std::fs::write(&list_path, text).unwrap();
     }
-    // The GPU backend on every passing test: it must pass too, and agree with the CPU.
+    // The GPU backend on every passing test: it must pass too, and agree with the CPU. The CPU's
+    // coverage is the exact area and the GPU's a 16-sample estimate of it, whose error adds up
+    // over many edges (a rotated pattern of 290 tiles: 0.65/255 at 16 samples, 0.35/255 at 64),
+    // hence 1/255.
     let mut gpu_failures = Vec::new();
     if let Some(ctx) = common::gpu("svg_suite_conformance") {
         let renderer = PathRenderer::new(&ctx.device).unwrap();
@@ -197,7 +200,7 @@ fn svg_suite_conformance() {
                     let reference = image::open(root.join(rel).with_extension("png"))
                         .unwrap()
                         .to_rgba8();
-                    if !passes(&gpu, &reference) || vs_cpu > 0.5 {
+                    if !passes(&gpu, &reference) || vs_cpu > 1.0 {
                         let (mean, big) = difference(&gpu, &reference);
                         gpu_failures.push(format!(
                             "{rel}: GPU mean {mean:.2}/255 ({:.2} % off by > 64), {vs_cpu:.2}/255 from the CPU backend",

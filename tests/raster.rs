@@ -93,7 +93,9 @@ fn check_backends(name: &str, drawing: &Drawing, reference: &image::RgbaImage) {
     if let Some(ctx) = common::gpu(name) {
         let gpu = rasterize(Some(&ctx), drawing, &options(w, h)).unwrap();
         compare(&format!("{name} gpu"), &gpu, reference, GOLDEN);
-        compare(&format!("{name} gpu vs cpu"), &gpu, &cpu, 0.5);
+        // The CPU's coverage is the exact area, the GPU's a 16-sample estimate whose error adds
+        // up over the many edges of text (0.5–0.6/255 on the glyph rows).
+        compare(&format!("{name} gpu vs cpu"), &gpu, &cpu, 1.0);
     }
 }
 
@@ -781,4 +783,47 @@ fn a_fractional_document_is_drawn_at_its_natural_size_unstretched() {
         (f.width, f.height, f.scale),
         (201, 101, glam::DVec2::splat(2.0))
     );
+}
+
+/// A stroke thinner than a pixel is a smooth faint line of the right ink, as resvg and Skia draw
+/// it (1 px wide, coverage scaled by the width), not a dotted or vanished sliver: a 0.05-px line
+/// at 45° puts its area's worth of ink within 10 %, no pixel above 0.25, and ink on every row
+/// it crosses. The GPU follows the same rule; its coverage is a sample count, and its 16-sample
+/// pattern (4× MSAA on a 2 × 2 grid) under-counts a 45° band (by 12 % for a plain 1-px line,
+/// 17 % with 8-bit blending at 5 % opacity) and the 64-sample one over-counts it (+6 %, +11 %),
+/// so it is held to 20 %.
+#[test]
+fn a_sub_pixel_stroke_is_a_smooth_faint_line_of_its_area() {
+    let d = parse_svg(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="100" height="100"><path d="M10 10 L90 90" stroke="black" stroke-width="0.05"/></svg>"#,
+        "hairline",
+    )
+    .unwrap();
+    let area = 0.05 * 80.0 * std::f64::consts::SQRT_2;
+    let check = |img: &image::RgbaImage, backend: &str, within: f64| {
+        let ink = |x: u32, y: u32| 1.0 - f64::from(img.get_pixel(x, y).0[0]) / 255.0;
+        let mut total = 0.0;
+        let mut most: f64 = 0.0;
+        for y in 0..100 {
+            let row: f64 = (0..100).map(|x| ink(x, y)).sum();
+            if (11..89).contains(&y) {
+                assert!(row > 0.02, "{backend}: row {y} has no ink ({row})");
+            }
+            total += row;
+            most = most.max((0..100).map(|x| ink(x, y)).fold(0.0, f64::max));
+        }
+        assert!(
+            (total / area - 1.0).abs() <= within,
+            "{backend}: ink {total:.3} px², want {area:.3} ± {} %",
+            within * 100.0
+        );
+        assert!(most <= 0.25, "{backend}: a pixel of coverage {most:.3}");
+    };
+    let mut o = options(100, 100);
+    check(&rasterize(None, &d, &o).unwrap(), "cpu", 0.10);
+    if let Some(ctx) = common::gpu("hairline") {
+        check(&rasterize(Some(&ctx), &d, &o).unwrap(), "gpu", 0.20);
+        o.samples_per_pixel = 64;
+        check(&rasterize(Some(&ctx), &d, &o).unwrap(), "gpu at 64", 0.20);
+    }
 }

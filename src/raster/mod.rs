@@ -1,15 +1,17 @@
 //! Filled, anti-aliased rasterization of a [`Drawing`]: adaptive tessellation to a tolerance in
-//! pixels, then per-sample winding numbers. On the GPU, the tessellation stays in its vertex
-//! buffer and a stencil-then-cover render pass with MSAA fills it (`shaders/fill_paths.wgsl`);
-//! on the CPU, the f64 reference tessellates and a scanline pass evaluates the same winding rule
-//! at the same sample positions (`raster_cpu`). Both composite premultiplied colour "over" in
-//! the order of the paths, and the result is read back once.
+//! pixels, then coverage. On the GPU, the tessellation stays in its vertex buffer and a
+//! stencil-then-cover render pass with MSAA fills it (`shaders/fill_paths.wgsl`); on the CPU,
+//! the f64 reference tessellates and each pixel takes the exact area of the path inside it
+//! (`raster_cpu`, the accumulation scheme of the font rasterizers). Both composite premultiplied
+//! colour "over" in the order of the paths, both draw strokes thinner than a pixel by Skia's
+//! hairline rule ([`Drawing::with_hairlines`]), and the result is read back once.
 //!
-//! Samples per pixel K ∈ {1, 4, 16, 64}: the standard 4× MSAA pattern (or the pixel centre for
-//! K = 1) repeated on a √(K/4) × √(K/4) grid of sub-pixels (the GPU renders at that multiple of
-//! the size and averages).
+//! GPU samples per pixel K ∈ {1, 4, 16, 64}: the adapter's 4× MSAA pattern (or the pixel centre
+//! for K = 1) repeated on a √(K/4) × √(K/4) grid of sub-pixels (the GPU renders at that multiple
+//! of the size and averages). The CPU's coverage is exact and does not depend on K.
 
 mod blend;
+mod coverage;
 mod cpu;
 pub(crate) mod fill;
 mod font;
@@ -111,36 +113,6 @@ impl RasterOptions {
     }
 }
 
-/// The standard 4× MSAA sample positions within a pixel (Vulkan, D3D).
-pub(crate) const MSAA4: [[f64; 2]; 4] = [
-    [0.375, 0.125],
-    [0.875, 0.375],
-    [0.125, 0.625],
-    [0.625, 0.875],
-];
-
-/// Sample offsets within a pixel for `options`.
-pub(crate) fn sample_offsets(options: &RasterOptions) -> Vec<DVec2> {
-    let (msaa, ss) = options.sampling();
-    let base: Vec<[f64; 2]> = if msaa == 1 {
-        vec![[0.5, 0.5]]
-    } else {
-        MSAA4.to_vec()
-    };
-    let mut out = Vec::new();
-    for j in 0..ss {
-        for i in 0..ss {
-            for b in &base {
-                out.push(DVec2::new(
-                    (f64::from(i) + b[0]) / f64::from(ss),
-                    (f64::from(j) + b[1]) / f64::from(ss),
-                ));
-            }
-        }
-    }
-    out
-}
-
 /// Map a drawing onto `width` × `height` pixels (scaling its canvas).
 pub fn fit(drawing: &Drawing, width: u32, height: u32) -> Result<Drawing> {
     let (w, h) = (f64::from(width), f64::from(height));
@@ -234,6 +206,29 @@ fn to_image(width: u32, height: u32, px: &[[f32; 4]]) -> image::RgbaImage {
         p.0 = [q(un(c[0])), q(un(c[1])), q(un(c[2])), q(a)];
     }
     img
+}
+
+/// The PNG file of `img` (8-bit RGBA), encoded for speed within 1.25× resvg's bytes: zlib level 2
+/// with adaptive row filters. Measured on editor-made art against resvg's encoder (the `png`
+/// crate's defaults): 1.11× its bytes in 0.41× its time; the `png` crate's fast deflate
+/// (`fdeflate`) takes 0.09× the time but writes 1.39× the bytes, 2.3× on flat test images. In a
+/// batch the encoding is most of the time; `BENCHMARKS.md` gives both beside resvg's.
+pub fn encode_png(img: &image::RgbaImage) -> Result<Vec<u8>> {
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    use image::ImageEncoder;
+    let mut bytes = Vec::new();
+    PngEncoder::new_with_quality(&mut bytes, CompressionType::Level(2), FilterType::Adaptive)
+        .write_image(
+            img.as_raw(),
+            img.width(),
+            img.height(),
+            image::ExtendedColorType::Rgba8,
+        )
+        .map_err(|e| Error::InvalidArgument {
+            name: "image",
+            reason: format!("PNG encoding failed: {e}"),
+        })?;
+    Ok(bytes)
 }
 
 /// Mean absolute difference of two images in 8-bit gray (luma of the colours composited on

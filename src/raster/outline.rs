@@ -75,28 +75,29 @@ impl Stroke {
         (similar && s.is_finite() && s > 0.0).then_some(s)
     }
 
+    /// Skia's hairline rule, which resvg follows: when the pen maps to less than a pixel across
+    /// in both directions (|M·(w, 0)| and |M·(0, w)| both below 1 for the transform M to
+    /// pixels), the stroke is drawn 1 px wide at the widest and its coverage scaled by the mean
+    /// of the two widths, so that a 0.05-px line is a smooth faint line of the same ink rather
+    /// than a sliver that coverage cannot resolve. Returns the new width (user units) and the
+    /// opacity factor, or `None` for a pen of a pixel or more.
+    pub(crate) fn hairline(&self) -> Option<(f64, f64)> {
+        let w = self.style.width;
+        let (lx, ly) = (
+            (self.transform.matrix2.x_axis * w).length(),
+            (self.transform.matrix2.y_axis * w).length(),
+        );
+        let widest = lx.max(ly);
+        (widest < 1.0 && widest > 0.0 && widest.is_finite()).then(|| (w / widest, 0.5 * (lx + ly)))
+    }
+
     /// The stroke's outline in drawing coordinates, within `tolerance` there: the expansion runs in
     /// user space to `tolerance`/σ, σ the transform's largest singular value (the most it
     /// stretches a distance), so that mapped errors stay within `tolerance`. Each ring becomes a
     /// closed contour of lines.
     pub fn outline(&self, options: &FlattenOptions) -> Result<Vec<Vec<Segment>>> {
-        let m = self.transform.matrix2;
-        let (a, b, c, d) = (m.x_axis.x, m.x_axis.y, m.y_axis.x, m.y_axis.y);
-        // σ_max² is the largest eigenvalue of MᵀM.
-        let (p, q, r) = (a * a + b * b, a * c + b * d, c * c + d * d);
-        let sigma = (0.5 * (p + r) + (0.25 * (p - r) * (p - r) + q * q).sqrt()).sqrt();
-        if !(sigma.is_finite() && sigma > 0.0) {
-            return Ok(Vec::new());
-        }
-        let mut user = *options;
-        user.tolerance = options.tolerance / sigma;
-        let outline = stroke_cpu(&self.subpaths, &self.style, &user)?;
-        let mut contours = Vec::with_capacity(outline.rings.len());
-        for ring in &outline.rings {
-            let pts: Vec<DVec2> = ring
-                .iter()
-                .map(|&p| self.transform.transform_point2(p))
-                .collect();
+        let mut contours = Vec::new();
+        for pts in self.rings(options)? {
             let mut contour = Vec::with_capacity(pts.len());
             for (i, &a) in pts.iter().enumerate() {
                 let b = pts[(i + 1) % pts.len()];
@@ -109,6 +110,59 @@ impl Stroke {
             }
         }
         Ok(contours)
+    }
+
+    /// [`Stroke::outline`] as closed rings of points in drawing coordinates (each ring's last
+    /// point joins its first), without building segments: what the CPU rasterizer fills.
+    pub(crate) fn rings(&self, options: &FlattenOptions) -> Result<Vec<Vec<DVec2>>> {
+        let sigma = self.largest_stretch();
+        if !(sigma.is_finite() && sigma > 0.0) {
+            return Ok(Vec::new());
+        }
+        let mut user = *options;
+        user.tolerance = options.tolerance / sigma;
+        let outline = stroke_cpu(&self.subpaths, &self.style, &user)?;
+        Ok(outline
+            .rings
+            .into_iter()
+            .map(|ring| {
+                ring.into_iter()
+                    .map(|p| self.transform.transform_point2(p))
+                    .collect()
+            })
+            .collect())
+    }
+
+    /// σ, the transform's largest singular value: the most it stretches a distance.
+    fn largest_stretch(&self) -> f64 {
+        let m = self.transform.matrix2;
+        let (a, b, c, d) = (m.x_axis.x, m.x_axis.y, m.y_axis.x, m.y_axis.y);
+        // σ_max² is the largest eigenvalue of MᵀM.
+        let (p, q, r) = (a * a + b * b, a * c + b * d, c * c + d * d);
+        (0.5 * (p + r) + (0.25 * (p - r) * (p - r) + q * q).sqrt()).sqrt()
+    }
+
+    /// A box (drawing coordinates) that holds everything the stroke paints: its centreline's
+    /// control points grown by the farthest a join or cap reaches, σ·(w/2)·max(miter limit, √2)
+    /// (round and square caps and joins within w/2·√2, miters within the limit's w/2 multiple).
+    pub(crate) fn bounds(&self) -> Option<(DVec2, DVec2)> {
+        let mut lo = DVec2::splat(f64::INFINITY);
+        let mut hi = DVec2::splat(f64::NEG_INFINITY);
+        for s in &self.subpaths {
+            let start = self.transform.transform_point2(s.start);
+            (lo, hi) = (lo.min(start), hi.max(start));
+            for g in &s.segments {
+                for p in g.control_points() {
+                    let q = self.transform.transform_point2(p.truncate());
+                    (lo, hi) = (lo.min(q), hi.max(q));
+                }
+            }
+        }
+        let grow = self.largest_stretch()
+            * 0.5
+            * self.style.width
+            * self.style.miter_limit.max(std::f64::consts::SQRT_2);
+        (lo.x <= hi.x && grow.is_finite()).then(|| (lo - grow, hi + grow))
     }
 }
 
@@ -298,6 +352,37 @@ impl Drawing {
             });
         }
         Ok(out)
+    }
+
+    /// The drawing with [`Stroke::hairline`]'s rule applied to every stroke thinner than a pixel
+    /// (borrowed when none is); both backends draw through it, so that they agree on such lines.
+    pub fn with_hairlines(&self) -> Cow<'_, Drawing> {
+        if self
+            .all_paths()
+            .iter()
+            .all(|p| p.stroke.as_ref().is_none_or(|s| s.hairline().is_none()))
+        {
+            return Cow::Borrowed(self);
+        }
+        let mut out = self.clone();
+        out.widen_hairlines();
+        Cow::Owned(out)
+    }
+
+    fn widen_hairlines(&mut self) {
+        for p in &mut self.paths {
+            if let Some((width, coverage)) = p.stroke.as_ref().and_then(Stroke::hairline) {
+                if let Some(s) = &mut p.stroke {
+                    s.style.width = width;
+                }
+                p.paint = p.paint.clone().with_opacity(coverage);
+            }
+        }
+        for g in &mut self.groups {
+            for m in &mut g.masks {
+                m.content.widen_hairlines();
+            }
+        }
     }
 
     /// The drawing with every stroke replaced by its outline as a non-zero fill (borrowed when it

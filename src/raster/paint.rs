@@ -158,20 +158,20 @@ impl Gradient {
         let Some(first) = self.stops.first() else {
             return [0.0; 4];
         };
-        if t < first.offset {
+        if t.is_nan() || t < first.offset {
             return first.color;
         }
-        for pair in self.stops.windows(2) {
-            let (a, b) = (pair[0], pair[1]);
-            if t < b.offset {
-                let span = b.offset - a.offset;
-                let u = if span > 0.0 {
-                    ((t - a.offset) / span).clamp(0.0, 1.0)
-                } else {
-                    1.0
-                };
-                return std::array::from_fn(|i| a.color[i] + (b.color[i] - a.color[i]) * u);
-            }
+        // The first stop beyond t (binary search: a gradient may have many thousands of stops).
+        let next = self.stops.partition_point(|s| s.offset <= t);
+        if next < self.stops.len() {
+            let (a, b) = (self.stops[next - 1], self.stops[next]);
+            let span = b.offset - a.offset;
+            let u = if span > 0.0 {
+                ((t - a.offset) / span).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+            return std::array::from_fn(|i| a.color[i] + (b.color[i] - a.color[i]) * u);
         }
         self.stops[self.stops.len() - 1].color
     }

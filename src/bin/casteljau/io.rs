@@ -217,13 +217,7 @@ pub(crate) use crate::atomic::{write_atomic, write_atomic_with};
 
 /// Encode an image as PNG bytes.
 pub(crate) fn png_bytes(img: &image::RgbaImage) -> Result<Vec<u8>> {
-    let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )
-    .map_err(|e| Error::Gpu(format!("PNG encoding failed: {e}")))?;
-    Ok(bytes)
+    casteljau::raster::encode_png(img)
 }
 
 #[cfg(test)]

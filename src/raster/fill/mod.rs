@@ -386,6 +386,7 @@ impl PathRenderer {
         options: &RasterOptions,
     ) -> Result<image::RgbaImage> {
         options.validate()?;
+        let drawing = &*drawing.with_hairlines();
         // Strokes under similarity transforms are expanded on the GPU; under non-uniform
         // transforms by the f64 reference, into fills.
         let expanded =
@@ -460,6 +461,7 @@ impl PathRenderer {
             let view = View {
                 scale: [2.0 / options.width as f32, -2.0 / options.height as f32],
                 offset: [-1.0, 1.0],
+                sub: [ss as f32, 0.0],
             };
             let view = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("casteljau fill view"),

@@ -11,6 +11,8 @@ pub(crate) struct View {
     pub scale: [f32; 2],
     /// Offset.
     pub offset: [f32; 2],
+    /// (Sub-pixels per pixel side, unused): paints are evaluated at output pixel centres.
+    pub sub: [f32; 2],
 }
 
 /// Per-path uniform of the fill shader. WGSL twin: `PathUniform` in `shaders/fill_paths.wgsl`.
