@@ -15,7 +15,8 @@
 
 use casteljau::gpu::GpuContext;
 use casteljau::raster::{
-    encode_png, fit_to, output_fit, raster_cpu, Drawing, PathRenderer, RasterOptions, SvgLoader,
+    encode_png, fit_to, output_fit, rasterize_svg_cpu, Drawing, PathRenderer, RasterOptions,
+    SvgLoader,
 };
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -51,7 +52,11 @@ struct Casteljau {
 }
 
 fn natural(d: &Drawing) -> Option<(RasterOptions, casteljau::raster::OutputFit)> {
-    let fit = output_fit(d.width, d.height, None, None, None).ok()?;
+    natural_size(d.width, d.height)
+}
+
+fn natural_size(w: f64, h: f64) -> Option<(RasterOptions, casteljau::raster::OutputFit)> {
+    let fit = output_fit(w, h, None, None, None).ok()?;
     let mut o = RasterOptions::default();
     o.width = fit.width;
     o.height = fit.height;
@@ -65,9 +70,15 @@ impl Engine for Casteljau {
         "casteljau CPU"
     }
     fn render(&self, path: &str, text: &str) -> Option<image::RgbaImage> {
-        let d = self.loader.load(text, path).ok()?;
-        let (o, fit) = natural(&d)?;
-        raster_cpu(&fit_to(&d, &fit).ok()?, &o).ok()
+        // As `casteljau raster --backend cpu` draws a file: painted as it is converted.
+        let natural = |w, h| {
+            natural_size(w, h).ok_or(casteljau::Error::InvalidArgument {
+                name: "size",
+                reason: "no natural size".into(),
+            })
+        };
+        let r = rasterize_svg_cpu(&self.loader, text, path, natural).ok()?;
+        Some(r.image)
     }
     fn encode(&self, img: &image::RgbaImage) -> Vec<u8> {
         encode_png(img).expect("encode")
@@ -124,6 +135,9 @@ fn png_defaults(img: &image::RgbaImage) -> Vec<u8> {
 struct Run {
     name: String,
     drawn: usize,
+    /// The images, for comparing engines (downsampled to a mean gray per file is not enough:
+    /// kept whole, the corpora are small).
+    images: Vec<Option<image::RgbaImage>>,
     /// Seconds per file, parse + raster.
     times: Vec<f64>,
     render: f64,
@@ -134,22 +148,25 @@ struct Run {
 fn run(engine: &dyn Engine, texts: &[(String, String)]) -> Run {
     let (mut render, mut encode, mut bytes, mut drawn) = (0.0, 0.0, 0usize, 0usize);
     let mut times = Vec::with_capacity(texts.len());
+    let mut images = Vec::with_capacity(texts.len());
     for (path, text) in texts {
         let start = Instant::now();
         let img = engine.render(path, text);
         let t = start.elapsed().as_secs_f64();
         times.push(t);
         render += t;
-        if let Some(img) = img {
+        if let Some(img) = &img {
             let start = Instant::now();
-            bytes += engine.encode(&img).len();
+            bytes += engine.encode(img).len();
             encode += start.elapsed().as_secs_f64();
             drawn += 1;
         }
+        images.push(img);
     }
     Run {
         name: engine.name().into(),
         drawn,
+        images,
         times,
         render,
         encode,
@@ -193,12 +210,21 @@ fn corpus(name: &str, texts: &[(String, String)], gpu: Option<&(GpuContext, Path
         .collect();
     let n = texts.len() as f64;
     let base = &runs[1];
-    println!("| engine | drawn | render s (parse + raster) | encode s | files/s, 1 thread | ÷ resvg | render only ÷ resvg | files/s, {threads} threads | PNG bytes ÷ resvg |");
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("| engine | drawn | render s (parse + raster) | encode s | files/s, 1 thread | ÷ resvg | render only ÷ resvg | files/s, {threads} threads | PNG bytes ÷ resvg | median difference from resvg (/255) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for (r, all) in runs.iter().zip(&all) {
         let rate = n / (r.render + r.encode);
+        // Each file's mean difference from resvg's image over white (both drawn), the median.
+        let mut diffs: Vec<f64> = r
+            .images
+            .iter()
+            .zip(&base.images)
+            .filter_map(|(a, b)| casteljau::raster::mean_gray_difference(a.as_ref()?, b.as_ref()?))
+            .collect();
+        diffs.sort_by(f64::total_cmp);
+        let median = diffs.get(diffs.len() / 2).copied().unwrap_or(f64::NAN);
         println!(
-            "| {} | {} | {:.2} | {:.2} | {:.1} | {:.2} | {:.2} | {:.1} | {:.3} |",
+            "| {} | {} | {:.2} | {:.2} | {:.1} | {:.2} | {:.2} | {:.1} | {:.3} | {median:.2} |",
             r.name,
             r.drawn,
             r.render,
@@ -246,10 +272,29 @@ fn corpus(name: &str, texts: &[(String, String)], gpu: Option<&(GpuContext, Path
             runs[2].times[i] * 1e3
         );
     }
-    let worst = (0..texts.len())
-        .map(|i| runs[0].times[i] / runs[1].times[i].max(1e-6))
-        .fold(0.0, f64::max);
-    println!("\nlargest ratio to resvg on one file: {worst:.2}");
+    // And the ten with the largest ratio to resvg's time (files that take resvg under 1 ms are
+    // left out: their ratio is timer noise and start-up).
+    let mut order: Vec<usize> = (0..texts.len())
+        .filter(|&i| runs[1].times[i] >= 1e-3)
+        .collect();
+    let ratio = |i: usize| runs[0].times[i] / runs[1].times[i];
+    order.sort_by(|&a, &b| ratio(b).total_cmp(&ratio(a)));
+    println!("\nlargest ratios to resvg (files resvg takes ≥ 1 ms on):\n");
+    println!("| file | casteljau ms | resvg ms | ratio |");
+    println!("|---|---|---|---|");
+    for &i in order.iter().take(10) {
+        let name = Path::new(&texts[i].0)
+            .file_name()
+            .map_or(texts[i].0.clone(), |f| f.to_string_lossy().into_owned());
+        println!(
+            "| {name} | {:.1} | {:.1} | {:.2} |",
+            runs[0].times[i] * 1e3,
+            runs[1].times[i] * 1e3,
+            ratio(i)
+        );
+    }
+    let worst = order.first().map_or(f64::NAN, |&i| ratio(i));
+    println!("\nlargest ratio to resvg on one file (resvg ≥ 1 ms): {worst:.2}");
 }
 
 /// The files' texts, less those that use what casteljau leaves out.

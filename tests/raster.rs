@@ -827,3 +827,47 @@ fn a_sub_pixel_stroke_is_a_smooth_faint_line_of_its_area() {
         check(&rasterize(Some(&ctx), &d, &o).unwrap(), "gpu at 64", 0.20);
     }
 }
+
+/// Drawing an SVG as it is converted (`rasterize_svg_cpu`, what `casteljau raster --backend cpu`
+/// runs: parts of the drawing painted and dropped in turn) gives the image of the whole drawing
+/// painted at once, to the byte: over the test corpus (groups, masks, clips, patterns, strokes,
+/// gradients) and a document of 700 paths with layers among them, longer than one part.
+#[test]
+fn a_document_drawn_as_it_is_converted_matches_the_whole_drawing() {
+    use casteljau::raster::{fit_to, output_fit, rasterize_svg_cpu, SvgLoader};
+    let mut many =
+        String::from(r#"<svg xmlns="http://www.w3.org/2000/svg" width="120" height="90">"#);
+    for i in 0..700 {
+        let (x, y) = ((i * 37) % 110, (i * 53) % 80);
+        match i % 7 {
+            0 => many.push_str(&format!(
+                r#"<g opacity="0.5"><rect x="{x}" y="{y}" width="9" height="7" fill="teal"/><circle cx="{x}" cy="{y}" r="3" fill="red"/></g>"#
+            )),
+            1 => many.push_str(&format!(
+                r#"<path d="M{x} {y} l8 5" stroke="navy" stroke-width="0.4" fill="none"/>"#
+            )),
+            _ => many.push_str(&format!(
+                r##"<rect x="{x}.3" y="{y}.6" width="5" height="4" fill="#{:03x}" fill-opacity="0.8"/>"##,
+                (i * 97) % 4096
+            )),
+        }
+    }
+    many.push_str("</svg>");
+    let loader = SvgLoader::new();
+    let mut docs: Vec<(String, String)> =
+        ["layers.svg", "strokes.svg", "gradients.svg", "thin.svg"]
+            .iter()
+            .map(|n| (n.to_string(), corpus(n)))
+            .collect();
+    docs.push(("many".into(), many));
+    for (name, text) in &docs {
+        let whole = loader.load(text, name).unwrap();
+        let fit = output_fit(whole.width, whole.height, None, None, Some(1.5)).unwrap();
+        let o = options(fit.width, fit.height);
+        let want = raster_cpu(&fit_to(&whole, &fit).unwrap(), &o).unwrap();
+        let got = rasterize_svg_cpu(&loader, text, name, |_, _| Ok((o, fit))).unwrap();
+        assert_eq!(got.paths, whole.paths.len(), "{name}: paths");
+        assert_eq!(got.warnings, whole.warnings, "{name}: warnings");
+        assert!(got.image == want, "{name}: the streamed image differs");
+    }
+}

@@ -38,6 +38,22 @@ impl Accumulator {
         }
     }
 
+    /// The same cells, reused for a window of `width` × `rows` pixels (grown as needed). Every
+    /// cell is zero again once each row that lines touched has been taken, so the layout may
+    /// change freely between windows.
+    pub(crate) fn reshape(&mut self, width: usize, rows: usize) {
+        debug_assert!(self.touched.iter().all(Vec::is_empty), "rows left untaken");
+        self.width = width;
+        self.rows = rows;
+        let n = (width + 2) * rows;
+        if self.cells.len() < n {
+            self.cells.resize(n, 0.0);
+        }
+        if self.touched.len() < rows {
+            self.touched.resize(rows, Vec::new());
+        }
+    }
+
     /// Add the line from `a` to `b` (window coordinates; anything above, below or right of the
     /// window is left out, anything left of it counts as if on its left edge, so the window's
     /// pixels see the winding of everything left of them).
@@ -53,7 +69,8 @@ impl Accumulator {
         }
         let dxdy = (bottom.x - top.x) / (bottom.y - top.y);
         let x_at = |y: f64| top.x + (y - top.y) * dxdy;
-        let (first, last) = (y0.floor() as usize, (y1.ceil() as usize).min(self.rows));
+        // y0 ≥ 0 and lo ≥ 0 below: truncation is the floor (and needs no library call).
+        let (first, last) = (y0 as usize, (y1.ceil() as usize).min(self.rows));
         let mut ya = y0;
         let mut xa = x_at(ya);
         for row in first..last {
@@ -92,7 +109,7 @@ impl Accumulator {
             hi = r.min(w);
             d = (d as f64 * ((hi - lo) / run)) as f32;
         }
-        let c0 = lo.floor();
+        let c0 = (lo as usize) as f64;
         if hi <= c0 + 1.0 {
             let c = (c0 as usize).min(self.width);
             let m = (0.5 * (lo + hi) - c0) as f32;

@@ -10,6 +10,7 @@ use super::{
     RasterOptions,
 };
 use crate::cpu::curve::Curve;
+use crate::cpu::segment::Segment;
 use crate::error::Result;
 use crate::tolerance::flatten_cpu;
 use glam::DVec2;
@@ -26,29 +27,82 @@ const BAND: usize = 16;
 /// size of its paths' box (within its masks' and its parent's), multiplied by its masks (each
 /// rendered on a layer of the same box), then painted over the layer below with its opacity.
 pub fn raster_cpu(drawing: &Drawing, options: &RasterOptions) -> Result<image::RgbaImage> {
-    options.validate()?;
-    let raster = Cpu {
-        flatten: flatten_options(options),
-        tolerance: options.tolerance,
-    };
-    let (w, h) = (options.width as usize, options.height as usize);
-    let mut target = Layer {
-        rect: Rect {
-            x0: 0,
-            y0: 0,
-            x1: w,
-            y1: h,
-        },
-        px: vec![to_u8(background(options)); w * h],
-    };
-    raster.paint(drawing, &mut target)?;
-    Ok(straight_image(options.width, options.height, target.px))
+    let mut canvas = CpuCanvas::new(options)?;
+    canvas.paint(drawing)?;
+    Ok(canvas.finish())
 }
 
-/// The CPU rasterizer's settings for one image.
+/// A CPU canvas that drawings are painted onto one after another, as [`raster_cpu`] paints one:
+/// painting the parts of [`SvgLoader::load_streaming`](super::SvgLoader::load_streaming) in
+/// order gives the image of the whole drawing, and only one part need exist at a time.
+pub struct CpuCanvas {
+    raster: Cpu,
+    width: u32,
+    height: u32,
+    target: Layer,
+}
+
+impl std::fmt::Debug for CpuCanvas {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CpuCanvas")
+            .field("width", &self.width)
+            .field("height", &self.height)
+            .finish()
+    }
+}
+
+impl CpuCanvas {
+    /// A canvas of `options`' size filled with its background (sizes checked first).
+    pub fn new(options: &RasterOptions) -> Result<Self> {
+        options.validate()?;
+        let (w, h) = (options.width as usize, options.height as usize);
+        Ok(CpuCanvas {
+            raster: Cpu {
+                flatten: flatten_options(options),
+                tolerance: options.tolerance,
+                scratch: std::cell::RefCell::new(Scratch {
+                    edges: Vec::new(),
+                    by_band: Vec::new(),
+                    cells: Accumulator::new(0, BAND),
+                }),
+            },
+            width: options.width,
+            height: options.height,
+            target: Layer {
+                rect: Rect {
+                    x0: 0,
+                    y0: 0,
+                    x1: w,
+                    y1: h,
+                },
+                px: vec![to_u8(background(options)); w * h],
+            },
+        })
+    }
+
+    /// Paint `drawing` (in pixels) over what is there.
+    pub fn paint(&mut self, drawing: &Drawing) -> Result<()> {
+        self.raster.paint(drawing, &mut self.target)
+    }
+
+    /// The image, straight RGBA8.
+    pub fn finish(self) -> image::RgbaImage {
+        straight_image(self.width, self.height, self.target.px)
+    }
+}
+
+/// The CPU rasterizer's settings for one image, and buffers reused from path to path.
 struct Cpu {
     flatten: crate::tolerance::FlattenOptions,
     tolerance: f64,
+    scratch: std::cell::RefCell<Scratch>,
+}
+
+/// What [`Cpu::fill`] reuses: a path's lines, its lines by band, the accumulation cells.
+struct Scratch {
+    edges: Vec<(DVec2, DVec2)>,
+    by_band: Vec<Vec<u32>>,
+    cells: Accumulator,
 }
 
 /// A box of pixels, half-open: columns `x0..x1`, rows `y0..y1`.
@@ -222,6 +276,27 @@ impl Cpu {
         Ok(())
     }
 
+    /// The chords of `segments` (flattened in f64 to the tolerance) appended to `edges`.
+    fn flatten_into(
+        &self,
+        path: &FillPath,
+        segments: &[Segment],
+        edges: &mut Vec<(DVec2, DVec2)>,
+    ) -> Result<()> {
+        if segments.is_empty() {
+            return Ok(());
+        }
+        let tess = flatten_cpu(segments, &self.flatten)
+            .map_err(|e| path_error(path, self.tolerance, "f64", e))?
+            .tessellation;
+        for s in &tess.segments {
+            for pair in s.points.windows(2) {
+                edges.push((pair[0].truncate(), pair[1].truncate()));
+            }
+        }
+        Ok(())
+    }
+
     /// Fill one path over `layer` with its paint, by exact-area coverage, band by band over the
     /// pixels its lines' box shares with the layer.
     fn fill(&self, path: &FillPath, layer: &mut Layer) -> Result<()> {
@@ -230,7 +305,13 @@ impl Cpu {
         }
         // Strokes are outlined here, one at a time (never the whole drawing at once), by Skia's
         // hairline rule when thinner than a pixel, and filled by the non-zero rule.
-        let mut edges: Vec<(DVec2, DVec2)> = Vec::new();
+        let mut scratch = self.scratch.borrow_mut();
+        let Scratch {
+            edges,
+            by_band,
+            cells,
+        } = &mut *scratch;
+        edges.clear();
         let mut paint = Cow::Borrowed(&path.paint);
         let mut rule = path.rule;
         if let Some(stroke) = &path.stroke {
@@ -249,15 +330,22 @@ impl Cpu {
             }
             rule = FillRule::NonZero;
         }
+        // Lines are their own edges; runs of curves between them go to the f64 flattening
+        // (edges may come in any order: coverage only sums them).
         for contour in &path.contours {
-            let tess = flatten_cpu(contour, &self.flatten)
-                .map_err(|e| path_error(path, self.tolerance, "f64", e))?
-                .tessellation;
-            for s in &tess.segments {
-                for pair in s.points.windows(2) {
-                    edges.push((pair[0].truncate(), pair[1].truncate()));
+            let mut curves = 0..0;
+            for (i, s) in contour.iter().enumerate() {
+                match s {
+                    Segment::Polynomial(c) if c.degree() == 1 => {
+                        let (t0, t1) = c.interval();
+                        edges.push((c.eval(t0).truncate(), c.eval(t1).truncate()));
+                        self.flatten_into(path, &contour[curves], edges)?;
+                        curves = i + 1..i + 1;
+                    }
+                    _ => curves.end = i + 1,
                 }
             }
+            self.flatten_into(path, &contour[curves], edges)?;
         }
         if edges.is_empty() {
             return Ok(());
@@ -285,7 +373,10 @@ impl Cpu {
         };
         // Lines by the bands of rows they reach.
         let bands = (win.y1 - win.y0).div_ceil(BAND);
-        let mut by_band: Vec<Vec<u32>> = vec![Vec::new(); bands];
+        by_band.iter_mut().for_each(Vec::clear);
+        if by_band.len() < bands {
+            by_band.resize(bands, Vec::new());
+        }
         for (i, e) in edges.iter().enumerate() {
             let (ya, yb) = (e.0.y.min(e.1.y), e.0.y.max(e.1.y));
             if ya == yb || yb <= win.y0 as f64 || ya >= win.y1 as f64 {
@@ -297,17 +388,18 @@ impl Cpu {
             }
         }
         let width = win.width();
-        let mut cells = Accumulator::new(width, BAND);
         // The solid colour premultiplied in 0..=255, and whether it is opaque (then full
         // coverage stores it as it is).
         let solid255 = solid.map(|c| c * 255.0);
         let opaque = to_u8(solid);
         let is_opaque = gradient.is_none() && opaque[3] == 255;
-        for (b, lines) in by_band.iter().enumerate() {
+        for (b, lines) in by_band[..bands].iter().enumerate() {
             if lines.is_empty() {
                 continue;
             }
             let top = win.y0 + b * BAND;
+            // The last band may be short: lines are cut to the rows that are taken.
+            cells.reshape(width, BAND.min(win.y1 - top));
             let origin = DVec2::new(win.x0 as f64, top as f64);
             for &i in lines {
                 let (a, c) = edges[i as usize];
@@ -321,25 +413,13 @@ impl Cpu {
                         return;
                     }
                     let run = &mut row[x0..x1];
+                    let full = c > 1.0 - 1e-6;
                     match &gradient {
-                        None if c > 1.0 - 1e-6 && is_opaque => run.fill(opaque),
-                        None => {
-                            let src = solid255.map(|v| v * c);
-                            let keep = 1.0 - solid[3] * c;
-                            for d in run {
-                                *d = std::array::from_fn(|ch| {
-                                    to_channel(src[ch] + f32::from(d[ch]) * keep)
-                                });
-                            }
-                        }
+                        None if full && is_opaque => run.fill(opaque),
+                        None => over_run(run, solid255.map(|v| v * c), 1.0 - solid[3] * c),
                         Some(ramp) => {
-                            for (x, d) in (win.x0 + x0..).zip(run) {
-                                let color = ramp.color(x as f64 + 0.5, y as f64 + 0.5);
-                                let keep = 1.0 - color[3] * (c / 255.0);
-                                *d = std::array::from_fn(|ch| {
-                                    to_channel(color[ch] * c + f32::from(d[ch]) * keep)
-                                });
-                            }
+                            let x = (win.x0 + x0) as f64 + 0.5;
+                            ramp.paint_run(run, x, y as f64 + 0.5, if full { 1.0 } else { c });
                         }
                     }
                 });
@@ -363,6 +443,8 @@ struct Ramp<'a> {
     /// Linear: t(x, y) = a·x + b·y + c.
     linear: Option<[f64; 3]>,
     table: Option<Vec<[f32; 4]>>,
+    /// The table as RGBA8, when every stop is opaque (full coverage then stores its entries).
+    opaque: Option<Vec<[u8; 4]>>,
 }
 
 impl<'a> Ramp<'a> {
@@ -389,11 +471,35 @@ impl<'a> Ramp<'a> {
                 })
                 .collect()
         });
+        let opaque = table
+            .as_ref()
+            .filter(|_| gradient.stops.iter().all(|s| s.color[3] >= 1.0))
+            .map(|t: &Vec<[f32; 4]>| t.iter().map(|c| c.map(|v| (v + 0.5) as u8)).collect());
         Ramp {
             gradient,
             inverse,
             linear,
             table,
+            opaque,
+        }
+    }
+
+    /// Paint `run` (pixels from centre (x, y) rightwards) at coverage `c`.
+    fn paint_run(&self, run: &mut [[u8; 4]], x: f64, y: f64, c: f32) {
+        if let (Some(opaque), Some([a, b, k]), true) = (&self.opaque, self.linear, c == 1.0) {
+            // An opaque linear gradient inside the shape: the table's entries as they are.
+            let t0 = a * x + b * y + k;
+            let scale = (RAMP - 1) as f64;
+            for (i, d) in run.iter_mut().enumerate() {
+                let t = super::paint::spread(t0 + a * i as f64, self.gradient.spread);
+                *d = opaque[((t * scale + 0.5) as usize).min(RAMP - 1)];
+            }
+            return;
+        }
+        for (i, d) in run.iter_mut().enumerate() {
+            let color = self.color(x + i as f64, y);
+            let keep = 1.0 - color[3] * (c / 255.0);
+            *d = std::array::from_fn(|ch| to_channel(color[ch] * c + f32::from(d[ch]) * keep));
         }
     }
 
@@ -420,6 +526,23 @@ impl<'a> Ramp<'a> {
     }
 }
 
+/// `src + d·keep` on every channel of every pixel of `run` (premultiplied "over" with one colour
+/// and coverage: `src` the colour × coverage in 0..=255, `keep` 1 − its alpha), rounded; written
+/// over the run's bytes in blocks of four pixels so that it compiles to vector arithmetic.
+fn over_run(run: &mut [[u8; 4]], src: [f32; 4], keep: f32) {
+    let bytes: &mut [u8] = bytemuck::cast_slice_mut(run);
+    let src16: [f32; 16] = std::array::from_fn(|i| src[i % 4] + 0.5);
+    let mut blocks = bytes.chunks_exact_mut(16);
+    for block in &mut blocks {
+        for (b, s) in block.iter_mut().zip(&src16) {
+            *b = (s + f32::from(*b) * keep) as u8;
+        }
+    }
+    for (b, s) in blocks.into_remainder().iter_mut().zip(&src16) {
+        *b = (s + f32::from(*b) * keep) as u8;
+    }
+}
+
 /// A channel in 0..=255 (f32) rounded to the nearest u8 (`as` saturates).
 #[inline]
 fn to_channel(v: f32) -> u8 {
@@ -433,7 +556,19 @@ fn to_u8(c: [f32; 4]) -> [u8; 4] {
 
 /// Premultiplied RGBA8 pixels → the straight RGBA8 image (in place).
 fn straight_image(width: u32, height: u32, mut px: Vec<[u8; 4]>) -> image::RgbaImage {
-    for p in &mut px {
+    // Opaque blocks (most of most images) need nothing.
+    for block in px.chunks_mut(8) {
+        if block.iter().fold(255, |a, p| a & p[3]) == 255 {
+            continue;
+        }
+        straighten(block);
+    }
+    let raw: Vec<u8> = bytemuck::cast_vec(px);
+    image::RgbaImage::from_raw(width, height, raw).expect("width × height pixels")
+}
+
+fn straighten(px: &mut [[u8; 4]]) {
+    for p in px {
         let a = p[3];
         if a != 255 && a != 0 {
             let k = 255.0 / f32::from(a);
@@ -444,8 +579,6 @@ fn straight_image(width: u32, height: u32, mut px: Vec<[u8; 4]>) -> image::RgbaI
             *p = [0; 4];
         }
     }
-    let raw: Vec<u8> = bytemuck::cast_vec(px);
-    image::RgbaImage::from_raw(width, height, raw).expect("width × height pixels")
 }
 
 /// A mask's value at a premultiplied pixel: its alpha, or its luminance × alpha (the sRGB

@@ -21,7 +21,7 @@ mod paint;
 mod svg;
 
 pub use blend::BlendMode;
-pub use cpu::raster_cpu;
+pub use cpu::{raster_cpu, CpuCanvas};
 pub use fill::PathRenderer;
 pub use font::{check_font, text_drawing};
 pub use lines::{fit_transform, LineRenderer};
@@ -208,16 +208,17 @@ fn to_image(width: u32, height: u32, px: &[[f32; 4]]) -> image::RgbaImage {
     img
 }
 
-/// The PNG file of `img` (8-bit RGBA), encoded for speed within 1.25× resvg's bytes: zlib level 2
-/// with adaptive row filters. Measured on editor-made art against resvg's encoder (the `png`
-/// crate's defaults): 1.11× its bytes in 0.41× its time; the `png` crate's fast deflate
-/// (`fdeflate`) takes 0.09× the time but writes 1.39× the bytes, 2.3× on flat test images. In a
-/// batch the encoding is most of the time; `BENCHMARKS.md` gives both beside resvg's.
+/// The PNG file of `img` (8-bit RGBA): zlib level 5 with adaptive row filters, the fastest
+/// setting that keeps the files within 1.25× resvg's bytes. Exact-area anti-aliasing has finer
+/// edge values than resvg's 4 × 4 supersampled coverage, so the same encoder settings as resvg's
+/// (the `png` crate's defaults, level 6) give 1.18–1.21× its bytes; level 5 gives 1.22–1.24× in
+/// 0.7–0.8× its time, level 2 1.30–1.33×, and the `png` crate's fast deflate (`fdeflate`)
+/// 1.4–2.3× (suite and real-world corpus of `BENCHMARKS.md`).
 pub fn encode_png(img: &image::RgbaImage) -> Result<Vec<u8>> {
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};
     use image::ImageEncoder;
     let mut bytes = Vec::new();
-    PngEncoder::new_with_quality(&mut bytes, CompressionType::Level(2), FilterType::Adaptive)
+    PngEncoder::new_with_quality(&mut bytes, CompressionType::Level(5), FilterType::Adaptive)
         .write_image(
             img.as_raw(),
             img.width(),
@@ -349,6 +350,58 @@ pub fn parse_color(text: &str) -> Result<[u8; 4]> {
             name: "background",
             reason: format!("{}: {e}", outline::clip(text)),
         })
+}
+
+/// Parse an SVG document and rasterize it on the CPU as it is converted
+/// ([`SvgLoader::load_streaming`] into a [`CpuCanvas`]): the whole [`Drawing`] never exists, so
+/// memory is the usvg tree's, the canvas and one part's. `size` gets the document's size and
+/// gives the options (their width and height are the image's) and the fit onto them (see
+/// [`output_fit`]). Returns the image, the document's warnings and how many paths and segments
+/// were painted.
+pub fn rasterize_svg_cpu(
+    loader: &SvgLoader,
+    text: &str,
+    path: &str,
+    size: impl FnOnce(f64, f64) -> Result<(RasterOptions, OutputFit)>,
+) -> Result<SvgRaster> {
+    let ((canvas, _, paths, segments), warnings) = loader.load_streaming(
+        text,
+        path,
+        |w, h| {
+            let (options, fit) = size(w, h)?;
+            Ok((CpuCanvas::new(&options)?, fit, 0usize, 0usize))
+        },
+        |(canvas, fit, paths, segments), part| {
+            *paths += part.paths.len();
+            *segments += part.segments().count();
+            if fit.scale == DVec2::ONE {
+                // Natural size: the drawing is in pixels already.
+                canvas.paint(&part)
+            } else {
+                canvas.paint(&fit_to(&part, fit)?)
+            }
+        },
+    )?;
+    Ok(SvgRaster {
+        image: canvas.finish(),
+        warnings,
+        paths,
+        segments,
+    })
+}
+
+/// What [`rasterize_svg_cpu`] made.
+#[derive(Debug)]
+#[non_exhaustive]
+pub struct SvgRaster {
+    /// The image, straight RGBA8.
+    pub image: image::RgbaImage,
+    /// The document's warnings, one line each.
+    pub warnings: Vec<String>,
+    /// Paths painted (masks' and clips' not counted).
+    pub paths: usize,
+    /// Their segments.
+    pub segments: usize,
 }
 
 /// Rasterize `drawing` (in its own units) at `options`' size on the GPU of `ctx`, or on the CPU

@@ -107,6 +107,58 @@ impl SvgLoader {
 
     /// Parse an SVG document. `path` names it in errors and warnings.
     pub fn load(&self, text: &str, path: &str) -> Result<Drawing> {
+        let (tree, lines, warnings) = self.parse(text, path)?;
+        let mut drawing = None;
+        let budget = std::cell::Cell::new(MAX_PATHS);
+        self.convert(&tree, path, &lines, &budget, warnings, None, &mut drawing)?;
+        drawing.ok_or_else(|| svg_error(path, "no drawing"))
+    }
+
+    /// Parse an SVG document and hand its drawing on in parts as it is converted, so that the
+    /// whole drawing never exists at once (the CPU backend paints each part and drops it; memory
+    /// is then the usvg tree's and one part's). `size` gets the canvas width and height first
+    /// and makes the state that every `part` then gets, in painting order: each a [`Drawing`]
+    /// of whole top-level paths and groups (a group that is a layer arrives in one part with
+    /// everything in it), with the canvas size and no warnings. Returns the state and the
+    /// document's warnings. The parts painted in order over one canvas give the picture of
+    /// [`SvgLoader::load`]'s drawing.
+    pub fn load_streaming<T>(
+        &self,
+        text: &str,
+        path: &str,
+        size: impl FnOnce(f64, f64) -> Result<T>,
+        mut part: impl FnMut(&mut T, Drawing) -> Result<()>,
+    ) -> Result<(T, Vec<String>)> {
+        let (tree, lines, warnings) = self.parse(text, path)?;
+        let s = tree.size();
+        let mut state = size(f64::from(s.width()), f64::from(s.height()))?;
+        let mut sink = |d: Drawing| part(&mut state, d);
+        let mut last = None;
+        let budget = std::cell::Cell::new(MAX_PATHS);
+        self.convert(
+            &tree,
+            path,
+            &lines,
+            &budget,
+            warnings,
+            Some(&mut sink),
+            &mut last,
+        )?;
+        let warnings = last.map(|d| d.warnings).unwrap_or_default();
+        Ok((state, warnings))
+    }
+
+    /// The usvg tree of a document, the line of each element with an id, and the warnings of
+    /// [`scan`]; the XML is freed before the tree is returned.
+    fn parse(
+        &self,
+        text: &str,
+        path: &str,
+    ) -> Result<(
+        usvg::Tree,
+        std::collections::HashMap<String, usize>,
+        Vec<String>,
+    )> {
         let xml = roxmltree::ParsingOptions {
             allow_dtd: true,
             ..Default::default()
@@ -136,12 +188,27 @@ impl SvgLoader {
             ),
             e => svg_error(path, e),
         })?;
+        Ok((tree, lines, warnings))
+    }
+
+    /// Convert the tree into `out` (with `sink`, what is left after the last part: no paths,
+    /// the warnings).
+    #[allow(clippy::too_many_arguments)]
+    fn convert<'a>(
+        &self,
+        tree: &usvg::Tree,
+        path: &'a str,
+        lines: &'a std::collections::HashMap<String, usize>,
+        budget: &'a std::cell::Cell<usize>,
+        warnings: Vec<String>,
+        sink: Option<Sink<'a>>,
+        out: &mut Option<Drawing>,
+    ) -> Result<()> {
         let size = tree.size();
-        let budget = std::cell::Cell::new(MAX_PATHS);
-        let mut out = Converter {
-            budget: &budget,
+        let mut c = Converter {
+            budget,
             path,
-            lines: &lines,
+            lines,
             drawing: Drawing {
                 width: f64::from(size.width()),
                 height: f64::from(size.height()),
@@ -151,9 +218,14 @@ impl SvgLoader {
             warned: Vec::new(),
             clip: false,
             count: 0,
+            layers_open: 0,
+            sink,
+            pending: 0,
         };
-        out.group_children(tree.root(), DAffine2::IDENTITY)?;
-        Ok(out.drawing)
+        c.group_children(tree.root(), DAffine2::IDENTITY)?;
+        c.flush(true)?;
+        *out = Some(c.drawing);
+        Ok(())
     }
 }
 
@@ -342,7 +414,23 @@ struct Converter<'a> {
     count: usize,
     /// Paths the whole document may still produce (shared with the nested converters).
     budget: &'a std::cell::Cell<usize>,
+    /// Groups and patterns being converted that become layers: while any is open, their paths
+    /// stay (a layer is painted as a whole).
+    layers_open: usize,
+    /// Where finished top-level paths go as they are made ([`SvgLoader::load_streaming`]);
+    /// `None` keeps them all in `drawing`.
+    sink: Option<Sink<'a>>,
+    /// Segments in `drawing.paths` (centrelines' included), for handing parts on by size.
+    pending: usize,
 }
+
+/// Where [`Converter`] hands finished parts.
+type Sink<'a> = &'a mut (dyn FnMut(Drawing) -> Result<()> + 'a);
+
+/// Paths, and segments, handed on at a time by [`SvgLoader::load_streaming`] (whichever comes
+/// first: a `<text>` may be one path of thousands of glyphs).
+const CHUNK: usize = 256;
+const CHUNK_SEGMENTS: usize = 4096;
 
 /// Most paths one document may expand to (`use`, markers, text and pattern tiles included),
 /// checked as they are made: nested patterns multiply their tiles.
@@ -388,7 +476,32 @@ impl Converter<'_> {
             warned: Vec::new(),
             clip,
             count: 0,
+            layers_open: 0,
+            sink: None,
+            pending: 0,
         }
+    }
+
+    /// Hand the finished paths (and the groups among them) to the sink, when there is one, no
+    /// layer is open and there are enough of them (or any, with `force`).
+    fn flush(&mut self, force: bool) -> Result<()> {
+        let Some(sink) = &mut self.sink else {
+            return Ok(());
+        };
+        let n = self.drawing.paths.len();
+        if self.layers_open > 0 || n == 0 || (n < CHUNK && self.pending < CHUNK_SEGMENTS && !force)
+        {
+            return Ok(());
+        }
+        self.pending = 0;
+        let chunk = Drawing {
+            width: self.drawing.width,
+            height: self.drawing.height,
+            paths: std::mem::take(&mut self.drawing.paths),
+            groups: std::mem::take(&mut self.drawing.groups),
+            warnings: Vec::new(),
+        };
+        sink(chunk)
     }
 
     fn group_children(&mut self, group: &usvg::Group, m: DAffine2) -> Result<()> {
@@ -406,13 +519,24 @@ impl Converter<'_> {
     /// A group: its children, in a layer when SVG composites it as one.
     fn group(&mut self, g: &usvg::Group, parent: DAffine2) -> Result<()> {
         let m = parent * affine(g.transform());
-        let start = self.drawing.paths.len();
-        self.group_children(g, m)?;
         let opacity = if self.clip {
             1.0
         } else {
             f64::from(g.opacity().get())
         };
+        let blend = if self.clip {
+            BlendMode::Normal
+        } else {
+            blend_mode(g.blend_mode())
+        };
+        // `isolation: isolate` (and any blend mode) makes the group a layer of its own, so that
+        // what blends inside it blends with its layer only.
+        let isolated = !self.clip && g.isolate();
+        let masked = g.clip_path().is_some() || (!self.clip && g.mask().is_some());
+        let layer = opacity < 1.0 || masked || blend != BlendMode::Normal || isolated;
+        self.layers_open += usize::from(layer);
+        let start = self.drawing.paths.len();
+        self.group_children(g, m)?;
         let mut masks = Vec::new();
         let mut clip = g.clip_path();
         while let Some(c) = clip {
@@ -426,15 +550,7 @@ impl Converter<'_> {
                 mask = k.mask();
             }
         }
-        let blend = if self.clip {
-            BlendMode::Normal
-        } else {
-            blend_mode(g.blend_mode())
-        };
-        // `isolation: isolate` (and any blend mode) makes the group a layer of its own, so that
-        // what blends inside it blends with its layer only.
-        let isolated = !self.clip && g.isolate();
-        if opacity < 1.0 || !masks.is_empty() || blend != BlendMode::Normal || isolated {
+        if layer {
             let id = g.id();
             self.drawing.groups.push(Group {
                 paths: start..self.drawing.paths.len(),
@@ -447,8 +563,9 @@ impl Converter<'_> {
                     self.named("group", id)
                 },
             });
+            self.layers_open -= 1;
         }
-        Ok(())
+        self.flush(false)
     }
 
     /// A clip path as an alpha mask of its shapes, painted opaque with their clip rules, in the
@@ -565,6 +682,7 @@ impl Converter<'_> {
             || f64::from(content.right()) > w + eps
             || f64::from(content.bottom()) > h + eps;
         let source = self.named("pattern", pattern.id());
+        self.layers_open += 1;
         let start = self.drawing.paths.len();
         for j in (j0 as i64)..(j1 as i64) {
             for i in (i0 as i64)..(i1 as i64) {
@@ -596,6 +714,7 @@ impl Converter<'_> {
             blend: BlendMode::Normal,
             source,
         });
+        self.layers_open -= 1;
         Ok(())
     }
 
@@ -783,6 +902,10 @@ impl Converter<'_> {
             usvg::PaintOrder::StrokeAndFill => (stroke, fill),
         };
         for (path, pattern) in first.into_iter().chain(second) {
+            self.pending += path.contours.iter().map(Vec::len).sum::<usize>()
+                + path.stroke.as_ref().map_or(0, |s| {
+                    s.subpaths.iter().map(|p| p.segments.len()).sum::<usize>()
+                });
             match pattern {
                 None => self.drawing.paths.push(path),
                 Some((pattern, opacity)) => {
@@ -791,7 +914,7 @@ impl Converter<'_> {
                 }
             }
         }
-        Ok(())
+        self.flush(false)
     }
 }
 

@@ -49,6 +49,55 @@ impl Painter {
     }
 }
 
+/// One SVG file drawn.
+struct Drawn {
+    image: image::RgbaImage,
+    warnings: Vec<String>,
+    paths: usize,
+    segments: usize,
+}
+
+impl Painter {
+    /// Parse and draw one SVG file at the settings' size. On the CPU the file is painted as it
+    /// is converted (`rasterize_svg_cpu`: the whole drawing never exists at once).
+    fn svg(&self, loader: &SvgLoader, svg: &Path, settings: &Settings) -> Result<Drawn, Error> {
+        match self {
+            Painter::Gpu(_) => {
+                let drawing = load(loader, svg)?;
+                let (options, fit) = settings.options(&drawing)?;
+                let image = self.paint(&drawing, (&options, &fit))?;
+                Ok(Drawn {
+                    image,
+                    paths: drawing.paths.len(),
+                    segments: drawing.segments().count(),
+                    warnings: drawing.warnings,
+                })
+            }
+            Painter::Cpu => {
+                let bytes = io::read_input(svg)?;
+                let text = std::str::from_utf8(&bytes)
+                    .map_err(|e| io::io_error(svg, format!("not UTF-8 text: {e}")))?;
+                let r = casteljau::raster::rasterize_svg_cpu(
+                    loader,
+                    text,
+                    &svg.display().to_string(),
+                    |w, h| {
+                        let (options, fit) = settings.options_for(w, h)?;
+                        options.validate()?;
+                        Ok((options, fit))
+                    },
+                )?;
+                Ok(Drawn {
+                    image: r.image,
+                    warnings: r.warnings,
+                    paths: r.paths,
+                    segments: r.segments,
+                })
+            }
+        }
+    }
+}
+
 /// The size and settings shared by every file of a run.
 struct Settings {
     width: Option<u32>,
@@ -60,13 +109,12 @@ struct Settings {
 impl Settings {
     /// The options for `drawing` and how it maps onto its output size, from the settings.
     fn options(&self, drawing: &Drawing) -> Result<(RasterOptions, OutputFit), Error> {
-        let fit = casteljau::raster::output_fit(
-            drawing.width,
-            drawing.height,
-            self.width,
-            self.height,
-            self.scale,
-        )?;
+        self.options_for(drawing.width, drawing.height)
+    }
+
+    /// The options for a canvas of `w` × `h` units.
+    fn options_for(&self, w: f64, h: f64) -> Result<(RasterOptions, OutputFit), Error> {
+        let fit = casteljau::raster::output_fit(w, h, self.width, self.height, self.scale)?;
         let mut options = self.options;
         options.width = fit.width;
         options.height = fit.height;
@@ -121,35 +169,40 @@ pub(crate) fn run(args: RasterArgs) -> Result<Outcome, Error> {
     }
     let inputs: Vec<&Path> = input.iter().chain(&font).map(|p| p.as_path()).collect();
     require_extension(&output, "png", "output", &inputs)?;
-    let drawing = match (input.first(), &font) {
-        (Some(svg), _) => load(&loader(), svg)?,
+    let start = std::time::Instant::now();
+    let painter = Painter::new(backend)?;
+    let drawn = match (input.first(), &font) {
+        (Some(svg), _) => painter.svg(&loader(), svg, &settings)?,
         (None, Some(f)) => {
             let data = io::read_input(f)?;
-            casteljau::raster::text_drawing(
+            let drawing = casteljau::raster::text_drawing(
                 &data,
                 &f.display().to_string(),
                 text.as_deref().unwrap_or(""),
                 size.unwrap_or(48.0),
-            )?
+            )?;
+            let (options, fit) = settings.options(&drawing)?;
+            options.validate()?;
+            Drawn {
+                image: painter.paint(&drawing, (&options, &fit))?,
+                paths: drawing.paths.len(),
+                segments: drawing.segments().count(),
+                warnings: drawing.warnings,
+            }
         }
         (None, None) => unreachable!("clap requires an input or --font"),
     };
-    for w in &drawing.warnings {
+    for w in &drawn.warnings {
         eprintln!("warning: {w}");
     }
-    let (options, fit) = settings.options(&drawing)?;
-    options.validate()?;
-    let start = std::time::Instant::now();
-    let painter = Painter::new(backend)?;
-    let img = painter.paint(&drawing, (&options, &fit))?;
-    io::write_atomic(&output, &io::png_bytes(&img)?)?;
+    io::write_atomic(&output, &io::png_bytes(&drawn.image)?)?;
     eprintln!(
         "wrote {} ({}×{}, {} paths, {} segments) in {:.2?}",
         output.display(),
-        options.width,
-        options.height,
-        drawing.paths.len(),
-        drawing.segments().count(),
+        drawn.image.width(),
+        drawn.image.height(),
+        drawn.paths,
+        drawn.segments,
         start.elapsed()
     );
     Ok(Outcome::Ok)
@@ -243,30 +296,35 @@ fn run_batch(
     let loader = loader();
     let bar = progress_bar();
     bar.set_length(jobs.len() as u64);
-    let mut failures = Vec::new();
-    let mut warned = 0usize;
-    for (input, out) in &jobs {
+    let failures = std::sync::Mutex::new(Vec::new());
+    let warned = std::sync::atomic::AtomicUsize::new(0);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let job = |input: &PathBuf, out: &PathBuf| -> Result<usize, Error> {
+        atomic::check_not_input(out, &all_inputs, "output")?;
+        let drawn = painter.svg(&loader, input, settings)?;
+        for w in &drawn.warnings {
+            bar.suspend(|| eprintln!("warning: {w}"));
+        }
+        let png = io::png_bytes(&drawn.image)?;
+        // The output's subfolder only once there is something to put in it: a file that
+        // fails leaves no empty folder behind.
+        if let Some(dir) = out.parent() {
+            std::fs::create_dir_all(dir).map_err(|e| io::io_error(dir, e))?;
+        }
+        atomic::check_output(out)?;
+        io::write_atomic(out, &png)?;
+        Ok(drawn.warnings.len())
+    };
+    let work = || loop {
+        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let Some((input, out)) = jobs.get(i) else {
+            break;
+        };
         bar.set_message(input.display().to_string());
-        let result = (|| -> Result<usize, Error> {
-            atomic::check_not_input(out, &all_inputs, "output")?;
-            let drawing = load(&loader, input)?;
-            for w in &drawing.warnings {
-                bar.suspend(|| eprintln!("warning: {w}"));
+        match job(input, out) {
+            Ok(w) => {
+                warned.fetch_add(usize::from(w > 0), std::sync::atomic::Ordering::Relaxed);
             }
-            let (options, fit) = settings.options(&drawing)?;
-            let img = painter.paint(&drawing, (&options, &fit))?;
-            let png = io::png_bytes(&img)?;
-            // The output's subfolder only once there is something to put in it: a file that
-            // fails leaves no empty folder behind.
-            if let Some(dir) = out.parent() {
-                std::fs::create_dir_all(dir).map_err(|e| io::io_error(dir, e))?;
-            }
-            atomic::check_output(out)?;
-            io::write_atomic(out, &png)?;
-            Ok(drawing.warnings.len())
-        })();
-        match result {
-            Ok(w) => warned += usize::from(w > 0),
             Err(e) => {
                 // Every line names its file (a size or GPU error does not by itself).
                 let (name, report) = (input.display().to_string(), e.report());
@@ -276,11 +334,30 @@ fn run_batch(
                     format!("{name}: {report}")
                 };
                 bar.suspend(|| eprintln!("error: {line}"));
-                failures.push(input.clone());
+                failures
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .push(input.clone());
             }
         }
         bar.inc(1);
-    }
+    };
+    // The CPU backend draws files on every core (each file on one); the GPU backend's one
+    // device takes them in turn.
+    let threads = match painter {
+        Painter::Cpu => std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .min(jobs.len()),
+        Painter::Gpu(_) => 1,
+    };
+    std::thread::scope(|s| {
+        for _ in 1..threads {
+            s.spawn(work);
+        }
+        work();
+    });
+    let failures = failures.into_inner().unwrap_or_else(|e| e.into_inner());
+    let warned = warned.into_inner();
     bar.finish_and_clear();
     let seconds = start.elapsed().as_secs_f64();
     let done = jobs.len() - failures.len();
