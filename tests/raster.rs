@@ -871,3 +871,38 @@ fn a_document_drawn_as_it_is_converted_matches_the_whole_drawing() {
         assert!(got.image == want, "{name}: the streamed image differs");
     }
 }
+
+/// Hairlines of traced art: a polyline of 320 segments a quarter pixel long, and a dashed
+/// hairline, each put down its area's ink (width × drawn length) within 10 % on the CPU.
+#[test]
+fn hairlines_of_many_short_segments_and_dashes_put_down_their_ink() {
+    let mut d = String::from("M10 50");
+    for i in 0..320 {
+        d.push_str(if i % 2 == 0 {
+            " l0.25 0.02"
+        } else {
+            " l0.25 -0.02"
+        });
+    }
+    let length = 320.0 * (0.25f64 * 0.25 + 0.02 * 0.02).sqrt();
+    for (name, attrs, drawn) in [
+        ("polyline", format!(r#"d="{d}""#), length),
+        (
+            "dashed",
+            r#"d="M10 30 L90 30" stroke-dasharray="2 2""#.to_string(),
+            40.0,
+        ),
+    ] {
+        let svg = format!(
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="100" height="100"><path {attrs} fill="none" stroke="black" stroke-width="0.1"/></svg>"#
+        );
+        let doc = parse_svg(&svg, name).unwrap();
+        let img = rasterize(None, &doc, &options(100, 100)).unwrap();
+        let ink: f64 = img.pixels().map(|p| 1.0 - f64::from(p.0[0]) / 255.0).sum();
+        let want = 0.1 * drawn;
+        assert!(
+            (ink / want - 1.0).abs() <= 0.10,
+            "{name}: ink {ink:.3} px², want {want:.3}"
+        );
+    }
+}

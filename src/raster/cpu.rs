@@ -276,6 +276,81 @@ impl Cpu {
         Ok(())
     }
 
+    /// A hairline's edges ([`Stroke::hairline`]: drawn 1 px wide), as Skia and resvg draw
+    /// hairlines: each chord of its centreline, flattened in pixels to the tolerance, a quad 1 px
+    /// across, extended half a pixel at the ends of open subpaths for round and square caps (a
+    /// pixel square for a dot), without joins (a join is below a pixel). Overlaps add up to full
+    /// coverage at most (non-zero). Far fewer edges than the outline of a polyline of many short
+    /// segments (traced art: thousands of 0.25-px lines) with a join at each.
+    fn hairline_edges(
+        &self,
+        path: &FillPath,
+        stroke: &super::Stroke,
+        edges: &mut Vec<(DVec2, DVec2)>,
+    ) -> Result<()> {
+        let err = |e| path_error(path, self.tolerance, "f64", e);
+        let style = &stroke.style;
+        let solid = style.dash.iter().all(|&d| d == 0.0)
+            || style.dash.iter().skip(1).step_by(2).all(|&g| g == 0.0);
+        let dashed;
+        let subpaths = if solid {
+            &stroke.subpaths
+        } else {
+            dashed = crate::stroke::dash_subpaths(&stroke.subpaths, style, 1e-9).map_err(err)?;
+            &dashed
+        };
+        let capped = style.cap != crate::stroke::Cap::Butt;
+        let mut pts: Vec<DVec2> = Vec::new();
+        for sub in super::outline::map_subpaths(subpaths, stroke.transform).map_err(err)? {
+            pts.clear();
+            pts.push(sub.start);
+            for s in &sub.segments {
+                match s {
+                    Segment::Polynomial(c) if c.degree() == 1 => {
+                        pts.push(c.eval(c.interval().1).truncate());
+                    }
+                    _ => {
+                        let tess = flatten_cpu(std::slice::from_ref(s), &self.flatten)
+                            .map_err(err)?
+                            .tessellation;
+                        for t in &tess.segments {
+                            pts.extend(t.points.iter().skip(1).map(|p| p.truncate()));
+                        }
+                    }
+                }
+            }
+            if sub.closed {
+                pts.push(sub.start);
+            }
+            pts.dedup();
+            if pts.len() == 1 {
+                if capped {
+                    let (lo, hi) = (pts[0] - 0.5, pts[0] + 0.5);
+                    let q = [lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)];
+                    edges.extend((0..4).map(|i| (q[i], q[(i + 1) % 4])));
+                }
+                continue;
+            }
+            let last = pts.len() - 2;
+            for (i, pair) in pts.windows(2).enumerate() {
+                let (mut a, mut b) = (pair[0], pair[1]);
+                let d = (b - a).normalize_or_zero();
+                if capped && !sub.closed {
+                    if i == 0 {
+                        a -= 0.5 * d;
+                    }
+                    if i == last {
+                        b += 0.5 * d;
+                    }
+                }
+                let n = 0.5 * d.perp();
+                let q = [a - n, b - n, b + n, a + n];
+                edges.extend((0..4).map(|i| (q[i], q[(i + 1) % 4])));
+            }
+        }
+        Ok(())
+    }
+
     /// The chords of `segments` (flattened in f64 to the tolerance) appended to `edges`.
     fn flatten_into(
         &self,
@@ -315,17 +390,17 @@ impl Cpu {
         let mut paint = Cow::Borrowed(&path.paint);
         let mut rule = path.rule;
         if let Some(stroke) = &path.stroke {
-            let mut stroke = Cow::Borrowed(stroke);
-            if let Some((width, coverage)) = stroke.hairline() {
-                stroke.to_mut().style.width = width;
+            if let Some((_, coverage)) = stroke.hairline() {
                 paint = Cow::Owned(path.paint.clone().with_opacity(coverage));
-            }
-            let rings = stroke
-                .rings(&self.flatten)
-                .map_err(|e| path_error(path, self.tolerance, "f64", e))?;
-            for ring in &rings {
-                for (i, &a) in ring.iter().enumerate() {
-                    edges.push((a, ring[(i + 1) % ring.len()]));
+                self.hairline_edges(path, stroke, edges)?;
+            } else {
+                let rings = stroke
+                    .rings(&self.flatten)
+                    .map_err(|e| path_error(path, self.tolerance, "f64", e))?;
+                for ring in &rings {
+                    for (i, &a) in ring.iter().enumerate() {
+                        edges.push((a, ring[(i + 1) % ring.len()]));
+                    }
                 }
             }
             rule = FillRule::NonZero;
@@ -486,41 +561,42 @@ impl<'a> Ramp<'a> {
 
     /// Paint `run` (pixels from centre (x, y) rightwards) at coverage `c`.
     fn paint_run(&self, run: &mut [[u8; 4]], x: f64, y: f64, c: f32) {
-        if let (Some(opaque), Some([a, b, k]), true) = (&self.opaque, self.linear, c == 1.0) {
-            // An opaque linear gradient inside the shape: the table's entries as they are.
-            let t0 = a * x + b * y + k;
-            let scale = (RAMP - 1) as f64;
+        // The offset at each pixel: linear, t advances by a per pixel; radial, the point in
+        // gradient space advances by the inverse's x axis.
+        let q0 = self.inverse.transform_point2(DVec2::new(x, y));
+        let dq = self.inverse.matrix2.x_axis;
+        let offset = |i: usize| -> Option<f64> {
+            match self.linear {
+                Some([a, b, k]) => Some(a * (x + i as f64) + b * y + k),
+                None => self.gradient.offset_at(q0 + dq * i as f64),
+            }
+        };
+        let spread = self.gradient.spread;
+        let scale = (RAMP - 1) as f64;
+        if let (Some(opaque), true) = (&self.opaque, c == 1.0) {
+            // An opaque gradient inside the shape: the table's entries as they are.
             for (i, d) in run.iter_mut().enumerate() {
-                let t = super::paint::spread(t0 + a * i as f64, self.gradient.spread);
-                *d = opaque[((t * scale + 0.5) as usize).min(RAMP - 1)];
+                if let Some(t) = offset(i) {
+                    let t = super::paint::spread(t, spread);
+                    *d = opaque[((t * scale + 0.5) as usize).min(RAMP - 1)];
+                }
             }
             return;
         }
         for (i, d) in run.iter_mut().enumerate() {
-            let color = self.color(x + i as f64, y);
+            let Some(t) = offset(i) else {
+                continue;
+            };
+            let color = self.color_of(super::paint::spread(t, spread));
             let keep = 1.0 - color[3] * (c / 255.0);
             *d = std::array::from_fn(|ch| to_channel(color[ch] * c + f32::from(d[ch]) * keep));
         }
     }
 
-    /// The premultiplied colour (channels in 0..=255) at drawing point (x, y).
-    fn color(&self, x: f64, y: f64) -> [f32; 4] {
-        let t = match self.linear {
-            Some([a, b, c]) => a * x + b * y + c,
-            None => match self
-                .gradient
-                .offset_at(self.inverse.transform_point2(DVec2::new(x, y)))
-            {
-                Some(t) => t,
-                None => return [0.0; 4],
-            },
-        };
-        let t = super::paint::spread(t, self.gradient.spread);
+    /// The premultiplied colour (channels in 0..=255) at offset `t` in [0, 1].
+    fn color_of(&self, t: f64) -> [f32; 4] {
         match &self.table {
-            Some(table) => {
-                let i = (t * (RAMP - 1) as f64 + 0.5) as usize;
-                table[i.min(RAMP - 1)]
-            }
+            Some(table) => table[((t * (RAMP - 1) as f64 + 0.5) as usize).min(RAMP - 1)],
             None => premultiplied(self.gradient.color_of_offset(t)).map(|v| v * 255.0),
         }
     }
@@ -556,9 +632,13 @@ fn to_u8(c: [f32; 4]) -> [u8; 4] {
 
 /// Premultiplied RGBA8 pixels → the straight RGBA8 image (in place).
 fn straight_image(width: u32, height: u32, mut px: Vec<[u8; 4]>) -> image::RgbaImage {
-    // Opaque blocks (most of most images) need nothing.
-    for block in px.chunks_mut(8) {
-        if block.iter().fold(255, |a, p| a & p[3]) == 255 {
+    // Opaque and empty blocks (most of most images) need nothing.
+    for block in px.chunks_mut(16) {
+        let (all, any) = block.iter().fold((u32::MAX, 0), |(a, o), p| {
+            let w = u32::from_le_bytes(*p);
+            (a & w, o | w)
+        });
+        if all >> 24 == 255 || any == 0 {
             continue;
         }
         straighten(block);
