@@ -906,3 +906,20 @@ fn hairlines_of_many_short_segments_and_dashes_put_down_their_ink() {
         );
     }
 }
+
+/// The PNG writer keeps every pixel: RGBA images as they are, opaque ones as RGB.
+#[test]
+fn png_files_decode_to_the_image_written() {
+    let mut img = image::RgbaImage::from_fn(37, 11, |x, y| {
+        image::Rgba([(x * 7) as u8, (y * 23) as u8, (x * y) as u8, 255])
+    });
+    for translucent in [false, true] {
+        if translucent {
+            img.put_pixel(3, 4, image::Rgba([10, 20, 30, 40]));
+        }
+        let bytes = casteljau::raster::encode_png(&img).unwrap();
+        let back = image::load_from_memory(&bytes).unwrap();
+        assert_eq!(back.color().has_alpha(), translucent);
+        assert!(back.to_rgba8() == img, "translucent {translucent}");
+    }
+}

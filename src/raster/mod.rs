@@ -208,7 +208,7 @@ fn to_image(width: u32, height: u32, px: &[[f32; 4]]) -> image::RgbaImage {
     img
 }
 
-/// The PNG file of `img` (8-bit RGBA): zlib level 5 with adaptive row filters, the fastest
+/// The PNG file of `img` (8-bit RGBA, or RGB when every pixel is opaque): zlib level 5 with adaptive row filters, the fastest
 /// setting that keeps the files within 1.25× resvg's bytes. Exact-area anti-aliasing has finer
 /// edge values than resvg's 4 × 4 supersampled coverage, so the same encoder settings as resvg's
 /// (the `png` crate's defaults, level 6) give 1.18–1.21× its bytes; level 5 gives 1.22–1.24× in
@@ -218,17 +218,32 @@ pub fn encode_png(img: &image::RgbaImage) -> Result<Vec<u8>> {
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};
     use image::ImageEncoder;
     let mut bytes = Vec::new();
-    PngEncoder::new_with_quality(&mut bytes, CompressionType::Level(5), FilterType::Adaptive)
-        .write_image(
+    let encoder =
+        PngEncoder::new_with_quality(&mut bytes, CompressionType::Level(5), FilterType::Adaptive);
+    // An opaque image (any opaque background) as RGB: a quarter fewer bytes to compress.
+    let result = if img.pixels().all(|p| p.0[3] == 255) {
+        let rgb: Vec<u8> = img
+            .pixels()
+            .flat_map(|p| [p.0[0], p.0[1], p.0[2]])
+            .collect();
+        encoder.write_image(
+            &rgb,
+            img.width(),
+            img.height(),
+            image::ExtendedColorType::Rgb8,
+        )
+    } else {
+        encoder.write_image(
             img.as_raw(),
             img.width(),
             img.height(),
             image::ExtendedColorType::Rgba8,
         )
-        .map_err(|e| Error::InvalidArgument {
-            name: "image",
-            reason: format!("PNG encoding failed: {e}"),
-        })?;
+    };
+    result.map_err(|e| Error::InvalidArgument {
+        name: "image",
+        reason: format!("PNG encoding failed: {e}"),
+    })?;
     Ok(bytes)
 }
 
