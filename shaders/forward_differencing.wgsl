@@ -16,10 +16,11 @@
 // control point, whatever the walk reaches.
 // CPU twin: casteljau::gpu::twin::forward_differencing.
 //
-// The small-degree builds (src/gpu/shaders.rs, degree ≤ 3) do the same in straight-line code
-// from control points loaded once, VERTICES_PER_INVOCATION consecutive vertices per invocation
-// (more than one only when every segment has the same vertex count, a multiple of it): an anchor
-// at every ANCHOR_EVERY-th vertex (at most every segment's chunk), steps in between.
+// The small-degree builds (src/gpu/shaders.rs, degree ≤ 3, and in blocks degree ≤ 7) do the
+// same in straight-line code from control points loaded once, VERTICES_PER_INVOCATION
+// consecutive vertices per invocation (more than one only when every segment has the same vertex
+// count, a multiple of it): an anchor at every ANCHOR_EVERY-th vertex (at most every segment's
+// chunk), steps in between.
 
 #include "shared.wgsl"
 
@@ -108,6 +109,115 @@ fn forward_small(first: u32) {
     }
 }
 
+// Forward differences Δ⁰ … Δ⁷ at u0 with step h of a degree-n ≤ 7 segment (zero above n), as
+// the general build computes them but in straight-line code over eight registers (no private
+// arrays): the de Casteljau levels at u0 (`eight_level`), the polygon E over [u0, 1] captured
+// point by point (Eᵢ = Pᵢ at level n − i) or, for u0 ≥ ½, the reversed polygon over [0, u0]
+// (Eᵢ = P₀ at level n − i); aₘ = C(n,m) σᵐ ΔᵐE₀ for m ≤ n; Δᵏ = Σₘ aₘ k! S(m,k) in the general
+// build's order (the terms above n are zeros, which add nothing).
+fn eight_differences(cp: EightPoints, n: u32, u0: f32, h: f32) -> EightPoints {
+    let right = u0 < 0.5;
+    var l = cp;
+    var r = cp;
+    var f = cp;
+    for (var j = 0u; j <= 7u; j++) {
+        r.p0 = select(r.p0, l.p0, j + 0u == n);
+        f.p0 = select(f.p0, l.p0, j + 0u == n);
+        r.p1 = select(r.p1, l.p1, j + 1u == n);
+        f.p1 = select(f.p1, l.p0, j + 1u == n);
+        r.p2 = select(r.p2, l.p2, j + 2u == n);
+        f.p2 = select(f.p2, l.p0, j + 2u == n);
+        r.p3 = select(r.p3, l.p3, j + 3u == n);
+        f.p3 = select(f.p3, l.p0, j + 3u == n);
+        r.p4 = select(r.p4, l.p4, j + 4u == n);
+        f.p4 = select(f.p4, l.p0, j + 4u == n);
+        r.p5 = select(r.p5, l.p5, j + 5u == n);
+        f.p5 = select(f.p5, l.p0, j + 5u == n);
+        r.p6 = select(r.p6, l.p6, j + 6u == n);
+        f.p6 = select(f.p6, l.p0, j + 6u == n);
+        r.p7 = select(r.p7, l.p7, j + 7u == n);
+        f.p7 = select(f.p7, l.p0, j + 7u == n);
+        l = eight_level(l, u0);
+    }
+    // E: the right polygon, or the reversed left one.
+    var e = EightPoints(select(f.p0, r.p0, right), select(f.p1, r.p1, right), select(f.p2, r.p2, right), select(f.p3, r.p3, right), select(f.p4, r.p4, right), select(f.p5, r.p5, right), select(f.p6, r.p6, right), select(f.p7, r.p7, right));
+    var sigma = h / (1.0 - u0);
+    if (!right) {
+        sigma = -h / u0;
+    }
+    let z = vec4<f32>(0.0);
+    // Taylor coefficients aₘ (zero above the degree), E differenced in place after each.
+    var binom = 1.0;
+    var sigma_m = 1.0;
+    let a0 = select(z, binom * sigma_m * e.p0, 0u <= n);
+    e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
+    binom = binom * (f32(n) - 0.0) / 1.0;
+    sigma_m = sigma_m * sigma;
+    let a1 = select(z, binom * sigma_m * e.p0, 1u <= n);
+    e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
+    binom = binom * (f32(n) - 1.0) / 2.0;
+    sigma_m = sigma_m * sigma;
+    let a2 = select(z, binom * sigma_m * e.p0, 2u <= n);
+    e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
+    binom = binom * (f32(n) - 2.0) / 3.0;
+    sigma_m = sigma_m * sigma;
+    let a3 = select(z, binom * sigma_m * e.p0, 3u <= n);
+    e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
+    binom = binom * (f32(n) - 3.0) / 4.0;
+    sigma_m = sigma_m * sigma;
+    let a4 = select(z, binom * sigma_m * e.p0, 4u <= n);
+    e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
+    binom = binom * (f32(n) - 4.0) / 5.0;
+    sigma_m = sigma_m * sigma;
+    let a5 = select(z, binom * sigma_m * e.p0, 5u <= n);
+    e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
+    binom = binom * (f32(n) - 5.0) / 6.0;
+    sigma_m = sigma_m * sigma;
+    let a6 = select(z, binom * sigma_m * e.p0, 6u <= n);
+    e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
+    binom = binom * (f32(n) - 6.0) / 7.0;
+    sigma_m = sigma_m * sigma;
+    let a7 = select(z, binom * sigma_m * e.p0, 7u <= n);
+    // Δᵏ = Σₘ aₘ k! S(m,k), m from k up (the values of the `stirling` table, as constants; its
+    // zeros left out: they add nothing).
+    let d0 = a0 * 1.0;
+    let d1 = a1 * 1.0 + a2 * 1.0 + a3 * 1.0 + a4 * 1.0 + a5 * 1.0 + a6 * 1.0 + a7 * 1.0;
+    let d2 = a2 * 2.0 + a3 * 6.0 + a4 * 14.0 + a5 * 30.0 + a6 * 62.0 + a7 * 126.0;
+    let d3 = a3 * 6.0 + a4 * 36.0 + a5 * 150.0 + a6 * 540.0 + a7 * 1806.0;
+    let d4 = a4 * 24.0 + a5 * 240.0 + a6 * 1560.0 + a7 * 8400.0;
+    let d5 = a5 * 120.0 + a6 * 1800.0 + a7 * 16800.0;
+    let d6 = a6 * 720.0 + a7 * 15120.0;
+    let d7 = a7 * 5040.0;
+    return EightPoints(d0, d1, d2, d3, d4, d5, d6, d7);
+}
+
+// The block builds for degree ≤ 7 (MAX_POINTS 8): VERTICES_PER_INVOCATION vertices of one
+// segment, an anchor at every ANCHOR_EVERY-th vertex (at most the segment's chunk), the walk of
+// Δ⁰ … Δ⁷ in registers in between. src/gpu/uniform.rs picks them only for segments with at
+// least as many steps as their degree, so no vertex is evaluated directly.
+fn forward_eight(first: u32) {
+    let seg = segments[find_segment(first)];
+    let n = seg.degree;
+    let steps = max(seg.out_count, 2u) - 1u;
+    let h = 1.0 / f32(steps);
+    let raw = eight_points(seg.first_point, n);
+    let c = cartesian(raw.p0);
+    let cp = EightPoints(translated(raw.p0, c), translated(raw.p1, c), translated(raw.p2, c), translated(raw.p3, c), translated(raw.p4, c), translated(raw.p5, c), translated(raw.p6, c), translated(raw.p7, c));
+    // eight_points repeats the last control point past the degree.
+    let last = cp.p7;
+    let k0 = first - seg.out_offset;
+    for (var a = 0u; a < VERTICES_PER_INVOCATION / ANCHOR_EVERY; a++) {
+        let j0 = a * ANCHOR_EVERY;
+        var d = eight_differences(cp, n, grid_u(k0 + j0, steps), h);
+        for (var i = 0u; i < ANCHOR_EVERY; i++) {
+            let j = j0 + i;
+            let x = select(d.p0, last, k0 + j >= steps);
+            write_position(first + j, seg, grid_u(k0 + j, steps), x, c);
+            d = EightPoints(d.p0 + d.p1, d.p1 + d.p2, d.p2 + d.p3, d.p3 + d.p4, d.p4 + d.p5, d.p5 + d.p6, d.p6 + d.p7, d.p7);
+        }
+    }
+}
+
 // The point at u of the curve moved by −c, by de Casteljau.
 fn direct(first: u32, n: u32, u: f32, c: vec3<f32>) -> vec4<f32> {
     var w: array<vec4<f32>, MAX_POINTS>;
@@ -148,6 +258,8 @@ fn forward_differencing(@builtin(global_invocation_id) gid: vec3<u32>) {
     // the small one.
     if (SMALL_DEGREE) {
         forward_small(v);
+    } else if (MAX_POINTS == 8u && VERTICES_PER_INVOCATION > 1u) {
+        forward_eight(v);
     } else {
         forward_general(v);
     }

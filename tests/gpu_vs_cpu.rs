@@ -531,8 +531,9 @@ fn validation_in_chunks_numbers_segments_across_chunks() {
 }
 
 /// Degrees 4–7 take the small builds of de Casteljau (straight-line code, in blocks where the
-/// vertex counts allow) and forward differencing (private arrays of 8 points): the same vertices
-/// as the twins, within the f64 reference's targets.
+/// vertex counts allow) and forward differencing (one vertex per invocation with private arrays
+/// of 8 points, or in blocks with its walk in registers): the same vertices as the twins, within
+/// the f64 reference's targets.
 #[test]
 fn small_builds_match_twin_and_reference() {
     let Some(ctx) = common::gpu("small_builds") else {
@@ -543,8 +544,8 @@ fn small_builds_match_twin_and_reference() {
     s.min_degree = 4;
     s.max_degree = 7;
     let segs = random_segments(&s);
-    // 33 samples: one vertex per invocation; 36, 48 and 64: de Casteljau's and Horner's blocks of
-    // 4, 16 and (on CPU adapters) 64.
+    // 33 samples: one vertex per invocation; 36, 48 and 64: blocks of 4 and 16 (forward
+    // differencing anchored every 4, 8 or 16 vertices, within every chunk).
     for (method, samples) in [
         (Method::DeCasteljau, 33),
         (Method::DeCasteljau, 36),
@@ -555,6 +556,9 @@ fn small_builds_match_twin_and_reference() {
         (Method::Horner, 48),
         (Method::Horner, 64),
         (Method::ForwardChunked, 33),
+        (Method::ForwardChunked, 36),
+        (Method::ForwardChunked, 48),
+        (Method::ForwardChunked, 64),
     ] {
         let request = Request::uniform(samples).method(method);
         let gpu = engine

@@ -269,14 +269,17 @@ pub(crate) fn cubic_build(kernel: Kernel, block: u32, anchor: u32) -> ShaderBuil
 }
 
 /// A build of a uniform kernel for degree ≤ 7 ([`SMALL_POINTS`]), `block` consecutive vertices
-/// per invocation (more than one for de Casteljau and Horner only, whose block loops load the
-/// points once: `shaders/de_casteljau.wgsl`, `horner_eight` in `shaders/horner.wgsl`).
-pub(crate) fn small_build(kernel: Kernel, block: u32) -> ShaderBuild {
+/// per invocation (de Casteljau and Horner: block loops that load the points once,
+/// `shaders/de_casteljau.wgsl`, `horner_eight` in `shaders/horner.wgsl`; forward differencing:
+/// `forward_eight`, its walk in registers with an anchor every `anchor` vertices).
+pub(crate) fn small_build(kernel: Kernel, block: u32, anchor: u32) -> ShaderBuild {
     let b = ShaderBuild::new(kernel).points(SMALL_POINTS);
-    if block == 1 {
-        b
-    } else {
-        b.set("VERTICES_PER_INVOCATION", block)
+    match (block, kernel) {
+        (1, _) => b,
+        (_, Kernel::ForwardDifferencing) => b
+            .set("VERTICES_PER_INVOCATION", block)
+            .set("ANCHOR_EVERY", anchor),
+        _ => b.set("VERTICES_PER_INVOCATION", block),
     }
 }
 

@@ -30,11 +30,12 @@ pub struct UniformEngine {
     /// The vertices per invocation of the block builds, largest first: [`shaders::BLOCKS`], or
     /// none without [`Variants::blocks`] ([`blocks_for`]).
     blocks: &'static [u32],
-    /// de Casteljau and forward differencing for batches of degree ≤ 7 ([`small_builds`]:
-    /// de Casteljau's in straight-line code, also in blocks of vertices; forward differencing's
-    /// with private arrays of [`shaders::SMALL_POINTS`], a quarter of the general build's):
-    /// (kernel, vertices per invocation, pipeline).
-    small: Vec<(Kernel, u32, wgpu::ComputePipeline)>,
+    /// de Casteljau, Horner and forward differencing for batches of degree ≤ 7
+    /// ([`small_builds`]: de Casteljau's in straight-line code, also in blocks of vertices;
+    /// forward differencing's one vertex per invocation with private arrays of
+    /// [`shaders::SMALL_POINTS`], and in blocks its walk in registers, anchored every so many
+    /// vertices): (kernel, vertices per invocation, anchor spacing, pipeline).
+    small: Vec<(Kernel, u32, u32, wgpu::ComputePipeline)>,
     /// Every build above in its other [`Variant`]s, by [`Variant::index`] − 1 (those above write
     /// positions only, at evenly spaced u): each made on the first frame that asks for it.
     variants: Vec<(Build, [OnceLock<wgpu::ComputePipeline>; Variant::COUNT - 1])>,
@@ -56,8 +57,9 @@ pub(crate) enum Build {
     /// The kernel's build for degree ≤ 3: this many vertices per invocation, an anchor every
     /// so many vertices (forward differencing; 1 for the others).
     Cubic(Kernel, u32, u32),
-    /// The kernel's build for degree ≤ 7, this many vertices per invocation.
-    Small(Kernel, u32),
+    /// The kernel's build for degree ≤ 7: this many vertices per invocation, an anchor every so
+    /// many vertices (forward differencing's blocks; 1 for the others).
+    Small(Kernel, u32, u32),
 }
 
 /// GPU buffers of one chunk, kept across frames.
@@ -197,7 +199,7 @@ impl UniformEngine {
                 .collect();
             let small = small_builds(blocks)
                 .into_iter()
-                .map(|(k, b)| (k, b, build(Build::Small(k, b))))
+                .map(|(k, b, a)| (k, b, a, build(Build::Small(k, b, a))))
                 .collect();
             let variants = all_builds(blocks)
                 .into_iter()
@@ -257,13 +259,13 @@ impl UniformEngine {
                     .expect("every cubic build is built")
                     .3
             }
-            Build::Small(kernel, size) => {
+            Build::Small(kernel, size, anchor) => {
                 &self
                     .small
                     .iter()
-                    .find(|(k, s, _)| *k == kernel && *s == size)
+                    .find(|(k, s, a, _)| *k == kernel && *s == size && *a == anchor)
                     .expect("every small build is built")
-                    .2
+                    .3
             }
             Build::General(kernel) => {
                 &self
@@ -648,18 +650,7 @@ fn build_for(kernel: Kernel, b: &Batch, blocks: &[u32], variants: Variants) -> (
             && b.params.equal_count % size == 0
     };
     let block = if forward {
-        let shortest = b
-            .records
-            .iter()
-            .map(|r| {
-                if r.chunk != 0 {
-                    r.chunk
-                } else {
-                    b.params.chunk
-                }
-            })
-            .min()
-            .unwrap_or(b.params.chunk);
+        let shortest = shortest_chunk(b);
         blocks
             .iter()
             .copied()
@@ -681,23 +672,60 @@ fn build_for(kernel: Kernel, b: &Batch, blocks: &[u32], variants: Variants) -> (
     let small = variants.small
         && SMALL_KERNELS.contains(&kernel)
         && b.records.iter().all(|r| r.degree < shaders::SMALL_POINTS);
-    // de Casteljau's and Horner's small builds run in blocks too.
-    let small_block = blocks.iter().copied().find(|&size| {
+    let small_fits = |size: u32| {
         small
-            && SMALL_BLOCK_KERNELS.contains(&kernel)
             && b.explicit_u.is_empty()
             && b.params.equal_count != 0
             && b.params.equal_count % size == 0
-    });
+    };
+    // de Casteljau's and Horner's small builds run in blocks too; forward differencing's too,
+    // anchored within every chunk, for segments with at least as many steps as their degree
+    // (its block build evaluates no vertex directly), never for the classic single anchor.
+    let small_block = if forward {
+        // steps = max(vertices, 2) − 1 ≥ degree.
+        let steps_cover_degree = b.records.iter().all(|r| r.out_count.max(2) > r.degree);
+        blocks
+            .iter()
+            .copied()
+            .filter(|&size| small_fits(size) && steps_cover_degree && b.params.chunk != u32::MAX)
+            .find_map(|size| {
+                let anchor = shaders::forward_anchors(size)
+                    .iter()
+                    .copied()
+                    .find(|&a| a <= shortest_chunk(b))?;
+                Some((size, anchor))
+            })
+    } else {
+        blocks
+            .iter()
+            .copied()
+            .find(|&size| SMALL_BLOCK_KERNELS.contains(&kernel) && small_fits(size))
+            .map(|size| (size, 1))
+    };
     match (block, cubic, small) {
         (Some((size, anchor)), _, _) => (Build::Cubic(kernel, size, anchor), vertex_count / size),
         (None, true, _) if !forward => (Build::Cubic(kernel, 1, 1), vertex_count),
         (None, _, true) => {
-            let size = small_block.unwrap_or(1);
-            (Build::Small(kernel, size), vertex_count / size)
+            let (size, anchor) = small_block.unwrap_or((1, 1));
+            (Build::Small(kernel, size, anchor), vertex_count / size)
         }
         _ => (Build::General(kernel), vertex_count),
     }
+}
+
+/// The shortest chunk (anchor spacing the error bound allows) of a batch's segments.
+fn shortest_chunk(b: &Batch) -> u32 {
+    b.records
+        .iter()
+        .map(|r| {
+            if r.chunk != 0 {
+                r.chunk
+            } else {
+                b.params.chunk
+            }
+        })
+        .min()
+        .unwrap_or(b.params.chunk)
 }
 
 /// Every build the engine makes with blocks of `blocks` vertices: the general build of every
@@ -709,7 +737,7 @@ fn all_builds(blocks: &[u32]) -> Vec<Build> {
         .map(|(k, b, a)| Build::Cubic(k, b, a));
     let small = small_builds(blocks)
         .into_iter()
-        .map(|(k, b)| Build::Small(k, b));
+        .map(|(k, b, a)| Build::Small(k, b, a));
     general.chain(cubic).chain(small).collect()
 }
 
@@ -718,19 +746,25 @@ fn all_builds(blocks: &[u32]) -> Vec<Build> {
 /// `shaders/horner.wgsl`).
 const SMALL_BLOCK_KERNELS: [Kernel; 2] = [Kernel::DeCasteljau, Kernel::Horner];
 
-/// The builds for degree ≤ 7 made: (kernel, vertices per invocation). de Casteljau's and
-/// Horner's also in blocks of `blocks` vertices (for dispatches whose segments all have the same
-/// vertex count, a multiple of the block).
-fn small_builds(blocks: &[u32]) -> Vec<(Kernel, u32)> {
+/// The builds for degree ≤ 7 made: (kernel, vertices per invocation, anchor spacing). de
+/// Casteljau's and Horner's also in blocks of `blocks` vertices, forward differencing's in blocks
+/// with each anchor spacing of [`shaders::forward_anchors`] (for dispatches whose segments all
+/// have the same vertex count, a multiple of the block).
+fn small_builds(blocks: &[u32]) -> Vec<(Kernel, u32, u32)> {
     SMALL_KERNELS
         .iter()
-        .flat_map(|&k| {
-            let blocks: &[u32] = if SMALL_BLOCK_KERNELS.contains(&k) {
-                blocks
+        .flat_map(|&k| -> Vec<(Kernel, u32, u32)> {
+            let blocked: Vec<(u32, u32)> = if SMALL_BLOCK_KERNELS.contains(&k) {
+                blocks.iter().map(|&b| (b, 1)).collect()
             } else {
-                &[]
+                blocks
+                    .iter()
+                    .flat_map(|&b| shaders::forward_anchors(b).iter().map(move |&a| (b, a)))
+                    .collect()
             };
-            std::iter::once((k, 1)).chain(blocks.iter().map(move |&b| (k, b)))
+            std::iter::once((k, 1, 1))
+                .chain(blocked.into_iter().map(|(b, a)| (k, b, a)))
+                .collect()
         })
         .collect()
 }
@@ -791,7 +825,7 @@ pub(crate) fn shader_build(build: Build, variant: Variant) -> ShaderBuild {
     let source = match build {
         Build::General(k) => ShaderBuild::new(k),
         Build::Cubic(k, b, a) => shaders::cubic_build(k, b, a),
-        Build::Small(k, b) => shaders::small_build(k, b),
+        Build::Small(k, b, a) => shaders::small_build(k, b, a),
     };
     let source = if variant.attributes {
         source
@@ -916,7 +950,7 @@ mod tests {
         let batches = crate::gpu::plan(&segs, &request, 1 << 27).unwrap();
         assert_eq!(
             build_for(fd, &batches[0], &shaders::BLOCKS, Variants::ALL).0,
-            Build::Small(fd, 1)
+            Build::Small(fd, 1, 1)
         );
     }
 
@@ -954,7 +988,7 @@ mod tests {
                 let (build, invocations) = build_for(fd, b, blocks, Variants::ALL);
                 let want = match want {
                     Some((size, anchor)) => (Build::Cubic(fd, size, anchor), 3 * samples / size),
-                    None => (Build::Small(fd, 1), 3 * samples),
+                    None => (Build::Small(fd, 1, 1), 3 * samples),
                 };
                 assert_eq!(
                     (build, invocations),
@@ -963,6 +997,49 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// Forward differencing at degree 4–7 takes its block build where every segment's vertex
+    /// count is a multiple of the block, every chunk allows the anchor spacing and no segment has
+    /// fewer steps than its degree; else its one-vertex small build.
+    #[test]
+    fn forward_blocks_at_degree_seven() {
+        let points: Vec<DVec2> = (0..8)
+            .map(|k| DVec2::new(k as f64, (k % 3) as f64))
+            .collect();
+        let septic = Segment::Polynomial(BezierCurve::new_2d(&points).unwrap());
+        let segs = vec![septic; 3];
+        let fd = Kernel::ForwardDifferencing;
+        for (samples, chunk, want) in [
+            (64, 64, (16, 16)),
+            (64, 9, (16, 8)),
+            (64, 5, (16, 4)),
+            (36, 64, (4, 4)),
+            (64, 3, (1, 1)),
+            (33, 64, (1, 1)),
+            // 4 vertices: 3 steps, fewer than the degree.
+            (4, 64, (1, 1)),
+        ] {
+            let request = Request::uniform(samples).method(Method::ForwardChunked);
+            let mut batches = crate::gpu::plan(&segs, &request, 1 << 27).unwrap();
+            let b = &mut batches[0];
+            for r in &mut b.records {
+                r.chunk = chunk;
+            }
+            let (build, invocations) = build_for(fd, b, &shaders::BLOCKS, Variants::ALL);
+            assert_eq!(
+                (build, invocations),
+                (Build::Small(fd, want.0, want.1), 3 * samples / want.0),
+                "{samples} samples, chunk {chunk}"
+            );
+            assert!(all_builds(&shaders::BLOCKS).contains(&build), "{build:?}");
+        }
+        let request = Request::uniform(64).method(Method::ForwardClassic);
+        let batches = crate::gpu::plan(&segs, &request, 1 << 27).unwrap();
+        assert_eq!(
+            build_for(fd, &batches[0], &shaders::BLOCKS, Variants::ALL).0,
+            Build::Small(fd, 1, 1)
+        );
     }
 
     /// de Casteljau and Horner take the largest block that divides every segment's vertex
@@ -996,7 +1073,7 @@ mod tests {
                     let (build, invocations) =
                         build_for(kernel, &batches[0], blocks, Variants::ALL);
                     let expected = if small {
-                        Build::Small(kernel, want)
+                        Build::Small(kernel, want, 1)
                     } else {
                         Build::Cubic(kernel, want, 1)
                     };

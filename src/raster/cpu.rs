@@ -429,6 +429,22 @@ impl Cpu {
             (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
             |(lo, hi), e| (lo.min(e.0).min(e.1), hi.max(e.0).max(e.1)),
         );
+        // Lines skip the f64 flattening's rounding check, so the same guarantee is checked here
+        // for every edge: coordinates whose f64 spacing (a few units in the last place) reaches
+        // the tolerance cannot be placed to it (a skew of 90° puts a unit square at 10¹⁶).
+        let reach = lo.abs().max(hi.abs()).max_element();
+        // (Written so that a NaN or infinite reach is refused too.)
+        let placed = 4.0 * f64::EPSILON * reach < self.tolerance;
+        if !placed {
+            let e = crate::Error::InvalidArgument {
+                name: "tolerance",
+                reason: format!(
+                    "{} px is below what f64 arithmetic can guarantee at coordinates of {reach:.3e}",
+                    crate::error::Num(self.tolerance)
+                ),
+            };
+            return Err(path_error(path, self.tolerance, "f64", e));
+        }
         // Left of the box counts (winding from the left), so the box starts at the layer's
         // left edge when the path reaches past it.
         let win = layer.rect.clip(lo, hi);
