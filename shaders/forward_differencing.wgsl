@@ -149,35 +149,35 @@ fn eight_differences(cp: EightPoints, n: u32, u0: f32, h: f32) -> EightPoints {
     // Taylor coefficients aₘ (zero above the degree), E differenced in place after each.
     var binom = 1.0;
     var sigma_m = 1.0;
-    let a0 = select(z, binom * sigma_m * e.p0, 0u <= n);
+    let a0 = select(z, known_scale(binom * sigma_m, e.p0), 0u <= n);
     e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
     binom = binom * (f32(n) - 0.0) / 1.0;
     sigma_m = sigma_m * sigma;
-    let a1 = select(z, binom * sigma_m * e.p0, 1u <= n);
+    let a1 = select(z, known_scale(binom * sigma_m, e.p0), 1u <= n);
     e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
     binom = binom * (f32(n) - 1.0) / 2.0;
     sigma_m = sigma_m * sigma;
-    let a2 = select(z, binom * sigma_m * e.p0, 2u <= n);
+    let a2 = select(z, known_scale(binom * sigma_m, e.p0), 2u <= n);
     e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
     binom = binom * (f32(n) - 2.0) / 3.0;
     sigma_m = sigma_m * sigma;
-    let a3 = select(z, binom * sigma_m * e.p0, 3u <= n);
+    let a3 = select(z, known_scale(binom * sigma_m, e.p0), 3u <= n);
     e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
     binom = binom * (f32(n) - 3.0) / 4.0;
     sigma_m = sigma_m * sigma;
-    let a4 = select(z, binom * sigma_m * e.p0, 4u <= n);
+    let a4 = select(z, known_scale(binom * sigma_m, e.p0), 4u <= n);
     e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
     binom = binom * (f32(n) - 4.0) / 5.0;
     sigma_m = sigma_m * sigma;
-    let a5 = select(z, binom * sigma_m * e.p0, 5u <= n);
+    let a5 = select(z, known_scale(binom * sigma_m, e.p0), 5u <= n);
     e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
     binom = binom * (f32(n) - 5.0) / 6.0;
     sigma_m = sigma_m * sigma;
-    let a6 = select(z, binom * sigma_m * e.p0, 6u <= n);
+    let a6 = select(z, known_scale(binom * sigma_m, e.p0), 6u <= n);
     e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
     binom = binom * (f32(n) - 6.0) / 7.0;
     sigma_m = sigma_m * sigma;
-    let a7 = select(z, binom * sigma_m * e.p0, 7u <= n);
+    let a7 = select(z, known_scale(binom * sigma_m, e.p0), 7u <= n);
     // Δᵏ = Σₘ aₘ k! S(m,k), m from k up (the values of the `stirling` table, as constants; its
     // zeros left out: they add nothing).
     let d0 = a0 * 1.0;

@@ -200,15 +200,17 @@ fn jet_eight(first: u32, n: u32, u: f32) -> Jet {
 
 // The control points of a segment of degree ≤ 7 (those past its degree repeat the last).
 fn eight_points(first: u32, n: u32) -> EightPoints {
+    // What the build knows (`known_point`) set at the load, so that its lanes of every level
+    // are constants: a POLYNOMIAL PLANE build combines x and y only.
     return EightPoints(
-        points[first],
-        points[first + min(1u, n)],
-        points[first + min(2u, n)],
-        points[first + min(3u, n)],
-        points[first + min(4u, n)],
-        points[first + min(5u, n)],
-        points[first + min(6u, n)],
-        points[first + min(7u, n)],
+        known_point(points[first]),
+        known_point(points[first + min(1u, n)]),
+        known_point(points[first + min(2u, n)]),
+        known_point(points[first + min(3u, n)]),
+        known_point(points[first + min(4u, n)]),
+        known_point(points[first + min(5u, n)]),
+        known_point(points[first + min(6u, n)]),
+        known_point(points[first + min(7u, n)]),
     );
 }
 
@@ -240,15 +242,34 @@ struct EightPoints {
 // One de Casteljau level over all eight points (the last kept).
 fn eight_level(e: EightPoints, u: f32) -> EightPoints {
     return EightPoints(
-        mix(e.p0, e.p1, u),
-        mix(e.p1, e.p2, u),
-        mix(e.p2, e.p3, u),
-        mix(e.p3, e.p4, u),
-        mix(e.p4, e.p5, u),
-        mix(e.p5, e.p6, u),
-        mix(e.p6, e.p7, u),
+        known_mix(e.p0, e.p1, u),
+        known_mix(e.p1, e.p2, u),
+        known_mix(e.p2, e.p3, u),
+        known_mix(e.p3, e.p4, u),
+        known_mix(e.p4, e.p5, u),
+        known_mix(e.p5, e.p6, u),
+        known_mix(e.p6, e.p7, u),
         e.p7,
     );
+}
+
+// mix(a, b, u) of two points with what the build knows set (`known_point`): in a POLYNOMIAL PLANE
+// build only x and y are combined (z = 0 and w = 1 in both, and so in the result; the compiler
+// cannot drop u·(0 − 0) by itself).
+fn known_mix(a: vec4<f32>, b: vec4<f32>, u: f32) -> vec4<f32> {
+    if (PLANE && POLYNOMIAL) {
+        return vec4<f32>(mix(a.xy, b.xy, u), 0.0, 1.0);
+    }
+    return mix(a, b, u);
+}
+
+// s·v for v with constant z and w (a point or a difference of points in a POLYNOMIAL PLANE
+// build: x and y scaled, z and w kept, as s·0 = 0 and the only w = 1 is scaled by s = 1).
+fn known_scale(s: f32, v: vec4<f32>) -> vec4<f32> {
+    if (PLANE && POLYNOMIAL) {
+        return vec4<f32>(s * v.xy, v.z, v.w);
+    }
+    return s * v;
 }
 
 fn jet_general(first: u32, n: u32, u: f32) -> Jet {

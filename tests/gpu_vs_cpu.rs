@@ -543,31 +543,43 @@ fn small_builds_match_twin_and_reference() {
     let mut s = spec(1000, 29);
     s.min_degree = 4;
     s.max_degree = 7;
-    let segs = random_segments(&s);
+    let mixed = random_segments(&s);
+    // And pixel-like plane polynomial ones (500 ± 100, as the bench's), which take the builds
+    // that combine x and y only, and whose chunks allow forward differencing's blocks (a unit
+    // test in src/gpu/uniform.rs holds that choice).
+    s.rational = 0.0;
+    s.three_d = 0.0;
+    s.intervals = false;
+    s.offset = 500.0;
+    let plane = random_segments(&s);
     // 33 samples: one vertex per invocation; 36, 48 and 64: blocks of 4 and 16 (forward
     // differencing anchored every 4, 8 or 16 vertices, within every chunk).
-    for (method, samples) in [
-        (Method::DeCasteljau, 33),
-        (Method::DeCasteljau, 36),
-        (Method::DeCasteljau, 48),
-        (Method::DeCasteljau, 64),
-        (Method::Horner, 33),
-        (Method::Horner, 36),
-        (Method::Horner, 48),
-        (Method::Horner, 64),
-        (Method::ForwardChunked, 33),
-        (Method::ForwardChunked, 36),
-        (Method::ForwardChunked, 48),
-        (Method::ForwardChunked, 64),
-    ] {
+    for (segs, (method, samples)) in [&mixed, &plane].into_iter().flat_map(|segs| {
+        [
+            (Method::DeCasteljau, 33),
+            (Method::DeCasteljau, 36),
+            (Method::DeCasteljau, 48),
+            (Method::DeCasteljau, 64),
+            (Method::Horner, 33),
+            (Method::Horner, 36),
+            (Method::Horner, 48),
+            (Method::Horner, 64),
+            (Method::ForwardChunked, 33),
+            (Method::ForwardChunked, 36),
+            (Method::ForwardChunked, 48),
+            (Method::ForwardChunked, 64),
+        ]
+        .map(|case| (segs, case))
+    }) {
+        let segs = segs.as_slice();
         let request = Request::uniform(samples).method(method);
         let gpu = engine
-            .evaluate(&ctx.device, &ctx.queue, &segs, &request)
+            .evaluate(&ctx.device, &ctx.queue, segs, &request)
             .unwrap();
-        let reference = casteljau::evaluate_cpu(&segs, &request).unwrap();
-        let batches = plan(&segs, &request, engine.max_binding_bytes()).unwrap();
-        let worst_twin = worst_vs_twin(Kernel::for_method(method), &batches, &gpu, &segs);
-        let errs = relative_errors(&segs, &gpu, &reference);
+        let reference = casteljau::evaluate_cpu(segs, &request).unwrap();
+        let batches = plan(segs, &request, engine.max_binding_bytes()).unwrap();
+        let worst_twin = worst_vs_twin(Kernel::for_method(method), &batches, &gpu, segs);
+        let errs = relative_errors(segs, &gpu, &reference);
         let worst = errs.iter().copied().fold(0.0, f64::max);
         let name = method.name();
         eprintln!("{name}, {samples} samples: vs twin {worst_twin:.3e}, vs f64 {worst:.3e}");

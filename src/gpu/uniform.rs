@@ -1042,6 +1042,37 @@ mod tests {
         );
     }
 
+    /// Pixel-like plane polynomial curves of one degree from 4 to 7 (the bench's input), 64
+    /// samples: every chunk allows forward differencing's block build.
+    #[test]
+    fn pixel_like_curves_of_degree_four_to_seven_take_forward_blocks() {
+        for degree in 4..=7 {
+            // Control points uniform in 500 ± 100 (a small xorshift, as the bench's generator).
+            let mut state = 0x9e37_79b9_7f4a_7c15u64 ^ degree as u64;
+            let mut next = move || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                400.0 + 200.0 * ((state >> 11) as f64 / (1u64 << 53) as f64)
+            };
+            let segs: Vec<Segment> = (0..500)
+                .map(|_| {
+                    let p: Vec<DVec2> = (0..=degree).map(|_| DVec2::new(next(), next())).collect();
+                    Segment::Polynomial(BezierCurve::new_2d(&p).unwrap())
+                })
+                .collect();
+            let request = Request::uniform(64).method(Method::ForwardChunked);
+            let batches = crate::gpu::plan(&segs, &request, 1 << 27).unwrap();
+            let fd = Kernel::ForwardDifferencing;
+            let (build, _) = build_for(fd, &batches[0], &shaders::BLOCKS, Variants::ALL);
+            assert!(
+                matches!(build, Build::Small(_, 16, 4..)),
+                "degree {degree}: {build:?} (shortest chunk {})",
+                shortest_chunk(&batches[0])
+            );
+        }
+    }
+
     /// de Casteljau and Horner take the largest block that divides every segment's vertex
     /// count, at degree ≤ 3 and ≤ 7 (none without block builds).
     #[test]
