@@ -91,10 +91,17 @@ struct Resvg {
 
 impl Resvg {
     fn new() -> Self {
-        let mut options = resvg::usvg::Options::default();
-        options.fontdb_mut().load_system_fonts();
-        Resvg { options }
+        Resvg {
+            options: usvg_options(),
+        }
     }
+}
+
+/// usvg's options with the system fonts, as resvg's CLI loads them (the peers' font database).
+fn usvg_options() -> resvg::usvg::Options<'static> {
+    let mut options = resvg::usvg::Options::default();
+    options.fontdb_mut().load_system_fonts();
+    options
 }
 
 impl Engine for Resvg {
@@ -254,44 +261,37 @@ fn corpus(name: &str, texts: &[(String, String)], gpu: Option<&(GpuContext, Path
             base.render / s
         );
     }
-    // The ten files that take casteljau longest, beside resvg's time on them.
-    let mut order: Vec<usize> = (0..texts.len()).collect();
-    order.sort_by(|&a, &b| runs[0].times[b].total_cmp(&runs[0].times[a]));
-    println!("\nslowest for casteljau (parse + raster):\n");
-    println!("| file | casteljau ms | resvg ms | ratio | vello_cpu ms |");
-    println!("|---|---|---|---|---|");
-    for &i in order.iter().take(10) {
-        let name = Path::new(&texts[i].0)
-            .file_name()
-            .map_or(texts[i].0.clone(), |f| f.to_string_lossy().into_owned());
-        println!(
-            "| {name} | {:.1} | {:.1} | {:.2} | {:.1} |",
-            runs[0].times[i] * 1e3,
-            runs[1].times[i] * 1e3,
-            runs[0].times[i] / runs[1].times[i],
-            runs[2].times[i] * 1e3
-        );
-    }
-    // And the ten with the largest ratio to resvg's time (files that take resvg under 1 ms are
-    // left out: their ratio is timer noise and start-up).
+    // The ten files that take casteljau longest, and the ten with the largest ratio to resvg's
+    // time (files that take resvg under 1 ms left out: their ratio is timer noise and start-up).
+    let ratio = |i: usize| runs[0].times[i] / runs[1].times[i];
+    let mut slowest: Vec<usize> = (0..texts.len()).collect();
+    slowest.sort_by(|&a, &b| runs[0].times[b].total_cmp(&runs[0].times[a]));
     let mut order: Vec<usize> = (0..texts.len())
         .filter(|&i| runs[1].times[i] >= 1e-3)
         .collect();
-    let ratio = |i: usize| runs[0].times[i] / runs[1].times[i];
     order.sort_by(|&a, &b| ratio(b).total_cmp(&ratio(a)));
-    println!("\nlargest ratios to resvg (files resvg takes ≥ 1 ms on):\n");
-    println!("| file | casteljau ms | resvg ms | ratio |");
-    println!("|---|---|---|---|");
-    for &i in order.iter().take(10) {
-        let name = Path::new(&texts[i].0)
-            .file_name()
-            .map_or(texts[i].0.clone(), |f| f.to_string_lossy().into_owned());
-        println!(
-            "| {name} | {:.1} | {:.1} | {:.2} |",
-            runs[0].times[i] * 1e3,
-            runs[1].times[i] * 1e3,
-            ratio(i)
-        );
+    for (title, files) in [
+        ("slowest for casteljau (parse + raster)", &slowest),
+        (
+            "largest ratios to resvg (files resvg takes ≥ 1 ms on)",
+            &order,
+        ),
+    ] {
+        println!("\n{title}:\n");
+        println!("| file | casteljau ms | resvg ms | ratio | vello_cpu ms |");
+        println!("|---|---|---|---|---|");
+        for &i in files.iter().take(10) {
+            let name = Path::new(&texts[i].0)
+                .file_name()
+                .map_or(texts[i].0.clone(), |f| f.to_string_lossy().into_owned());
+            println!(
+                "| {name} | {:.1} | {:.1} | {:.2} | {:.1} |",
+                runs[0].times[i] * 1e3,
+                runs[1].times[i] * 1e3,
+                ratio(i),
+                runs[2].times[i] * 1e3
+            );
+        }
     }
     let worst = order.first().map_or(f64::NAN, |&i| ratio(i));
     println!("\nlargest ratio to resvg on one file (resvg ≥ 1 ms): {worst:.2}");

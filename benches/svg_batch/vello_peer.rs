@@ -17,9 +17,9 @@ pub(super) struct VelloCpu {
 
 impl VelloCpu {
     pub(super) fn new() -> Self {
-        let mut options = usvg::Options::default();
-        options.fontdb_mut().load_system_fonts();
-        VelloCpu { options }
+        VelloCpu {
+            options: super::usvg_options(),
+        }
     }
 }
 
