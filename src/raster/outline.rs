@@ -81,7 +81,7 @@ impl Stroke {
     /// of the two widths, so that a 0.05-px line is a smooth faint line of the same ink rather
     /// than a sliver that coverage cannot resolve. Returns the new width (user units) and the
     /// opacity factor, or `None` for a pen of a pixel or more.
-    pub(crate) fn hairline(&self) -> Option<(f64, f64)> {
+    pub fn hairline(&self) -> Option<(f64, f64)> {
         let w = self.style.width;
         let (lx, ly) = (
             (self.transform.matrix2.x_axis * w).length(),
