@@ -85,23 +85,20 @@ impl Engine for Casteljau {
     }
 }
 
+/// resvg, parsing with casteljau's `SvgLoader`'s usvg options (the system fonts, the generic
+/// families and the default family pointed at installed faces), so that every engine draws the
+/// same text (with usvg's defaults, "Times New Roman" where it is not installed, resvg leaves
+/// such text out and looks faster for it).
 struct Resvg {
-    options: resvg::usvg::Options<'static>,
+    fonts: SvgLoader,
 }
 
 impl Resvg {
     fn new() -> Self {
         Resvg {
-            options: usvg_options(),
+            fonts: SvgLoader::new(),
         }
     }
-}
-
-/// usvg's options with the system fonts, as resvg's CLI loads them (the peers' font database).
-fn usvg_options() -> resvg::usvg::Options<'static> {
-    let mut options = resvg::usvg::Options::default();
-    options.fontdb_mut().load_system_fonts();
-    options
 }
 
 impl Engine for Resvg {
@@ -109,7 +106,7 @@ impl Engine for Resvg {
         "resvg"
     }
     fn render(&self, _: &str, text: &str) -> Option<image::RgbaImage> {
-        let tree = resvg::usvg::Tree::from_str(text, &self.options).ok()?;
+        let tree = resvg::usvg::Tree::from_str(text, self.fonts.usvg_options()).ok()?;
         let size = tree.size().to_int_size();
         let mut pixmap = resvg::tiny_skia::Pixmap::new(size.width(), size.height())?;
         resvg::render(&tree, Default::default(), &mut pixmap.as_mut());
@@ -137,6 +134,9 @@ fn png_defaults(img: &image::RgbaImage) -> Vec<u8> {
     w.finish().expect("finish");
     out
 }
+
+/// Corpora of at most this many files keep every engine's images for the difference column.
+const KEEP_IMAGES: usize = 1000;
 
 /// A batch's figures for one engine.
 struct Run {
@@ -168,7 +168,8 @@ fn run(engine: &dyn Engine, texts: &[(String, String)]) -> Run {
             encode += start.elapsed().as_secs_f64();
             drawn += 1;
         }
-        images.push(img);
+        // Kept for the difference column only where the corpus is small enough to hold them.
+        images.push(img.filter(|_| texts.len() <= KEEP_IMAGES));
     }
     Run {
         name: engine.name().into(),

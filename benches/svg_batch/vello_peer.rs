@@ -12,13 +12,14 @@ use vello_cpu::peniko::{self, BlendMode, ColorStop, Compose, Extend, Fill, Mix};
 use vello_cpu::{Mask, Pixmap, RenderContext, Resources};
 
 pub(super) struct VelloCpu {
-    options: usvg::Options<'static>,
+    /// The same usvg options as resvg's row.
+    fonts: casteljau::raster::SvgLoader,
 }
 
 impl VelloCpu {
     pub(super) fn new() -> Self {
         VelloCpu {
-            options: super::usvg_options(),
+            fonts: casteljau::raster::SvgLoader::new(),
         }
     }
 }
@@ -28,7 +29,7 @@ impl Engine for VelloCpu {
         "vello_cpu 0.5"
     }
     fn render(&self, _: &str, text: &str) -> Option<image::RgbaImage> {
-        let tree = usvg::Tree::from_str(text, &self.options).ok()?;
+        let tree = usvg::Tree::from_str(text, self.fonts.usvg_options()).ok()?;
         let size = tree.size().to_int_size();
         let (w, h) = (
             u16::try_from(size.width()).ok()?,

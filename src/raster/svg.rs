@@ -73,6 +73,13 @@ impl SvgLoader {
         self.choose_generic_families();
     }
 
+    /// The usvg options this loader parses with: its font database, generic families and default
+    /// family (and images left unloaded), so that a usvg-based renderer (resvg, a comparison)
+    /// draws the same documents with the same fonts.
+    pub fn usvg_options(&self) -> &usvg::Options<'static> {
+        &self.options
+    }
+
     /// How many font faces `<text>` can use.
     pub fn font_count(&self) -> usize {
         self.options.fontdb.len()
