@@ -872,8 +872,10 @@ fn a_document_drawn_as_it_is_converted_matches_the_whole_drawing() {
     }
 }
 
-/// Hairlines of traced art: a polyline of 320 segments a quarter pixel long, and a dashed
-/// hairline, each put down its area's ink (width × drawn length) within 10 % on the CPU.
+/// Hairlines of traced art: a polyline of 320 segments a quarter pixel long, a dashed hairline
+/// and one in a group at half opacity (at y = 70.3, so that its 1-px quad reaches into the row
+/// above its centreline's box: the group's layer must hold it) each put down its area's ink (width × drawn length ×
+/// opacity) within 10 % on the CPU.
 #[test]
 fn hairlines_of_many_short_segments_and_dashes_put_down_their_ink() {
     let mut d = String::from("M10 50");
@@ -885,6 +887,7 @@ fn hairlines_of_many_short_segments_and_dashes_put_down_their_ink() {
         });
     }
     let length = 320.0 * (0.25f64 * 0.25 + 0.02 * 0.02).sqrt();
+    // The last in a group at half opacity: its layer (the group's box) holds the whole 1-px line.
     for (name, attrs, drawn) in [
         ("polyline", format!(r#"d="{d}""#), length),
         (
@@ -892,9 +895,18 @@ fn hairlines_of_many_short_segments_and_dashes_put_down_their_ink() {
             r#"d="M10 30 L90 30" stroke-dasharray="2 2""#.to_string(),
             40.0,
         ),
+        ("grouped", r#"d="M10.2 70.3 L90.2 70.3""#.to_string(), 40.5),
     ] {
+        let path = format!(r#"<path {attrs} fill="none" stroke="black" stroke-width="0.1"/>"#);
+        let body = if name == "grouped" {
+            // Two children, so that the group is a layer (usvg moves a lone child's opacity
+            // onto it); the rectangle adds 0.1 × 1 at half opacity.
+            format!(r#"<g opacity="0.5">{path}<rect x="95" y="70.4" width="1" height="0.1"/></g>"#)
+        } else {
+            path
+        };
         let svg = format!(
-            r#"<svg xmlns="http://www.w3.org/2000/svg" width="100" height="100"><path {attrs} fill="none" stroke="black" stroke-width="0.1"/></svg>"#
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="100" height="100">{body}</svg>"#
         );
         let doc = parse_svg(&svg, name).unwrap();
         let img = rasterize(None, &doc, &options(100, 100)).unwrap();

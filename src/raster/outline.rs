@@ -144,7 +144,8 @@ impl Stroke {
 
     /// A box (drawing coordinates) that holds everything the stroke paints: its centreline's
     /// control points grown by the farthest a join or cap reaches, σ·(w/2)·max(miter limit, √2)
-    /// (round and square caps and joins within w/2·√2, miters within the limit's w/2 multiple).
+    /// (round and square caps and joins within w/2·√2, miters within the limit's w/2 multiple),
+    /// and by a pixel for a hairline ([`Stroke::hairline`]).
     pub(crate) fn bounds(&self) -> Option<(DVec2, DVec2)> {
         let mut lo = DVec2::splat(f64::INFINITY);
         let mut hi = DVec2::splat(f64::NEG_INFINITY);
@@ -162,6 +163,12 @@ impl Stroke {
             * 0.5
             * self.style.width
             * self.style.miter_limit.max(std::f64::consts::SQRT_2);
+        // A hairline is drawn 1 px wide, its caps half a pixel long: within a pixel.
+        let grow = if self.hairline().is_some() {
+            grow.max(1.0)
+        } else {
+            grow
+        };
         (lo.x <= hi.x && grow.is_finite()).then(|| (lo - grow, hi + grow))
     }
 }
