@@ -230,9 +230,11 @@ fn corpus(name: &str, texts: &[(String, String)], gpu: Option<&(GpuContext, Path
             .filter_map(|(a, b)| casteljau::raster::mean_gray_difference(a.as_ref()?, b.as_ref()?))
             .collect();
         diffs.sort_by(f64::total_cmp);
-        let median = diffs.get(diffs.len() / 2).copied().unwrap_or(f64::NAN);
+        let median = diffs
+            .get(diffs.len() / 2)
+            .map_or("—".to_string(), |d| format!("{d:.2}"));
         println!(
-            "| {} | {} | {:.2} | {:.2} | {:.1} | {:.2} | {:.2} | {:.1} | {:.3} | {median:.2} |",
+            "| {} | {} | {:.2} | {:.2} | {:.1} | {:.2} | {:.2} | {:.1} | {:.3} | {median} |",
             r.name,
             r.drawn,
             r.render,
