@@ -637,71 +637,27 @@ pub(crate) fn blocks_for(variants: Variants) -> &'static [u32] {
 fn build_for(kernel: Kernel, b: &Batch, blocks: &[u32], variants: Variants) -> (Build, u32) {
     let vertex_count = b.params.vertex_count;
     let forward = kernel == Kernel::ForwardDifferencing;
+    let classic = b.params.chunk == u32::MAX;
     // Forward differencing keeps its walk: its cubic builds run in blocks only (re-anchoring at
     // least every block), and never for the classic single anchor.
     let cubic = variants.cubic
         && shaders::CUBIC_KERNELS.contains(&kernel)
         && b.records.iter().all(|r| r.degree < shaders::CUBIC_POINTS)
-        && !(forward && b.params.chunk == u32::MAX);
-    let fits = |size: u32| {
-        cubic
-            && b.explicit_u.is_empty()
-            && b.params.equal_count != 0
-            && b.params.equal_count % size == 0
-    };
-    let block = if forward {
-        let shortest = shortest_chunk(b);
-        blocks
-            .iter()
-            .copied()
-            .filter(|&size| fits(size))
-            .find_map(|size| {
-                let anchor = shaders::forward_anchors(size)
-                    .iter()
-                    .copied()
-                    .find(|&a| a <= shortest)?;
-                Some((size, anchor))
-            })
-    } else {
-        blocks
-            .iter()
-            .copied()
-            .find(|&size| fits(size))
-            .map(|size| (size, 1))
-    };
+        && !(forward && classic);
     let small = variants.small
         && SMALL_KERNELS.contains(&kernel)
         && b.records.iter().all(|r| r.degree < shaders::SMALL_POINTS);
-    let small_fits = |size: u32| {
-        small
-            && b.explicit_u.is_empty()
-            && b.params.equal_count != 0
-            && b.params.equal_count % size == 0
-    };
     // de Casteljau's and Horner's small builds run in blocks too; forward differencing's too,
     // anchored within every chunk, for segments with at least as many steps as their degree
-    // (its block build evaluates no vertex directly), never for the classic single anchor.
-    let small_block = if forward {
-        // steps = max(vertices, 2) − 1 ≥ degree.
-        let steps_cover_degree = b.records.iter().all(|r| r.out_count.max(2) > r.degree);
-        blocks
-            .iter()
-            .copied()
-            .filter(|&size| small_fits(size) && steps_cover_degree && b.params.chunk != u32::MAX)
-            .find_map(|size| {
-                let anchor = shaders::forward_anchors(size)
-                    .iter()
-                    .copied()
-                    .find(|&a| a <= shortest_chunk(b))?;
-                Some((size, anchor))
-            })
+    // (steps = max(vertices, 2) − 1: its block build evaluates no vertex directly), never for
+    // the classic single anchor.
+    let small_blocks = if forward {
+        !classic && b.records.iter().all(|r| r.out_count.max(2) > r.degree)
     } else {
-        blocks
-            .iter()
-            .copied()
-            .find(|&size| SMALL_BLOCK_KERNELS.contains(&kernel) && small_fits(size))
-            .map(|size| (size, 1))
+        SMALL_BLOCK_KERNELS.contains(&kernel)
     };
+    let block = pick_block(b, blocks, forward, cubic);
+    let small_block = pick_block(b, blocks, forward, small && small_blocks);
     match (block, cubic, small) {
         (Some((size, anchor)), _, _) => (Build::Cubic(kernel, size, anchor), vertex_count / size),
         (None, true, _) if !forward => (Build::Cubic(kernel, 1, 1), vertex_count),
@@ -711,6 +667,31 @@ fn build_for(kernel: Kernel, b: &Batch, blocks: &[u32], variants: Variants) -> (
         }
         _ => (Build::General(kernel), vertex_count),
     }
+}
+
+/// The largest of `blocks` that divides every segment's vertex count (evenly spaced parameters
+/// only), and its anchor spacing: for forward differencing the widest of
+/// [`shaders::forward_anchors`] within every chunk (a block size without one is passed over),
+/// else 1. `None` when `allowed` is false or no block fits.
+fn pick_block(b: &Batch, blocks: &[u32], forward: bool, allowed: bool) -> Option<(u32, u32)> {
+    if !allowed || !b.explicit_u.is_empty() || b.params.equal_count == 0 {
+        return None;
+    }
+    let shortest = shortest_chunk(b);
+    blocks
+        .iter()
+        .copied()
+        .filter(|&size| b.params.equal_count % size == 0)
+        .find_map(|size| {
+            if !forward {
+                return Some((size, 1));
+            }
+            let anchor = shaders::forward_anchors(size)
+                .iter()
+                .copied()
+                .find(|&a| a <= shortest)?;
+            Some((size, anchor))
+        })
 }
 
 /// The shortest chunk (anchor spacing the error bound allows) of a batch's segments.

@@ -115,10 +115,8 @@ impl SvgLoader {
     /// Parse an SVG document. `path` names it in errors and warnings.
     pub fn load(&self, text: &str, path: &str) -> Result<Drawing> {
         let (tree, lines, warnings) = self.parse(text, path)?;
-        let mut drawing = None;
         let budget = std::cell::Cell::new(MAX_PATHS);
-        self.convert(&tree, path, &lines, &budget, warnings, None, &mut drawing)?;
-        drawing.ok_or_else(|| svg_error(path, "no drawing"))
+        convert(&tree, path, &lines, &budget, warnings, None)
     }
 
     /// Parse an SVG document and hand its drawing on in parts as it is converted, so that the
@@ -140,19 +138,9 @@ impl SvgLoader {
         let s = tree.size();
         let mut state = size(f64::from(s.width()), f64::from(s.height()))?;
         let mut sink = |d: Drawing| part(&mut state, d);
-        let mut last = None;
         let budget = std::cell::Cell::new(MAX_PATHS);
-        self.convert(
-            &tree,
-            path,
-            &lines,
-            &budget,
-            warnings,
-            Some(&mut sink),
-            &mut last,
-        )?;
-        let warnings = last.map(|d| d.warnings).unwrap_or_default();
-        Ok((state, warnings))
+        let last = convert(&tree, path, &lines, &budget, warnings, Some(&mut sink))?;
+        Ok((state, last.warnings))
     }
 
     /// The usvg tree of a document, the line of each element with an id, and the warnings of
@@ -197,43 +185,39 @@ impl SvgLoader {
         })?;
         Ok((tree, lines, warnings))
     }
+}
 
-    /// Convert the tree into `out` (with `sink`, what is left after the last part: no paths,
-    /// the warnings).
-    #[allow(clippy::too_many_arguments)]
-    fn convert<'a>(
-        &self,
-        tree: &usvg::Tree,
-        path: &'a str,
-        lines: &'a std::collections::HashMap<String, usize>,
-        budget: &'a std::cell::Cell<usize>,
-        warnings: Vec<String>,
-        sink: Option<Sink<'a>>,
-        out: &mut Option<Drawing>,
-    ) -> Result<()> {
-        let size = tree.size();
-        let mut c = Converter {
-            budget,
-            path,
-            lines,
-            drawing: Drawing {
-                width: f64::from(size.width()),
-                height: f64::from(size.height()),
-                warnings,
-                ..Default::default()
-            },
-            warned: Vec::new(),
-            clip: false,
-            count: 0,
-            layers_open: 0,
-            sink,
-            pending: 0,
-        };
-        c.group_children(tree.root(), DAffine2::IDENTITY)?;
-        c.flush(true)?;
-        *out = Some(c.drawing);
-        Ok(())
-    }
+/// The drawing of the tree (with `sink`, what is left after the last part: no paths, the
+/// warnings).
+fn convert<'a>(
+    tree: &usvg::Tree,
+    path: &'a str,
+    lines: &'a std::collections::HashMap<String, usize>,
+    budget: &'a std::cell::Cell<usize>,
+    warnings: Vec<String>,
+    sink: Option<Sink<'a>>,
+) -> Result<Drawing> {
+    let size = tree.size();
+    let mut c = Converter {
+        budget,
+        path,
+        lines,
+        drawing: Drawing {
+            width: f64::from(size.width()),
+            height: f64::from(size.height()),
+            warnings,
+            ..Default::default()
+        },
+        warned: Vec::new(),
+        clip: false,
+        count: 0,
+        layers_open: 0,
+        sink,
+        pending: 0,
+    };
+    c.group_children(tree.root(), DAffine2::IDENTITY)?;
+    c.flush(true)?;
+    Ok(c.drawing)
 }
 
 /// Parse an SVG document with the system's fonts (one [`SvgLoader`] shared by every call).
