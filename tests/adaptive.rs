@@ -73,12 +73,33 @@ fn deviation_never_exceeds_the_tolerance() {
 
 #[test]
 fn reference_guarantee_on_100k_segments_and_bad_options() {
+    use casteljau::tolerance::{simd_lanes, SimdLanes};
     let mut segs = pixel_segments(60_000, 41, 100.0);
     segs.extend(pixel_segments(40_000, 42, 15.0));
+    // Plane cubics and quadratics, what the SIMD lanes walk, a third of the input.
+    let mut plane = RandomSpec::default();
+    plane.count = 50_000;
+    plane.seed = 43;
+    plane.min_degree = 2;
+    plane.max_degree = 3;
+    plane.rational = 0.0;
+    plane.three_d = 0.0;
+    segs.extend(random_segments(&plane));
     for tol in [0.25, 0.01] {
-        let tess = casteljau::tolerance::flatten_cpu(&segs, &FlattenOptions::tolerance(tol))
+        let options = FlattenOptions::tolerance(tol);
+        let tess = casteljau::tolerance::flatten_cpu(&segs, &options)
             .unwrap()
             .tessellation;
+        // The guarantee at every lane width: the scalar lanes place the same vertices as the
+        // widest this CPU has, checked below.
+        let scalar = casteljau::tolerance::flatten_cpu(&segs, &options.simd(SimdLanes::AtMost(1)))
+            .unwrap()
+            .tessellation;
+        assert!(
+            scalar == tess,
+            "scalar and {} lanes differ",
+            simd_lanes(SimdLanes::Widest)
+        );
         let worst = segs
             .iter()
             .zip(&tess.segments)

@@ -310,8 +310,13 @@ fn bench_json_has_every_row() {
     if gpu {
         expected.push("adaptive gpu casteljau adaptive");
     }
+    expected.push("adaptive cpu casteljau adaptive, f64");
+    // The scalar lanes row, where this CPU has SIMD lanes to compare with.
+    let simd = casteljau::tolerance::simd_lanes(casteljau::tolerance::SimdLanes::Widest) > 1;
+    if simd {
+        expected.push("adaptive cpu casteljau adaptive, f64, scalar lanes");
+    }
     expected.extend([
-        "adaptive cpu casteljau adaptive, f64",
         "adaptive cpu casteljau adaptive, f64",
         "adaptive cpu kurbo::flatten",
         "adaptive cpu lyon_geom",
@@ -351,6 +356,20 @@ fn bench_json_has_every_row() {
         .find(|r| r["name"] == "casteljau adaptive, f64")
         .unwrap();
     let lyon = rows.iter().find(|r| r["name"] == "lyon_geom").unwrap();
+    // The scalar lanes place the same vertices as the widest.
+    if simd {
+        let scalar = rows
+            .iter()
+            .find(|r| r["name"] == "casteljau adaptive, f64, scalar lanes")
+            .unwrap();
+        for key in [
+            "vertices",
+            "lines_per_curve",
+            "worst_deviation_over_tolerance",
+        ] {
+            assert_eq!(scalar[key], ours[key], "{key}");
+        }
+    }
     assert!(ours["worst_deviation_over_tolerance"].as_f64().unwrap() <= 1.0);
     assert!(lyon["lines_per_curve"].as_f64() > ours["lines_per_curve"].as_f64());
     // So do our strokes (round joins and caps against the exact distance).

@@ -18,7 +18,7 @@ use super::{
     PieceSpec,
 };
 use crate::cpu::bernstein as bz;
-use crate::cpu::curve::project;
+use crate::cpu::curve::{project, Curve, Dim};
 use crate::cpu::segment::Segment;
 use crate::error::{Error, Result};
 use crate::eval::{SegmentSamples, Tessellation};
@@ -187,7 +187,7 @@ impl Lane {
 
 /// Place a piece whose walk gave way by its guaranteed uniform steps, without its first point
 /// when `skip_first`; whether it hit the cap.
-fn place_uniform(
+pub(super) fn place_uniform(
     p: &PieceSpec,
     skip_first: bool,
     options: &FlattenOptions,
@@ -207,7 +207,96 @@ fn place_uniform(
     c.over_cap
 }
 
-/// [`crate::tolerance::flatten_cpu`] with `lanes` walks in flight (1 ..= [`LANES`]).
+/// [`crate::tolerance::flatten_cpu`]: lines in closed form (their two control points), plane
+/// quadratics and cubics in SIMD lanes ([`super::simd`], `options.simd`), every other segment
+/// by the general driver ([`walk_general`]).
+pub(crate) fn flatten_f64(segments: &[Segment], options: &FlattenOptions) -> Result<Flattening> {
+    options.validate()?;
+    let mut out: Vec<SegmentSamples> = Vec::with_capacity(segments.len());
+    out.resize_with(segments.len(), SegmentSamples::default);
+    let capped = flatten_into(segments, options, &mut out)?;
+    Ok(Flattening {
+        tessellation: Tessellation { segments: out },
+        capped,
+    })
+}
+
+/// [`flatten_f64`] into `out` (one entry per segment, in order; the options checked): the
+/// capped segments, in order, or the error of the first failing segment. Threads each take a
+/// run of segments and their own run of `out`, with no lock.
+pub(crate) fn flatten_into(
+    segments: &[Segment],
+    options: &FlattenOptions,
+    out: &mut [SegmentSamples],
+) -> Result<Vec<usize>> {
+    let (mut plane, mut general) = (Vec::new(), Vec::new());
+    for (i, seg) in segments.iter().enumerate() {
+        match seg {
+            Segment::Polynomial(curve) if curve.points().len() == 2 => {
+                // x(t₀) and x(t₁) are the control points: no rounding, no walk.
+                let (t0, t1) = seg.interval();
+                let mut samples = SegmentSamples {
+                    t: vec![t0, t1],
+                    points: curve.points().to_vec(),
+                    ..Default::default()
+                };
+                add_attributes(seg, &mut samples, options.attributes);
+                out[i] = samples;
+            }
+            Segment::Polynomial(curve)
+                if seg.dim() == Dim::Two && matches!(curve.points().len(), 3 | 4) =>
+            {
+                match super::simd::one_or_two_chords(
+                    curve.points(),
+                    seg.interval(),
+                    options.tolerance,
+                ) {
+                    Some(mut samples) => {
+                        add_attributes(seg, &mut samples, options.attributes);
+                        out[i] = samples;
+                    }
+                    None => plane.push(i),
+                }
+            }
+            _ => general.push(i),
+        }
+    }
+    let mut over = Vec::new();
+    // Each driver stops at its own first failure; the first of both by index is reported.
+    let (mut failed, mut failed_general) = (None, None);
+    let lanes = super::simd::simd_lanes(options.simd);
+    super::simd::walk_plane(
+        segments,
+        &plane,
+        options,
+        lanes,
+        out,
+        &mut over,
+        &mut failed,
+    );
+    walk_general(
+        segments,
+        &general,
+        options,
+        LANES,
+        out,
+        &mut over,
+        &mut failed_general,
+    );
+    let first = match (failed, failed_general) {
+        (Some(a), Some(b)) => Some(if b.0 < a.0 { b } else { a }),
+        (a, b) => a.or(b),
+    };
+    if let Some((_, e)) = first {
+        return Err(e);
+    }
+    over.sort_unstable();
+    Ok(over)
+}
+
+/// [`crate::tolerance::flatten_cpu`] with `lanes` walks in flight (1 ..= [`LANES`]) for every
+/// segment, none in SIMD lanes: the general driver alone.
+#[cfg(test)]
 pub(crate) fn flatten_lanes(
     segments: &[Segment],
     options: &FlattenOptions,
@@ -217,9 +306,40 @@ pub(crate) fn flatten_lanes(
     let mut out: Vec<SegmentSamples> = Vec::with_capacity(segments.len());
     out.resize_with(segments.len(), SegmentSamples::default);
     let mut over = Vec::new();
-    // The first error by input index: no segment starts after one fails, and the lanes in flight
-    // (all of lower index) finish, as they might fail first.
-    let mut failed: Option<(usize, Error)> = None;
+    let mut failed = None;
+    let queue: Vec<usize> = (0..segments.len()).collect();
+    walk_general(
+        segments,
+        &queue,
+        options,
+        lanes,
+        &mut out,
+        &mut over,
+        &mut failed,
+    );
+    if let Some((_, e)) = failed {
+        return Err(e);
+    }
+    over.sort_unstable();
+    Ok(Flattening {
+        tessellation: Tessellation { segments: out },
+        capped: over,
+    })
+}
+
+/// Place the segments of `queue` (by increasing index) with `lanes` walks in flight (1 ..=
+/// [`LANES`]), into `out` by input index; segments over the cap go to `over` (or fail), and the
+/// first failure by index to `failed`, after which no segment starts (the lanes in flight, all
+/// of lower index, finish, as they might fail first).
+pub(super) fn walk_general(
+    segments: &[Segment],
+    queue: &[usize],
+    options: &FlattenOptions,
+    lanes: usize,
+    out: &mut [SegmentSamples],
+    over: &mut Vec<usize>,
+    failed: &mut Option<(usize, Error)>,
+) {
     let mut slots: [Lane; LANES] = Default::default();
     let mut next = 0;
     let slots = &mut slots[..lanes.clamp(1, LANES)];
@@ -232,7 +352,7 @@ pub(crate) fn flatten_lanes(
                     if lane.capped {
                         if options.on_cap == CapPolicy::Error {
                             if failed.as_ref().is_none_or(|(f, _)| i < *f) {
-                                failed = Some((i, over_cap_error(i, options.cap)));
+                                *failed = Some((i, over_cap_error(i, options.cap)));
                             }
                         } else {
                             over.push(i);
@@ -246,12 +366,15 @@ pub(crate) fn flatten_lanes(
                     add_attributes(&segments[i], &mut samples, options.attributes);
                     out[i] = samples;
                 }
-                if failed.is_some() || next >= segments.len() {
+                if failed.is_some() || next >= queue.len() {
                     break;
                 }
-                if let Err(e) = lane.start(&segments[next], next, options) {
+                let i = queue[next];
+                if let Err(e) = lane.start(&segments[i], i, options) {
                     lane.index = None;
-                    failed = Some((next, e));
+                    if failed.as_ref().is_none_or(|(f, _)| i < *f) {
+                        *failed = Some((i, e));
+                    }
                 }
                 next += 1;
             }
@@ -268,14 +391,6 @@ pub(crate) fn flatten_lanes(
             lane.advance(options);
         }
     }
-    if let Some((_, e)) = failed {
-        return Err(e);
-    }
-    over.sort_unstable();
-    Ok(Flattening {
-        tessellation: Tessellation { segments: out },
-        capped: over,
-    })
 }
 
 #[cfg(test)]

@@ -27,6 +27,8 @@ pub(crate) use plan::*;
 mod tests;
 
 pub(crate) mod lanes;
+mod simd;
+pub use simd::{simd_lanes, simd_name, SimdLanes};
 pub(crate) mod walk;
 
 /// Default tolerance: a quarter of a pixel.
@@ -56,6 +58,9 @@ pub struct FlattenOptions {
     pub on_cap: CapPolicy,
     /// Attributes besides positions.
     pub attributes: AttributeSet,
+    /// How many plane curves the f64 reference walks side by side in SIMD lanes (the GPU
+    /// engines ignore it).
+    pub simd: SimdLanes,
 }
 
 impl Default for FlattenOptions {
@@ -65,6 +70,7 @@ impl Default for FlattenOptions {
             cap: DEFAULT_CAP,
             on_cap: CapPolicy::Error,
             attributes: AttributeSet::NONE,
+            simd: SimdLanes::Widest,
         }
     }
 }
@@ -90,6 +96,11 @@ impl FlattenOptions {
     /// Set the attributes.
     pub fn attributes(mut self, attributes: AttributeSet) -> Self {
         self.attributes = attributes;
+        self
+    }
+    /// Set the SIMD lanes of the f64 reference.
+    pub fn simd(mut self, simd: SimdLanes) -> Self {
+        self.simd = simd;
         self
     }
     /// Check the options.
@@ -123,7 +134,7 @@ pub struct Flattening {
 /// Adaptive tessellation with the f64 reference (the `--backend cpu` path): the same pieces,
 /// walks and fallback as the GPU kernels, in f64.
 pub fn flatten_cpu(segments: &[Segment], options: &FlattenOptions) -> Result<Flattening> {
-    lanes::flatten_lanes(segments, options, lanes::LANES)
+    lanes::flatten_f64(segments, options)
 }
 
 /// The error for a segment over the vertex cap.

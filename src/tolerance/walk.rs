@@ -237,7 +237,7 @@ impl PolyVec for DVec3 {
 /// The bound of a polynomial chord from `a` to `b` (docs/walk.md, "Cubics"), `c3` the cubic
 /// coefficient of the power form.
 #[inline]
-fn poly_bound<V: PolyVec>(c3: V, a: &WalkPoint<V>, b: &WalkPoint<V>) -> f64 {
+pub(crate) fn poly_bound<V: PolyVec>(c3: V, a: &WalkPoint<V>, b: &WalkPoint<V>) -> f64 {
     let dt = b.u - a.u;
     let (da, db) = (a.d * dt, b.d * dt);
     let e = b.x - a.x;
@@ -625,17 +625,18 @@ pub(crate) fn cubic_peak_over(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
-/// The factor by which a try of length `h` and bound ÷ tol′ `ratio` rescales the next length:
-/// (T/ratio)^(1/2), or, after a try of length h₀ and ratio r₀ of the same chord, the secant
-/// through (h₀, √r₀) and (h, √ratio) to √T (docs/walk.md, "The walk"). Infinite or NaN ratios give
-/// 0 or NaN, which the walk shrinks by the most.
-fn rescaling(ratio: f64, h: f64, last: Option<(f64, f64)>) -> f64 {
-    let f = (WALK_TARGET / ratio).sqrt();
+/// The factor by which a try of length `h` and √(bound ÷ tol′) `root` rescales the next length:
+/// (T/ratio)^(1/2) = √T/root, or, after a try of length h₀ and root s₀ of the same chord, the
+/// secant through (h₀, s₀) and (h, root) to √T, 1 + (√T − s)(h − h₀)/(h(s − s₀)) (docs/walk.md,
+/// "The walk"): one square root per try (the root, kept for the next try and the density) and
+/// two divisions. Infinite or NaN ratios give 0 or NaN, which the walk shrinks by the most.
+#[inline]
+pub(crate) fn rescaling(root: f64, h: f64, last: Option<(f64, f64)>) -> f64 {
+    let f = WALK_TARGET.sqrt() / root;
     match last {
-        Some((h0, r0)) if r0 > 0.0 && ratio > 0.0 && h0 != h => {
-            let (s, s0) = (ratio.sqrt(), r0.sqrt());
-            let g = 1.0 + (WALK_TARGET.sqrt() - s) * (1.0 - h0 / h) / (s - s0);
-            if g > 0.0 && s != s0 {
+        Some((h0, s0)) if s0 > 0.0 && root > 0.0 && h0 != h => {
+            let g = 1.0 + (WALK_TARGET.sqrt() - root) * (h - h0) / (h * (root - s0));
+            if g > 0.0 && root != s0 {
                 g
             } else {
                 f
@@ -696,9 +697,9 @@ pub(crate) struct Walker<F: Form> {
     /// next chord's first try extrapolates linearly.
     density: f64,
     chords: u32,
-    /// The longest passing try of this chord, with its ratio.
+    /// The longest passing try of this chord, with √ratio.
     best: Option<(WalkPoint<F::V>, f64)>,
-    /// The last try's length and ratio.
+    /// The last try's length and √ratio.
     last: Option<(f64, f64)>,
     tries: u32,
     done: bool,
@@ -762,10 +763,11 @@ impl<F: Form> Walker<F> {
         // The factor of the next length: (T/ratio)^(1/2) for a chord's first rescaling (the
         // bound grows like Δ²), then the secant through the last two tries' √ratio against the
         // length. Only a rescaling takes it.
-        let last = self.last.replace((h, ratio));
-        let rescale = || rescaling(ratio, h, last);
+        let root = ratio.sqrt();
+        let last = self.last.replace((h, root));
+        let rescale = || rescaling(root, h, last);
         let placed = if ratio <= 1.0 {
-            self.best = Some((b, ratio));
+            self.best = Some((b, root));
             if ub >= 1.0 || ratio >= F::LOW || self.tries >= WALK_TRIES {
                 true
             } else {
@@ -791,7 +793,7 @@ impl<F: Form> Walker<F> {
             self.tries += 1;
             return Advance::Tried;
         }
-        let Some((b, ratio)) = self.best.take() else {
+        let Some((b, root)) = self.best.take() else {
             return Advance::GiveUp;
         };
         self.chords += 1;
@@ -799,7 +801,7 @@ impl<F: Form> Walker<F> {
             return Advance::GiveUp;
         }
         let mut step = b.u - a.u;
-        let g = ratio.sqrt() / step;
+        let g = root / step;
         if self.density >= 0.0 {
             let predicted = (2.0 * g - self.density).clamp(0.5 * g, 2.0 * g);
             step = WALK_TARGET.sqrt() / predicted;

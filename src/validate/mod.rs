@@ -15,7 +15,7 @@ use crate::error::Num;
 use crate::error::{Error, Result};
 use crate::eval::{documented_bound, error_scale, evaluate_cpu, Request, Tessellation};
 use crate::gpu::{AdaptiveEngine, AdaptiveFrame, GpuContext, UniformEngine, UniformFrame};
-use crate::tolerance::{flatten_cpu, measured_deviation, CapPolicy, FlattenOptions};
+use crate::tolerance::{measured_deviation, CapPolicy, FlattenOptions};
 use crate::Curve;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -862,37 +862,39 @@ pub fn evaluate_cpu_parallel(segments: &[Segment], request: &Request) -> Result<
 /// Segments per parallel block of the CPU reference.
 const PARALLEL_BLOCK: usize = 256;
 
-/// [`flatten_cpu`] over blocks of segments on all cores: the same result, capped segments and
+/// [`flatten_cpu`](crate::tolerance::flatten_cpu) on all cores: the same result, capped segments and
 /// errors numbered in the whole input (the error of the first failing segment, as serially).
 pub fn flatten_cpu_parallel(
     segments: &[Segment],
     options: &FlattenOptions,
 ) -> Result<crate::tolerance::Flattening> {
     options.validate()?;
-    let parts = segments
-        .par_chunks(PARALLEL_BLOCK)
+    // Runs of consecutive segments, each written straight into its own run of the output (no
+    // lock, no copy): four runs per thread, for balance, of at least a block each.
+    let mut out = vec![crate::eval::SegmentSamples::default(); segments.len()];
+    let run = segments
+        .len()
+        .div_ceil(4 * rayon::current_num_threads())
+        .max(PARALLEL_BLOCK);
+    let parts = out
+        .par_chunks_mut(run)
+        .zip(segments.par_chunks(run))
         .enumerate()
-        .map(|(b, c)| {
-            let offset = b * PARALLEL_BLOCK;
-            flatten_cpu(c, options)
-                .map(|mut f| {
-                    f.capped.iter_mut().for_each(|i| *i += offset);
-                    f
-                })
+        .map(|(k, (out, segs))| {
+            let offset = k * run;
+            crate::tolerance::lanes::flatten_into(segs, options, out)
+                .map(|capped| capped.into_iter().map(|i| i + offset).collect::<Vec<_>>())
                 .map_err(|e| renumber(e, offset))
         })
-        .collect::<Vec<_>>()
-        .into_iter()
-        .collect::<Result<Vec<_>>>()?;
-    let mut out = crate::tolerance::Flattening {
-        tessellation: Tessellation::default(),
-        capped: Vec::new(),
-    };
-    for f in parts {
-        out.tessellation.segments.extend(f.tessellation.segments);
-        out.capped.extend(f.capped);
+        .collect::<Vec<_>>();
+    let mut capped = Vec::new();
+    for part in parts {
+        capped.extend(part?);
     }
-    Ok(out)
+    Ok(crate::tolerance::Flattening {
+        tessellation: Tessellation { segments: out },
+        capped,
+    })
 }
 
 fn ulps(u: f64) -> String {

@@ -244,7 +244,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// Most timed runs per row.
 pub const MAX_REPEATS: usize = 1000;
 
-/// Time `f` `repeats` times after one warm-up; medians of (timed, wall) seconds.
+/// Time `f` `repeats` times after one warm-up; medians of (timed, wall) seconds, and the
+/// last run's output.
 fn timed<T>(
     repeats: usize,
     mut f: impl FnMut() -> Result<(Option<f64>, T)>,
@@ -253,6 +254,9 @@ fn timed<T>(
     let (mut gpu, mut wall) = (Vec::new(), Vec::new());
     let mut last = None;
     for _ in 0..repeats {
+        // The last run's output freed first (outside the timing): each run reuses its memory,
+        // as a renderer's frames do, instead of faulting in fresh pages beside it.
+        drop(last.take());
         let t = Instant::now();
         let (g, out) = f()?;
         wall.push(t.elapsed().as_secs_f64());
@@ -577,7 +581,7 @@ impl Runner<'_> {
     fn cpu_uniform(&mut self) -> Result<()> {
         let req = self.request(Method::DeCasteljau);
         let segments = self.segments;
-        let repeats = self.options.repeats.min(3);
+        let repeats = self.options.repeats;
         self.tick("CPU reference, 1 thread");
         let (_, w, _) = timed(repeats, || Ok((None, evaluate_cpu(segments, &req)?)))?;
         let r = self.row(
@@ -716,20 +720,43 @@ impl Runner<'_> {
                 ..r
             });
         }
-        let repeats = self.options.repeats.min(3);
+        let repeats = self.options.repeats;
+        // The f64 rows at the widest SIMD lanes of this CPU, and one forced to scalar lanes
+        // (the SIMD gain); their chords are the same, bit for bit.
+        let lanes = crate::tolerance::simd_lanes(flatten.simd);
+        self.notes.push(format!(
+            "casteljau adaptive, f64: plane quadratics and cubics walk side by side in SIMD lanes, {} ({lanes} lane{} a vector, 4 vectors in flight){}",
+            crate::tolerance::simd_name(lanes),
+            if lanes == 1 { "" } else { "s" },
+            if lanes > 1 {
+                "; the scalar lanes row forces one lane a vector (the same chords, bit for bit)"
+            } else {
+                ""
+            }
+        ));
+        let wide_name = "casteljau adaptive, f64";
         self.tick("CPU adaptive, 1 thread");
         let (_, w, tess) = timed(repeats, || {
             Ok((None, flatten_cpu(segments, &flatten)?.tessellation))
         })?;
-        self.rows.push(ours(
-            self,
-            "casteljau adaptive, f64",
-            "cpu",
-            1,
-            None,
-            w,
-            &tess,
-        ));
+        self.rows
+            .push(ours(self, wide_name, "cpu", 1, None, w, &tess));
+        if lanes > 1 {
+            self.tick("CPU adaptive, 1 thread, scalar");
+            let scalar = flatten.simd(crate::tolerance::SimdLanes::AtMost(1));
+            let (_, w, tess) = timed(repeats, || {
+                Ok((None, flatten_cpu(segments, &scalar)?.tessellation))
+            })?;
+            self.rows.push(ours(
+                self,
+                "casteljau adaptive, f64, scalar lanes",
+                "cpu",
+                1,
+                None,
+                w,
+                &tess,
+            ));
+        }
         self.tick("CPU adaptive, all threads");
         let (_, w, tess) = timed(repeats, || {
             Ok((
@@ -737,15 +764,8 @@ impl Runner<'_> {
                 super::flatten_cpu_parallel(segments, &flatten)?.tessellation,
             ))
         })?;
-        self.rows.push(ours(
-            self,
-            "casteljau adaptive, f64",
-            "cpu",
-            self.threads,
-            None,
-            w,
-            &tess,
-        ));
+        self.rows
+            .push(ours(self, wide_name, "cpu", self.threads, None, w, &tess));
         self.peers(greedy)
     }
 
@@ -778,13 +798,36 @@ impl Runner<'_> {
                 .sum();
             (&taken[..], greedy)
         };
+        if taken.len() != all.len() {
+            // casteljau on the same segments as the peers: the like-for-like row.
+            self.tick("CPU adaptive, the peers' segments");
+            let flatten = FlattenOptions::tolerance(tol);
+            let (_, w, tess) = timed(self.options.repeats, || {
+                Ok((None, flatten_cpu(segments, &flatten)?.tessellation))
+            })?;
+            let lines: Vec<usize> = tess
+                .segments
+                .iter()
+                .map(|s| s.points.len().saturating_sub(1))
+                .collect();
+            let dev = worst_deviation(segments, &[], Some(&tess), tol);
+            let r = self.adaptive_row(
+                "casteljau adaptive, f64 (the peers' segments)",
+                "cpu",
+                1,
+                (None, w),
+                &lines,
+                (greedy, dev),
+            );
+            self.rows.push(r);
+        }
         type Peer = fn(&Segment, f64) -> Option<Vec<DVec3>>;
         for (name, f) in [
             ("kurbo::flatten", kurbo_flatten as Peer),
             ("lyon_geom", lyon_flatten),
         ] {
             self.tick(name);
-            let (_, w, out) = timed(self.options.repeats.min(3), || {
+            let (_, w, out) = timed(self.options.repeats, || {
                 let polylines: Vec<_> = segments
                     .iter()
                     .map(|s| f(s, tol).unwrap_or_default())
