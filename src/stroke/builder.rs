@@ -106,17 +106,23 @@ pub(super) struct Builder<'a> {
     pub(super) overflow: std::cell::Cell<bool>,
 }
 
-impl Builder<'_> {
-    pub(super) fn subpath(
-        &mut self,
-        sub: &Subpath,
-        first_index: usize,
-        flatten: &FlattenOptions,
-        pattern: Option<&[f64]>,
-    ) -> Result<()> {
+/// A subpath's centreline, ready to flatten: its segments of non-zero length (and the line that
+/// closes it), their end tangents and their indices in the input.
+pub(super) struct Centrelines {
+    /// Every subpath's segments, one after another.
+    pub(super) segs: Vec<Segment>,
+    pub(super) tangents: Vec<(DVec2, DVec2)>,
+    /// The input index of each segment (a closing line takes its subpath's first).
+    pub(super) input: Vec<usize>,
+    /// Each subpath's range of `segs`, and its start.
+    pub(super) subpaths: Vec<(std::ops::Range<usize>, DVec2)>,
+}
+
+impl Centrelines {
+    /// Add subpath `sub`, whose first segment is input segment `first_index`.
+    pub(super) fn add(&mut self, sub: &Subpath, first_index: usize) -> Result<()> {
+        let begin = self.segs.len();
         // Drop zero-length segments; close with a line where needed.
-        let mut segs: Vec<Segment> = Vec::with_capacity(sub.segments.len() + 1);
-        let mut tangents = Vec::with_capacity(sub.segments.len() + 1);
         for (i, s) in sub.segments.iter().enumerate() {
             if s.dim() != Dim::Two {
                 return Err(Error::InvalidArgument {
@@ -126,49 +132,50 @@ impl Builder<'_> {
                 .in_segment(first_index + i));
             }
             if let Some(t) = end_tangents(s) {
-                segs.push(s.clone());
-                tangents.push(t);
+                self.segs.push(s.clone());
+                self.tangents.push(t);
+                self.input.push(first_index + i);
             }
         }
-        let start = segs
+        let start = self.segs[begin..]
             .first()
             .map_or(sub.start, |s| s.eval(s.interval().0).truncate());
         if sub.closed {
-            if let Some(last) = segs.last() {
+            if let Some(last) = self.segs[begin..].last() {
                 let end = last.eval(last.interval().1).truncate();
                 if end != start {
                     let line = crate::BezierCurve::new_2d(&[end, start])?;
-                    segs.push(Segment::Polynomial(line));
-                    tangents.push(((start - end).normalize(), (start - end).normalize()));
+                    self.segs.push(Segment::Polynomial(line));
+                    self.tangents
+                        .push(((start - end).normalize(), (start - end).normalize()));
+                    self.input.push(first_index);
                 }
             }
         }
-        if segs.is_empty() {
+        self.subpaths.push((begin..self.segs.len(), start));
+        Ok(())
+    }
+}
+
+impl Builder<'_> {
+    /// Stroke subpath `k` of `c` from the flattening of all of them (`flat`, one entry per
+    /// segment of `c`).
+    pub(super) fn subpath(
+        &mut self,
+        c: &Centrelines,
+        k: usize,
+        sub: &Subpath,
+        flat: &[crate::eval::SegmentSamples],
+        pattern: Option<&[f64]>,
+    ) -> Result<()> {
+        let (range, start) = (c.subpaths[k].0.clone(), c.subpaths[k].1);
+        if range.is_empty() {
             // A zero-length subpath: SVG caps it along the x axis.
             self.dot(start, DVec2::X);
             return self.check();
         }
-        // Indices of the kept segments in the input, for errors and caps.
-        let kept: Vec<usize> = sub
-            .segments
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| end_tangents(s).is_some())
-            .map(|(i, _)| first_index + i)
-            .collect();
-        let input_index = |j: usize| kept.get(j).copied().unwrap_or(first_index);
-        let flat = flatten_cpu(&segs, flatten).map_err(|e| match e {
-            Error::Segment { index, source } => Error::Segment {
-                index: input_index(index),
-                source,
-            },
-            other => other,
-        })?;
-        self.out
-            .capped
-            .extend(flat.capped.iter().map(|&j| input_index(j)));
         let mut run = Vec::new();
-        for (j, s) in flat.tessellation.segments.iter().enumerate() {
+        for (j, s) in flat[range.clone()].iter().enumerate() {
             for (p, &t) in s.points.iter().zip(&s.t) {
                 run.push(Vertex {
                     p: p.truncate(),
@@ -178,8 +185,8 @@ impl Builder<'_> {
             }
         }
         let ctx = Centreline {
-            segs: &segs,
-            tangents: &tangents,
+            segs: &c.segs[range.clone()],
+            tangents: &c.tangents[range],
         };
         match pattern {
             None if sub.closed => self.closed_run(&ctx, &run),

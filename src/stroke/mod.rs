@@ -302,11 +302,37 @@ pub fn stroke_cpu(
         return b.check().map(|()| StrokeOutline::default());
     }
     let pattern = style.pattern();
+    // Every subpath's centreline flattened in one call (the f64 walk's SIMD lanes take many
+    // curves at once), up to the first subpath that cannot be stroked; the first error by
+    // input index is reported.
+    let mut c = builder::Centrelines {
+        segs: Vec::new(),
+        tangents: Vec::new(),
+        input: Vec::new(),
+        subpaths: Vec::with_capacity(subpaths.len()),
+    };
     let mut first_index = 0;
+    let mut refused = None;
     for sub in subpaths {
-        let count = sub.segments.len();
-        b.subpath(sub, first_index, &flatten, pattern.as_deref())?;
-        first_index += count;
+        if let Err(e) = c.add(sub, first_index) {
+            refused = Some(e);
+            break;
+        }
+        first_index += sub.segments.len();
+    }
+    let flat = flatten_cpu(&c.segs, &flatten).map_err(|e| match e {
+        Error::Segment { index, source } => Error::Segment {
+            index: c.input[index],
+            source,
+        },
+        other => other,
+    })?;
+    b.out.capped.extend(flat.capped.iter().map(|&j| c.input[j]));
+    for (k, sub) in subpaths.iter().take(c.subpaths.len()).enumerate() {
+        b.subpath(&c, k, sub, &flat.tessellation.segments, pattern.as_deref())?;
+    }
+    if let Some(e) = refused {
+        return Err(e);
     }
     Ok(b.out)
 }

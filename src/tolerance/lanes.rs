@@ -261,6 +261,12 @@ pub(crate) fn flatten_into(
             _ => general.push(i),
         }
     }
+    if plane.len() < super::simd::LEAST_FOR_LANES {
+        // Too few to fill the lanes (a stroke's or a glyph's curves, one call each): the
+        // one-curve walks, whose chords are the same, without setting up the lanes.
+        general.append(&mut plane);
+        general.sort_unstable();
+    }
     let mut over = Vec::new();
     // Each driver stops at its own first failure; the first of both by index is reported.
     let (mut failed, mut failed_general) = (None, None);

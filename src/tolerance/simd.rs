@@ -19,8 +19,8 @@
 
 use super::lanes::place_uniform;
 use super::walk::{
-    poly_bound, power_form, walk_limit, WalkPoint, WALK_DENSITY_CAP, WALK_LOW, WALK_MIN_STEP,
-    WALK_TARGET, WALK_TRIES,
+    poly_bound, power_form, WalkPoint, WALK_DENSITY_CAP, WALK_LOW, WALK_MIN_STEP, WALK_TARGET,
+    WALK_TRIES,
 };
 use super::{
     add_attributes, over_cap_error, small_polynomial_piece, CapPolicy, FlattenOptions, PieceContext,
@@ -43,6 +43,10 @@ pub enum SimdLanes {
     /// At most this many lanes: the widest vectors of the CPU up to it (1: scalar f64, no SIMD).
     AtMost(u8),
 }
+
+/// Fewest walks worth the lanes' set-up (some 12 KB of state): fewer take the general driver,
+/// with the same chords.
+pub(super) const LEAST_FOR_LANES: usize = 32;
 
 /// Vectors each walk round makes side by side ([`Multi`]).
 const GROUPS: usize = 4;
@@ -233,7 +237,11 @@ macro_rules! multi_op {
             type Output = Self;
             #[inline(always)]
             fn $f(self, o: Self) -> Self {
-                Multi(std::array::from_fn(|g| $tr::$f(self.0[g], o.0[g])))
+                let mut out = self.0;
+                for g in 0..G {
+                    out[g] = $tr::$f(self.0[g], o.0[g]);
+                }
+                Multi(out)
             }
         }
     };
@@ -253,7 +261,11 @@ impl<V: Lanes, const G: usize> Lanes for Multi<V, G> {
     }
     #[inline(always)]
     fn load(c: V::Ctx, s: &[f64]) -> Self {
-        Multi(std::array::from_fn(|g| V::load(c, &s[g * V::N..])))
+        let mut out = [V::splat(c, 0.0); G];
+        for (g, v) in out.iter_mut().enumerate() {
+            *v = V::load(c, &s[g * V::N..]);
+        }
+        Multi(out)
     }
     #[inline(always)]
     fn store(self, s: &mut [f64]) {
@@ -271,27 +283,46 @@ impl<V: Lanes, const G: usize> Lanes for Multi<V, G> {
     }
     #[inline(always)]
     fn lt(self, o: Self) -> Self::Mask {
-        std::array::from_fn(|g| self.0[g].lt(o.0[g]))
+        each_mask(
+            #[inline(always)]
+            |g| self.0[g].lt(o.0[g]),
+        )
     }
     #[inline(always)]
     fn le(self, o: Self) -> Self::Mask {
-        std::array::from_fn(|g| self.0[g].le(o.0[g]))
+        each_mask(
+            #[inline(always)]
+            |g| self.0[g].le(o.0[g]),
+        )
     }
     #[inline(always)]
     fn ne(self, o: Self) -> Self::Mask {
-        std::array::from_fn(|g| self.0[g].ne(o.0[g]))
+        each_mask(
+            #[inline(always)]
+            |g| self.0[g].ne(o.0[g]),
+        )
     }
     #[inline(always)]
     fn select(m: Self::Mask, a: Self, b: Self) -> Self {
-        Multi(std::array::from_fn(|g| V::select(m[g], a.0[g], b.0[g])))
+        let mut out = a.0;
+        for g in 0..G {
+            out[g] = V::select(m[g], a.0[g], b.0[g]);
+        }
+        Multi(out)
     }
     #[inline(always)]
     fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask {
-        std::array::from_fn(|g| V::and(a[g], b[g]))
+        each_mask(
+            #[inline(always)]
+            |g| V::and(a[g], b[g]),
+        )
     }
     #[inline(always)]
     fn or(a: Self::Mask, b: Self::Mask) -> Self::Mask {
-        std::array::from_fn(|g| V::or(a[g], b[g]))
+        each_mask(
+            #[inline(always)]
+            |g| V::or(a[g], b[g]),
+        )
     }
     #[inline(always)]
     fn not(a: Self::Mask) -> Self::Mask {
@@ -305,6 +336,18 @@ impl<V: Lanes, const G: usize> Lanes for Multi<V, G> {
         }
         b
     }
+}
+
+/// A mask of each of `G` vectors, without `array::from_fn` (whose closure may stay out of
+/// line, without the dispatching function's target features).
+#[inline(always)]
+fn each_mask<M: Copy, const G: usize>(mut f: impl FnMut(usize) -> M) -> [M; G] {
+    let first = f(0);
+    let mut out = [first; G];
+    for (g, m) in out.iter_mut().enumerate().skip(1) {
+        *m = f(g);
+    }
+    out
 }
 
 /// `f64::min` lane by lane: the other value where one is NaN.
@@ -345,6 +388,168 @@ struct State {
     /// 1 where the lane has a last try of this chord: its length and √ratio.
     has_last: [f64; MAX_LANES],
     last: [[f64; MAX_LANES]; 2],
+}
+
+/// Segments planned ahead, a vector's worth at a time ([`plan_batch`]): what [`Driver::start`]
+/// copies into a lane, one value per segment in each array.
+#[derive(Clone, Copy)]
+struct Batch {
+    /// Segments planned and the next to start.
+    len: usize,
+    next: usize,
+    index: [usize; MAX_LANES],
+    /// Whether the plan holds (else the segment's error is made again, serially).
+    ok: [bool; MAX_LANES],
+    c: [[f64; MAX_LANES]; 6],
+    limit: [f64; MAX_LANES],
+    inv_limit: [f64; MAX_LANES],
+    max_chords: [f64; MAX_LANES],
+    step: [f64; MAX_LANES],
+    d: [[f64; MAX_LANES]; 2],
+    origin: [[f64; MAX_LANES]; 2],
+    scale: [f64; MAX_LANES],
+}
+
+impl Default for Batch {
+    fn default() -> Batch {
+        Batch {
+            len: 0,
+            next: 0,
+            index: [0; MAX_LANES],
+            ok: [false; MAX_LANES],
+            c: [[0.0; MAX_LANES]; 6],
+            limit: [0.0; MAX_LANES],
+            inv_limit: [0.0; MAX_LANES],
+            max_chords: [0.0; MAX_LANES],
+            step: [0.0; MAX_LANES],
+            d: [[0.0; MAX_LANES]; 2],
+            origin: [[0.0; MAX_LANES]; 2],
+            scale: [0.0; MAX_LANES],
+        }
+    }
+}
+
+/// Plan the plane quadratics and cubics `queue` (at most [`Lanes::N`]) into `b`, one lane
+/// each: [`small_polynomial_piece`] and the first try of [`super::walk::Walker::new`], with the
+/// same operations in the same order (checked with the walks: the chords are the lone walk's),
+/// the powers of two and the counts lane by lane.
+#[inline(always)]
+fn plan_batch<V: Lanes>(
+    c: V::Ctx,
+    segments: &[Segment],
+    queue: &[usize],
+    tolerance: f64,
+    b: &mut Batch,
+) {
+    let sp = |x: f64| V::splat(c, x);
+    let mut p = [[[0.0; MAX_LANES]; 2]; 4];
+    let mut cubic = [0.0; MAX_LANES];
+    for lane in 0..V::N {
+        // Short batches repeat their last segment in the lanes left over.
+        let i = queue[lane.min(queue.len() - 1)];
+        b.index[lane] = i;
+        if let Segment::Polynomial(curve) = &segments[i] {
+            let points = curve.points();
+            let n = points.len() - 1;
+            for (j, q) in p.iter_mut().enumerate() {
+                let point = points[j.min(n)];
+                q[0][lane] = point.x;
+                q[1][lane] = point.y;
+            }
+            cubic[lane] = if n == 3 { 1.0 } else { 0.0 };
+        }
+    }
+    b.len = queue.len();
+    b.next = 0;
+    let ld = |a: &[f64; MAX_LANES]| V::load(c, a);
+    let (zero, one, two, three) = (sp(0.0), sp(1.0), sp(2.0), sp(3.0));
+    let is_cubic = half_lt(c, ld(&cubic));
+    let (ox, oy) = (ld(&p[0][0]), ld(&p[0][1]));
+    let mut x = [[zero; 2]; 4];
+    for (j, v) in x.iter_mut().enumerate() {
+        *v = [ld(&p[j][0]) - ox, ld(&p[j][1]) - oy];
+    }
+    let length2 = |v: [V; 2]| v[0] * v[0] + v[1] * v[1] + zero;
+    let mut r2 = zero;
+    for v in x {
+        let l = length2(v);
+        r2 = V::select(r2.lt(l), l, r2);
+    }
+    let r = r2.sqrt();
+    // The powers of two lane by lane, from the bits.
+    let mut rs = [0.0; MAX_LANES];
+    r.store(&mut rs);
+    let mut scale = [0.0; MAX_LANES];
+    let mut inv_scale = [0.0; MAX_LANES];
+    for lane in 0..V::N {
+        scale[lane] = super::piece_scale(rs[lane]);
+        inv_scale[lane] = 1.0 / scale[lane];
+    }
+    let (sc, inv) = (ld(&scale), ld(&inv_scale));
+    for v in &mut x {
+        *v = [v[0] * inv, v[1] * inv];
+    }
+    let factor = V::select(
+        is_cubic,
+        sp(super::vertex_factor(3, true)),
+        sp(super::vertex_factor(2, true)),
+    );
+    let origin_length = (ox * ox + oy * oy + zero).sqrt();
+    let margin =
+        sp(f64::EPSILON) * (factor * r + two * (r + origin_length)) + sp(64.0 * f64::from_bits(1));
+    let tol = sp(tolerance) - margin;
+    let second = |j: usize| {
+        let d = [
+            x[j + 2][0] - x[j + 1][0] * two + x[j][0],
+            x[j + 2][1] - x[j + 1][1] * two + x[j][1],
+        ];
+        d[0] * d[0] + d[1] * d[1] + zero
+    };
+    let (s0, s1) = (second(0), second(1));
+    let a_bound = V::select(zero.lt(s0), s0, zero);
+    let a_bound = V::select(V::and(is_cubic, a_bound.lt(s1)), s1, a_bound);
+    let limit = tol / sc;
+    let nn = V::select(is_cubic, sp(6.0), sp(2.0));
+    let count = (nn * (a_bound.sqrt() + zero) / (sp(8.0) * one * limit)).sqrt();
+    let walk = limit * sp(1.0 - 1.0 / 1024.0) - sp(64.0 * f64::EPSILON);
+    walk.store(&mut b.limit);
+    (one / walk).store(&mut b.inv_limit);
+    let mut counts = [0.0; MAX_LANES];
+    count.store(&mut counts);
+    let mut tols = [0.0; MAX_LANES];
+    tol.store(&mut tols);
+    for lane in 0..V::N {
+        b.max_chords[lane] = f64::from(super::ceil_count(counts[lane]));
+        b.ok[lane] = tols[lane] > 0.0;
+    }
+    // The power form (walk::power_form).
+    let mut k = [zero; 6];
+    for (j, kj) in k.iter_mut().enumerate() {
+        let (x0, x1, x2, x3) = (x[0][j % 2], x[1][j % 2], x[2][j % 2], x[3][j % 2]);
+        *kj = match j / 2 {
+            0 => V::select(is_cubic, (x1 - x0) * three, (x1 - x0) * two),
+            1 => V::select(is_cubic, (x0 - x1 * two + x2) * three, x0 - x1 * two + x2),
+            _ => V::select(is_cubic, x3 - x2 * three + x1 * three - x0, zero),
+        };
+    }
+    for (j, v) in k.iter().enumerate() {
+        v.store(&mut b.c[j]);
+    }
+    let guess = curvature_step(c, &k, zero, walk);
+    let step = fmin(curvature_step(c, &k, sp(0.5) * fmin(guess, one), walk), one);
+    step.store(&mut b.step);
+    let [dx, dy, _, _] = derivatives(c, &k, zero);
+    dx.store(&mut b.d[0]);
+    dy.store(&mut b.d[1]);
+    ox.store(&mut b.origin[0]);
+    oy.store(&mut b.origin[1]);
+    sc.store(&mut b.scale);
+}
+
+/// Lanes where x > ½ (flags kept as 0 or 1).
+#[inline(always)]
+fn half_lt<V: Lanes>(c: V::Ctx, x: V) -> V::Mask {
+    V::splat(c, 0.5).lt(x)
 }
 
 /// x′ and x″ of a plane power form at u (the walk's Horner order).
@@ -389,6 +594,7 @@ struct Driver<'a> {
     segments: &'a [Segment],
     options: &'a FlattenOptions,
     state: State,
+    batch: Batch,
     slots: [Option<Slot>; MAX_LANES],
     samples: [SegmentSamples; MAX_LANES],
     out: &'a mut [SegmentSamples],
@@ -397,44 +603,39 @@ struct Driver<'a> {
 }
 
 impl Driver<'_> {
-    /// Start segment `i` (a plane polynomial of degree 2 or 3) in `lane`; false where its plan
-    /// fails (recorded).
+    /// Start the next planned segment in `lane`; false where its plan fails (recorded).
     #[inline(always)]
-    fn start(&mut self, lane: usize, i: usize) -> bool {
+    fn start(&mut self, lane: usize) -> bool {
+        let b = &mut self.batch;
+        let k = b.next;
+        b.next += 1;
+        let i = b.index[k];
         let seg = &self.segments[i];
-        let Segment::Polynomial(curve) = seg else {
-            return false;
-        };
-        let points = curve.points();
-        let (t0, t1) = seg.interval();
-        let ctx = PieceContext::new(i, Dim::Two, self.options, f64::EPSILON, false);
-        let p = match small_polynomial_piece(&ctx, points, t0, t1) {
-            Ok(p) => p,
-            Err(e) => {
-                record(self.failed, i, e);
-                return false;
+        if !b.ok[k] {
+            // The serial plan makes the error that names the segment.
+            if let Segment::Polynomial(curve) = seg {
+                let ctx = PieceContext::new(i, Dim::Two, self.options, f64::EPSILON, false);
+                if let Err(e) =
+                    small_polynomial_piece(&ctx, curve.points(), seg.interval().0, seg.interval().1)
+                {
+                    record(self.failed, i, e);
+                }
             }
-        };
-        let n = points.len() - 1;
-        let x = std::array::from_fn(|j| p.hom[j.min(n)].truncate());
-        let a = power_form(x, n);
+            return false;
+        }
+        let (t0, t1) = seg.interval();
         let s = &mut self.state;
-        for (j, v) in [a[1].x, a[1].y, a[2].x, a[2].y, a[3].x, a[3].y]
+        for j in 0..6 {
+            s.c[j][lane] = b.c[j][k];
+        }
+        s.limit[lane] = b.limit[k];
+        s.inv_limit[lane] = b.inv_limit[k];
+        s.max_chords[lane] = b.max_chords[k];
+        s.step[lane] = b.step[k];
+        for (j, v) in [0.0, 0.0, 0.0, b.d[0][k], b.d[1][k]]
             .into_iter()
             .enumerate()
         {
-            s.c[j][lane] = v;
-        }
-        let limit = walk_limit(p.limit, f64::EPSILON);
-        s.limit[lane] = limit;
-        s.inv_limit[lane] = 1.0 / limit;
-        s.max_chords[lane] = f64::from(p.uniform_chords);
-        // Walker::new: the first try is the curvature's step at the middle of its own step at 0.
-        let k: [f64; 6] = std::array::from_fn(|j| s.c[j][lane]);
-        let guess = curvature_step::<f64>((), &k, 0.0, limit);
-        s.step[lane] = curvature_step::<f64>((), &k, 0.5 * guess.min(1.0), limit).min(1.0);
-        let [dx, dy, _, _] = derivatives::<f64>((), &k, 0.0);
-        for (j, v) in [0.0, 0.0, 0.0, dx, dy].into_iter().enumerate() {
             s.a[j][lane] = v;
         }
         s.density[lane] = -1.0;
@@ -442,17 +643,19 @@ impl Driver<'_> {
         s.tries[lane] = 0.0;
         s.has_best[lane] = 0.0;
         s.has_last[lane] = 0.0;
+        let origin = DVec3::new(b.origin[0][k], b.origin[1][k], 0.0);
+        let scale = b.scale[k];
         let out = &mut self.samples[lane];
         out.t.clear();
         out.points.clear();
         out.t.push(t0);
-        out.points.push(p.origin + DVec3::ZERO * p.scale);
+        out.points.push(origin + DVec3::ZERO * scale);
         self.slots[lane] = Some(Slot {
             index: i,
             t0,
             t1,
-            origin: p.origin,
-            scale: p.scale,
+            origin,
+            scale,
         });
         true
     }
@@ -503,10 +706,22 @@ impl Driver<'_> {
         loop {
             // Fill the idle lanes (none once a segment has failed).
             for lane in 0..n {
-                while active & (1 << lane) == 0 && self.failed.is_none() && next < queue.len() {
-                    let i = queue[next];
-                    next += 1;
-                    if self.start(lane, i) {
+                while active & (1 << lane) == 0 && self.failed.is_none() {
+                    if self.batch.next == self.batch.len {
+                        if next == queue.len() {
+                            break;
+                        }
+                        let batch = &queue[next..queue.len().min(next + n)];
+                        next += batch.len();
+                        plan_batch::<V>(
+                            c,
+                            self.segments,
+                            batch,
+                            self.options.tolerance,
+                            &mut self.batch,
+                        );
+                    }
+                    if self.start(lane) {
                         active |= 1 << lane;
                     }
                 }
@@ -547,8 +762,21 @@ impl Driver<'_> {
         let sp = |x: f64| V::splat(c, x);
         let s = &mut self.state;
         let ld = |a: &[f64; MAX_LANES]| V::load(c, a);
-        let k: [V; 6] = std::array::from_fn(|j| ld(&s.c[j]));
-        let [au, ax, ay, adx, ady] = std::array::from_fn(|j| ld(&s.a[j]));
+        let k = [
+            ld(&s.c[0]),
+            ld(&s.c[1]),
+            ld(&s.c[2]),
+            ld(&s.c[3]),
+            ld(&s.c[4]),
+            ld(&s.c[5]),
+        ];
+        let [au, ax, ay, adx, ady] = [
+            ld(&s.a[0]),
+            ld(&s.a[1]),
+            ld(&s.a[2]),
+            ld(&s.a[3]),
+            ld(&s.a[4]),
+        ];
         let (zero, one, half, two) = (sp(0.0), sp(1.0), sp(0.5), sp(2.0));
         let step = ld(&s.step);
         let ub = fmin(au + step, one);
@@ -648,7 +876,10 @@ impl Driver<'_> {
         // The chord placed: this try where it passed, else the best earlier one.
         let b = [bx, by, bdx, bdy, root];
         let nb_u = V::select(pass, ub, ld(&s.best[0]));
-        let nb: [V; 5] = std::array::from_fn(|j| V::select(pass, b[j], ld(&s.best[j + 1])));
+        let mut nb = b;
+        for (j, v) in nb.iter_mut().enumerate() {
+            *v = V::select(pass, b[j], ld(&s.best[j + 1]));
+        }
         let chords = ld(&s.chords) + one;
         let over = V::and(placed, ld(&s.max_chords).lt(chords));
         let density = ld(&s.density);
@@ -758,6 +989,7 @@ pub(super) fn walk_plane(
         segments,
         options,
         state: State::default(),
+        batch: Batch::default(),
         slots: [None; MAX_LANES],
         samples: Default::default(),
         out,
