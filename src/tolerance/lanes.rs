@@ -9,6 +9,7 @@
 //! `lanes_give_the_chords_of_one_walk_at_a_time`); the output is in input order and the error
 //! reported is the one of the first failing segment.
 
+use super::simd::Chords;
 use super::walk::{
     self, Advance, Conic, Form, Hull, Plane, Space, WalkCurve, Walker, HULL_POINTS,
     SMALL_HULL_POINTS,
@@ -229,7 +230,7 @@ pub(crate) fn flatten_into(
     options: &FlattenOptions,
     out: &mut [SegmentSamples],
 ) -> Result<Vec<usize>> {
-    let (mut plane, mut general) = (Vec::new(), Vec::new());
+    let (mut candidates, mut general) = (Vec::new(), Vec::new());
     for (i, seg) in segments.iter().enumerate() {
         match seg {
             Segment::Polynomial(curve) if curve.points().len() == 2 => {
@@ -246,21 +247,40 @@ pub(crate) fn flatten_into(
             Segment::Polynomial(curve)
                 if seg.dim() == Dim::Two && matches!(curve.points().len(), 3 | 4) =>
             {
-                match super::simd::one_or_two_chords(
-                    curve.points(),
-                    seg.interval(),
-                    options.tolerance,
-                ) {
-                    Some(mut samples) => {
-                        add_attributes(seg, &mut samples, options.attributes);
-                        out[i] = samples;
-                    }
-                    None => plane.push(i),
-                }
+                candidates.push(i);
             }
             _ => general.push(i),
         }
     }
+    // Plane quadratics and cubics in one or two chords, in vectors; the others are walked.
+    let lanes = super::simd::simd_lanes(options.simd);
+    let mut plane = Vec::new();
+    super::simd::one_or_two_chords_all(segments, &candidates, options.tolerance, lanes, |i, d| {
+        let seg = &segments[i];
+        let Segment::Polynomial(curve) = seg else {
+            return;
+        };
+        let (points, (t0, t1)) = (curve.points(), seg.interval());
+        let (first, last) = (points[0], points[points.len() - 1]);
+        let mut samples = match d {
+            Chords::One => SegmentSamples {
+                t: vec![t0, t1],
+                points: vec![first, last],
+                ..Default::default()
+            },
+            Chords::Two(mid) => SegmentSamples {
+                t: vec![t0, t0 + (t1 - t0) * 0.5, t1],
+                points: vec![first, mid, last],
+                ..Default::default()
+            },
+            Chords::Walk => {
+                plane.push(i);
+                return;
+            }
+        };
+        add_attributes(seg, &mut samples, options.attributes);
+        out[i] = samples;
+    });
     if plane.len() < super::simd::LEAST_FOR_LANES {
         // Too few to fill the lanes (a stroke's or a glyph's curves, one call each): the
         // one-curve walks, whose chords are the same, without setting up the lanes.
@@ -270,7 +290,6 @@ pub(crate) fn flatten_into(
     let mut over = Vec::new();
     // Each driver stops at its own first failure; the first of both by index is reported.
     let (mut failed, mut failed_general) = (None, None);
-    let lanes = super::simd::simd_lanes(options.simd);
     super::simd::walk_plane(
         segments,
         &plane,

@@ -19,8 +19,7 @@
 
 use super::lanes::place_uniform;
 use super::walk::{
-    poly_bound, power_form, WalkPoint, WALK_DENSITY_CAP, WALK_LOW, WALK_MIN_STEP, WALK_TARGET,
-    WALK_TRIES,
+    poly_bound, WalkPoint, WALK_DENSITY_CAP, WALK_LOW, WALK_MIN_STEP, WALK_TARGET, WALK_TRIES,
 };
 use super::{
     add_attributes, over_cap_error, small_polynomial_piece, CapPolicy, FlattenOptions, PieceContext,
@@ -368,6 +367,72 @@ fn peak_over<V: Lanes>(c: V::Ctx, a: V, b: V, over: V) -> V {
     V::select(zero.lt(den), k * k / den, zero)
 }
 
+/// [`poly_bound`] lane by lane for the chords from `a` to `b` (u, x, y, x′, y′ each) of plane
+/// polynomials with cubic coefficients `c3`: the same operations in vectors where the arc does
+/// not overhang its chord, and the one-curve function itself in the few `active` lanes where it
+/// does (the smaller of |x(s) − L(s)| and the line distance with the overhang beyond the ends).
+#[inline(always)]
+fn chord_bound<V: Lanes>(
+    c: V::Ctx,
+    c3: (&[f64; MAX_LANES], &[f64; MAX_LANES]),
+    a: &[V; 5],
+    b: &[V; 5],
+    active: u64,
+) -> V {
+    let (zero, half) = (V::splat(c, 0.0), V::splat(c, 0.5));
+    let [au, ax, ay, adx, ady] = *a;
+    let [ub, bx, by, bdx, bdy] = *b;
+    let dt = ub - au;
+    let (dax, day, dbx, dby) = (adx * dt, ady * dt, bdx * dt, bdy * dt);
+    let (ex, ey) = (bx - ax, by - ay);
+    let (dx, dy) = ((dbx - dax) * half, (dby - day) * half);
+    let dt3 = dt * dt * dt;
+    let (tx, ty) = (V::load(c, c3.0) * dt3, V::load(c, c3.1) * dt3);
+    let e2 = ex * ex + ey * ey;
+    let da_e = dax * ex + day * ey;
+    let db_e = dbx * ex + dby * ey;
+    let third = V::splat(c, 1.0 / 3.0);
+    let (mx, my) = (ex - (dax + dbx) * third, ey - (day + dby) * third);
+    let m_e = mx * ex + my * ey;
+    let monotone = V::and(
+        V::and(zero.le(da_e), zero.le(db_e)),
+        V::and(zero.le(m_e), zero.lt(e2)),
+    );
+    let d_e = (dx * ey - dy * ex).abs();
+    let t_e = (tx * ey - ty * ex).abs();
+    let mut bound = peak_over(c, d_e, half * t_e, e2.sqrt());
+    let mut overhanging = V::bits(V::not(monotone)) & active;
+    if overhanging != 0 {
+        let mut lanes = [[0.0; MAX_LANES]; 10];
+        for (l, v) in lanes
+            .iter_mut()
+            .zip([au, ax, ay, adx, ady, ub, bx, by, bdx, bdy])
+        {
+            v.store(l);
+        }
+        let mut bounds = [0.0; MAX_LANES];
+        bound.store(&mut bounds);
+        while overhanging != 0 {
+            let lane = overhanging.trailing_zeros() as usize;
+            overhanging &= overhanging - 1;
+            let p = |j: usize| lanes[j][lane];
+            let a = WalkPoint {
+                u: p(0),
+                x: DVec2::new(p(1), p(2)),
+                d: DVec2::new(p(3), p(4)),
+            };
+            let b = WalkPoint {
+                u: p(5),
+                x: DVec2::new(p(6), p(7)),
+                d: DVec2::new(p(8), p(9)),
+            };
+            bounds[lane] = poly_bound(DVec2::new(c3.0[lane], c3.1[lane]), &a, &b);
+        }
+        bound = V::load(c, &bounds);
+    }
+    bound
+}
+
 /// The walk's state of every lane, one value per lane in each array.
 #[derive(Clone, Copy, Default)]
 struct State {
@@ -441,7 +506,6 @@ fn plan_batch<V: Lanes>(
     tolerance: f64,
     b: &mut Batch,
 ) {
-    let sp = |x: f64| V::splat(c, x);
     let mut p = [[[0.0; MAX_LANES]; 2]; 4];
     let mut cubic = [0.0; MAX_LANES];
     for lane in 0..V::N {
@@ -461,18 +525,22 @@ fn plan_batch<V: Lanes>(
     }
     b.len = queue.len();
     b.next = 0;
-    let ld = |a: &[f64; MAX_LANES]| V::load(c, a);
-    let (zero, one, two, three) = (sp(0.0), sp(1.0), sp(2.0), sp(3.0));
-    let is_cubic = half_lt(c, ld(&cubic));
-    let (ox, oy) = (ld(&p[0][0]), ld(&p[0][1]));
+    let (zero, one, two, three) = (
+        V::splat(c, 0.0),
+        V::splat(c, 1.0),
+        V::splat(c, 2.0),
+        V::splat(c, 3.0),
+    );
+    let is_cubic = half_lt(c, V::load(c, &cubic));
+    let (ox, oy) = (V::load(c, &p[0][0]), V::load(c, &p[0][1]));
     let mut x = [[zero; 2]; 4];
     for (j, v) in x.iter_mut().enumerate() {
-        *v = [ld(&p[j][0]) - ox, ld(&p[j][1]) - oy];
+        *v = [V::load(c, &p[j][0]) - ox, V::load(c, &p[j][1]) - oy];
     }
-    let length2 = |v: [V; 2]| v[0] * v[0] + v[1] * v[1] + zero;
+
     let mut r2 = zero;
     for v in x {
-        let l = length2(v);
+        let l = v[0] * v[0] + v[1] * v[1] + zero;
         r2 = V::select(r2.lt(l), l, r2);
     }
     let r = r2.sqrt();
@@ -485,33 +553,29 @@ fn plan_batch<V: Lanes>(
         scale[lane] = super::piece_scale(rs[lane]);
         inv_scale[lane] = 1.0 / scale[lane];
     }
-    let (sc, inv) = (ld(&scale), ld(&inv_scale));
+    let (sc, inv) = (V::load(c, &scale), V::load(c, &inv_scale));
     for v in &mut x {
         *v = [v[0] * inv, v[1] * inv];
     }
     let factor = V::select(
         is_cubic,
-        sp(super::vertex_factor(3, true)),
-        sp(super::vertex_factor(2, true)),
+        V::splat(c, super::vertex_factor(3, true)),
+        V::splat(c, super::vertex_factor(2, true)),
     );
     let origin_length = (ox * ox + oy * oy + zero).sqrt();
-    let margin =
-        sp(f64::EPSILON) * (factor * r + two * (r + origin_length)) + sp(64.0 * f64::from_bits(1));
-    let tol = sp(tolerance) - margin;
-    let second = |j: usize| {
-        let d = [
-            x[j + 2][0] - x[j + 1][0] * two + x[j][0],
-            x[j + 2][1] - x[j + 1][1] * two + x[j][1],
-        ];
-        d[0] * d[0] + d[1] * d[1] + zero
-    };
-    let (s0, s1) = (second(0), second(1));
+    let margin = V::splat(c, f64::EPSILON) * (factor * r + two * (r + origin_length))
+        + V::splat(c, 64.0 * f64::from_bits(1));
+    let tol = V::splat(c, tolerance) - margin;
+    let (s0, s1) = (
+        second_difference(&x, 0, two, zero),
+        second_difference(&x, 1, two, zero),
+    );
     let a_bound = V::select(zero.lt(s0), s0, zero);
     let a_bound = V::select(V::and(is_cubic, a_bound.lt(s1)), s1, a_bound);
     let limit = tol / sc;
-    let nn = V::select(is_cubic, sp(6.0), sp(2.0));
-    let count = (nn * (a_bound.sqrt() + zero) / (sp(8.0) * one * limit)).sqrt();
-    let walk = limit * sp(1.0 - 1.0 / 1024.0) - sp(64.0 * f64::EPSILON);
+    let nn = V::select(is_cubic, V::splat(c, 6.0), V::splat(c, 2.0));
+    let count = (nn * (a_bound.sqrt() + zero) / (V::splat(c, 8.0) * one * limit)).sqrt();
+    let walk = limit * V::splat(c, 1.0 - 1.0 / 1024.0) - V::splat(c, 64.0 * f64::EPSILON);
     walk.store(&mut b.limit);
     (one / walk).store(&mut b.inv_limit);
     let mut counts = [0.0; MAX_LANES];
@@ -536,7 +600,10 @@ fn plan_batch<V: Lanes>(
         v.store(&mut b.c[j]);
     }
     let guess = curvature_step(c, &k, zero, walk);
-    let step = fmin(curvature_step(c, &k, sp(0.5) * fmin(guess, one), walk), one);
+    let step = fmin(
+        curvature_step(c, &k, V::splat(c, 0.5) * fmin(guess, one), walk),
+        one,
+    );
     step.store(&mut b.step);
     let [dx, dy, _, _] = derivatives(c, &k, zero);
     dx.store(&mut b.d[0]);
@@ -544,6 +611,30 @@ fn plan_batch<V: Lanes>(
     ox.store(&mut b.origin[0]);
     oy.store(&mut b.origin[1]);
     sc.store(&mut b.scale);
+}
+
+/// |xⱼ₊₂ − 2xⱼ₊₁ + xⱼ|² (in the order of `small_polynomial_piece`).
+#[inline(always)]
+fn second_difference<V: Lanes>(x: &[[V; 2]; 4], j: usize, two: V, zero: V) -> V {
+    let d = [
+        x[j + 2][0] - x[j + 1][0] * two + x[j][0],
+        x[j + 2][1] - x[j + 1][1] * two + x[j][1],
+    ];
+    d[0] * d[0] + d[1] * d[1] + zero
+}
+
+/// u, the point and its derivative of a plane power form at u ([`super::walk::Poly`]'s `at`).
+#[inline(always)]
+fn point_at<V: Lanes>(c: V::Ctx, k: &[V; 6], u: V) -> [V; 5] {
+    let (zero, two) = (V::splat(c, 0.0), V::splat(c, 2.0));
+    let u3 = V::splat(c, 3.0) * u;
+    [
+        u,
+        ((k[4] * u + k[2]) * u + k[0]) * u + zero,
+        ((k[5] * u + k[3]) * u + k[1]) * u + zero,
+        (k[4] * u3 + k[2] * two) * u + k[0],
+        (k[5] * u3 + k[3] * two) * u + k[1],
+    ]
 }
 
 /// Lanes where x > ½ (flags kept as 0 or 1).
@@ -759,98 +850,52 @@ impl Driver<'_> {
     /// walk placed every chord (the others take the uniform steps).
     #[inline(always)]
     fn try_chords<V: Lanes>(&mut self, c: V::Ctx, active: u64) -> (u64, u64, u64) {
-        let sp = |x: f64| V::splat(c, x);
         let s = &mut self.state;
-        let ld = |a: &[f64; MAX_LANES]| V::load(c, a);
         let k = [
-            ld(&s.c[0]),
-            ld(&s.c[1]),
-            ld(&s.c[2]),
-            ld(&s.c[3]),
-            ld(&s.c[4]),
-            ld(&s.c[5]),
+            V::load(c, &s.c[0]),
+            V::load(c, &s.c[1]),
+            V::load(c, &s.c[2]),
+            V::load(c, &s.c[3]),
+            V::load(c, &s.c[4]),
+            V::load(c, &s.c[5]),
         ];
         let [au, ax, ay, adx, ady] = [
-            ld(&s.a[0]),
-            ld(&s.a[1]),
-            ld(&s.a[2]),
-            ld(&s.a[3]),
-            ld(&s.a[4]),
+            V::load(c, &s.a[0]),
+            V::load(c, &s.a[1]),
+            V::load(c, &s.a[2]),
+            V::load(c, &s.a[3]),
+            V::load(c, &s.a[4]),
         ];
-        let (zero, one, half, two) = (sp(0.0), sp(1.0), sp(0.5), sp(2.0));
-        let step = ld(&s.step);
+        let (zero, one, half, two) = (
+            V::splat(c, 0.0),
+            V::splat(c, 1.0),
+            V::splat(c, 0.5),
+            V::splat(c, 2.0),
+        );
+        let step = V::load(c, &s.step);
         let ub = fmin(au + step, one);
         // The chord's end (Poly::at).
         let bx = ((k[4] * ub + k[2]) * ub + k[0]) * ub + zero;
         let by = ((k[5] * ub + k[3]) * ub + k[1]) * ub + zero;
-        let u3 = sp(3.0) * ub;
+        let u3 = V::splat(c, 3.0) * ub;
         let bdx = (k[4] * u3 + k[2] * two) * ub + k[0];
         let bdy = (k[5] * u3 + k[3] * two) * ub + k[1];
-        // poly_bound.
-        let dt = ub - au;
-        let (dax, day, dbx, dby) = (adx * dt, ady * dt, bdx * dt, bdy * dt);
-        let (ex, ey) = (bx - ax, by - ay);
-        let (dx, dy) = ((dbx - dax) * half, (dby - day) * half);
-        let dt3 = dt * dt * dt;
-        let (tx, ty) = (k[4] * dt3, k[5] * dt3);
-        let e2 = ex * ex + ey * ey;
-        let da_e = dax * ex + day * ey;
-        let db_e = dbx * ex + dby * ey;
-        let third = sp(1.0 / 3.0);
-        let (mx, my) = (ex - (dax + dbx) * third, ey - (day + dby) * third);
-        let m_e = mx * ex + my * ey;
-        let monotone = V::and(
-            V::and(zero.le(da_e), zero.le(db_e)),
-            V::and(zero.le(m_e), zero.lt(e2)),
+        let bound = chord_bound(
+            c,
+            (&s.c[4], &s.c[5]),
+            &[au, ax, ay, adx, ady],
+            &[ub, bx, by, bdx, bdy],
+            active,
         );
-        let d_e = (dx * ey - dy * ex).abs();
-        let t_e = (tx * ey - ty * ex).abs();
-        let sq = e2.sqrt();
-        let mut bound = peak_over(c, d_e, half * t_e, sq);
-        let mut overhanging = V::bits(V::not(monotone)) & active;
-        if overhanging != 0 {
-            // The arc overhangs in a few lanes: their bound lane by lane, by the one-curve
-            // walk's own function (the smaller of |x(s) − L(s)| and the line distance with the
-            // overhang beyond the ends), rather than every lane's in vectors.
-            let mut lanes = [[0.0; MAX_LANES]; 9];
-            for (l, v) in lanes
-                .iter_mut()
-                .zip([au, ax, ay, adx, ady, ub, bx, by, bdx])
-            {
-                v.store(l);
-            }
-            let mut bdy_l = [0.0; MAX_LANES];
-            bdy.store(&mut bdy_l);
-            let mut bounds = [0.0; MAX_LANES];
-            bound.store(&mut bounds);
-            while overhanging != 0 {
-                let lane = overhanging.trailing_zeros() as usize;
-                overhanging &= overhanging - 1;
-                let p = |j: usize| lanes[j][lane];
-                let a = WalkPoint {
-                    u: p(0),
-                    x: DVec2::new(p(1), p(2)),
-                    d: DVec2::new(p(3), p(4)),
-                };
-                let b = WalkPoint {
-                    u: p(5),
-                    x: DVec2::new(p(6), p(7)),
-                    d: DVec2::new(p(8), bdy_l[lane]),
-                };
-                let c3 = DVec2::new(s.c[4][lane], s.c[5][lane]);
-                bounds[lane] = poly_bound(c3, &a, &b);
-            }
-            bound = ld(&bounds);
-        }
         // decide.
-        let ratio = bound * ld(&s.inv_limit);
+        let ratio = bound * V::load(c, &s.inv_limit);
         let h = ub - au;
-        let root_target = sp(WALK_TARGET.sqrt());
+        let root_target = V::splat(c, WALK_TARGET.sqrt());
         // rescaling(root, h, last).
         let root = ratio.sqrt();
         let f = root_target / root;
-        let (h0, s0) = (ld(&s.last[0]), ld(&s.last[1]));
-        let has_last = half.lt(ld(&s.has_last));
+        let (h0, s0) = (V::load(c, &s.last[0]), V::load(c, &s.last[1]));
+        let has_last = half.lt(V::load(c, &s.has_last));
         let secant = V::and(
             V::and(has_last, zero.lt(s0)),
             V::and(zero.lt(root), h0.ne(h)),
@@ -858,31 +903,35 @@ impl Driver<'_> {
         let g = one + (root_target - root) * (h - h0) / (h * (root - s0));
         let rescale = V::select(V::and(secant, V::and(zero.lt(g), root.ne(s0))), g, f);
         let pass = ratio.le(one);
-        let has_best = half.lt(ld(&s.has_best));
-        let tries = ld(&s.tries);
+        let has_best = half.lt(V::load(c, &s.has_best));
+        let tries = V::load(c, &s.tries);
         let accept = V::or(
-            V::or(one.le(ub), sp(WALK_LOW).le(ratio)),
-            sp(f64::from(WALK_TRIES)).le(tries),
+            V::or(one.le(ub), V::splat(c, WALK_LOW).le(ratio)),
+            V::splat(c, f64::from(WALK_TRIES)).le(tries),
         );
         let placed_pass = V::and(pass, accept);
-        let step_pass = h * fmin(rescale, sp(4.0));
-        let sixteenth = sp(1.0 / 16.0);
-        let step_fail = h * V::select(sixteenth.le(rescale), fmin(rescale, sp(0.9)), sixteenth);
+        let step_pass = h * fmin(rescale, V::splat(c, 4.0));
+        let sixteenth = V::splat(c, 1.0 / 16.0);
+        let step_fail = h * V::select(
+            sixteenth.le(rescale),
+            fmin(rescale, V::splat(c, 0.9)),
+            sixteenth,
+        );
         let placed = V::or(placed_pass, V::and(V::not(pass), has_best));
         let tiny = V::and(
             V::and(V::not(pass), V::not(has_best)),
-            step_fail.lt(sp(WALK_MIN_STEP)),
+            step_fail.lt(V::splat(c, WALK_MIN_STEP)),
         );
         // The chord placed: this try where it passed, else the best earlier one.
         let b = [bx, by, bdx, bdy, root];
-        let nb_u = V::select(pass, ub, ld(&s.best[0]));
+        let nb_u = V::select(pass, ub, V::load(c, &s.best[0]));
         let mut nb = b;
         for (j, v) in nb.iter_mut().enumerate() {
-            *v = V::select(pass, b[j], ld(&s.best[j + 1]));
+            *v = V::select(pass, b[j], V::load(c, &s.best[j + 1]));
         }
-        let chords = ld(&s.chords) + one;
-        let over = V::and(placed, ld(&s.max_chords).lt(chords));
-        let density = ld(&s.density);
+        let chords = V::load(c, &s.chords) + one;
+        let over = V::and(placed, V::load(c, &s.max_chords).lt(chords));
+        let density = V::load(c, &s.density);
         let cstep = nb_u - au;
         let g = nb[4] / cstep;
         let x = two * g - density;
@@ -891,24 +940,28 @@ impl Driver<'_> {
         let predicted = V::select(hi.lt(x), hi, x);
         let nstep = V::select(zero.le(density), root_target / predicted, cstep);
         let cu = nb_u + half * (nb_u - au);
-        let curv = curvature_step(c, &k, cu, ld(&s.limit));
-        let next_step = fmin(nstep * sp(WALK_DENSITY_CAP), curv);
+        let curv = curvature_step(c, &k, cu, V::load(c, &s.limit));
+        let next_step = fmin(nstep * V::splat(c, WALK_DENSITY_CAP), curv);
         // The new state: placed lanes start their next chord at its end; the others try again.
-        let sel = |m: V::Mask, a: V, b: V| V::select(m, a, b);
-        sel(placed, nb_u, au).store(&mut s.a[0]);
+        V::select(placed, nb_u, au).store(&mut s.a[0]);
         for (j, old) in [ax, ay, adx, ady].into_iter().enumerate() {
-            sel(placed, nb[j], old).store(&mut s.a[j + 1]);
+            V::select(placed, nb[j], old).store(&mut s.a[j + 1]);
         }
-        sel(placed, next_step, sel(pass, step_pass, step_fail)).store(&mut s.step);
-        sel(placed, g, density).store(&mut s.density);
-        sel(placed, chords, ld(&s.chords)).store(&mut s.chords);
-        sel(placed, zero, tries + one).store(&mut s.tries);
-        sel(placed, zero, sel(pass, one, sel(has_best, one, zero))).store(&mut s.has_best);
+        V::select(placed, next_step, V::select(pass, step_pass, step_fail)).store(&mut s.step);
+        V::select(placed, g, density).store(&mut s.density);
+        V::select(placed, chords, V::load(c, &s.chords)).store(&mut s.chords);
+        V::select(placed, zero, tries + one).store(&mut s.tries);
+        V::select(
+            placed,
+            zero,
+            V::select(pass, one, V::select(has_best, one, zero)),
+        )
+        .store(&mut s.has_best);
         nb_u.store(&mut s.best[0]);
         for (j, v) in nb.into_iter().enumerate() {
             v.store(&mut s.best[j + 1]);
         }
-        sel(placed, zero, one).store(&mut s.has_last);
+        V::select(placed, zero, one).store(&mut s.has_last);
         h.store(&mut s.last[0]);
         root.store(&mut s.last[1]);
         let placed_ok = V::bits(V::and(placed, V::not(over))) & active;
@@ -974,6 +1027,55 @@ fn widths(level: Level) -> Vec<usize> {
     w
 }
 
+/// Work run with the lane type of the SIMD level [`dispatch`] picks.
+trait Kernel {
+    fn run<V: Lanes>(&mut self, c: V::Ctx);
+}
+
+/// Run `k` in vectors of at most `lanes` lanes of this CPU ([`simd_lanes`]), inside the level's
+/// target features.
+fn dispatch(lanes: usize, k: &mut impl Kernel) {
+    let level = Level::new();
+    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+    {
+        if lanes >= 8 {
+            if let Some(simd) = level.as_avx512() {
+                return simd.vectorize(
+                    #[inline(always)]
+                    || k.run::<Multi<Wide<_>, GROUPS>>(simd),
+                );
+            }
+        }
+        if lanes >= 4 {
+            if let Some(simd) = level.as_avx2() {
+                return simd.vectorize(
+                    #[inline(always)]
+                    || k.run::<Multi<Wide<_>, GROUPS>>(simd),
+                );
+            }
+        }
+        if lanes >= 2 {
+            if let Some(simd) = level.as_sse2() {
+                return simd.vectorize(
+                    #[inline(always)]
+                    || k.run::<Multi<Wide<_>, GROUPS>>(simd),
+                );
+            }
+        }
+    }
+    #[cfg(target_arch = "aarch64")]
+    if lanes >= 2 {
+        if let Some(simd) = level.as_neon() {
+            return simd.vectorize(
+                #[inline(always)]
+                || k.run::<Multi<Wide<_>, GROUPS>>(simd),
+            );
+        }
+    }
+    let _ = level;
+    k.run::<Multi<f64, GROUPS>>(());
+}
+
 /// Place the segments of `queue` (plane polynomials of degree 2 or 3, by increasing index) in
 /// `lanes` lanes ([`simd_lanes`]), into `out` by input index.
 pub(super) fn walk_plane(
@@ -1037,77 +1139,181 @@ pub(super) fn walk_plane(
     d.run::<Multi<f64, GROUPS>>((), queue)
 }
 
-/// The vertices of a plane quadratic or cubic (control points `points`, z = 0, over
-/// [t0, t1]) whose whole span takes one chord, or two chords meeting at u = ½, to the
-/// tolerance; `None` for any other (the walk places its chords). The chords are certified by
-/// the walk's own bound ([`poly_bound`], `docs/walk.md`, "Cubics"): one chord is the fewest there
-/// are, and two where one does not hold. In the curve's own units (no scaling): taken only where
-/// the extent lies in [2⁻¹⁰⁰, 2¹⁰⁰], so that no product of the bound underflows or overflows,
-/// with the walk's rounding allowance at that extent and the rounding margin of the midpoint
-/// (`docs/walk.md`, "Closed forms").
-pub(super) fn one_or_two_chords(
-    points: &[DVec3],
-    (t0, t1): (f64, f64),
+/// What [`one_or_two`] decided for a curve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Chords {
+    /// One chord, its ends the end control points.
+    One,
+    /// Two chords meeting at u = ½, at this point.
+    Two(DVec3),
+    /// The walk places its chords.
+    Walk,
+}
+
+/// [`one_or_two`] for the plane quadratics and cubics `candidates` (input indices), in vectors
+/// of at most `lanes` lanes: `f(i, chords)` for each, in order.
+pub(super) fn one_or_two_chords_all(
+    segments: &[Segment],
+    candidates: &[usize],
     tolerance: f64,
-) -> Option<SegmentSamples> {
+    lanes: usize,
+    f: impl FnMut(usize, Chords),
+) {
+    struct Closed<'a, F> {
+        segments: &'a [Segment],
+        candidates: &'a [usize],
+        tolerance: f64,
+        f: F,
+    }
+    impl<F: FnMut(usize, Chords)> Kernel for Closed<'_, F> {
+        #[inline(always)]
+        fn run<V: Lanes>(&mut self, c: V::Ctx) {
+            let mut decided = [Chords::Walk; MAX_LANES];
+            for chunk in self.candidates.chunks(V::N) {
+                one_or_two::<V>(c, self.segments, chunk, self.tolerance, &mut decided);
+                for (&i, &d) in chunk.iter().zip(&decided) {
+                    (self.f)(i, d);
+                }
+            }
+        }
+    }
+    dispatch(
+        lanes,
+        &mut Closed {
+            segments,
+            candidates,
+            tolerance,
+            f,
+        },
+    );
+}
+
+/// Whether each plane quadratic or cubic of `chunk` (at most [`Lanes::N`] input indices) takes
+/// one chord, or two chords meeting at u = ½, to the tolerance; the others are walked. The
+/// chords are certified by the walk's own bound ([`poly_bound`], `docs/walk.md`, "Cubics"): one
+/// chord is the fewest there are, and two where one does not hold. In the curve's own units (no
+/// scaling): taken only where the extent lies in [2⁻¹⁰⁰, 2¹⁰⁰], so that no product of the
+/// bound underflows or overflows, with the walk's rounding allowance at that extent and the
+/// rounding margin of the midpoint (`docs/walk.md`, "Closed forms").
+#[inline(always)]
+fn one_or_two<V: Lanes>(
+    c: V::Ctx,
+    segments: &[Segment],
+    chunk: &[usize],
+    tolerance: f64,
+    decided: &mut [Chords; MAX_LANES],
+) {
     const LEAST: f64 = 1.0 / (1u128 << 100) as f64;
     const MOST: f64 = (1u128 << 100) as f64;
-    let n = points.len() - 1;
-    let p0 = points[0];
-    let x: [DVec3; 4] = std::array::from_fn(|i| points[i.min(n)] - p0);
+    let mut p = [[[0.0; MAX_LANES]; 2]; 4];
+    let mut cubic = [0.0; MAX_LANES];
+    for lane in 0..V::N {
+        let i = chunk[lane.min(chunk.len() - 1)];
+        if let Segment::Polynomial(curve) = &segments[i] {
+            let points = curve.points();
+            let n = points.len() - 1;
+            for (j, q) in p.iter_mut().enumerate() {
+                let point = points[j.min(n)];
+                q[0][lane] = point.x;
+                q[1][lane] = point.y;
+            }
+            cubic[lane] = if n == 3 { 1.0 } else { 0.0 };
+        }
+    }
+    let active = (1u64 << chunk.len()) - 1;
+    let (zero, one, two, three) = (
+        V::splat(c, 0.0),
+        V::splat(c, 1.0),
+        V::splat(c, 2.0),
+        V::splat(c, 3.0),
+    );
+    let is_cubic = half_lt(c, V::load(c, &cubic));
+    let (ox, oy) = (V::load(c, &p[0][0]), V::load(c, &p[0][1]));
+    let mut x = [[zero; 2]; 4];
+    for (j, v) in x.iter_mut().enumerate() {
+        *v = [V::load(c, &p[j][0]) - ox, V::load(c, &p[j][1]) - oy];
+    }
     // An upper bound of the extent max |xᵢ| and of |x₀|, with no square root.
-    let l1 = |v: DVec3| v.x.abs() + v.y.abs();
-    let r = x.iter().fold(0.0f64, |m, &v| m.max(l1(v)));
-    if !(LEAST..=MOST).contains(&r) {
-        return None;
+    let mut r = zero;
+    for v in &x {
+        let l1 = v[0].abs() + v[1].abs();
+        r = V::select(r.lt(l1), l1, r);
     }
-    let margin = f64::EPSILON * (super::vertex_factor(n, true) * r + 2.0 * (r + l1(p0)));
-    let limit = (tolerance - margin) * (1.0 - 1.0 / 1024.0) - 64.0 * f64::EPSILON * r;
-    if limit <= 0.0 {
-        return None;
+    let in_range = V::and(V::splat(c, LEAST).le(r), r.le(V::splat(c, MOST)));
+    let factor = V::select(
+        is_cubic,
+        V::splat(c, super::vertex_factor(3, true)),
+        V::splat(c, super::vertex_factor(2, true)),
+    );
+    let origin = ox.abs() + oy.abs();
+    let margin = V::splat(c, f64::EPSILON) * (factor * r + two * (r + origin));
+    let limit = (V::splat(c, tolerance) - margin) * V::splat(c, 1.0 - 1.0 / 1024.0)
+        - V::splat(c, 64.0 * f64::EPSILON) * r;
+    // The middle point's distance from the chord's line is at most the deviation: far beyond 8
+    // × the limit (see below), no bound to evaluate. Squared, no square root.
+    let e = x[3];
+    let (eighth, quarter) = (V::splat(c, 0.125), V::splat(c, 0.25));
+    let mut middle = [zero; 2];
+    for (j, m) in middle.iter_mut().enumerate() {
+        *m = V::select(
+            is_cubic,
+            (x[1][j] * three + x[2][j] * three + x[3][j]) * eighth,
+            (x[1][j] * two + x[2][j]) * quarter,
+        );
     }
-    // The middle point's distance from the chord's line is at most the deviation: far beyond 8 ×
-    // the limit (see below), no bound to evaluate. Squared, no square root.
-    let e = x[3].truncate();
-    let middle = if n == 2 {
-        (x[1] * 2.0 + x[2]) * 0.25
-    } else {
-        (x[1] * 3.0 + x[2] * 3.0 + x[3]) * 0.125
+    let across = middle[0] * e[1] - middle[1] * e[0];
+    let near =
+        (across * across).le(V::splat(c, 100.0) * limit * limit * (e[0] * e[0] + e[1] * e[1]));
+    let candidate = V::and(V::and(in_range, zero.lt(limit)), near);
+    let mut live = V::bits(candidate) & active;
+    decided[..V::N].fill(Chords::Walk);
+    if live == 0 {
+        return;
     }
-    .truncate();
-    let across = middle.perp_dot(e);
-    if across * across > 100.0 * limit * limit * e.length_squared() {
-        return None;
+    // The power form (walk::power_form) and its points (Poly::at).
+    let mut k = [zero; 6];
+    for (j, kj) in k.iter_mut().enumerate() {
+        let (x0, x1, x2, x3) = (x[0][j % 2], x[1][j % 2], x[2][j % 2], x[3][j % 2]);
+        *kj = match j / 2 {
+            0 => V::select(is_cubic, (x1 - x0) * three, (x1 - x0) * two),
+            1 => V::select(is_cubic, (x0 - x1 * two + x2) * three, x0 - x1 * two + x2),
+            _ => V::select(is_cubic, x3 - x2 * three + x1 * three - x0, zero),
+        };
     }
-    let a = power_form(x, n).map(|c| c.truncate());
-    let at = |u: f64| WalkPoint {
-        u,
-        x: ((a[3] * u + a[2]) * u + a[1]) * u + a[0],
-        d: (a[3] * (3.0 * u) + a[2] * 2.0) * u + a[1],
-    };
-    let (start, end) = (at(0.0), at(1.0));
-    let whole = poly_bound(a[3], &start, &end);
-    if whole <= limit {
-        return Some(SegmentSamples {
-            t: vec![t0, t1],
-            points: vec![p0, points[n]],
-            ..Default::default()
-        });
+    let (start, end) = (point_at(c, &k, zero), point_at(c, &k, one));
+    let (mut c3x, mut c3y) = ([0.0; MAX_LANES], [0.0; MAX_LANES]);
+    k[4].store(&mut c3x);
+    k[5].store(&mut c3y);
+    let c3 = (&c3x, &c3y);
+    let whole = chord_bound(c, c3, &start, &end, live);
+    let single = V::bits(whole.le(limit)) & live;
+    for (lane, d) in decided.iter_mut().enumerate().take(V::N) {
+        if single & (1 << lane) != 0 {
+            *d = Chords::One;
+        }
     }
     // Halving a chord divides its bound by about 4 (8 for the cubic term): past 8 × the limit,
     // two chords cannot do.
-    if whole.is_nan() || whole > 8.0 * limit {
-        return None;
+    live &= !single & V::bits(whole.le(V::splat(c, 8.0) * limit));
+    if live == 0 {
+        return;
     }
-    let mid = at(0.5);
-    if poly_bound(a[3], &start, &mid) <= limit && poly_bound(a[3], &mid, &end) <= limit {
-        return Some(SegmentSamples {
-            t: vec![t0, t0 + (t1 - t0) * 0.5, t1],
-            points: vec![p0, p0 + mid.x.extend(0.0), points[n]],
-            ..Default::default()
-        });
+    let mid = point_at(c, &k, V::splat(c, 0.5));
+    let first = chord_bound(c, c3, &start, &mid, live);
+    let second = chord_bound(c, c3, &mid, &end, live);
+    let pair = V::bits(V::and(first.le(limit), second.le(limit))) & live;
+    let (mut mx, mut my) = ([0.0; MAX_LANES], [0.0; MAX_LANES]);
+    mid[1].store(&mut mx);
+    mid[2].store(&mut my);
+    let (mut px, mut py) = ([0.0; MAX_LANES], [0.0; MAX_LANES]);
+    ox.store(&mut px);
+    oy.store(&mut py);
+    for lane in 0..V::N {
+        if pair & (1 << lane) != 0 {
+            let p0 = DVec3::new(px[lane], py[lane], 0.0);
+            decided[lane] = Chords::Two(p0 + DVec2::new(mx[lane], my[lane]).extend(0.0));
+        }
     }
-    None
 }
 
 #[cfg(test)]
@@ -1230,9 +1436,33 @@ mod tests {
                 let Segment::Polynomial(c) = seg else {
                     unreachable!()
                 };
-                let Some(s) = one_or_two_chords(c.points(), seg.interval(), tol) else {
-                    continue;
+                let mut decided = None;
+                one_or_two_chords_all(std::slice::from_ref(seg), &[0], tol, 1, |_, d| {
+                    decided = Some(d)
+                });
+                let (first, last) = (c.points()[0], *c.points().last().unwrap());
+                let (t0, t1) = seg.interval();
+                let s = match decided.unwrap() {
+                    Chords::One => SegmentSamples {
+                        t: vec![t0, t1],
+                        points: vec![first, last],
+                        ..Default::default()
+                    },
+                    Chords::Two(m) => SegmentSamples {
+                        t: vec![t0, 0.5 * (t0 + t1), t1],
+                        points: vec![first, m, last],
+                        ..Default::default()
+                    },
+                    Chords::Walk => continue,
                 };
+                // The same decision at every width.
+                for w in widths(Level::new()) {
+                    let mut wide = None;
+                    one_or_two_chords_all(std::slice::from_ref(seg), &[0], tol, w, |_, d| {
+                        wide = Some(d)
+                    });
+                    assert_eq!(wide, decided);
+                }
                 let dev = measured_deviation(seg, &s, 256);
                 assert!(dev <= tol, "{seg:?}: {dev} > {tol}");
                 // The ends are the end control points, the middle on the curve.
