@@ -52,7 +52,21 @@ pub(super) fn normal(u: DVec2) -> DVec2 {
 /// Rotate unit `v` by `angle` radians.
 pub(super) fn rotate(v: DVec2, angle: f64) -> DVec2 {
     let (s, c) = angle.sin_cos();
+    rotate_by(v, s, c)
+}
+
+/// Rotate `v` by the angle whose sine and cosine are `s` and `c`.
+pub(super) fn rotate_by(v: DVec2, s: f64, c: f64) -> DVec2 {
     DVec2::new(v.x * c - v.y * s, v.x * s + v.y * c)
+}
+
+/// The sines and cosines of a round cap's inner points, πi/k for i in 1..k, k = ⌈π/step⌉ (at
+/// least 2): the same for every cap of a stroke, so made once.
+pub(super) fn cap_turns(arc_step: f64) -> Vec<(f64, f64)> {
+    let k = (std::f64::consts::PI / arc_step).ceil().max(2.0) as usize;
+    (1..k)
+        .map(|i| (std::f64::consts::PI * i as f64 / k as f64).sin_cos())
+        .collect()
 }
 
 /// Largest angle per inscribed edge with sagitta r(1 − cos(φ/2)) ≤ `tolerance`.
@@ -100,6 +114,10 @@ pub(super) struct Builder<'a> {
     pub(super) arc_tolerance: f64,
     pub(super) sliver: f64,
     pub(super) style: &'a StrokeStyle,
+    /// [`cap_turns`] of `arc_step`.
+    pub(super) cap_turns: Vec<(f64, f64)>,
+    /// The vertices of the subpath being stroked, kept from subpath to subpath.
+    pub(super) run: Vec<Vertex>,
     pub(super) out: StrokeOutline,
     pub(super) points: usize,
     /// A ring outgrew [`MAX_STROKE_POINTS`] while being built.
@@ -174,7 +192,8 @@ impl Builder<'_> {
             self.dot(start, DVec2::X);
             return self.check();
         }
-        let mut run = Vec::new();
+        let mut run = std::mem::take(&mut self.run);
+        run.clear();
         for (j, s) in flat[range.clone()].iter().enumerate() {
             for (p, &t) in s.points.iter().zip(&s.t) {
                 run.push(Vertex {
@@ -193,6 +212,7 @@ impl Builder<'_> {
             None => self.open_run(&ctx, &run),
             Some(pattern) => self.dashes(&ctx, &run, sub.closed, pattern)?,
         }
+        self.run = run;
         self.check()
     }
 
@@ -245,7 +265,8 @@ impl Builder<'_> {
             return;
         }
         let reversed = reverse(&entries);
-        let mut ring = Vec::new();
+        // Room for both sides and caps (a joint's arcs aside): the ring rarely grows.
+        let mut ring = Vec::with_capacity(2 * (entries.len() + self.cap_turns.len()) + 4);
         self.side(&mut ring, &entries, false);
         let last = entries[entries.len() - 1];
         self.cap(&mut ring, last.end(), last.u);
@@ -265,7 +286,7 @@ impl Builder<'_> {
         let mut reversed = reverse(&entries);
         reversed[0].turn = Turn::Styled;
         for e in [&entries, &reversed] {
-            let mut ring = Vec::new();
+            let mut ring = Vec::with_capacity(e.len() + 4);
             self.side(&mut ring, e, true);
             self.push_ring(ring);
         }
@@ -311,18 +332,17 @@ impl Builder<'_> {
         if dot > 0.0 && r * cross.abs() <= self.sliver {
             return;
         }
-        let theta = cross.atan2(dot).abs();
+        // Unit directions: cos θ = dot and sin θ = |cross| for the turn θ ∈ [0, π]; the angle
+        // itself only where a round join needs arcs (docs/stroke.md, "Joins without angles").
+        let sin = cross.abs();
         let (oa, ob) = (-normal(a.u), -normal(b.u));
         let left_turn = cross > 0.0 || (cross == 0.0 && dot < 0.0);
         if !left_turn {
             // Inner side: through the intersection of the offset lines where both rectangles
-            // contain the cut-off quadrilateral, else through the vertex.
-            let half = 0.5 * theta;
+            // contain the cut-off quadrilateral, else through the vertex (θ < π/2, with
+            // tan(θ/2) = sin θ/(1 + cos θ)).
             let shortest = a.len.min(b.len);
-            if theta < std::f64::consts::FRAC_PI_2
-                && r * half.tan() <= shortest
-                && r * theta.sin() <= shortest
-            {
+            if dot > 0.0 && r * sin / (1.0 + dot) <= shortest && r * sin <= shortest {
                 ring.pop();
                 ring.push(v + (oa + ob) * (r / (1.0 + oa.dot(ob))));
             } else {
@@ -335,7 +355,7 @@ impl Builder<'_> {
             Turn::Styled => self.style.join,
             Turn::Smooth => Join::Round,
         };
-        let cos_half = (0.5 * theta).cos();
+        let cos_half = (0.5 * (1.0 + dot)).max(0.0).sqrt();
         // The two offset lines' intersection: it lies on both offset edges, so the edge ends
         // v + r·oa and v + r·ob between it and the edges' far ends are not needed.
         let tip = |ring: &mut Vec<DVec2>| {
@@ -356,6 +376,7 @@ impl Builder<'_> {
                 if cos_half > 0.5 && r * (1.0 / cos_half - 1.0) <= self.arc_tolerance {
                     return tip(ring);
                 } else {
+                    let theta = cross.atan2(dot).abs();
                     let k = (theta / self.arc_step).ceil().max(1.0) as usize;
                     for i in 1..k {
                         ring.push(v + rotate(oa, theta * i as f64 / k as f64) * r);
@@ -378,9 +399,8 @@ impl Builder<'_> {
                 ring.push(v + (u + n) * r);
             }
             Cap::Round => {
-                let k = (std::f64::consts::PI / self.arc_step).ceil().max(2.0) as usize;
-                for i in 1..k {
-                    ring.push(v + rotate(-n, std::f64::consts::PI * i as f64 / k as f64) * r);
+                for &(s, c) in &self.cap_turns {
+                    ring.push(v + rotate_by(-n, s, c) * r);
                 }
             }
         }

@@ -291,6 +291,8 @@ pub fn stroke_cpu(
         arc_tolerance,
         sliver: options.tolerance * 1e-3,
         style,
+        cap_turns: Vec::new(),
+        run: Vec::new(),
         out: StrokeOutline::default(),
         points: 0,
         overflow: std::cell::Cell::new(false),
@@ -300,6 +302,9 @@ pub fn stroke_cpu(
     if std::f64::consts::TAU / b.arc_step > MAX_STROKE_POINTS as f64 {
         b.points = MAX_STROKE_POINTS + 1;
         return b.check().map(|()| StrokeOutline::default());
+    }
+    if style.cap == Cap::Round {
+        b.cap_turns = builder::cap_turns(b.arc_step);
     }
     let pattern = style.pattern();
     // Every subpath's centreline flattened in one call (the f64 walk's SIMD lanes take many
