@@ -1177,15 +1177,19 @@ pub(super) fn one_or_two_chords_all(
             }
         }
     }
-    dispatch(
-        lanes,
-        &mut Closed {
-            segments,
-            candidates,
-            tolerance,
-            f,
-        },
-    );
+    let mut k = Closed {
+        segments,
+        candidates,
+        tolerance,
+        f,
+    };
+    if candidates.len() < 8 {
+        // A path's or a stroke's few curves: one at a time, the same arithmetic, no vectors
+        // to fill.
+        k.run::<f64>(());
+    } else {
+        dispatch(lanes, &mut k);
+    }
 }
 
 /// Whether each plane quadratic or cubic of `chunk` (at most [`Lanes::N`] input indices) takes

@@ -870,11 +870,16 @@ pub fn flatten_cpu_parallel(
 ) -> Result<crate::tolerance::Flattening> {
     options.validate()?;
     // Runs of consecutive segments, each written straight into its own run of the output (no
-    // lock, no copy): four runs per thread, for balance, of at least a block each.
-    let mut out = vec![crate::eval::SegmentSamples::default(); segments.len()];
+    // lock, no copy): sixteen runs per thread, for balance, of at least a block each.
+    // The entries made on the threads too: 120 bytes a segment, faulted in where written.
+    let mut out = Vec::new();
+    (0..segments.len())
+        .into_par_iter()
+        .map(|_| crate::eval::SegmentSamples::default())
+        .collect_into_vec(&mut out);
     let run = segments
         .len()
-        .div_ceil(4 * rayon::current_num_threads())
+        .div_ceil(16 * rayon::current_num_threads())
         .max(PARALLEL_BLOCK);
     let parts = out
         .par_chunks_mut(run)
