@@ -399,3 +399,39 @@ fn curves_far_larger_than_the_tolerance_keep_it_on_the_gpu() {
         assert!(d <= tol, "segment {i} deviates {d}");
     }
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 64, .. Default::default() })]
+
+    /// Plane quadratics and cubics, about one or two chords long at the tolerance up to many:
+    /// the f64 reference (closed forms and SIMD lanes) within the tolerance of a dense sampling
+    /// of the curve, and the scalar lanes giving the same vertices.
+    #[test]
+    fn plane_curves_hold_the_tolerance_at_every_lane_width(
+        coords in proptest::collection::vec(-1.0f64..1.0, 8 * 96),
+        scale in 0.5f64..400.0,
+        cubic in proptest::collection::vec(proptest::bool::ANY, 96),
+        tol in 0.01f64..1.0,
+    ) {
+        use casteljau::tolerance::SimdLanes;
+        let segs: Vec<Segment> = (0..96)
+            .map(|i| {
+                let n = if cubic[i] { 4 } else { 3 };
+                let p: Vec<glam::DVec2> = (0..n)
+                    .map(|j| glam::DVec2::new(coords[8 * i + 2 * j], coords[8 * i + 2 * j + 1]) * scale)
+                    .collect();
+                Segment::Polynomial(casteljau::BezierCurve::new_2d(&p).unwrap())
+            })
+            .collect();
+        let options = FlattenOptions::tolerance(tol);
+        let wide = casteljau::tolerance::flatten_cpu(&segs, &options).unwrap().tessellation;
+        let scalar = casteljau::tolerance::flatten_cpu(&segs, &options.simd(SimdLanes::AtMost(1)))
+            .unwrap()
+            .tessellation;
+        proptest::prop_assert!(wide == scalar);
+        for (seg, s) in segs.iter().zip(&wide.segments) {
+            let dev = measured_deviation(seg, s, 32);
+            proptest::prop_assert!(dev <= tol, "{seg:?}: {dev} > {tol}");
+        }
+    }
+}
