@@ -250,6 +250,19 @@ multi_op!(Sub, sub);
 multi_op!(Mul, mul);
 multi_op!(Div, div);
 
+/// A comparison of [`Multi`], vector by vector.
+macro_rules! multi_cmp {
+    ($f:ident) => {
+        #[inline(always)]
+        fn $f(self, o: Self) -> Self::Mask {
+            each_mask(
+                #[inline(always)]
+                |g| self.0[g].$f(o.0[g]),
+            )
+        }
+    };
+}
+
 impl<V: Lanes, const G: usize> Lanes for Multi<V, G> {
     type Mask = [V::Mask; G];
     type Ctx = V::Ctx;
@@ -280,27 +293,9 @@ impl<V: Lanes, const G: usize> Lanes for Multi<V, G> {
     fn abs(self) -> Self {
         Multi(self.0.map(V::abs))
     }
-    #[inline(always)]
-    fn lt(self, o: Self) -> Self::Mask {
-        each_mask(
-            #[inline(always)]
-            |g| self.0[g].lt(o.0[g]),
-        )
-    }
-    #[inline(always)]
-    fn le(self, o: Self) -> Self::Mask {
-        each_mask(
-            #[inline(always)]
-            |g| self.0[g].le(o.0[g]),
-        )
-    }
-    #[inline(always)]
-    fn ne(self, o: Self) -> Self::Mask {
-        each_mask(
-            #[inline(always)]
-            |g| self.0[g].ne(o.0[g]),
-        )
-    }
+    multi_cmp!(lt);
+    multi_cmp!(le);
+    multi_cmp!(ne);
     #[inline(always)]
     fn select(m: Self::Mask, a: Self, b: Self) -> Self {
         let mut out = a.0;
@@ -506,37 +501,17 @@ fn plan_batch<V: Lanes>(
     tolerance: f64,
     b: &mut Batch,
 ) {
-    let mut p = [[[0.0; MAX_LANES]; 2]; 4];
-    let mut cubic = [0.0; MAX_LANES];
     for lane in 0..V::N {
-        // Short batches repeat their last segment in the lanes left over.
-        let i = queue[lane.min(queue.len() - 1)];
-        b.index[lane] = i;
-        if let Segment::Polynomial(curve) = &segments[i] {
-            let points = curve.points();
-            let n = points.len() - 1;
-            for (j, q) in p.iter_mut().enumerate() {
-                let point = points[j.min(n)];
-                q[0][lane] = point.x;
-                q[1][lane] = point.y;
-            }
-            cubic[lane] = if n == 3 { 1.0 } else { 0.0 };
-        }
+        b.index[lane] = queue[lane.min(queue.len() - 1)];
     }
     b.len = queue.len();
     b.next = 0;
-    let (zero, one, two, three) = (
-        V::splat(c, 0.0),
-        V::splat(c, 1.0),
-        V::splat(c, 2.0),
-        V::splat(c, 3.0),
-    );
-    let is_cubic = half_lt(c, V::load(c, &cubic));
-    let (ox, oy) = (V::load(c, &p[0][0]), V::load(c, &p[0][1]));
-    let mut x = [[zero; 2]; 4];
-    for (j, v) in x.iter_mut().enumerate() {
-        *v = [V::load(c, &p[j][0]) - ox, V::load(c, &p[j][1]) - oy];
-    }
+    let (zero, one, two) = (V::splat(c, 0.0), V::splat(c, 1.0), V::splat(c, 2.0));
+    let Gathered {
+        is_cubic,
+        origin: [ox, oy],
+        mut x,
+    } = gather::<V>(c, segments, queue);
 
     let mut r2 = zero;
     for v in x {
@@ -587,15 +562,7 @@ fn plan_batch<V: Lanes>(
         b.ok[lane] = tols[lane] > 0.0;
     }
     // The power form (walk::power_form).
-    let mut k = [zero; 6];
-    for (j, kj) in k.iter_mut().enumerate() {
-        let (x0, x1, x2, x3) = (x[0][j % 2], x[1][j % 2], x[2][j % 2], x[3][j % 2]);
-        *kj = match j / 2 {
-            0 => V::select(is_cubic, (x1 - x0) * three, (x1 - x0) * two),
-            1 => V::select(is_cubic, (x0 - x1 * two + x2) * three, x0 - x1 * two + x2),
-            _ => V::select(is_cubic, x3 - x2 * three + x1 * three - x0, zero),
-        };
-    }
+    let k = power_form_lanes(c, &x, is_cubic);
     for (j, v) in k.iter().enumerate() {
         v.store(&mut b.c[j]);
     }
@@ -635,6 +602,64 @@ fn point_at<V: Lanes>(c: V::Ctx, k: &[V; 6], u: V) -> [V; 5] {
         (k[4] * u3 + k[2] * two) * u + k[0],
         (k[5] * u3 + k[3] * two) * u + k[1],
     ]
+}
+
+/// Plane quadratics and cubics in lanes: which are cubics, their first points, and their
+/// control points less the first (a quadratic's last repeated: [`walk::power_form`]'s padding).
+///
+/// [`walk::power_form`]: super::walk::power_form
+struct Gathered<V: Lanes> {
+    is_cubic: V::Mask,
+    origin: [V; 2],
+    x: [[V; 2]; 4],
+}
+
+/// The plane quadratics and cubics `indices` (at most [`Lanes::N`]; the lanes left over repeat
+/// the last) in lanes.
+#[inline(always)]
+fn gather<V: Lanes>(c: V::Ctx, segments: &[Segment], indices: &[usize]) -> Gathered<V> {
+    let mut p = [[[0.0; MAX_LANES]; 2]; 4];
+    let mut cubic = [0.0; MAX_LANES];
+    for lane in 0..V::N {
+        let i = indices[lane.min(indices.len() - 1)];
+        if let Segment::Polynomial(curve) = &segments[i] {
+            let points = curve.points();
+            let n = points.len() - 1;
+            for (j, q) in p.iter_mut().enumerate() {
+                let point = points[j.min(n)];
+                q[0][lane] = point.x;
+                q[1][lane] = point.y;
+            }
+            cubic[lane] = if n == 3 { 1.0 } else { 0.0 };
+        }
+    }
+    let (ox, oy) = (V::load(c, &p[0][0]), V::load(c, &p[0][1]));
+    let mut x = [[V::splat(c, 0.0); 2]; 4];
+    for (j, v) in x.iter_mut().enumerate() {
+        *v = [V::load(c, &p[j][0]) - ox, V::load(c, &p[j][1]) - oy];
+    }
+    Gathered {
+        is_cubic: half_lt(c, V::load(c, &cubic)),
+        origin: [ox, oy],
+        x,
+    }
+}
+
+/// [`super::walk::power_form`] lane by lane: a₁, a₂, a₃ (x then y) of the plane quadratics and
+/// cubics with control points `x` (x₀ first).
+#[inline(always)]
+fn power_form_lanes<V: Lanes>(c: V::Ctx, x: &[[V; 2]; 4], is_cubic: V::Mask) -> [V; 6] {
+    let (zero, two, three) = (V::splat(c, 0.0), V::splat(c, 2.0), V::splat(c, 3.0));
+    let mut k = [zero; 6];
+    for (j, kj) in k.iter_mut().enumerate() {
+        let (x0, x1, x2, x3) = (x[0][j % 2], x[1][j % 2], x[2][j % 2], x[3][j % 2]);
+        *kj = match j / 2 {
+            0 => V::select(is_cubic, (x1 - x0) * three, (x1 - x0) * two),
+            1 => V::select(is_cubic, (x0 - x1 * two + x2) * three, x0 - x1 * two + x2),
+            _ => V::select(is_cubic, x3 - x2 * three + x1 * three - x0, zero),
+        };
+    }
+    k
 }
 
 /// Lanes where x > ½ (flags kept as 0 or 1).
@@ -1209,21 +1234,6 @@ fn one_or_two<V: Lanes>(
 ) {
     const LEAST: f64 = 1.0 / (1u128 << 100) as f64;
     const MOST: f64 = (1u128 << 100) as f64;
-    let mut p = [[[0.0; MAX_LANES]; 2]; 4];
-    let mut cubic = [0.0; MAX_LANES];
-    for lane in 0..V::N {
-        let i = chunk[lane.min(chunk.len() - 1)];
-        if let Segment::Polynomial(curve) = &segments[i] {
-            let points = curve.points();
-            let n = points.len() - 1;
-            for (j, q) in p.iter_mut().enumerate() {
-                let point = points[j.min(n)];
-                q[0][lane] = point.x;
-                q[1][lane] = point.y;
-            }
-            cubic[lane] = if n == 3 { 1.0 } else { 0.0 };
-        }
-    }
     let active = (1u64 << chunk.len()) - 1;
     let (zero, one, two, three) = (
         V::splat(c, 0.0),
@@ -1231,12 +1241,11 @@ fn one_or_two<V: Lanes>(
         V::splat(c, 2.0),
         V::splat(c, 3.0),
     );
-    let is_cubic = half_lt(c, V::load(c, &cubic));
-    let (ox, oy) = (V::load(c, &p[0][0]), V::load(c, &p[0][1]));
-    let mut x = [[zero; 2]; 4];
-    for (j, v) in x.iter_mut().enumerate() {
-        *v = [V::load(c, &p[j][0]) - ox, V::load(c, &p[j][1]) - oy];
-    }
+    let Gathered {
+        is_cubic,
+        origin: [ox, oy],
+        x,
+    } = gather::<V>(c, segments, chunk);
     // An upper bound of the extent max |xᵢ| and of |x₀|, with no square root.
     let mut r = zero;
     for v in &x {
@@ -1275,15 +1284,7 @@ fn one_or_two<V: Lanes>(
         return;
     }
     // The power form (walk::power_form) and its points (Poly::at).
-    let mut k = [zero; 6];
-    for (j, kj) in k.iter_mut().enumerate() {
-        let (x0, x1, x2, x3) = (x[0][j % 2], x[1][j % 2], x[2][j % 2], x[3][j % 2]);
-        *kj = match j / 2 {
-            0 => V::select(is_cubic, (x1 - x0) * three, (x1 - x0) * two),
-            1 => V::select(is_cubic, (x0 - x1 * two + x2) * three, x0 - x1 * two + x2),
-            _ => V::select(is_cubic, x3 - x2 * three + x1 * three - x0, zero),
-        };
-    }
+    let k = power_form_lanes(c, &x, is_cubic);
     let (start, end) = (point_at(c, &k, zero), point_at(c, &k, one));
     let (mut c3x, mut c3y) = ([0.0; MAX_LANES], [0.0; MAX_LANES]);
     k[4].store(&mut c3x);
