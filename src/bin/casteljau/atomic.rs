@@ -209,39 +209,66 @@ pub(crate) fn check_output(path: &Path) -> Result<()> {
     }
 }
 
-/// Whether two paths name the same existing file (same device and inode on Unix, the same
-/// canonical path elsewhere).
-pub(crate) fn same_file(a: &Path, b: &Path) -> bool {
+/// What identifies an existing file: device and inode on Unix, the canonical path elsewhere.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub(crate) enum FileId {
+    #[cfg(unix)]
+    Inode(u64, u64),
+    #[cfg(not(unix))]
+    Canonical(std::path::PathBuf),
+}
+
+/// The identity of an existing file (`None` where it cannot be read).
+pub(crate) fn file_id(path: &Path) -> Option<FileId> {
     #[cfg(unix)]
     {
         use std::os::unix::fs::MetadataExt;
-        match (std::fs::metadata(a), std::fs::metadata(b)) {
-            (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
-            _ => false,
-        }
+        std::fs::metadata(path)
+            .ok()
+            .map(|m| FileId::Inode(m.dev(), m.ino()))
     }
     #[cfg(not(unix))]
     {
-        matches!(
-            (std::fs::canonicalize(a), std::fs::canonicalize(b)),
-            (Ok(x), Ok(y)) if x == y
-        )
+        std::fs::canonicalize(path).ok().map(FileId::Canonical)
     }
 }
 
 /// Refuse an output that is one of the inputs (it would be replaced before anyone could read it
 /// back); `what` names the output option.
 pub(crate) fn check_not_input(output: &Path, inputs: &[&Path], what: &'static str) -> Result<()> {
-    match inputs.iter().find(|i| same_file(output, i)) {
-        Some(i) => Err(Error::InvalidArgument {
-            name: what,
-            reason: format!(
-                "{} is the input file {}; write the output elsewhere",
-                output.display(),
-                i.display()
-            ),
-        }),
-        None => Ok(()),
+    Inputs::new(inputs).check(output, what)
+}
+
+/// The files of a batch's inputs, each looked up once: a batch checks each output against all
+/// of them with one look-up (checking each pair took a batch of 447 files some 400 000 `stat`
+/// calls, a quarter of its time).
+pub(crate) struct Inputs<'a> {
+    ids: std::collections::HashMap<FileId, &'a Path>,
+}
+
+impl<'a> Inputs<'a> {
+    pub(crate) fn new(inputs: &[&'a Path]) -> Inputs<'a> {
+        Inputs {
+            ids: inputs
+                .iter()
+                .filter_map(|&i| file_id(i).map(|id| (id, i)))
+                .collect(),
+        }
+    }
+
+    /// [`check_not_input`] against these inputs.
+    pub(crate) fn check(&self, output: &Path, what: &'static str) -> Result<()> {
+        match file_id(output).and_then(|id| self.ids.get(&id)) {
+            Some(i) => Err(Error::InvalidArgument {
+                name: what,
+                reason: format!(
+                    "{} is the input file {}; write the output elsewhere",
+                    output.display(),
+                    i.display()
+                ),
+            }),
+            None => Ok(()),
+        }
     }
 }
 

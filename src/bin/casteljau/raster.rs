@@ -291,6 +291,7 @@ fn run_batch(
     }
     std::fs::create_dir_all(out_dir).map_err(|e| io::io_error(out_dir, e))?;
     let all_inputs: Vec<&Path> = jobs.iter().map(|(i, _)| i.as_path()).collect();
+    let inputs = atomic::Inputs::new(&all_inputs);
     let start = std::time::Instant::now();
     let painter = Painter::new(backend)?;
     let loader = loader();
@@ -300,7 +301,7 @@ fn run_batch(
     let warned = std::sync::atomic::AtomicUsize::new(0);
     let next = std::sync::atomic::AtomicUsize::new(0);
     let job = |input: &PathBuf, out: &PathBuf| -> Result<usize, Error> {
-        atomic::check_not_input(out, &all_inputs, "output")?;
+        inputs.check(out, "output")?;
         let drawn = painter.svg(&loader, input, settings)?;
         for w in &drawn.warnings {
             bar.suspend(|| eprintln!("warning: {w}"));
