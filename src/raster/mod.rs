@@ -221,11 +221,13 @@ pub fn encode_png(img: &image::RgbaImage) -> Result<Vec<u8>> {
     let encoder =
         PngEncoder::new_with_quality(&mut bytes, CompressionType::Level(5), FilterType::Adaptive);
     // An opaque image (any opaque background) as RGB: a quarter fewer bytes to compress.
-    let result = if img.pixels().all(|p| p.0[3] == 255) {
-        let rgb: Vec<u8> = img
-            .pixels()
-            .flat_map(|p| [p.0[0], p.0[1], p.0[2]])
-            .collect();
+    let raw = img.as_raw();
+    let result = if raw.chunks_exact(4).all(|p| p[3] == 255) {
+        // Slices, not an iterator of arrays: this copy was a tenth of a batch's time.
+        let mut rgb = vec![0u8; raw.len() / 4 * 3];
+        for (d, s) in rgb.chunks_exact_mut(3).zip(raw.chunks_exact(4)) {
+            d.copy_from_slice(&s[..3]);
+        }
         encoder.write_image(
             &rgb,
             img.width(),
@@ -234,7 +236,7 @@ pub fn encode_png(img: &image::RgbaImage) -> Result<Vec<u8>> {
         )
     } else {
         encoder.write_image(
-            img.as_raw(),
+            raw,
             img.width(),
             img.height(),
             image::ExtendedColorType::Rgba8,
