@@ -1,5 +1,7 @@
-//! The f64 reference's driver ([`crate::tolerance::flatten_cpu`]): segments are planned one at a
-//! time and their walks run in [`LANES`] lanes that take turns, one try each, so that one core
+//! The f64 reference's drivers ([`crate::tolerance::flatten_cpu`]): lines take their control
+//! points, plane quadratics and cubics go to [`super::simd`] (closed forms, then SIMD lanes), and
+//! every other segment to the general driver ([`walk_general`]). There, segments are planned one
+//! at a time and their walks run in [`LANES`] lanes that take turns, one try each, so that one core
 //! overlaps the walks' independent chains of square roots and divisions. Each round makes every
 //! lane's arithmetic first ([`Walker::propose`]: the chord and its bound) and then every lane's
 //! decisions ([`Walker::decide`]), so that no lane's branches on its bound, mispredicted or

@@ -6,8 +6,8 @@
 //! order, without fused multiply-adds — so every lane width places the same chords, bit for
 //! bit, as the one-curve walk (checked by `every_lane_width_places_the_chords_of_the_lone_walk`),
 //! and the guarantee of the walk holds at every width. Where a lane's walk gives way, the piece
-//! takes its uniform steps as in the general driver. Lines need no walk: their vertices are
-//! their two control points, exactly (deviation 0, no rounding margin).
+//! takes its uniform steps as in the general driver. Curves that one chord, or two halves, hold
+//! are decided first, in lanes too ([`one_or_two_chords_all`]), and skip the walk.
 //!
 //! The width is chosen at run time for the CPU at hand through `fearless_simd` (AVX-512: 8
 //! lanes, AVX2 + FMA: 4, SSE2 or NEON: 2), or forced with [`SimdLanes`]; one lane is plain
@@ -56,7 +56,7 @@ const MAX_LANES: usize = 8 * GROUPS;
 /// The vector arithmetic the walk needs, for `f64` (one lane) and for `fearless_simd`'s native
 /// f64 vectors. Every method is inlined into the dispatching function, which carries the target
 /// features.
-pub(crate) trait Lanes:
+trait Lanes:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
 {
     /// One truth value per lane.
@@ -148,7 +148,7 @@ impl Lanes for f64 {
 
 /// A native-width f64 vector of a `fearless_simd` level.
 #[derive(Clone, Copy)]
-pub(crate) struct Wide<S: Simd>(S::f64s);
+struct Wide<S: Simd>(S::f64s);
 
 macro_rules! wide_op {
     ($tr:ident, $f:ident) => {
@@ -228,7 +228,7 @@ impl<S: Simd> Lanes for Wide<S> {
 /// that a core overlaps their independent chains of square roots and divisions (one vector's
 /// try waits on some ten of them in a row).
 #[derive(Clone, Copy)]
-pub(crate) struct Multi<V, const G: usize>([V; G]);
+struct Multi<V, const G: usize>([V; G]);
 
 macro_rules! multi_op {
     ($tr:ident, $f:ident) => {
@@ -689,7 +689,7 @@ fn curvature_step<V: Lanes>(c: V::Ctx, k: &[V; 6], u: V, limit: V) -> V {
 }
 
 /// One lane's curve: where its samples go and how its piece maps back.
-#[derive(Clone, Copy, Default)]
+#[derive(Clone, Copy)]
 struct Slot {
     index: usize,
     t0: f64,
@@ -727,19 +727,17 @@ impl Driver<'_> {
         b.next += 1;
         let i = b.index[k];
         let seg = &self.segments[i];
+        let (t0, t1) = seg.interval();
         if !b.ok[k] {
             // The serial plan makes the error that names the segment.
             if let Segment::Polynomial(curve) = seg {
                 let ctx = PieceContext::new(i, Dim::Two, self.options, f64::EPSILON, false);
-                if let Err(e) =
-                    small_polynomial_piece(&ctx, curve.points(), seg.interval().0, seg.interval().1)
-                {
+                if let Err(e) = small_polynomial_piece(&ctx, curve.points(), t0, t1) {
                     record(self.failed, i, e);
                 }
             }
             return false;
         }
-        let (t0, t1) = seg.interval();
         let s = &mut self.state;
         for j in 0..6 {
             s.c[j][lane] = b.c[j][k];
@@ -900,11 +898,7 @@ impl Driver<'_> {
         let step = V::load(c, &s.step);
         let ub = fmin(au + step, one);
         // The chord's end (Poly::at).
-        let bx = ((k[4] * ub + k[2]) * ub + k[0]) * ub + zero;
-        let by = ((k[5] * ub + k[3]) * ub + k[1]) * ub + zero;
-        let u3 = V::splat(c, 3.0) * ub;
-        let bdx = (k[4] * u3 + k[2] * two) * ub + k[0];
-        let bdy = (k[5] * u3 + k[3] * two) * ub + k[1];
+        let [_, bx, by, bdx, bdy] = point_at(c, &k, ub);
         let bound = chord_bound(
             c,
             (&s.c[4], &s.c[5]),
@@ -1112,7 +1106,17 @@ pub(super) fn walk_plane(
     capped: &mut Vec<usize>,
     failed: &mut Option<(usize, Error)>,
 ) {
-    let mut d = Driver {
+    struct Walk<'a, 'q> {
+        driver: Driver<'a>,
+        queue: &'q [usize],
+    }
+    impl Kernel for Walk<'_, '_> {
+        #[inline(always)]
+        fn run<V: Lanes>(&mut self, c: V::Ctx) {
+            self.driver.run::<V>(c, self.queue);
+        }
+    }
+    let driver = Driver {
         segments,
         options,
         state: State::default(),
@@ -1123,45 +1127,7 @@ pub(super) fn walk_plane(
         capped,
         failed,
     };
-    let level = Level::new();
-    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-    {
-        if lanes >= 8 {
-            if let Some(simd) = level.as_avx512() {
-                return simd.vectorize(
-                    #[inline(always)]
-                    || d.run::<Multi<Wide<_>, GROUPS>>(simd, queue),
-                );
-            }
-        }
-        if lanes >= 4 {
-            if let Some(simd) = level.as_avx2() {
-                return simd.vectorize(
-                    #[inline(always)]
-                    || d.run::<Multi<Wide<_>, GROUPS>>(simd, queue),
-                );
-            }
-        }
-        if lanes >= 2 {
-            if let Some(simd) = level.as_sse2() {
-                return simd.vectorize(
-                    #[inline(always)]
-                    || d.run::<Multi<Wide<_>, GROUPS>>(simd, queue),
-                );
-            }
-        }
-    }
-    #[cfg(target_arch = "aarch64")]
-    if lanes >= 2 {
-        if let Some(simd) = level.as_neon() {
-            return simd.vectorize(
-                #[inline(always)]
-                || d.run::<Multi<Wide<_>, GROUPS>>(simd, queue),
-            );
-        }
-    }
-    let _ = level;
-    d.run::<Multi<f64, GROUPS>>((), queue)
+    dispatch(lanes, &mut Walk { driver, queue });
 }
 
 /// What [`one_or_two`] decided for a curve.

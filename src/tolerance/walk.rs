@@ -630,8 +630,7 @@ pub(crate) fn cubic_peak_over(a: f64, b: f64, c: f64) -> f64 {
 /// secant through (h₀, s₀) and (h, root) to √T, 1 + (√T − s)(h − h₀)/(h(s − s₀)) (docs/walk.md,
 /// "The walk"): one square root per try (the root, kept for the next try and the density) and
 /// two divisions. Infinite or NaN ratios give 0 or NaN, which the walk shrinks by the most.
-#[inline]
-pub(crate) fn rescaling(root: f64, h: f64, last: Option<(f64, f64)>) -> f64 {
+fn rescaling(root: f64, h: f64, last: Option<(f64, f64)>) -> f64 {
     let f = WALK_TARGET.sqrt() / root;
     match last {
         Some((h0, s0)) if s0 > 0.0 && root > 0.0 && h0 != h => {
