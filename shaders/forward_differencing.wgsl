@@ -109,6 +109,11 @@ fn forward_small(first: u32) {
     }
 }
 
+// One forward difference of eight points in place: Eᵢ ← Eᵢ₊₁ − Eᵢ (the last kept).
+fn eight_step(e: EightPoints) -> EightPoints {
+    return EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
+}
+
 // Forward differences Δ⁰ … Δ⁷ at u0 with step h of a degree-n ≤ 7 segment (zero above n), as
 // the general build computes them but in straight-line code over eight registers (no private
 // arrays): the de Casteljau levels at u0 (`eight_level`), the polygon E over [u0, 1] captured
@@ -150,31 +155,31 @@ fn eight_differences(cp: EightPoints, n: u32, u0: f32, h: f32) -> EightPoints {
     var binom = 1.0;
     var sigma_m = 1.0;
     let a0 = select(z, known_scale(binom * sigma_m, e.p0), 0u <= n);
-    e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
+    e = eight_step(e);
     binom = binom * (f32(n) - 0.0) / 1.0;
     sigma_m = sigma_m * sigma;
     let a1 = select(z, known_scale(binom * sigma_m, e.p0), 1u <= n);
-    e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
+    e = eight_step(e);
     binom = binom * (f32(n) - 1.0) / 2.0;
     sigma_m = sigma_m * sigma;
     let a2 = select(z, known_scale(binom * sigma_m, e.p0), 2u <= n);
-    e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
+    e = eight_step(e);
     binom = binom * (f32(n) - 2.0) / 3.0;
     sigma_m = sigma_m * sigma;
     let a3 = select(z, known_scale(binom * sigma_m, e.p0), 3u <= n);
-    e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
+    e = eight_step(e);
     binom = binom * (f32(n) - 3.0) / 4.0;
     sigma_m = sigma_m * sigma;
     let a4 = select(z, known_scale(binom * sigma_m, e.p0), 4u <= n);
-    e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
+    e = eight_step(e);
     binom = binom * (f32(n) - 4.0) / 5.0;
     sigma_m = sigma_m * sigma;
     let a5 = select(z, known_scale(binom * sigma_m, e.p0), 5u <= n);
-    e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
+    e = eight_step(e);
     binom = binom * (f32(n) - 5.0) / 6.0;
     sigma_m = sigma_m * sigma;
     let a6 = select(z, known_scale(binom * sigma_m, e.p0), 6u <= n);
-    e = EightPoints(e.p1 - e.p0, e.p2 - e.p1, e.p3 - e.p2, e.p4 - e.p3, e.p5 - e.p4, e.p6 - e.p5, e.p7 - e.p6, e.p7);
+    e = eight_step(e);
     binom = binom * (f32(n) - 6.0) / 7.0;
     sigma_m = sigma_m * sigma;
     let a7 = select(z, known_scale(binom * sigma_m, e.p0), 7u <= n);

@@ -554,22 +554,11 @@ fn small_builds_match_twin_and_reference() {
     let plane = random_segments(&s);
     // 33 samples: one vertex per invocation; 36, 48 and 64: blocks of 4 and 16 (forward
     // differencing anchored every 4, 8 or 16 vertices, within every chunk).
+    let methods = [Method::DeCasteljau, Method::Horner, Method::ForwardChunked];
     for (segs, (method, samples)) in [&mixed, &plane].into_iter().flat_map(|segs| {
-        [
-            (Method::DeCasteljau, 33),
-            (Method::DeCasteljau, 36),
-            (Method::DeCasteljau, 48),
-            (Method::DeCasteljau, 64),
-            (Method::Horner, 33),
-            (Method::Horner, 36),
-            (Method::Horner, 48),
-            (Method::Horner, 64),
-            (Method::ForwardChunked, 33),
-            (Method::ForwardChunked, 36),
-            (Method::ForwardChunked, 48),
-            (Method::ForwardChunked, 64),
-        ]
-        .map(|case| (segs, case))
+        methods
+            .into_iter()
+            .flat_map(move |m| [33, 36, 48, 64].map(move |n| (segs, (m, n))))
     }) {
         let segs = segs.as_slice();
         let request = Request::uniform(samples).method(method);
