@@ -240,8 +240,8 @@ pub(crate) fn check_not_input(output: &Path, inputs: &[&Path], what: &'static st
 }
 
 /// The files of a batch's inputs, each looked up once: a batch checks each output against all
-/// of them with one look-up (checking each pair took a batch of 447 files some 400 000 `stat`
-/// calls, a quarter of its time).
+/// of them with one look-up (checking each pair took the 485-file svg-suite batch some 470 000
+/// `stat` calls, over half its time).
 pub(crate) struct Inputs<'a> {
     ids: std::collections::HashMap<FileId, &'a Path>,
 }

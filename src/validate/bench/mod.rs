@@ -633,6 +633,28 @@ impl Runner<'_> {
         r
     }
 
+    /// [`Runner::adaptive_row`] of casteljau's tessellation `t` of `segments`: its lines and
+    /// its worst deviation, against the `greedy` count.
+    #[allow(clippy::too_many_arguments)]
+    fn tessellation_row(
+        &self,
+        name: &str,
+        backend: &'static str,
+        threads: usize,
+        timing: (Option<f64>, f64),
+        segments: &[Segment],
+        t: &Tessellation,
+        greedy: usize,
+    ) -> BenchRow {
+        let lines: Vec<usize> = t
+            .segments
+            .iter()
+            .map(|s| s.points.len().saturating_sub(1))
+            .collect();
+        let dev = worst_deviation(segments, &[], Some(t), self.options.tolerance);
+        self.adaptive_row(name, backend, threads, timing, &lines, (greedy, dev))
+    }
+
     /// Adaptive tessellation on the GPU, in f64 (one and all threads) and by the peers.
     fn adaptive(&mut self, ctx: Option<&GpuContext>) -> Result<()> {
         let (segments, tol) = (self.segments, self.options.tolerance);
@@ -646,15 +668,8 @@ impl Runner<'_> {
             .par_iter()
             .map(|s| greedy_chords(s, tol))
             .sum();
-        let lines_of = |t: &Tessellation| -> Vec<usize> {
-            t.segments
-                .iter()
-                .map(|s| s.points.len().saturating_sub(1))
-                .collect()
-        };
         let ours = |r: &Self, name, backend, threads, g, w, t: &Tessellation| {
-            let dev = worst_deviation(segments, &[], Some(t), tol);
-            r.adaptive_row(name, backend, threads, (g, w), &lines_of(t), (greedy, dev))
+            r.tessellation_row(name, backend, threads, (g, w), segments, t, greedy)
         };
         if let Some(ctx) = ctx {
             self.tick("GPU adaptive");
@@ -805,19 +820,14 @@ impl Runner<'_> {
             let (_, w, tess) = timed(self.options.repeats, || {
                 Ok((None, flatten_cpu(segments, &flatten)?.tessellation))
             })?;
-            let lines: Vec<usize> = tess
-                .segments
-                .iter()
-                .map(|s| s.points.len().saturating_sub(1))
-                .collect();
-            let dev = worst_deviation(segments, &[], Some(&tess), tol);
-            let r = self.adaptive_row(
+            let r = self.tessellation_row(
                 "casteljau adaptive, f64 (the peers' segments)",
                 "cpu",
                 1,
                 (None, w),
-                &lines,
-                (greedy, dev),
+                segments,
+                &tess,
+                greedy,
             );
             self.rows.push(r);
         }
