@@ -448,6 +448,30 @@ fn space_curves_are_refused_naming_the_segment() {
     assert!(e.report().contains("2D"), "{}", e.report());
 }
 
+#[test]
+fn a_refused_subpath_keeps_nothing_of_it_for_the_flattening() {
+    // Its first segment would exceed the cap, its second is in space: the refusal names the
+    // space curve, as when each subpath was flattened on its own.
+    let big = poly(&[
+        v(0.0, 0.0),
+        v(3000.0, 4000.0),
+        v(6000.0, -4000.0),
+        v(9000.0, 0.0),
+    ]);
+    let space = Segment::Polynomial(
+        BezierCurve::new_3d(&[glam::DVec3::ZERO, glam::DVec3::new(1.0, 1.0, 1.0)]).unwrap(),
+    );
+    let paths = [Subpath::open(vec![big, space])];
+    let e = stroke_cpu(
+        &paths,
+        &StrokeStyle::width(1.0),
+        &FlattenOptions::tolerance(0.01).cap(4),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("segment 1"), "{e}");
+    assert!(e.report().contains("2D"), "{}", e.report());
+}
+
 mod common;
 
 /// Whether `p` lies in one of the triangles (vertex triples).

@@ -124,8 +124,9 @@ pub(super) struct Builder<'a> {
     pub(super) overflow: std::cell::Cell<bool>,
 }
 
-/// A subpath's centreline, ready to flatten: its segments of non-zero length (and the line that
-/// closes it), their end tangents and their indices in the input.
+/// The subpaths' centrelines, ready to flatten in one call: their segments of non-zero length
+/// (and the lines that close them), their end tangents and their indices in the input.
+#[derive(Default)]
 pub(super) struct Centrelines {
     /// Every subpath's segments, one after another.
     pub(super) segs: Vec<Segment>,
@@ -137,8 +138,20 @@ pub(super) struct Centrelines {
 }
 
 impl Centrelines {
-    /// Add subpath `sub`, whose first segment is input segment `first_index`.
+    /// Add subpath `sub`, whose first segment is input segment `first_index`; on an error
+    /// nothing of it is kept.
     pub(super) fn add(&mut self, sub: &Subpath, first_index: usize) -> Result<()> {
+        let begin = self.segs.len();
+        let added = self.push_segments(sub, first_index);
+        if added.is_err() {
+            self.segs.truncate(begin);
+            self.tangents.truncate(begin);
+            self.input.truncate(begin);
+        }
+        added
+    }
+
+    fn push_segments(&mut self, sub: &Subpath, first_index: usize) -> Result<()> {
         let begin = self.segs.len();
         // Drop zero-length segments; close with a line where needed.
         for (i, s) in sub.segments.iter().enumerate() {

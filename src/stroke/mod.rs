@@ -310,12 +310,7 @@ pub fn stroke_cpu(
     // Every subpath's centreline flattened in one call (the f64 walk's SIMD lanes take many
     // curves at once), up to the first subpath that cannot be stroked; the first error by
     // input index is reported.
-    let mut c = builder::Centrelines {
-        segs: Vec::new(),
-        tangents: Vec::new(),
-        input: Vec::new(),
-        subpaths: Vec::with_capacity(subpaths.len()),
-    };
+    let mut c = builder::Centrelines::default();
     let mut first_index = 0;
     let mut refused = None;
     for sub in subpaths {
