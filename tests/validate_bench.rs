@@ -320,6 +320,8 @@ fn bench_json_has_every_row() {
         "adaptive cpu casteljau adaptive, f64",
         "adaptive cpu kurbo::flatten",
         "adaptive cpu lyon_geom",
+        "adaptive cpu casteljau adaptive, f64, into one buffer",
+        "adaptive cpu lyon_geom, into one buffer",
     ]);
     if gpu {
         expected.push("stroke gpu casteljau stroke (triangles)");
@@ -368,6 +370,20 @@ fn bench_json_has_every_row() {
             "worst_deviation_over_tolerance",
         ] {
             assert_eq!(scalar[key], ours[key], "{key}");
+        }
+    }
+    // Into one buffer: the same vertices as each one's row.
+    let by_name = |n: &str| rows.iter().find(|r| r["name"] == n).unwrap();
+    for (one, each) in [
+        ("casteljau adaptive, f64, into one buffer", ours),
+        ("lyon_geom, into one buffer", lyon),
+    ] {
+        for key in [
+            "vertices",
+            "lines_per_curve",
+            "worst_deviation_over_tolerance",
+        ] {
+            assert_eq!(by_name(one)[key], each[key], "{one}: {key}");
         }
     }
     assert!(ours["worst_deviation_over_tolerance"].as_f64().unwrap() <= 1.0);

@@ -12,7 +12,7 @@ use super::{
 use crate::cpu::curve::Curve;
 use crate::cpu::segment::Segment;
 use crate::error::Result;
-use crate::tolerance::flatten_cpu;
+use crate::tolerance::{flatten_cpu_into, Polylines};
 use glam::DVec2;
 use std::borrow::Cow;
 
@@ -61,6 +61,7 @@ impl CpuCanvas {
                 flatten: flatten_options(options),
                 tolerance: options.tolerance,
                 scratch: std::cell::RefCell::new(Scratch {
+                    lines: Polylines::new(),
                     edges: Vec::new(),
                     by_band: Vec::new(),
                     cells: Accumulator::new(0, BAND),
@@ -98,8 +99,10 @@ struct Cpu {
     scratch: std::cell::RefCell<Scratch>,
 }
 
-/// What [`Cpu::fill`] reuses: a path's lines, its lines by band, the accumulation cells.
+/// What [`Cpu::fill`] reuses: a run of curves' polylines, a path's lines, its lines by band,
+/// the accumulation cells.
 struct Scratch {
+    lines: Polylines,
     edges: Vec<(DVec2, DVec2)>,
     by_band: Vec<Vec<u32>>,
     cells: Accumulator,
@@ -286,6 +289,7 @@ impl Cpu {
         &self,
         path: &FillPath,
         stroke: &super::Stroke,
+        lines: &mut Polylines,
         edges: &mut Vec<(DVec2, DVec2)>,
     ) -> Result<()> {
         let err = |e| path_error(path, self.tolerance, "f64", e);
@@ -310,12 +314,9 @@ impl Cpu {
                         pts.push(c.eval(c.interval().1).truncate());
                     }
                     _ => {
-                        let tess = flatten_cpu(std::slice::from_ref(s), &self.flatten)
-                            .map_err(err)?
-                            .tessellation;
-                        for t in &tess.segments {
-                            pts.extend(t.points.iter().skip(1).map(|p| p.truncate()));
-                        }
+                        flatten_cpu_into(std::slice::from_ref(s), &self.flatten, lines)
+                            .map_err(err)?;
+                        pts.extend(lines.points_of(0).iter().skip(1).map(|p| p.truncate()));
                     }
                 }
             }
@@ -351,21 +352,22 @@ impl Cpu {
         Ok(())
     }
 
-    /// The chords of `segments` (flattened in f64 to the tolerance) appended to `edges`.
+    /// The chords of `segments` (flattened in f64 to the tolerance, through `lines`) appended
+    /// to `edges`.
     fn flatten_into(
         &self,
         path: &FillPath,
         segments: &[Segment],
+        lines: &mut Polylines,
         edges: &mut Vec<(DVec2, DVec2)>,
     ) -> Result<()> {
         if segments.is_empty() {
             return Ok(());
         }
-        let tess = flatten_cpu(segments, &self.flatten)
-            .map_err(|e| path_error(path, self.tolerance, "f64", e))?
-            .tessellation;
-        for s in &tess.segments {
-            for pair in s.points.windows(2) {
+        flatten_cpu_into(segments, &self.flatten, lines)
+            .map_err(|e| path_error(path, self.tolerance, "f64", e))?;
+        for r in &lines.ranges {
+            for pair in lines.points[r.clone()].windows(2) {
                 edges.push((pair[0].truncate(), pair[1].truncate()));
             }
         }
@@ -382,6 +384,7 @@ impl Cpu {
         // hairline rule when thinner than a pixel, and filled by the non-zero rule.
         let mut scratch = self.scratch.borrow_mut();
         let Scratch {
+            lines,
             edges,
             by_band,
             cells,
@@ -392,7 +395,7 @@ impl Cpu {
         if let Some(stroke) = &path.stroke {
             if let Some((_, coverage)) = stroke.hairline() {
                 paint = Cow::Owned(path.paint.clone().with_opacity(coverage));
-                self.hairline_edges(path, stroke, edges)?;
+                self.hairline_edges(path, stroke, lines, edges)?;
             } else {
                 let rings = stroke
                     .rings(&self.flatten)
@@ -414,13 +417,13 @@ impl Cpu {
                     Segment::Polynomial(c) if c.degree() == 1 => {
                         let (t0, t1) = c.interval();
                         edges.push((c.eval(t0).truncate(), c.eval(t1).truncate()));
-                        self.flatten_into(path, &contour[curves], edges)?;
+                        self.flatten_into(path, &contour[curves], lines, edges)?;
                         curves = i + 1..i + 1;
                     }
                     _ => curves.end = i + 1,
                 }
             }
-            self.flatten_into(path, &contour[curves], edges)?;
+            self.flatten_into(path, &contour[curves], lines, edges)?;
         }
         if edges.is_empty() {
             return Ok(());

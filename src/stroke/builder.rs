@@ -189,14 +189,14 @@ impl Centrelines {
 }
 
 impl Builder<'_> {
-    /// Stroke subpath `k` of `c` from the flattening of all of them (`flat`, one entry per
+    /// Stroke subpath `k` of `c` from the flattening of all of them (`flat`, one range per
     /// segment of `c`).
     pub(super) fn subpath(
         &mut self,
         c: &Centrelines,
         k: usize,
         sub: &Subpath,
-        flat: &[crate::eval::SegmentSamples],
+        flat: &crate::tolerance::Polylines,
         pattern: Option<&[f64]>,
     ) -> Result<()> {
         let (range, start) = (c.subpaths[k].0.clone(), c.subpaths[k].1);
@@ -207,8 +207,8 @@ impl Builder<'_> {
         }
         let mut run = std::mem::take(&mut self.run);
         run.clear();
-        for (j, s) in flat[range.clone()].iter().enumerate() {
-            for (p, &t) in s.points.iter().zip(&s.t) {
+        for (j, i) in range.clone().enumerate() {
+            for (p, &t) in flat.points_of(i).iter().zip(flat.t_of(i)) {
                 run.push(Vertex {
                     p: p.truncate(),
                     seg: j,

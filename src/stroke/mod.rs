@@ -31,7 +31,7 @@ use crate::cpu::curve::{Curve, Dim};
 use crate::cpu::segment::Segment;
 use crate::error::Num;
 use crate::error::{Error, Result};
-use crate::tolerance::{flatten_cpu, FlattenOptions};
+use crate::tolerance::{flatten_cpu_into, FlattenOptions, Polylines};
 use glam::DVec2;
 
 mod dash;
@@ -269,10 +269,11 @@ pub fn winding(rings: &[Vec<DVec2>], p: DVec2) -> i32 {
     w
 }
 
-/// Expand the stroke of `subpaths` with `style`, to `options.tolerance` (split evenly between the
-/// centreline's flattening and the arcs; the guarantee in the module docs, its proof in `docs/stroke.md`). The cap and its
-/// policy apply to the centreline as in [`flatten_cpu`]. Errors name the segment (counted across
-/// subpaths) or the style's field; 3D segments are refused.
+/// Expand the stroke of `subpaths` with `style`, to `options.tolerance` (split evenly between
+/// the centreline's flattening and the arcs; the guarantee in the module docs, its proof in
+/// `docs/stroke.md`). The cap and its policy apply to the centreline as in
+/// [`crate::tolerance::flatten_cpu`]. Errors name the segment (counted across subpaths) or the
+/// style's field; 3D segments are refused.
 pub fn stroke_cpu(
     subpaths: &[Subpath],
     style: &StrokeStyle,
@@ -320,7 +321,9 @@ pub fn stroke_cpu(
         }
         first_index += sub.segments.len();
     }
-    let flat = flatten_cpu(&c.segs, &flatten).map_err(|e| match e {
+    // Into one set of buffers: no allocation per segment.
+    let mut flat = Polylines::new();
+    flatten_cpu_into(&c.segs, &flatten, &mut flat).map_err(|e| match e {
         Error::Segment { index, source } => Error::Segment {
             index: c.input[index],
             source,
@@ -329,7 +332,7 @@ pub fn stroke_cpu(
     })?;
     b.out.capped.extend(flat.capped.iter().map(|&j| c.input[j]));
     for (k, sub) in subpaths.iter().take(c.subpaths.len()).enumerate() {
-        b.subpath(&c, k, sub, &flat.tessellation.segments, pattern.as_deref())?;
+        b.subpath(&c, k, sub, &flat, pattern.as_deref())?;
     }
     if let Some(e) = refused {
         return Err(e);

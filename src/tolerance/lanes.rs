@@ -11,14 +11,14 @@
 //! `lanes_give_the_chords_of_one_walk_at_a_time`); the output is in input order and the error
 //! reported is the one of the first failing segment.
 
+use super::output::{Samples, Sink};
 use super::simd::Chords;
 use super::walk::{
     self, Advance, Conic, Form, Hull, Plane, Space, WalkCurve, Walker, HULL_POINTS,
     SMALL_HULL_POINTS,
 };
 use super::{
-    add_attributes, cap_count, over_cap_error, plan_segment, CapPolicy, FlattenOptions, Flattening,
-    PieceSpec,
+    cap_count, over_cap_error, plan_segment, CapPolicy, FlattenOptions, Flattening, PieceSpec,
 };
 use crate::cpu::bernstein as bz;
 use crate::cpu::curve::{project, Curve, Dim};
@@ -217,7 +217,12 @@ pub(crate) fn flatten_f64(segments: &[Segment], options: &FlattenOptions) -> Res
     options.validate()?;
     let mut out: Vec<SegmentSamples> = Vec::with_capacity(segments.len());
     out.resize_with(segments.len(), SegmentSamples::default);
-    let capped = flatten_into(segments, options, &mut out)?;
+    let sink = &mut Samples {
+        segments,
+        options,
+        out: &mut out,
+    };
+    let capped = flatten_into(segments, options, sink)?;
     Ok(Flattening {
         tessellation: Tessellation { segments: out },
         capped,
@@ -230,7 +235,7 @@ pub(crate) fn flatten_f64(segments: &[Segment], options: &FlattenOptions) -> Res
 pub(crate) fn flatten_into(
     segments: &[Segment],
     options: &FlattenOptions,
-    out: &mut [SegmentSamples],
+    out: &mut impl Sink,
 ) -> Result<Vec<usize>> {
     let (mut candidates, mut general) = (Vec::new(), Vec::new());
     for (i, seg) in segments.iter().enumerate() {
@@ -238,13 +243,7 @@ pub(crate) fn flatten_into(
             Segment::Polynomial(curve) if curve.points().len() == 2 => {
                 // x(t₀) and x(t₁) are the control points: no rounding, no walk.
                 let (t0, t1) = seg.interval();
-                let mut samples = SegmentSamples {
-                    t: vec![t0, t1],
-                    points: curve.points().to_vec(),
-                    ..Default::default()
-                };
-                add_attributes(seg, &mut samples, options.attributes);
-                out[i] = samples;
+                out.put(i, &[t0, t1], curve.points());
             }
             Segment::Polynomial(curve)
                 if seg.dim() == Dim::Two && matches!(curve.points().len(), 3 | 4) =>
@@ -264,24 +263,11 @@ pub(crate) fn flatten_into(
         };
         let (points, (t0, t1)) = (curve.points(), seg.interval());
         let (first, last) = (points[0], points[points.len() - 1]);
-        let mut samples = match d {
-            Chords::One => SegmentSamples {
-                t: vec![t0, t1],
-                points: vec![first, last],
-                ..Default::default()
-            },
-            Chords::Two(mid) => SegmentSamples {
-                t: vec![t0, t0 + (t1 - t0) * 0.5, t1],
-                points: vec![first, mid, last],
-                ..Default::default()
-            },
-            Chords::Walk => {
-                plane.push(i);
-                return;
-            }
-        };
-        add_attributes(seg, &mut samples, options.attributes);
-        out[i] = samples;
+        match d {
+            Chords::One => out.put(i, &[t0, t1], &[first, last]),
+            Chords::Two(mid) => out.put(i, &[t0, t0 + (t1 - t0) * 0.5, t1], &[first, mid, last]),
+            Chords::Walk => plane.push(i),
+        }
     });
     if plane.len() < super::simd::LEAST_FOR_LANES {
         // Too few to fill the lanes (a stroke's or a glyph's curves, one call each): the
@@ -335,12 +321,17 @@ pub(crate) fn flatten_lanes(
     let mut over = Vec::new();
     let mut failed = None;
     let queue: Vec<usize> = (0..segments.len()).collect();
+    let sink = &mut Samples {
+        segments,
+        options,
+        out: &mut out,
+    };
     walk_general(
         segments,
         &queue,
         options,
         lanes,
-        &mut out,
+        sink,
         &mut over,
         &mut failed,
     );
@@ -363,7 +354,7 @@ pub(super) fn walk_general(
     queue: &[usize],
     options: &FlattenOptions,
     lanes: usize,
-    out: &mut [SegmentSamples],
+    out: &mut impl Sink,
     over: &mut Vec<usize>,
     failed: &mut Option<(usize, Error)>,
 ) {
@@ -385,13 +376,7 @@ pub(super) fn walk_general(
                             over.push(i);
                         }
                     }
-                    let mut samples = SegmentSamples {
-                        t: lane.samples.t.as_slice().into(),
-                        points: lane.samples.points.as_slice().into(),
-                        ..Default::default()
-                    };
-                    add_attributes(&segments[i], &mut samples, options.attributes);
-                    out[i] = samples;
+                    out.put(i, &lane.samples.t, &lane.samples.points);
                 }
                 if failed.is_some() || next >= queue.len() {
                     break;

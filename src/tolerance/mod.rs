@@ -27,6 +27,8 @@ pub(crate) use plan::*;
 mod tests;
 
 pub(crate) mod lanes;
+pub(crate) mod output;
+pub use output::Polylines;
 mod simd;
 pub use simd::{simd_lanes, simd_name, SimdLanes};
 pub(crate) mod walk;
@@ -135,6 +137,18 @@ pub struct Flattening {
 /// walks and fallback as the GPU kernels, in f64.
 pub fn flatten_cpu(segments: &[Segment], options: &FlattenOptions) -> Result<Flattening> {
     lanes::flatten_f64(segments, options)
+}
+
+/// [`flatten_cpu`] into the shared buffers of `out` (cleared first, its capacity kept): the same
+/// vertices and attributes, segment `i`'s at `out.ranges[i]`, with no allocation per segment and
+/// none at all once `out` is large enough. On an error (the first failing segment's, as
+/// [`flatten_cpu`]'s) `out` is left empty.
+pub fn flatten_cpu_into(
+    segments: &[Segment],
+    options: &FlattenOptions,
+    out: &mut Polylines,
+) -> Result<()> {
+    out.fill(segments, options)
 }
 
 /// The error for a segment over the vertex cap.

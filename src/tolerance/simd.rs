@@ -18,12 +18,11 @@
 //! that placed a chord write it out, and a lane whose curve is done takes the next curve.
 
 use super::lanes::place_uniform;
+use super::output::Sink;
 use super::walk::{
     poly_bound, WalkPoint, WALK_DENSITY_CAP, WALK_LOW, WALK_MIN_STEP, WALK_TARGET, WALK_TRIES,
 };
-use super::{
-    add_attributes, over_cap_error, small_polynomial_piece, CapPolicy, FlattenOptions, PieceContext,
-};
+use super::{over_cap_error, small_polynomial_piece, CapPolicy, FlattenOptions, PieceContext};
 use crate::cpu::curve::{Curve, Dim};
 use crate::cpu::segment::Segment;
 use crate::error::Error;
@@ -706,19 +705,19 @@ fn record(failed: &mut Option<(usize, Error)>, i: usize, e: Error) {
 }
 
 /// The walks in flight and what they write.
-struct Driver<'a> {
+struct Driver<'a, S> {
     segments: &'a [Segment],
     options: &'a FlattenOptions,
     state: State,
     batch: Batch,
     slots: [Option<Slot>; MAX_LANES],
     samples: [SegmentSamples; MAX_LANES],
-    out: &'a mut [SegmentSamples],
+    out: &'a mut S,
     capped: &'a mut Vec<usize>,
     failed: &'a mut Option<(usize, Error)>,
 }
 
-impl Driver<'_> {
+impl<S: Sink> Driver<'_, S> {
     /// Start the next planned segment in `lane`; false where its plan fails (recorded).
     #[inline(always)]
     fn start(&mut self, lane: usize) -> bool {
@@ -801,13 +800,7 @@ impl Driver<'_> {
                 }
             }
         }
-        let mut done = SegmentSamples {
-            t: samples.t.as_slice().into(),
-            points: samples.points.as_slice().into(),
-            ..Default::default()
-        };
-        add_attributes(&self.segments[i], &mut done, options.attributes);
-        self.out[i] = done;
+        self.out.put(i, &samples.t, &samples.points);
     }
 
     /// Walk the segments of `queue` (plane polynomials of degree 2 or 3, by increasing index)
@@ -1102,15 +1095,15 @@ pub(super) fn walk_plane(
     queue: &[usize],
     options: &FlattenOptions,
     lanes: usize,
-    out: &mut [SegmentSamples],
+    out: &mut impl Sink,
     capped: &mut Vec<usize>,
     failed: &mut Option<(usize, Error)>,
 ) {
-    struct Walk<'a, 'q> {
-        driver: Driver<'a>,
+    struct Walk<'a, 'q, S> {
+        driver: Driver<'a, S>,
         queue: &'q [usize],
     }
-    impl Kernel for Walk<'_, '_> {
+    impl<S: Sink> Kernel for Walk<'_, '_, S> {
         #[inline(always)]
         fn run<V: Lanes>(&mut self, c: V::Ctx) {
             self.driver.run::<V>(c, self.queue);
@@ -1292,6 +1285,7 @@ mod tests {
     use super::*;
     use crate::cpu::curve::BezierCurve;
     use crate::tolerance::lanes::{flatten_lanes, walk_general, LANES};
+    use crate::tolerance::output::Samples;
     use crate::tolerance::{flatten_cpu, measured_deviation, Flattening};
     use crate::validate::random::{random_segments, RandomSpec};
     use glam::DVec2;
@@ -1334,17 +1328,14 @@ mod tests {
         let mut out = vec![SegmentSamples::default(); segs.len()];
         let (mut over, mut failed) = (Vec::new(), None);
         let queue: Vec<usize> = (0..segs.len()).collect();
+        let sink = &mut Samples {
+            segments: segs,
+            options,
+            out: &mut out,
+        };
         match lanes {
-            Some(w) => walk_plane(segs, &queue, options, w, &mut out, &mut over, &mut failed),
-            None => walk_general(
-                segs,
-                &queue,
-                options,
-                LANES,
-                &mut out,
-                &mut over,
-                &mut failed,
-            ),
+            Some(w) => walk_plane(segs, &queue, options, w, sink, &mut over, &mut failed),
+            None => walk_general(segs, &queue, options, LANES, sink, &mut over, &mut failed),
         }
         assert!(failed.is_none());
         Flattening {

@@ -431,3 +431,80 @@ fn weights_equal_only_in_f32_make_a_polynomial_for_the_gpu_alone() {
         gpu[0].margin
     );
 }
+
+/// `flatten_cpu_into` gives `flatten_cpu`'s vertices and attributes segment by segment, at the
+/// widest lanes and at one lane, on lines, plane and space curves of any degree, rational ones
+/// and random intervals; a reused `Polylines` holds only the last call's segments; capped
+/// segments are listed; an error names the first failing segment and leaves it empty.
+#[test]
+fn polylines_hold_the_vertices_of_flatten_cpu() {
+    use crate::validate::random::{random_segments, RandomSpec};
+    let segs = random_segments(&RandomSpec {
+        count: 500,
+        seed: 41,
+        min_degree: 1,
+        max_degree: 6,
+        rational: 0.3,
+        three_d: 0.3,
+        intervals: true,
+        ..Default::default()
+    });
+    let mut out = Polylines::new();
+    for attributes in [AttributeSet::NONE, AttributeSet::ALL] {
+        for simd in [SimdLanes::Widest, SimdLanes::AtMost(1)] {
+            let options = FlattenOptions::tolerance(0.05)
+                .attributes(attributes)
+                .simd(simd);
+            let want = flatten_cpu(&segs, &options).unwrap();
+            flatten_cpu_into(&segs, &options, &mut out).unwrap();
+            assert_eq!(out.len(), segs.len());
+            assert!(out.capped.is_empty());
+            for (i, s) in want.tessellation.segments.iter().enumerate() {
+                assert_eq!(out.samples(i).as_ref(), Some(s), "segment {i}");
+                assert_eq!((out.points_of(i), out.t_of(i)), (&s.points[..], &s.t[..]));
+            }
+            // Every vertex belongs to one segment.
+            let held: usize = out.ranges.iter().map(|r| r.len()).sum();
+            assert_eq!(held, out.points.len());
+            assert_eq!(out.t.len(), out.points.len());
+        }
+    }
+    assert!(out.tangent.is_some() && out.curvature.is_some());
+    // Reused for fewer segments, without attributes: nothing of the last call is left.
+    let options = FlattenOptions::tolerance(0.05);
+    flatten_cpu_into(&segs[..7], &options, &mut out).unwrap();
+    assert_eq!(out.len(), 7);
+    assert!(out.tangent.is_none() && out.normal.is_none() && out.curvature.is_none());
+    let want = flatten_cpu(&segs[..7], &options).unwrap();
+    let held: usize = want
+        .tessellation
+        .segments
+        .iter()
+        .map(|s| s.points.len())
+        .sum();
+    assert_eq!(out.points.len(), held);
+    assert_eq!(out.samples(7), None);
+    // Capped segments listed (the policy to warn), and an error leaves nothing.
+    let cubic = |r: f64| {
+        Segment::Polynomial(
+            BezierCurve::new_2d(&[
+                DVec2::ZERO,
+                DVec2::new(r, r),
+                DVec2::new(2.0 * r, -r),
+                DVec2::new(3.0 * r, 0.0),
+            ])
+            .unwrap(),
+        )
+    };
+    let mut some: Vec<Segment> = (0..40).map(|_| cubic(1.0)).collect();
+    some[12] = cubic(1e4);
+    some[30] = cubic(1e4);
+    let capped = FlattenOptions::tolerance(0.05).cap(8);
+    flatten_cpu_into(&some, &capped.on_cap(CapPolicy::Warn), &mut out).unwrap();
+    assert_eq!(out.capped, vec![12, 30]);
+    let e = flatten_cpu_into(&some, &capped, &mut out).unwrap_err();
+    assert!(e.to_string().contains("segment 12"), "{e}");
+    assert!(out.is_empty() && out.points.is_empty() && out.capped.is_empty());
+    let e = flatten_cpu_into(&some, &FlattenOptions::tolerance(-1.0), &mut out).unwrap_err();
+    assert!(e.to_string().contains("tolerance"), "{e}");
+}

@@ -402,7 +402,7 @@ fn run_gpu(
 
 impl Runner<'_> {
     fn tick(&mut self, what: &str) {
-        (self.progress)(what, self.step, 16);
+        (self.progress)(what, self.step, 20);
         self.step += 1;
     }
 
@@ -849,6 +849,52 @@ impl Runner<'_> {
             let r = self.adaptive_row(name, "cpu", 1, (None, w), &lines, (greedy, dev));
             self.rows.push(r);
         }
+        self.one_buffer_rows(segments, greedy)
+    }
+
+    /// casteljau and `lyon_geom` on the peers' segments, each writing every curve's vertices
+    /// into one buffer kept from run to run (what a renderer or a rasterizer does: no
+    /// allocation per curve, none at all once the buffer is large enough).
+    fn one_buffer_rows(&mut self, segments: &[Segment], greedy: usize) -> Result<()> {
+        let (tol, repeats) = (self.options.tolerance, self.options.repeats);
+        self.tick("CPU adaptive, into one buffer");
+        let flatten = FlattenOptions::tolerance(tol);
+        let mut flat = crate::tolerance::Polylines::new();
+        let (_, w, ()) = timed(repeats, || {
+            crate::tolerance::flatten_cpu_into(segments, &flatten, &mut flat)?;
+            Ok((None, ()))
+        })?;
+        let tess = Tessellation {
+            segments: (0..flat.len()).filter_map(|i| flat.samples(i)).collect(),
+        };
+        let r = self.tessellation_row(
+            "casteljau adaptive, f64, into one buffer",
+            "cpu",
+            1,
+            (None, w),
+            segments,
+            &tess,
+            greedy,
+        );
+        self.rows.push(r);
+        self.tick("lyon_geom, into one buffer");
+        let (mut points, mut ranges) = (Vec::new(), Vec::new());
+        let (_, w, ()) = timed(repeats, || {
+            lyon_flatten_into(segments, tol, &mut points, &mut ranges);
+            Ok((None, ()))
+        })?;
+        let out: Vec<Vec<DVec3>> = ranges.iter().map(|r| points[r.clone()].to_vec()).collect();
+        let lines: Vec<usize> = out.iter().map(|p| p.len().saturating_sub(1)).collect();
+        let dev = worst_deviation(segments, &out, None, tol);
+        let r = self.adaptive_row(
+            "lyon_geom, into one buffer",
+            "cpu",
+            1,
+            (None, w),
+            &lines,
+            (greedy, dev),
+        );
+        self.rows.push(r);
         Ok(())
     }
 }

@@ -46,13 +46,44 @@ pub fn kurbo_flatten(seg: &Segment, tol: f64) -> Option<Vec<DVec3>> {
 
 /// `lyon_geom`'s flattening of a 2D polynomial quadratic or cubic (`None` otherwise).
 pub fn lyon_flatten(seg: &Segment, tol: f64) -> Option<Vec<DVec3>> {
-    if !peer_supported(seg) || seg.interval() != (0.0, 1.0) {
-        return None;
+    let mut out = Vec::new();
+    lyon_each(seg, tol, |q| out.push(q)).then_some(out)
+}
+
+/// `lyon_geom`'s flattening of every segment into one buffer, as a renderer or rasterizer
+/// keeps it: `points` and `ranges` cleared first, then segment `i`'s vertices at
+/// `points[ranges[i].clone()]` (empty for a segment it does not take).
+pub fn lyon_flatten_into(
+    segments: &[Segment],
+    tol: f64,
+    points: &mut Vec<DVec3>,
+    ranges: &mut Vec<std::ops::Range<usize>>,
+) {
+    points.clear();
+    ranges.clear();
+    for seg in segments {
+        let start = points.len();
+        if !lyon_each(seg, tol, |q| points.push(q)) {
+            points.truncate(start);
+        }
+        ranges.push(start..points.len());
     }
-    let p = seg.control_points();
+}
+
+/// `lyon_geom`'s vertices of a 2D polynomial quadratic or cubic on [0, 1], the first point
+/// included, each to `push`; false (nothing pushed) for any other segment.
+fn lyon_each(seg: &Segment, tol: f64, mut push: impl FnMut(DVec3)) -> bool {
+    let Segment::Polynomial(curve) = seg else {
+        return false;
+    };
+    if !peer_supported(seg) || seg.interval() != (0.0, 1.0) {
+        return false;
+    }
+    // Borrowed, not copied: the peer pays for no allocation of its input.
+    let p = curve.points();
     let l = |q: DVec3| lyon_geom::point(q.x, q.y);
-    let mut out = vec![p[0]];
-    let mut push = |s: &lyon_geom::LineSegment<f64>| out.push(DVec3::new(s.to.x, s.to.y, 0.0));
+    push(p[0]);
+    let mut to = |s: &lyon_geom::LineSegment<f64>| push(DVec3::new(s.to.x, s.to.y, 0.0));
     if p.len() == 4 {
         lyon_geom::CubicBezierSegment {
             from: l(p[0]),
@@ -60,16 +91,16 @@ pub fn lyon_flatten(seg: &Segment, tol: f64) -> Option<Vec<DVec3>> {
             ctrl2: l(p[2]),
             to: l(p[3]),
         }
-        .for_each_flattened(tol, &mut push);
+        .for_each_flattened(tol, &mut to);
     } else {
         lyon_geom::QuadraticBezierSegment {
             from: l(p[0]),
             ctrl: l(p[1]),
             to: l(p[2]),
         }
-        .for_each_flattened(tol, &mut push);
+        .for_each_flattened(tol, &mut to);
     }
-    Some(out)
+    true
 }
 
 /// Progress callback: (row being measured, done, total).
