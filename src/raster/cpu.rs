@@ -252,19 +252,7 @@ impl Cpu {
                         let src = &layer.px[(y - r.y0) * r.width()..(y - r.y0 + 1) * r.width()];
                         let row = dst.row(y, r.x0, r.x1);
                         if group.blend == BlendMode::Normal {
-                            for (d, s) in row.iter_mut().zip(src) {
-                                if s[3] == 0 && s[..3] == [0; 3] {
-                                    continue;
-                                }
-                                if s[3] == 255 && a == 1.0 {
-                                    *d = *s;
-                                    continue;
-                                }
-                                let keep = 1.0 - f32::from(s[3]) * a / 255.0;
-                                *d = std::array::from_fn(|ch| {
-                                    to_channel(f32::from(s[ch]) * a + f32::from(d[ch]) * keep)
-                                });
-                            }
+                            over_layer_row(row, src, a);
                         } else {
                             let f = |p: [u8; 4]| p.map(|c| f32::from(c) / 255.0);
                             for (d, s) in row.iter_mut().zip(src) {
@@ -636,6 +624,29 @@ fn over_run(run: &mut [[u8; 4]], src: [f32; 4], keep: f32) {
     for (b, s) in blocks.into_remainder().iter_mut().zip(&src16) {
         *b = (s + f32::from(*b) * keep) as u8;
     }
+}
+
+/// A group's layer row `src` (premultiplied) painted "over" `row` at opacity `a`: on every
+/// channel `s·a + d·(1 − sₐ·a/255)`, rounded. Without branches, in blocks of four pixels, so that
+/// it compiles to vector arithmetic; a transparent source pixel (keep = 1) and an opaque one at
+/// full opacity (keep = 0) give back the destination and the source exactly.
+fn over_layer_row(row: &mut [[u8; 4]], src: &[[u8; 4]], a: f32) {
+    #[inline(always)]
+    fn pixels(d: &mut [u8], s: &[u8], a: f32) {
+        for (d, s) in d.chunks_exact_mut(4).zip(s.chunks_exact(4)) {
+            let keep = 1.0 - f32::from(s[3]) * a / 255.0;
+            for (d, &s) in d.iter_mut().zip(s) {
+                *d = to_channel(f32::from(s) * a + f32::from(*d) * keep);
+            }
+        }
+    }
+    let (d, s): (&mut [u8], &[u8]) = (bytemuck::cast_slice_mut(row), bytemuck::cast_slice(src));
+    let mut blocks = d.chunks_exact_mut(16);
+    let mut sources = s.chunks_exact(16);
+    for (d, s) in (&mut blocks).zip(&mut sources) {
+        pixels(d, s, a);
+    }
+    pixels(blocks.into_remainder(), sources.remainder(), a);
 }
 
 /// A channel in 0..=255 (f32) rounded to the nearest u8 (`as` saturates).

@@ -22,12 +22,22 @@ pub fn peer_supported(seg: &Segment) -> bool {
     matches!(seg, Segment::Polynomial(_)) && seg.dim() == Dim::Two && matches!(seg.degree(), 2 | 3)
 }
 
+/// The control points of a segment the peers take, borrowed (a peer's row pays for no copy of
+/// its input): 2D polynomial quadratics and cubics, on [0, 1] where `whole`.
+pub(super) fn peer_points(seg: &Segment, whole: bool) -> Option<&[DVec3]> {
+    match seg {
+        Segment::Polynomial(c)
+            if peer_supported(seg) && (!whole || seg.interval() == (0.0, 1.0)) =>
+        {
+            Some(c.points())
+        }
+        _ => None,
+    }
+}
+
 /// `kurbo::flatten` of a 2D polynomial quadratic or cubic (`None` otherwise).
 pub fn kurbo_flatten(seg: &Segment, tol: f64) -> Option<Vec<DVec3>> {
-    if !peer_supported(seg) || seg.interval() != (0.0, 1.0) {
-        return None;
-    }
-    let p = seg.control_points();
+    let p = peer_points(seg, true)?;
     let k = |q: DVec3| kurbo::Point::new(q.x, q.y);
     let mut path = kurbo::BezPath::new();
     path.move_to(k(p[0]));
@@ -73,14 +83,9 @@ pub fn lyon_flatten_into(
 /// `lyon_geom`'s vertices of a 2D polynomial quadratic or cubic on [0, 1], the first point
 /// included, each to `push`; false (nothing pushed) for any other segment.
 fn lyon_each(seg: &Segment, tol: f64, mut push: impl FnMut(DVec3)) -> bool {
-    let Segment::Polynomial(curve) = seg else {
+    let Some(p) = peer_points(seg, true) else {
         return false;
     };
-    if !peer_supported(seg) || seg.interval() != (0.0, 1.0) {
-        return false;
-    }
-    // Borrowed, not copied: the peer pays for no allocation of its input.
-    let p = curve.points();
     let l = |q: DVec3| lyon_geom::point(q.x, q.y);
     push(p[0]);
     let mut to = |s: &lyon_geom::LineSegment<f64>| push(DVec3::new(s.to.x, s.to.y, 0.0));

@@ -61,10 +61,7 @@ pub fn lyon_stroke(seg: &Segment, width: f64, tol: f64) -> Option<Vec<DVec2>> {
         BuffersBuilder, LineCap, LineJoin, StrokeOptions, StrokeTessellator, StrokeVertex,
         VertexBuffers,
     };
-    if !peer_supported(seg) {
-        return None;
-    }
-    let c: Vec<DVec3> = seg.control_points();
+    let c = peer_points(seg, false)?;
     let p = |i: usize| point(c[i].x as f32, c[i].y as f32);
     let mut b = lyon_tessellation::path::Path::builder();
     b.begin(p(0));
@@ -108,10 +105,7 @@ pub fn lyon_stroke(seg: &Segment, width: f64, tol: f64) -> Option<Vec<DVec2>> {
 /// half): closed rings.
 pub fn kurbo_stroke(seg: &Segment, width: f64, tol: f64) -> Option<Vec<Vec<DVec2>>> {
     use kurbo::{BezPath, PathEl, Point};
-    if !peer_supported(seg) {
-        return None;
-    }
-    let c: Vec<DVec3> = seg.control_points();
+    let c = peer_points(seg, false)?;
     let p = |i: usize| Point::new(c[i].x, c[i].y);
     let mut path = BezPath::new();
     path.move_to(p(0));
