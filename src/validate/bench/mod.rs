@@ -895,6 +895,9 @@ impl Runner<'_> {
             (greedy, dev),
         );
         self.rows.push(r);
+        self.notes.push(
+            "into one buffer: casteljau (tolerance::flatten_cpu_into) and lyon_geom each write every curve's vertices into one buffer kept from run to run, like for like; the other rows give each curve a vector of its own (lyon_geom's grows as it pushes), which is most of lyon_geom's time there".into(),
+        );
         Ok(())
     }
 }
