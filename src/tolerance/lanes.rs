@@ -408,7 +408,7 @@ pub(super) fn walk_general(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cpu::curve::{BezierCurve, RationalBezier};
+    use crate::cpu::curve::RationalBezier;
     use crate::validate::random::{random_segments, RandomSpec};
     use glam::DVec2;
 
@@ -467,18 +467,8 @@ mod tests {
 
     #[test]
     fn the_first_failing_segment_is_reported_and_capped_ones_listed_in_order() {
-        // Small circles-like cubics that need few chords, and large ones that need many.
-        let cubic = |r: f64| {
-            Segment::Polynomial(
-                BezierCurve::new_2d(&[
-                    DVec2::ZERO,
-                    DVec2::new(r, r),
-                    DVec2::new(2.0 * r, -r),
-                    DVec2::new(3.0 * r, 0.0),
-                ])
-                .unwrap(),
-            )
-        };
+        // Small cubics that need few chords, and large ones that need many.
+        let cubic = crate::tolerance::tests::wave_cubic;
         let mut segs: Vec<Segment> = (0..40).map(|_| cubic(1.0)).collect();
         for i in [9, 23, 31] {
             segs[i] = cubic(1e4);

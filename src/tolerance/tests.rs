@@ -485,20 +485,9 @@ fn polylines_hold_the_vertices_of_flatten_cpu() {
     assert_eq!(out.points.len(), held);
     assert_eq!(out.samples(7), None);
     // Capped segments listed (the policy to warn), and an error leaves nothing.
-    let cubic = |r: f64| {
-        Segment::Polynomial(
-            BezierCurve::new_2d(&[
-                DVec2::ZERO,
-                DVec2::new(r, r),
-                DVec2::new(2.0 * r, -r),
-                DVec2::new(3.0 * r, 0.0),
-            ])
-            .unwrap(),
-        )
-    };
-    let mut some: Vec<Segment> = (0..40).map(|_| cubic(1.0)).collect();
-    some[12] = cubic(1e4);
-    some[30] = cubic(1e4);
+    let mut some: Vec<Segment> = (0..40).map(|_| wave_cubic(1.0)).collect();
+    some[12] = wave_cubic(1e4);
+    some[30] = wave_cubic(1e4);
     let capped = FlattenOptions::tolerance(0.05).cap(8);
     flatten_cpu_into(&some, &capped.on_cap(CapPolicy::Warn), &mut out).unwrap();
     assert_eq!(out.capped, vec![12, 30]);
@@ -507,4 +496,17 @@ fn polylines_hold_the_vertices_of_flatten_cpu() {
     assert!(out.is_empty() && out.points.is_empty() && out.capped.is_empty());
     let e = flatten_cpu_into(&some, &FlattenOptions::tolerance(-1.0), &mut out).unwrap_err();
     assert!(e.to_string().contains("tolerance"), "{e}");
+}
+
+/// A plane cubic wave three times `r` long: few chords at r = 1, many at r = 10⁴.
+pub(super) fn wave_cubic(r: f64) -> Segment {
+    Segment::Polynomial(
+        BezierCurve::new_2d(&[
+            DVec2::ZERO,
+            DVec2::new(r, r),
+            DVec2::new(2.0 * r, -r),
+            DVec2::new(3.0 * r, 0.0),
+        ])
+        .unwrap(),
+    )
 }

@@ -655,6 +655,18 @@ impl Runner<'_> {
         self.adaptive_row(name, backend, threads, timing, &lines, (greedy, dev))
     }
 
+    /// [`Runner::tessellation_row`] of a CPU row on one thread, `w` seconds by wall clock.
+    fn one_thread_row(
+        &self,
+        name: &str,
+        w: f64,
+        segments: &[Segment],
+        t: &Tessellation,
+        greedy: usize,
+    ) -> BenchRow {
+        self.tessellation_row(name, "cpu", 1, (None, w), segments, t, greedy)
+    }
+
     /// Adaptive tessellation on the GPU, in f64 (one and all threads) and by the peers.
     fn adaptive(&mut self, ctx: Option<&GpuContext>) -> Result<()> {
         let (segments, tol) = (self.segments, self.options.tolerance);
@@ -820,11 +832,9 @@ impl Runner<'_> {
             let (_, w, tess) = timed(self.options.repeats, || {
                 Ok((None, flatten_cpu(segments, &flatten)?.tessellation))
             })?;
-            let r = self.tessellation_row(
+            let r = self.one_thread_row(
                 "casteljau adaptive, f64 (the peers' segments)",
-                "cpu",
-                1,
-                (None, w),
+                w,
                 segments,
                 &tess,
                 greedy,
@@ -867,15 +877,8 @@ impl Runner<'_> {
         let tess = Tessellation {
             segments: (0..flat.len()).filter_map(|i| flat.samples(i)).collect(),
         };
-        let r = self.tessellation_row(
-            "casteljau adaptive, f64, into one buffer",
-            "cpu",
-            1,
-            (None, w),
-            segments,
-            &tess,
-            greedy,
-        );
+        let name = "casteljau adaptive, f64, into one buffer";
+        let r = self.one_thread_row(name, w, segments, &tess, greedy);
         self.rows.push(r);
         self.tick("lyon_geom, into one buffer");
         let (mut points, mut ranges) = (Vec::new(), Vec::new());
