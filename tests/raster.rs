@@ -738,6 +738,38 @@ fn a_stroke_with_too_many_dashes_is_left_out_with_a_warning() {
     assert!(e.contains("dash") && e.contains("more than"), "{e}");
 }
 
+/// A stroke without an id whose dashes are too fine is named by the element that sets its
+/// pattern, with its line: the path itself, or the group it inherits the pattern from (and how
+/// many other elements set the same one).
+#[test]
+fn too_fine_dashes_without_an_id_name_the_element_and_its_line() {
+    let warning = |svg: &str| {
+        let d = parse_svg(svg, "fine.svg").unwrap();
+        assert_eq!(d.warnings.len(), 1, "{:?}", d.warnings);
+        assert!(d.warnings[0].contains("left unpainted"), "{:?}", d.warnings);
+        d.warnings[0].clone()
+    };
+    let own = warning(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="30" height="20">
+  <rect width="10" height="20" fill="red"/>
+  <path d="M0 10 C 10 0 20 20 30 10" fill="none" stroke="blue" stroke-dasharray="0.00001"/>
+</svg>"#,
+    );
+    assert!(own.starts_with("fine.svg:3: <path>:"), "{own}");
+    let inherited = warning(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="30" height="20">
+  <g style="stroke:blue; stroke-dasharray: 0.00001 0.00002 0.00001">
+    <path d="M0 10 C 10 0 20 20 30 10" fill="none"/>
+  </g>
+  <path d="M0 5 H 30" stroke="green" stroke-dasharray="0.00001, 0.00002, 0.00001"/>
+</svg>"#,
+    );
+    assert!(
+        inherited.starts_with("fine.svg:2: <g> (or one of 1 other elements"),
+        "{inherited}"
+    );
+}
+
 /// A document of fractional size (Inkscape's A4 is 744.09 × 1052.36) is drawn at its natural
 /// size as resvg draws it: one unit a pixel, the canvas rounded, never stretched. A black
 /// rectangle at x = 90..100 of a 100.4 × 50.4 document has crisp edges at 90 and 100 on both

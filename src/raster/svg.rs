@@ -143,17 +143,9 @@ impl SvgLoader {
         Ok((state, last.warnings))
     }
 
-    /// The usvg tree of a document, the line of each element with an id, and the warnings of
+    /// The usvg tree of a document, where its elements stood ([`Lines`]), and the warnings of
     /// [`scan`]; the XML is freed before the tree is returned.
-    fn parse(
-        &self,
-        text: &str,
-        path: &str,
-    ) -> Result<(
-        usvg::Tree,
-        std::collections::HashMap<String, usize>,
-        Vec<String>,
-    )> {
+    fn parse(&self, text: &str, path: &str) -> Result<(usvg::Tree, Lines, Vec<String>)> {
         let xml = roxmltree::ParsingOptions {
             allow_dtd: true,
             ..Default::default()
@@ -172,10 +164,26 @@ impl SvgLoader {
         }
         let source = Source::new(path, text);
         let warnings = scan(&doc, &source)?;
-        let lines = doc
-            .descendants()
-            .filter_map(|n| Some((n.attribute("id")?.to_string(), source.line(n.range().start))))
-            .collect();
+        let lines = Lines {
+            by_id: doc
+                .descendants()
+                .filter_map(|n| {
+                    Some((n.attribute("id")?.to_string(), source.line(n.range().start)))
+                })
+                .collect(),
+            dashes: doc
+                .descendants()
+                .filter(|n| n.is_element())
+                .filter_map(|n| {
+                    let pattern = dash_pattern(n)?;
+                    Some((
+                        source.line(n.range().start),
+                        n.tag_name().name().to_string(),
+                        pattern,
+                    ))
+                })
+                .collect(),
+        };
         let tree = usvg::Tree::from_xmltree(&doc, &self.options).map_err(|e| match e {
             usvg::Error::InvalidSize => svg_error(
                 path,
@@ -192,7 +200,7 @@ impl SvgLoader {
 fn convert<'a>(
     tree: &usvg::Tree,
     path: &'a str,
-    lines: &'a std::collections::HashMap<String, usize>,
+    lines: &'a Lines,
     budget: &'a std::cell::Cell<usize>,
     warnings: Vec<String>,
     sink: Option<Sink<'a>>,
@@ -225,6 +233,46 @@ fn convert<'a>(
 pub fn parse_svg(text: &str, path: &str) -> Result<Drawing> {
     static LOADER: OnceLock<SvgLoader> = OnceLock::new();
     LOADER.get_or_init(SvgLoader::new).load(text, path)
+}
+
+/// Where the elements usvg resolves stood in the document.
+struct Lines {
+    /// The line of each element with an `id`.
+    by_id: std::collections::HashMap<String, usize>,
+    /// Each element that sets a `stroke-dasharray` of plain numbers (attribute or `style`): its
+    /// line, its name and the pattern as usvg keeps it (an odd list repeated), to name the
+    /// element behind a stroke without an id.
+    dashes: Vec<(usize, String, Vec<f64>)>,
+}
+
+/// The `stroke-dasharray` an element sets, in plain numbers (user units), an odd list repeated
+/// as usvg repeats it; `None` where it sets none, or one with other units, `none` or an error.
+fn dash_pattern(node: roxmltree::Node) -> Option<Vec<f64>> {
+    let from_style = || {
+        node.attribute("style")?.split(';').find_map(|decl| {
+            let (key, value) = decl.split_once(':')?;
+            (key.trim() == "stroke-dasharray").then_some(value)
+        })
+    };
+    let text = from_style().or_else(|| node.attribute("stroke-dasharray"))?;
+    let mut pattern = Vec::new();
+    for length in svgtypes::LengthListParser::from(text) {
+        let length = length.ok()?;
+        if !matches!(
+            length.unit,
+            svgtypes::LengthUnit::None | svgtypes::LengthUnit::Px
+        ) {
+            return None;
+        }
+        pattern.push(length.number);
+    }
+    if pattern.is_empty() {
+        return None;
+    }
+    if pattern.len() % 2 == 1 {
+        pattern.extend_from_within(..);
+    }
+    Some(pattern)
 }
 
 /// The document's name and where its lines start, for line numbers in O(log n) (roxmltree's
@@ -393,9 +441,9 @@ fn scan(doc: &roxmltree::Document, source: &Source) -> Result<Vec<String>> {
 /// Walks the usvg tree into a drawing.
 struct Converter<'a> {
     path: &'a str,
-    /// The line of each element with an `id`, to name it in warnings and errors (usvg keeps the
-    /// ids, not where they stood).
-    lines: &'a std::collections::HashMap<String, usize>,
+    /// Where elements stood, to name them in warnings and errors (usvg keeps the ids, not
+    /// where they stood).
+    lines: &'a Lines,
     drawing: Drawing,
     /// Kinds of things warned about once.
     warned: Vec<&'static str>,
@@ -446,8 +494,30 @@ impl Converter<'_> {
     }
 
     /// `file:line: kind "id"` of the element with `id` (without the line where none has it).
+    /// A path without an id named by the elements that set its dash pattern `d` (the same
+    /// numbers, as usvg keeps them in f32): the first one's line and name, and how many others
+    /// set it; `None` where no element does.
+    fn dash_source(&self, d: &[f32]) -> Option<String> {
+        let same = |p: &[f64]| {
+            p.len() == d.len()
+                && p.iter().zip(d).all(|(&a, &b)| {
+                    (a - f64::from(b)).abs() <= 1e-6 * a.abs().max(f64::from(b).abs()).max(1e-30)
+                })
+        };
+        let mut matching = self.lines.dashes.iter().filter(|(_, _, p)| same(p));
+        let (line, name, _) = matching.next()?;
+        let others = matching.count();
+        Some(match others {
+            0 => format!("{}:{line}: <{name}>", self.path),
+            n => format!(
+                "{}:{line}: <{name}> (or one of {n} other elements with the same stroke-dasharray)",
+                self.path
+            ),
+        })
+    }
+
     fn named(&self, kind: &str, id: &str) -> String {
-        match self.lines.get(id) {
+        match self.lines.by_id.get(id) {
             Some(line) => format!("{}:{line}: {kind} {id:?}", self.path),
             None => format!("{}: {kind} {id:?}", self.path),
         }
@@ -876,11 +946,14 @@ impl Converter<'_> {
                     .as_ref()
                     .is_some_and(|st| crate::stroke::too_many_dashes(&st.subpaths, &st.style)) =>
             {
+                let source = match (p.id().is_empty(), p.stroke().and_then(|s| s.dasharray())) {
+                    (true, Some(d)) => self.dash_source(d).unwrap_or(path.source.clone()),
+                    _ => path.source.clone(),
+                };
                 self.warn_once(
                     "dash limit",
                     format!(
-                        "{}: the dash pattern makes more than {} dashes; the stroke is left unpainted",
-                        path.source,
+                        "{source}: the dash pattern makes more than {} dashes; the stroke is left unpainted",
                         crate::stroke::MAX_DASHES
                     ),
                 );
