@@ -241,8 +241,19 @@ impl Cpu {
                         let mut values = Layer::transparent(layer.rect);
                         self.paint(&mask.content, &mut values)?;
                         for (p, m) in layer.px.iter_mut().zip(&values.px) {
+                            // Outside the mask, and where the layer is empty or the mask full,
+                            // the same bytes without the arithmetic (v = 0, c = 0, v = 1).
+                            if *m == [0; 4] {
+                                *p = [0; 4];
+                                continue;
+                            }
+                            if *p == [0; 4] {
+                                continue;
+                            }
                             let v = mask_value(mask.kind, m.map(|c| f32::from(c) / 255.0));
-                            *p = p.map(|c| (f32::from(c) * v + 0.5) as u8);
+                            if v != 1.0 {
+                                *p = p.map(|c| (f32::from(c) * v + 0.5) as u8);
+                            }
                         }
                     }
                     let dst = stack.last_mut().unwrap_or(&mut *target);

@@ -278,24 +278,30 @@ pub(crate) fn flatten_into(
     let mut over = Vec::new();
     // Each driver stops at its own first failure; the first of both by index is reported.
     let (mut failed, mut failed_general) = (None, None);
-    super::simd::walk_plane(
-        segments,
-        &plane,
-        options,
-        lanes,
-        out,
-        &mut over,
-        &mut failed,
-    );
-    walk_general(
-        segments,
-        &general,
-        options,
-        LANES,
-        out,
-        &mut over,
-        &mut failed_general,
-    );
+    // (Only where they have work: the lanes' state is some kilobytes to clear, which was a
+    // fiftieth of a rasterizer's time, called once per run of a path's curves.)
+    if !plane.is_empty() {
+        super::simd::walk_plane(
+            segments,
+            &plane,
+            options,
+            lanes,
+            out,
+            &mut over,
+            &mut failed,
+        );
+    }
+    if !general.is_empty() {
+        walk_general(
+            segments,
+            &general,
+            options,
+            LANES,
+            out,
+            &mut over,
+            &mut failed_general,
+        );
+    }
     let first = match (failed, failed_general) {
         (Some(a), Some(b)) => Some(if b.0 < a.0 { b } else { a }),
         (a, b) => a.or(b),
