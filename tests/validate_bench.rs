@@ -329,6 +329,7 @@ fn bench_json_has_every_row() {
     expected.extend([
         "stroke cpu casteljau stroke, f64 (lines)",
         "stroke cpu lyon StrokeTessellator (triangles)",
+        "stroke cpu lyon StrokeTessellator, all curves at once (triangles)",
         "stroke cpu kurbo::stroke + flatten (lines)",
     ]);
     assert_eq!(names, expected);
@@ -372,8 +373,16 @@ fn bench_json_has_every_row() {
             assert_eq!(scalar[key], ours[key], "{key}");
         }
     }
+    // lyon's strokes in one call: the same triangles as curve by curve.
+    assert_eq!(
+        by_name_row(
+            rows,
+            "lyon StrokeTessellator, all curves at once (triangles)"
+        )["vertices"],
+        by_name_row(rows, "lyon StrokeTessellator (triangles)")["vertices"]
+    );
     // Into one buffer: the same vertices as each one's row.
-    let by_name = |n: &str| rows.iter().find(|r| r["name"] == n).unwrap();
+    let by_name = |n: &str| by_name_row(rows, n);
     for (one, each) in [
         ("casteljau adaptive, f64, into one buffer", ours),
         ("lyon_geom, into one buffer", lyon),
@@ -398,6 +407,13 @@ fn bench_json_has_every_row() {
         );
         assert!(r["lines_per_curve"].as_f64().unwrap() > 2.0, "{r}");
     }
+}
+
+/// The row of the bench's JSON named `name`.
+fn by_name_row<'a>(rows: &'a [serde_json::Value], name: &str) -> &'a serde_json::Value {
+    rows.iter()
+        .find(|r| r["name"] == name)
+        .unwrap_or_else(|| panic!("no row {name}"))
 }
 
 #[test]

@@ -101,6 +101,54 @@ pub fn lyon_stroke(seg: &Segment, width: f64, tol: f64) -> Option<Vec<DVec2>> {
     )
 }
 
+/// Every curve of `segments` that lyon strokes as one subpath of one lyon path (built once, as
+/// casteljau's stroke row gets its subpaths made).
+pub fn lyon_path_of_all(segments: &[Segment]) -> lyon_tessellation::path::Path {
+    use lyon_tessellation::math::point;
+    let mut b = lyon_tessellation::path::Path::builder();
+    for c in segments.iter().filter_map(|s| peer_points(s, false)) {
+        let p = |i: usize| point(c[i].x as f32, c[i].y as f32);
+        b.begin(p(0));
+        if c.len() == 3 {
+            b.quadratic_bezier_to(p(1), p(2));
+        } else {
+            b.cubic_bezier_to(p(1), p(2), p(3));
+        }
+        b.end(false);
+    }
+    b.build()
+}
+
+/// lyon's `StrokeTessellator` on `path` in one call, with the tessellator and the buffers kept
+/// from call to call (cleared first): what a caller who strokes many curves at once runs. The
+/// triangle count, or `None` where lyon fails.
+pub fn lyon_stroke_all(
+    path: &lyon_tessellation::path::Path,
+    width: f64,
+    tol: f64,
+    tessellator: &mut lyon_tessellation::StrokeTessellator,
+    out: &mut lyon_tessellation::VertexBuffers<DVec2, u32>,
+) -> Option<usize> {
+    use lyon_tessellation::{BuffersBuilder, LineCap, LineJoin, StrokeOptions, StrokeVertex};
+    out.vertices.clear();
+    out.indices.clear();
+    let options = StrokeOptions::tolerance(tol as f32)
+        .with_line_width(width as f32)
+        .with_line_join(LineJoin::Round)
+        .with_line_cap(LineCap::Round);
+    tessellator
+        .tessellate_path(
+            path,
+            &options,
+            &mut BuffersBuilder::new(out, |v: StrokeVertex| {
+                let q = v.position();
+                DVec2::new(f64::from(q.x), f64::from(q.y))
+            }),
+        )
+        .ok()?;
+    Some(out.indices.len() / 3)
+}
+
 /// `kurbo::stroke` on one curve (at half the tolerance), flattened by `kurbo::flatten` (the other
 /// half): closed rings.
 pub fn kurbo_stroke(seg: &Segment, width: f64, tol: f64) -> Option<Vec<Vec<DVec2>>> {
@@ -282,6 +330,29 @@ impl Runner<'_> {
             (m, count),
             dev,
         ));
+        // Like for like with casteljau's row (one call for every curve): one lyon path of every
+        // curve, one tessellator and one set of buffers kept across runs. The same tessellator
+        // and options as the row above, so its deviation is that row's.
+        self.tick("lyon StrokeTessellator, all curves at once");
+        let path = lyon_path_of_all(&taken);
+        let mut tessellator = lyon_tessellation::StrokeTessellator::new();
+        let mut buffers = lyon_tessellation::VertexBuffers::new();
+        let (_, w, all) = timed(self.options.repeats.min(3), || {
+            Ok((
+                None,
+                lyon_stroke_all(&path, width, tol, &mut tessellator, &mut buffers),
+            ))
+        })?;
+        if let Some(all) = all {
+            self.rows.push(stroke_row(
+                "lyon StrokeTessellator, all curves at once (triangles)",
+                "cpu",
+                (None, w),
+                (m, all as u64),
+                dev,
+            ));
+            self.notes.push("lyon StrokeTessellator, all curves at once: one lyon path of every curve (built outside the timing, as casteljau's subpaths are), one tessellator and one set of buffers kept across runs, like for like with casteljau's f64 row (one stroke_cpu call for every curve); the per-curve lyon row builds a path, a tessellator and buffers for each curve; its deviation is the per-curve row's (the same tessellator and options)".into());
+        }
         self.tick("kurbo::stroke");
         let (_, w, out) = timed(self.options.repeats.min(3), || {
             Ok((
