@@ -140,8 +140,9 @@ pub fn flatten_cpu(segments: &[Segment], options: &FlattenOptions) -> Result<Fla
 }
 
 /// [`flatten_cpu`] into the shared buffers of `out` (cleared first, its capacity kept): the same
-/// vertices and attributes, segment `i`'s at `out.ranges[i]`, with no allocation per segment and
-/// none at all once `out` is large enough. On an error (the first failing segment's, as
+/// vertices and attributes, segment `i`'s at `out.ranges[i]`, with no allocation per segment
+/// (once `out` is large enough, a call allocates only its drivers' few lists of segment indices).
+/// On an error (the first failing segment's, as
 /// [`flatten_cpu`]'s) `out` is left empty.
 pub fn flatten_cpu_into(
     segments: &[Segment],

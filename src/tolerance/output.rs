@@ -1,7 +1,7 @@
 //! Where the f64 reference's drivers put each segment's vertices: one [`SegmentSamples`] per
 //! segment ([`crate::tolerance::flatten_cpu`]), or every segment's in the shared buffers of one
 //! [`Polylines`] ([`crate::tolerance::flatten_cpu_into`]), which a caller reuses from call to
-//! call so that a warm call allocates nothing.
+//! call so that nothing is allocated per segment.
 
 use super::{add_attributes, lanes, FlattenOptions};
 use crate::cpu::curve::Curve;
@@ -43,7 +43,8 @@ impl Sink for Samples<'_> {
 /// [`crate::tolerance::flatten_cpu`]'s entry `i`). Segments' runs lie in the buffers in an
 /// unspecified order; each is contiguous. Made by [`crate::tolerance::flatten_cpu_into`], which
 /// clears and refills it, keeping its buffers' capacity: a renderer's loop or a rasterizer
-/// reuses one and allocates nothing once it is large enough.
+/// reuses one, and once it is large enough a call allocates only the drivers' few lists of
+/// segment indices.
 #[derive(Clone, Debug, Default)]
 pub struct Polylines {
     /// Every vertex's parameter.

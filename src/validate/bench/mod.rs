@@ -864,7 +864,7 @@ impl Runner<'_> {
 
     /// casteljau and `lyon_geom` on the peers' segments, each writing every curve's vertices
     /// into one buffer kept from run to run (what a renderer or a rasterizer does: no
-    /// allocation per curve, none at all once the buffer is large enough).
+    /// allocation per curve).
     fn one_buffer_rows(&mut self, segments: &[Segment], greedy: usize) -> Result<()> {
         let (tol, repeats) = (self.options.tolerance, self.options.repeats);
         self.tick("CPU adaptive, into one buffer");
