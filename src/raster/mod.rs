@@ -209,8 +209,9 @@ fn to_image(width: u32, height: u32, px: &[[f32; 4]]) -> image::RgbaImage {
 }
 
 /// The PNG file of `img` (8-bit RGBA, or RGB when every pixel is opaque): zlib level 5 with
-/// adaptive row filters, the fastest setting that keeps the files within 1.25× resvg's bytes. Exact-area anti-aliasing has finer
-/// edge values than resvg's 4 × 4 supersampled coverage, so the same encoder settings as resvg's
+/// adaptive row filters, the fastest setting that keeps the files within 1.25× resvg's bytes.
+/// Exact-area anti-aliasing has finer edge values than resvg's 4 × 4 supersampled coverage, so
+/// the same encoder settings as resvg's
 /// (the `png` crate's defaults, level 6) give 1.18–1.21× its bytes; level 5 gives 1.22–1.24× in
 /// 0.7–0.8× its time, level 2 1.30–1.33×, and the `png` crate's fast deflate (`fdeflate`)
 /// 1.4–2.3× (suite and real-world corpus of `BENCHMARKS.md`).

@@ -493,7 +493,6 @@ impl Converter<'_> {
         }
     }
 
-    /// `file:line: kind "id"` of the element with `id` (without the line where none has it).
     /// A path without an id named by the elements that set its dash pattern `d` (the same
     /// numbers, as usvg keeps them in f32): the first one's line and name, and how many others
     /// set it; `None` where no element does.
@@ -516,6 +515,7 @@ impl Converter<'_> {
         })
     }
 
+    /// `file:line: kind "id"` of the element with `id` (without the line where none has it).
     fn named(&self, kind: &str, id: &str) -> String {
         match self.lines.by_id.get(id) {
             Some(line) => format!("{}:{line}: {kind} {id:?}", self.path),
@@ -947,7 +947,7 @@ impl Converter<'_> {
                     .is_some_and(|st| crate::stroke::too_many_dashes(&st.subpaths, &st.style)) =>
             {
                 let source = match (p.id().is_empty(), p.stroke().and_then(|s| s.dasharray())) {
-                    (true, Some(d)) => self.dash_source(d).unwrap_or(path.source.clone()),
+                    (true, Some(d)) => self.dash_source(d).unwrap_or_else(|| path.source.clone()),
                     _ => path.source.clone(),
                 };
                 self.warn_once(

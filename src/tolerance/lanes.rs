@@ -217,21 +217,30 @@ pub(crate) fn flatten_f64(segments: &[Segment], options: &FlattenOptions) -> Res
     options.validate()?;
     let mut out: Vec<SegmentSamples> = Vec::with_capacity(segments.len());
     out.resize_with(segments.len(), SegmentSamples::default);
-    let sink = &mut Samples {
-        segments,
-        options,
-        out: &mut out,
-    };
-    let capped = flatten_into(segments, options, sink)?;
+    let capped = flatten_into_samples(segments, options, &mut out)?;
     Ok(Flattening {
         tessellation: Tessellation { segments: out },
         capped,
     })
 }
 
-/// [`flatten_f64`] into `out` (one entry per segment, in order; the options checked): the
-/// capped segments, in order, or the error of the first failing segment. Threads each take a
-/// run of segments and their own run of `out`, with no lock.
+/// [`flatten_into`] with one [`SegmentSamples`] per segment: `out[i]` is segment `i`'s.
+pub(crate) fn flatten_into_samples(
+    segments: &[Segment],
+    options: &FlattenOptions,
+    out: &mut [SegmentSamples],
+) -> Result<Vec<usize>> {
+    let sink = &mut Samples {
+        segments,
+        options,
+        out,
+    };
+    flatten_into(segments, options, sink)
+}
+
+/// [`flatten_f64`] into the sink `out` (each segment's vertices once, by input index; the
+/// options checked): the capped segments, in order, or the error of the first failing segment.
+/// Threads each take a run of segments and a sink of their own, with no lock.
 pub(crate) fn flatten_into(
     segments: &[Segment],
     options: &FlattenOptions,

@@ -142,8 +142,7 @@ pub fn flatten_cpu(segments: &[Segment], options: &FlattenOptions) -> Result<Fla
 /// [`flatten_cpu`] into the shared buffers of `out` (cleared first, its capacity kept): the same
 /// vertices and attributes, segment `i`'s at `out.ranges[i]`, with no allocation per segment
 /// (once `out` is large enough, a call allocates only its drivers' few lists of segment indices).
-/// On an error (the first failing segment's, as
-/// [`flatten_cpu`]'s) `out` is left empty.
+/// On an error (the first failing segment's, as [`flatten_cpu`]'s) `out` is left empty.
 pub fn flatten_cpu_into(
     segments: &[Segment],
     options: &FlattenOptions,
@@ -166,14 +165,17 @@ pub(crate) fn add_attributes(seg: &Segment, s: &mut SegmentSamples, attrs: Attri
     if !attrs.needs_derivatives() {
         return;
     }
-    let d: Vec<(DVec3, DVec3)> =
-        s.t.iter()
-            .map(|&t| (seg.deriv_at(t, 1), seg.deriv_at(t, 2)))
-            .collect();
-    let f: Vec<(DVec3, f64)> = d.iter().map(|(a, b)| frame(*a, *b, seg.dim())).collect();
-    s.tangent = attrs.tangent.then(|| d.iter().map(|x| x.0).collect());
-    s.normal = attrs.normal.then(|| f.iter().map(|x| x.0).collect());
-    s.curvature = attrs.curvature.then(|| f.iter().map(|x| x.1).collect());
+    let a: Vec<(DVec3, DVec3, f64)> = s.t.iter().map(|&t| attributes_at(seg, t)).collect();
+    s.tangent = attrs.tangent.then(|| a.iter().map(|x| x.0).collect());
+    s.normal = attrs.normal.then(|| a.iter().map(|x| x.1).collect());
+    s.curvature = attrs.curvature.then(|| a.iter().map(|x| x.2).collect());
+}
+
+/// The tangent dP/dt, unit normal and curvature of `seg` at `t` (the f64 reference).
+pub(crate) fn attributes_at(seg: &Segment, t: f64) -> (DVec3, DVec3, f64) {
+    let d1 = seg.deriv_at(t, 1);
+    let (normal, curvature) = frame(d1, seg.deriv_at(t, 2), seg.dim());
+    (d1, normal, curvature)
 }
 
 /// Largest distance from the f64 curve to a polyline, measured on `per_chord` samples between the

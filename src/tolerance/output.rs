@@ -3,11 +3,10 @@
 //! [`Polylines`] ([`crate::tolerance::flatten_cpu_into`]), which a caller reuses from call to
 //! call so that nothing is allocated per segment.
 
-use super::{add_attributes, lanes, FlattenOptions};
-use crate::cpu::curve::Curve;
+use super::{add_attributes, attributes_at, lanes, FlattenOptions};
 use crate::cpu::segment::Segment;
 use crate::error::Result;
-use crate::eval::{frame, SegmentSamples};
+use crate::eval::SegmentSamples;
 use glam::DVec3;
 use std::ops::Range;
 
@@ -147,9 +146,7 @@ impl Polylines {
             curvature.resize(n, 0.0);
             for (seg, r) in segments.iter().zip(&self.ranges) {
                 for j in r.clone() {
-                    let (d1, d2) = (seg.deriv_at(self.t[j], 1), seg.deriv_at(self.t[j], 2));
-                    let (nrm, k) = frame(d1, d2, seg.dim());
-                    (tangent[j], normal[j], curvature[j]) = (d1, nrm, k);
+                    (tangent[j], normal[j], curvature[j]) = attributes_at(seg, self.t[j]);
                 }
             }
         }

@@ -887,12 +887,7 @@ pub fn flatten_cpu_parallel(
         .enumerate()
         .map(|(k, (out, segs))| {
             let offset = k * run;
-            let sink = &mut crate::tolerance::output::Samples {
-                segments: segs,
-                options,
-                out,
-            };
-            crate::tolerance::lanes::flatten_into(segs, options, sink)
+            crate::tolerance::lanes::flatten_into_samples(segs, options, out)
                 .map(|capped| capped.into_iter().map(|i| i + offset).collect::<Vec<_>>())
                 .map_err(|e| renumber(e, offset))
         })

@@ -56,43 +56,12 @@ pub(super) fn in_triangles(tris: &[DVec2], p: DVec2) -> bool {
 
 /// lyon's `StrokeTessellator` on one curve: triangle vertices (three per triangle).
 pub fn lyon_stroke(seg: &Segment, width: f64, tol: f64) -> Option<Vec<DVec2>> {
-    use lyon_tessellation::math::point;
-    use lyon_tessellation::{
-        BuffersBuilder, LineCap, LineJoin, StrokeOptions, StrokeTessellator, StrokeVertex,
-        VertexBuffers,
-    };
-    let c = peer_points(seg, false)?;
-    let p = |i: usize| point(c[i].x as f32, c[i].y as f32);
-    let mut b = lyon_tessellation::path::Path::builder();
-    b.begin(p(0));
-    match c.len() {
-        2 => {
-            b.line_to(p(1));
-        }
-        3 => {
-            b.quadratic_bezier_to(p(1), p(2));
-        }
-        _ => {
-            b.cubic_bezier_to(p(1), p(2), p(3));
-        }
-    }
-    b.end(false);
-    let path = b.build();
-    let mut out: VertexBuffers<DVec2, u32> = VertexBuffers::new();
-    let options = StrokeOptions::tolerance(tol as f32)
-        .with_line_width(width as f32)
-        .with_line_join(LineJoin::Round)
-        .with_line_cap(LineCap::Round);
-    StrokeTessellator::new()
-        .tessellate_path(
-            &path,
-            &options,
-            &mut BuffersBuilder::new(&mut out, |v: StrokeVertex| {
-                let q = v.position();
-                DVec2::new(f64::from(q.x), f64::from(q.y))
-            }),
-        )
-        .ok()?;
+    peer_points(seg, false)?;
+    // A path, a tessellator and buffers of its own.
+    let path = lyon_path_of_all(std::slice::from_ref(seg));
+    let mut out = lyon_tessellation::VertexBuffers::new();
+    let mut tessellator = lyon_tessellation::StrokeTessellator::new();
+    lyon_stroke_all(&path, width, tol, &mut tessellator, &mut out)?;
     Some(
         out.indices
             .iter()
