@@ -321,6 +321,7 @@ fn bench_json_has_every_row() {
         "adaptive cpu kurbo::flatten",
         "adaptive cpu lyon_geom",
         "adaptive cpu casteljau adaptive, f64, into one buffer",
+        "adaptive cpu casteljau adaptive, f64, into one buffer, all threads",
         "adaptive cpu lyon_geom, into one buffer",
     ]);
     if gpu {
@@ -385,6 +386,10 @@ fn bench_json_has_every_row() {
     let by_name = |n: &str| by_name_row(rows, n);
     for (one, each) in [
         ("casteljau adaptive, f64, into one buffer", ours),
+        (
+            "casteljau adaptive, f64, into one buffer, all threads",
+            ours,
+        ),
         ("lyon_geom, into one buffer", lyon),
     ] {
         for key in [

@@ -151,6 +151,48 @@ pub fn flatten_cpu_into(
     out.fill(segments, options)
 }
 
+/// [`flatten_cpu_into`] on up to `threads` threads (scoped, started per call; one where there
+/// are fewer than 8192 segments per thread): the same vertices of every segment, the same capped
+/// segments and the same error (the first failing segment's). Each thread takes runs of
+/// consecutive segments in turn and writes their vertices to buffers of its own (the calling
+/// thread's are `out`'s), which are appended to `out`'s once all are done; the other threads'
+/// buffers are kept in `out` for the next call. Attributes, when asked for, are added on the
+/// calling thread.
+pub fn flatten_cpu_into_parallel(
+    segments: &[Segment],
+    options: &FlattenOptions,
+    threads: usize,
+    out: &mut Polylines,
+) -> Result<()> {
+    out.fill_parallel(segments, options, threads)
+}
+
+/// The threads the host offers (asked once: on Linux the answer reads the cgroup's quota from
+/// files).
+pub fn host_threads() -> usize {
+    static HOST_THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *HOST_THREADS.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
+/// `e` of a run of segments starting at `offset`, renumbered to the whole input.
+pub(crate) fn renumber(e: Error, offset: usize) -> Error {
+    match e {
+        Error::Segment { index, source } => Error::Segment {
+            index: index + offset,
+            source,
+        },
+        other => other,
+    }
+}
+
+/// The segment an error names, if any.
+pub(crate) fn segment_of(e: &Error) -> Option<usize> {
+    match e {
+        Error::Segment { index, .. } => Some(*index),
+        _ => None,
+    }
+}
+
 /// The error for a segment over the vertex cap.
 pub(crate) fn over_cap_error(index: usize, cap: u32) -> Error {
     Error::InvalidArgument {

@@ -9,6 +9,16 @@ use crate::error::Result;
 use crate::eval::SegmentSamples;
 use glam::DVec3;
 use std::ops::Range;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// Segments a thread of [`Polylines::fill_parallel`] takes at a time: enough to fill the lanes
+/// many times over, few enough that threads finish together.
+const PARALLEL_CHUNK: usize = 2048;
+
+/// Fewest segments per thread for [`Polylines::fill_parallel`] to start one (below it, starting
+/// a thread costs more than it saves).
+const PARALLEL_LEAST: usize = 4 * PARALLEL_CHUNK;
 
 /// What the drivers write to: segment `index`'s vertices, once per segment, in any order of
 /// segments.
@@ -61,6 +71,63 @@ pub struct Polylines {
     /// Input segments whose pieces hit the vertex cap (only with
     /// [`super::CapPolicy::Warn`]; their deviation may exceed the tolerance).
     pub capped: Vec<usize>,
+    /// The other threads' vertices of [`crate::tolerance::flatten_cpu_into_parallel`], kept for
+    /// their capacity.
+    parts: Vec<Part>,
+}
+
+/// One thread's vertices, before they join the shared buffers.
+#[derive(Clone, Debug, Default)]
+struct Part {
+    t: Vec<f64>,
+    points: Vec<DVec3>,
+}
+
+/// Append a run of vertices to `t` and `points`; its range there.
+#[inline]
+fn push_run(
+    buf_t: &mut Vec<f64>,
+    buf_points: &mut Vec<DVec3>,
+    t: &[f64],
+    points: &[DVec3],
+) -> Range<usize> {
+    let start = buf_points.len();
+    // Most runs are a few vertices (glyphs' curves: two or three): pushed one by one, with
+    // no call to copy them.
+    if points.len() <= 4 {
+        for (&u, &p) in t.iter().zip(points) {
+            buf_t.push(u);
+            buf_points.push(p);
+        }
+    } else {
+        buf_t.extend_from_slice(t);
+        buf_points.extend_from_slice(points);
+    }
+    start..buf_points.len()
+}
+
+/// A run of segments written by one thread: vertices appended to that thread's buffers, ranges
+/// (relative to them) into the run's entries of the shared ranges.
+struct RunSink<'a> {
+    t: &'a mut Vec<f64>,
+    points: &'a mut Vec<DVec3>,
+    ranges: &'a mut [Range<usize>],
+}
+
+impl Sink for RunSink<'_> {
+    #[inline]
+    fn put(&mut self, index: usize, t: &[f64], points: &[DVec3]) {
+        self.ranges[index] = push_run(self.t, self.points, t, points);
+    }
+}
+
+/// What one thread of [`Polylines::fill_parallel`] did: the runs it took (by first segment),
+/// the capped segments among them, its first failure by index.
+#[derive(Default)]
+struct Done {
+    runs: Vec<usize>,
+    capped: Vec<usize>,
+    failed: Option<(usize, crate::error::Error)>,
 }
 
 impl Polylines {
@@ -132,6 +199,116 @@ impl Polylines {
         Ok(())
     }
 
+    /// [`Polylines::fill`] on up to `threads` threads (see
+    /// [`crate::tolerance::flatten_cpu_into_parallel`]).
+    pub(crate) fn fill_parallel(
+        &mut self,
+        segments: &[Segment],
+        options: &FlattenOptions,
+        threads: usize,
+    ) -> Result<()> {
+        self.fill_in_runs(segments, options, threads, PARALLEL_CHUNK, PARALLEL_LEAST)
+    }
+
+    /// [`Polylines::fill_parallel`] in runs of `chunk` segments, on at most one thread per
+    /// `least` segments.
+    pub(crate) fn fill_in_runs(
+        &mut self,
+        segments: &[Segment],
+        options: &FlattenOptions,
+        threads: usize,
+        chunk: usize,
+        least: usize,
+    ) -> Result<()> {
+        let threads = threads.min(segments.len() / least.max(1));
+        if threads <= 1 {
+            return self.fill(segments, options);
+        }
+        self.clear();
+        options.validate()?;
+        self.ranges.resize(segments.len(), 0..0);
+        let mut parts = std::mem::take(&mut self.parts);
+        parts.resize_with(threads - 1, Part::default);
+        for p in &mut parts {
+            p.t.clear();
+            p.points.clear();
+        }
+        // Runs of consecutive segments handed out in order; each thread appends the vertices of
+        // the runs it takes to buffers of its own (the calling thread's are the output's), with
+        // no lock on them. A run starting past a failure found already is skipped: the first
+        // failure by index is still found, as the serial fill finds it.
+        let queue = Mutex::new(self.ranges.chunks_mut(chunk.max(1)).enumerate());
+        let first_failure = AtomicUsize::new(usize::MAX);
+        let work = |t: &mut Vec<f64>, points: &mut Vec<DVec3>| {
+            let mut done = Done::default();
+            loop {
+                let next = queue.lock().unwrap_or_else(|e| e.into_inner()).next();
+                let Some((k, ranges)) = next else {
+                    break;
+                };
+                let base = k * chunk.max(1);
+                if base > first_failure.load(Ordering::Relaxed) {
+                    continue;
+                }
+                let run = &segments[base..base + ranges.len()];
+                let sink = &mut RunSink { t, points, ranges };
+                match lanes::flatten_into(run, options, sink) {
+                    Ok(capped) => done.capped.extend(capped.into_iter().map(|i| i + base)),
+                    Err(e) => {
+                        let e = super::renumber(e, base);
+                        let at = super::segment_of(&e).unwrap_or(base);
+                        first_failure.fetch_min(at, Ordering::Relaxed);
+                        if done.failed.as_ref().is_none_or(|(f, _)| at < *f) {
+                            done.failed = Some((at, e));
+                        }
+                    }
+                }
+                done.runs.push(base);
+            }
+            done
+        };
+        let (t, points) = (&mut self.t, &mut self.points);
+        let mut dones: Vec<Done> = std::thread::scope(|scope| {
+            let handles: Vec<_> = parts
+                .iter_mut()
+                .map(|p| scope.spawn(|| work(&mut p.t, &mut p.points)))
+                .collect();
+            let mut dones = vec![work(t, points)];
+            dones.extend(
+                handles
+                    .into_iter()
+                    .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))),
+            );
+            dones
+        });
+        let failure = dones
+            .iter_mut()
+            .filter_map(|d| d.failed.take())
+            .min_by_key(|(at, _)| *at);
+        if let Some((_, e)) = failure {
+            self.clear();
+            self.parts = parts;
+            return Err(e);
+        }
+        // The other threads' vertices after the calling thread's, their ranges moved with them.
+        for (part, done) in parts.iter().zip(&dones[1..]) {
+            let offset = self.points.len();
+            for &base in &done.runs {
+                let end = (base + chunk.max(1)).min(segments.len());
+                for r in &mut self.ranges[base..end] {
+                    *r = r.start + offset..r.end + offset;
+                }
+            }
+            self.t.extend_from_slice(&part.t);
+            self.points.extend_from_slice(&part.points);
+        }
+        self.parts = parts;
+        self.capped = dones.into_iter().flat_map(|d| d.capped).collect();
+        self.capped.sort_unstable();
+        self.add_attributes(segments, options);
+        Ok(())
+    }
+
     /// Tangents, normals and curvatures at every vertex from the f64 reference, as `options`
     /// asks (the buffers of those not asked for are dropped).
     fn add_attributes(&mut self, segments: &[Segment], options: &FlattenOptions) {
@@ -159,18 +336,6 @@ impl Polylines {
 impl Sink for Polylines {
     #[inline]
     fn put(&mut self, index: usize, t: &[f64], points: &[DVec3]) {
-        let start = self.points.len();
-        // Most runs are a few vertices (glyphs' curves: two or three): pushed one by one, with
-        // no call to copy them.
-        if points.len() <= 4 {
-            for (&u, &p) in t.iter().zip(points) {
-                self.t.push(u);
-                self.points.push(p);
-            }
-        } else {
-            self.t.extend_from_slice(t);
-            self.points.extend_from_slice(points);
-        }
-        self.ranges[index] = start..self.points.len();
+        self.ranges[index] = push_run(&mut self.t, &mut self.points, t, points);
     }
 }

@@ -251,11 +251,9 @@ pub(crate) fn par_runs<T: Sync, U: Send>(
     per_thread: usize,
     f: impl Fn(usize, &[T]) -> U + Sync,
 ) -> Vec<U> {
-    // Asked once: on Linux the answer reads the cgroup's quota from files.
-    static HOST_THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
-    let host =
-        *HOST_THREADS.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let threads = host.min(8).min(items.len() / per_thread.max(1));
+    let threads = super::host_threads()
+        .min(8)
+        .min(items.len() / per_thread.max(1));
     if threads <= 1 {
         return vec![f(0, items)];
     }

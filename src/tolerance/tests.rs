@@ -498,6 +498,58 @@ fn polylines_hold_the_vertices_of_flatten_cpu() {
     assert!(e.to_string().contains("tolerance"), "{e}");
 }
 
+/// The threaded fill gives every segment the vertices, capped list and error of the serial one,
+/// whichever thread takes which run (runs of 7 segments, up to 3 threads), and reuses its
+/// buffers.
+#[test]
+fn threads_fill_polylines_as_one_thread_does() {
+    use crate::validate::random::{random_segments, RandomSpec};
+    let segs = random_segments(&RandomSpec {
+        count: 400,
+        seed: 43,
+        min_degree: 1,
+        max_degree: 5,
+        rational: 0.2,
+        three_d: 0.2,
+        intervals: true,
+        ..Default::default()
+    });
+    let (mut serial, mut threaded) = (Polylines::new(), Polylines::new());
+    for attributes in [AttributeSet::NONE, AttributeSet::ALL] {
+        for threads in [1, 2, 3] {
+            let options = FlattenOptions::tolerance(0.05).attributes(attributes);
+            flatten_cpu_into(&segs, &options, &mut serial).unwrap();
+            threaded
+                .fill_in_runs(&segs, &options, threads, 7, 20)
+                .unwrap();
+            assert_eq!(threaded.len(), segs.len());
+            for i in 0..segs.len() {
+                assert_eq!(threaded.samples(i), serial.samples(i), "segment {i}");
+            }
+            assert_eq!(threaded.points.len(), serial.points.len());
+            assert_eq!(threaded.t.len(), threaded.points.len());
+        }
+    }
+    // Capped segments in order, and the first failing segment's error, in any thread's run.
+    let mut some: Vec<Segment> = (0..200).map(|_| wave_cubic(1.0)).collect();
+    for i in [150, 12, 95] {
+        some[i] = wave_cubic(1e4);
+    }
+    let capped = FlattenOptions::tolerance(0.05).cap(8);
+    let warn = capped.on_cap(CapPolicy::Warn);
+    threaded.fill_in_runs(&some, &warn, 3, 5, 10).unwrap();
+    assert_eq!(threaded.capped, vec![12, 95, 150]);
+    let e = threaded.fill_in_runs(&some, &capped, 3, 5, 10).unwrap_err();
+    assert!(e.to_string().contains("segment 12"), "{e}");
+    assert!(threaded.is_empty() && threaded.points.is_empty() && threaded.capped.is_empty());
+    // The public call (too few segments for a second thread here) and bad options.
+    flatten_cpu_into_parallel(&some, &warn, 2, &mut threaded).unwrap();
+    assert_eq!(threaded.capped, vec![12, 95, 150]);
+    let bad = FlattenOptions::tolerance(f64::NAN);
+    let e = threaded.fill_in_runs(&some, &bad, 3, 5, 10).unwrap_err();
+    assert!(e.to_string().contains("tolerance"), "{e}");
+}
+
 /// A plane cubic wave three times `r` long: few chords at r = 1, many at r = 10⁴.
 pub(super) fn wave_cubic(r: f64) -> Segment {
     Segment::Polynomial(

@@ -15,7 +15,7 @@ use crate::error::Num;
 use crate::error::{Error, Result};
 use crate::eval::{documented_bound, error_scale, evaluate_cpu, Request, Tessellation};
 use crate::gpu::{AdaptiveEngine, AdaptiveFrame, GpuContext, UniformEngine, UniformFrame};
-use crate::tolerance::{measured_deviation, CapPolicy, FlattenOptions};
+use crate::tolerance::{measured_deviation, renumber, CapPolicy, FlattenOptions};
 use crate::Curve;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -572,17 +572,6 @@ impl KernelAcc {
             worst_along_t,
             exceeding,
         }
-    }
-}
-
-/// An error of a chunk renumbered to the whole input.
-fn renumber(e: Error, offset: usize) -> Error {
-    match e {
-        Error::Segment { index, source } => Error::Segment {
-            index: index + offset,
-            source,
-        },
-        other => other,
     }
 }
 

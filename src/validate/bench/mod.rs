@@ -880,6 +880,18 @@ impl Runner<'_> {
         let name = "casteljau adaptive, f64, into one buffer";
         let r = self.one_thread_row(name, w, segments, &tess, greedy);
         self.rows.push(r);
+        self.tick("CPU adaptive, into one buffer, all threads");
+        let threads = self.threads;
+        let (_, w, ()) = timed(repeats, || {
+            crate::tolerance::flatten_cpu_into_parallel(segments, &flatten, threads, &mut flat)?;
+            Ok((None, ()))
+        })?;
+        let tess = Tessellation {
+            segments: (0..flat.len()).filter_map(|i| flat.samples(i)).collect(),
+        };
+        let name = "casteljau adaptive, f64, into one buffer, all threads";
+        let r = self.tessellation_row(name, "cpu", threads, (None, w), segments, &tess, greedy);
+        self.rows.push(r);
         self.tick("lyon_geom, into one buffer");
         let (mut points, mut ranges) = (Vec::new(), Vec::new());
         let (_, w, ()) = timed(repeats, || {
@@ -899,7 +911,7 @@ impl Runner<'_> {
         );
         self.rows.push(r);
         self.notes.push(
-            "into one buffer: casteljau (tolerance::flatten_cpu_into) and lyon_geom each write every curve's vertices into one buffer kept from run to run, like for like; the other rows give each curve a vector of its own (lyon_geom's grows as it pushes), which is most of lyon_geom's time there".into(),
+            "into one buffer: casteljau (tolerance::flatten_cpu_into) and lyon_geom each write every curve's vertices into one buffer kept from run to run, like for like; the other rows give each curve a vector of its own (lyon_geom's grows as it pushes), which is most of lyon_geom's time there; the all-threads row is tolerance::flatten_cpu_into_parallel (each thread takes runs of 2048 curves into buffers of its own, appended to the shared ones at the end)".into(),
         );
         Ok(())
     }
