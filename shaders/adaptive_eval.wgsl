@@ -62,5 +62,5 @@ fn adaptive_eval(
             vec4<f32>(a.normal_curvature.xyz, a.normal_curvature.w / scale),
         );
     }
-    positions[out] = piece_vertex(piece, jt.h);
+    store_position(out, piece_vertex(piece, jt.h));
 }

@@ -279,11 +279,6 @@ fn closed_vertex(cp: SmallPoints, piece: Piece, c: WalkCurve, a: WalkPoint) -> v
     return select(power, walk_vertex(cp, piece, a.u), c.conic);
 }
 
-// Vertex i of the closed forms' builds (the plane build's vertices hold z = 0 and w = 1).
-fn store_position(i: u32, v: vec4<f32>) {
-    positions[i] = v;
-}
-
 @compute @workgroup_size(64)
 fn adaptive_walk(@builtin(global_invocation_id) gid: vec3<u32>) {
     let p = vertex_index(gid);

@@ -47,6 +47,6 @@ fn adaptive_walk_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
                 vec4<f32>(a.normal_curvature.xyz, a.normal_curvature.w / scale),
             );
         }
-        positions[v] = piece_vertex(piece, jt.h);
+        store_position(v, piece_vertex(piece, jt.h));
     }
 }

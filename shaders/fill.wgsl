@@ -10,5 +10,5 @@ fn fill(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (v >= params.vertex_count) {
         return;
     }
-    positions[v] = vec4<f32>(f32(v), 0.0, 0.0, 1.0);
+    store_position(v, vec4<f32>(f32(v), 0.0, 0.0, 1.0));
 }

@@ -247,7 +247,7 @@ fn translated(p: vec4<f32>, c: vec3<f32>) -> vec4<f32> {
 // w = 1 for a segment whose weights are all 1 (its walked w errs).
 fn write_position(v: u32, seg: Segment, u: f32, h: vec4<f32>, c: vec3<f32>) {
     let x = select(cartesian(h), known_point(h).xyz, (seg.flags & FLAG_UNIT_WEIGHTS) != 0u);
-    positions[v] = vec4<f32>(x + c, 1.0);
+    store_position(v, vec4<f32>(x + c, 1.0));
     if (ATTRIBUTES && (params.attributes & ATTR_T) != 0u) {
         attributes[v] = Attributes(vec4<f32>(0.0, 0.0, 0.0, mix(seg.t0, seg.t1, u)), vec4<f32>(0.0));
     }

@@ -64,7 +64,7 @@ struct Attributes {
 @group(0) @binding(1) var<storage, read> segments: array<Segment>;
 // Homogeneous control points (x·w, y·w, z·w, w).
 @group(0) @binding(2) var<storage, read> points: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read_write> positions: array<vec4<f32>>;
+#include "positions.wgsl"
 @group(0) @binding(4) var<storage, read_write> attributes: array<Attributes>;
 // Per-vertex unit parameters, read when params.flags has FLAG_EXPLICIT_U.
 @group(0) @binding(5) var<storage, read> explicit_u: array<f32>;
@@ -324,7 +324,7 @@ fn write_vertex(v: u32, seg: Segment, u: f32, hv: vec4<f32>, h1v: vec4<f32>, h2v
     let h1 = known_derivative(h1v);
     let h2 = known_derivative(h2v);
     let x = cartesian(h);
-    positions[v] = vec4<f32>(x, 1.0);
+    store_position(v, vec4<f32>(x, 1.0));
     if (!wants_attributes()) {
         return;
     }

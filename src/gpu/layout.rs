@@ -21,6 +21,35 @@ pub const FLAG_EXPLICIT_U: u32 = 1;
 /// Control points one kernel invocation holds (degree ≤ 31).
 pub const MAX_POINTS: u32 = 32;
 
+/// How an engine stores vertex positions in its output buffer (WGSL: `shaders/positions.wgsl`
+/// and `shaders/positions_vec2.wgsl`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum PositionFormat {
+    /// `vec4<f32>` (x, y, z, 1): 16 bytes a vertex, for curves in the plane and in space.
+    #[default]
+    Vec4,
+    /// `vec2<f32>` (x, y): 8 bytes a vertex, half the stores, for frames of 2D curves only.
+    Vec2,
+}
+
+impl PositionFormat {
+    /// Bytes per vertex in the positions buffer.
+    pub fn stride(self) -> u64 {
+        match self {
+            PositionFormat::Vec4 => 16,
+            PositionFormat::Vec2 => 8,
+        }
+    }
+
+    /// The vertex format a render pipeline draws the positions buffer with.
+    pub fn vertex_format(self) -> wgpu::VertexFormat {
+        match self {
+            PositionFormat::Vec4 => wgpu::VertexFormat::Float32x4,
+            PositionFormat::Vec2 => wgpu::VertexFormat::Float32x2,
+        }
+    }
+}
+
 /// One segment of a batch. WGSL twin: `Segment` in `shaders/shared.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]

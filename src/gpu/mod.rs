@@ -37,7 +37,7 @@ pub use layout::{
     ATTR_TANGENT, FLAG_3D, FLAG_EXPLICIT_U, FLAG_UNIT_WEIGHTS, MAX_POINTS, STATUS_OVER_CAP,
     STATUS_PLACED, STATUS_UNIFORM,
 };
-pub use layout::{DrawArgs, VertexAttributes};
+pub use layout::{DrawArgs, PositionFormat, VertexAttributes};
 #[cfg(any(test, feature = "twins"))]
 pub use layout::{
     StrokeParams, StrokePiece, CAP_BUTT, CAP_ROUND, CAP_SQUARE, JOIN_BEVEL, JOIN_MITER, JOIN_ROUND,

@@ -1,7 +1,9 @@
 //! WGSL sources and their builds. A build ([`ShaderBuild`]) is one kernel file with the shared
 //! files it includes (`#include "file.wgsl"` lines, each file once), the size of its private
 //! arrays (`MAX_POINTS`, which WGSL requires to be a constant expression, so it is the one line
-//! the build writes), and values for the file's `override` constants, which wgpu sets through
+//! the build writes), the type of its positions (the file that `positions.wgsl` stands for:
+//! itself, vec4, or `positions_vec2.wgsl`; a storage array's type cannot be an override), and
+//! values for the file's `override` constants, which wgpu sets through
 //! `PipelineCompilationOptions::constants`. No build edits the text of a file.
 //!
 //! Which builds the engines make, and the measured gain that keeps each, are listed in
@@ -12,8 +14,16 @@ use super::Kernel;
 
 /// The WGSL files of the compute kernels and what they include, by the names `#include` lines
 /// use (a kernel's file is named for its entry point).
-const FILES: [(&str, &str); 16] = [
+const FILES: [(&str, &str); 18] = [
     ("shared.wgsl", include_str!("../../shaders/shared.wgsl")),
+    (
+        "positions.wgsl",
+        include_str!("../../shaders/positions.wgsl"),
+    ),
+    (
+        "positions_vec2.wgsl",
+        include_str!("../../shaders/positions_vec2.wgsl"),
+    ),
     (
         "adaptive_shared.wgsl",
         include_str!("../../shaders/adaptive_shared.wgsl"),
@@ -151,6 +161,8 @@ pub(crate) struct ShaderBuild {
     pub(crate) points: u32,
     /// `override` constants and their values.
     pub(crate) constants: Vec<(&'static str, f64)>,
+    /// Positions as vec2 (`positions_vec2.wgsl` for `positions.wgsl`).
+    pub(crate) vec2_positions: bool,
 }
 
 impl ShaderBuild {
@@ -161,7 +173,14 @@ impl ShaderBuild {
             kernel,
             points: super::layout::MAX_POINTS,
             constants: Vec::new(),
+            vec2_positions: false,
         }
+    }
+
+    /// The build storing positions as vec2 (x, y), for frames of 2D curves that ask for it.
+    pub(crate) fn vec2_positions(mut self) -> Self {
+        self.vec2_positions = true;
+        self
     }
 
     /// The build with arrays of `points` control points.
@@ -189,8 +208,12 @@ impl ShaderBuild {
     /// The WGSL text of the build: `MAX_POINTS`, then the kernel's file with its includes.
     pub(crate) fn source(&self) -> String {
         let name = format!("{}.wgsl", self.kernel.entry_point());
+        let files = |n: &str| match n {
+            "positions.wgsl" if self.vec2_positions => file("positions_vec2.wgsl"),
+            _ => file(n),
+        };
         let body =
-            expand(&name, &file).unwrap_or_else(|e| panic!("the crate's WGSL is malformed: {e}"));
+            expand(&name, &files).unwrap_or_else(|e| panic!("the crate's WGSL is malformed: {e}"));
         format!(
             "const MAX_POINTS: u32 = {}u;\n{body}",
             self.points.clamp(1, super::layout::MAX_POINTS)

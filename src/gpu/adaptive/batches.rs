@@ -63,14 +63,69 @@ pub(crate) fn plane_eval_build() -> ShaderBuild {
     shaders::planar(shaders::polynomial(eval_build_of(0)))
 }
 
-/// Every shader build the engine may make (for the naga test of each).
+/// A pipeline of the adaptive engine, by the build it runs (see [`AdaptiveEngine`]'s fields).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Pipe {
+    /// `walk[i]`, by [`piece_class`].
+    Walk(usize),
+    /// `plane[0]`: the polynomial walk of plane pieces.
+    PlaneWalk,
+    /// `drawing[i]`: a closed forms' walk writing no parameter u ([`drawing_index`]).
+    Drawing(usize),
+    /// `eval[i]`, by [`eval_build`].
+    Eval(usize),
+    /// `plane[1]`: `adaptive_walk_eval` of plane pieces, positions only.
+    PlaneEval,
+}
+
+impl Pipe {
+    /// Every pipe, in the order of [`Pipe::index`].
+    pub(crate) const ALL: [Pipe; 13] = [
+        Pipe::Walk(0),
+        Pipe::Walk(1),
+        Pipe::Walk(2),
+        Pipe::Walk(3),
+        Pipe::Walk(4),
+        Pipe::PlaneWalk,
+        Pipe::Drawing(0),
+        Pipe::Drawing(1),
+        Pipe::Drawing(2),
+        Pipe::Eval(0),
+        Pipe::Eval(1),
+        Pipe::Eval(2),
+        Pipe::PlaneEval,
+    ];
+    pub(super) const COUNT: usize = Pipe::ALL.len();
+
+    /// Its place in [`Pipe::ALL`].
+    pub(super) fn index(self) -> usize {
+        match self {
+            Pipe::Walk(i) => i,
+            Pipe::PlaneWalk => 5,
+            Pipe::Drawing(i) => 6 + i,
+            Pipe::Eval(i) => 9 + i,
+            Pipe::PlaneEval => 12,
+        }
+    }
+
+    /// The build it runs (positions as vec4).
+    pub(crate) fn build(self) -> ShaderBuild {
+        match self {
+            Pipe::Walk(i) => walk_builds()[i].clone(),
+            Pipe::PlaneWalk => closed_walk_build(2),
+            Pipe::Drawing(i) => shaders::without_parameters(closed_walk_build(i)),
+            Pipe::Eval(i) => eval_build_of(i),
+            Pipe::PlaneEval => plane_eval_build(),
+        }
+    }
+}
+
+/// Every shader build the engine may make (for the naga test of each): every [`Pipe`]'s, with
+/// positions as vec4 and as vec2, and the ranges.
 #[cfg(test)]
 pub(crate) fn every_build() -> Vec<ShaderBuild> {
-    let mut all: Vec<ShaderBuild> = walk_builds().into();
-    all.extend((0..3).map(eval_build_of));
-    all.push(closed_walk_build(2));
-    all.push(plane_eval_build());
-    all.extend((0..3).map(|i| shaders::without_parameters(closed_walk_build(i))));
+    let mut all: Vec<ShaderBuild> = Pipe::ALL.iter().map(|p| p.build()).collect();
+    all.extend(Pipe::ALL.iter().map(|p| p.build().vec2_positions()));
     all.push(ShaderBuild::new(Kernel::AdaptiveRanges));
     all
 }

@@ -15,6 +15,7 @@ use super::scan::{Scan, ScanBuffers};
 use super::shaders::{self, ShaderBuild};
 use super::uniform::vec3;
 use super::util::{self, binding_limits, groups, map_read, staging_copy};
+use super::PositionFormat;
 use super::{EngineOptions, Kernel, Variants};
 use crate::cpu::curve::Dim;
 use crate::cpu::segment::Segment;
@@ -56,7 +57,10 @@ pub struct AdaptiveEngine {
     /// ([`shaders::without_parameters`]): `walk[0]`, `walk[1]` and `plane[0]` so built, each made
     /// on the first such frame that has a batch for it.
     drawing: [OnceLock<wgpu::ComputePipeline>; 3],
-    /// `adaptive_ranges`.
+    /// Every build above storing positions as vec2, by [`Pipe::index`], for frames with
+    /// [`PositionFormat::Vec2`]: each made on the first such frame that has a batch for it.
+    vec2: [OnceLock<wgpu::ComputePipeline>; Pipe::COUNT],
+    /// `adaptive_ranges` (which writes no position: the same build for both formats).
     ranges: wgpu::ComputePipeline,
     scan: Scan,
     dummy_write: wgpu::Buffer,
@@ -154,6 +158,8 @@ pub struct AdaptiveFrame {
     options: FlattenOptions,
     /// Made by [`AdaptiveFrame::for_drawing`].
     drawing_only: bool,
+    /// How the positions are stored ([`AdaptiveFrame::with_positions`]).
+    positions: PositionFormat,
 }
 
 impl AdaptiveFrame {
@@ -176,6 +182,20 @@ impl AdaptiveFrame {
         }
     }
 
+    /// This frame storing positions as `format`: [`PositionFormat::Vec4`] (x, y, z, 1) by
+    /// default, or [`PositionFormat::Vec2`] (x, y), half the bytes stored and drawn, for 2D
+    /// curves only ([`AdaptiveEngine::prepare`] refuses a 3D segment, naming it). Its chunks
+    /// say which ([`AdaptiveChunk::format`]); [`AdaptiveEngine::read_back`] gives z = 0.
+    pub fn with_positions(mut self, format: PositionFormat) -> Self {
+        self.positions = format;
+        self
+    }
+
+    /// How this frame stores positions.
+    pub fn position_format(&self) -> PositionFormat {
+        self.positions
+    }
+
     /// Whether the walk keeps every vertex's parameter u for the last prepared input: always,
     /// but in a frame for drawing prepared without attributes.
     fn keeps_parameters(&self) -> bool {
@@ -187,6 +207,7 @@ impl AdaptiveFrame {
         self.slots[..self.used].iter().map(|s| AdaptiveChunk {
             pieces: s.pieces.clone(),
             positions: s.positions.get(),
+            format: self.positions,
             attributes: s.has_attributes.then(|| s.attributes.get()),
             draws: s.draws.get(),
             capacity: s.capacity,
@@ -205,9 +226,11 @@ impl AdaptiveFrame {
 pub struct AdaptiveChunk<'a> {
     /// Global piece indices in this chunk.
     pub pieces: Range<usize>,
-    /// Positions (`vec4<f32>` per vertex), `VERTEX | STORAGE`; holds `capacity` vertices, of which
-    /// the draw arguments say how many are used.
+    /// Positions (`vec4<f32>` per vertex, or `vec2<f32>` as `format` says), `VERTEX | STORAGE`;
+    /// holds `capacity` vertices, of which the draw arguments say how many are used.
     pub positions: &'a wgpu::Buffer,
+    /// How `positions` stores each vertex (its stride and vertex format).
+    pub format: PositionFormat,
     /// Attributes when requested.
     pub attributes: Option<&'a wgpu::Buffer>,
     /// One `DrawIndirectArgs` per piece (its line strip: a piece's vertices start at its own
@@ -321,6 +344,7 @@ impl AdaptiveEngine {
                 eval,
                 plane: Default::default(),
                 drawing: Default::default(),
+                vec2: Default::default(),
                 ranges,
                 scan,
                 dummy_write,
@@ -358,7 +382,20 @@ impl AdaptiveEngine {
         options: &FlattenOptions,
     ) -> Result<()> {
         match C::input(curves) {
-            Input::Segments(s) => self.prepare_items(device, queue, frame, s, options),
+            Input::Segments(s) => {
+                if frame.positions == PositionFormat::Vec2 {
+                    use crate::cpu::curve::Curve;
+                    if let Some(i) = s.iter().position(|seg| seg.dim() != Dim::Two) {
+                        frame.used = 0;
+                        return Err(Error::InvalidArgument {
+                            name: "positions",
+                            reason: "the frame stores vec2 positions, for 2D curves only, and this segment is 3D (make the frame with PositionFormat::Vec4)".into(),
+                        }
+                        .in_segment(i));
+                    }
+                }
+                self.prepare_items(device, queue, frame, s, options)
+            }
             Input::Packed(p) => self.prepare_items(device, queue, frame, p, options),
         }
     }
@@ -397,16 +434,34 @@ impl AdaptiveEngine {
         frame.plan = plan;
         frame.options = *options;
         let used = batches.len();
-        if batches.iter().any(|b| b.plane) {
-            self.plane_builds(device)?;
-        }
-        if !frame.keeps_parameters() && self.variants.drawing_walk {
+        let parameters = frame.keeps_parameters();
+        if frame.positions == PositionFormat::Vec2 {
             for b in &batches {
-                self.drawing_build(device, b)?;
+                let (walk, eval) =
+                    self.pipes(b.class, b.plane, options.attributes.any(), parameters);
+                for pipe in [walk, eval] {
+                    util::lazy_pipeline(
+                        &self.vec2[pipe.index()],
+                        &self.counters,
+                        device,
+                        || pipe.build().vec2_positions(),
+                        &self.layouts.of(pipe.build().kernel),
+                    )?;
+                }
+            }
+        } else {
+            if batches.iter().any(|b| b.plane) {
+                self.plane_builds(device)?;
+            }
+            if !parameters && self.variants.drawing_walk {
+                for b in &batches {
+                    self.drawing_build(device, b)?;
+                }
             }
         }
+        let stride = frame.positions.stride();
         for (b, slot) in batches.into_iter().zip(&mut frame.slots) {
-            self.upload(device, queue, slot, b, options);
+            self.upload(device, queue, slot, b, options, stride);
         }
         frame.used = used;
         Ok(())
@@ -431,20 +486,53 @@ impl AdaptiveEngine {
         }
     }
 
+    /// The walk's and the evaluation's pipelines of a batch of `class` (plane pieces, with
+    /// attributes, in a frame that keeps the parameters u or not), as [`AdaptiveEngine::record`]
+    /// runs them.
+    fn pipes(&self, class: usize, plane: bool, attributes: bool, parameters: bool) -> (Pipe, Pipe) {
+        let walk = self.walk_class(class);
+        let walk = match drawing_index(walk, plane) {
+            Some(i) if !parameters && self.variants.drawing_walk => Pipe::Drawing(i),
+            _ if plane => Pipe::PlaneWalk,
+            _ => Pipe::Walk(walk),
+        };
+        let build = eval_build(class);
+        let eval = if plane && !attributes {
+            Pipe::PlaneEval
+        } else {
+            Pipe::Eval(build)
+        };
+        (walk, eval)
+    }
+
+    /// The pipeline of `pipe` storing positions as `format`: made by `prepare` for every batch
+    /// that runs it.
+    fn pipeline(&self, pipe: Pipe, format: PositionFormat) -> &wgpu::ComputePipeline {
+        let made = "prepare made the builds of every batch";
+        match (format, pipe) {
+            (PositionFormat::Vec2, _) => self.vec2[pipe.index()].get().expect(made),
+            (_, Pipe::Walk(i)) => &self.walk[i],
+            (_, Pipe::PlaneWalk) => self.plane[0].get().expect(made),
+            (_, Pipe::Drawing(i)) => self.drawing[i].get().expect(made),
+            (_, Pipe::Eval(i)) => &self.eval[i],
+            (_, Pipe::PlaneEval) => self.plane[1].get().expect(made),
+        }
+    }
+
     /// Make the plane builds (see [`AdaptiveEngine`]'s `plane`), unless made before.
     fn plane_builds(&self, device: &wgpu::Device) -> Result<()> {
         util::lazy_pipeline(
             &self.plane[0],
             &self.counters,
             device,
-            || closed_walk_build(2),
+            || Pipe::PlaneWalk.build(),
             &self.layouts.of(Kernel::AdaptiveWalk),
         )?;
         util::lazy_pipeline(
             &self.plane[1],
             &self.counters,
             device,
-            plane_eval_build,
+            || Pipe::PlaneEval.build(),
             &self.layouts.of(Kernel::AdaptiveWalkEval),
         )
     }
@@ -459,7 +547,7 @@ impl AdaptiveEngine {
             &self.drawing[i],
             &self.counters,
             device,
-            || shaders::without_parameters(closed_walk_build(i)),
+            || Pipe::Drawing(i).build(),
             &self.layouts.of(Kernel::AdaptiveWalk),
         )
     }
@@ -543,6 +631,7 @@ impl AdaptiveEngine {
         s: &mut Slot,
         batch: BatchPlan,
         options: &FlattenOptions,
+        position_stride: u64,
     ) {
         let c = &self.counters;
         let count = batch.range.len() as u32;
@@ -591,7 +680,7 @@ impl AdaptiveEngine {
         grown |= s.status.reserve(c, device, n * 4);
         grown |= s.draws.reserve(c, device, n.max(1) * 16);
         grown |= s.dispatch.reserve(c, device, 16);
-        grown |= s.positions.reserve(c, device, capacity * 16);
+        grown |= s.positions.reserve(c, device, capacity * position_stride);
         if attributes {
             grown |= s.attributes.reserve(c, device, capacity * 32);
         }
@@ -707,31 +796,14 @@ impl AdaptiveEngine {
                     pass.set_bind_group(1, group1, &[]);
                     pass.dispatch_workgroups(px, py, 1);
                 };
-            // Made by `prepare` for every batch of plane pieces.
-            let plane = |i: usize| {
-                s.plane
-                    .then(|| self.plane[i].get().expect("prepare made the plane builds"))
-            };
-            // Made by `prepare` for every batch of a frame for drawing only.
-            let walk = self.walk_class(s.class);
-            let drawing = drawing_index(walk, s.plane)
-                .filter(|_| !parameters && self.variants.drawing_walk)
-                .map(|i| {
-                    self.drawing[i]
-                        .get()
-                        .expect("prepare made the drawing builds")
-                });
-            pass(
-                encoder,
-                "adaptive_walk",
-                drawing.or(plane(0)).unwrap_or(&self.walk[walk]),
-                (&b.positions, &b.walk),
+            // Made by `prepare` for every batch that runs them.
+            let (walk, eval) = self.pipes(s.class, s.plane, s.has_attributes, parameters);
+            let (walk, eval) = (
+                self.pipeline(walk, frame.positions),
+                self.pipeline(eval, frame.positions),
             );
+            pass(encoder, "adaptive_walk", walk, (&b.positions, &b.walk));
             let build = eval_build(s.class);
-            let eval = match s.has_attributes {
-                true => &self.eval[build],
-                false => plane(1).unwrap_or(&self.eval[build]),
-            };
             // The walk wrote every piece's draw arguments at its slots: no scan, and the pieces
             // whose vertices it wrote too are skipped.
             if build == 0 {
@@ -835,7 +907,14 @@ fn read_pieces(
         let counts: Vec<u32> = bytemuck::cast_slice(&map_read(device, counts)?).to_vec();
         let status: Vec<u32> = bytemuck::cast_slice(&map_read(device, status)?).to_vec();
         let tables: Vec<f32> = bytemuck::cast_slice(&map_read(device, tables)?).to_vec();
-        let pos: Vec<[f32; 4]> = bytemuck::cast_slice(&map_read(device, positions)?).to_vec();
+        let bytes = map_read(device, positions)?;
+        let pos: Vec<[f32; 4]> = match frame.positions {
+            PositionFormat::Vec4 => bytemuck::cast_slice(&bytes).to_vec(),
+            PositionFormat::Vec2 => bytemuck::cast_slice::<u8, [f32; 2]>(&bytes)
+                .iter()
+                .map(|p| [p[0], p[1], 0.0, 1.0])
+                .collect(),
+        };
         let att: Vec<VertexAttributes> = match attrs {
             Some(a) => bytemuck::cast_slice(&map_read(device, a)?).to_vec(),
             None => Vec::new(),

@@ -140,8 +140,14 @@ fn drawn(ctx: &crate::gpu::GpuContext, frame: &AdaptiveFrame) -> Vec<(DrawArgs, 
         queue.submit([encoder.finish()]);
         let draws: Vec<DrawArgs> =
             bytemuck::cast_slice(&util::map_read(device, &draws).unwrap()).to_vec();
-        let positions: Vec<[f32; 4]> =
-            bytemuck::cast_slice(&util::map_read(device, &positions).unwrap()).to_vec();
+        let bytes = util::map_read(device, &positions).unwrap();
+        let positions: Vec<[f32; 4]> = match c.format {
+            PositionFormat::Vec4 => bytemuck::cast_slice(&bytes).to_vec(),
+            PositionFormat::Vec2 => bytemuck::cast_slice::<u8, [f32; 2]>(&bytes)
+                .iter()
+                .map(|p| [p[0], p[1], 0.0, 1.0])
+                .collect(),
+        };
         for d in &draws[..c.pieces.len()] {
             let first = d.first_vertex as usize;
             out.push((
@@ -356,6 +362,108 @@ fn frames_for_drawing_draw_what_frames_that_keep_parameters_draw() {
     let back = engine.read_back(device, queue, &drawing).unwrap();
     let fresh = engine.flatten(device, queue, &segs, &with_t).unwrap();
     assert_eq!(back, fresh);
+}
+
+/// Frames that store positions as vec2 draw and read back what vec4 frames do, in half the
+/// bytes, through every build a 2D frame takes (plane cubics alone, then lines to degree 7,
+/// rational or not: the plane, closed forms', drawing and hull builds), for drawing and keeping
+/// parameters, with attributes too; a 3D segment is refused, named.
+#[test]
+fn vec2_frames_draw_and_read_back_what_vec4_frames_do() {
+    let Some(ctx) = test_gpu("vec2_frames_draw_and_read_back_what_vec4_frames_do") else {
+        return;
+    };
+    let (device, queue) = (&ctx.device, &ctx.queue);
+    let engine = AdaptiveEngine::new(device).unwrap();
+    let spec = RandomSpec {
+        count: 300,
+        seed: 12,
+        min_degree: 3,
+        max_degree: 3,
+        rational: 0.0,
+        three_d: 0.0,
+        offset: 500.0,
+        intervals: false,
+        ..Default::default()
+    };
+    let plane = random_segments(&spec);
+    let mut mixed = plane.clone();
+    mixed.extend(random_segments(&RandomSpec {
+        seed: 13,
+        min_degree: 1,
+        max_degree: 7,
+        rational: 0.4,
+        intervals: true,
+        ..spec
+    }));
+    let options = FlattenOptions::tolerance(0.1);
+    let run = |frame: &mut AdaptiveFrame, segs: &[Segment], options: &FlattenOptions| {
+        engine.prepare(device, queue, frame, segs, options).unwrap();
+        let mut encoder = device.create_command_encoder(&Default::default());
+        engine.record(&mut encoder, frame);
+        queue.submit([encoder.finish()]);
+    };
+    let bytes = |f: &AdaptiveFrame| f.chunks().map(|c| c.positions.size()).sum::<u64>();
+    for drawing in [false, true] {
+        let make = || match drawing {
+            true => AdaptiveFrame::for_drawing(),
+            false => AdaptiveFrame::new(),
+        };
+        let (mut four, mut two) = (make(), make().with_positions(PositionFormat::Vec2));
+        assert_eq!(two.position_format(), PositionFormat::Vec2);
+        for segs in [&plane, &mixed] {
+            run(&mut four, segs, &options);
+            run(&mut two, segs, &options);
+            let drawn4 = drawn(&ctx, &four);
+            assert_eq!(drawn4.len(), four.plan.pieces.len());
+            assert_eq!(drawn(&ctx, &two), drawn4, "{} segments", segs.len());
+            assert!(two.chunks().all(|c| c.format == PositionFormat::Vec2));
+            assert!(four.chunks().all(|c| c.format == PositionFormat::Vec4));
+            if !drawing {
+                let back = engine.read_back(device, queue, &two).unwrap();
+                assert_eq!(back, engine.read_back(device, queue, &four).unwrap());
+            }
+        }
+        assert!(two.chunks().len() > 1, "one build only");
+        // Buffers made for the larger input: half the bytes, give or take the rounding.
+        assert!(2 * bytes(&two) <= bytes(&four) + 512 * two.chunks().len() as u64);
+    }
+    // With attributes (positions as before, attributes beside them).
+    let all = options.attributes(crate::eval::AttributeSet::ALL);
+    let mut two = AdaptiveFrame::new().with_positions(PositionFormat::Vec2);
+    run(&mut two, &mixed, &all);
+    let back = engine.read_back(device, queue, &two).unwrap();
+    assert_eq!(back, engine.flatten(device, queue, &mixed, &all).unwrap());
+    // Packed curves, and a 3D segment refused by index (the frame left empty).
+    let packed: Vec<crate::gpu::PackedCurve> = plane
+        .iter()
+        .map(|s| crate::gpu::PackedCurve::try_from(s).unwrap())
+        .collect();
+    let mut four = AdaptiveFrame::new();
+    for frame in [&mut two, &mut four] {
+        engine
+            .prepare(device, queue, frame, &packed, &options)
+            .unwrap();
+        let mut encoder = device.create_command_encoder(&Default::default());
+        engine.record(&mut encoder, frame);
+        queue.submit([encoder.finish()]);
+    }
+    assert_eq!(drawn(&ctx, &two), drawn(&ctx, &four));
+    let mut space = plane.clone();
+    space[17] = random_segments(&RandomSpec {
+        count: 1,
+        three_d: 1.0,
+        ..spec
+    })
+    .remove(0);
+    let e = engine
+        .prepare(device, queue, &mut two, &space, &options)
+        .unwrap_err();
+    assert!(
+        e.to_string().contains("segment 17") && e.to_string().contains("vec2"),
+        "{e}"
+    );
+    assert_eq!(two.chunks().len(), 0);
 }
 
 /// A device with fewer storage buffers per stage than a pass binds gets an error that names the
