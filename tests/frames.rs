@@ -4,7 +4,9 @@
 
 mod common;
 
-use casteljau::gpu::{AdaptiveEngine, AdaptiveFrame, PackedCurve, UniformEngine, UniformFrame};
+use casteljau::gpu::{
+    AdaptiveEngine, AdaptiveFrame, PackedCurve, PositionFormat, UniformEngine, UniformFrame,
+};
 use casteljau::tolerance::FlattenOptions;
 use casteljau::{BezierCurve, Request, Segment};
 use glam::DVec2;
@@ -111,6 +113,117 @@ fn warm_uniform_frames_create_no_gpu_objects() {
     assert_eq!(chunk.ranges[3], (3 * 32, 32));
 }
 
+/// A renderer's 2D frames with vec2 positions: every method, packed and general input, explicit
+/// parameters and attributes read back as the vec4 frames do (z = 0, w = 1), in buffers of
+/// half the size, and warm vec2 frames create nothing; a 3D segment is refused, named.
+#[test]
+fn vec2_uniform_frames_hold_what_vec4_frames_hold() {
+    let Some(ctx) = common::gpu("vec2_uniform_frames_hold_what_vec4_frames_hold") else {
+        return;
+    };
+    let (device, queue) = (&ctx.device, &ctx.queue);
+    let engine = UniformEngine::new(device).unwrap();
+    let curves = animated(1_000, 1);
+    let mut segs = segments(&curves);
+    // Higher degrees and rational curves beside the cubics (the general builds).
+    for i in 0..50 {
+        let x = i as f64 * 3.0;
+        let p: Vec<DVec2> = (0..6)
+            .map(|k| DVec2::new(x + k as f64, (k * k) as f64 * 0.3))
+            .collect();
+        segs.push(BezierCurve::new_2d(&p).unwrap().into());
+        let w = [1.0, 2.5, 0.5];
+        segs.push(
+            casteljau::RationalBezier::new_2d(&p[..3], &w)
+                .unwrap()
+                .into(),
+        );
+    }
+    let explicit = casteljau::Sampling::Params(vec![0.0, 0.1, 0.35, 0.5, 0.9, 1.0]);
+    let attributes = casteljau::AttributeSet::ALL;
+    let (mut four, mut two) = (
+        UniformFrame::new(),
+        UniformFrame::new().with_positions(PositionFormat::Vec2),
+    );
+    assert_eq!(two.position_format(), PositionFormat::Vec2);
+    for method in casteljau::Method::ALL {
+        // Forward differencing writes t only and takes no explicit parameters.
+        let forward = method.is_forward();
+        let attributes = match forward {
+            true => casteljau::AttributeSet {
+                t: true,
+                ..casteljau::AttributeSet::NONE
+            },
+            false => attributes,
+        };
+        let mut requests = vec![
+            Request::uniform(24).method(method),
+            Request::uniform(9).method(method).attributes(attributes),
+        ];
+        if !forward {
+            requests.push(
+                Request::uniform(2)
+                    .method(method)
+                    .sampling(explicit.clone()),
+            );
+        }
+        for request in requests {
+            for frame in [&mut four, &mut two] {
+                engine
+                    .prepare(device, queue, frame, &segs, &request)
+                    .unwrap();
+                submit(&ctx, |e| engine.record(e, frame));
+            }
+            let want = engine
+                .read_tessellation(device, queue, &four, &segs, &request)
+                .unwrap();
+            let got = engine
+                .read_tessellation(device, queue, &two, &segs, &request)
+                .unwrap();
+            assert_eq!(got, want, "{method:?}");
+            assert!(two.chunks().all(|c| c.format == PositionFormat::Vec2));
+            let bytes = |f: &UniformFrame| f.chunks().map(|c| c.positions.size()).sum::<u64>();
+            assert!(2 * bytes(&two) <= bytes(&four) + 512 * two.chunks().len() as u64);
+        }
+    }
+    // Packed input, warm: nothing created.
+    let request = Request::uniform(24);
+    engine
+        .prepare(device, queue, &mut two, &curves, &request)
+        .unwrap();
+    submit(&ctx, |e| engine.record(e, &two));
+    let warm = engine.stats();
+    for phase in 2..5 {
+        let curves = animated(1_000, phase);
+        engine
+            .prepare(device, queue, &mut two, &curves, &request)
+            .unwrap();
+        submit(&ctx, |e| engine.record(e, &two));
+    }
+    let created = engine.stats() - warm;
+    assert_eq!(created.total(), 0, "warm vec2 frames created: {created:?}");
+    let segs4 = segments(&animated(1_000, 4));
+    let got = engine
+        .read_tessellation(device, queue, &two, &segs4, &request)
+        .unwrap();
+    assert_eq!(
+        got,
+        engine.evaluate(device, queue, &segs4, &request).unwrap()
+    );
+    let mut space = segs.clone();
+    space[7] = BezierCurve::new_3d(&[glam::DVec3::ZERO, glam::DVec3::ONE])
+        .unwrap()
+        .into();
+    let e = engine
+        .prepare(device, queue, &mut two, &space, &request)
+        .unwrap_err();
+    assert!(
+        e.to_string().contains("segment 7") && e.to_string().contains("vec2"),
+        "{e}"
+    );
+    assert_eq!(two.chunks().len(), 0);
+}
+
 #[test]
 fn warm_adaptive_frames_create_no_gpu_objects() {
     let Some(ctx) = common::gpu("warm_adaptive_frames_create_no_gpu_objects") else {
@@ -119,27 +232,32 @@ fn warm_adaptive_frames_create_no_gpu_objects() {
     let (device, queue) = (&ctx.device, &ctx.queue);
     let engine = AdaptiveEngine::new(device).unwrap();
     let options = FlattenOptions::tolerance(0.1);
+    // Positions as vec4, and as vec2 in a frame for drawing (their builds made on first use).
+    let vec2 = AdaptiveFrame::for_drawing().with_positions(PositionFormat::Vec2);
+    for mut frame in [AdaptiveFrame::new(), vec2] {
+        // Warm-up: one period of the animation.
+        for phase in 0..4 {
+            engine
+                .prepare(device, queue, &mut frame, &animated(1_000, phase), &options)
+                .unwrap();
+            submit(&ctx, |e| engine.record(e, &frame));
+        }
+        let warm = engine.stats();
+        for phase in 4..16 {
+            engine
+                .prepare(device, queue, &mut frame, &animated(1_000, phase), &options)
+                .unwrap();
+            submit(&ctx, |e| engine.record(e, &frame));
+        }
+        let created = engine.stats() - warm;
+        assert_eq!(
+            created.total(),
+            0,
+            "warm {:?} frames created GPU objects: {created:?}",
+            frame.position_format()
+        );
+    }
     let mut frame = AdaptiveFrame::new();
-    // Warm-up: one period of the animation.
-    for phase in 0..4 {
-        engine
-            .prepare(device, queue, &mut frame, &animated(1_000, phase), &options)
-            .unwrap();
-        submit(&ctx, |e| engine.record(e, &frame));
-    }
-    let warm = engine.stats();
-    for phase in 4..16 {
-        engine
-            .prepare(device, queue, &mut frame, &animated(1_000, phase), &options)
-            .unwrap();
-        submit(&ctx, |e| engine.record(e, &frame));
-    }
-    let created = engine.stats() - warm;
-    assert_eq!(
-        created.total(),
-        0,
-        "warm frames created GPU objects: {created:?}"
-    );
     let segs = segments(&animated(1_000, 2));
     engine
         .prepare(device, queue, &mut frame, &segs, &options)

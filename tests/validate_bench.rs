@@ -301,6 +301,10 @@ fn bench_json_has_every_row() {
             "uniform gpu forward differencing, chunked",
             "uniform gpu forward differencing, classic",
             "frame gpu warm frame: prepare (packed curves) + record, de Casteljau",
+            "uniform gpu de Casteljau, vec2 positions",
+            "uniform gpu Horner, vec2 positions",
+            "uniform gpu forward differencing, chunked, vec2 positions",
+            "uniform gpu forward differencing, classic, vec2 positions",
         ]);
     }
     expected.extend([

@@ -4,7 +4,7 @@
 //! draws a whole chunk with one `multi_draw_indirect`.
 
 use super::batch::{dispatch_size, plan_into, Batch, BatchItem};
-use super::layout::{DrawArgs, Params, VertexAttributes, MAX_POINTS};
+use super::layout::{DrawArgs, Params, PositionFormat, VertexAttributes, MAX_POINTS};
 use super::packed::sealed::Input;
 use super::packed::CurveInput;
 use super::resources::{Counters, GpuStats, GrowBuffer};
@@ -12,8 +12,9 @@ use super::shaders::{self, ShaderBuild};
 use super::util::{self, binding_limits, kernel_layout, map_read, staging_copy};
 use super::{EngineOptions, Kernel, Variants};
 use crate::cpu::bernstein::stirling_table;
+use crate::cpu::curve::{Curve, Dim};
 use crate::cpu::segment::Segment;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::eval::{Request, SegmentSamples, Tessellation};
 use glam::DVec3;
 use std::ops::Range;
@@ -116,6 +117,8 @@ pub struct UniformFrame {
     slots: Vec<Slot>,
     used: usize,
     batches: Vec<Batch>,
+    /// How the positions are stored ([`UniformFrame::with_positions`]).
+    positions: PositionFormat,
 }
 
 impl UniformFrame {
@@ -124,11 +127,26 @@ impl UniformFrame {
         Self::default()
     }
 
+    /// This frame storing positions as `format`: [`PositionFormat::Vec4`] (x, y, z, 1) by
+    /// default, or [`PositionFormat::Vec2`] (x, y), half the bytes stored and drawn, for 2D
+    /// curves only ([`UniformEngine::prepare`] refuses a 3D segment, naming it). Its chunks say
+    /// which ([`UniformChunk::format`]); [`UniformEngine::read_back`] gives z = 0, w = 1.
+    pub fn with_positions(mut self, format: PositionFormat) -> Self {
+        self.positions = format;
+        self
+    }
+
+    /// How this frame stores positions.
+    pub fn position_format(&self) -> PositionFormat {
+        self.positions
+    }
+
     /// The chunks of the last prepared input, in input order.
     pub fn chunks(&self) -> impl ExactSizeIterator<Item = UniformChunk<'_>> + '_ {
         self.slots[..self.used].iter().map(|s| UniformChunk {
             segments: s.segments.clone(),
             positions: s.positions.get(),
+            format: self.positions,
             attributes: s.has_attributes.then(|| s.attributes.get()),
             draws: s.draws.get(),
             vertex_count: s.vertex_count,
@@ -150,8 +168,11 @@ impl UniformFrame {
 pub struct UniformChunk<'a> {
     /// Which input segments it holds.
     pub segments: Range<usize>,
-    /// Positions, `vec4<f32>` (x, y, z, 1) per vertex; usage `VERTEX | STORAGE | COPY_SRC`.
+    /// Positions, `vec4<f32>` (x, y, z, 1) per vertex, or `vec2<f32>` (x, y) as `format` says;
+    /// usage `VERTEX | STORAGE | COPY_SRC`.
     pub positions: &'a wgpu::Buffer,
+    /// How `positions` stores each vertex (its stride and vertex format).
+    pub format: PositionFormat,
     /// Attributes ([`VertexAttributes`], 32 bytes per vertex) when requested.
     pub attributes: Option<&'a wgpu::Buffer>,
     /// One `DrawIndirectArgs` per segment of the chunk (its line strip): draw the chunk with
@@ -320,7 +341,19 @@ impl UniformEngine {
         request: &Request,
     ) -> Result<()> {
         match C::input(curves) {
-            Input::Segments(s) => self.prepare_items(device, queue, frame, s, request),
+            Input::Segments(s) => {
+                if frame.positions == PositionFormat::Vec2 {
+                    if let Some(i) = s.iter().position(|seg| seg.dim() != Dim::Two) {
+                        frame.used = 0;
+                        return Err(Error::InvalidArgument {
+                            name: "positions",
+                            reason: "the frame stores vec2 positions, for 2D curves only, and this segment is 3D (make the frame with PositionFormat::Vec4)".into(),
+                        }
+                        .in_segment(i));
+                    }
+                }
+                self.prepare_items(device, queue, frame, s, request)
+            }
             Input::Packed(p) => self.prepare_items(device, queue, frame, p, request),
         }
     }
@@ -407,6 +440,7 @@ impl UniformEngine {
                 explicit: explicit || !v.evenly_spaced,
                 polynomial: v.polynomial && b.points.iter().all(|p| p[3] == 1.0),
                 planar: v.plane && b.points.iter().all(|p| p[2] == 0.0),
+                vec2: frame.positions == PositionFormat::Vec2,
             };
             self.variant_build(device, build, variant)?;
             s.draw_args.clear();
@@ -434,7 +468,10 @@ impl UniformEngine {
                     .explicit
                     .write(c, device, queue, bytemuck::cast_slice(&b.explicit_u));
             }
-            grown |= s.positions.reserve(c, device, u64::from(vertex_count) * 16);
+            let stride = frame.positions.stride();
+            grown |= s
+                .positions
+                .reserve(c, device, u64::from(vertex_count) * stride);
             if attributes {
                 grown |= s
                     .attributes
@@ -519,15 +556,21 @@ impl UniformEngine {
             .map(|c| {
                 let p = staging_copy(device, &mut encoder, c.positions);
                 let a = c.attributes.map(|b| staging_copy(device, &mut encoder, b));
-                (p, a, c.vertex_count as usize)
+                (p, a, c.vertex_count as usize, c.format)
             })
             .collect();
         queue.submit([encoder.finish()]);
         staging
             .iter()
-            .map(|(p, a, n)| {
+            .map(|(p, a, n, format)| {
                 let pb = map_read(device, p)?;
-                let positions: Vec<[f32; 4]> = bytemuck::cast_slice(&pb[..n * 16]).to_vec();
+                let positions: Vec<[f32; 4]> = match format {
+                    PositionFormat::Vec4 => bytemuck::cast_slice(&pb[..n * 16]).to_vec(),
+                    PositionFormat::Vec2 => bytemuck::cast_slice::<u8, [f32; 2]>(&pb[..n * 8])
+                        .iter()
+                        .map(|p| [p[0], p[1], 0.0, 1.0])
+                        .collect(),
+                };
                 let attributes = match a {
                     Some(a) => bytemuck::cast_slice(&map_read(device, a)?[..n * 32]).to_vec(),
                     None => Vec::new(),
@@ -763,19 +806,22 @@ pub(crate) struct Variant {
     polynomial: bool,
     /// Every control point has z = 0 ([`shaders::planar`]).
     planar: bool,
+    /// Positions stored as vec2 ([`ShaderBuild::vec2_positions`]).
+    vec2: bool,
 }
 
 impl Variant {
     /// How many variants there are.
-    const COUNT: usize = 16;
+    const COUNT: usize = 32;
 
-    /// 0 for the default (positions at evenly spaced u, any weights and z), 1 … 15 for the
-    /// others.
+    /// 0 for the default (vec4 positions at evenly spaced u, any weights and z), 1 … 31 for
+    /// the others.
     fn index(self) -> usize {
         usize::from(self.attributes)
             + 2 * usize::from(self.explicit)
             + 4 * usize::from(self.polynomial)
             + 8 * usize::from(self.planar)
+            + 16 * usize::from(self.vec2)
     }
 }
 
@@ -793,6 +839,7 @@ pub(crate) fn every_build(blocks: &[u32]) -> Vec<ShaderBuild> {
                     explicit: bit(1),
                     polynomial: bit(2),
                     planar: bit(3),
+                    vec2: bit(4),
                 };
                 debug_assert_eq!(v.index(), i);
                 shader_build(b, v)
@@ -823,8 +870,13 @@ pub(crate) fn shader_build(build: Build, variant: Variant) -> ShaderBuild {
     } else {
         source
     };
-    if variant.planar {
+    let source = if variant.planar {
         shaders::planar(source)
+    } else {
+        source
+    };
+    if variant.vec2 {
+        source.vec2_positions()
     } else {
         source
     }

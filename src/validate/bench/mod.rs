@@ -402,7 +402,7 @@ fn run_gpu(
 
 impl Runner<'_> {
     fn tick(&mut self, what: &str) {
-        (self.progress)(what, self.step, 20);
+        (self.progress)(what, self.step, 25);
         self.step += 1;
     }
 
@@ -499,6 +499,7 @@ impl Runner<'_> {
             });
         }
         self.warm_frame(ctx, (&engine, &mut frame), timer.as_ref(), &mut trivial)?;
+        self.vec2_rows(ctx, &engine, timer.as_ref(), fill_vertices)?;
         let times: Vec<String> = std::mem::take(&mut self.references)
             .into_iter()
             .map(|(name, s)| format!("{name} {:.1} ms", s * 1e3))
@@ -508,6 +509,55 @@ impl Runner<'_> {
             times.join(", "),
             fill_seconds * 1e3
         ));
+        Ok(())
+    }
+
+    /// The uniform kernels storing positions as vec2 ([`PositionFormat::Vec2`]: 8 bytes a
+    /// vertex), each timed in alternation with the trivial write kernel storing vec2, where
+    /// every segment is 2D.
+    fn vec2_rows(
+        &mut self,
+        ctx: &GpuContext,
+        engine: &UniformEngine,
+        timer: Option<&GpuTimer>,
+        fill_vertices: u32,
+    ) -> Result<()> {
+        use crate::gpu::PositionFormat;
+        let (device, queue) = (&ctx.device, &ctx.queue);
+        if self.segments.iter().any(|s| s.dim() != crate::Dim::Two) {
+            self.notes
+                .push("vec2 positions rows left out: the input has 3D segments".into());
+            return Ok(());
+        }
+        let (repeats, vertices) = (self.options.repeats, self.vertices());
+        let vec2 = || UniformFrame::new().with_positions(PositionFormat::Vec2);
+        let (mut fill_frame, mut frame) = (vec2(), vec2());
+        let mut trivial = || {
+            engine.prepare_fill(device, queue, &mut fill_frame, fill_vertices);
+            run_gpu(ctx, timer, |e| engine.record(e, &fill_frame))
+        };
+        for (m, name) in UNIFORM_METHODS {
+            let name = format!("{name}, vec2 positions");
+            self.tick(&name);
+            let req = self.request(m);
+            let (reference, (g, w)) = timed_against(repeats, &mut trivial, || {
+                engine.prepare(device, queue, &mut frame, self.segments, &req)?;
+                run_gpu(ctx, timer, |e| engine.record(e, &frame))
+            })?;
+            let half = |r: BenchRow| BenchRow {
+                output_gb_per_s: r.output_gb_per_s / 2.0,
+                ..r
+            };
+            let r = half(self.row("uniform", &name, "gpu", 1, (g, w), vertices));
+            let fill = half(self.reference(&name, reference, vertices));
+            self.rows.push(BenchRow {
+                eta: Some(r.output_gb_per_s / fill.output_gb_per_s),
+                ..r
+            });
+        }
+        self.notes.push(
+            "vec2 positions: the same kernels storing x, y only (UniformFrame::with_positions(PositionFormat::Vec2), 8 bytes a vertex, half the stores); output GB/s counts those bytes, and η is against the trivial write kernel storing vec2 too".into(),
+        );
         Ok(())
     }
 
