@@ -153,11 +153,11 @@ pub fn flatten_cpu_into(
 
 /// [`flatten_cpu_into`] on up to `threads` threads (scoped, started per call; one where there
 /// are fewer than 8192 segments per thread): the same vertices of every segment, the same capped
-/// segments and the same error (the first failing segment's). Each thread takes runs of
-/// consecutive segments in turn and writes their vertices to buffers of its own (the calling
-/// thread's are `out`'s), which are appended to `out`'s once all are done; the other threads'
-/// buffers are kept in `out` for the next call. Attributes, when asked for, are added on the
-/// calling thread.
+/// segments and the same error (the first failing segment's). Each thread takes runs of 2048
+/// consecutive segments in turn; the calling thread writes its runs straight into `out`, the
+/// others each run into a buffer of their own, handed back to the calling thread, which appends
+/// it between its own runs (no lock on the output; the buffers are kept in `out` for the next
+/// call). Attributes, when asked for, are added on the calling thread.
 pub fn flatten_cpu_into_parallel(
     segments: &[Segment],
     options: &FlattenOptions,

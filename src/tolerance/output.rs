@@ -121,11 +121,14 @@ impl Sink for RunSink<'_> {
     }
 }
 
-/// What one thread of [`Polylines::fill_parallel`] did: the runs it took (by first segment),
-/// the capped segments among them, its first failure by index.
+/// A helper thread's run of [`Polylines::fill_parallel`], handed back: its entries of the
+/// shared ranges (relative to its buffer) and the buffer.
+type Finished<'a> = (&'a mut [Range<usize>], Part);
+
+/// What one thread of [`Polylines::fill_parallel`] found: the capped segments of the runs it
+/// took, its first failure by index.
 #[derive(Default)]
 struct Done {
-    runs: Vec<usize>,
     capped: Vec<usize>,
     failed: Option<(usize, crate::error::Error)>,
 }
@@ -227,82 +230,101 @@ impl Polylines {
         self.clear();
         options.validate()?;
         self.ranges.resize(segments.len(), 0..0);
-        let mut parts = std::mem::take(&mut self.parts);
-        parts.resize_with(threads - 1, Part::default);
-        for p in &mut parts {
-            p.t.clear();
-            p.points.clear();
-        }
-        // Runs of consecutive segments handed out in order; each thread appends the vertices of
-        // the runs it takes to buffers of its own (the calling thread's are the output's), with
-        // no lock on them. A run starting past a failure found already is skipped: the first
-        // failure by index is still found, as the serial fill finds it.
-        let queue = Mutex::new(self.ranges.chunks_mut(chunk.max(1)).enumerate());
+        let chunk = chunk.max(1);
+        // Runs of consecutive segments handed out in order. The calling thread writes the runs
+        // it takes straight into the output; the others write each run into a buffer of its
+        // own (from a pool kept in `parts`) and hand it back with the run's ranges, which the
+        // calling thread appends between its own runs: the copies are spread over the work,
+        // which the queue balances. A run starting past a failure found already is skipped: the
+        // first failure by index is still found, as the serial fill finds it.
+        let queue = Mutex::new(self.ranges.chunks_mut(chunk).enumerate());
+        let pool = Mutex::new(std::mem::take(&mut self.parts));
+        let finished: Mutex<Vec<Finished>> = Mutex::new(Vec::new());
         let first_failure = AtomicUsize::new(usize::MAX);
-        let work = |t: &mut Vec<f64>, points: &mut Vec<DVec3>| {
-            let mut done = Done::default();
-            loop {
-                let next = queue.lock().unwrap_or_else(|e| e.into_inner()).next();
-                let Some((k, ranges)) = next else {
-                    break;
-                };
-                let base = k * chunk.max(1);
-                if base > first_failure.load(Ordering::Relaxed) {
-                    continue;
-                }
-                let run = &segments[base..base + ranges.len()];
-                let sink = &mut RunSink { t, points, ranges };
-                match lanes::flatten_into(run, options, sink) {
-                    Ok(capped) => done.capped.extend(capped.into_iter().map(|i| i + base)),
-                    Err(e) => {
-                        let e = super::renumber(e, base);
-                        let at = super::segment_of(&e).unwrap_or(base);
-                        first_failure.fetch_min(at, Ordering::Relaxed);
-                        if done.failed.as_ref().is_none_or(|(f, _)| at < *f) {
-                            done.failed = Some((at, e));
-                        }
+        // One run of segments from `base` into `t`/`points` (ranges relative to them).
+        let run = |done: &mut Done,
+                   base: usize,
+                   ranges: &mut [Range<usize>],
+                   t: &mut Vec<f64>,
+                   points: &mut Vec<DVec3>| {
+            let segs = &segments[base..base + ranges.len()];
+            let sink = &mut RunSink { t, points, ranges };
+            match lanes::flatten_into(segs, options, sink) {
+                Ok(capped) => done.capped.extend(capped.into_iter().map(|i| i + base)),
+                Err(e) => {
+                    let e = super::renumber(e, base);
+                    let at = super::segment_of(&e).unwrap_or(base);
+                    first_failure.fetch_min(at, Ordering::Relaxed);
+                    if done.failed.as_ref().is_none_or(|(f, _)| at < *f) {
+                        done.failed = Some((at, e));
                     }
                 }
-                done.runs.push(base);
+            }
+        };
+        let next = || loop {
+            let (k, ranges) = queue.lock().unwrap_or_else(|e| e.into_inner()).next()?;
+            let base = k * chunk;
+            if base <= first_failure.load(Ordering::Relaxed) {
+                return Some((base, ranges));
+            }
+        };
+        let helper = || {
+            let mut done = Done::default();
+            while let Some((base, ranges)) = next() {
+                let mut part = pool
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .pop()
+                    .unwrap_or_default();
+                part.t.clear();
+                part.points.clear();
+                run(&mut done, base, ranges, &mut part.t, &mut part.points);
+                finished
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .push((ranges, part));
             }
             done
         };
+        // The helpers' finished runs appended to the output, their ranges moved with them.
+        let append = |t: &mut Vec<f64>, points: &mut Vec<DVec3>| {
+            let runs = std::mem::take(&mut *finished.lock().unwrap_or_else(|e| e.into_inner()));
+            for (ranges, part) in runs {
+                let offset = points.len();
+                for r in ranges.iter_mut() {
+                    *r = r.start + offset..r.end + offset;
+                }
+                t.extend_from_slice(&part.t);
+                points.extend_from_slice(&part.points);
+                pool.lock().unwrap_or_else(|e| e.into_inner()).push(part);
+            }
+        };
         let (t, points) = (&mut self.t, &mut self.points);
         let mut dones: Vec<Done> = std::thread::scope(|scope| {
-            let handles: Vec<_> = parts
-                .iter_mut()
-                .map(|p| scope.spawn(|| work(&mut p.t, &mut p.points)))
-                .collect();
-            let mut dones = vec![work(t, points)];
+            let handles: Vec<_> = (1..threads).map(|_| scope.spawn(helper)).collect();
+            let mut done = Done::default();
+            while let Some((base, ranges)) = next() {
+                run(&mut done, base, ranges, t, points);
+                append(t, points);
+            }
+            let mut dones = vec![done];
             dones.extend(
                 handles
                     .into_iter()
                     .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))),
             );
+            append(t, points);
             dones
         });
+        self.parts = pool.into_inner().unwrap_or_else(|e| e.into_inner());
         let failure = dones
             .iter_mut()
             .filter_map(|d| d.failed.take())
             .min_by_key(|(at, _)| *at);
         if let Some((_, e)) = failure {
             self.clear();
-            self.parts = parts;
             return Err(e);
         }
-        // The other threads' vertices after the calling thread's, their ranges moved with them.
-        for (part, done) in parts.iter().zip(&dones[1..]) {
-            let offset = self.points.len();
-            for &base in &done.runs {
-                let end = (base + chunk.max(1)).min(segments.len());
-                for r in &mut self.ranges[base..end] {
-                    *r = r.start + offset..r.end + offset;
-                }
-            }
-            self.t.extend_from_slice(&part.t);
-            self.points.extend_from_slice(&part.points);
-        }
-        self.parts = parts;
         self.capped = dones.into_iter().flat_map(|d| d.capped).collect();
         self.capped.sort_unstable();
         self.add_attributes(segments, options);

@@ -789,6 +789,23 @@ impl Runner<'_> {
                 kept_gpu.unwrap_or(kept_wall) * 1e3,
                 if kept_gpu.is_some() { " (GPU timestamps)" } else { " (wall)" }
             ));
+            if segments.iter().all(|s| s.dim() == Dim::Two) {
+                let vec2 = crate::gpu::PositionFormat::Vec2;
+                let mut two = AdaptiveFrame::for_drawing().with_positions(vec2);
+                let (g2, w2, ()) = timed(self.options.repeats, || {
+                    engine.prepare(device, queue, &mut two, segments, &flatten)?;
+                    Ok((
+                        run_gpu(ctx, timer.as_ref(), |e| engine.record(e, &two))?,
+                        (),
+                    ))
+                })?;
+                self.notes.push(format!(
+                    "casteljau adaptive, GPU: the frame for drawing with vec2 positions (AdaptiveFrame::with_positions(PositionFormat::Vec2), 8 bytes a vertex) takes {:.3} ms against the row's {:.3} ms{}",
+                    g2.unwrap_or(w2) * 1e3,
+                    g.unwrap_or(w) * 1e3,
+                    if g2.is_some() { " (GPU timestamps)" } else { " (wall)" }
+                ));
+            }
             let tess = engine.read_back(device, queue, &kept)?.tessellation;
             let r = ours(self, "casteljau adaptive", "gpu", 1, g, w, &tess);
             // The host's part: piece planning in f64 and the upload (`AdaptiveEngine::prepare`).
@@ -961,7 +978,7 @@ impl Runner<'_> {
         );
         self.rows.push(r);
         self.notes.push(
-            "into one buffer: casteljau (tolerance::flatten_cpu_into) and lyon_geom each write every curve's vertices into one buffer kept from run to run, like for like; the other rows give each curve a vector of its own (lyon_geom's grows as it pushes), which is most of lyon_geom's time there; the all-threads row is tolerance::flatten_cpu_into_parallel (each thread takes runs of 2048 curves into buffers of its own, appended to the shared ones at the end)".into(),
+            "into one buffer: casteljau (tolerance::flatten_cpu_into) and lyon_geom each write every curve's vertices into one buffer kept from run to run, like for like; the other rows give each curve a vector of its own (lyon_geom's grows as it pushes), which is most of lyon_geom's time there; the all-threads row is tolerance::flatten_cpu_into_parallel (threads take runs of 2048 curves; the other threads' runs, written into buffers of their own, are appended to the shared ones by the calling thread between its own runs)".into(),
         );
         Ok(())
     }
