@@ -67,12 +67,13 @@ struct DrawArgs {
 
 @group(0) @binding(0) var<uniform> sp: StrokeParams;
 @group(0) @binding(1) var<storage, read> strips: array<DrawArgs>;
-@group(0) @binding(2) var<storage, read> positions: array<vec4<f32>>;
+// The centrelines' vertices: the stroke engine flattens them in vec2 frames (2D, half the bytes).
+@group(0) @binding(2) var<storage, read> positions: array<vec2<f32>>;
 @group(0) @binding(3) var<storage, read> stroke_pieces: array<StrokePiece>;
 // Count pass: vertices per piece; the scan turns `offsets` (a copy) into exclusive offsets.
 @group(0) @binding(4) var<storage, read_write> counts: array<u32>;
 @group(0) @binding(5) var<storage, read_write> offsets: array<u32>;
-@group(0) @binding(6) var<storage, read_write> triangles: array<vec4<f32>>;
+#include "triangles.wgsl"
 @group(0) @binding(7) var<storage, read_write> draw: array<DrawArgs>;
 
 // A fan of m triangles (v, P_i, P_i+1) around v, from v + r·oa to v + r·ob turning by phi.

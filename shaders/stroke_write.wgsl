@@ -71,7 +71,7 @@ fn stroke_write(@builtin(global_invocation_id) gid: vec3<u32>) {
 // capacity (the host's proved bound on the batch's vertices).
 fn store_triangle(j: u32, last: u32, t: Triangle) {
     let at = min(j, last);
-    triangles[at] = vec4<f32>(t.a, 0.0, 1.0);
-    triangles[at + 1u] = vec4<f32>(t.b, 0.0, 1.0);
-    triangles[at + 2u] = vec4<f32>(t.c, 0.0, 1.0);
+    store_triangle_vertex(at, t.a);
+    store_triangle_vertex(at + 1u, t.b);
+    store_triangle_vertex(at + 2u, t.c);
 }

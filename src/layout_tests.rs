@@ -89,6 +89,7 @@ fn every_build() -> Vec<ShaderBuild> {
         ]
         .map(ShaderBuild::new),
     );
+    all.push(ShaderBuild::new(Kernel::StrokeWrite).vec2_positions());
     all
 }
 

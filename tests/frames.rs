@@ -489,6 +489,29 @@ fn warm_stroke_frames_create_no_gpu_objects() {
     draw(&mut fresh, &subs);
     assert_eq!(reused, engine.read_back(device, queue, &fresh).unwrap());
     assert!(!reused.is_empty());
+    // Triangles as vec2: the same vertices in half the bytes; warm frames create nothing.
+    let mut two = casteljau::gpu::StrokeFrame::new().with_positions(PositionFormat::Vec2);
+    for phase in 0..4 {
+        draw(&mut two, &subpaths(phase));
+    }
+    let warm = engine.stats();
+    for phase in 4..8 {
+        draw(&mut two, &subpaths(phase));
+    }
+    let created = engine.stats() - warm;
+    assert_eq!(
+        created.total(),
+        0,
+        "warm vec2 stroke frames created: {created:?}"
+    );
+    draw(&mut two, &subs);
+    assert_eq!(engine.read_back(device, queue, &two).unwrap(), reused);
+    assert!(two.chunks().all(|c| c.format == PositionFormat::Vec2));
+    let bytes =
+        |f: &casteljau::gpu::StrokeFrame| f.chunks().map(|c| c.triangles.size()).sum::<u64>();
+    let mut fresh2 = casteljau::gpu::StrokeFrame::new().with_positions(PositionFormat::Vec2);
+    draw(&mut fresh2, &subs);
+    assert!(2 * bytes(&fresh2) <= bytes(&fresh) + 512 * fresh2.chunks().len() as u64);
 }
 
 /// Every engine runs on a device made with `wgpu::Limits::default()` — what most renderers and

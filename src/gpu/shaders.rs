@@ -2,7 +2,8 @@
 //! files it includes (`#include "file.wgsl"` lines, each file once), the size of its private
 //! arrays (`MAX_POINTS`, which WGSL requires to be a constant expression, so it is the one line
 //! the build writes), the type of its positions (the file that `positions.wgsl` stands for:
-//! itself, vec4, or `positions_vec2.wgsl`; a storage array's type cannot be an override), and
+//! itself, vec4, or `positions_vec2.wgsl`, and likewise `triangles.wgsl` of the stroke passes;
+//! a storage array's type cannot be an override), and
 //! values for the file's `override` constants, which wgpu sets through
 //! `PipelineCompilationOptions::constants`. No build edits the text of a file.
 //!
@@ -14,7 +15,7 @@ use super::Kernel;
 
 /// The WGSL files of the compute kernels and what they include, by the names `#include` lines
 /// use (a kernel's file is named for its entry point).
-const FILES: [(&str, &str); 18] = [
+const FILES: [(&str, &str); 20] = [
     ("shared.wgsl", include_str!("../../shaders/shared.wgsl")),
     (
         "positions.wgsl",
@@ -23,6 +24,14 @@ const FILES: [(&str, &str); 18] = [
     (
         "positions_vec2.wgsl",
         include_str!("../../shaders/positions_vec2.wgsl"),
+    ),
+    (
+        "triangles.wgsl",
+        include_str!("../../shaders/triangles.wgsl"),
+    ),
+    (
+        "triangles_vec2.wgsl",
+        include_str!("../../shaders/triangles_vec2.wgsl"),
     ),
     (
         "adaptive_shared.wgsl",
@@ -161,7 +170,8 @@ pub(crate) struct ShaderBuild {
     pub(crate) points: u32,
     /// `override` constants and their values.
     pub(crate) constants: Vec<(&'static str, f64)>,
-    /// Positions as vec2 (`positions_vec2.wgsl` for `positions.wgsl`).
+    /// Positions as vec2 (`positions_vec2.wgsl` for `positions.wgsl`, and for the stroke
+    /// passes `triangles_vec2.wgsl` for `triangles.wgsl`).
     pub(crate) vec2_positions: bool,
 }
 
@@ -210,6 +220,7 @@ impl ShaderBuild {
         let name = format!("{}.wgsl", self.kernel.entry_point());
         let files = |n: &str| match n {
             "positions.wgsl" if self.vec2_positions => file("positions_vec2.wgsl"),
+            "triangles.wgsl" if self.vec2_positions => file("triangles_vec2.wgsl"),
             _ => file(n),
         };
         let body =

@@ -21,7 +21,7 @@ use super::resources::{Counters, GrowBuffer};
 use super::scan::{Scan, ScanBuffers};
 use super::shaders::ShaderBuild;
 use super::util::{self, compute_layout};
-use super::{AdaptiveChunk, AdaptiveFrame, GpuStats, Kernel};
+use super::{AdaptiveChunk, AdaptiveFrame, GpuStats, Kernel, PositionFormat};
 use crate::cpu::curve::{Curve, Dim};
 use crate::cpu::segment::Segment;
 use crate::error::{Error, Result};
@@ -44,6 +44,9 @@ pub struct StrokeEngine {
     layout: wgpu::BindGroupLayout,
     count: wgpu::ComputePipeline,
     write: wgpu::ComputePipeline,
+    /// `write` storing vec2 triangle vertices ([`StrokeFrame::with_positions`]), made on the
+    /// first such frame.
+    write_vec2: std::sync::OnceLock<wgpu::ComputePipeline>,
     scan: Scan,
     counters: Counters,
     max_per_dim: u32,
@@ -97,23 +100,31 @@ pub struct StrokeFrame {
     used: usize,
     /// For each stroke of the last prepared input, its (chunk, local piece) pairs.
     of_stroke: Vec<Vec<(usize, u32)>>,
+    /// How the triangle vertices are stored ([`StrokeFrame::with_positions`]).
+    triangles: PositionFormat,
 }
 
 impl Default for StrokeFrame {
     fn default() -> Self {
         StrokeFrame {
-            centreline: AdaptiveFrame::for_drawing(),
+            // Centrelines are 2D: their vertices in vec2, half the bytes of the walk's stores
+            // and of the stroke passes' loads.
+            centreline: AdaptiveFrame::for_drawing().with_positions(PositionFormat::Vec2),
             slots: Vec::new(),
             used: 0,
             of_stroke: Vec::new(),
+            triangles: PositionFormat::Vec4,
         }
     }
 }
 
 /// One batch of stroke triangles, resident on the GPU after submission.
 pub struct StrokeChunk<'a> {
-    /// Triangle vertices (`vec4<f32>`, z = 0, w = 1), `VERTEX | STORAGE`.
+    /// Triangle vertices (`vec4<f32>`, z = 0, w = 1, or `vec2<f32>` as `format` says),
+    /// `VERTEX | STORAGE`.
     pub triangles: &'a wgpu::Buffer,
+    /// How `triangles` stores each vertex (its stride and vertex format).
+    pub format: PositionFormat,
     /// One `DrawIndirectArgs` per piece of the batch (its triangles), then one for the whole
     /// batch. Usage `INDIRECT | STORAGE`.
     pub draws: &'a wgpu::Buffer,
@@ -129,10 +140,24 @@ impl StrokeFrame {
         Self::default()
     }
 
+    /// This frame storing triangle vertices as `format`: [`PositionFormat::Vec4`] (x, y, 0, 1)
+    /// by default, or [`PositionFormat::Vec2`] (x, y), half the bytes stored and drawn. Its
+    /// chunks say which ([`StrokeChunk::format`]); [`StrokeEngine::read_back`] gives vec4.
+    pub fn with_positions(mut self, format: PositionFormat) -> Self {
+        self.triangles = format;
+        self
+    }
+
+    /// How this frame stores triangle vertices.
+    pub fn position_format(&self) -> PositionFormat {
+        self.triangles
+    }
+
     /// The batches of the last prepared input.
     pub fn chunks(&self) -> impl ExactSizeIterator<Item = StrokeChunk<'_>> + '_ {
         self.slots[..self.used].iter().map(|s| StrokeChunk {
             triangles: s.triangles.get(),
+            format: self.triangles,
             draws: s.draws.get(),
             pieces: s.piece_count,
             capacity: s.capacity,
@@ -169,9 +194,17 @@ fn read_batches(
     staged
         .iter()
         .map(|(draws, triangles)| {
+            let bytes = util::map_read(device, triangles)?;
+            let triangles = match frame.triangles {
+                PositionFormat::Vec4 => bytemuck::pod_collect_to_vec(&bytes),
+                PositionFormat::Vec2 => bytemuck::pod_collect_to_vec::<u8, [f32; 2]>(&bytes)
+                    .into_iter()
+                    .map(|p| [p[0], p[1], 0.0, 1.0])
+                    .collect(),
+            };
             Ok((
                 bytemuck::pod_collect_to_vec(&util::map_read(device, draws)?),
-                bytemuck::pod_collect_to_vec(&util::map_read(device, triangles)?),
+                triangles,
             ))
         })
         .collect()
@@ -546,6 +579,7 @@ impl StrokeEngine {
             Ok(StrokeEngine {
                 count: build(Kernel::StrokeCount),
                 write: build(Kernel::StrokeWrite),
+                write_vec2: Default::default(),
                 scan: Scan::new(&counters, device),
                 layout,
                 counters,
@@ -603,6 +637,16 @@ impl StrokeEngine {
             frame.slots.push(Slot::new());
         }
         frame.of_stroke = vec![Vec::new(); strokes.len()];
+        if frame.triangles == PositionFormat::Vec2 {
+            util::lazy_pipeline(
+                &self.write_vec2,
+                &self.counters,
+                device,
+                || ShaderBuild::new(Kernel::StrokeWrite).vec2_positions(),
+                &[&self.layout],
+            )?;
+        }
+        let stride = frame.triangles.stride();
         for (b, (batch, slot)) in batches.iter().zip(&mut frame.slots).enumerate() {
             let chunk = frame.centreline.chunks().nth(batch.chunk).ok_or_else(|| {
                 Error::Gpu("the centreline's batches changed while preparing".into())
@@ -617,6 +661,7 @@ impl StrokeEngine {
                 &pieces,
                 chunk,
                 options,
+                stride,
             );
             for (local, g) in batch.pieces.clone().enumerate() {
                 frame.of_stroke[pieces.stroke[g]].push((b, local as u32));
@@ -639,6 +684,7 @@ impl StrokeEngine {
         pieces: &PieceShapes,
         chunk: AdaptiveChunk<'_>,
         options: &FlattenOptions,
+        stride: u64,
     ) {
         let n = batch.pieces.len() as u32;
         let capacity = batch.capacity.max(3);
@@ -665,7 +711,7 @@ impl StrokeEngine {
         grown |= slot.counts.reserve(k, device, u64::from(n) * 4);
         let offsets_grown = slot.offsets.reserve(k, device, u64::from(n) * 4);
         grown |= offsets_grown;
-        grown |= slot.triangles.reserve(k, device, capacity * 16);
+        grown |= slot.triangles.reserve(k, device, capacity * stride);
         grown |= slot.draws.reserve(
             k,
             device,
@@ -722,7 +768,10 @@ impl StrokeEngine {
             }
             self.scan.record(encoder, &s.scan, self.max_per_dim);
             let mut pass = util::compute_pass(encoder, "stroke_write");
-            pass.set_pipeline(&self.write);
+            pass.set_pipeline(match frame.triangles {
+                PositionFormat::Vec4 => &self.write,
+                PositionFormat::Vec2 => self.write_vec2.get().expect("prepare made it"),
+            });
             pass.set_bind_group(0, bind, &[]);
             pass.dispatch_workgroups(gx, gy, 1);
         }
@@ -857,7 +906,10 @@ mod tests {
             for slot in &frame.slots[..frame.used] {
                 let chunk = frame.centreline.chunks().nth(slot.chunk).unwrap();
                 let strips: Vec<DrawArgs> = read(&ctx, chunk.draws);
-                let positions: Vec<[f32; 4]> = read(&ctx, chunk.positions);
+                let positions: Vec<[f32; 4]> = read::<[f32; 2]>(&ctx, chunk.positions)
+                    .into_iter()
+                    .map(|p| [p[0], p[1], 0.0, 1.0])
+                    .collect();
                 let meta: Vec<StrokePiece> = read(&ctx, slot.pieces.get());
                 let params: Vec<StrokeParams> = read(&ctx, slot.params.get());
                 let counts: Vec<u32> = read(&ctx, slot.counts.get());

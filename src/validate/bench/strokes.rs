@@ -233,6 +233,22 @@ impl Runner<'_> {
                 cpu_seconds: Some(median(prepare)),
                 ..r
             });
+            // The same with the triangles stored as vec2.
+            let vec2 = crate::gpu::PositionFormat::Vec2;
+            let mut two = crate::gpu::StrokeFrame::new().with_positions(vec2);
+            let (g2, w2, ()) = timed(self.options.repeats, || {
+                engine.prepare(device, queue, &mut two, &[(&subpaths, &style)], &options)?;
+                Ok((
+                    run_gpu(ctx, timer.as_ref(), |e| engine.record(e, &two))?,
+                    (),
+                ))
+            })?;
+            self.notes.push(format!(
+                "casteljau stroke, GPU: the centrelines are flattened with vec2 positions; with the triangles stored as vec2 too (StrokeFrame::with_positions(PositionFormat::Vec2)) the frame takes {:.3} ms against the row's {:.3} ms{}",
+                g2.unwrap_or(w2) * 1e3,
+                g.unwrap_or(w) * 1e3,
+                if g2.is_some() { " (GPU timestamps)" } else { " (wall)" }
+            ));
         }
         self.tick("CPU strokes");
         let (_, w, outline) = timed(self.options.repeats.min(3), || {
