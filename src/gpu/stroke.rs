@@ -98,8 +98,13 @@ pub struct StrokeFrame {
     centreline: AdaptiveFrame,
     slots: Vec<Slot>,
     used: usize,
-    /// For each stroke of the last prepared input, its (chunk, local piece) pairs.
-    of_stroke: Vec<Vec<(usize, u32)>>,
+    /// Every stroke's (chunk, local piece) pairs, stroke after stroke: stroke `i`'s are
+    /// `stroke_pieces[stroke_starts[i]..stroke_starts[i + 1]]` (kept from frame to frame, no
+    /// vector per stroke).
+    stroke_pieces: Vec<(usize, u32)>,
+    stroke_starts: Vec<usize>,
+    /// The last frame's piece shapes, for their storage.
+    shapes: PieceShapes,
     /// How the triangle vertices are stored ([`StrokeFrame::with_positions`]).
     triangles: PositionFormat,
 }
@@ -112,7 +117,9 @@ impl Default for StrokeFrame {
             centreline: AdaptiveFrame::for_drawing().with_positions(PositionFormat::Vec2),
             slots: Vec::new(),
             used: 0,
-            of_stroke: Vec::new(),
+            stroke_pieces: Vec::new(),
+            stroke_starts: Vec::new(),
+            shapes: PieceShapes::default(),
             triangles: PositionFormat::Vec4,
         }
     }
@@ -167,7 +174,15 @@ impl StrokeFrame {
     /// For stroke `i` of the last prepared input, its pieces as (chunk, index of the piece's
     /// draw arguments in that chunk's `draws`).
     pub fn pieces_of_stroke(&self, i: usize) -> &[(usize, u32)] {
-        self.of_stroke.get(i).map_or(&[], Vec::as_slice)
+        match (self.stroke_starts.get(i), self.stroke_starts.get(i + 1)) {
+            (Some(&a), Some(&b)) => &self.stroke_pieces[a..b],
+            _ => &[],
+        }
+    }
+
+    /// Strokes of the last prepared input.
+    fn stroke_count(&self) -> usize {
+        self.stroke_starts.len().saturating_sub(1)
     }
 }
 
@@ -210,7 +225,35 @@ fn read_batches(
         .collect()
 }
 
-/// The total turning of a polygon's edge directions.
+/// An upper bound of atan x for x ≥ 0 (NaN for NaN): the least of its tangent lines at the
+/// points of [`ATAN_TANGENTS`] and of π/2, each above it as atan is concave there, raised by
+/// 10⁻⁹ for the rounding of their constants; over by less than 0.02 (checked on a fine grid).
+fn atan_above(x: f64) -> f64 {
+    let line = |&(p, at, slope): &(f64, f64, f64)| at + (x - p) * slope;
+    ATAN_TANGENTS
+        .iter()
+        .map(line)
+        .fold(std::f64::consts::FRAC_PI_2, f64::min)
+        + 1e-9
+}
+
+/// Points p of the tangent lines of [`atan_above`], with atan p and 1 ÷ (1 + p²).
+const ATAN_TANGENTS: [(f64, f64, f64); 10] = [
+    (0.0, 0.0, 1.0),
+    (0.5, 0.463_647_609_000_806_1, 0.8),
+    (1.0, std::f64::consts::FRAC_PI_4, 0.5),
+    (1.5, 0.982_793_723_247_329, 1.0 / 3.25),
+    (2.0, 1.107_148_717_794_090_4, 0.2),
+    (3.0, 1.249_045_772_398_254_4, 0.1),
+    (4.0, 1.325_817_663_668_032_6, 1.0 / 17.0),
+    (8.0, 1.446_441_332_248_135, 1.0 / 65.0),
+    (16.0, 1.508_377_516_798_939_3, 1.0 / 257.0),
+    (32.0, 1.539_556_493_364_628_4, 1.0 / 1025.0),
+];
+
+/// An upper bound of the total turning of a polygon's edge directions: each turn θ between
+/// edges d₁ and d₂ is 2·atan(|d₁ × d₂| ÷ (|d₁||d₂| + d₁·d₂)), taken through [`atan_above`]
+/// (`docs/gpu-stroke.md`): no arctangent, over by less than 0.04 a turn.
 fn polygon_turning(points: &[DVec2]) -> f64 {
     let mut total = 0.0;
     let mut last: Option<DVec2> = None;
@@ -220,7 +263,14 @@ fn polygon_turning(points: &[DVec2]) -> f64 {
             continue;
         }
         if let Some(l) = last {
-            total += l.perp_dot(d).atan2(l.dot(d)).abs();
+            let den = (l.length_squared() * d.length_squared()).sqrt() + l.dot(d);
+            let turn = 2.0 * atan_above(l.perp_dot(d).abs() / den);
+            // A NaN (a reversal: 0 ÷ 0) counts as π, as does anything past it.
+            total += if turn < std::f64::consts::PI {
+                turn
+            } else {
+                std::f64::consts::PI
+            };
         }
         last = Some(d);
     }
@@ -397,25 +447,30 @@ impl<'a> Centrelines<'a> {
 
 /// Per centreline piece: what the stroke kernels read of it, the bound on its triangle vertices
 /// and its stroke.
+#[derive(Default)]
 struct PieceShapes {
     meta: Vec<StrokePiece>,
     bound: Vec<u64>,
     stroke: Vec<usize>,
 }
 
-/// The [`PieceShapes`] of the pieces of `plan` (the centrelines of `solid`, placed by `info`).
+/// The [`PieceShapes`] of the pieces of `plan` (the centrelines of `solid`, placed by `info`),
+/// in the storage of `out`.
 fn piece_shapes(
     plan: &PiecePlan,
     info: &[SegmentInfo],
     solid: &[SolidStroke<'_>],
     options: &FlattenOptions,
-) -> PieceShapes {
+    out: &mut PieceShapes,
+) {
     let arc_tolerance = options.tolerance * ARCS;
-    let mut out = PieceShapes {
-        meta: vec![StrokePiece::default(); plan.pieces.len()],
-        bound: vec![0u64; plan.pieces.len()],
-        stroke: vec![0usize; plan.pieces.len()],
-    };
+    let n = plan.pieces.len();
+    out.meta.clear();
+    out.meta.resize(n, StrokePiece::default());
+    out.bound.clear();
+    out.bound.resize(n, 0);
+    out.stroke.clear();
+    out.stroke.resize(n, 0);
     // Per piece: its exact end tangents and its control polygon's turning (no allocation:
     // a piece has at most MAX_DEGREE + 1 points).
     let shape: Vec<((DVec2, DVec2), f64)> = crate::gpu::util::par_map(&plan.pieces, 8192, |p| {
@@ -508,7 +563,6 @@ fn piece_shapes(
             out.stroke[g] = si.stroke;
         }
     }
-    out
 }
 
 /// One batch of stroke pieces: a run of one centreline chunk's pieces whose bounds fit one
@@ -613,7 +667,8 @@ impl StrokeEngine {
         options: &FlattenOptions,
     ) -> Result<()> {
         frame.used = 0;
-        frame.of_stroke.clear();
+        frame.stroke_pieces.clear();
+        frame.stroke_starts.clear();
         options.validate()?;
         let solid = solid_strokes(strokes, options)?;
         let lines = Centrelines::of(&solid, options)?;
@@ -629,14 +684,26 @@ impl StrokeEngine {
                 &centreline,
             )
             .map_err(|e| lines.in_stroke(e))?;
-        let pieces = piece_shapes(&frame.centreline.plan, &lines.info, &solid, options);
+        let mut pieces = std::mem::take(&mut frame.shapes);
+        piece_shapes(
+            &frame.centreline.plan,
+            &lines.info,
+            &solid,
+            options,
+            &mut pieces,
+        );
         let chunks: Vec<Range<usize>> = frame.centreline.chunks().map(|c| c.pieces).collect();
         let max_vertices = device.limits().max_storage_buffer_binding_size / 16;
-        let batches = stroke_batches(&chunks, &pieces, max_vertices)?;
+        let batches = match stroke_batches(&chunks, &pieces, max_vertices) {
+            Ok(b) => b,
+            Err(e) => {
+                frame.shapes = pieces;
+                return Err(e);
+            }
+        };
         while frame.slots.len() < batches.len() {
             frame.slots.push(Slot::new());
         }
-        frame.of_stroke = vec![Vec::new(); strokes.len()];
         if frame.triangles == PositionFormat::Vec2 {
             util::lazy_pipeline(
                 &self.write_vec2,
@@ -647,7 +714,7 @@ impl StrokeEngine {
             )?;
         }
         let stride = frame.triangles.stride();
-        for (b, (batch, slot)) in batches.iter().zip(&mut frame.slots).enumerate() {
+        for (batch, slot) in batches.iter().zip(&mut frame.slots) {
             let chunk = frame.centreline.chunks().nth(batch.chunk).ok_or_else(|| {
                 Error::Gpu("the centreline's batches changed while preparing".into())
             })?;
@@ -663,10 +730,30 @@ impl StrokeEngine {
                 options,
                 stride,
             );
-            for (local, g) in batch.pieces.clone().enumerate() {
-                frame.of_stroke[pieces.stroke[g]].push((b, local as u32));
+        }
+        // Each stroke's pieces, in batch order: counted, placed with each stroke's start as
+        // its cursor (which leaves it at the next stroke's start), then the starts moved back.
+        let (starts, placed) = (&mut frame.stroke_starts, &mut frame.stroke_pieces);
+        starts.resize(strokes.len() + 1, 0);
+        for batch in &batches {
+            for g in batch.pieces.clone() {
+                starts[pieces.stroke[g] + 1] += 1;
             }
         }
+        for i in 1..starts.len() {
+            starts[i] += starts[i - 1];
+        }
+        placed.resize(starts[strokes.len()], (0, 0));
+        for (b, batch) in batches.iter().enumerate() {
+            for (local, g) in batch.pieces.clone().enumerate() {
+                let at = &mut starts[pieces.stroke[g]];
+                placed[*at] = (b, local as u32);
+                *at += 1;
+            }
+        }
+        starts.copy_within(..strokes.len(), 1);
+        starts[0] = 0;
+        frame.shapes = pieces;
         frame.used = batches.len();
         Ok(())
     }
@@ -811,7 +898,7 @@ impl StrokeEngine {
         frame: &StrokeFrame,
     ) -> Result<Vec<Vec<[f32; 4]>>> {
         let batches = read_batches(device, queue, frame)?;
-        (0..frame.of_stroke.len())
+        (0..frame.stroke_count())
             .map(|i| {
                 let mut out = Vec::new();
                 for &(chunk, piece) in frame.pieces_of_stroke(i) {
@@ -862,6 +949,47 @@ mod tests {
         let bytes = util::map_read(&ctx.device, &s).unwrap();
         let whole = bytes.len() / std::mem::size_of::<T>() * std::mem::size_of::<T>();
         bytemuck::pod_collect_to_vec(&bytes[..whole])
+    }
+
+    /// The arctangent's bound holds and stays close on a fine grid and far out, and the
+    /// polygon's turning bound holds against atan2 on every turn from 0 to π (a reversal
+    /// included).
+    #[test]
+    fn turning_bounds_hold_without_an_arctangent() {
+        let mut worst = 0.0f64;
+        for i in 0..=400_000 {
+            let x = f64::from(i) * 1e-4;
+            for x in [x, x * 1e3, x * 1e9] {
+                let (got, want) = (atan_above(x), x.atan());
+                assert!(got >= want, "atan {x}: {got} < {want}");
+                worst = worst.max(got - want);
+            }
+        }
+        assert!(worst < 0.02, "{worst}");
+        assert!(atan_above(f64::INFINITY) >= std::f64::consts::FRAC_PI_2);
+        let mut total = (0.0, 0.0);
+        for k in 0..=720 {
+            let a = std::f64::consts::PI * f64::from(k) / 720.0;
+            let pts = [
+                DVec2::ZERO,
+                DVec2::X * 2.0,
+                DVec2::X * 2.0 + DVec2::from_angle(a) * 3.0,
+            ];
+            let exact = a.min(std::f64::consts::PI);
+            let got = polygon_turning(&pts);
+            assert!(got >= exact - 1e-12 && got < exact + 0.04, "{a}: {got}");
+            total = (total.0 + got, total.1 + exact);
+        }
+        // Repeated points are skipped; turns add up.
+        let zigzag = [
+            DVec2::ZERO,
+            DVec2::X,
+            DVec2::X,
+            DVec2::ONE,
+            DVec2::new(2.0, 1.0),
+        ];
+        assert!(polygon_turning(&zigzag) >= std::f64::consts::PI - 1e-12);
+        assert!(total.0 >= total.1);
     }
 
     /// The kernels against their twins, piece by piece, on the same flattened centreline.
