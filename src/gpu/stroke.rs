@@ -181,6 +181,7 @@ impl StrokeFrame {
     }
 
     /// Strokes of the last prepared input.
+    #[cfg(feature = "validate")]
     fn stroke_count(&self) -> usize {
         self.stroke_starts.len().saturating_sub(1)
     }
