@@ -48,6 +48,36 @@ impl PositionFormat {
             PositionFormat::Vec2 => wgpu::VertexFormat::Float32x2,
         }
     }
+
+    /// The vertices of a positions buffer read back (whole vertices only), as (x, y, z, w): a
+    /// vec2 vertex as (x, y, 0, 1).
+    pub(crate) fn read(self, bytes: &[u8]) -> Vec<[f32; 4]> {
+        let whole = bytes.len() / self.stride() as usize * self.stride() as usize;
+        match self {
+            PositionFormat::Vec4 => bytemuck::pod_collect_to_vec(&bytes[..whole]),
+            PositionFormat::Vec2 => bytemuck::pod_collect_to_vec::<u8, [f32; 2]>(&bytes[..whole])
+                .into_iter()
+                .map(|p| [p[0], p[1], 0.0, 1.0])
+                .collect(),
+        }
+    }
+
+    /// Check that a frame storing positions this way takes `segments`: a vec2 frame 2D ones
+    /// only (the error names the first 3D segment).
+    pub(crate) fn check(self, segments: &[crate::Segment]) -> crate::Result<()> {
+        use crate::cpu::curve::{Curve, Dim};
+        if self == PositionFormat::Vec4 {
+            return Ok(());
+        }
+        match segments.iter().position(|s| s.dim() != Dim::Two) {
+            Some(i) => Err(crate::Error::InvalidArgument {
+                name: "positions",
+                reason: "the frame stores vec2 positions, for 2D curves only, and this segment is 3D (make the frame with PositionFormat::Vec4)".into(),
+            }
+            .in_segment(i)),
+            None => Ok(()),
+        }
+    }
 }
 
 /// One segment of a batch. WGSL twin: `Segment` in `shaders/shared.wgsl`.

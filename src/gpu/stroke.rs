@@ -210,14 +210,7 @@ fn read_batches(
     staged
         .iter()
         .map(|(draws, triangles)| {
-            let bytes = util::map_read(device, triangles)?;
-            let triangles = match frame.triangles {
-                PositionFormat::Vec4 => bytemuck::pod_collect_to_vec(&bytes),
-                PositionFormat::Vec2 => bytemuck::pod_collect_to_vec::<u8, [f32; 2]>(&bytes)
-                    .into_iter()
-                    .map(|p| [p[0], p[1], 0.0, 1.0])
-                    .collect(),
-            };
+            let triangles = frame.triangles.read(&util::map_read(device, triangles)?);
             Ok((
                 bytemuck::pod_collect_to_vec(&util::map_read(device, draws)?),
                 triangles,
@@ -1035,10 +1028,7 @@ mod tests {
             for slot in &frame.slots[..frame.used] {
                 let chunk = frame.centreline.chunks().nth(slot.chunk).unwrap();
                 let strips: Vec<DrawArgs> = read(&ctx, chunk.draws);
-                let positions: Vec<[f32; 4]> = read::<[f32; 2]>(&ctx, chunk.positions)
-                    .into_iter()
-                    .map(|p| [p[0], p[1], 0.0, 1.0])
-                    .collect();
+                let positions = chunk.format.read(&read::<u8>(&ctx, chunk.positions));
                 let meta: Vec<StrokePiece> = read(&ctx, slot.pieces.get());
                 let params: Vec<StrokeParams> = read(&ctx, slot.params.get());
                 let counts: Vec<u32> = read(&ctx, slot.counts.get());

@@ -12,9 +12,8 @@ use super::shaders::{self, ShaderBuild};
 use super::util::{self, binding_limits, kernel_layout, map_read, staging_copy};
 use super::{EngineOptions, Kernel, Variants};
 use crate::cpu::bernstein::stirling_table;
-use crate::cpu::curve::{Curve, Dim};
 use crate::cpu::segment::Segment;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::eval::{Request, SegmentSamples, Tessellation};
 use glam::DVec3;
 use std::ops::Range;
@@ -342,15 +341,9 @@ impl UniformEngine {
     ) -> Result<()> {
         match C::input(curves) {
             Input::Segments(s) => {
-                if frame.positions == PositionFormat::Vec2 {
-                    if let Some(i) = s.iter().position(|seg| seg.dim() != Dim::Two) {
-                        frame.used = 0;
-                        return Err(Error::InvalidArgument {
-                            name: "positions",
-                            reason: "the frame stores vec2 positions, for 2D curves only, and this segment is 3D (make the frame with PositionFormat::Vec4)".into(),
-                        }
-                        .in_segment(i));
-                    }
+                if let Err(e) = frame.positions.check(s) {
+                    frame.used = 0;
+                    return Err(e);
                 }
                 self.prepare_items(device, queue, frame, s, request)
             }
@@ -564,13 +557,7 @@ impl UniformEngine {
             .iter()
             .map(|(p, a, n, format)| {
                 let pb = map_read(device, p)?;
-                let positions: Vec<[f32; 4]> = match format {
-                    PositionFormat::Vec4 => bytemuck::cast_slice(&pb[..n * 16]).to_vec(),
-                    PositionFormat::Vec2 => bytemuck::cast_slice::<u8, [f32; 2]>(&pb[..n * 8])
-                        .iter()
-                        .map(|p| [p[0], p[1], 0.0, 1.0])
-                        .collect(),
-                };
+                let positions = format.read(&pb[..n * format.stride() as usize]);
                 let attributes = match a {
                     Some(a) => bytemuck::cast_slice(&map_read(device, a)?[..n * 32]).to_vec(),
                     None => Vec::new(),

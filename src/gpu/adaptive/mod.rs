@@ -383,16 +383,9 @@ impl AdaptiveEngine {
     ) -> Result<()> {
         match C::input(curves) {
             Input::Segments(s) => {
-                if frame.positions == PositionFormat::Vec2 {
-                    use crate::cpu::curve::Curve;
-                    if let Some(i) = s.iter().position(|seg| seg.dim() != Dim::Two) {
-                        frame.used = 0;
-                        return Err(Error::InvalidArgument {
-                            name: "positions",
-                            reason: "the frame stores vec2 positions, for 2D curves only, and this segment is 3D (make the frame with PositionFormat::Vec4)".into(),
-                        }
-                        .in_segment(i));
-                    }
+                if let Err(e) = frame.positions.check(s) {
+                    frame.used = 0;
+                    return Err(e);
                 }
                 self.prepare_items(device, queue, frame, s, options)
             }
@@ -907,14 +900,7 @@ fn read_pieces(
         let counts: Vec<u32> = bytemuck::cast_slice(&map_read(device, counts)?).to_vec();
         let status: Vec<u32> = bytemuck::cast_slice(&map_read(device, status)?).to_vec();
         let tables: Vec<f32> = bytemuck::cast_slice(&map_read(device, tables)?).to_vec();
-        let bytes = map_read(device, positions)?;
-        let pos: Vec<[f32; 4]> = match frame.positions {
-            PositionFormat::Vec4 => bytemuck::cast_slice(&bytes).to_vec(),
-            PositionFormat::Vec2 => bytemuck::cast_slice::<u8, [f32; 2]>(&bytes)
-                .iter()
-                .map(|p| [p[0], p[1], 0.0, 1.0])
-                .collect(),
-        };
+        let pos = frame.positions.read(&map_read(device, positions)?);
         let att: Vec<VertexAttributes> = match attrs {
             Some(a) => bytemuck::cast_slice(&map_read(device, a)?).to_vec(),
             None => Vec::new(),

@@ -140,14 +140,7 @@ fn drawn(ctx: &crate::gpu::GpuContext, frame: &AdaptiveFrame) -> Vec<(DrawArgs, 
         queue.submit([encoder.finish()]);
         let draws: Vec<DrawArgs> =
             bytemuck::cast_slice(&util::map_read(device, &draws).unwrap()).to_vec();
-        let bytes = util::map_read(device, &positions).unwrap();
-        let positions: Vec<[f32; 4]> = match c.format {
-            PositionFormat::Vec4 => bytemuck::cast_slice(&bytes).to_vec(),
-            PositionFormat::Vec2 => bytemuck::cast_slice::<u8, [f32; 2]>(&bytes)
-                .iter()
-                .map(|p| [p[0], p[1], 0.0, 1.0])
-                .collect(),
-        };
+        let positions = c.format.read(&util::map_read(device, &positions).unwrap());
         for d in &draws[..c.pieces.len()] {
             let first = d.first_vertex as usize;
             out.push((
