@@ -56,7 +56,9 @@ const SPREAD_REFLECT: u32 = 1u;
 const SPREAD_REPEAT: u32 = 2u;
 
 @group(0) @binding(0) var<uniform> view: View;
-@group(0) @binding(1) var<storage, read> positions: array<vec4<f32>>;
+// The fills' flattened vertices, or a stroke's triangle vertices: vec2 (the rasterizer's frames
+// store them so, src/raster/fill/mod.rs).
+@group(0) @binding(1) var<storage, read> positions: array<vec2<f32>>;
 @group(1) @binding(0) var<uniform> path: PathUniform;
 @group(1) @binding(1) var<storage, read> stops: array<StopUniform>;
 

@@ -10,7 +10,7 @@ use crate::error::{Error, Result};
 use crate::gpu::batch::dispatch_size;
 use crate::gpu::layout::ScanParams;
 use crate::gpu::{util, AdaptiveEngine, AdaptiveFrame, DrawArgs, GpuContext, Kernel};
-use crate::gpu::{StrokeEngine, StrokeFrame};
+use crate::gpu::{PositionFormat, StrokeEngine, StrokeFrame};
 use crate::stroke::{StrokeStyle, Subpath};
 use crate::Curve;
 use bytemuck::{Pod, Zeroable};
@@ -38,8 +38,9 @@ struct Cache {
 impl Default for Cache {
     fn default() -> Self {
         Cache {
-            flat: AdaptiveFrame::for_drawing(),
-            strokes: StrokeFrame::default(),
+            // 2D vertices in vec2, as `shaders/fill_paths.wgsl` reads them: half the bytes.
+            flat: AdaptiveFrame::for_drawing().with_positions(PositionFormat::Vec2),
+            strokes: StrokeFrame::default().with_positions(PositionFormat::Vec2),
             pool: Vec::new(),
             size: (0, 0, 0),
         }
