@@ -312,7 +312,11 @@ fn bench_json_has_every_row() {
         "uniform cpu f64 reference, de Casteljau",
     ]);
     if gpu {
-        expected.push("adaptive gpu casteljau adaptive");
+        expected.extend([
+            "adaptive gpu casteljau adaptive",
+            "frame gpu adaptive warm frame for drawing: prepare (packed curves) + record, host time per curve",
+            "frame gpu adaptive warm frame for drawing: prepare (mixed kinds) + record, host time per curve",
+        ]);
     }
     expected.push("adaptive cpu casteljau adaptive, f64");
     // The scalar lanes row, where this CPU has SIMD lanes to compare with.
@@ -338,7 +342,7 @@ fn bench_json_has_every_row() {
         "stroke cpu kurbo::stroke + flatten (lines)",
     ]);
     assert_eq!(names, expected);
-    if let Some(f) = rows.iter().find(|r| r["section"] == "frame") {
+    for f in rows.iter().filter(|r| r["section"] == "frame") {
         assert_eq!(
             f["gpu_objects_created"], 0,
             "a warm frame reuses every buffer: {f}"

@@ -547,7 +547,8 @@ impl AdaptiveEngine {
 
     /// Split the pieces into batches whose buffers fit one binding and pack each into the
     /// storage of its slot (made where there are fewer), in one pass over them, and whether
-    /// their classes are in order ([`sort_by_class`] would leave them as they are).
+    /// their classes are in order ([`sort_by_class`] would leave them as they are); at the first
+    /// piece out of order it stops there (the batches so far are then not used).
     fn batches(
         &self,
         plan: &PiecePlan,
@@ -559,7 +560,6 @@ impl AdaptiveEngine {
         let (mut start, mut verts, mut pts) = (0usize, 0u64, 0u64);
         let mut class = 0;
         let mut plane = true;
-        let mut in_order = true;
         // The packed pieces of batch k go to slot k, in the storage of its last upload, with
         // room for the pieces left but no more than a batch can hold: each has at least two
         // points of 16 bytes in the points binding (so many small batches reserve no more than
@@ -570,7 +570,11 @@ impl AdaptiveEngine {
             let (v, n) = (vertex_bound(p, options), p.hom.len() as u64);
             let pieces = (i - start + 1) as u64;
             let c = self.class_of(p);
-            in_order &= c >= class;
+            if c < class {
+                // Out of order (mixed input): the caller sorts and cuts again, so stop here
+                // rather than pack the rest into a batch per change of class.
+                return Ok((batches, false));
+            }
             // A batch runs one kernel build: pieces are sorted by class (`sort_by_class`), so
             // cutting where the class changes makes at most one extra batch per class.
             let fits = (i == start || c == class)
@@ -613,7 +617,7 @@ impl AdaptiveEngine {
                 plane,
             });
         }
-        Ok((batches, in_order))
+        Ok((batches, true))
     }
 
     /// Upload one batch of pieces into `s`, rebuilding its bind groups only when a buffer grew.

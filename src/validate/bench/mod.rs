@@ -561,6 +561,99 @@ impl Runner<'_> {
         Ok(())
     }
 
+    /// A renderer's warm adaptive frames for drawing, packed curves in: the host's time per
+    /// curve of prepare + record + submit (issue 33's measure), on the bench's curves and on
+    /// the same curves turned in turn into lines, quadratics, cubics and conics (one frame of
+    /// every kind), where they pack.
+    fn adaptive_host_rows(
+        &mut self,
+        ctx: &GpuContext,
+        engine: &AdaptiveEngine,
+        timer: Option<&GpuTimer>,
+        flatten: &FlattenOptions,
+    ) -> Result<()> {
+        let (device, queue) = (&ctx.device, &ctx.queue);
+        let Ok(cubics) = self
+            .segments
+            .iter()
+            .map(PackedCurve::try_from)
+            .collect::<Result<Vec<_>>>()
+        else {
+            self.notes
+                .push("no adaptive warm-frame rows: the input does not pack".into());
+            return Ok(());
+        };
+        // Kind by index: a line (as its midpoint quadratic), a quadratic, the cubic, a conic.
+        let mixed: Vec<PackedCurve> = cubics
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let [p0, p1, _, p3] = c.points;
+                let mid = [(p0[0] + p3[0]) * 0.5, (p0[1] + p3[1]) * 0.5];
+                match i % 4 {
+                    0 => PackedCurve::quadratic(p0, mid, p3),
+                    1 => PackedCurve::quadratic(p0, p1, p3),
+                    2 => *c,
+                    _ => PackedCurve::rational_quadratic([p0, p1, p3], [1.0, 0.7, 1.0]),
+                }
+            })
+            .collect();
+        for (input, curves) in [("packed curves", &cubics), ("mixed kinds", &mixed)] {
+            let name = format!(
+                "adaptive warm frame for drawing: prepare ({input}) + record, host time per curve"
+            );
+            self.tick(&name);
+            // Vertices from a frame that keeps them, outside the timing.
+            let mut kept = AdaptiveFrame::new();
+            engine.prepare(device, queue, &mut kept, curves, flatten)?;
+            run_gpu(ctx, None, |e| engine.record(e, &kept))?;
+            let vertices: u64 = engine
+                .read_back(device, queue, &kept)?
+                .tessellation
+                .segments
+                .iter()
+                .map(|s| s.points.len() as u64)
+                .sum();
+            drop(kept);
+            let mut frame = AdaptiveFrame::for_drawing();
+            engine.prepare(device, queue, &mut frame, curves, flatten)?;
+            run_gpu(ctx, None, |e| engine.record(e, &frame))?;
+            let before = engine.stats();
+            let mut cpu = Vec::new();
+            let (g, w, ()) = timed(self.options.repeats, || {
+                let start = Instant::now();
+                engine.prepare(device, queue, &mut frame, curves, flatten)?;
+                let mut encoder = device.create_command_encoder(&Default::default());
+                if let Some(t) = timer {
+                    t.begin(&mut encoder);
+                }
+                engine.record(&mut encoder, &frame);
+                if let Some(t) = timer {
+                    t.end(&mut encoder);
+                }
+                queue.submit([encoder.finish()]);
+                cpu.push(start.elapsed().as_secs_f64());
+                wait(device)?;
+                Ok((timer.map(|t| t.seconds(device)).transpose()?, ()))
+            })?;
+            let created = (engine.stats() - before).total();
+            let cpu = median(cpu);
+            self.notes.push(format!(
+                "{name}: {:.0} ns per curve on the host ({} curves, {:.3} ms)",
+                cpu / curves.len().max(1) as f64 * 1e9,
+                curves.len(),
+                cpu * 1e3
+            ));
+            let r = self.row("frame", &name, "gpu", 1, (g, w), vertices);
+            self.rows.push(BenchRow {
+                cpu_seconds: Some(cpu),
+                gpu_objects_created: Some(created),
+                ..r
+            });
+        }
+        Ok(())
+    }
+
     /// The trivial write kernel's row for `vertices` written in `times`, timed in alternation
     /// with the kernel of row `name` (kept for the notes).
     fn reference(&mut self, name: &str, times: Times, vertices: u64) -> BenchRow {
@@ -813,6 +906,7 @@ impl Runner<'_> {
                 cpu_seconds: Some(median(prepare)),
                 ..r
             });
+            self.adaptive_host_rows(ctx, &engine, timer.as_ref(), &flatten)?;
         }
         let repeats = self.options.repeats;
         // The f64 rows at the widest SIMD lanes of this CPU, and one forced to scalar lanes
