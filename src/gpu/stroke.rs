@@ -245,9 +245,10 @@ const ATAN_TANGENTS: [(f64, f64, f64); 10] = [
     (32.0, 1.539_556_493_364_628_4, 1.0 / 1025.0),
 ];
 
-/// An upper bound of the total turning of a polygon's edge directions: each turn θ between
-/// edges d₁ and d₂ is 2·atan(|d₁ × d₂| ÷ (|d₁||d₂| + d₁·d₂)), taken through [`atan_above`]
-/// (`docs/gpu-stroke.md`): no arctangent, over by less than 0.04 a turn.
+/// An upper bound of the total turning of a polygon's edge directions: each turn θ under 90°
+/// between edges d₁ and d₂ is 2·atan(|d₁ × d₂| ÷ (|d₁||d₂| + d₁·d₂)), taken through
+/// [`atan_above`] (`docs/gpu-stroke.md`: no arctangent, over by less than 0.04 a turn); a
+/// sharper turn by atan2.
 fn polygon_turning(points: &[DVec2]) -> f64 {
     let mut total = 0.0;
     let mut last: Option<DVec2> = None;
@@ -257,9 +258,17 @@ fn polygon_turning(points: &[DVec2]) -> f64 {
             continue;
         }
         if let Some(l) = last {
-            let den = (l.length_squared() * d.length_squared()).sqrt() + l.dot(d);
-            let turn = 2.0 * atan_above(l.perp_dot(d).abs() / den);
-            // A NaN (a reversal: 0 ÷ 0) counts as π, as does anything past it.
+            let (dot, cross) = (l.dot(d), l.perp_dot(d).abs());
+            // Turns under 90° (the common ones) through the half-angle form, whose x ≤ 1 is
+            // well conditioned there (its denominator is at least |d₁||d₂|); sharper ones,
+            // where it is not, by atan2.
+            let turn = if dot > 0.0 {
+                let den = (l.length_squared() * d.length_squared()).sqrt() + dot;
+                2.0 * atan_above(cross / den)
+            } else {
+                cross.atan2(dot)
+            };
+            // Past π, or a NaN, counts as π.
             total += if turn < std::f64::consts::PI {
                 turn
             } else {
@@ -962,8 +971,9 @@ mod tests {
         assert!(worst < 0.02, "{worst}");
         assert!(atan_above(f64::INFINITY) >= std::f64::consts::FRAC_PI_2);
         let mut total = (0.0, 0.0);
-        for k in 0..=720 {
-            let a = std::f64::consts::PI * f64::from(k) / 720.0;
+        let near = [1e-6, 1e-10, 1e-14].map(|d| std::f64::consts::PI - d);
+        let angles = (0..=720).map(|k| std::f64::consts::PI * f64::from(k) / 720.0);
+        for a in angles.chain(near) {
             let pts = [
                 DVec2::ZERO,
                 DVec2::X * 2.0,
