@@ -224,6 +224,62 @@ fn vec2_uniform_frames_hold_what_vec4_frames_hold() {
     assert_eq!(two.chunks().len(), 0);
 }
 
+/// A prepared frame turned to vec2 positions is empty until prepared again: recording it draws
+/// nothing (no build of the other format is looked for), and the next prepare fills it.
+#[test]
+fn a_frame_turned_to_vec2_is_empty_until_prepared() {
+    let Some(ctx) = common::gpu("a_frame_turned_to_vec2_is_empty_until_prepared") else {
+        return;
+    };
+    let (device, queue) = (&ctx.device, &ctx.queue);
+    let curves = animated(200, 1);
+    let vec2 = PositionFormat::Vec2;
+    let adaptive = AdaptiveEngine::new(device).unwrap();
+    let options = FlattenOptions::tolerance(0.1);
+    let mut frame = AdaptiveFrame::for_drawing();
+    adaptive
+        .prepare(device, queue, &mut frame, &curves, &options)
+        .unwrap();
+    let mut frame = frame.with_positions(vec2);
+    assert_eq!(frame.chunks().len(), 0);
+    submit(&ctx, |e| adaptive.record(e, &frame));
+    adaptive
+        .prepare(device, queue, &mut frame, &curves, &options)
+        .unwrap();
+    submit(&ctx, |e| adaptive.record(e, &frame));
+    assert!(frame.chunks().len() > 0 && frame.chunks().all(|c| c.format == vec2));
+    let uniform = UniformEngine::new(device).unwrap();
+    let request = Request::uniform(16);
+    let mut frame = UniformFrame::new();
+    uniform
+        .prepare(device, queue, &mut frame, &curves, &request)
+        .unwrap();
+    let mut frame = frame.with_positions(vec2);
+    assert_eq!((frame.chunks().len(), frame.vertex_count()), (0, 0));
+    submit(&ctx, |e| uniform.record(e, &frame));
+    uniform
+        .prepare(device, queue, &mut frame, &curves, &request)
+        .unwrap();
+    submit(&ctx, |e| uniform.record(e, &frame));
+    assert_eq!(frame.vertex_count(), 200 * 16);
+    let strokes = casteljau::gpu::StrokeEngine::new(device).unwrap();
+    let style = casteljau::stroke::StrokeStyle::width(1.0);
+    let subs = subpaths(1);
+    let mut frame = casteljau::gpu::StrokeFrame::new();
+    strokes
+        .prepare(device, queue, &mut frame, &[(&subs, &style)], &options)
+        .unwrap();
+    let mut frame = frame.with_positions(vec2);
+    assert_eq!(frame.chunks().len(), 0);
+    submit(&ctx, |e| strokes.record(e, &frame));
+    assert!(strokes.read_back(device, queue, &frame).unwrap().is_empty());
+    strokes
+        .prepare(device, queue, &mut frame, &[(&subs, &style)], &options)
+        .unwrap();
+    submit(&ctx, |e| strokes.record(e, &frame));
+    assert!(!strokes.read_back(device, queue, &frame).unwrap().is_empty());
+}
+
 #[test]
 fn warm_adaptive_frames_create_no_gpu_objects() {
     let Some(ctx) = common::gpu("warm_adaptive_frames_create_no_gpu_objects") else {

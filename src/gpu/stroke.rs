@@ -147,12 +147,16 @@ impl StrokeFrame {
         Self::default()
     }
 
-    /// This frame storing triangle vertices as `format`: [`PositionFormat::Vec4`] (x, y, 0, 1)
-    /// by default, or [`PositionFormat::Vec2`] (x, y), half the bytes stored and drawn. Its
-    /// chunks say which ([`StrokeChunk::format`]); [`StrokeEngine::read_back`] gives vec4.
-    pub fn with_positions(mut self, format: PositionFormat) -> Self {
-        self.triangles = format;
-        self
+    /// An empty frame storing triangle vertices as `format`: [`PositionFormat::Vec4`]
+    /// (x, y, 0, 1) by default, or [`PositionFormat::Vec2`] (x, y), half the bytes stored and
+    /// drawn. Its chunks say which ([`StrokeChunk::format`]); [`StrokeEngine::read_back`]
+    /// gives vec4. Whatever this frame held is dropped: the next prepare makes its buffers (and
+    /// the build of that format) anew.
+    pub fn with_positions(self, format: PositionFormat) -> Self {
+        StrokeFrame {
+            triangles: format,
+            ..Self::default()
+        }
     }
 
     /// How this frame stores triangle vertices.

@@ -126,13 +126,16 @@ impl UniformFrame {
         Self::default()
     }
 
-    /// This frame storing positions as `format`: [`PositionFormat::Vec4`] (x, y, z, 1) by
+    /// An empty frame storing positions as `format`: [`PositionFormat::Vec4`] (x, y, z, 1) by
     /// default, or [`PositionFormat::Vec2`] (x, y), half the bytes stored and drawn, for 2D
     /// curves only ([`UniformEngine::prepare`] refuses a 3D segment, naming it). Its chunks say
     /// which ([`UniformChunk::format`]); [`UniformEngine::read_back`] gives z = 0, w = 1.
-    pub fn with_positions(mut self, format: PositionFormat) -> Self {
-        self.positions = format;
-        self
+    /// Whatever this frame held is dropped: the next prepare makes its buffers anew.
+    pub fn with_positions(self, format: PositionFormat) -> Self {
+        UniformFrame {
+            positions: format,
+            ..Self::default()
+        }
     }
 
     /// How this frame stores positions.

@@ -182,13 +182,18 @@ impl AdaptiveFrame {
         }
     }
 
-    /// This frame storing positions as `format`: [`PositionFormat::Vec4`] (x, y, z, 1) by
-    /// default, or [`PositionFormat::Vec2`] (x, y), half the bytes stored and drawn, for 2D
-    /// curves only ([`AdaptiveEngine::prepare`] refuses a 3D segment, naming it). Its chunks
-    /// say which ([`AdaptiveChunk::format`]); [`AdaptiveEngine::read_back`] gives z = 0.
-    pub fn with_positions(mut self, format: PositionFormat) -> Self {
-        self.positions = format;
-        self
+    /// An empty frame of the same kind (for drawing or not) storing positions as `format`:
+    /// [`PositionFormat::Vec4`] (x, y, z, 1) by default, or [`PositionFormat::Vec2`] (x, y),
+    /// half the bytes stored and drawn, for 2D curves only ([`AdaptiveEngine::prepare`]
+    /// refuses a 3D segment, naming it). Its chunks say which ([`AdaptiveChunk::format`]);
+    /// [`AdaptiveEngine::read_back`] gives z = 0. Whatever this frame held is dropped: the next
+    /// prepare makes its buffers (and the builds of that format) anew.
+    pub fn with_positions(self, format: PositionFormat) -> Self {
+        AdaptiveFrame {
+            drawing_only: self.drawing_only,
+            positions: format,
+            ..Self::default()
+        }
     }
 
     /// How this frame stores positions.
