@@ -121,6 +121,12 @@ impl Sink for RunSink<'_> {
     }
 }
 
+/// `m` locked; a panic elsewhere while it was held does not matter to its plain data (and is
+/// raised again when its thread is joined).
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// A helper thread's run of [`Polylines::fill_parallel`], handed back: its entries of the
 /// shared ranges (relative to its buffer) and the buffer.
 type Finished<'a> = (&'a mut [Range<usize>], Part);
@@ -262,7 +268,7 @@ impl Polylines {
             }
         };
         let next = || loop {
-            let (k, ranges) = queue.lock().unwrap_or_else(|e| e.into_inner()).next()?;
+            let (k, ranges) = lock(&queue).next()?;
             let base = k * chunk;
             if base <= first_failure.load(Ordering::Relaxed) {
                 return Some((base, ranges));
@@ -271,24 +277,17 @@ impl Polylines {
         let helper = || {
             let mut done = Done::default();
             while let Some((base, ranges)) = next() {
-                let mut part = pool
-                    .lock()
-                    .unwrap_or_else(|e| e.into_inner())
-                    .pop()
-                    .unwrap_or_default();
+                let mut part = lock(&pool).pop().unwrap_or_default();
                 part.t.clear();
                 part.points.clear();
                 run(&mut done, base, ranges, &mut part.t, &mut part.points);
-                finished
-                    .lock()
-                    .unwrap_or_else(|e| e.into_inner())
-                    .push((ranges, part));
+                lock(&finished).push((ranges, part));
             }
             done
         };
         // The helpers' finished runs appended to the output, their ranges moved with them.
         let append = |t: &mut Vec<f64>, points: &mut Vec<DVec3>| {
-            let runs = std::mem::take(&mut *finished.lock().unwrap_or_else(|e| e.into_inner()));
+            let runs = std::mem::take(&mut *lock(&finished));
             for (ranges, part) in runs {
                 let offset = points.len();
                 for r in ranges.iter_mut() {
@@ -296,7 +295,7 @@ impl Polylines {
                 }
                 t.extend_from_slice(&part.t);
                 points.extend_from_slice(&part.points);
-                pool.lock().unwrap_or_else(|e| e.into_inner()).push(part);
+                lock(&pool).push(part);
             }
         };
         let (t, points) = (&mut self.t, &mut self.points);

@@ -71,6 +71,14 @@ pub struct AdaptiveEngine {
     counters: Counters,
 }
 
+/// Where one of the engine's pipelines is ([`AdaptiveEngine::built`]).
+enum Built<'a> {
+    /// Made with the engine.
+    Made(&'a wgpu::ComputePipeline),
+    /// Made by the first `prepare` that has a batch for it.
+    Lazy(&'a OnceLock<wgpu::ComputePipeline>),
+}
+
 /// GPU buffers of one batch of pieces, kept across frames.
 struct Slot {
     params: GrowBuffer,
@@ -432,28 +440,18 @@ impl AdaptiveEngine {
         frame.plan = plan;
         frame.options = *options;
         let used = batches.len();
-        let parameters = frame.keeps_parameters();
-        if frame.positions == PositionFormat::Vec2 {
-            for b in &batches {
-                let (walk, eval) =
-                    self.pipes(b.class, b.plane, options.attributes.any(), parameters);
-                for pipe in [walk, eval] {
-                    util::lazy_pipeline(
-                        &self.vec2[pipe.index()],
-                        &self.counters,
-                        device,
-                        || pipe.build().vec2_positions(),
-                        &self.layouts.of(pipe.build().kernel),
-                    )?;
-                }
-            }
-        } else {
-            if batches.iter().any(|b| b.plane) {
-                self.plane_builds(device)?;
-            }
-            if !parameters && self.variants.drawing_walk {
-                for b in &batches {
-                    self.drawing_build(device, b)?;
+        // The builds the batches run that are made on first use.
+        let (parameters, format) = (frame.keeps_parameters(), frame.positions);
+        for b in &batches {
+            let (walk, eval) = self.pipes(b.class, b.plane, options.attributes.any(), parameters);
+            for pipe in [walk, eval] {
+                if let Built::Lazy(cell) = self.built(pipe, format) {
+                    let build = match format {
+                        PositionFormat::Vec4 => pipe.build(),
+                        PositionFormat::Vec2 => pipe.build().vec2_positions(),
+                    };
+                    let layouts = self.layouts.of(build.kernel);
+                    util::lazy_pipeline(cell, &self.counters, device, || build, &layouts)?;
                 }
             }
         }
@@ -503,51 +501,26 @@ impl AdaptiveEngine {
         (walk, eval)
     }
 
-    /// The pipeline of `pipe` storing positions as `format`: made by `prepare` for every batch
-    /// that runs it.
-    fn pipeline(&self, pipe: Pipe, format: PositionFormat) -> &wgpu::ComputePipeline {
-        let made = "prepare made the builds of every batch";
+    /// Where the pipeline of `pipe` storing positions as `format` is: made with the engine (the
+    /// walk and evaluation builds, vec4), or in a cell that `prepare` fills on first use.
+    fn built(&self, pipe: Pipe, format: PositionFormat) -> Built<'_> {
         match (format, pipe) {
-            (PositionFormat::Vec2, _) => self.vec2[pipe.index()].get().expect(made),
-            (_, Pipe::Walk(i)) => &self.walk[i],
-            (_, Pipe::PlaneWalk) => self.plane[0].get().expect(made),
-            (_, Pipe::Drawing(i)) => self.drawing[i].get().expect(made),
-            (_, Pipe::Eval(i)) => &self.eval[i],
-            (_, Pipe::PlaneEval) => self.plane[1].get().expect(made),
+            (PositionFormat::Vec2, _) => Built::Lazy(&self.vec2[pipe.index()]),
+            (_, Pipe::Walk(i)) => Built::Made(&self.walk[i]),
+            (_, Pipe::Eval(i)) => Built::Made(&self.eval[i]),
+            (_, Pipe::PlaneWalk) => Built::Lazy(&self.plane[0]),
+            (_, Pipe::PlaneEval) => Built::Lazy(&self.plane[1]),
+            (_, Pipe::Drawing(i)) => Built::Lazy(&self.drawing[i]),
         }
     }
 
-    /// Make the plane builds (see [`AdaptiveEngine`]'s `plane`), unless made before.
-    fn plane_builds(&self, device: &wgpu::Device) -> Result<()> {
-        util::lazy_pipeline(
-            &self.plane[0],
-            &self.counters,
-            device,
-            || Pipe::PlaneWalk.build(),
-            &self.layouts.of(Kernel::AdaptiveWalk),
-        )?;
-        util::lazy_pipeline(
-            &self.plane[1],
-            &self.counters,
-            device,
-            || Pipe::PlaneEval.build(),
-            &self.layouts.of(Kernel::AdaptiveWalkEval),
-        )
-    }
-
-    /// The walk for frames made for drawing only that batch `b` runs (see
-    /// [`AdaptiveEngine::drawing`]), unless made before; the hull builds have none.
-    fn drawing_build(&self, device: &wgpu::Device, b: &BatchPlan) -> Result<()> {
-        let Some(i) = drawing_index(self.walk_class(b.class), b.plane) else {
-            return Ok(());
-        };
-        util::lazy_pipeline(
-            &self.drawing[i],
-            &self.counters,
-            device,
-            || Pipe::Drawing(i).build(),
-            &self.layouts.of(Kernel::AdaptiveWalk),
-        )
+    /// The pipeline of `pipe` storing positions as `format`: made by `prepare` for every batch
+    /// that runs it.
+    fn pipeline(&self, pipe: Pipe, format: PositionFormat) -> &wgpu::ComputePipeline {
+        match self.built(pipe, format) {
+            Built::Made(p) => p,
+            Built::Lazy(cell) => cell.get().expect("prepare made the builds of every batch"),
+        }
     }
 
     /// Split the pieces into batches whose buffers fit one binding and pack each into the

@@ -380,14 +380,14 @@ struct Runner<'a> {
     references: Vec<(String, f64)>,
 }
 
-/// Record `record` between the timer's marks, submit and wait; GPU seconds when timed.
-fn run_gpu(
+/// Record into one encoder between the timer's timestamps (where there is a timer) and submit,
+/// without waiting.
+fn submit_timed(
     ctx: &GpuContext,
     timer: Option<&GpuTimer>,
     record: impl FnOnce(&mut wgpu::CommandEncoder),
-) -> Result<Option<f64>> {
-    let device = &ctx.device;
-    let mut encoder = device.create_command_encoder(&Default::default());
+) {
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
     if let Some(t) = timer {
         t.begin(&mut encoder);
     }
@@ -396,8 +396,25 @@ fn run_gpu(
         t.end(&mut encoder);
     }
     ctx.queue.submit([encoder.finish()]);
-    wait(device)?;
-    timer.map(|t| t.seconds(device)).transpose()
+}
+
+/// A time for the notes: milliseconds, and how they were taken.
+fn timing_note(gpu: Option<f64>, wall: f64) -> String {
+    match gpu {
+        Some(g) => format!("{:.3} ms (GPU timestamps)", g * 1e3),
+        None => format!("{:.3} ms (wall)", wall * 1e3),
+    }
+}
+
+/// Record `record` between the timer's marks, submit and wait; GPU seconds when timed.
+fn run_gpu(
+    ctx: &GpuContext,
+    timer: Option<&GpuTimer>,
+    record: impl FnOnce(&mut wgpu::CommandEncoder),
+) -> Result<Option<f64>> {
+    submit_timed(ctx, timer, record);
+    wait(&ctx.device)?;
+    timer.map(|t| t.seconds(&ctx.device)).transpose()
 }
 
 impl Runner<'_> {
@@ -623,15 +640,7 @@ impl Runner<'_> {
             let (g, w, ()) = timed(self.options.repeats, || {
                 let start = Instant::now();
                 engine.prepare(device, queue, &mut frame, curves, flatten)?;
-                let mut encoder = device.create_command_encoder(&Default::default());
-                if let Some(t) = timer {
-                    t.begin(&mut encoder);
-                }
-                engine.record(&mut encoder, &frame);
-                if let Some(t) = timer {
-                    t.end(&mut encoder);
-                }
-                queue.submit([encoder.finish()]);
+                submit_timed(ctx, timer, |e| engine.record(e, &frame));
                 cpu.push(start.elapsed().as_secs_f64());
                 wait(device)?;
                 Ok((timer.map(|t| t.seconds(device)).transpose()?, ()))
@@ -694,15 +703,7 @@ impl Runner<'_> {
         let (reference, (g, w)) = timed_against(self.options.repeats, trivial, || {
             let start = Instant::now();
             engine.prepare(device, queue, frame, &curves, &req)?;
-            let mut encoder = device.create_command_encoder(&Default::default());
-            if let Some(t) = timer {
-                t.begin(&mut encoder);
-            }
-            engine.record(&mut encoder, frame);
-            if let Some(t) = timer {
-                t.end(&mut encoder);
-            }
-            queue.submit([encoder.finish()]);
+            submit_timed(ctx, timer, |e| engine.record(e, frame));
             cpu.push(start.elapsed().as_secs_f64());
             wait(device)?;
             timer.map(|t| t.seconds(device)).transpose()
@@ -878,9 +879,8 @@ impl Runner<'_> {
                 ))
             })?;
             self.notes.push(format!(
-                "casteljau adaptive, GPU: a frame that keeps every vertex's parameter (AdaptiveFrame::new, for read-back) takes {:.3} ms{}; the row is a frame for drawing (AdaptiveFrame::for_drawing)",
-                kept_gpu.unwrap_or(kept_wall) * 1e3,
-                if kept_gpu.is_some() { " (GPU timestamps)" } else { " (wall)" }
+                "casteljau adaptive, GPU: a frame that keeps every vertex's parameter (AdaptiveFrame::new, for read-back) takes {}; the row is a frame for drawing (AdaptiveFrame::for_drawing)",
+                timing_note(kept_gpu, kept_wall)
             ));
             if segments.iter().all(|s| s.dim() == Dim::Two) {
                 let vec2 = crate::gpu::PositionFormat::Vec2;
@@ -893,10 +893,9 @@ impl Runner<'_> {
                     ))
                 })?;
                 self.notes.push(format!(
-                    "casteljau adaptive, GPU: the frame for drawing with vec2 positions (AdaptiveFrame::with_positions(PositionFormat::Vec2), 8 bytes a vertex) takes {:.3} ms against the row's {:.3} ms{}",
-                    g2.unwrap_or(w2) * 1e3,
-                    g.unwrap_or(w) * 1e3,
-                    if g2.is_some() { " (GPU timestamps)" } else { " (wall)" }
+                    "casteljau adaptive, GPU: the frame for drawing with vec2 positions (AdaptiveFrame::with_positions(PositionFormat::Vec2), 8 bytes a vertex) takes {} against the row's {}",
+                    timing_note(g2, w2),
+                    timing_note(g, w)
                 ));
             }
             let tess = engine.read_back(device, queue, &kept)?.tessellation;

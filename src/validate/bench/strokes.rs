@@ -244,10 +244,9 @@ impl Runner<'_> {
                 ))
             })?;
             self.notes.push(format!(
-                "casteljau stroke, GPU: the centrelines are flattened with vec2 positions; with the triangles stored as vec2 too (StrokeFrame::with_positions(PositionFormat::Vec2)) the frame takes {:.3} ms against the row's {:.3} ms{}",
-                g2.unwrap_or(w2) * 1e3,
-                g.unwrap_or(w) * 1e3,
-                if g2.is_some() { " (GPU timestamps)" } else { " (wall)" }
+                "casteljau stroke, GPU: the centrelines are flattened with vec2 positions; with the triangles stored as vec2 too (StrokeFrame::with_positions(PositionFormat::Vec2)) the frame takes {} against the row's {}",
+                timing_note(g2, w2),
+                timing_note(g, w)
             ));
         }
         self.tick("CPU strokes");
