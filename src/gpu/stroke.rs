@@ -103,7 +103,7 @@ pub struct StrokeFrame {
     /// vector per stroke).
     stroke_pieces: Vec<(usize, u32)>,
     stroke_starts: Vec<usize>,
-    /// The last frame's piece shapes, for their storage.
+    /// The last prepared input's piece shapes (their storage kept from frame to frame).
     shapes: PieceShapes,
     /// How the triangle vertices are stored ([`StrokeFrame::with_positions`]).
     triangles: PositionFormat,
@@ -691,23 +691,17 @@ impl StrokeEngine {
                 &centreline,
             )
             .map_err(|e| lines.in_stroke(e))?;
-        let mut pieces = std::mem::take(&mut frame.shapes);
         piece_shapes(
             &frame.centreline.plan,
             &lines.info,
             &solid,
             options,
-            &mut pieces,
+            &mut frame.shapes,
         );
+        let pieces = &frame.shapes;
         let chunks: Vec<Range<usize>> = frame.centreline.chunks().map(|c| c.pieces).collect();
         let max_vertices = device.limits().max_storage_buffer_binding_size / 16;
-        let batches = match stroke_batches(&chunks, &pieces, max_vertices) {
-            Ok(b) => b,
-            Err(e) => {
-                frame.shapes = pieces;
-                return Err(e);
-            }
-        };
+        let batches = stroke_batches(&chunks, pieces, max_vertices)?;
         while frame.slots.len() < batches.len() {
             frame.slots.push(Slot::new());
         }
@@ -732,7 +726,7 @@ impl StrokeEngine {
                 slot,
                 batch,
                 first_piece,
-                &pieces,
+                pieces,
                 chunk,
                 options,
                 stride,
@@ -760,7 +754,6 @@ impl StrokeEngine {
         }
         starts.copy_within(..strokes.len(), 1);
         starts[0] = 0;
-        frame.shapes = pieces;
         frame.used = batches.len();
         Ok(())
     }
